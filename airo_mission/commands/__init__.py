@@ -1,0 +1,1 @@
+"""One module per ``airo-mission`` sub-command; each has ``register(subparsers)``."""

@@ -1,0 +1,107 @@
+"""Pipe networks: the course a mission runs through.
+
+A pipe file gives the inner diameter and the segments in travel order. Each
+straight has an inclination (pitch of the travel direction: +90° going up,
+−90° going down); a bend turns by ``angle_deg`` in a plane at ``plane_deg``
+around the pipe axis; a tee says which leg the robot enters from and leaves
+by, and the inclinations of both, which fixes where gravity acts in the
+robot's bending plane at the junction.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
+
+__all__ = ["single_key", "StraightSegment", "BendSegment", "TeeSegment", "Segment", "PipeNetwork"]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+class StraightParams(_Strict):
+    length_m: float = Field(gt=0, le=1000, description="length along the axis")
+    inclination_deg: float = Field(0.0, ge=-90, le=90, description="+90 = travel straight up")
+
+
+class BendParams(_Strict):
+    angle_deg: float = Field(gt=0, le=180, description="how far the axis turns")
+    radius_m: float = Field(gt=0, le=10, description="centre-line radius of curvature")
+    plane_deg: float = Field(0.0, ge=-180, le=180, description="bend plane, around the pipe axis")
+
+
+class TeeParams(_Strict):
+    entry: Literal["main", "branch"] = Field(description="leg the robot comes from")
+    exit: Literal["main", "branch"] = Field(description="leg the robot leaves by")
+    entry_inclination_deg: float = Field(0.0, ge=-90, le=90)
+    exit_inclination_deg: float = Field(0.0, ge=-90, le=90)
+    corner: Literal["sharp", "fillet"] = "sharp"
+
+    @model_validator(mode="after")
+    def _legs(self) -> TeeParams:
+        if self.entry == "branch" and self.exit == "branch":
+            raise ValueError("a tee has one branch leg: entry and exit cannot both be 'branch'")
+        return self
+
+    @property
+    def wall_in_front(self) -> bool:
+        """Entering from the branch, the main line's far wall stands ahead of the head."""
+        return self.entry == "branch"
+
+    @property
+    def turns(self) -> bool:
+        """False when the robot goes straight through along the main line."""
+        return not (self.entry == "main" and self.exit == "main")
+
+
+class StraightSegment(_Strict):
+    straight: StraightParams
+
+
+class BendSegment(_Strict):
+    bend: BendParams
+
+
+class TeeSegment(_Strict):
+    tee: TeeParams
+
+
+def single_key(value: Any) -> str | None:
+    """Discriminator for one-key-per-item lists: the item's only key (None if not one)."""
+    if isinstance(value, dict) and len(value) == 1:
+        return str(next(iter(value)))
+    if isinstance(value, BaseModel):
+        return next(iter(type(value).model_fields))
+    return None
+
+
+Segment = Annotated[
+    Annotated[StraightSegment, Tag("straight")]
+    | Annotated[BendSegment, Tag("bend")]
+    | Annotated[TeeSegment, Tag("tee")],
+    Discriminator(
+        single_key,
+        custom_error_type="segment_kind",
+        custom_error_message="a segment is one of 'straight', 'bend' or 'tee' with its parameters",
+    ),
+]
+
+
+class PipeNetwork(_Strict):
+    """A pipe run: inner diameter and segments in travel order."""
+
+    version: Literal[1] = 1
+    name: str = Field(min_length=1, max_length=200)
+    description: str = ""
+    inner_diameter_m: float = Field(gt=0, le=2.0)
+    segments: list[Segment] = Field(min_length=1, max_length=10_000)
+
+    @property
+    def features(self) -> list[tuple[int, StraightParams | BendParams | TeeParams]]:
+        """(segment index, parameters) in travel order."""
+        out: list[tuple[int, StraightParams | BendParams | TeeParams]] = []
+        for i, seg in enumerate(self.segments):
+            out.append((i, next(iter(seg.__dict__.values()))))
+        return out

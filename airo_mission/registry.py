@@ -1,0 +1,103 @@
+"""Name → class registries over entry-point groups, scoped to an instance.
+
+Built-ins are registered through the project's own entry points (lazy
+``module:Class`` strings), so a built-in and a plugin are found the same way.
+Nothing is imported until asked for; a plugin that fails to import disables
+only itself and is reported with its error. Registries are plain instances,
+not process globals, so tests build their own.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Iterable, Mapping
+from importlib.metadata import entry_points
+from typing import Any
+
+from airo_mission.errors import UnknownNameError
+from airo_mission.names import suggest
+
+__all__ = ["Registry", "BACKENDS", "STEPS", "DETECTORS", "PluginLoadError"]
+
+BACKENDS = "airo_mission.backends"
+STEPS = "airo_mission.steps"
+DETECTORS = "airo_mission.detectors"
+
+
+class PluginLoadError(UnknownNameError):
+    """A registered name whose module failed to import (the plugin is disabled)."""
+
+
+class Registry:
+    """Names of one kind (backends, steps, detectors) mapped to lazily imported objects."""
+
+    def __init__(
+        self,
+        group: str,
+        kind: str,
+        extra: Mapping[str, str | Any] | None = None,
+        *,
+        use_entry_points: bool = True,
+    ) -> None:
+        self.group = group
+        self.kind = kind
+        self._targets: dict[str, str | Any] = {}
+        if use_entry_points:
+            for ep in entry_points(group=group):
+                self._targets.setdefault(ep.name, ep.value)
+        self._targets.update(extra or {})
+        self._loaded: dict[str, Any] = {}
+        self._broken: dict[str, str] = {}
+
+    def names(self) -> list[str]:
+        return sorted(self._targets)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._targets
+
+    def register(self, name: str, target: str | Any) -> None:
+        """Add ``name`` (a ``module:attr`` string or the object itself)."""
+        self._targets[name] = target
+        self._loaded.pop(name, None)
+        self._broken.pop(name, None)
+
+    def get(self, name: str) -> Any:
+        """The object called ``name``; UnknownNameError with a suggestion if there is none."""
+        if name in self._loaded:
+            return self._loaded[name]
+        if name not in self._targets:
+            known = self.names()
+            raise UnknownNameError(
+                f"unknown {self.kind} '{name}'{suggest(name, known)}; known: {', '.join(known)}"
+            )
+        if name in self._broken:
+            raise PluginLoadError(self._broken[name])
+        target = self._targets[name]
+        if isinstance(target, str):
+            try:
+                obj = _import(target)
+            except Exception as exc:  # a broken plugin must only disable itself
+                message = f"{self.kind} '{name}' ({target}) failed to load: {type(exc).__name__}: {exc}"
+                self._broken[name] = message
+                raise PluginLoadError(message) from exc
+        else:
+            obj = target
+        self._loaded[name] = obj
+        return obj
+
+    def available(self) -> Iterable[str]:
+        """Names that load; broken ones are skipped (and remembered with their error)."""
+        for name in self.names():
+            try:
+                self.get(name)
+            except PluginLoadError:
+                continue
+            yield name
+
+
+def _import(target: str) -> Any:
+    module_name, _, attr = target.partition(":")
+    obj: Any = importlib.import_module(module_name)
+    for part in attr.split(".") if attr else []:
+        obj = getattr(obj, part)
+    return obj

@@ -1,0 +1,150 @@
+"""Robot parameter sets: AIRo-5.2 from the paper's Tables I and II.
+
+One pydantic model holds every mechanical, sensing and limit parameter the
+simulator, the firmware model and the mission checks need. Missions override
+parameters by name (``robot_overrides``), the command line with
+``--set NAME=VALUE``; unknown names get a "did you mean" error.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from airo_mission.errors import ConfigError
+from airo_mission.names import unknown_name
+
+__all__ = ["RobotParams", "PROFILES", "robot_profile", "apply_overrides", "parse_set_options"]
+
+INCH_M = 0.0254
+
+
+class RobotParams(BaseModel):
+    """Parameters of one robot; defaults are AIRo-5.2 (Tables I and II of the paper)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str = "airo-5.2"
+
+    # Geometry (Table II, Fig. 5)
+    pipe_diameter_min_m: float = Field(4 * INCH_M, gt=0, description="Table I: 4 in")
+    pipe_diameter_max_m: float = Field(5 * INCH_M, gt=0, description="Table I: 5 in")
+    wheel_radius_m: float = Field(0.03, gt=0, description="Rw, omni-wheel")
+    sphere_wheel_radius_m: float = Field(0.0325, gt=0, description="Rr, head/tail spherical wheel")
+    wheel_pair_width_m: float = Field(0.076, gt=0, description="W, between a pair of omni-wheels")
+    link1_length_m: float = Field(0.125, gt=0)
+    link2_length_m: float = Field(0.1, gt=0)
+    link3_length_m: float = Field(0.1, gt=0)
+    link4_length_m: float = Field(0.125, gt=0)
+    link1_cog_m: float = Field(0.056, gt=0, description="Lg1")
+    link2_cog_m: float = Field(0.06, gt=0, description="Lg2")
+    link3_cog_m: float = Field(0.06, gt=0, description="Lg3")
+    link4_cog_m: float = Field(0.064, gt=0, description="Lg4")
+    link1_mass_kg: float = Field(0.426, gt=0)
+    link2_mass_kg: float = Field(0.815, gt=0)
+    link3_mass_kg: float = Field(0.815, gt=0)
+    link4_mass_kg: float = Field(0.426, gt=0)
+    link4_inertia_kg_m2: float = Field(0.002962, gt=0, description="I4 about the head joint")
+    head_joint_damping_nms_per_rad: float = Field(0.1, ge=0, description="D6")
+
+    # Head/tail torsion springs (section III-B)
+    spring_stiffness_nm_per_deg: float = Field(0.0116, gt=0, description="K")
+    spring_natural_angle_deg: float = Field(112.0, description="Θnat4")
+    spring_linear_min_deg: float = Field(9.0, description="linear range of the spring, low end")
+    spring_linear_max_deg: float = Field(103.0, description="linear range of the spring, high end")
+    passive_joint_min_deg: float = Field(9.0, description="working range of the passive joints")
+    passive_joint_max_deg: float = Field(85.0)
+
+    # Middle joint SEA and sensing (eqs 1-4)
+    sea_stiffness_nm_per_deg: float = Field(0.32, gt=0, description="Ke of AIRo-5.2")
+    pot1_gear_ratio: float = Field(1.6, gt=0, description="R1")
+    pot2_gear_ratio: float = Field(2.5, gt=0, description="R2")
+    middle_joint_min_deg: float = Field(-90.0, description="mechanical range of θ3")
+    middle_joint_max_deg: float = Field(90.0)
+
+    # Omni-wheel rubber (Fig. 10): F = a·d^p through (ref deflection, ref force)
+    rubber_ref_force_n: float = Field(50.0, gt=0)
+    rubber_ref_deflection_m: float = Field(0.002, gt=0)
+    rubber_exponent: float = Field(2.1, ge=1.0, description="stiffening exponent p")
+
+    # Limits (Table I)
+    max_speed_mps: float = Field(0.08, gt=0)
+    joint_speed_rad_s: float = Field(1.43, gt=0)
+    max_continuous_torque_nm: float = Field(3.76, gt=0)
+    peak_torque_nm: float = Field(15.0, gt=0)
+    max_continuous_traction_n: float = Field(202.0, gt=0)
+    peak_traction_n: float = Field(808.0, gt=0)
+    total_mass_kg: float = Field(2.37, gt=0, description="Table I, without cable")
+
+    @model_validator(mode="after")
+    def _check_ranges(self) -> RobotParams:
+        if self.pipe_diameter_min_m > self.pipe_diameter_max_m:
+            raise ValueError("pipe_diameter_min_m must not exceed pipe_diameter_max_m")
+        if self.middle_joint_min_deg >= self.middle_joint_max_deg:
+            raise ValueError("middle_joint_min_deg must be below middle_joint_max_deg")
+        if self.max_continuous_torque_nm > self.peak_torque_nm:
+            raise ValueError("max_continuous_torque_nm must not exceed peak_torque_nm")
+        return self
+
+    @property
+    def spring_stiffness_nm_per_rad(self) -> float:
+        """K in Nm/rad, as used inside the ODE of eq. (9)."""
+        return self.spring_stiffness_nm_per_deg * 180.0 / math.pi
+
+    @property
+    def links_mass_kg(self) -> float:
+        """M of eq. (11): the sum of the four links."""
+        return self.link1_mass_kg + self.link2_mass_kg + self.link3_mass_kg + self.link4_mass_kg
+
+
+PROFILES: dict[str, RobotParams] = {"airo-5.2": RobotParams()}
+"""Built-in robot profiles by name."""
+
+
+def robot_profile(name: str) -> RobotParams:
+    """The built-in profile called ``name`` (``airo-5.2``)."""
+    try:
+        return PROFILES[name]
+    except KeyError:
+        raise unknown_name("robot profile", name, PROFILES) from None
+
+
+def apply_overrides(params: RobotParams, overrides: Mapping[str, Any]) -> RobotParams:
+    """A copy of ``params`` with parameters replaced by name, validated again.
+
+    Raises :class:`ConfigError` (an :class:`UnknownNameError` for unknown names)
+    with a clear message; never returns an invalid parameter set.
+    """
+    fields = set(RobotParams.model_fields) - {"name"}
+    for key in overrides:
+        if key not in fields:
+            raise unknown_name("robot parameter", key, fields)
+    data = params.model_dump()
+    data.update(overrides)
+    try:
+        return RobotParams.model_validate(data)
+    except ValidationError as exc:
+        msgs = "; ".join(
+            f"{'.'.join(str(p) for p in e['loc']) or 'robot'}: {e['msg']}" for e in exc.errors()
+        )
+        raise ConfigError(f"invalid robot override: {msgs}") from None
+
+
+def parse_set_options(items: list[str] | None) -> dict[str, float]:
+    """``["NAME=VALUE", ...]`` from ``--set`` into a dict of floats, with clear errors."""
+    out: dict[str, float] = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise ConfigError(f"--set expects NAME=VALUE, got '{item}'")
+        try:
+            number = float(value)
+        except ValueError:
+            raise ConfigError(f"--set {name}: '{value}' is not a number") from None
+        if not math.isfinite(number):
+            raise ConfigError(f"--set {name}: value must be finite, got '{value}'")
+        out[name.strip()] = number
+    return out
