@@ -11,10 +11,16 @@ from __future__ import annotations
 import abc
 import enum
 from dataclasses import dataclass
+from pathlib import Path
 from types import TracebackType
-from typing import Any, Self
+from typing import TYPE_CHECKING, Any, Self
 
-__all__ = ["Mode", "FaultFlag", "SensorFrame", "Command", "Backend", "BRAKE"]
+if TYPE_CHECKING:
+    from airo_mission.mission.model import Mission
+    from airo_mission.mission.pipe import PipeNetwork
+    from airo_mission.robot.params import RobotParams
+
+__all__ = ["BackendContext", "Mode", "FaultFlag", "SensorFrame", "Command", "Backend", "BRAKE"]
 
 
 class Mode(enum.IntEnum):
@@ -76,6 +82,24 @@ BRAKE = Command(Mode.BRAKE)
 """The safe-stop command: joint held, wheels braked."""
 
 
+@dataclass(frozen=True)
+class BackendContext:
+    """Everything a backend may be built from; given to ``Backend.from_context``.
+
+    ``options`` is the backend's own options model (``SimOptions``,
+    ``CanOptions``, ...) or a plugin's raw mapping; ``seed`` overrides the
+    options' seed when set (``dry-run --seed``); ``run_dir`` is where a backend
+    keeps its own records (the CAN frame log).
+    """
+
+    mission: Mission
+    pipe: PipeNetwork | None
+    robot: RobotParams
+    options: Any
+    run_dir: Path | None = None
+    seed: int | None = None
+
+
 class Backend(abc.ABC):
     """A robot the engine can drive: the simulator, the CAN bus, a replayed log, a plugin.
 
@@ -90,6 +114,11 @@ class Backend(abc.ABC):
     #: True when the backend runs in simulated time (the engine may then run
     #: as fast as the CPU allows); False for hardware on the wall clock.
     simulated_time: bool = True
+
+    @classmethod
+    def from_context(cls, ctx: BackendContext) -> Backend:
+        """Build the backend for a mission (the registry's factory)."""
+        raise NotImplementedError(f"{cls.__name__} cannot be built from a mission")
 
     @abc.abstractmethod
     def open(self) -> None:

@@ -1,0 +1,9 @@
+# Course D of the paper's Table III (Fig. 11); geometry chosen in docs/courses.md.
+version: 1
+name: course-D
+description: "horizontal main, branch up: from the main line up into the branch; gravity presses link 3 on the wall"
+inner_diameter_m: 0.104
+segments:
+  - straight: {length_m: 0.5, inclination_deg: 0}
+  - tee: {entry: main, exit: branch, entry_inclination_deg: 0, exit_inclination_deg: 90}
+  - straight: {length_m: 0.6, inclination_deg: 90}

@@ -1,0 +1,9 @@
+# Course G of the paper's Table III (Fig. 11); geometry chosen in docs/courses.md.
+version: 1
+name: course-G
+description: "horizontal main, branch up: down the branch into the main line"
+inner_diameter_m: 0.104
+segments:
+  - straight: {length_m: 0.5, inclination_deg: -90}
+  - tee: {entry: branch, exit: main, entry_inclination_deg: -90, exit_inclination_deg: 0}
+  - straight: {length_m: 0.6, inclination_deg: 0}
