@@ -1,25 +1,42 @@
-"""Loading mission and pipe files (first version: plain safe YAML, no positions yet).
+"""Loading mission and pipe files: safe YAML, schema, robot checks, feasibility.
 
-Public API (kept stable while the loader grows its safety caps and error
-positions): :func:`load_mission`, :func:`load_pipe`, :class:`LoadedMission`.
+Public API: :func:`load_mission`, :func:`load_mission_text`, :func:`load_pipe`,
+:func:`check_file`, :func:`builtin_courses`, :class:`LoadedMission`. Every
+problem of a file is collected and raised at once as one
+:class:`~airo_mission.errors.MissionFileError` whose items carry file, line,
+column and field path; nothing else escapes for bad input.
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
-import yaml
 from pydantic import ValidationError
 
 from airo_mission.errors import ErrorItem, MissionFileError
+from airo_mission.mission.checks import MissionParts, Registries, check_robot_and_plugins
+from airo_mission.mission.feasibility import check_feasibility
 from airo_mission.mission.model import Mission
 from airo_mission.mission.pipe import PipeNetwork
-from airo_mission.robot.params import RobotParams, apply_overrides, robot_profile
+from airo_mission.mission.positions import pydantic_errors
+from airo_mission.mission.safe_yaml import ParsedYaml, decode_text, parse_yaml, read_text
+from airo_mission.names import suggest
+from airo_mission.robot.params import RobotParams
 
-__all__ = ["LoadedMission", "load_mission", "load_pipe", "builtin_courses"]
+__all__ = [
+    "LoadedMission",
+    "load_mission",
+    "load_mission_text",
+    "load_pipe",
+    "check_file",
+    "builtin_courses",
+    "is_pipe_data",
+]
 
 
 @dataclass(frozen=True)
@@ -34,49 +51,195 @@ class LoadedMission:
     robot: RobotParams
 
 
+def _courses_root() -> Any:
+    return resources.files("airo_mission.mission") / "courses"
+
+
+_COURSES: list[str] | None = None
+
+
 def builtin_courses() -> list[str]:
     """Names of the built-in pipe networks (``courses/A`` ... ``courses/J``)."""
-    root = resources.files("airo_mission.mission") / "courses"
-    return sorted(f"courses/{p.name[:-5]}" for p in root.iterdir() if p.name.endswith(".yaml"))
+    global _COURSES  # a read-only cache of packaged file names
+    if _COURSES is None:
+        root = _courses_root()
+        _COURSES = sorted(
+            f"courses/{p.name[:-5]}" for p in root.iterdir() if p.name.endswith(".yaml")
+        )
+    return list(_COURSES)
 
 
-def _errors(file: str, exc: ValidationError) -> MissionFileError:
-    items = [
-        ErrorItem(file, 0, 0, ".".join(str(p) for p in e["loc"]), e["msg"]) for e in exc.errors()
-    ]
-    return MissionFileError(file, items)
+def _sort(items: list[ErrorItem]) -> list[ErrorItem]:
+    return sorted(items, key=lambda e: (e.line, e.column))
+
+
+# ---------------------------------------------------------------- pipes
+
+
+def _pipe_from_parsed(parsed: ParsedYaml) -> tuple[PipeNetwork | None, list[ErrorItem]]:
+    errors = list(parsed.errors)
+    try:
+        pipe = PipeNetwork.model_validate(parsed.data)
+    except ValidationError as exc:
+        errors += pydantic_errors(exc, parsed.data, parsed.positions, parsed.file,
+                                  root=PipeNetwork, hints=parsed.hints, skip=parsed.flagged)
+        return None, _sort(errors)
+    return (pipe if not errors else None), _sort(errors)
+
+
+def _pipe_source(ref: str, base_dir: Path | None) -> tuple[str, str]:
+    """(file name shown in errors, text) of a pipe reference; MissionFileError if unreadable."""
+    if ref.startswith("courses/"):
+        if ref not in builtin_courses():
+            known = builtin_courses()
+            raise MissionFileError(ref, [ErrorItem(
+                ref, 0, 0, "", f"unknown built-in course '{ref}'{suggest(ref, known)}; "
+                f"known: {', '.join(known)}")])
+        raw = (_courses_root() / f"{ref[len('courses/'):]}.yaml").read_bytes()
+        return ref, decode_text(raw, ref)
+    path = Path(ref) if base_dir is None or Path(ref).is_absolute() else base_dir / ref
+    file = os.path.normpath(str(path))
+    text, _ = read_text(path, file)
+    return file, text
 
 
 def load_pipe(ref: str, base_dir: Path | None = None) -> PipeNetwork:
-    """A pipe network by built-in name (``courses/D``) or path (relative to ``base_dir``)."""
-    if ref.startswith("courses/") and ref in builtin_courses():
-        text = (resources.files("airo_mission.mission") / "courses" / f"{ref[8:]}.yaml").read_text()
-        file = ref
-    else:
-        path = Path(ref) if base_dir is None else base_dir / ref
-        file = str(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise MissionFileError(file, [ErrorItem(file, 0, 0, "", f"cannot read: {exc.strerror}")]) from None
+    """A pipe network by built-in name (``courses/D``) or path (relative to ``base_dir``).
+
+    Errors point into the pipe file (its own file name, line and column).
+    """
+    file, text = _pipe_source(ref, base_dir)
+    pipe, errors = _pipe_from_parsed(parse_yaml(text, file, what="pipe file"))
+    if pipe is None:
+        raise MissionFileError(file, errors)
+    return pipe
+
+
+def _mission_pipe(
+    ref: str, base_dir: Path | None, parsed: ParsedYaml
+) -> tuple[PipeNetwork | None, list[ErrorItem], list[ErrorItem]]:
+    """(pipe, errors at the mission's ``pipe`` key, errors inside the pipe file)."""
+    line, col = parsed.positions.of_value(("pipe",))
+
+    def here(message: str) -> ErrorItem:
+        return ErrorItem(parsed.file, line, col, "pipe", message)
+
     try:
-        return PipeNetwork.model_validate(yaml.safe_load(text))
+        file, text = _pipe_source(ref, base_dir)
+    except MissionFileError as exc:
+        first = exc.errors[0]
+        if first.line == 0:
+            what = "pipe file" if not ref.startswith("courses/") else "pipe network"
+            return None, [here(f"{what} '{ref}': {first.message}")], []
+        return None, [here(f"pipe file '{ref}' cannot be read")], exc.errors
+    try:
+        parsed_pipe = parse_yaml(text, file, what="pipe file")
+    except MissionFileError as exc:
+        return None, [here(f"pipe file '{ref}' is invalid (see {file})")], exc.errors
+    pipe, errors = _pipe_from_parsed(parsed_pipe)
+    if pipe is None:
+        n = len(errors)
+        return None, [here(f"pipe file '{ref}' has {n} error{'s' if n != 1 else ''} "
+                           f"(see {file})")], errors
+    return pipe, [], []
+
+
+# ---------------------------------------------------------------- missions
+
+
+def _check_mission(
+    parsed: ParsedYaml, base_dir: Path | None, registries: Registries | None
+) -> tuple[Mission | None, PipeNetwork | None, RobotParams | None, list[ErrorItem]]:
+    data: dict[str, Any] = parsed.data
+    errors = list(parsed.errors)
+    mission: Mission | None
+    try:
+        mission = Mission.model_validate(data)
+        parts = MissionParts.from_mission(mission)
     except ValidationError as exc:
-        raise _errors(file, exc) from None
+        mission = None
+        errors += pydantic_errors(exc, data, parsed.positions, parsed.file, root=Mission,
+                                  hints=parsed.hints, skip=parsed.flagged)
+        parts = MissionParts.from_data(data)
+    robot, robot_errors = check_robot_and_plugins(
+        parts, data, parsed.positions, parsed.file, registries
+    )
+    errors += robot_errors
+    pipe: PipeNetwork | None = None
+    pipe_errors: list[ErrorItem] = []
+    if parts.pipe is not None:
+        pipe, here, pipe_errors = _mission_pipe(parts.pipe, base_dir, parsed)
+        errors += here
+        if pipe is not None:
+            if robot is not None and not (
+                robot.pipe_diameter_min_m - 1e-9
+                <= pipe.inner_diameter_m
+                <= robot.pipe_diameter_max_m + 1e-9
+            ):
+                line, col = parsed.positions.of_value(("pipe",))
+                errors.append(ErrorItem(
+                    parsed.file, line, col, "pipe",
+                    f"pipe inner diameter {pipe.inner_diameter_m * 1000:.0f} mm is outside the "
+                    f"robot's range {robot.pipe_diameter_min_m * 1000:.1f}-"
+                    f"{robot.pipe_diameter_max_m * 1000:.1f} mm (4-5 in for AIRo-5.2)",
+                ))
+            errors += check_feasibility(parts.steps, pipe, parsed.file, data, parsed.positions)
+    # Do not report a field twice (e.g. a YAML 1.1 number already explained).
+    unique: list[ErrorItem] = []
+    seen: set[tuple[int, int, str, str]] = set()
+    for e in errors:
+        k = (e.line, e.column, e.path, e.message)
+        if k not in seen:
+            seen.add(k)
+            unique.append(e)
+    return mission, pipe, robot, _sort(unique) + pipe_errors
 
 
-def load_mission(path: str | Path) -> LoadedMission:
-    """Read, validate and resolve one mission file; MissionFileError lists every problem."""
+def load_mission_text(
+    text: str,
+    file: str = "<mission>",
+    base_dir: Path | None = None,
+    *,
+    registries: Registries | None = None,
+) -> LoadedMission:
+    """Validate and resolve mission ``text`` (``file`` names it in errors)."""
+    parsed = parse_yaml(text, file)
+    mission, pipe, robot, errors = _check_mission(parsed, base_dir, registries)
+    if errors or mission is None or robot is None:
+        raise MissionFileError(file, errors or [ErrorItem(file, 1, 1, "", "invalid mission")])
+    digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
+    return LoadedMission(file, text, digest, mission, pipe, robot)
+
+
+def load_mission(path: str | Path, *, registries: Registries | None = None) -> LoadedMission:
+    """Read, validate and resolve one mission file; MissionFileError lists every problem.
+
+    A relative ``pipe:`` path is resolved against the mission file's directory.
+    """
+    file = str(path)
+    text, raw = read_text(path, file)
+    loaded = load_mission_text(text, file, Path(path).parent, registries=registries)
+    return LoadedMission(file, text, hashlib.sha256(raw).hexdigest(), loaded.mission,
+                         loaded.pipe, loaded.robot)
+
+
+def is_pipe_data(data: Any) -> bool:
+    """A pipe file has ``segments`` and no ``steps``; anything else is read as a mission."""
+    return isinstance(data, dict) and "segments" in data and "steps" not in data
+
+
+def check_file(path: str | Path, *, registries: Registries | None = None) -> list[ErrorItem]:
+    """Every error of a mission *or pipe* file (empty when valid); never raises for bad input.
+
+    Used by ``airo-mission validate``: pipe files (``missions/pipes/*.yaml``) are
+    recognised by their ``segments`` key and checked as pipe networks.
+    """
     file = str(path)
     try:
-        raw = Path(path).read_bytes()
-    except OSError as exc:
-        raise MissionFileError(file, [ErrorItem(file, 0, 0, "", f"cannot read: {exc.strerror}")]) from None
-    text = raw.decode("utf-8")
-    try:
-        mission = Mission.model_validate(yaml.safe_load(text))
-    except ValidationError as exc:
-        raise _errors(file, exc) from None
-    robot = apply_overrides(robot_profile(mission.robot), mission.robot_overrides)
-    pipe = load_pipe(mission.pipe, Path(path).parent) if mission.pipe else None
-    return LoadedMission(file, text, hashlib.sha256(raw).hexdigest(), mission, pipe, robot)
+        text, _ = read_text(path, file)
+        parsed = parse_yaml(text, file)
+        if is_pipe_data(parsed.data):
+            return _pipe_from_parsed(parsed)[1]
+        return _check_mission(parsed, Path(path).parent, registries)[3]
+    except MissionFileError as exc:
+        return list(exc.errors)

@@ -18,7 +18,8 @@ __all__ = ["single_key", "StraightSegment", "BendSegment", "TeeSegment", "Segmen
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    # allow_inf_nan=False: .nan or .inf in a mission is always a mistake.
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
 
 class StraightParams(_Strict):

@@ -1,0 +1,356 @@
+"""Checks that need the robot profile or the plugin registries, each error at its line.
+
+The schema alone cannot say that 0.1 m/s is too fast: that depends on the
+robot the mission names (and its ``robot_overrides``). Detector, plugin step
+and plugin backend parameters are checked by the plugin's own pydantic model
+(its ``Params`` / ``Options`` class attribute), found through the registries.
+These checks also run on the parts of a mission that did validate when other
+parts did not, so one pass reports every error of the file.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+from pydantic import BaseModel, TypeAdapter, ValidationError
+
+from airo_mission.errors import ErrorItem, UnknownNameError
+from airo_mission.mission.model import (
+    BUILTIN_STEP_KINDS,
+    DEFAULT_DETECTOR,
+    BackendSpec,
+    BendParams,
+    ControlDefaults,
+    Mission,
+    PluginStep,
+    ReturnParams,
+    Safety,
+    Step,
+    StraightParams,
+    TBranchParams,
+    TBranchStep,
+    step_kind,
+    step_params,
+)
+from airo_mission.mission.positions import PathT, PositionMap, dotted, pydantic_errors
+from airo_mission.names import suggest
+from airo_mission.registry import BACKENDS, DETECTORS, STEPS, PluginLoadError, Registry
+from airo_mission.robot.params import PROFILES, RobotParams
+
+__all__ = ["Registries", "MissionParts", "check_robot_and_plugins", "STEP_ADAPTER"]
+
+STEP_ADAPTER: TypeAdapter[Any] = TypeAdapter(Step)
+BUILTIN_BACKENDS = ("sim", "can", "replay")
+
+
+@dataclass
+class Registries:
+    """The three plugin registries a mission's names are checked against."""
+
+    backends: Registry
+    steps: Registry
+    detectors: Registry
+
+    @classmethod
+    def from_entry_points(cls) -> Registries:
+        return cls(
+            Registry(BACKENDS, "backend"), Registry(STEPS, "step"), Registry(DETECTORS, "detector")
+        )
+
+
+@lru_cache(maxsize=1)
+def default_registries() -> Registries:
+    """Registries from the installed entry points (read once: scanning them costs ~2 ms)."""
+    return Registries.from_entry_points()
+
+
+@dataclass
+class MissionParts:
+    """The pieces of a mission the checks need; None where that piece is invalid."""
+
+    robot: str | None
+    overrides: dict[str, Any]
+    control: ControlDefaults | None
+    safety: Safety | None
+    backend: BackendSpec | None
+    steps: list[BaseModel | None] = field(default_factory=list)
+    pipe: str | None = None
+
+    @classmethod
+    def from_mission(cls, m: Mission) -> MissionParts:
+        return cls(m.robot, dict(m.robot_overrides), m.control, m.safety, m.backend,
+                   list(m.steps), m.pipe)
+
+    @classmethod
+    def from_data(cls, data: dict[str, Any]) -> MissionParts:
+        """Each part validated on its own, so one bad field does not hide the rest."""
+
+        def part(model: type[BaseModel], key: str, default: Any) -> Any:
+            if key not in data:
+                return default
+            try:
+                return model.model_validate(data[key])
+            except ValidationError:
+                return None
+
+        steps_raw = data.get("steps")
+        steps: list[BaseModel | None] = []
+        if isinstance(steps_raw, list):
+            for item in steps_raw:
+                try:
+                    steps.append(STEP_ADAPTER.validate_python(item))
+                except ValidationError:
+                    steps.append(None)
+        robot = data.get("robot", "airo-5.2")
+        overrides = data.get("robot_overrides")
+        pipe = data.get("pipe")
+        return cls(
+            robot if isinstance(robot, str) else None,
+            overrides if isinstance(overrides, dict) else {},
+            part(ControlDefaults, "control", ControlDefaults.model_validate({})),
+            part(Safety, "safety", Safety.model_validate({})),
+            part(BackendSpec, "backend", BackendSpec.model_validate({"sim": {}})),
+            steps,
+            pipe if isinstance(pipe, str) and pipe else None,
+        )
+
+
+def _get(data: Any, path: PathT) -> Any:
+    for part in path:
+        if isinstance(data, dict) and part in data:
+            data = data[part]
+        elif isinstance(data, list) and isinstance(part, int) and 0 <= part < len(data):
+            data = data[part]
+        else:
+            return None
+    return data
+
+
+class _Report:
+    def __init__(self, file: str, data: Any, positions: PositionMap) -> None:
+        self.file, self.data, self.positions = file, data, positions
+        self.items: list[ErrorItem] = []
+
+    def at(self, path: PathT, message: str, *, key: bool = False) -> None:
+        if key:
+            line, col = self.positions.of_key(path)
+        else:
+            line, col = self.positions.best(path, _get(self.data, path))
+        self.items.append(ErrorItem(self.file, line, col, dotted(path), message))
+
+
+def _num(x: float) -> str:
+    return f"{x:g}"
+
+
+def _robot(parts: MissionParts, rep: _Report) -> RobotParams | None:
+    if parts.robot is None:
+        return None
+    known_profile = parts.robot in PROFILES
+    if not known_profile:
+        rep.at(("robot",), f"unknown robot profile '{parts.robot}'{suggest(parts.robot, PROFILES)};"
+               f" known: {', '.join(sorted(PROFILES))}")
+    base = PROFILES.get(parts.robot, PROFILES["airo-5.2"])
+    names = set(RobotParams.model_fields) - {"name"}
+    good: dict[str, float] = {}
+    for key, value in parts.overrides.items():
+        path = ("robot_overrides", key)
+        if key not in names:
+            rep.at(path, f"unknown robot parameter '{key}'{suggest(str(key), names)}", key=True)
+        elif isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
+            good[key] = float(value)
+        # other values: the schema reports them
+    try:
+        robot = RobotParams.model_validate({**base.model_dump(), **good})
+        # Limits are checked only against a profile that exists.
+        return robot if known_profile else None
+    except ValidationError as exc:
+        for err in exc.errors(include_url=False):
+            name = str(err["loc"][0]) if err["loc"] else ""
+            msg = str(err["msg"]).removeprefix("Value error, ")
+            if name in good:
+                rep.at(("robot_overrides", name), f"{msg}, got {_num(good[name])}")
+            else:
+                rep.at(("robot_overrides",), f"these overrides make an invalid robot: {msg}", key=True)
+        return None
+
+
+def _limits(parts: MissionParts, robot: RobotParams, rep: _Report) -> None:
+    max_speed = robot.max_speed_mps
+    safety = parts.safety
+    if parts.control is not None and parts.control.speed_mps > max_speed:
+        rep.at(("control", "speed_mps"), f"speed {_num(parts.control.speed_mps)} m/s is over the "
+               f"robot's maximum of {_num(max_speed)} m/s (max_speed_mps)")
+    if safety is not None:
+        if safety.max_joint_torque_nm > robot.max_continuous_torque_nm:
+            rep.at(("safety", "max_joint_torque_nm"),
+                   f"{_num(safety.max_joint_torque_nm)} Nm is over the robot's continuous joint "
+                   f"torque of {_num(robot.max_continuous_torque_nm)} Nm (Table I)")
+        if safety.peak_joint_torque_nm > robot.peak_torque_nm:
+            rep.at(("safety", "peak_joint_torque_nm"),
+                   f"{_num(safety.peak_joint_torque_nm)} Nm is over the robot's peak joint "
+                   f"torque of {_num(robot.peak_torque_nm)} Nm (Table I)")
+    torque_limit = safety.max_joint_torque_nm if safety is not None else None
+
+    def torque(path: PathT, value: float | None) -> None:
+        if value is not None and torque_limit is not None and abs(value) > torque_limit:
+            rep.at(path, f"|{_num(value)}| Nm is over the joint torque limit of "
+                   f"{_num(torque_limit)} Nm (safety.max_joint_torque_nm)")
+
+    if parts.control is not None:
+        torque(("control", "torque_nm"), parts.control.torque_nm)
+    for i, step in enumerate(parts.steps):
+        if step is None or isinstance(step, PluginStep):
+            continue
+        kind = step_kind(step)
+        params = step_params(step)
+        base: PathT = ("steps", i, kind)
+        speed = getattr(params, "speed_mps", None)
+        if speed is not None and speed > max_speed:
+            rep.at((*base, "speed_mps"), f"speed {_num(speed)} m/s is over the robot's maximum "
+                   f"of {_num(max_speed)} m/s (max_speed_mps)")
+        if isinstance(params, StraightParams | BendParams | TBranchParams):
+            torque((*base, "torque_nm"), params.torque_nm)
+        if isinstance(params, TBranchParams):
+            _trajectory(params, base, robot, rep)
+        elif isinstance(params, ReturnParams):
+            pass
+
+
+def _trajectory(params: TBranchParams, base: PathT, robot: RobotParams, rep: _Report) -> None:
+    """θ3 = −α·cos(ωt) + β (eq. 17) spans [β−α, β+α]; both ends must be reachable."""
+    traj = params.trajectory
+    path = (*base, "trajectory")
+    top = traj.alpha_deg + traj.beta_deg
+    bottom = traj.beta_deg - traj.alpha_deg
+    if top > robot.middle_joint_max_deg:
+        rep.at((*path, "alpha_deg"), f"alpha_deg + beta_deg = {_num(top)}° is beyond the middle "
+               f"joint's range (middle_joint_max_deg {_num(robot.middle_joint_max_deg)}°)")
+    if bottom < robot.middle_joint_min_deg:
+        rep.at((*path, "alpha_deg"), f"beta_deg - alpha_deg = {_num(bottom)}° is beyond the middle "
+               f"joint's range (middle_joint_min_deg {_num(robot.middle_joint_min_deg)}°)")
+    omegas = [traj.omega_rad_s]
+    adapt = params.retry.adapt
+    if adapt is not None and adapt.omega_rad_s:
+        omegas += adapt.omega_rad_s
+    # Peak joint speed of eq. (17): |dθ3/dt| = α·ω.
+    peak = max(math.radians(traj.alpha_deg) * w for w in omegas)
+    if peak > robot.joint_speed_rad_s:
+        rep.at((*path, "omega_rad_s"), f"the trajectory's peak joint speed alpha·omega = "
+               f"{peak:.2f} rad/s is over the joint's {_num(robot.joint_speed_rad_s)} rad/s "
+               "(joint_speed_rad_s, Table I)")
+    if adapt is not None:
+        apath = (*base, "retry", "adapt")
+        for name in ("threshold_deg", "omega_rad_s", "backoff_m"):
+            values = getattr(adapt, name)
+            if not values:
+                continue
+            if len(values) > params.retry.attempts:
+                rep.at((*apath, name), f"{len(values)} values for {params.retry.attempts} attempts"
+                       " (element k applies to attempt k+1; the extra ones are never used)")
+            for j, v in enumerate(values):
+                if v <= 0:
+                    rep.at((*apath, name, j), f"must be greater than 0, got {_num(v)}")
+
+
+def _detectors(parts: MissionParts, data: dict[str, Any], regs: Registries, rep: _Report) -> None:
+    """Detector names and parameters, read from the YAML so an invalid step is checked too."""
+    steps_raw = data.get("steps")
+    if not isinstance(steps_raw, list):
+        return
+    for i, raw_step in enumerate(steps_raw):
+        step = parts.steps[i] if i < len(parts.steps) else None
+        if not (isinstance(raw_step, dict) and isinstance(raw_step.get("tbranch"), dict)):
+            continue
+        det = raw_step["tbranch"].get("detector", DEFAULT_DETECTOR)
+        if not (isinstance(det, dict) and len(det) == 1):
+            continue  # the schema reports its shape
+        (name, det_params), = det.items()
+        path: PathT = ("steps", i, "tbranch", "detector", str(name))
+        cls = _lookup(regs.detectors, str(name), path, rep)
+        if cls is None:
+            continue
+        fields = _validate_plugin(getattr(cls, "Params", None), det_params, path, rep)
+        params = step_params(step) if isinstance(step, TBranchStep) else None
+        adapt = params.retry.adapt if params is not None else None
+        if adapt is not None and adapt.threshold_deg and fields is not None \
+                and "threshold_deg" not in fields:
+            rep.at(("steps", i, "tbranch", "retry", "adapt", "threshold_deg"),
+                   f"detector '{name}' has no threshold_deg parameter to adapt")
+
+
+def _lookup(reg: Registry, name: str, path: PathT, rep: _Report) -> Any:
+    try:
+        return reg.get(name)
+    except PluginLoadError as exc:
+        rep.at(path, f"{exc}; its parameters cannot be checked", key=True)
+    except UnknownNameError as exc:
+        rep.at(path, str(exc), key=True)
+    return None
+
+
+def _validate_plugin(model: Any, raw: Any, path: PathT, rep: _Report) -> list[str] | None:
+    """Check ``raw`` with a plugin's pydantic model; the model's field names (None: no model)."""
+    if not (isinstance(model, type) and issubclass(model, BaseModel)):
+        return None
+    try:
+        model.model_validate({} if raw is None else raw)
+    except ValidationError as exc:
+        rep.items.extend(pydantic_errors(exc, raw, rep.positions, rep.file, prefix=path, root=model))
+    return list(model.model_fields)
+
+
+def _plugin_steps(data: dict[str, Any], parts: MissionParts, regs: Registries, rep: _Report) -> None:
+    for i, step in enumerate(parts.steps):
+        if not isinstance(step, PluginStep):
+            continue
+        kind = step_kind(step)
+        path: PathT = ("steps", i, kind)
+        if kind in BUILTIN_STEP_KINDS:  # pragma: no cover - the union takes these
+            continue
+        if kind not in regs.steps:
+            known = sorted(set(regs.steps.names()) | set(BUILTIN_STEP_KINDS))
+            rep.at(path, f"unknown step kind '{kind}'{suggest(kind, known)}; "
+                   f"known: {', '.join(known)}", key=True)
+            continue
+        cls = _lookup(regs.steps, kind, path, rep)
+        if cls is not None:
+            _validate_plugin(getattr(cls, "Params", None), step_params(step), path, rep)
+
+
+def _plugin_backend(parts: MissionParts, regs: Registries, rep: _Report) -> None:
+    backend = parts.backend
+    if backend is None or backend.name in BUILTIN_BACKENDS:
+        return
+    name = backend.name
+    path: PathT = ("backend", name)
+    if name not in regs.backends:
+        known = sorted(set(regs.backends.names()) | set(BUILTIN_BACKENDS))
+        rep.at(path, f"unknown backend '{name}'{suggest(name, known)}; known: {', '.join(known)}",
+               key=True)
+        return
+    cls = _lookup(regs.backends, name, path, rep)
+    if cls is not None:
+        _validate_plugin(getattr(cls, "Options", None), backend.options, path, rep)
+
+
+def check_robot_and_plugins(
+    parts: MissionParts,
+    data: dict[str, Any],
+    positions: PositionMap,
+    file: str,
+    registries: Registries | None = None,
+) -> tuple[RobotParams | None, list[ErrorItem]]:
+    """The robot the mission runs (None if it cannot be built) and every robot/plugin error."""
+    regs = registries or default_registries()
+    rep = _Report(file, data, positions)
+    robot = _robot(parts, rep)
+    if robot is not None:
+        _limits(parts, robot, rep)
+    _detectors(parts, data, regs, rep)
+    _plugin_steps(data, parts, regs, rep)
+    _plugin_backend(parts, regs, rep)
+    return robot, rep.items

@@ -1,0 +1,242 @@
+"""Where a value sits in its file, and pydantic errors turned into positioned messages.
+
+A pydantic error has a ``loc`` such as ``('steps', 0, 'straight', 'straight',
+'distance_m')``: the step union adds its tag, which is not in the YAML. The loc
+is walked down the plain data the loader built; parts that are not in the
+data are discriminator tags and are skipped, and the rest is the path shown to
+the inspector (``steps.0.straight.distance_m``) with the line and column of the
+key or value (for a missing field: of the mapping that lacks it).
+"""
+
+from __future__ import annotations
+
+import typing
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from pydantic import BaseModel, ValidationError
+
+from airo_mission.errors import ErrorItem
+from airo_mission.names import suggest
+
+__all__ = ["PathT", "PositionMap", "locate", "dotted", "pydantic_errors", "allowed_fields"]
+
+PathT = tuple[str | int, ...]
+
+
+@dataclass
+class PositionMap:
+    """1-based (line, column) of each key (``keys``) and value (``values``) by data path."""
+
+    keys: dict[PathT, tuple[int, int]] = field(default_factory=dict)
+    values: dict[PathT, tuple[int, int]] = field(default_factory=dict)
+
+    def of_key(self, path: PathT) -> tuple[int, int]:
+        """The key's position, else the value's, else the nearest enclosing one's."""
+        while True:
+            if path in self.keys:
+                return self.keys[path]
+            if path in self.values:
+                return self.values[path]
+            if not path:
+                return (1, 1)
+            path = path[:-1]
+
+    def of_value(self, path: PathT) -> tuple[int, int]:
+        """The value's position (the key's if the value has none)."""
+        if path in self.values:
+            return self.values[path]
+        return self.of_key(path)
+
+    def best(self, path: PathT, value: Any) -> tuple[int, int]:
+        """A scalar's own position; for a mapping or list, its key's (the line one reads)."""
+        if isinstance(value, dict | list):
+            return self.of_key(path)
+        return self.of_value(path)
+
+
+def dotted(path: Iterable[str | int]) -> str:
+    return ".".join(str(p) for p in path)
+
+
+_MISSING = object()
+
+
+def locate(data: Any, loc: Sequence[str | int]) -> tuple[PathT, PathT, Any]:
+    """(path found in the data, tail not in it, value at the found path) for a pydantic loc."""
+    path: list[str | int] = []
+    cur = data
+    after_index = False
+    prev: str | int | None = None
+    parts = list(loc)
+    i = 0
+    while i < len(parts):
+        part = parts[i]
+        i += 1
+        if isinstance(cur, list) and isinstance(part, int) and 0 <= part < len(cur):
+            path.append(part)
+            cur = cur[part]
+            after_index, prev = True, part
+            continue
+        if isinstance(part, str) and part == "return_":
+            part = "return"
+        if isinstance(cur, dict) and isinstance(part, str) and part in cur:
+            # A tagged union repeats the tag: ("straight", "straight"); the first is the tag.
+            if after_index and i < len(parts) and parts[i] == part and not _has(cur[part], part):
+                i += 1
+            path.append(part)
+            cur = cur[part]
+            after_index, prev = False, part
+            continue
+        if i < len(parts) or part == "plugin":
+            # Not in the data and not last: a union tag (skip it).
+            after_index = after_index and part != prev
+            continue
+        return tuple(path), (part,), cur
+    return tuple(path), (), cur
+
+
+def _has(value: Any, key: str) -> bool:
+    return isinstance(value, dict) and key in value
+
+
+# ---------------------------------------------------------------- model fields
+
+
+def _unwrap(annotation: Any) -> list[Any]:
+    """The concrete alternatives inside Annotated / Union / Optional."""
+    origin = typing.get_origin(annotation)
+    if origin is typing.Annotated:
+        return _unwrap(typing.get_args(annotation)[0])
+    if origin is typing.Union or str(origin) == "<class 'types.UnionType'>":
+        out: list[Any] = []
+        for arg in typing.get_args(annotation):
+            out.extend(_unwrap(arg))
+        return out
+    return [annotation]
+
+
+def _field_names(model: type[BaseModel]) -> dict[str, str]:
+    """Shown name (alias if any) → attribute name."""
+    return {(f.alias or name): name for name, f in model.model_fields.items()}
+
+
+def allowed_fields(root: type[BaseModel], path: PathT) -> list[str] | None:
+    """Field names the model at data ``path`` accepts (None when it is not a model)."""
+    candidates: list[Any] = [root]
+    for part in path:
+        nxt: list[Any] = []
+        for cand in candidates:
+            for alt in _unwrap(cand):
+                origin = typing.get_origin(alt)
+                args = typing.get_args(alt)
+                if isinstance(part, int):
+                    if origin in (list, tuple) and args:
+                        nxt.append(args[0])
+                elif isinstance(alt, type) and issubclass(alt, BaseModel):
+                    names = _field_names(alt)
+                    if part in names:
+                        nxt.append(alt.model_fields[names[part]].annotation)
+                elif origin is dict and len(args) == 2:
+                    nxt.append(args[1])
+        candidates = nxt
+        if not candidates:
+            return None
+    for cand in candidates:
+        for alt in _unwrap(cand):
+            if isinstance(alt, type) and issubclass(alt, BaseModel) and alt.model_config.get(
+                "extra"
+            ) == "forbid":
+                return list(_field_names(alt))
+    return None
+
+
+# ---------------------------------------------------------------- messages
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, str):
+        text = value if len(value) <= 40 else value[:37] + "..."
+        return f"'{text}'"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if value is None:
+        return "nothing"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return "a list"
+    return repr(value)
+
+
+_GOT_TYPES = {
+    "float_type", "int_type", "string_type", "bool_type", "literal_error", "int_from_float",
+    "greater_than", "greater_than_equal", "less_than", "less_than_equal", "finite_number",
+    "dict_type", "list_type", "model_type", "model_attributes_type", "string_too_short",
+    "string_too_long", "too_short", "too_long", "enum", "int_parsing", "float_parsing",
+}
+
+
+def _message(err: dict[str, Any], value: Any, root: type[BaseModel] | None, parent: PathT) -> str:
+    etype = err["type"]
+    msg = str(err["msg"])
+    if etype == "missing":
+        return f"required field '{err['loc'][-1]}' is missing"
+    if etype == "extra_forbidden":
+        name = str(err["loc"][-1])
+        allowed = allowed_fields(root, parent) if root is not None else None
+        if allowed:
+            return f"unknown field '{name}'{suggest(name, allowed)}; allowed: {', '.join(allowed)}"
+        return f"unknown field '{name}'"
+    if etype in ("model_type", "dict_type", "model_attributes_type"):
+        msg = "expected a mapping (name: value pairs)"
+    elif etype == "finite_number":
+        msg = "must be a finite number (not .nan or .inf)"
+    elif etype in ("value_error", "assertion_error") and msg.startswith(("Value error, ", "Assertion")):
+        return msg.split(", ", 1)[1] if ", " in msg else msg
+    elif etype in ("step_kind", "segment_kind"):
+        if isinstance(value, dict) and value:
+            return f"{msg}; got keys {', '.join(map(str, value))}"
+        return f"{msg}; got {_show(value)}"
+    if etype in _GOT_TYPES:
+        msg = f"{msg}, got {_show(value)}"
+    return msg
+
+
+def pydantic_errors(
+    exc: ValidationError,
+    data: Any,
+    positions: PositionMap,
+    file: str,
+    *,
+    prefix: PathT = (),
+    root: type[BaseModel] | None = None,
+    hints: dict[PathT, str] | None = None,
+    skip: set[PathT] | None = None,
+) -> list[ErrorItem]:
+    """Positioned error items for ``exc``, raised validating ``data`` found at ``prefix``."""
+    out: list[ErrorItem] = []
+    seen: set[tuple[str, str]] = set()
+    for err in exc.errors(include_url=False):
+        found, tail, value = locate(data, err["loc"])
+        path = (*prefix, *found)
+        if skip and path in skip:
+            continue
+        if tail:  # missing field: the mapping that lacks it
+            line, col = positions.of_key(path)
+        elif err["type"] == "extra_forbidden":
+            line, col = positions.of_key(path)
+        else:
+            line, col = positions.best(path, value)
+        parent = found[:-1] if err["type"] == "extra_forbidden" else found
+        msg = _message(dict(err), value, root, parent)
+        hint = (hints or {}).get(path)
+        if hint and err["type"] not in ("missing", "extra_forbidden"):
+            msg = f"{msg} ({hint})"
+        shown = dotted((*path, *tail))
+        if (shown, msg) in seen:
+            continue
+        seen.add((shown, msg))
+        out.append(ErrorItem(file, line, col, shown, msg))
+    return out
