@@ -1,0 +1,146 @@
+"""Human output of a campaign: a text table and PNG plots (matplotlib, Agg, no display).
+
+Both read only the campaign's JSON document, so a saved ``campaign.json`` can
+be re-plotted later without re-running a trial.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+__all__ = ["format_table", "format_sweep_table", "plot_campaign", "plot_sweep", "plot_document"]
+
+
+def _pct(x: float | None) -> str:
+    return "   -  " if x is None else f"{100 * x:5.1f}%"
+
+
+def _ci(ci: list[float] | None) -> str:
+    return "[  -  ,   -  ]" if not ci else f"[{100 * ci[0]:5.1f},{100 * ci[1]:5.1f}]"
+
+
+def _ms(x: float | None) -> str:
+    return "   -" if x is None else f"{1000 * x:4.0f}"
+
+
+def format_table(doc: Mapping[str, Any]) -> str:
+    """The missions of a campaign, one line each, rates with their Wilson 95% intervals."""
+    camp = doc["campaign"]
+    lines = [
+        f"campaign: {camp['trials']} trials per mission, seed {camp['seed']}, "
+        f"{camp.get('executor', '?')}, {camp.get('wall_time_s', 0):.1f} s wall",
+        f"{'mission':<20} {'1st attempt':>7} {'95% CI':>14} {'per att.':>8} {'mission':>7} "
+        f"{'attempts':>8} {'lat. ms':>7} {'p95':>5} {'false':>5} {'missed':>6} {'trav.f':>6}",
+    ]
+    for m in doc["missions"]:
+        lat = m["latency_s"]
+        mean_att = "-" if m["mean_attempts"] is None else f"{m['mean_attempts']:.2f}"
+        lines.append(
+            f"{m['name'][:20]:<20} {_pct(m['first_attempt_rate']):>11} {_ci(m['first_attempt_ci']):>14} "
+            f"{_pct(m.get('per_attempt_rate')):>8} {_pct(m['mission_success_rate']):>7} "
+            f"{mean_att:>8} {_ms(lat['median']):>7} {_ms(lat['p95']):>5} "
+            f"{m['false_triggers']:>5} {m['missed']:>6} {m['traverse_failures']:>6}"
+        )
+    return "\n".join(lines)
+
+
+def format_sweep_table(doc: Mapping[str, Any]) -> str:
+    """First-attempt and mission success against the swept value, per mission."""
+    sweep = doc["sweep"]
+    lines = [f"sweep over {sweep['name']} ({sweep['kind']})"]
+    for m in sweep["missions"]:
+        lines.append(f"  {m['name']}")
+        lines.append(f"    {sweep['name'][:28]:>28} {'1st attempt':>11} {'95% CI':>14} {'mission':>7} {'attempts':>8}")
+        for p in m["points"]:
+            mean_att = "-" if p["mean_attempts"] is None else f"{p['mean_attempts']:.2f}"
+            lines.append(
+                f"    {p['value']:>28g} {_pct(p['first_attempt_rate']):>11} "
+                f"{_ci(p['first_attempt_ci']):>14} {_pct(p['mission_success_rate']):>7} {mean_att:>8}"
+            )
+    return "\n".join(lines)
+
+
+def _figure(width_in: float, height_in: float) -> Any:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width_in, height_in), dpi=120)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _err(rate: float | None, ci: list[float] | None) -> tuple[float, float, float]:
+    if rate is None or not ci:
+        return (float("nan"), 0.0, 0.0)
+    return (100 * rate, 100 * (rate - ci[0]), 100 * (ci[1] - rate))
+
+
+def plot_campaign(
+    doc: Mapping[str, Any],
+    path: str | Path,
+    *,
+    reference: Mapping[str, float] | None = None,
+    reference_label: str = "reference",
+) -> Path:
+    """Bars of first-attempt rate per mission with Wilson 95% intervals (and a reference)."""
+    missions = doc["missions"]
+    fig = _figure(max(5.0, 0.7 * len(missions) + 2.0), 4.0)
+    ax = fig.add_subplot(1, 1, 1)
+    xs = list(range(len(missions)))
+    vals = [_err(m["first_attempt_rate"], m["first_attempt_ci"]) for m in missions]
+    ax.bar(
+        xs,
+        [v[0] for v in vals],
+        yerr=[[v[1] for v in vals], [v[2] for v in vals]],
+        capsize=4,
+        color="#4c72b0",
+        label="simulated, first attempt (95% Wilson)",
+    )
+    if reference:
+        ref = [100 * reference[m["name"]] if m["name"] in reference else float("nan") for m in missions]
+        ax.plot(xs, ref, "D", color="#c44e52", label=reference_label)
+    ax.set_xticks(xs, [m["name"] for m in missions], rotation=30, ha="right")
+    ax.set_ylim(0, 105)
+    ax.set_ylabel("T-branch success [%]")
+    ax.set_title(f"{doc['campaign']['trials']} trials per mission, seed {doc['campaign']['seed']}")
+    ax.legend(loc="lower left", fontsize=8)
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out)
+    return out
+
+
+def plot_sweep(doc: Mapping[str, Any], path: str | Path) -> Path:
+    """First-attempt rate against the swept parameter, one line per mission, with intervals."""
+    sweep = doc["sweep"]
+    fig = _figure(6.0, 4.0)
+    ax = fig.add_subplot(1, 1, 1)
+    for m in sweep["missions"]:
+        xs = [p["value"] for p in m["points"]]
+        vals = [_err(p["first_attempt_rate"], p["first_attempt_ci"]) for p in m["points"]]
+        ax.errorbar(
+            xs,
+            [v[0] for v in vals],
+            yerr=[[v[1] for v in vals], [v[2] for v in vals]],
+            marker="o",
+            capsize=3,
+            label=m["name"],
+        )
+    ax.set_xlabel(sweep["name"])
+    ax.set_ylabel("first-attempt T-branch success [%]")
+    ax.set_ylim(0, 105)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"sweep, {doc['campaign']['trials']} trials per point")
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out)
+    return out
+
+
+def plot_document(doc: Mapping[str, Any], path: str | Path) -> Path:
+    """The plot a campaign asks for: the sweep when there is one, else the per-mission bars."""
+    return plot_sweep(doc, path) if "sweep" in doc else plot_campaign(doc, path)

@@ -1,0 +1,160 @@
+"""Design sweeps: ``--sweep NAME=V1,V2,...`` over robot, detector, noise or trajectory.
+
+A sweep point is the mission with one parameter replaced everywhere it
+applies, rebuilt through the same validating models, so a value the models
+reject (a negative stiffness) is a clear :class:`ConfigError` before any
+trial runs. Names:
+
+* any :class:`RobotParams` field (``spring_stiffness_nm_per_deg``,
+  ``spring_natural_angle_deg``, ``rubber_exponent``, ...): a robot override;
+* ``threshold_deg``: the detector threshold of every T-branch step (per-attempt
+  threshold adaptations are dropped so the value holds on every attempt);
+* any simulator noise field (``psi2_sigma_deg``, ``ar1_coefficient``, ...): the
+  sim backend's noise, which a dry-run uses whatever the mission's backend;
+* ``alpha_deg``, ``beta_deg``, ``omega_rad_s``: the eq. (17) trajectory of every
+  T-branch step (an ``omega_rad_s`` adaptation is dropped likewise).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from pydantic import ValidationError
+
+from airo_mission.errors import AiroMissionError, ConfigError
+from airo_mission.mission.loader import LoadedMission
+from airo_mission.mission.model import Mission, NoiseOptions, Trajectory
+from airo_mission.names import unknown_name
+from airo_mission.robot.params import RobotParams, apply_overrides
+
+__all__ = ["Sweep", "SweepKind", "sweep_names", "parse_sweep", "apply_parameter", "check_sweep"]
+
+SweepKind = Literal["robot", "detector", "noise", "trajectory"]
+
+_DETECTOR_NAMES = ("threshold_deg",)
+
+
+def _robot_names() -> list[str]:
+    return [n for n in RobotParams.model_fields if n != "name"]
+
+
+def _noise_names() -> list[str]:
+    return list(NoiseOptions.model_fields)
+
+
+def _trajectory_names() -> list[str]:
+    return [n for n in Trajectory.model_fields if n != "periods"]
+
+
+def sweep_names() -> dict[str, SweepKind]:
+    """Every name ``--sweep`` accepts, with the kind of parameter it is."""
+    names: dict[str, SweepKind] = {n: "robot" for n in _robot_names()}
+    names.update({n: "detector" for n in _DETECTOR_NAMES})
+    names.update({n: "noise" for n in _noise_names()})
+    names.update({n: "trajectory" for n in _trajectory_names()})
+    return names
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """One swept parameter and its values, in the order given."""
+
+    name: str
+    kind: SweepKind
+    values: tuple[float, ...]
+
+
+def parse_sweep(text: str) -> Sweep:
+    """``"NAME=V1,V2,..."`` into a :class:`Sweep`; unknown names get "did you mean"."""
+    name, sep, rest = text.partition("=")
+    name = name.strip()
+    if not sep or not name:
+        raise ConfigError(f"--sweep expects NAME=V1,V2,..., got '{text}'")
+    names = sweep_names()
+    if name not in names:
+        raise unknown_name("sweep parameter", name, names)
+    parts = [p.strip() for p in rest.split(",")]
+    if not rest.strip() or any(not p for p in parts):
+        raise ConfigError(f"--sweep {name}: expected a comma-separated list of numbers, got '{rest}'")
+    values: list[float] = []
+    for part in parts:
+        try:
+            value = float(part)
+        except ValueError:
+            raise ConfigError(f"--sweep {name}: '{part}' is not a number") from None
+        if not math.isfinite(value):
+            raise ConfigError(f"--sweep {name}: values must be finite, got '{part}'")
+        values.append(value)
+    if len(set(values)) != len(values):
+        raise ConfigError(f"--sweep {name}: values repeat in '{rest}'")
+    return Sweep(name, names[name], tuple(values))
+
+
+def _rebuild(mission: Mission, data: dict[str, Any]) -> Mission:
+    try:
+        return Mission.model_validate(data)
+    except ValidationError as exc:
+        msgs = "; ".join(
+            f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors()
+        )
+        raise ConfigError(f"mission '{mission.name}': {msgs}") from None
+
+
+def _tbranch_params(data: dict[str, Any]) -> list[dict[str, Any]]:
+    return [step["tbranch"] for step in data["steps"] if isinstance(step, dict) and "tbranch" in step]
+
+
+def _drop_adaptation(params: dict[str, Any], field: str) -> None:
+    adapt = (params.get("retry") or {}).get("adapt")
+    if adapt and adapt.get(field) is not None:
+        adapt[field] = None
+
+
+def apply_parameter(loaded: LoadedMission, name: str, value: float) -> LoadedMission:
+    """``loaded`` with parameter ``name`` set to ``value`` (see the module docstring)."""
+    kind = sweep_names().get(name)
+    if kind is None:
+        raise unknown_name("sweep parameter", name, sweep_names())
+    mission = loaded.mission
+    if kind == "robot":
+        robot = apply_overrides(loaded.robot, {name: value})
+        overrides = {**mission.robot_overrides, name: value}
+        return dataclasses.replace(
+            loaded, mission=mission.model_copy(update={"robot_overrides": overrides}), robot=robot
+        )
+    data = mission.model_dump(by_alias=True)
+    # BackendSpec dumps every slot (None for the unused ones); keep only the chosen one.
+    options = mission.backend.options
+    data["backend"] = {
+        mission.backend.name: options.model_dump() if hasattr(options, "model_dump") else options
+    }
+    if kind == "detector":
+        for params in _tbranch_params(data):
+            detector = params["detector"]
+            for det_name in list(detector):
+                detector[det_name] = {**(detector[det_name] or {}), name: value}
+            _drop_adaptation(params, name)
+    elif kind == "trajectory":
+        for params in _tbranch_params(data):
+            params["trajectory"][name] = value
+            _drop_adaptation(params, name)
+    else:  # noise: a dry-run always uses the sim backend
+        sim = data["backend"].get("sim")
+        if sim is None:
+            sim = {"seed": 0, "noise": {}, "faults": []}
+        sim = {**sim, "noise": {**sim.get("noise", {}), name: value}}
+        data["backend"] = {"sim": sim}
+    return dataclasses.replace(loaded, mission=_rebuild(mission, data))
+
+
+def check_sweep(missions: list[LoadedMission], sweep: Sweep) -> None:
+    """Apply every value to every mission once, so bad values fail before any trial runs."""
+    for loaded in missions:
+        for value in sweep.values:
+            try:
+                apply_parameter(loaded, sweep.name, value)
+            except AiroMissionError as exc:
+                raise ConfigError(f"--sweep {sweep.name}={value:g}: {exc}") from None
