@@ -1,0 +1,40 @@
+"""``airo-mission schema [-o FILE] [--pipe]``: the JSON Schema of mission (or pipe) files."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from airo_mission.mission.schema import schema_text
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "schema",
+        help="print the JSON Schema of mission files (draft 2020-12)",
+        description=(
+            "Print the JSON Schema of mission files, or of pipe network files with --pipe. "
+            "Editors use it through a '# yaml-language-server: $schema=...' first line."
+        ),
+    )
+    p.add_argument("-o", "--output", metavar="FILE", help="write the schema to FILE")
+    p.add_argument("--pipe", action="store_true", help="the schema of pipe network files")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    text = schema_text(pipe=args.pipe)
+    if not args.output:
+        sys.stdout.write(text)
+        return 0
+    try:
+        Path(args.output).write_text(text, encoding="utf-8")
+    except OSError as exc:
+        print(f"airo-mission schema: cannot write {args.output}: {exc.strerror or exc}",
+              file=sys.stderr)
+        return 2
+    return 0

@@ -1,0 +1,20 @@
+# yaml-language-server: $schema=../schema/mission.schema.json
+# Course C of the paper's Table III: the robot starts 0.25 m before the junction
+# and runs the automatic T-branch algorithm with the paper's settings (section IV-C).
+version: 1
+name: course-C
+description: "vertical main, horizontal branch: from the branch into the main line going up; the head swings into the opposite (downward) leg"
+robot: airo-5.2
+pipe: courses/C
+backend:
+  sim: {seed: 3}
+control: {torque_nm: -1.0, speed_mps: 0.05}
+safety: {max_joint_torque_nm: 3.76, sensor_timeout_s: 0.2}
+steps:
+  - straight: {distance_m: 0.25}
+  - tbranch:
+      exit: main
+      trajectory: {alpha_deg: 35, beta_deg: 15, omega_rad_s: 1.6}
+      detector: {moving_average: {threshold_deg: 1.0, min_samples: 10}}
+      retry: {attempts: 5, backoff_m: 0.25}
+  - straight: {distance_m: 0.3}
