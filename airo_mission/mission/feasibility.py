@@ -160,9 +160,9 @@ def _straight(w: _Walk, p: StraightParams, path: PathT) -> bool:
     if target > end + TOLERANCE_M:
         nxt = w.at(end)
         ahead = describe_feature(nxt) if nxt is not None else "the end of the pipe"
-        w.error((*path, "distance_m"), f"a straight of {p.distance_m:g} m from {_where(w.s)} runs "
-                f"{target - end:.2f} m past the straight pipe, which ends at {end:.2f} m at "
-                f"{ahead}; at most {max(end - w.s, 0.0):.2f} m fit")
+        w.error((*path, "distance_m"), f"a straight of {p.distance_m:g} m starting {_where(w.s)}"
+                f" runs {target - end:.2f} m past the end of straight pipe at {end:.2f} m, where "
+                f"{ahead} begins; at most {max(end - w.s, 0.0):.2f} m fit")
         return False
     w.s = min(target, end)
     return True
@@ -172,17 +172,17 @@ def _bend(w: _Walk, p: BendParams, path: PathT) -> bool:
     f = w.next_feature(w.s)
     if f is None or f.kind != "bend":
         ahead = describe_feature(f) if f is not None else "no bend (the pipe ends)"
-        w.error(path, f"a bend step needs a bend ahead, but the next feature after {_where(w.s)} "
-                f"is {ahead}")
+        w.error(path, f"a bend step needs a bend ahead, but the next feature (the head is "
+                f"{_where(w.s)}) is {ahead}")
         return False
     pb: PipeBend = f.params
     if _angle_diff(p.angle_deg, pb.angle_deg) > ANGLE_TOLERANCE_DEG:
-        w.error((*path, "angle_deg"), f"angle {p.angle_deg:g}° does not match "
-                f"{describe_feature(f)} ({pb.angle_deg:g}°, tolerance {ANGLE_TOLERANCE_DEG:g}°)")
+        w.error((*path, "angle_deg"), f"angle {p.angle_deg:g}° does not match the "
+                f"{pb.angle_deg:g}° of {describe_feature(f)}; tolerance {ANGLE_TOLERANCE_DEG:g}°")
     if _angle_diff(p.plane_deg, pb.plane_deg) > p.roll_tolerance_deg:
-        w.error((*path, "plane_deg"), f"bend plane {p.plane_deg:g}° does not match "
-                f"{describe_feature(f)} (plane {pb.plane_deg:g}°, roll tolerance "
-                f"{p.roll_tolerance_deg:g}°)")
+        w.error((*path, "plane_deg"), f"bend plane {p.plane_deg:g}° does not match the plane "
+                f"{pb.plane_deg:g}° of {describe_feature(f)} within roll_tolerance_deg "
+                f"{p.roll_tolerance_deg:g}°")
     w.s = f.end_m
     return True
 
@@ -191,14 +191,14 @@ def _tbranch(w: _Walk, p: TBranchParams, path: PathT) -> bool:
     f = w.next_feature(w.s)
     if f is None or f.kind != "tee":
         ahead = describe_feature(f) if f is not None else "no tee (the pipe ends)"
-        w.error(path, f"a tbranch step needs a tee ahead, but the next feature after "
-                f"{_where(w.s)} is {ahead}")
+        w.error(path, f"a tbranch step needs a tee ahead, but the next feature (the head is "
+                f"{_where(w.s)}) is {ahead}")
         return False
     tee: TeeParams = f.params
     gap = max(f.start_m - w.s, 0.0)
     if gap > p.search_m + _EPS:
-        w.error(path, f"{describe_feature(f)} is {gap:.2f} m ahead of {_where(w.s)}, beyond "
-                f"search_m {p.search_m:g} m: drive closer with a straight step first "
+        w.error(path, f"{describe_feature(f)} is {gap:.2f} m ahead (the head is {_where(w.s)}),"
+                f" beyond search_m {p.search_m:g} m: drive closer with a straight step first "
                 "(the paper starts 0.2-0.3 m before the junction)")
     if p.exit != tee.exit:
         w.error((*path, "exit"), f"exit '{p.exit}' does not match {describe_feature(f)}, which "

@@ -178,6 +178,10 @@ _GOT_TYPES = {
 }
 
 
+_WANTS_TEXT = {"string_type", "literal_error", "enum"}
+_WANTS_NUMBER = {"float_type", "int_type", "float_parsing", "int_parsing"}
+
+
 def _message(err: dict[str, Any], value: Any, root: type[BaseModel] | None, parent: PathT) -> str:
     etype = err["type"]
     msg = str(err["msg"])
@@ -194,7 +198,10 @@ def _message(err: dict[str, Any], value: Any, root: type[BaseModel] | None, pare
     elif etype == "finite_number":
         msg = "must be a finite number (not .nan or .inf)"
     elif etype in ("value_error", "assertion_error") and msg.startswith(("Value error, ", "Assertion")):
-        return msg.split(", ", 1)[1] if ", " in msg else msg
+        msg = msg.split(", ", 1)[1] if ", " in msg else msg
+        if "exactly one" in msg and isinstance(value, dict) and len(value) > 1:
+            msg = f"{msg}; got {', '.join(map(str, value))}"
+        return msg
     elif etype in ("step_kind", "segment_kind"):
         if isinstance(value, dict) and value:
             return f"{msg}; got keys {', '.join(map(str, value))}"
@@ -212,7 +219,7 @@ def pydantic_errors(
     *,
     prefix: PathT = (),
     root: type[BaseModel] | None = None,
-    hints: dict[PathT, str] | None = None,
+    hints: dict[PathT, tuple[str, str]] | None = None,
     skip: set[PathT] | None = None,
 ) -> list[ErrorItem]:
     """Positioned error items for ``exc``, raised validating ``data`` found at ``prefix``."""
@@ -231,8 +238,10 @@ def pydantic_errors(
             line, col = positions.best(path, value)
         parent = found[:-1] if err["type"] == "extra_forbidden" else found
         msg = _message(dict(err), value, root, parent)
-        hint = (hints or {}).get(path)
-        if hint and err["type"] not in ("missing", "extra_forbidden"):
+        kind, hint = (hints or {}).get(path, ("", ""))
+        if hint and (kind == "any" and err["type"] not in ("missing", "extra_forbidden")
+                     or kind == "text" and err["type"] in _WANTS_TEXT
+                     or kind == "number" and err["type"] in _WANTS_NUMBER):
             msg = f"{msg} ({hint})"
         shown = dotted((*path, *tail))
         if (shown, msg) in seen:

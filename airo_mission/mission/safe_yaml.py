@@ -60,7 +60,9 @@ class ParsedYaml:
     data: Any
     positions: PositionMap
     errors: list[ErrorItem] = field(default_factory=list)
-    hints: dict[PathT, str] = field(default_factory=dict)
+    hints: dict[PathT, tuple[str, str]] = field(default_factory=dict)
+    """(kind, hint) by path: kind ``text`` shows when text was expected, ``number`` when a
+    number was, ``any`` for every type error."""
     flagged: set[PathT] = field(default_factory=set)
     """Paths already reported here; later checks do not report them again."""
 
@@ -118,9 +120,15 @@ def decode_text(raw: bytes, file: str) -> str:
     return text[1:] if text.startswith("\ufeff") else text
 
 
-def _syntax_message(exc: yaml.MarkedYAMLError) -> str:
+def _has_tab(text: str, line: int, col: int) -> bool:
+    """Whether the line of a syntax error has a tab at or before the error's column."""
+    lines = text.split("\n", line)
+    return 0 < line <= len(lines) and "\t" in lines[line - 1][: max(col, 1)]
+
+
+def _syntax_message(exc: yaml.MarkedYAMLError, tab: bool = False) -> str:
     problem = exc.problem or "invalid YAML"
-    if "'\\t'" in problem or "\\t" in problem:
+    if tab or "\\t" in problem:
         return f"YAML syntax error: {problem} (tabs cannot indent YAML; use spaces)"
     if exc.context and exc.context_mark is not None:
         return (
@@ -152,7 +160,7 @@ def parse_yaml(text: str, file: str, *, what: str = "mission file") -> ParsedYam
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line, col = (mark.line + 1, mark.column + 1) if mark is not None else (0, 0)
-        raise _fail(file, line, col, _syntax_message(exc)) from None
+        raise _fail(file, line, col, _syntax_message(exc, _has_tab(text, line, col))) from None
     except yaml.YAMLError as exc:  # ReaderError and friends carry no mark
         raise _fail(file, 0, 0, f"YAML error: {exc}") from None
     except RecursionError:  # pragma: no cover - depth cap comes first
@@ -228,7 +236,7 @@ def _build(loader: Any, parsed: ParsedYaml) -> Any:
                          "mission files; write the value out", path)
         nodes += 1
         if nodes > MAX_NODES:
-            raise _Fatal(line, col, f"more than {MAX_NODES} values: not a mission file", path)
+            raise _Fatal(line, col, f"more than {MAX_NODES} values: not a mission file")
         if is_key:
             assert parent is not None
             if etype is not yaml.ScalarEvent:
@@ -256,7 +264,7 @@ def _build(loader: Any, parsed: ParsedYaml) -> Any:
             continue
         # Mapping or sequence start.
         if len(stack) >= MAX_DEPTH:
-            raise _Fatal(line, col, f"nested more than {MAX_DEPTH} levels deep: not a mission file", path)
+            raise _Fatal(line, col, f"nested more than {MAX_DEPTH} levels deep: not a mission file")
         tag = event.tag
         if etype is yaml.MappingStartEvent:
             if tag not in (None, "!", _CORE + "map"):
@@ -309,7 +317,7 @@ def _scalar(loader: Any, event: Any, parsed: ParsedYaml, path: PathT, line: int,
         raise _Fatal(line, col, _tag_message(tag), path)
     if tag == _CORE + "str":
         if plain and _looks_numeric(raw):
-            parsed.hints[path] = (
+            parsed.hints[path] = ("number",
                 f"YAML 1.1 reads {raw} as text, not a number: write it with a decimal point and a "
                 f"signed exponent (e.g. {_float_hint(raw)}) or as a plain number"
             )
@@ -346,16 +354,15 @@ def _scalar(loader: Any, event: Any, parsed: ParsedYaml, path: PathT, line: int,
     if tag == _CORE + "bool" and plain:
         word = raw.lower()
         if word in _YAML11_BOOL_WORDS:
-            parsed.hints[path] = (
+            parsed.hints[path] = ("text",
                 f"YAML 1.1 reads {raw} as the boolean {str(value).lower()}; "
-                f"write '{raw}' in quotes if you mean the text"
-            )
+                f"write '{raw}' in quotes if you mean the text")
         else:
-            parsed.hints[path] = f"{raw} is read as a boolean; write '{raw}' in quotes for text"
+            parsed.hints[path] = ("text", f"{raw} is read as a boolean; write '{raw}' in quotes")
     elif tag == _CORE + "null" and plain:
-        parsed.hints[path] = "the value is empty (YAML reads nothing, ~ and null as no value)"
+        parsed.hints[path] = ("any", "the value is empty: YAML reads nothing, ~ and null as no value")
     elif tag in (_CORE + "int", _CORE + "float") and plain:
-        parsed.hints[path] = f"{raw} is read as a number; write '{raw}' in quotes for text"
+        parsed.hints[path] = ("text", f"{raw} is read as a number; write '{raw}' in quotes for text")
     return value
 
 

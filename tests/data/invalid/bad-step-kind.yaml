@@ -1,0 +1,7 @@
+version: 1
+name: broken
+pipe: courses/B
+backend:
+  sim: {seed: 1}
+steps:
+  - strait: {distance_m: 0.25}

@@ -1,0 +1,5 @@
+version: 1
+name: merge key
+steps:
+  - straight:
+      <<: {distance_m: 0.25}

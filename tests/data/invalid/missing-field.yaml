@@ -1,0 +1,2 @@
+description: no version, no name, no steps
+robot: airo-5.2

@@ -1,0 +1,3 @@
+version: 1
+name: steps is not a list
+steps: straight

@@ -1,0 +1,4 @@
+version: 1
+name: tabs
+steps:
+	- straight: {distance_m: 0.25}
