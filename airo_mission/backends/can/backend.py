@@ -1,0 +1,238 @@
+"""The ``can`` backend: the real robot (or its emulator) over any python-can bus.
+
+Bus settings come from the mission (``backend: {can: {interface, channel,
+bitrate}}``); whatever is absent comes from python-can's own configuration
+(``can.rc``, ``CAN_INTERFACE``/``CAN_CHANNEL``/``CAN_BITRATE``, ``~/can.conf``
+...) through ``can.Bus()``. A :class:`can.Notifier` thread receives; every
+frame is checked there (:mod:`.checks`) and queued; each ``read()`` takes the
+queue in, logs those frames, updates the newest state and returns it as a
+:class:`SensorFrame` (so the frame log's order is the order the host used
+them, which makes replays exact). Data older than
+``safety.sensor_timeout_s`` raises :class:`SensorFault`. ``send()`` puts one
+HostCommand frame on the bus per tick.
+
+Not modelled / not done here: bus-off recovery (a bus that fails to send
+three times in a row raises :class:`BackendError`), CAN FD, time
+synchronisation with the robot (``t_s`` is the robot's tick count times the
+period).
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import can
+
+from airo_mission.backends.base import BRAKE, Backend, BackendContext, Command, SensorFrame
+from airo_mission.backends.can.checks import CheckResult, FrameChecker
+from airo_mission.backends.can.framelog import LOG_NAME, FrameLog
+from airo_mission.backends.can.protocol import (
+    COMMAND_ID,
+    ROBOT_TO_HOST_IDS,
+    STATUS_ID,
+    AliveCounter,
+    Protocol,
+    command_signals,
+)
+from airo_mission.backends.can.state import StateAssembler
+from airo_mission.errors import BackendError
+from airo_mission.mission.model import CanOptions
+from airo_mission.robot.params import RobotParams
+
+__all__ = ["CanBackend", "open_bus"]
+
+log = logging.getLogger("airo_mission.can")
+
+_MAX_SEND_FAILURES = 3
+
+
+def open_bus(options: CanOptions | None) -> can.BusABC:
+    """A python-can bus from the mission's settings, the rest from python-can's configuration."""
+    kwargs: dict[str, Any] = {}
+    if options is not None:
+        for key in ("interface", "channel", "bitrate"):
+            value = getattr(options, key)
+            if value is not None:
+                kwargs[key] = value
+    try:
+        return can.Bus(**kwargs)
+    except (can.CanError, ValueError, ImportError, OSError, NotImplementedError) as exc:
+        where = ", ".join(f"{k}={v}" for k, v in kwargs.items()) or "python-can configuration"
+        raise BackendError(
+            f"cannot open CAN bus ({where}): {exc}; set backend.can.interface/channel in the "
+            "mission, or CAN_INTERFACE/CAN_CHANNEL, or a can.conf file"
+        ) from None
+
+
+class _Inbox(can.Listener):
+    """Runs in the Notifier thread: checks each frame and queues it for the next tick."""
+
+    def __init__(self, checker: FrameChecker) -> None:
+        self.checker = checker
+        self.queue: collections.deque[tuple[can.Message, float, CheckResult]] = collections.deque()
+        self.error: Exception | None = None
+        self.received = 0
+
+    def on_message_received(self, msg: can.Message) -> None:
+        self.received += 1
+        self.queue.append((msg, time.monotonic(), self.checker.check(msg)))
+
+    def on_error(self, exc: Exception) -> None:
+        self.error = exc
+
+
+class CanBackend(Backend):
+    """Host side of the AIRo-5.2 CAN protocol (see ``docs/can-protocol.md``)."""
+
+    simulated_time = False
+
+    def __init__(
+        self,
+        robot: RobotParams,
+        options: CanOptions | None = None,
+        *,
+        sensor_timeout_s: float = 0.2,
+        run_dir: str | Path | None = None,
+        bus: can.BusABC | None = None,
+        period_s: float = 0.05,
+        open_timeout_s: float = 2.0,
+        protocol: Protocol | None = None,
+    ) -> None:
+        self.robot = robot
+        self.options = options
+        self.sensor_timeout_s = sensor_timeout_s
+        self.run_dir = Path(run_dir) if run_dir is not None else None
+        self.period_s = period_s
+        self.open_timeout_s = open_timeout_s
+        self.protocol = protocol or Protocol()
+        self._given_bus = bus
+        self.bus: can.BusABC | None = None
+        self.framelog: FrameLog | None = None
+        self.checker = FrameChecker(self.protocol, ROBOT_TO_HOST_IDS)
+        self.state = StateAssembler(period_s, sensor_timeout_s, self.protocol.cycle_time_s(STATUS_ID))
+        self._inbox = _Inbox(self.checker)
+        self._notifier: can.Notifier | None = None
+        self._counter = AliveCounter()
+        self._send_lock = threading.Lock()
+        self._send_failures = 0
+        self.commands_sent = 0
+        self.last_command: Command | None = None
+        self._opened = False
+        self._closed = False
+
+    @classmethod
+    def from_context(cls, ctx: BackendContext) -> CanBackend:
+        options = ctx.options if isinstance(ctx.options, CanOptions) else None
+        return cls(
+            ctx.robot,
+            options,
+            sensor_timeout_s=ctx.mission.safety.sensor_timeout_s,
+            run_dir=ctx.run_dir,
+        )
+
+    # ------------------------------------------------------------ lifecycle
+
+    def open(self) -> None:
+        if self._opened:
+            return
+        self.bus = self._given_bus if self._given_bus is not None else open_bus(self.options)
+        if self.run_dir is not None:
+            self.framelog = FrameLog(self.run_dir / LOG_NAME)
+        self._notifier = can.Notifier(self.bus, [self._inbox], timeout=0.1)
+        self._opened = True
+        deadline = time.monotonic() + self.open_timeout_s
+        while not self.state.complete():
+            self._take_in()
+            if time.monotonic() > deadline:
+                self.close()
+                raise BackendError(
+                    f"no robot answering on {self.bus.channel_info}: not every robot message "
+                    f"arrived within {self.open_timeout_s:g} s ({self.checker.stats.as_dict()})"
+                )
+            time.sleep(0.005)
+
+    def close(self) -> None:
+        if self._closed or not self._opened:
+            self._closed = True
+            return
+        self._closed = True
+        if self._notifier is not None:
+            self._notifier.stop()
+        self._take_in()  # log what came after the last tick
+        if self.framelog is not None:
+            self.framelog.close()
+        if self.bus is not None and self._given_bus is None:
+            self.bus.shutdown()
+
+    # ------------------------------------------------------------ ticks
+
+    def _take_in(self) -> None:
+        queue = self._inbox.queue
+        while queue:
+            msg, rx_time, result = queue.popleft()
+            if self.framelog is not None:
+                self.framelog.write(msg)
+            self.state.apply(result, rx_time)
+
+    def read(self) -> SensorFrame:
+        if not self._opened or self._closed:
+            raise BackendError("CAN backend is not open")
+        if self._inbox.error is not None:
+            raise BackendError(f"CAN receive failed: {self._inbox.error}")
+        self._take_in()
+        return self.state.snapshot(time.monotonic())
+
+    def _transmit(self, command: Command) -> None:
+        assert self.bus is not None
+        data = self.protocol.encode(COMMAND_ID, command_signals(command), self._counter.next())
+        msg = can.Message(
+            arbitration_id=COMMAND_ID, data=data, is_extended_id=False, is_rx=False, timestamp=time.time()
+        )
+        with self._send_lock:
+            try:
+                self.bus.send(msg, timeout=0.01)
+            except can.CanError as exc:
+                self._send_failures += 1
+                log.warning("CAN send failed (%d in a row): %s", self._send_failures, exc)
+                if self._send_failures >= _MAX_SEND_FAILURES:
+                    raise BackendError(f"CAN send failed {self._send_failures} times in a row: {exc}") from None
+                return
+            self._send_failures = 0
+            self.commands_sent += 1
+            self.last_command = command
+            if self.framelog is not None:
+                self.framelog.write(msg)
+
+    def send(self, command: Command) -> None:
+        if not self._opened or self._closed:
+            raise BackendError("CAN backend is not open")
+        self._transmit(command)
+
+    def safe_stop(self) -> None:
+        """Send one BRAKE frame now (best effort; the robot's watchdog brakes anyway)."""
+        if not self._opened or self._closed or self.bus is None:
+            return
+        try:
+            self._transmit(BRAKE)
+        except (BackendError, can.CanError, OSError) as exc:
+            log.warning("safe stop: BRAKE frame not sent: %s", exc)
+
+    # ------------------------------------------------------------ reporting
+
+    def link_stats(self) -> dict[str, Any]:
+        """Frame counts of this run: received, checked, rejected by kind, lost, sent."""
+        return {
+            "received": self._inbox.received,
+            **self.checker.stats.as_dict(),
+            "commands_sent": self.commands_sent,
+            "logged": self.framelog.frames_written if self.framelog else 0,
+            "robot_status": None if self.state.status is None else {
+                "faults": int(self.state.status.faults),
+                "firmware_state": self.state.status.firmware_state,
+            },
+        }

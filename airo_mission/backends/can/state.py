@@ -1,0 +1,104 @@
+"""The newest robot state, assembled from checked frames into a :class:`SensorFrame`.
+
+Shared by the live ``can`` backend and the ``replay`` backend, so a replayed
+log yields exactly the frames the live run saw. Time on the frame is the
+robot's: ``seq`` counts JointState periods (lost frames included, from the
+alive counter) and ``t_s = seq * period_s``; staleness is judged on the
+receiver's clock against ``sensor_timeout_s``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from airo_mission.backends.base import FaultFlag, Mode, SensorFrame
+from airo_mission.backends.can.checks import CheckResult
+from airo_mission.backends.can.protocol import DRIVE_ID, IMU_ID, JOINT_ID, STATUS_ID
+from airo_mission.errors import SensorFault
+
+__all__ = ["StateAssembler", "RobotStatus"]
+
+_NAMES = {JOINT_ID: "JointState", DRIVE_ID: "DriveState", IMU_ID: "ImuState", STATUS_ID: "RobotStatus"}
+
+
+@dataclass(frozen=True, slots=True)
+class RobotStatus:
+    """The last RobotStatus frame, decoded."""
+
+    faults: FaultFlag
+    firmware_state: int
+    supply_v: float
+    robot_time_s: float
+
+
+class StateAssembler:
+    """Keeps the newest valid value of each robot→host message and when it came."""
+
+    def __init__(self, period_s: float, sensor_timeout_s: float, status_cycle_s: float = 0.1) -> None:
+        self.period_s = period_s
+        self.sensor_timeout_s = sensor_timeout_s
+        # The heartbeat is slower than the sensors: allow 2.5 of its periods.
+        self.status_timeout_s = max(sensor_timeout_s, 2.5 * status_cycle_s)
+        self.seq = -1
+        self._signals: dict[int, dict[str, float]] = {}
+        self._rx_time: dict[int, float] = {}
+        self.status: RobotStatus | None = None
+
+    def apply(self, result: CheckResult, rx_time_s: float) -> None:
+        """Take one checked frame (bad ones are ignored) received at ``rx_time_s``."""
+        if not result.ok or result.signals is None:
+            return
+        fid = result.frame_id
+        self._signals[fid] = result.signals
+        self._rx_time[fid] = rx_time_s
+        if fid == JOINT_ID:
+            self.seq = 0 if self.seq < 0 else self.seq + 1 + result.lost
+        elif fid == STATUS_ID:
+            s = result.signals
+            flags = FaultFlag.NONE
+            if s["FaultOverTorque"]:
+                flags |= FaultFlag.OVER_TORQUE
+            if s["FaultSensorRange"]:
+                flags |= FaultFlag.SENSOR_RANGE
+            if s["FaultWatchdog"]:
+                flags |= FaultFlag.WATCHDOG
+            if s["FaultSupply"]:
+                flags |= FaultFlag.SUPPLY
+            self.status = RobotStatus(flags, int(s["FirmwareState"]), s["SupplyVoltage"], s["RobotTime"])
+
+    def complete(self) -> bool:
+        """True once every robot→host message has been seen."""
+        return all(fid in self._signals for fid in _NAMES)
+
+    def last_rx_time(self, frame_id: int) -> float | None:
+        return self._rx_time.get(frame_id)
+
+    def check_fresh(self, now_s: float) -> None:
+        """SensorFault if any message is missing or older than its timeout."""
+        for fid, name in _NAMES.items():
+            limit = self.status_timeout_s if fid == STATUS_ID else self.sensor_timeout_s
+            rx = self._rx_time.get(fid)
+            if rx is None:
+                raise SensorFault(f"no valid {name} frame received yet")
+            age = now_s - rx
+            if age > limit:
+                raise SensorFault(f"{name} stale: last valid frame {age:.3f} s ago (timeout {limit:g} s)")
+
+    def snapshot(self, now_s: float) -> SensorFrame:
+        """The newest state as a SensorFrame; SensorFault when stale (see check_fresh)."""
+        self.check_fresh(now_s)
+        joint = self._signals[JOINT_ID]
+        drive = self._signals[DRIVE_ID]
+        imu = self._signals[IMU_ID]
+        assert self.status is not None
+        return SensorFrame(
+            t_s=round(self.seq * self.period_s, 9),
+            seq=self.seq,
+            psi1_deg=joint["Psi1"],
+            psi2_deg=joint["Psi2"],
+            odometry_m=drive["Odometry"],
+            wheel_speed_mps=drive["WheelSpeed"],
+            roll_deg=imu["RollAngle"],
+            mode=Mode(int(joint["ModeEcho"])),
+            faults=self.status.faults,
+        )

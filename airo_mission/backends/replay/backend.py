@@ -1,0 +1,112 @@
+"""The ``replay`` backend: a CAN run's frame log fed back through the engine, offline.
+
+The live ``can`` backend logs received frames when a tick takes them in and
+each command when it goes out, so in the log every HostCommand frame closes
+one host tick. Replaying runs the same checks (:mod:`..can.checks`) and the
+same state assembly (:mod:`..can.state`) over the logged robot→host frames
+and yields, at each logged command, the :class:`SensorFrame` the live host
+read at that tick: a run replayed with the same detector reproduces its
+detections exactly, and a changed detector or threshold can be tried on the
+recorded data. Staleness is judged on the log's timestamps (the command's
+send time against the frames' receive times), so a live SensorFault replays
+as one.
+
+Commands sent to this backend are ignored (kept in ``commands``): the robot
+did what it did. Not modelled: anything past the end of the log (reading
+past it raises :class:`BackendError`), the robot's reaction to commands that
+differ from the logged ones.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from airo_mission.backends.base import Backend, BackendContext, Command, SensorFrame
+from airo_mission.backends.can.checks import FrameChecker
+from airo_mission.backends.can.framelog import find_log, read_frames
+from airo_mission.backends.can.protocol import (
+    COMMAND_ID,
+    ROBOT_TO_HOST_IDS,
+    STATUS_ID,
+    Protocol,
+    command_from_signals,
+)
+from airo_mission.backends.can.state import StateAssembler
+from airo_mission.errors import BackendError, SensorFault
+from airo_mission.mission.model import ReplayOptions
+
+__all__ = ["ReplayBackend", "ReplayTick"]
+
+ReplayTick = SensorFrame | SensorFault
+"""What one logged host tick read: a frame, or the fault the read raised."""
+
+
+class ReplayBackend(Backend):
+    """Yields the logged robot→host state once per logged host tick, as fast as the CPU allows."""
+
+    simulated_time = True
+
+    def __init__(
+        self,
+        log_path: str | Path,
+        *,
+        sensor_timeout_s: float = 0.2,
+        period_s: float = 0.05,
+        protocol: Protocol | None = None,
+    ) -> None:
+        self.log_path = find_log(log_path)
+        self.sensor_timeout_s = sensor_timeout_s
+        self.period_s = period_s
+        self.protocol = protocol or Protocol()
+        self.checker = FrameChecker(self.protocol, ROBOT_TO_HOST_IDS, log_first=0, log_every=10**9)
+        self.ticks: list[ReplayTick] = []
+        self.logged_commands: list[Command] = []
+        self.commands: list[Command] = []
+        self._index = 0
+        self._opened = False
+
+    @classmethod
+    def from_context(cls, ctx: BackendContext) -> ReplayBackend:
+        options = ctx.options
+        if not isinstance(options, ReplayOptions):
+            raise BackendError("the replay backend needs backend: {replay: {log_path: ...}}")
+        # A relative log_path is taken from the working directory.
+        return cls(options.log_path, sensor_timeout_s=ctx.mission.safety.sensor_timeout_s)
+
+    def open(self) -> None:
+        if self._opened:
+            return
+        state = StateAssembler(self.period_s, self.sensor_timeout_s, self.protocol.cycle_time_s(STATUS_ID))
+        for msg in read_frames(self.log_path):
+            fid = msg.arbitration_id
+            if msg.is_rx:
+                state.apply(self.checker.check(msg), msg.timestamp)
+            elif fid == COMMAND_ID and not msg.is_extended_id:
+                try:
+                    self.ticks.append(state.snapshot(msg.timestamp))
+                except SensorFault as fault:
+                    self.ticks.append(fault)
+                self.logged_commands.append(command_from_signals(self.protocol.decode(fid, msg.data)))
+        if not self.ticks:
+            raise BackendError(f"{self.log_path}: no host ticks in the log (no HostCommand frames)")
+        self._opened = True
+
+    def read(self) -> SensorFrame:
+        if not self._opened:
+            raise BackendError("replay backend is not open")
+        if self._index >= len(self.ticks):
+            raise BackendError(f"replay log ended after {len(self.ticks)} ticks")
+        tick = self.ticks[self._index]
+        self._index += 1
+        if isinstance(tick, SensorFault):
+            raise SensorFault(str(tick))
+        return tick
+
+    def send(self, command: Command) -> None:
+        self.commands.append(command)
+
+    def safe_stop(self) -> None:
+        """Nothing to stop: the run is over."""
+
+    def close(self) -> None:
+        self._opened = False
