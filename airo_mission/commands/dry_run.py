@@ -1,0 +1,92 @@
+"""``airo-mission dry-run FILE [--seed N] [--out DIR] [--json]``: the mission on the simulator.
+
+Always the sim backend, whatever ``backend:`` says: the mission's sim options
+if it names the simulator, else the default ones; ``--seed`` overrides the
+seed. Exit codes: 0 completed, 1 aborted, 2 invalid input, 3 fault, 130/143
+interrupted. With ``--json`` stdout holds exactly the summary document.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from airo_mission.engine.runner import RunResult, execute
+from airo_mission.engine.signals import StopRequest, stop_on_signals
+from airo_mission.errors import MissionFileError
+from airo_mission.mission.loader import LoadedMission, load_mission
+
+__all__ = ["register", "run", "run_mission_command", "print_result", "add_common_arguments"]
+
+EXIT_INVALID = 2
+
+
+def add_common_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="FILE", help="mission file")
+    p.add_argument("--out", type=Path, metavar="DIR", help="run directory to create (default runs/<name>-<UTC>)")
+    p.add_argument("--json", action="store_true", help="print only the summary document on stdout")
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "dry-run",
+        help="run a mission on the simulator and write a run directory",
+        description=(
+            "Run the mission on the sim backend, whatever its backend: says. Writes mission.yaml, "
+            "telemetry.csv, events.jsonl and summary.json into the run directory. "
+            "Exit 0 completed, 1 aborted, 2 invalid input, 3 fault, 130/143 interrupted."
+        ),
+    )
+    add_common_arguments(p)
+    p.add_argument("--seed", type=int, metavar="N", help="simulator seed (default: the mission's)")
+    p.set_defaults(func=run)
+
+
+def load_or_report(path: str) -> LoadedMission | None:
+    """The loaded mission, or None after printing the loader's error lines on stderr."""
+    try:
+        return load_mission(path)
+    except MissionFileError as exc:
+        for item in exc.errors:
+            print(item.format(), file=sys.stderr)
+        if not exc.errors:
+            print(str(exc), file=sys.stderr)
+        return None
+
+
+def print_result(result: RunResult, as_json: bool) -> None:
+    s = result.summary
+    if as_json:
+        print(json.dumps(s, indent=2))
+        out = sys.stderr
+    else:
+        out = sys.stdout
+    print(f"{s['mission']}: {s['result']} ({s['reason']})", file=out)
+    for step in s["steps"]:
+        extra = f", {len(step['detections'])} detection(s)" if step["detections"] else ""
+        print(
+            f"  step {step['index']} {step['kind']}: {step['result']}, attempts {step['attempts']}, "
+            f"{step['duration_s']:.2f} s{extra}" + (f" - {step['reason']}" if step["result"] != "completed" else ""),
+            file=out,
+        )
+    print(f"  sim time {s['sim_time_s']:.2f} s, wall time {s['wall_time_s']:.2f} s, seed {s['seed']}", file=out)
+    if result.run_dir is not None:
+        print(f"  run directory: {result.run_dir}", file=out)
+
+
+def run_mission_command(args: argparse.Namespace, *, backend_name: str | None, seed: int | None) -> int:
+    loaded = load_or_report(args.file)
+    if loaded is None:
+        return EXIT_INVALID
+    stop = StopRequest()
+    with stop_on_signals(stop):
+        result = execute(loaded, backend_name=backend_name, out_dir=args.out, seed=seed, stop=stop)
+    print_result(result, args.json)
+    return result.exit_code
+
+
+def run(args: argparse.Namespace) -> int:
+    return run_mission_command(args, backend_name="sim", seed=args.seed)

@@ -1,0 +1,34 @@
+"""``airo-mission plot RUN_DIR [-o FILE]``: a Fig. 13-style PNG of a run.
+
+Panels: θ3in and θ3; τ3d, τ3 and filtered τ3; Δψ2 with its threshold; the
+state timeline. Default output ``RUN_DIR/plot.png``. Exit 0, or 2 when the
+run directory cannot be read.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from airo_mission.telemetry.plot import plot_run
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "plot",
+        help="plot a run directory like the paper's Fig. 13 (PNG)",
+        description="Plot θ3in/θ3, τ3d/τ3/filtered τ3, Δψ2 with its threshold and the state timeline.",
+    )
+    p.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="a run directory (from dry-run or run)")
+    p.add_argument("-o", "--output", type=Path, metavar="FILE", help="PNG to write (default RUN_DIR/plot.png)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    out = plot_run(args.run_dir, args.output)
+    print(f"wrote {out}", file=sys.stderr)
+    return 0

@@ -1,0 +1,90 @@
+"""The detector interface: sensor samples in, at most one detection out.
+
+A detector sees what the engine sees during a T-branch approach (ψ1, ψ2, τ3,
+odometry) and says when the head has lost contact with the wall. It never
+knows about backends. Its parameters are a pydantic model (``Params``) so a
+mission can configure it (``detector: {NAME: {...}}``) and bad values are
+input errors, not tracebacks.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+from pydantic import BaseModel, ConfigDict
+
+__all__ = ["DetectorSample", "Detection", "Detector", "DetectorParams"]
+
+
+class DetectorParams(BaseModel):
+    """Base of every detector's parameter model: unknown keys are errors."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+@dataclass(frozen=True, slots=True)
+class DetectorSample:
+    """One tick's sensor values as a detector sees them."""
+
+    t_s: float
+    psi1_deg: float
+    psi2_deg: float
+    tau3_nm: float
+    odometry_m: float
+
+
+@dataclass(frozen=True, slots=True)
+class Detection:
+    """A trigger: when, where along the pipe, and how large the signal was.
+
+    ``statistic`` is the detector's own test value (for ``moving_average`` it
+    equals ``delta_psi2_deg``); ``detector`` is its registry name.
+    """
+
+    t_s: float
+    distance_m: float
+    delta_psi2_deg: float
+    statistic: float
+    detector: str
+
+    def as_dict(self) -> dict[str, float | str]:
+        return {
+            "t_s": self.t_s,
+            "distance_m": self.distance_m,
+            "delta_psi2_deg": self.delta_psi2_deg,
+            "statistic": self.statistic,
+            "detector": self.detector,
+        }
+
+
+class Detector(abc.ABC):
+    """A T-branch detector.
+
+    Lifecycle: ``__init__(params)`` is configuration only; ``reset()`` when an
+    approach starts (the engine arms the detector on entering the approach and
+    resets it on every back-off); ``update(sample)`` once per tick returns a
+    :class:`Detection` when it triggers, else None. After ``update`` the
+    attribute ``statistic`` holds the current test value (NaN while not
+    armed), so telemetry can log it every tick.
+    """
+
+    Params: ClassVar[type[BaseModel]] = DetectorParams
+    #: Registry name, used in :class:`Detection` records.
+    name: ClassVar[str] = "detector"
+    #: Value used for the ``delta_psi2_deg`` telemetry column (NaN = none).
+    statistic: float
+
+    def __init__(self, params: BaseModel) -> None:
+        self.params = params
+        self.statistic = math.nan
+
+    @abc.abstractmethod
+    def reset(self) -> None:
+        """Forget every sample: a new approach starts."""
+
+    @abc.abstractmethod
+    def update(self, sample: DetectorSample) -> Detection | None:
+        """Feed one sample; a Detection when the junction is detected, else None."""

@@ -1,0 +1,97 @@
+"""Checks every frame must pass before a step may act on it; a failure is a SensorFault.
+
+Stale frames (sequence number or time not advancing for longer than
+``safety.sensor_timeout_s`` on the runner's clock), NaN or out-of-range
+potentiometer readings, a joint torque over ``safety.max_joint_torque_nm``,
+and fault bits the robot itself reports. These are faults, not outcomes:
+the runner brakes in the same tick.
+"""
+
+from __future__ import annotations
+
+import math
+
+from airo_mission.backends.base import FaultFlag, SensorFrame
+from airo_mission.errors import SensorFault
+from airo_mission.mission.model import Safety
+from airo_mission.robot.params import RobotParams
+
+__all__ = ["SafetyMonitor", "FaultKind", "SensorCheckFault"]
+
+
+class FaultKind:
+    """Event names of faults (``events.jsonl`` and the summary's ``reason``)."""
+
+    STALE = "stale_sensor"
+    NAN = "sensor_nan"
+    RANGE = "sensor_out_of_range"
+    OVER_TORQUE = "over_torque"
+    ROBOT = "robot_fault"
+    BACKEND = "backend_error"
+    EXCEPTION = "exception"
+
+
+class SensorCheckFault(SensorFault):
+    """A SensorFault with the fault's event name attached."""
+
+    def __init__(self, kind: str, message: str) -> None:
+        super().__init__(message)
+        self.kind = kind
+
+
+class SafetyMonitor:
+    """Per-frame checks; ``check`` raises :class:`SensorCheckFault`, else returns None."""
+
+    def __init__(self, safety: Safety, robot: RobotParams) -> None:
+        self.timeout_s = safety.sensor_timeout_s
+        self.max_torque_nm = safety.max_joint_torque_nm
+        # ψ2 covers the joint's mechanical range (eq. 2); ψ1 also the spring
+        # twist the peak torque can cause (eqs 1, 3, 4). A small margin keeps
+        # noise at the end stops from faulting.
+        twist_deg = robot.peak_torque_nm / robot.sea_stiffness_nm_per_deg
+        margin_deg = 5.0
+        self.psi2_range = (
+            robot.pot2_gear_ratio * robot.middle_joint_min_deg - margin_deg,
+            robot.pot2_gear_ratio * robot.middle_joint_max_deg + margin_deg,
+        )
+        self.psi1_range = (
+            robot.pot1_gear_ratio * (robot.middle_joint_min_deg - twist_deg) - margin_deg,
+            robot.pot1_gear_ratio * (robot.middle_joint_max_deg + twist_deg) + margin_deg,
+        )
+        self._last_seq: int | None = None
+        self._last_t_s = -math.inf
+        self._fresh_at_s: float | None = None
+
+    def check(self, frame: SensorFrame, now_s: float, tau3_nm: float) -> None:
+        """Raise if ``frame`` (read at clock time ``now_s``, with derived τ3) cannot be trusted."""
+        fresh = (self._last_seq is None or frame.seq > self._last_seq) and frame.t_s > self._last_t_s
+        if fresh:
+            self._last_seq = frame.seq
+            self._last_t_s = frame.t_s
+            self._fresh_at_s = now_s
+        elif self._fresh_at_s is not None and now_s - self._fresh_at_s > self.timeout_s + 1e-9:
+            raise SensorCheckFault(
+                FaultKind.STALE,
+                f"sensor frames stale for {now_s - self._fresh_at_s:.3f} s "
+                f"(seq {frame.seq}, t {frame.t_s:.3f} s; limit {self.timeout_s} s)",
+            )
+        p1, p2, odo = frame.psi1_deg, frame.psi2_deg, frame.odometry_m
+        if not (math.isfinite(p1) and math.isfinite(p2) and math.isfinite(odo)):
+            raise SensorCheckFault(
+                FaultKind.NAN, f"non-finite sensor value: psi1={p1} psi2={p2} odometry={odo}"
+            )
+        lo1, hi1 = self.psi1_range
+        lo2, hi2 = self.psi2_range
+        if not (lo1 <= p1 <= hi1 and lo2 <= p2 <= hi2):
+            raise SensorCheckFault(
+                FaultKind.RANGE,
+                f"potentiometer out of range: psi1={p1:.2f} deg (range {lo1:.1f}..{hi1:.1f}), "
+                f"psi2={p2:.2f} deg (range {lo2:.1f}..{hi2:.1f})",
+            )
+        if abs(tau3_nm) > self.max_torque_nm:
+            raise SensorCheckFault(
+                FaultKind.OVER_TORQUE,
+                f"joint torque {tau3_nm:.2f} Nm over the limit {self.max_torque_nm} Nm",
+            )
+        if frame.faults != FaultFlag.NONE:
+            raise SensorCheckFault(FaultKind.ROBOT, f"robot reports faults: {frame.faults!r}")

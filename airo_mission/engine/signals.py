@@ -1,0 +1,58 @@
+"""Ctrl-C and SIGTERM as stop requests, installed only by the command line.
+
+A handler only sets a flag; the runner checks it once per tick, brakes,
+flushes and writes the summary. A second Ctrl-C raises KeyboardInterrupt in
+case a backend call hangs. The previous handlers are restored afterwards, so
+library users (campaigns, tests) never get their signals changed.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import FrameType
+
+__all__ = ["StopRequest", "stop_on_signals", "EXIT_SIGINT", "EXIT_SIGTERM"]
+
+EXIT_SIGINT = 130
+EXIT_SIGTERM = 143
+
+
+class StopRequest:
+    """A flag the runner polls; ``signum`` says which signal asked (None = not asked)."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def request(self, signum: int) -> None:
+        self.signum = signum
+
+    @property
+    def requested(self) -> bool:
+        return self.signum is not None
+
+    @property
+    def exit_code(self) -> int:
+        return EXIT_SIGTERM if self.signum == signal.SIGTERM else EXIT_SIGINT
+
+
+@contextmanager
+def stop_on_signals(stop: StopRequest) -> Iterator[StopRequest]:
+    """Route SIGINT/SIGTERM to ``stop`` for the duration of the block (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        if signum == signal.SIGINT and stop.requested:
+            raise KeyboardInterrupt  # second Ctrl-C: the user insists
+        stop.request(signum)
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield stop
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)

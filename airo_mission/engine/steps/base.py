@@ -1,0 +1,156 @@
+"""The step lifecycle (after py_trees' behaviours) and what the compiler needs to know.
+
+``__init__(params, step_index, mission_ctx)`` is configuration only, with no
+robot around. ``enter(ctx)`` runs each time the step's state is entered;
+``enter_phase(phase, ctx)`` each time one of its sub-states is entered (the
+state machine calls both). ``update(frame, ctx)`` is called once per tick,
+never blocks, and returns ``(Status, Command)``: RUNNING keeps the state,
+SUCCESS/FAILURE end it and :attr:`Step.outcome` names the trigger and reason.
+``exit(ctx, status)`` runs when the step's state is left.
+
+A step class declares its shape for the compiler with :class:`StepSpec`:
+sub-states (phases), the triggers between them, which triggers end the step,
+and which failures may be retried through a back-off phase.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+from pydantic import BaseModel
+
+from airo_mission.backends.base import Command, SensorFrame
+from airo_mission.engine.context import MissionContext, TickContext
+from airo_mission.engine.status import Outcome, Status
+
+__all__ = ["Step", "StepSpec", "ProgressWatch", "PROGRESS_MIN_M", "PROGRESS_WINDOW_S"]
+
+#: Odometry progress below this over PROGRESS_WINDOW_S counts as a stall.
+PROGRESS_MIN_M = 0.005
+PROGRESS_WINDOW_S = 1.0
+
+
+@dataclass(frozen=True)
+class StepSpec:
+    """The state-machine shape of a step kind.
+
+    ``phases``: sub-state names (empty: a plain state). ``internal``:
+    ``(trigger, from_phase, to_phase)`` inside the step. ``success``: the
+    trigger that ends the step well (to the next step). ``failures``: triggers
+    that end the step badly (to ``aborted``). ``retryable``: ``(trigger,
+    from_phase)`` failures that go to ``retry_phase`` while attempts remain,
+    else to ``aborted``.
+    """
+
+    phases: tuple[str, ...] = ()
+    internal: tuple[tuple[str, str, str], ...] = ()
+    success: str = "done"
+    failures: tuple[str, ...] = ("failed",)
+    retryable: tuple[tuple[str, str], ...] = ()
+    retry_phase: str | None = None
+
+
+class Step:
+    """Base of every step kind (built-in or plugin)."""
+
+    Params: ClassVar[type[BaseModel]]
+    kind: ClassVar[str] = "step"
+    spec: ClassVar[StepSpec] = StepSpec()
+
+    def __init__(self, params: Any, step_index: int, mission_ctx: MissionContext) -> None:
+        self.params = params
+        self.index = step_index
+        self.mission_ctx = mission_ctx
+        self.outcome: Outcome | None = None
+        self.phase: str | None = None
+        #: Attempts made (1 for steps without retries once entered).
+        self.attempts = 0
+        self.detections: list[dict[str, Any]] = []
+
+    # -- lifecycle -------------------------------------------------------------
+    def enter(self, ctx: TickContext) -> None:
+        """The step's state is entered."""
+        self.outcome = None
+        self.attempts = max(self.attempts, 1)
+
+    def enter_phase(self, phase: str, ctx: TickContext) -> None:
+        """One of the step's sub-states is entered."""
+        self.phase = phase
+        self.outcome = None
+
+    def update(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
+        raise NotImplementedError
+
+    def exit(self, ctx: TickContext, status: Status) -> None:
+        """The step's state is left (``status``: how it ended)."""
+
+    def can_retry(self) -> bool:
+        """True while a failed attempt may be followed by another one."""
+        return False
+
+    # -- helpers for subclasses ---------------------------------------------------
+    def succeed(self, event: str, reason: str = "") -> Status:
+        self.outcome = Outcome(event, reason, Status.SUCCESS)
+        return Status.SUCCESS
+
+    def fail(self, event: str, reason: str) -> Status:
+        self.outcome = Outcome(event, reason, Status.FAILURE)
+        return Status.FAILURE
+
+    def speed_mps(self, own: float | None = None) -> float:
+        return own if own is not None else self.mission_ctx.speed_mps
+
+    def torque_nm(self, own: float | None = None) -> float:
+        return own if own is not None else self.mission_ctx.torque_nm
+
+
+class ProgressWatch:
+    """Stall detector on odometry: no ``min_m`` of progress in ``direction`` for ``window_s``.
+
+    O(1): an anchor moves to the current point whenever the robot has made
+    ``min_m`` of progress since it; a stall is the anchor being older than
+    the window.
+    """
+
+    __slots__ = ("min_m", "window_s", "direction", "_t0", "_odo0")
+
+    def __init__(
+        self, min_m: float = PROGRESS_MIN_M, window_s: float = PROGRESS_WINDOW_S, direction: float = 1.0
+    ) -> None:
+        self.min_m = min_m
+        self.window_s = window_s
+        self.direction = direction
+        self._t0 = math.nan
+        self._odo0 = 0.0
+
+    def reset(self, t_s: float, odometry_m: float, direction: float | None = None) -> None:
+        self._t0 = t_s
+        self._odo0 = odometry_m
+        if direction is not None:
+            self.direction = direction
+
+    def stalled(self, t_s: float, odometry_m: float) -> bool:
+        if self._t0 != self._t0:  # NaN: first call
+            self.reset(t_s, odometry_m)
+            return False
+        if (odometry_m - self._odo0) * self.direction >= self.min_m:
+            self._t0 = t_s
+            self._odo0 = odometry_m
+            return False
+        return t_s - self._t0 >= self.window_s - 1e-9
+
+
+@dataclass
+class StepRecord:
+    """What the summary says about one step (filled by the runner)."""
+
+    index: int
+    kind: str
+    result: str = "pending"
+    reason: str = ""
+    attempts: int = 0
+    started_s: float | None = None
+    ended_s: float | None = None
+    detections: list[dict[str, Any]] = field(default_factory=list)

@@ -1,0 +1,287 @@
+"""``tbranch``: detect the junction from ψ2, switch to angle control, traverse, settle; retry.
+
+Phases (sub-states of the step's state):
+
+- ``approach``: TORQUE mode at τ3d, wheels at speed, the detector armed on
+  entering (reset, then fed one sample per tick). A detection fires
+  ``junction_detected``. Failures: ``missed_junction`` (odometry advanced
+  ``search_m`` since arming with no trigger), ``approach_stalled`` (less than
+  5 mm of progress in 1 s, e.g. pushing on the far wall).
+- ``traverse``: ANGLE mode, θ3d along eq. (17) timed from the trigger, wheels
+  driving, for ``trajectory_duration_s(ω, periods)``; then ``traversed``.
+  Failures: ``traverse_stalled`` (no progress in 1 s), ``tracking_error``
+  (|θ3 − θ3d| over ``safety.max_tracking_error_deg`` for more than 0.5 s),
+  ``attempt_timeout``.
+- ``settle``: back to TORQUE mode until ``settle_m`` of odometry proves the
+  traverse: ``settled`` ends the step. Failures: ``settle_stalled``,
+  ``attempt_timeout``.
+- ``backoff``: reverse ``backoff_m`` under TORQUE control, then
+  ``backed_off`` → approach with the next attempt (detector re-armed with that
+  attempt's adapted parameters). ``backoff_stalled`` aborts.
+
+``timeout_s`` (the paper's "through a T-branch within 10 s") runs from the
+trigger: the approach is bounded by ``search_m`` and the stall check instead.
+With ``exit: main`` the robot goes straight through: the traverse keeps
+torque control for the same duration instead of bending.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+from pydantic import BaseModel, ValidationError
+
+from airo_mission.backends.base import Command, Mode, SensorFrame
+from airo_mission.control.trajectory import cosine_angle_deg, trajectory_duration_s
+from airo_mission.detection.base import Detector, DetectorSample
+from airo_mission.engine.context import MissionContext, TickContext
+from airo_mission.engine.retry import AttemptBudget
+from airo_mission.engine.status import Status
+from airo_mission.engine.steps.base import ProgressWatch, Step, StepSpec
+from airo_mission.errors import ConfigError
+from airo_mission.mission.model import TBranchParams
+
+__all__ = ["TBranchStep", "TRACKING_GRACE_S", "RETRYABLE"]
+
+#: How long |θ3 − θ3d| may exceed the limit before the traverse counts as failed.
+TRACKING_GRACE_S = 0.5
+
+RETRYABLE: tuple[tuple[str, str], ...] = (
+    ("missed_junction", "approach"),
+    ("approach_stalled", "approach"),
+    ("traverse_stalled", "traverse"),
+    ("tracking_error", "traverse"),
+    ("attempt_timeout", "traverse"),
+    ("settle_stalled", "settle"),
+    ("attempt_timeout", "settle"),
+)
+
+
+class TBranchStep(Step):
+    """The paper's automatic T-branch travel (section IV-C) with back-off and retry."""
+
+    Params: ClassVar[type[TBranchParams]] = TBranchParams
+    kind: ClassVar[str] = "tbranch"
+    spec: ClassVar[StepSpec] = StepSpec(
+        phases=("approach", "traverse", "settle", "backoff"),
+        internal=(
+            ("junction_detected", "approach", "traverse"),
+            ("traversed", "traverse", "settle"),
+            ("backed_off", "backoff", "approach"),
+        ),
+        success="settled",
+        failures=("backoff_stalled",),
+        retryable=RETRYABLE,
+        retry_phase="backoff",
+    )
+
+    def __init__(self, params: TBranchParams, step_index: int, mission_ctx: MissionContext) -> None:
+        super().__init__(params, step_index, mission_ctx)
+        self.budget = AttemptBudget(params.retry)
+        self.torque = self.torque_nm(params.torque_nm)
+        self.speed = self.speed_mps(params.speed_mps)
+        self.bend = params.exit == "branch"
+        self.max_tracking_deg = mission_ctx.mission.safety.max_tracking_error_deg
+        self.drive_command = Command(Mode.TORQUE, torque_nm=self.torque, wheel_speed_mps=self.speed)
+        self.backoff_command = Command(Mode.TORQUE, torque_nm=self.torque, wheel_speed_mps=-self.speed)
+        spec = mission_ctx.detector_override or params.detector
+        (self.detector_name, raw), = spec.items()
+        self._detector_cls: type[Detector] = mission_ctx.detectors.get(self.detector_name)
+        self._detector_params = [
+            self._params_for(raw, attempt) for attempt in range(1, self.budget.limit + 1)
+        ]
+        self.detector: Detector | None = None
+        self.watch = ProgressWatch()
+        self.last_failure = ""
+        # per-phase state
+        self.arm_m = 0.0
+        self.trigger_s = 0.0
+        self.start_m = 0.0
+        self.backoff_target_m = 0.0
+        self.duration_s = 0.0
+        self.omega_rad_s = params.trajectory.omega_rad_s
+        self.threshold_deg = math.nan
+        self._tracking_bad_since: float | None = None
+
+    # -- configuration ------------------------------------------------------------
+    def _params_for(self, raw: dict[str, Any], attempt: int) -> BaseModel:
+        data = dict(raw)
+        fields = self._detector_cls.Params.model_fields
+        if "threshold_deg" in fields:
+            default = data.get("threshold_deg", fields["threshold_deg"].default)
+            if default is not None:
+                self.budget.attempt = attempt
+                data["threshold_deg"] = self.budget.threshold_deg(float(default))
+                self.budget.attempt = 0
+        try:
+            return self._detector_cls.Params.model_validate(data)
+        except ValidationError as exc:
+            msgs = "; ".join(
+                f"{'.'.join(str(p) for p in e['loc']) or 'detector'}: {e['msg']}" for e in exc.errors()
+            )
+            raise ConfigError(
+                f"step {self.index} (tbranch): detector '{self.detector_name}' attempt {attempt}: {msgs}"
+            ) from None
+
+    def detector_params(self, attempt: int) -> BaseModel:
+        return self._detector_params[min(attempt, len(self._detector_params)) - 1]
+
+    # -- lifecycle ------------------------------------------------------------------
+    def enter(self, ctx: TickContext) -> None:
+        super().enter(ctx)
+        self.budget.start_feature()
+        self.attempts = 1
+        self.detections = []
+        self.last_failure = ""
+
+    def can_retry(self) -> bool:
+        return self.budget.can_retry
+
+    def enter_phase(self, phase: str, ctx: TickContext) -> None:
+        previous = self.phase
+        super().enter_phase(phase, ctx)
+        t, odo = ctx.t_s, ctx.odometry_m
+        if phase == "approach":
+            if previous == "backoff":
+                self.attempts = self.budget.next_attempt()
+            params = self.detector_params(self.attempts)
+            self.detector = self._detector_cls(params)
+            self.detector.reset()
+            self.threshold_deg = float(getattr(params, "threshold_deg", math.nan))
+            self.omega_rad_s = self.budget.omega_rad_s(self.params.trajectory.omega_rad_s)
+            self.arm_m = odo
+            self.watch.reset(t, odo, 1.0)
+            ctx.event(
+                "detector_armed",
+                step=self.index,
+                attempt=self.attempts,
+                detector=self.detector_name,
+                params=params.model_dump(),
+            )
+        elif phase == "traverse":
+            self.trigger_s = t
+            self.duration_s = trajectory_duration_s(self.omega_rad_s, self.params.trajectory.periods)
+            self._tracking_bad_since = None
+            self.watch.reset(t, odo, 1.0)
+        elif phase == "settle":
+            self.start_m = odo
+            self.watch.reset(t, odo, 1.0)
+        elif phase == "backoff":
+            backoff_m = self.budget.backoff_m()
+            self.backoff_target_m = odo - backoff_m
+            self.watch.reset(t, odo, -1.0)
+            if self.detector is not None:
+                self.detector.reset()
+            ctx.event(
+                "retry",
+                step=self.index,
+                failed_attempt=self.attempts,
+                next_attempt=self.attempts + 1,
+                backoff_m=backoff_m,
+                reason=self.last_failure,
+            )
+        if phase != "approach":
+            ctx.delta_psi2_deg = math.nan
+
+    def exit(self, ctx: TickContext, status: Status) -> None:
+        ctx.delta_psi2_deg = math.nan
+        ctx.threshold_deg = math.nan
+
+    def fail(self, event: str, reason: str) -> Status:
+        self.last_failure = f"{event}: {reason} (attempt {self.attempts}/{self.budget.limit})"
+        return super().fail(event, reason)
+
+    # -- per tick -------------------------------------------------------------------
+    def update(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
+        phase = self.phase
+        if phase == "approach":
+            return self._approach(frame, ctx)
+        if phase == "traverse":
+            return self._traverse(frame, ctx)
+        if phase == "settle":
+            return self._settle(frame, ctx)
+        return self._backoff(frame, ctx)
+
+    def _approach(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
+        assert self.detector is not None
+        odo = frame.odometry_m
+        detection = self.detector.update(
+            DetectorSample(ctx.t_s, frame.psi1_deg, frame.psi2_deg, ctx.tau3_nm, odo)
+        )
+        ctx.delta_psi2_deg = self.detector.statistic
+        ctx.threshold_deg = self.threshold_deg
+        if detection is not None:
+            record = {
+                "t_s": detection.t_s,
+                "distance_m": detection.distance_m,
+                "delta_psi2_deg": detection.delta_psi2_deg,
+                "statistic": detection.statistic,
+                "detector": detection.detector,
+                "attempt": self.attempts,
+            }
+            self.detections.append(record)
+            ctx.event("detection", step=self.index, **{k: v for k, v in record.items() if k != "t_s"})
+            reason = f"{detection.detector}: statistic {detection.statistic:.3f} at {odo:.3f} m"
+            return self.succeed("junction_detected", reason), self.drive_command
+        if odo - self.arm_m >= self.params.search_m:
+            return (
+                self.fail("missed_junction", f"no trigger within search_m {self.params.search_m} m of arming"),
+                self.drive_command,
+            )
+        if self.watch.stalled(ctx.t_s, odo):
+            return (
+                self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m during the approach"),
+                self.drive_command,
+            )
+        return Status.RUNNING, self.drive_command
+
+    def _traverse(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
+        t = ctx.t_s
+        elapsed_s = t - self.trigger_s
+        if elapsed_s >= self.duration_s - 1e-9:
+            return self.succeed("traversed", f"trajectory done after {elapsed_s:.2f} s"), self.drive_command
+        if elapsed_s > self.params.timeout_s:
+            return self.fail("attempt_timeout", f"{elapsed_s:.1f} s since the trigger"), self.drive_command
+        if not self.bend:
+            command = self.drive_command
+        else:
+            tr = self.params.trajectory
+            theta3d = cosine_angle_deg(elapsed_s, tr.alpha_deg, tr.beta_deg, self.omega_rad_s)  # eq. (17)
+            command = Command(Mode.ANGLE, torque_nm=self.torque, angle_deg=theta3d, wheel_speed_mps=self.speed)
+            if abs(ctx.theta3_deg - theta3d) > self.max_tracking_deg:
+                if self._tracking_bad_since is None:
+                    self._tracking_bad_since = t
+                elif t - self._tracking_bad_since > TRACKING_GRACE_S:
+                    return (
+                        self.fail(
+                            "tracking_error",
+                            f"|theta3 - theta3d| = {abs(ctx.theta3_deg - theta3d):.1f} deg over "
+                            f"{self.max_tracking_deg} deg for more than {TRACKING_GRACE_S} s",
+                        ),
+                        command,
+                    )
+            else:
+                self._tracking_bad_since = None
+        if self.watch.stalled(t, frame.odometry_m):
+            return self.fail("traverse_stalled", "no odometry progress for 1 s in the traverse"), command
+        return Status.RUNNING, command
+
+    def _settle(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
+        odo = frame.odometry_m
+        if odo - self.start_m >= self.params.settle_m:
+            return self.succeed("settled", f"{odo - self.start_m:.3f} m past the traverse"), self.drive_command
+        elapsed_s = ctx.t_s - self.trigger_s
+        if elapsed_s > self.params.timeout_s:
+            return self.fail("attempt_timeout", f"{elapsed_s:.1f} s since the trigger"), self.drive_command
+        if self.watch.stalled(ctx.t_s, odo):
+            return self.fail("settle_stalled", "no odometry progress for 1 s after the traverse"), self.drive_command
+        return Status.RUNNING, self.drive_command
+
+    def _backoff(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
+        odo = frame.odometry_m
+        if odo <= self.backoff_target_m:
+            return self.succeed("backed_off", f"reversed to {odo:.3f} m"), self.backoff_command
+        if self.watch.stalled(ctx.t_s, odo):
+            return self.fail("backoff_stalled", "no odometry progress for 1 s while backing off"), self.backoff_command
+        return Status.RUNNING, self.backoff_command

@@ -1,0 +1,120 @@
+"""The recorder: one telemetry row per tick, events as JSON lines, written as the run goes.
+
+Flush policy: the CSV is flushed every ``flush_every`` rows (20 ticks = 1 s at
+50 ms) and both files on every event, so a crash loses at most the last
+second of rows and no event. Floats have fixed formats and no wall-clock
+value goes into ``telemetry.csv``, so the same mission and seed give a
+byte-identical file. Without a run directory everything stays in memory
+(campaigns).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import IO, Any
+
+from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
+
+__all__ = ["Recorder", "COLUMNS", "ROW_FORMAT", "json_safe"]
+
+COLUMNS = (
+    "t_s",
+    "state",
+    "mode",
+    "psi1_deg",
+    "psi2_deg",
+    "theta3in_deg",
+    "theta3_deg",
+    "tau3_nm",
+    "tau3_filtered_nm",
+    "delta_psi2_deg",
+    "tau3d_nm",
+    "theta3d_deg",
+    "odometry_m",
+    "speed_mps",
+)
+ROW_FORMAT = "%.3f,%s,%s,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.5f,%.4f\n"
+
+
+def json_safe(value: Any) -> Any:
+    """Floats rounded to 9 digits, NaN/inf as None, enums as names: stable JSON."""
+    if isinstance(value, float):
+        return round(value, 9) if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    if hasattr(value, "name") and hasattr(value, "value") and not isinstance(value, str | int):
+        return value.name
+    return value
+
+
+class Recorder:
+    """Writes (or keeps) telemetry rows, events and the summary of one run."""
+
+    def __init__(self, run_dir: Path | None, *, flush_every: int = 20) -> None:
+        self.run_dir = run_dir
+        self.flush_every = flush_every
+        self.events: list[dict[str, Any]] = []
+        self.lines: list[str] = []
+        self.rows = 0
+        self._since_flush = 0
+        self._csv: IO[str] | None = None
+        self._events: IO[str] | None = None
+        header = ",".join(COLUMNS) + "\n"
+        if run_dir is not None:
+            self._csv = open(run_dir / TELEMETRY_FILE, "w", encoding="utf-8", newline="")
+            self._events = open(run_dir / EVENTS_FILE, "w", encoding="utf-8", newline="")
+            self._csv.write(header)
+            self._csv.flush()
+        else:
+            self.lines.append(header)
+
+    def write_mission(self, text: str) -> None:
+        if self.run_dir is not None:
+            (self.run_dir / MISSION_FILE).write_text(text, encoding="utf-8")
+
+    def row(self, values: tuple[Any, ...]) -> None:
+        """One tick, in COLUMNS order."""
+        line = ROW_FORMAT % values
+        if self._csv is None:
+            self.lines.append(line)
+            self.rows += 1
+            return
+        self._csv.write(line)
+        self.rows += 1
+        self._since_flush += 1
+        if self._since_flush >= self.flush_every:
+            self._csv.flush()
+            self._since_flush = 0
+
+    def event(self, record: dict[str, Any]) -> None:
+        safe = json_safe(record)
+        self.events.append(safe)
+        if self._events is not None and self._csv is not None:
+            self._events.write(json.dumps(safe, sort_keys=True) + "\n")
+            self._events.flush()
+            self._csv.flush()
+            self._since_flush = 0
+
+    def flush(self) -> None:
+        for f in (self._csv, self._events):
+            if f is not None and not f.closed:
+                f.flush()
+        self._since_flush = 0
+
+    def write_summary(self, summary: dict[str, Any]) -> None:
+        if self.run_dir is None:
+            return
+        path = self.run_dir / SUMMARY_FILE
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n", encoding="utf-8")
+        tmp.replace(path)
+
+    def close(self) -> None:
+        for f in (self._csv, self._events):
+            if f is not None and not f.closed:
+                f.flush()
+                f.close()

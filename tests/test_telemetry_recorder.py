@@ -1,0 +1,87 @@
+"""Recorder formats, flush policy, run directories, summary shape."""
+
+from __future__ import annotations
+
+import json
+import math
+from datetime import UTC, datetime
+from pathlib import Path
+
+import pytest
+
+from airo_mission.errors import ConfigError
+from airo_mission.telemetry.recorder import COLUMNS, Recorder, json_safe
+from airo_mission.telemetry.run_dir import default_run_dir, make_run_dir
+from airo_mission.telemetry.summary import build_summary, step_entry
+
+
+def _row(i: int) -> tuple[object, ...]:
+    return (0.05 * i, "step0", "TORQUE", -34.46, -46.03, -21.5, -18.4, -1.0, -1.0, math.nan, -1.0, 0.0, 0.0025 * i, 0.05)
+
+
+def test_rows_have_fixed_formats(tmp_path: Path) -> None:
+    rec = Recorder(tmp_path)
+    rec.row(_row(3))
+    rec.close()
+    lines = (tmp_path / "telemetry.csv").read_text().splitlines()
+    assert lines[0] == ",".join(COLUMNS)
+    assert lines[1] == "0.150,step0,TORQUE,-34.4600,-46.0300,-21.5000,-18.4000,-1.0000,-1.0000,nan,-1.0000,0.0000,0.00750,0.0500"
+
+
+def test_flushed_every_20_rows_and_on_every_event(tmp_path: Path) -> None:
+    rec = Recorder(tmp_path, flush_every=20)
+    path = tmp_path / "telemetry.csv"
+    for i in range(19):
+        rec.row(_row(i))
+    assert len(path.read_text().splitlines()) == 1  # header only: still buffered
+    rec.row(_row(19))
+    assert len(path.read_text().splitlines()) == 21
+    rec.row(_row(20))
+    rec.event({"t_s": 1.05, "distance_m": 0.05, "event": "detection", "delta_psi2_deg": 1.2})
+    assert len(path.read_text().splitlines()) == 22
+    events = (tmp_path / "events.jsonl").read_text().splitlines()
+    assert json.loads(events[0])["event"] == "detection"
+    rec.close()
+
+
+def test_in_memory_without_a_run_directory() -> None:
+    rec = Recorder(None)
+    rec.row(_row(1))
+    rec.event({"t_s": 0.05, "event": "x", "value": math.nan})
+    rec.write_summary({"result": "completed"})
+    rec.close()
+    assert len(rec.lines) == 2 and rec.events[0]["value"] is None
+
+
+def test_run_dir_refuses_a_non_empty_directory(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    assert make_run_dir(out, "m") == out and out.is_dir()
+    assert make_run_dir(out, "m") == out  # empty: fine
+    (out / "telemetry.csv").write_text("x")
+    with pytest.raises(ConfigError, match="not empty"):
+        make_run_dir(out, "m")
+
+
+def test_default_run_dir_name(tmp_path: Path) -> None:
+    now = datetime(2026, 1, 2, 3, 4, 5, tzinfo=UTC)
+    first = default_run_dir("course D", tmp_path, now)
+    assert first.name == "course-D-20260102T030405Z"
+    first.mkdir()
+    assert default_run_dir("course D", tmp_path, now).name == "course-D-20260102T030405Z-2"
+
+
+def test_summary_document_shape() -> None:
+    steps = [step_entry(0, "tbranch", "completed", "ok", 2, 1.0, 7.5, [{"t_s": 3.0, "distance_m": 0.2, "delta_psi2_deg": 1.3}])]
+    doc = build_summary(
+        mission="m", result="completed", reason="all", exit_code=0, steps=steps, sim_time_s=7.5, wall_time_s=0.1, seed=4
+    )
+    for key in ("mission", "result", "reason", "steps", "sim_time_s", "wall_time_s", "seed"):
+        assert key in doc
+    assert doc["steps"][0]["duration_s"] == pytest.approx(6.5)
+    assert set(doc["steps"][0]) >= {"index", "kind", "result", "reason", "attempts", "duration_s", "detections"}
+    with pytest.raises(ValueError):
+        build_summary(mission="m", result="bogus", reason="", exit_code=0, steps=[], sim_time_s=0, wall_time_s=0, seed=None)
+
+
+def test_json_safe() -> None:
+    assert json_safe({"a": math.inf, "b": [1.0000000001, math.nan]}) == {"a": None, "b": [1.0, None]}
