@@ -1,0 +1,115 @@
+"""Tee geometry → the conditions of the head's contact loss and of the traverse.
+
+A tee gives the entry and exit legs and their inclinations. From them this
+module builds the world directions of the legs (z up), the side of the pipe
+the head presses on, and from that the robot's bending-plane frame of Fig. 6
+(x across the pipe towards the p3 wheel's wall, y along the travel
+direction). Gravity in that frame gives γ of eq. (7) and the fraction of g
+that lies in the bending plane. Every number comes from the pipe file and the
+robot parameters; nothing is set per course.
+
+Posture rule (documented in docs/simulator.md): the head presses on the wall
+on the exit side, so that it swings into the exit leg when it loses contact;
+except when the robot comes out of a horizontal branch into a vertical main
+line, where the zigzag settles with the head on the lower wall (the head's
+weight), so that going *up* (course C) the head swings into the opposite,
+downward leg.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from airo_mission.mission.pipe import TeeParams
+from airo_mission.robot.geometry import DEFAULT_PIPE_DIAMETER_M, shaft_space_m
+from airo_mission.robot.params import RobotParams
+
+__all__ = ["TeeConditions", "tee_conditions"]
+
+Vec = tuple[float, float, float]
+
+
+def _dot(a: Vec, b: Vec) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _leg(inclination_deg: float, heading: Vec) -> Vec:
+    """Unit vector of a leg pitched by ``inclination_deg`` along a horizontal heading."""
+    c, s = math.cos(math.radians(inclination_deg)), math.sin(math.radians(inclination_deg))
+    return (heading[0] * c, heading[1] * c, s)
+
+
+@dataclass(frozen=True, slots=True)
+class TeeConditions:
+    """What the plant needs to know about one tee."""
+
+    gamma_deg: float
+    """γ of eq. (7) in the bending plane."""
+    gravity_scale: float
+    """Fraction of g lying in the bending plane (0: tee in a horizontal plane)."""
+    wall_in_front: bool
+    head_into_opposite_leg: bool
+    """The head swings into the leg opposite the exit (course C)."""
+    turns: bool
+    opening_m: float
+    """Length of the opening along the path (the other leg's diameter)."""
+    stall_m: float
+    """Head travel past the opening's edge at which the head meets the far wall."""
+    window_m: float
+    """Head travel past the edge within which a switch to angle control can still take the exit."""
+    rim_release_m: float
+    """Head travel over which the opening's rim releases the head (no wall in front), 0 = at once."""
+    climb_fraction: float
+    """sin of the exit leg's climb: the share of the robot's weight the traverse must lift."""
+
+
+def tee_conditions(tee: TeeParams, robot: RobotParams, pipe_diameter_m: float = DEFAULT_PIPE_DIAMETER_M) -> TeeConditions:
+    """The contact-loss and traverse conditions of ``tee`` for ``robot`` in a pipe of ``pipe_diameter_m``."""
+    d_in = _leg(tee.entry_inclination_deg, (1.0, 0.0, 0.0))
+    if tee.turns:
+        if abs(tee.entry_inclination_deg) > 45.0:
+            d_out = _leg(tee.exit_inclination_deg, (1.0, 0.0, 0.0))
+            # perpendicular to a steep entry: keep the horizontal part only
+            d_out = (1.0, 0.0, 0.0) if abs(tee.exit_inclination_deg) < 45.0 else d_out
+        else:
+            d_out = (0.0, 1.0, 0.0) if abs(tee.exit_inclination_deg) < 45.0 else (
+                0.0, 0.0, math.copysign(1.0, tee.exit_inclination_deg)
+            )
+    else:
+        d_out = d_in
+    plane_vertical = abs(d_in[2]) > 0.5 or abs(d_out[2]) > 0.5
+    head: Vec = d_out if tee.turns else (0.0, 1.0, 0.0)
+    opposite = False
+    if tee.entry == "branch" and abs(d_in[2]) < 0.5 and plane_vertical and d_out[2] > 0.5:
+        head = (0.0, 0.0, -1.0)  # zigzag settles with the head on the lower wall
+        opposite = True
+    x_axis = (-head[0], -head[1], -head[2])
+    g_dir: Vec = (0.0, 0.0, -1.0)
+    gx, gy = _dot(g_dir, x_axis), _dot(g_dir, d_in)
+    scale = math.hypot(gx, gy)
+    gamma = math.degrees(math.atan2(-gy, gx)) if scale > 1e-9 else 0.0
+    hs = shaft_space_m(robot)
+    rr = robot.sphere_wheel_radius_m
+    dp = pipe_diameter_m
+    # The head sphere clears the opening while its turn starts within the slack
+    # between the sphere and the opening, less the zigzag offset of the head joint.
+    window = max(0.0, (dp - 2.0 * rr) / 2.0 - hs / 2.0)
+    # With no wall in front the opening is a side hole of an equal tee: its rim
+    # curves towards the head, so the sphere's contact is released over the
+    # rim's sag across the sphere's width instead of at once.
+    half = min(rr, dp / 2.0)
+    rim = 0.0 if tee.wall_in_front else dp / 2.0 - math.sqrt((dp / 2.0) ** 2 - half * half)
+    climb = max(0.0, d_out[2]) if tee.turns else max(0.0, d_in[2])
+    return TeeConditions(
+        gamma_deg=gamma,
+        gravity_scale=scale,
+        wall_in_front=tee.wall_in_front,
+        head_into_opposite_leg=opposite,
+        turns=tee.turns,
+        opening_m=dp,
+        stall_m=dp - rr,
+        window_m=window,
+        rim_release_m=rim,
+        climb_fraction=climb,
+    )

@@ -1,0 +1,179 @@
+"""The robot's joint firmware: what runs on the joint controller, at 1 kHz.
+
+Modes follow :class:`~airo_mission.backends.base.Mode`:
+
+* TORQUE — PI loop on potentiometer 1 towards ψ1d = R1·(ψ2/R2 + τ3d/Ke)
+  (eqs 15-16);
+* ANGLE — PID loop on potentiometer 2 towards ψ2d = R2·θ3d (eqs 13-14);
+* BRAKE — the motor holds its position, the wheels are braked;
+* IDLE — motor and wheels off (the geared motor is not back-drivable, so
+  the joint holds like BRAKE; the wheels stop).
+
+The motor is velocity-driven: the controller's output is the motor-side
+angular rate, limited to the joint speed of Table I (1.43 rad/s); the SEA
+twist is limited to the peak torque (the motor stalls there). A watchdog
+brakes when no command came for 0.2 s. The loops act on noise-free readings
+(the firmware filters its own ADC); the host sees the noisy ones.
+
+The same class runs inside the CAN robot emulator: it knows nothing about
+pipes; the plant gives it the joint-side angle θ3 each step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from airo_mission.backends.base import Command, FaultFlag, Mode
+from airo_mission.robot.params import RobotParams
+
+__all__ = ["FirmwareGains", "JointFirmware", "WATCHDOG_S", "FIRMWARE_RATE_HZ"]
+
+WATCHDOG_S = 0.2
+FIRMWARE_RATE_HZ = 1000.0
+
+
+@dataclass(frozen=True)
+class FirmwareGains:
+    """Loop gains in SI-like units: e in potentiometer degrees, output in potentiometer deg/s."""
+
+    torque_kp: float = 40.0
+    torque_ki: float = 400.0
+    angle_kp: float = 25.0
+    angle_ki: float = 150.0
+    angle_kd: float = 0.0
+
+
+class JointFirmware:
+    """Joint controller state and one-step update; the plant supplies θ3."""
+
+    def __init__(self, robot: RobotParams, theta3in_deg: float, gains: FirmwareGains | None = None) -> None:
+        self.robot = robot
+        self.gains = gains or FirmwareGains()
+        self.theta3in_deg = theta3in_deg
+        self.mode = Mode.IDLE
+        self.command = Command(Mode.IDLE)
+        self.last_command_t_s = 0.0
+        self.watchdog_tripped = False
+        self._integral = 0.0
+        self._last_psi2: float | None = None
+        r = robot
+        self._r1, self._r2, self._ke = r.pot1_gear_ratio, r.pot2_gear_ratio, r.sea_stiffness_nm_per_deg
+        self._rate_max_deg_s = math.degrees(r.joint_speed_rad_s)
+        self._twist_max_deg = r.peak_torque_nm / r.sea_stiffness_nm_per_deg
+
+    # ------------------------------------------------------------ commands
+
+    def receive(self, command: Command, t_s: float) -> None:
+        """A command from the host; feeds the watchdog."""
+        self.command = command
+        self.last_command_t_s = t_s
+        self.watchdog_tripped = False
+        self._set_mode(command.mode)
+
+    def check_watchdog(self, t_s: float) -> None:
+        """Brake when the host has been silent for :data:`WATCHDOG_S`."""
+        if not self.watchdog_tripped and t_s - self.last_command_t_s >= WATCHDOG_S - 1e-9:
+            self.watchdog_tripped = True
+            self._set_mode(Mode.BRAKE)
+
+    def brake(self) -> None:
+        self.command = Command(Mode.BRAKE)
+        self._set_mode(Mode.BRAKE)
+
+    def _set_mode(self, mode: Mode) -> None:
+        if mode != self.mode:
+            self._integral = 0.0
+            self._last_psi2 = None
+        self.mode = mode
+
+    @property
+    def wheel_speed_cmd_mps(self) -> float:
+        """Drive speed the wheels are asked for (0 unless TORQUE or ANGLE)."""
+        if self.mode in (Mode.TORQUE, Mode.ANGLE):
+            v = self.command.wheel_speed_mps
+            vmax = self.robot.max_speed_mps
+            return max(-vmax, min(vmax, v))
+        return 0.0
+
+    @property
+    def roll_rate_cmd_deg_s(self) -> float:
+        return self.command.roll_rate_deg_s if self.mode in (Mode.TORQUE, Mode.ANGLE) else 0.0
+
+    def faults(self, theta3_deg: float) -> FaultFlag:
+        flags = FaultFlag.NONE
+        if self.watchdog_tripped:
+            flags |= FaultFlag.WATCHDOG
+        if abs(self.tau3_nm(theta3_deg)) > self.robot.max_continuous_torque_nm:
+            flags |= FaultFlag.OVER_TORQUE
+        return flags
+
+    def tau3_nm(self, theta3_deg: float) -> float:
+        """τ3 = Ke·(θ3in − θ3) (eqs 3-4)."""
+        return self._ke * (self.theta3in_deg - theta3_deg)
+
+    # ------------------------------------------------------------ loops
+
+    def error(self, theta3_deg: float) -> float:
+        """Loop error in potentiometer degrees for the current mode (0 when braked)."""
+        if self.mode == Mode.TORQUE:
+            psi1d = self._r1 * (theta3_deg + self.command.torque_nm / self._ke)  # eq. (15)
+            return psi1d - self._r1 * self.theta3in_deg
+        if self.mode == Mode.ANGLE:
+            return self._r2 * self.command.angle_deg - self._r2 * theta3_deg  # eq. (13)
+        return 0.0
+
+    def is_quiescent(self, theta3_deg: float, tol: float = 1e-7) -> bool:
+        """True when one more step would change nothing (braked, or settled on target)."""
+        if self.mode not in (Mode.TORQUE, Mode.ANGLE):
+            return True
+        return abs(self.error(theta3_deg)) < tol and abs(self._integral) < tol
+
+    def run(self, n_steps: int, dt_s: float, joint_angle: Callable[[float, int], float]) -> float:
+        """Advance ``n_steps`` firmware steps; ``joint_angle(θ3in, k)`` gives θ3 at step k. Returns θ3."""
+        mode = self.mode
+        th_in = self.theta3in_deg
+        theta3 = joint_angle(th_in, 0)
+        if mode not in (Mode.TORQUE, Mode.ANGLE):
+            for k in range(1, n_steps + 1):
+                theta3 = joint_angle(th_in, k)
+            return theta3
+        g = self.gains
+        r1, r2 = self._r1, self._r2
+        rmax, twist = self._rate_max_deg_s, self._twist_max_deg
+        integ = self._integral
+        offset = self.command.torque_nm / self._ke
+        psi2d = r2 * self.command.angle_deg
+        last = self._last_psi2
+        # anti-windup: the integral alone may ask for at most the motor's rate limit
+        ilim_t = rmax * r1 / g.torque_ki if g.torque_ki > 0 else math.inf
+        ilim_a = rmax * r2 / g.angle_ki if g.angle_ki > 0 else math.inf
+        for k in range(1, n_steps + 1):
+            if mode == Mode.TORQUE:
+                e = r1 * (theta3 + offset - th_in)  # eqs (15)-(16)
+                integ += e * dt_s
+                integ = max(-ilim_t, min(ilim_t, integ))
+                rate = (g.torque_kp * e + g.torque_ki * integ) / r1
+            else:
+                psi2 = r2 * theta3
+                e = psi2d - psi2  # eqs (13)-(14)
+                integ += e * dt_s
+                integ = max(-ilim_a, min(ilim_a, integ))
+                d = 0.0 if last is None else (psi2 - last) / dt_s
+                last = psi2
+                rate = (g.angle_kp * e + g.angle_ki * integ - g.angle_kd * d) / r2
+            if rate > rmax:
+                rate = rmax
+            elif rate < -rmax:
+                rate = -rmax
+            th_in += rate * dt_s
+            if th_in - theta3 > twist:  # motor stalls at the peak torque
+                th_in = theta3 + twist
+            elif theta3 - th_in > twist:
+                th_in = theta3 - twist
+            theta3 = joint_angle(th_in, k)
+        self.theta3in_deg = th_in
+        self._integral = integ
+        self._last_psi2 = last
+        return theta3

@@ -1,0 +1,280 @@
+"""The plant: where the robot is in the pipe network and what its joint does.
+
+State: head position along the network's path [m] (0 = start of the first
+segment), roll around the pipe axis, displacement driven, and per tee the
+contact state of the head. The joint side θ3 follows from the motor side θ3in:
+
+* *constrained* (the normal case, wheels on both walls): the pipe fixes θ3 to
+  the straight-pipe posture, moved by the rubber: by the contact-loss step
+  Δθ3(t) of :mod:`.step_model` and by a small compliance to τ3 (a harder
+  push deflects the rubber more), so the torque loop and the step interact;
+* *free* (passing a tee in angle mode): θ3 = θ3in − τload/Ke, the joint
+  follows the motor.
+
+Not modelled: the posture inside bends (ψ2 keeps its straight value there),
+the robot's own length when it turns (the exit leg starts under the head),
+the head's roll at a tee (assumed aligned with the tee plane), dynamics of
+the wheels (the drive follows its speed command at once).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from airo_mission.backends.sim.course_geometry import TeeConditions, tee_conditions
+from airo_mission.backends.sim.rubber import joint_angle_change_deg, rubber_deflection_m
+from airo_mission.backends.sim.step_model import StepCurve, build_step_curve
+from airo_mission.backends.sim.traverse import allowed_travel_m, decide_traverse
+from airo_mission.mission.pipe import BendParams, PipeNetwork, StraightParams, TeeParams
+from airo_mission.robot.geometry import straight_posture
+from airo_mission.robot.params import RobotParams
+
+__all__ = ["Plant", "Span", "BEND_ROLL_TOLERANCE_DEG", "ROLL_RATE_MAX_DEG_S", "ENDLESS_PIPE_M"]
+
+BEND_ROLL_TOLERANCE_DEG = 20.0
+"""How far the bending plane may be off a bend's plane for the robot to pass it."""
+ROLL_RATE_MAX_DEG_S = 30.0
+ENDLESS_PIPE_M = 1.0e6
+
+
+@dataclass
+class Span:
+    """One segment laid out along the path."""
+
+    index: int
+    kind: str
+    start_m: float
+    length_m: float
+    params: Any
+    cond: TeeConditions | None = None
+    curve: StepCurve | None = None
+    # per-tee state
+    lost_at_t_s: float | None = None
+    done: bool = False
+    through: bool = False
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def end_m(self) -> float:
+        return self.start_m + self.length_m
+
+
+def _wrap_deg(a: float) -> float:
+    return (a + 180.0) % 360.0 - 180.0
+
+
+class Plant:
+    """Robot in a pipe network; advanced by the backend one host period at a time."""
+
+    def __init__(
+        self, pipe: PipeNetwork | None, robot: RobotParams, torque_ref_nm: float, speed_ref_mps: float = 0.05
+    ) -> None:
+        self.robot = robot
+        self.diameter_m = pipe.inner_diameter_m if pipe is not None else 0.104
+        self.posture = straight_posture(robot, torque_ref_nm, self.diameter_m)
+        self.torque_ref_nm = torque_ref_nm
+        self.spans: list[Span] = []
+        s = 0.0
+        for i, seg in (pipe.features if pipe is not None else [(0, StraightParams(length_m=ENDLESS_PIPE_M))]):
+            if isinstance(seg, StraightParams):
+                span = Span(i, "straight", s, seg.length_m, seg)
+            elif isinstance(seg, BendParams):
+                span = Span(i, "bend", s, math.radians(seg.angle_deg) * seg.radius_m, seg)
+            else:
+                assert isinstance(seg, TeeParams)
+                cond = tee_conditions(seg, robot, self.diameter_m)
+                span = Span(i, "tee", s, cond.opening_m, seg, cond)
+            self.spans.append(span)
+            s += span.length_m
+        self.length_m = s
+        self.head_m = 0.0
+        self.roll_deg = 0.0
+        self.displacement_m = 0.0
+        self.jammed = False
+        self.jam_reason = ""
+        self.traversing: Span | None = None
+        self.active: Span | None = None  # tee whose opening the head is over
+        self.contact_losses: list[dict[str, Any]] = []
+        self.traverses: list[dict[str, Any]] = []
+        self._compliance()
+
+    def _compliance(self) -> None:
+        """dθ3/dτ3 of the constrained joint [deg/Nm] from the rubber at the working load."""
+        r = self.robot
+        arm = r.link3_length_m * math.sin(math.radians(self.posture.phi3_deg))
+        n_ref = max(1.0, -self.torque_ref_nm / arm + 20.0)
+        dn = 0.5
+        dd = rubber_deflection_m(n_ref + dn, r) - rubber_deflection_m(n_ref, r)
+        dth = joint_angle_change_deg(dd, dd, r)
+        self.compliance_deg_per_nm = dth / dn / arm
+        self._cke = self.compliance_deg_per_nm * r.sea_stiffness_nm_per_deg
+
+    def curve_for(self, span: Span, speed_mps: float) -> StepCurve:
+        """The tee's Δθ3(t) for the speed at which the head reaches the edge (cached)."""
+        assert span.cond is not None
+        key = round(speed_mps, 4)
+        curve = span.extra.get(key)
+        if curve is None:
+            curve = build_step_curve(span.cond, self.robot, self.torque_ref_nm, key, pipe_diameter_m=self.diameter_m)
+            span.extra[key] = curve
+        return curve
+
+    # ------------------------------------------------------------ joint side
+
+    def constrained_theta3(self, theta3in_deg: float, step_deg: float) -> float:
+        """θ3 held by the pipe: posture + step + compliance·(τ3 − τref), solved for τ3 = Ke(θ3in − θ3)."""
+        c = self.compliance_deg_per_nm
+        base = self.posture.theta3_deg + step_deg - c * self.torque_ref_nm
+        return (base + self._cke * theta3in_deg) / (1.0 + self._cke)
+
+    @property
+    def joint_free(self) -> bool:
+        return self.traversing is not None
+
+    def step_deg_at(self, t_s: float) -> float:
+        """Δθ3 from the contact loss in progress at time ``t_s`` (0 with the head in contact)."""
+        a = self.active
+        if a is None or a.lost_at_t_s is None or a.curve is None:
+            return 0.0
+        return a.curve.at(t_s - a.lost_at_t_s)
+
+    def step_changing(self, t_s: float) -> bool:
+        a = self.active
+        return a is not None and a.lost_at_t_s is not None and a.curve is not None and t_s - a.lost_at_t_s < a.curve.settle_s
+
+    def span_at(self, s_m: float) -> Span:
+        for sp in self.spans:
+            if s_m < sp.end_m:
+                return sp
+        return self.spans[-1]
+
+    # ------------------------------------------------------------ angle-mode switch
+
+    def on_angle_mode(self, t_s: float, odometry_m: float) -> None:
+        """The firmware just switched to angle control: decide the traverse (see :mod:`.traverse`)."""
+        tee = self.active
+        if tee is None:
+            tee = next((sp for sp in self.spans if sp.kind == "tee" and not sp.done and sp.end_m > self.head_m), None)
+        if tee is None or tee.cond is None:
+            self._jam("false_trigger", -1, t_s)
+            return
+        past = self.head_m - tee.start_m if tee.lost_at_t_s is not None else -1.0
+        decision = decide_traverse(tee.cond, past, self.robot)
+        self.traverses.append(
+            {
+                "tee_index": tee.index,
+                "t_s": t_s,
+                "passed": decision.passed,
+                "reason": decision.reason,
+                "switch_distance_past_loss_m": past if tee.lost_at_t_s is not None else None,
+                "odometry_m": odometry_m,
+            }
+        )
+        if decision.passed:
+            self.traversing = tee
+        else:
+            self._jam(decision.reason, tee.index, t_s)
+
+    def on_angle_mode_end(self) -> None:
+        """Angle control ended: a passing traverse leaves the robot in the exit leg."""
+        tee = self.traversing
+        if tee is not None:
+            tee.done = True
+            self.head_m = max(self.head_m, tee.end_m)
+            self.active = None
+            self.traversing = None
+        if self.jammed and self.jam_reason == "false_trigger":
+            self.jammed = False
+
+    def _jam(self, reason: str, tee_index: int, t_s: float) -> None:
+        if tee_index < 0:
+            self.traverses.append(
+                {"tee_index": -1, "t_s": t_s, "passed": False, "reason": reason, "switch_distance_past_loss_m": None}
+            )
+        self.jammed = True
+        self.jam_reason = reason
+
+    # ------------------------------------------------------------ motion
+
+    def move(self, t0_s: float, dt_s: float, speed_mps: float, roll_rate_deg_s: float, odometry_m: float) -> float:
+        """Drive for ``dt_s`` at ``speed_mps``; returns the distance actually travelled (signed)."""
+        rate = max(-ROLL_RATE_MAX_DEG_S, min(ROLL_RATE_MAX_DEG_S, roll_rate_deg_s))
+        if rate:
+            self.roll_deg = _wrap_deg(self.roll_deg + rate * dt_s)
+        if speed_mps == 0.0:
+            return 0.0
+        old = self.head_m
+        new = old + speed_mps * dt_s
+        if speed_mps > 0.0:
+            new = self._forward_limit(old, new)
+        else:
+            new = max(new, -1.0)
+        self.head_m = new
+        if new != old:
+            self._contact_events(old, new, t0_s, speed_mps, odometry_m)
+        return new - old
+
+    def _forward_limit(self, old: float, new: float) -> float:
+        if self.jammed:
+            return old
+        limit = self.length_m
+        for sp in self.spans:
+            if sp.end_m <= old and not (sp.kind == "tee" and sp.through):
+                continue
+            if sp.start_m > new:
+                break
+            if sp.kind == "bend" and old <= sp.start_m:
+                plane = sp.params.plane_deg
+                if abs(_wrap_deg(self.roll_deg - plane)) > BEND_ROLL_TOLERANCE_DEG:
+                    limit = min(limit, sp.start_m)
+            elif sp.kind == "tee" and sp.cond is not None and not sp.done and sp.cond.turns:
+                if self.traversing is sp:
+                    continue
+                if sp.cond.wall_in_front:
+                    limit = min(limit, sp.start_m + sp.cond.stall_m)
+                elif sp.through:
+                    limit = ENDLESS_PIPE_M  # on the main line past the tee, off the path
+        return max(old, min(new, limit))
+
+    def _contact_events(self, old: float, new: float, t0_s: float, v: float, odometry_m: float) -> None:
+        for sp in self.spans:
+            if sp.kind != "tee" or sp.cond is None or sp.done or not sp.cond.turns:
+                continue
+            edge = sp.start_m
+            if old < edge <= new and sp.lost_at_t_s is None:
+                t_loss = t0_s + (edge - old) / v
+                sp.lost_at_t_s = t_loss
+                self.active = sp
+                sp.curve = self.curve_for(sp, abs(v))
+                window_s = allowed_travel_m(sp.cond) / max(abs(v), 1e-6)
+                step = sp.curve.at(min(sp.cond.window_m / max(abs(v), 1e-6), 3.0)) if sp.curve else 0.0
+                self.contact_losses.append(
+                    {
+                        "t_s": t_loss,
+                        "distance_m": odometry_m + (edge - old),
+                        "tee_index": sp.index,
+                        "delta_psi2_deg": step * self.robot.pot2_gear_ratio,
+                        "window_s": window_s,
+                    }
+                )
+            elif new < edge and (sp.lost_at_t_s is not None or sp.through):
+                # head back before the opening: contact restored, a new attempt can start
+                sp.lost_at_t_s = None
+                sp.through = False
+                if self.active is sp:
+                    self.active = None
+                if self.jammed and self.jam_reason != "false_trigger":
+                    self.jammed = False
+            if (not sp.cond.wall_in_front and self.traversing is not sp and sp.lost_at_t_s is not None
+                    and new >= sp.start_m + sp.cond.opening_m and not sp.through):
+                sp.through = True  # missed the branch: on along the main line, head on the far wall
+                if self.active is sp:
+                    self.active = None
+
+    def segment_index(self) -> int:
+        for sp in self.spans:
+            if sp.kind == "tee" and sp.through:
+                return sp.index
+        return self.span_at(self.head_m).index

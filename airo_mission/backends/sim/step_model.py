@@ -1,0 +1,122 @@
+"""From a tee's conditions to the joint angle change after contact loss, Δθ3(t).
+
+Chain (section III of the paper, PHYSICS.md):
+
+1. n3(t) from the partial dynamic model (eqs 9-11) with the tee's in-plane
+   gravity (:mod:`.contact_loss`).
+2. With no wall in front the head leaves a side hole whose rim curves towards
+   it, so the head's support is released over the rim length as the robot
+   drives on (:class:`.course_geometry.TeeConditions.rim_release_m`): the
+   n3 drop reached at time t is scaled by min(1, v·t / rim).
+3. Rubber restoration on the stiffening law F = a·d^p, with the gravity
+   preload of the wheel at p3 (the weight of the links the eq.-(10) balance
+   does not hold, pressing link 3's wheel on its wall) — :mod:`.rubber`.
+4. Eq. (12) with the acos changes adding: Δθ3, and Δψ2 = R2·Δθ3.
+
+The curve is tabulated once per tee (1 ms grid, 3 s) so the plant looks it up
+in O(1) per firmware step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from airo_mission.backends.sim.contact_loss import (
+    GRAVITY_MPS2,
+    ContactLossInputs,
+    ContactLossModel,
+    Reading,
+)
+from airo_mission.backends.sim.course_geometry import TeeConditions
+from airo_mission.robot.geometry import shaft_space_m
+from airo_mission.robot.params import RobotParams
+
+__all__ = ["StepCurve", "build_step_curve", "gravity_preload_n"]
+
+GRID_DT_S = 1e-3
+GRID_END_S = 3.0
+
+
+def gravity_preload_n(cond: TeeConditions, robot: RobotParams) -> float:
+    """Extra load gravity puts on the p3 wheel beyond eq. (10) [N] (≥ 0).
+
+    The weight of links 1 and 2 across the pipe is carried by their supports
+    on the lower wall; when that wall is the p3 wheel's (x towards gravity,
+    cos γ > 0) half of it (two supports per wall) presses link 3's wheel.
+    """
+    across = cond.gravity_scale * math.cos(math.radians(cond.gamma_deg))
+    return max(0.0, across) * (robot.link1_mass_kg + robot.link2_mass_kg) * GRAVITY_MPS2 / 2.0
+
+
+@dataclass(frozen=True)
+class StepCurve:
+    """Δθ3(t) after contact loss [deg] on a regular grid."""
+
+    dt_s: float
+    theta3_change_deg: NDArray[np.float64]
+    n3_n: NDArray[np.float64]
+
+    def at(self, t_s: float) -> float:
+        """Δθ3 at ``t_s`` after contact loss (linear interpolation, held past the end)."""
+        if t_s <= 0.0:
+            return 0.0
+        x = t_s / self.dt_s
+        i = int(x)
+        arr = self.theta3_change_deg
+        if i >= arr.shape[0] - 1:
+            return float(arr[-1])
+        f = x - i
+        return float(arr[i] * (1.0 - f) + arr[i + 1] * f)
+
+    @property
+    def settle_s(self) -> float:
+        """Time after which the curve no longer changes (for the plant's quiescence test)."""
+        return self.dt_s * (self.theta3_change_deg.shape[0] - 1)
+
+
+def build_step_curve(
+    cond: TeeConditions,
+    robot: RobotParams,
+    torque_nm: float = -1.0,
+    speed_mps: float = 0.05,
+    reading: Reading = "held",
+    pipe_diameter_m: float = 0.104,
+) -> StepCurve:
+    """The tabulated Δθ3(t) of one tee for a robot driving at ``speed_mps``."""
+    model = ContactLossModel(
+        robot,
+        ContactLossInputs(
+            gamma_deg=cond.gamma_deg,
+            gravity_scale=cond.gravity_scale,
+            torque_nm=torque_nm,
+            reading=reading,
+            pipe_diameter_m=pipe_diameter_m,
+        ),
+    )
+    ts = np.arange(0.0, GRID_END_S + GRID_DT_S / 2, GRID_DT_S)
+    n3 = np.maximum(model.n3(ts), 0.0)
+    n0 = float(n3[0])
+    if cond.rim_release_m > 0.0:
+        release = np.minimum(1.0, abs(speed_mps) * ts / cond.rim_release_m) if speed_mps else np.zeros_like(ts)
+        n3 = n0 - (n0 - n3) * release
+    preload = gravity_preload_n(cond, robot)
+    dth = _eq12_adding_deg(n0, n3, robot, preload)
+    return StepCurve(GRID_DT_S, dth, n3)
+
+
+def _eq12_adding_deg(n0: float, n3: NDArray[np.float64], robot: RobotParams, preload_n: float) -> NDArray[np.float64]:
+    """Vectorised :func:`.rubber.restoration_m` + :func:`.rubber.joint_angle_change_deg` (same wheel drop at p2 and p3)."""
+    p = robot.rubber_exponent
+    a = robot.rubber_ref_force_n / robot.rubber_ref_deflection_m**p
+    d = np.power(np.maximum(n3 + preload_n, 0.0) / a, 1.0 / p)
+    d0 = (max(n0 + preload_n, 0.0) / a) ** (1.0 / p)
+    rest = d0 - d
+    hs = shaft_space_m(robot)
+    l2, l3 = robot.link2_length_m, robot.link3_length_m
+    ch3 = np.arccos(np.clip((hs - 2.0 * rest) / l3, -1.0, 1.0)) - math.acos(hs / l3)
+    ch2 = np.arccos(np.clip((hs - rest) / l2, -1.0, 1.0)) - math.acos(hs / l2)
+    return np.asarray(np.degrees(ch3 + ch2), dtype=float)
