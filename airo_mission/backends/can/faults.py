@@ -92,7 +92,7 @@ class FaultyBus(can.BusABC):
     def __init__(self, inner: can.BusABC, plan: FaultPlan, protocol: Protocol | None = None, **kwargs: Any) -> None:
         self.inner = inner
         self.plan = plan
-        self.protocol = protocol or Protocol()
+        self.codec = protocol or Protocol()
         self._rng = np.random.default_rng(plan.seed)
         self._t0 = time.monotonic()
         self._held: list[tuple[float, int, can.Message]] = []  # (due, order, frame)
@@ -136,13 +136,13 @@ class FaultyBus(can.BusABC):
             self.injected["dropped"] += 1
             return out
         data = bytearray(msg.data)
-        known = fid in self.protocol.messages and len(data) == 8
+        known = fid in self.codec.messages and len(data) == 8
         if known and self._draw(self.plan.stale_counter_rate) and fid in self._last_counter:
-            signals = self.protocol.decode(fid, data)
-            data = bytearray(self.protocol.encode(fid, signals, self._last_counter[fid]))
+            signals = self.codec.decode(fid, data)
+            data = bytearray(self.codec.encode(fid, signals, self._last_counter[fid]))
             self.injected["stale_counter"] += 1
         elif known:
-            self._last_counter[fid] = int(self.protocol.decode(fid, data)["AliveCounter"]) % COUNTER_MODULO
+            self._last_counter[fid] = int(self.codec.decode(fid, data)["AliveCounter"]) % COUNTER_MODULO
         if data and self._draw(self.plan.corrupt_crc_rate):
             bit = int(self._rng.integers(0, 8 * min(len(data), 7)))
             data[bit // 8] ^= 1 << (bit % 8)

@@ -1,0 +1,43 @@
+"""``airo-mission export-log RUN_DIR --format candump [-o FILE]``: a CAN run's frames as text.
+
+The run's lossless BLF log written out in candump ``-L`` format (stdout by
+default), which ``cantools decode`` and the can-utils read.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from airo_mission.backends.can.framelog import export_candump
+from airo_mission.errors import ConfigError
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "export-log",
+        help="write a CAN run's frame log as candump text",
+        description="Export the frames.blf of a CAN run directory (or a log file) as candump -L text.",
+    )
+    p.add_argument("run_dir", metavar="RUN_DIR", help="run directory of a CAN run, or a frame log file")
+    p.add_argument("--format", choices=["candump"], default="candump", help="output format (candump)")
+    p.add_argument("-o", "--output", type=Path, metavar="FILE", help="file to write (default: stdout)")
+    p.add_argument("--channel", default="can0", help="channel name written on each line (default can0)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.output is None:
+        n = export_candump(args.run_dir, sys.stdout, channel=args.channel)
+    else:
+        try:
+            with open(args.output, "w", encoding="ascii") as out:
+                n = export_candump(args.run_dir, out, channel=args.channel)
+        except OSError as exc:
+            raise ConfigError(f"cannot write {args.output}: {exc.strerror}") from None
+        print(f"{n} frames written to {args.output}", file=sys.stderr)
+    return 0

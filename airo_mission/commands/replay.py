@@ -1,0 +1,90 @@
+"""``airo-mission replay LOG --mission FILE [--detector NAME[:k=v,...]] [--json]``: a CAN log, offline.
+
+Feeds the logged robot→host frames of a CAN run (its run directory or its
+``frames.blf``) through the engine's detection and state logic as fast as the
+CPU allows (:mod:`airo_mission.backends.replay`) and reports the same summary
+fields as a run. ``--detector`` tries another detector or threshold on the
+recorded data, e.g. ``--detector moving_average:threshold_deg=0.8,min_samples=10``
+(it replaces every T-branch step's detector). Exit codes as ``run``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from airo_mission.backends.replay.backend import ReplayBackend
+from airo_mission.commands.dry_run import load_or_report, print_result
+from airo_mission.engine.runner import execute
+from airo_mission.engine.signals import StopRequest, stop_on_signals
+from airo_mission.errors import ConfigError
+
+__all__ = ["register", "run", "parse_detector"]
+
+EXIT_INVALID = 2
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "replay",
+        help="replay a CAN run's frame log through the engine offline",
+        description=(
+            "Replay the sensor frames of a CAN run (RUN_DIR or its frames.blf) through the mission's "
+            "state machine and detectors, optionally with another detector. Exit 0 completed, "
+            "1 aborted, 2 invalid input, 3 fault."
+        ),
+    )
+    p.add_argument("log", metavar="LOG", help="run directory of a CAN run, or its frames.blf")
+    p.add_argument("--mission", required=True, metavar="FILE", help="the mission file the run used")
+    p.add_argument("--detector", metavar="NAME[:k=v,...]", help="detector to use instead of the mission's")
+    p.add_argument("--out", type=Path, metavar="DIR", help="write a run directory for the replay")
+    p.add_argument("--json", action="store_true", help="print only the summary document on stdout")
+    p.set_defaults(func=run)
+
+
+def _value(text: str) -> Any:
+    lowered = text.strip().lower()
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text.strip()
+
+
+def parse_detector(spec: str) -> dict[str, dict[str, Any]]:
+    """``moving_average:threshold_deg=0.8,min_samples=10`` → ``{name: {param: value}}``."""
+    name, _, params = spec.partition(":")
+    name = name.strip()
+    if not name:
+        raise ConfigError(f"--detector expects NAME[:k=v,...], got '{spec}'")
+    out: dict[str, Any] = {}
+    for item in filter(None, (s.strip() for s in params.split(","))):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--detector parameter expects k=v, got '{item}'")
+        out[key.strip()] = _value(value)
+    return {name: out}
+
+
+def run(args: argparse.Namespace) -> int:
+    loaded = load_or_report(args.mission)
+    if loaded is None:
+        return EXIT_INVALID
+    detector = parse_detector(args.detector) if args.detector else None
+    backend = ReplayBackend(args.log, sensor_timeout_s=loaded.mission.safety.sensor_timeout_s)
+    stop = StopRequest()
+    with stop_on_signals(stop):
+        result = execute(
+            loaded,
+            backend=backend,
+            out_dir=args.out,
+            record=args.out is not None,
+            detector_override=detector,
+            stop=stop,
+        )
+    print_result(result, args.json)
+    return result.exit_code
