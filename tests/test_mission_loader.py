@@ -164,6 +164,24 @@ def test_arbitrary_text_only_raises_mission_file_error(text: str) -> None:
             assert e.line >= 0 and e.column >= 0
 
 
+_FRAGMENTS = st.sampled_from([
+    "version: 1\n", "name: x\n", "steps:\n", "  - ", "straight: ", "{distance_m: 0.2}",
+    "tbranch: {exit: branch}", "pipe: courses/D\n", "pipe: pipes/survey.yaml\n", "&a ", "*a",
+    "!!python/object:os.system ", "!!binary ", "!custom ", "\t", "[", "]", "{", "}", ": ", ", ",
+    "\n", "---\n", "...\n", "'", '"', "no", "012", "1:30", "1e3", ".nan", "? ", "<<: ", "|\n",
+    "  ", "- ", "#", "%YAML 1.1\n", "\ufeff", "\x85", "\x07", "~", "2024-01-01",
+])
+
+
+@_SETTINGS
+@given(st.lists(_FRAGMENTS, max_size=40).map("".join))
+def test_yaml_like_text_only_raises_mission_file_error(text: str) -> None:
+    try:
+        load_mission_text(text, "fuzz.yaml", REPO / "missions")
+    except MissionFileError as exc:
+        assert exc.errors
+
+
 @_SETTINGS
 @given(_data)
 def test_arbitrary_mappings_only_raise_mission_file_error(data: object) -> None:
