@@ -11,10 +11,10 @@ backend:
 control: {torque_nm: -1.0, speed_mps: 0.05}
 safety: {max_joint_torque_nm: 3.76, sensor_timeout_s: 0.2}
 steps:
-  - straight: {distance_m: 0.6}
+  - straight: {distance_m: 0.55}
   - bend: {angle_deg: 90, plane_deg: 0}
   - inspect: {label: "after bend 1", dwell_s: 2}
-  - straight: {distance_m: 0.5}
+  - straight: {distance_m: 0.45}
   - bend: {angle_deg: 45, plane_deg: 90, roll_tolerance_deg: 10}
   - straight: {distance_m: 0.4}
   - inspect: {label: "end of survey", dwell_s: 2}

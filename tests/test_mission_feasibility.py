@@ -93,3 +93,10 @@ def test_return_beyond_the_entry(pipe_dir: Path) -> None:
     got = _errors(pipe_dir, "  - straight: {distance_m: 0.3}\n  - return: {distance_m: 0.5}\n")
     assert got[0][0] == "steps.1.return.distance_m"
     assert "0.30 m travelled" in got[0][1]
+
+
+def test_bend_too_far_ahead(pipe_dir: Path) -> None:
+    got = _errors(pipe_dir, "  - straight: {distance_m: 0.5}\n  - bend: {angle_deg: 90, plane_deg: 90}\n")
+    assert got == [("steps.1.bend", "segment 2 (bend, 90° in plane 90°) starts 0.30 m ahead (the "
+                    "head is 0.50 m from the entry); a bend step drives only through the bend "
+                    "itself: drive to it with a straight step first")]

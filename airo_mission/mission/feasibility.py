@@ -8,8 +8,9 @@ Conventions (docs/mission-files.md; the simulator and the engine use the same):
   bend's is ``radius_m · angle`` (radians);
 * ``straight`` stays inside straight pipe (consecutive straight segments join;
   it may overrun by :data:`TOLERANCE_M`), never into a bend or tee;
-* ``bend`` takes the next feature, which must be a bend of the same angle
-  (within :data:`ANGLE_TOLERANCE_DEG`) and plane (within the step's
+* ``bend`` takes the next feature, which must be a bend no more than
+  :data:`TOLERANCE_M` ahead, of the same angle (within
+  :data:`ANGLE_TOLERANCE_DEG`) and plane (within the step's
   ``roll_tolerance_deg``); afterwards the head is at the bend's end;
 * ``tbranch`` takes the next feature, which must be a tee no further than
   ``search_m`` ahead, left by the step's ``exit``; afterwards the head is
@@ -176,6 +177,11 @@ def _bend(w: _Walk, p: BendParams, path: PathT) -> bool:
                 f"{_where(w.s)}) is {ahead}")
         return False
     pb: PipeBend = f.params
+    gap = f.start_m - w.s
+    if gap > TOLERANCE_M + _EPS:
+        w.error(path, f"{describe_feature(f)} starts {gap:.2f} m ahead (the head is "
+                f"{_where(w.s)}); a bend step drives only through the bend itself: drive to it "
+                "with a straight step first")
     if _angle_diff(p.angle_deg, pb.angle_deg) > ANGLE_TOLERANCE_DEG:
         w.error((*path, "angle_deg"), f"angle {p.angle_deg:g}° does not match the "
                 f"{pb.angle_deg:g}° of {describe_feature(f)}; tolerance {ANGLE_TOLERANCE_DEG:g}°")

@@ -10,4 +10,4 @@ segments:
   - bend: {angle_deg: 90, radius_m: 0.15, plane_deg: 0}
   - straight: {length_m: 0.4, inclination_deg: 0}
   - tee: {entry: main, exit: branch, entry_inclination_deg: 0, exit_inclination_deg: 0}
-  - straight: {length_m: 0.5, inclination_deg: 0}
+  - straight: {length_m: 0.7, inclination_deg: 0}
