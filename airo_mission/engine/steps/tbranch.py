@@ -11,6 +11,9 @@ Phases (sub-states of the step's state):
   driving, for ``trajectory_duration_s(ω, periods)``; then ``traversed``.
   Failures: ``traverse_stalled`` (no progress in 1 s), ``tracking_error``
   (|θ3 − θ3d| over ``safety.max_tracking_error_deg`` for more than 0.5 s),
+  ``joint_overload`` (|τ3| over TRAVERSE_TORQUE_FRACTION of
+  ``safety.max_joint_torque_nm``: the links are blocked and the angle loop
+  winds the torque up; caught before the safety limit turns it into a fault),
   ``attempt_timeout``.
 - ``settle``: back to TORQUE mode until ``settle_m`` of odometry proves the
   traverse: ``settled`` ends the step. Failures: ``settle_stalled``,
@@ -21,8 +24,10 @@ Phases (sub-states of the step's state):
 
 ``timeout_s`` (the paper's "through a T-branch within 10 s") runs from the
 trigger: the approach is bounded by ``search_m`` and the stall check instead.
-With ``exit: main`` the robot goes straight through: the traverse keeps
-torque control for the same duration instead of bending.
+``exit`` names the leg the robot leaves by; the robot bends along eq. (17)
+unless the matching tee of the pipe (the k-th tbranch step ↔ the k-th tee)
+is entered from the main line and left by the main line, in which case it
+goes straight through: the traverse keeps torque control for the same time.
 """
 
 from __future__ import annotations
@@ -40,18 +45,23 @@ from airo_mission.engine.retry import AttemptBudget
 from airo_mission.engine.status import Status
 from airo_mission.engine.steps.base import ProgressWatch, Step, StepSpec
 from airo_mission.errors import ConfigError
-from airo_mission.mission.model import TBranchParams
+from airo_mission.mission.model import TBranchParams, step_kind
+from airo_mission.mission.pipe import TeeParams
 
-__all__ = ["TBranchStep", "TRACKING_GRACE_S", "RETRYABLE"]
+__all__ = ["TBranchStep", "TRACKING_GRACE_S", "TRAVERSE_TORQUE_FRACTION", "RETRYABLE"]
 
 #: How long |θ3 − θ3d| may exceed the limit before the traverse counts as failed.
 TRACKING_GRACE_S = 0.5
+#: In angle control, |τ3| above this fraction of safety.max_joint_torque_nm means the
+#: joint is blocked (a passing traverse on the simulator stays near |τ3d|, ~1 Nm).
+TRAVERSE_TORQUE_FRACTION = 0.6
 
 RETRYABLE: tuple[tuple[str, str], ...] = (
     ("missed_junction", "approach"),
     ("approach_stalled", "approach"),
     ("traverse_stalled", "traverse"),
     ("tracking_error", "traverse"),
+    ("joint_overload", "traverse"),
     ("attempt_timeout", "traverse"),
     ("settle_stalled", "settle"),
     ("attempt_timeout", "settle"),
@@ -81,8 +91,9 @@ class TBranchStep(Step):
         self.budget = AttemptBudget(params.retry)
         self.torque = self.torque_nm(params.torque_nm)
         self.speed = self.speed_mps(params.speed_mps)
-        self.bend = params.exit == "branch"
+        self.bend = self._turns(mission_ctx)
         self.max_tracking_deg = mission_ctx.mission.safety.max_tracking_error_deg
+        self.traverse_torque_nm = TRAVERSE_TORQUE_FRACTION * mission_ctx.mission.safety.max_joint_torque_nm
         self.drive_command = Command(Mode.TORQUE, torque_nm=self.torque, wheel_speed_mps=self.speed)
         self.backoff_command = Command(Mode.TORQUE, torque_nm=self.torque, wheel_speed_mps=-self.speed)
         spec = mission_ctx.detector_override or params.detector
@@ -105,6 +116,17 @@ class TBranchStep(Step):
         self._tracking_bad_since: float | None = None
 
     # -- configuration ------------------------------------------------------------
+    def _turns(self, mission_ctx: MissionContext) -> bool:
+        """False only when the pipe's matching tee goes straight along the main line."""
+        pipe = mission_ctx.pipe
+        if pipe is None:
+            return True
+        k = sum(1 for s in mission_ctx.mission.steps[: self.index] if step_kind(s) == "tbranch")
+        tees = [p for _, p in pipe.features if isinstance(p, TeeParams)]
+        if k >= len(tees):
+            return True
+        return tees[k].turns
+
     def _params_for(self, raw: dict[str, Any], attempt: int) -> BaseModel:
         data = dict(raw)
         fields = self._detector_cls.Params.model_fields
@@ -249,6 +271,15 @@ class TBranchStep(Step):
             tr = self.params.trajectory
             theta3d = cosine_angle_deg(elapsed_s, tr.alpha_deg, tr.beta_deg, self.omega_rad_s)  # eq. (17)
             command = Command(Mode.ANGLE, torque_nm=self.torque, angle_deg=theta3d, wheel_speed_mps=self.speed)
+            if abs(ctx.tau3_nm) > self.traverse_torque_nm:
+                return (
+                    self.fail(
+                        "joint_overload",
+                        f"|tau3| = {abs(ctx.tau3_nm):.2f} Nm over {self.traverse_torque_nm:.2f} Nm in angle "
+                        "control: the joint is blocked",
+                    ),
+                    self.backoff_command,
+                )
             if abs(ctx.theta3_deg - theta3d) > self.max_tracking_deg:
                 if self._tracking_bad_since is None:
                     self._tracking_bad_since = t

@@ -1,0 +1,167 @@
+"""Engine benchmark: per-tick engine overhead and dry-run speed on course D.
+
+Prints one JSON document:
+
+- ``tick_overhead_ms`` {median, p99}: time of ``Runner.tick()`` minus the
+  backend's own ``read()``/``send()`` time measured in the same tick (so it is
+  engine + safety checks + step + recorder). Target: median ≤ 0.1 ms (0.2% of
+  the 50 ms period).
+- ``dry_run_sim_s_per_wall_s``: simulated seconds per wall second of a whole
+  course-D dry-run (engine, recorder writing a run directory, simulator).
+  Target ≥ 300.
+- ``trigger_ms``: mean cost of one state-machine trigger, for scale.
+
+Usage: ``python bench/bench_engine.py [--repeats N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from airo_mission.backends.base import Backend, BackendContext, Command, SensorFrame
+from airo_mission.engine.clock import SimClock
+from airo_mission.engine.plan import make_plan
+from airo_mission.engine.runner import Runner, backend_options, execute
+from airo_mission.mission.loader import load_mission
+from airo_mission.registry import BACKENDS, Registry
+from airo_mission.telemetry.recorder import Recorder
+
+ROOT = Path(__file__).resolve().parent.parent
+MISSION = ROOT / "missions" / "course-D.yaml"
+
+
+class TimedBackend(Backend):
+    """Delegates to the real backend and adds up the time spent inside it."""
+
+    def __init__(self, inner: Backend) -> None:
+        self.inner = inner
+        self.period_s = inner.period_s
+        self.simulated_time = inner.simulated_time
+        self.spent_s = 0.0
+
+    def open(self) -> None:
+        self.inner.open()
+
+    def read(self) -> SensorFrame:
+        t = time.perf_counter()
+        try:
+            return self.inner.read()
+        finally:
+            self.spent_s += time.perf_counter() - t
+
+    def send(self, command: Command) -> None:
+        t = time.perf_counter()
+        try:
+            self.inner.send(command)
+        finally:
+            self.spent_s += time.perf_counter() - t
+
+    def safe_stop(self) -> None:
+        self.inner.safe_stop()
+
+    def close(self) -> None:
+        self.inner.close()
+
+    def ground_truth(self) -> dict[str, Any] | None:
+        return self.inner.ground_truth()
+
+
+def _sim(loaded: Any, seed: int) -> Backend:
+    cls = Registry(BACKENDS, "backend").get("sim")
+    return cls.from_context(
+        BackendContext(loaded.mission, loaded.pipe, loaded.robot, backend_options(loaded, "sim"), seed=seed)
+    )
+
+
+def tick_overheads_ms(loaded: Any, seed: int, run_dir: Path) -> list[float]:
+    backend = TimedBackend(_sim(loaded, seed))
+    runner = Runner(make_plan(loaded), backend, clock=SimClock(), recorder=Recorder(run_dir), seed=seed)
+    runner.start()
+    out: list[float] = []
+    clock = runner.clock
+    k = 0
+    try:
+        while True:
+            before = backend.spent_s
+            t = time.perf_counter()
+            running = runner.tick()
+            total = time.perf_counter() - t
+            out.append((total - (backend.spent_s - before)) * 1e3)
+            if not running:
+                break
+            k += 1
+            clock.sleep_until(k * runner.period_s)
+    finally:
+        runner.recorder.close()
+        backend.close()
+    return out
+
+
+def trigger_ms(loaded: Any) -> float:
+    from airo_mission.engine.compiler import compile_spec
+    from airo_mission.engine.machine import build_machine
+
+    plan = make_plan(loaded)
+    spec = compile_spec([(k, type(s).spec) for k, s in zip(plan.kinds, plan.steps, strict=True)])
+
+    class Hooks:
+        def enter_step(self, i: int, e: Any) -> None: ...
+        def exit_step(self, i: int, e: Any) -> None: ...
+        def enter_phase(self, i: int, p: str, e: Any) -> None: ...
+        def enter_special(self, n: str, e: Any) -> None: ...
+        def can_retry(self, e: Any) -> bool:
+            return True
+        def machine_exception(self, e: Any) -> None: ...
+
+    machine, model = build_machine(spec, Hooks())
+    model.trigger("begin")
+    model.trigger("done")
+    n = 2000
+    t = time.perf_counter()
+    for _ in range(n // 2):
+        model.trigger("missed_junction")
+        model.trigger("backed_off")
+    return (time.perf_counter() - t) / n * 1e3
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    loaded = load_mission(MISSION)
+    seed = 4
+    overheads: list[float] = []
+    speeds: list[float] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(args.repeats):
+            overheads += tick_overheads_ms(loaded, seed + r, Path(tmp) / f"ticks{r}")
+        for r in range(args.repeats):
+            t = time.perf_counter()
+            result = execute(loaded, backend_name="sim", seed=seed, out_dir=Path(tmp) / f"run{r}")
+            wall = time.perf_counter() - t
+            speeds.append(result.summary["sim_time_s"] / wall)
+    overheads.sort()
+    doc = {
+        "mission": "course-D",
+        "ticks": len(overheads),
+        "tick_overhead_ms": {
+            "median": round(statistics.median(overheads), 5),
+            "p99": round(overheads[min(len(overheads) - 1, int(0.99 * len(overheads)))], 5),
+        },
+        "tick_overhead_fraction_of_period": round(statistics.median(overheads) / 50.0, 6),
+        "dry_run_sim_s_per_wall_s": round(statistics.median(speeds), 1),
+        "dry_run_sim_time_s": result.summary["sim_time_s"],
+        "trigger_ms": round(trigger_ms(loaded), 4),
+        "targets": {"tick_overhead_ms_median": 0.1, "dry_run_sim_s_per_wall_s": 300},
+    }
+    print(json.dumps(doc, indent=2))
+
+
+if __name__ == "__main__":
+    main()

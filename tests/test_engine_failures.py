@@ -1,0 +1,112 @@
+"""Failures and faults on the real simulator: exhausted retries, a sensor freeze, determinism."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from airo_mission.backends.base import BRAKE, Mode
+from airo_mission.engine.plan import make_plan
+from airo_mission.engine.runner import Runner, backend_options, execute
+from airo_mission.mission.loader import load_mission
+from airo_mission.registry import BACKENDS, Registry
+from airo_mission.telemetry.recorder import Recorder
+from airo_mission.backends.base import BackendContext
+
+COURSE_D = """\
+version: 1
+name: {name}
+pipe: courses/D
+backend:
+  sim: {sim}
+on_abort: {on_abort}
+steps:
+  - straight: {{distance_m: 0.25}}
+  - tbranch:
+      exit: branch
+      trajectory: {{alpha_deg: 35, beta_deg: 15, omega_rad_s: 1.6}}
+      detector: {{moving_average: {{threshold_deg: {threshold}, min_samples: 10}}}}
+      retry: {{attempts: {attempts}, backoff_m: 0.25}}
+  - straight: {{distance_m: 0.3}}
+"""
+
+
+def _mission(tmp_path: Path, *, name: str = "d", sim: str = "{seed: 4}", threshold: float = 1.0,
+             attempts: int = 5, on_abort: str = "stop") -> Path:
+    p = tmp_path / f"{name}.yaml"
+    p.write_text(
+        COURSE_D.format(name=name, sim=sim, threshold=threshold, attempts=attempts, on_abort=on_abort),
+        encoding="utf-8",
+    )
+    return p
+
+
+def _events(run_dir: Path) -> list[dict]:
+    return [json.loads(line) for line in (run_dir / "events.jsonl").read_text().splitlines()]
+
+
+def test_a_detector_that_never_triggers_exhausts_its_retries(tmp_path: Path) -> None:
+    result = execute(load_mission(_mission(tmp_path, threshold=5.0, attempts=4)), out_dir=tmp_path / "run")
+    s = result.summary
+    assert s["result"] == "aborted" and result.exit_code == 1
+    tb = s["steps"][1]
+    assert tb["result"] == "aborted" and tb["attempts"] == 4
+    assert "retries exhausted after 4" in tb["reason"]
+    assert s["steps"][2]["result"] == "not_reached"
+    events = _events(tmp_path / "run")
+    names = [e["event"] for e in events]
+    assert names.count("retry") == 3 and names.count("detector_armed") == 4
+    assert "retries_exhausted" in names
+    failures = [e for e in events if e["event"] in ("missed_junction", "approach_stalled")]
+    assert len(failures) == 4 and all("reason" in e and "distance_m" in e for e in failures)
+    assert json.loads((tmp_path / "run" / "summary.json").read_text()) == s
+
+
+def test_on_abort_return_drives_back_to_the_entry(tmp_path: Path) -> None:
+    result = execute(load_mission(_mission(tmp_path, threshold=5.0, attempts=2, on_abort="return")), record=False)
+    s = result.summary
+    assert s["result"] == "aborted" and s["final_state"] == "aborted"
+    assert abs(s["distance_m"]) < 0.01
+    assert any(e["event"] == "abort_return_started" for e in result.events)
+
+
+def test_detector_override_replaces_the_missions_detector(tmp_path: Path) -> None:
+    loaded = load_mission(_mission(tmp_path))
+    result = execute(loaded, record=False, detector_override={"moving_average": {"threshold_deg": 5.0}})
+    assert result.summary["result"] == "aborted"
+    armed = [e for e in result.events if e["event"] == "detector_armed"]
+    assert all(e["params"]["threshold_deg"] == 5.0 for e in armed)
+
+
+def test_a_sensor_freeze_faults_brakes_and_keeps_telemetry(tmp_path: Path) -> None:
+    loaded = load_mission(_mission(tmp_path, sim="{seed: 4, faults: [{kind: freeze, at_s: 3}]}"))
+    backend = Registry(BACKENDS, "backend").get("sim").from_context(
+        BackendContext(loaded.mission, loaded.pipe, loaded.robot, backend_options(loaded, "sim"))
+    )
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    runner = Runner(make_plan(loaded), backend, recorder=Recorder(run_dir))
+    result = runner.run()
+    s = result.summary
+    assert s["result"] == "faulted" and result.exit_code == 3
+    assert s["reason"].startswith("stale_sensor")
+    assert runner.last_command == BRAKE and runner.last_command.mode is Mode.BRAKE
+    rows = (run_dir / "telemetry.csv").read_text().splitlines()[1:]
+    last_t = float(rows[-1].split(",")[0])
+    assert 2.9 <= last_t <= 3.0 + 0.2 + 0.1  # up to the fault: freeze at 3 s + sensor_timeout_s
+    assert len(rows) == s["ticks"]
+    fault = [e for e in _events(run_dir) if e["event"] == "fault"]
+    assert len(fault) == 1 and fault[0]["kind"] == "stale_sensor"
+    assert json.loads((run_dir / "summary.json").read_text())["result"] == "faulted"
+
+
+def test_same_mission_and_seed_give_identical_telemetry(tmp_path: Path) -> None:
+    loaded = load_mission(_mission(tmp_path))
+    a = execute(loaded, seed=7, out_dir=tmp_path / "a")
+    b = execute(loaded, seed=7, out_dir=tmp_path / "b")
+    c = execute(loaded, seed=8, out_dir=tmp_path / "c")
+    ta = (tmp_path / "a" / "telemetry.csv").read_bytes()
+    assert ta == (tmp_path / "b" / "telemetry.csv").read_bytes()
+    assert ta != (tmp_path / "c" / "telemetry.csv").read_bytes()
+    assert a.summary["seed"] == 7 and c.summary["seed"] == 8
+    assert a.summary["steps"] == b.summary["steps"]
