@@ -106,6 +106,8 @@ def decode_text(raw: bytes, file: str) -> str:
     """UTF-8 text of ``raw`` (a BOM is dropped); binary or other encodings are errors."""
     if len(raw) > MAX_FILE_BYTES:
         raise _fail(file, 0, 0, f"file is larger than {MAX_FILE_BYTES // 1024} KiB: not a mission file")
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise _fail(file, 1, 1, "UTF-16 text; save the file as UTF-8")
     nul = raw.find(b"\x00")
     if nul >= 0:
         line, col = _line_col(raw, nul)
@@ -161,7 +163,13 @@ def parse_yaml(text: str, file: str, *, what: str = "mission file") -> ParsedYam
         mark = exc.problem_mark or exc.context_mark
         line, col = (mark.line + 1, mark.column + 1) if mark is not None else (0, 0)
         raise _fail(file, line, col, _syntax_message(exc, _has_tab(text, line, col))) from None
-    except yaml.YAMLError as exc:  # ReaderError and friends carry no mark
+    except yaml.reader.ReaderError as exc:  # a control character: no mark, an offset
+        before = text[: max(exc.position, 0)]
+        line, col = before.count("\n") + 1, len(before) - (before.rfind("\n") + 1) + 1
+        char = exc.character if isinstance(exc.character, int) else ord(str(exc.character)[:1] or "?")
+        raise _fail(file, line, col, f"control character U+{char:04X} is not allowed in YAML text"
+                    ) from None
+    except yaml.YAMLError as exc:
         raise _fail(file, 0, 0, f"YAML error: {exc}") from None
     except RecursionError:  # pragma: no cover - depth cap comes first
         raise _fail(file, 0, 0, "nested too deeply") from None
