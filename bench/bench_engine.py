@@ -79,7 +79,8 @@ def _sim(loaded: Any, seed: int) -> Backend:
     )
 
 
-def tick_overheads_ms(loaded: Any, seed: int, run_dir: Path) -> list[float]:
+def tick_overheads_ms(loaded: Any, seed: int, run_dir: Path, totals: list[float]) -> list[float]:
+    run_dir.mkdir(parents=True, exist_ok=True)
     backend = TimedBackend(_sim(loaded, seed))
     runner = Runner(make_plan(loaded), backend, clock=SimClock(), recorder=Recorder(run_dir), seed=seed)
     runner.start()
@@ -93,6 +94,7 @@ def tick_overheads_ms(loaded: Any, seed: int, run_dir: Path) -> list[float]:
             running = runner.tick()
             total = time.perf_counter() - t
             out.append((total - (backend.spent_s - before)) * 1e3)
+            totals.append(total * 1e3)
             if not running:
                 break
             k += 1
@@ -137,10 +139,11 @@ def main() -> None:
     loaded = load_mission(MISSION)
     seed = 4
     overheads: list[float] = []
+    totals: list[float] = []
     speeds: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.repeats):
-            overheads += tick_overheads_ms(loaded, seed + r, Path(tmp) / f"ticks{r}")
+            overheads += tick_overheads_ms(loaded, seed + r, Path(tmp) / f"ticks{r}", totals)
         for r in range(args.repeats):
             t = time.perf_counter()
             result = execute(loaded, backend_name="sim", seed=seed, out_dir=Path(tmp) / f"run{r}")
@@ -154,6 +157,7 @@ def main() -> None:
             "median": round(statistics.median(overheads), 5),
             "p99": round(overheads[min(len(overheads) - 1, int(0.99 * len(overheads)))], 5),
         },
+        "tick_total_with_sim_ms_median": round(statistics.median(totals), 5),
         "tick_overhead_fraction_of_period": round(statistics.median(overheads) / 50.0, 6),
         "dry_run_sim_s_per_wall_s": round(statistics.median(speeds), 1),
         "dry_run_sim_time_s": result.summary["sim_time_s"],

@@ -54,7 +54,7 @@ __all__ = ["TBranchStep", "TRACKING_GRACE_S", "TRAVERSE_TORQUE_FRACTION", "RETRY
 TRACKING_GRACE_S = 0.5
 #: In angle control, |τ3| above this fraction of safety.max_joint_torque_nm means the
 #: joint is blocked (a passing traverse on the simulator stays near |τ3d|, ~1 Nm).
-TRAVERSE_TORQUE_FRACTION = 0.6
+TRAVERSE_TORQUE_FRACTION = 0.5
 
 RETRYABLE: tuple[tuple[str, str], ...] = (
     ("missed_junction", "approach"),

@@ -1,0 +1,114 @@
+"""The dry-run / run / plot commands: exit codes, --json, --out, signals."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from airo_mission.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+COURSE_B = ROOT / "missions" / "course-B.yaml"
+SURVEY = ROOT / "missions" / "survey.yaml"
+
+LONG_MISSION = """\
+version: 1
+name: long-dwell
+backend:
+  sim: {seed: 3}
+steps:
+  - straight: {distance_m: 0.05}
+  - inspect: {label: "a long look", dwell_s: 3000}
+"""
+
+
+def test_dry_run_json_prints_exactly_the_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    code = main(["dry-run", str(SURVEY), "--seed", "5", "--out", str(out), "--json"])
+    captured = capsys.readouterr()
+    doc = json.loads(captured.out)
+    assert code == 0 and doc["result"] == "completed" and doc["seed"] == 5
+    assert doc == json.loads((out / "summary.json").read_text())
+    assert "survey: completed" in captured.err
+    for name in ("mission.yaml", "telemetry.csv", "events.jsonl", "summary.json"):
+        assert (out / name).is_file()
+    assert (out / "mission.yaml").read_text() == SURVEY.read_text()
+
+
+def test_run_uses_the_named_backend(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["run", str(SURVEY), "--backend", "sim", "--out", str(tmp_path / "r")])
+    out = capsys.readouterr().out
+    assert code == 0 and "completed" in out
+    assert main(["run", str(COURSE_B), "--backend", "simm", "--out", str(tmp_path / "r2")]) == 2
+    assert "did you mean 'sim'" in capsys.readouterr().err
+
+
+def test_a_non_empty_out_directory_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "busy"
+    out.mkdir()
+    (out / "keep.txt").write_text("x")
+    assert main(["dry-run", str(COURSE_B), "--out", str(out)]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+
+
+def test_an_invalid_mission_gives_positioned_errors_and_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("version: 1\nname: bad\nsteps:\n  - straight: {distance_m: -1}\n")
+    assert main(["dry-run", str(bad), "--json"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert f"{bad}:4:" in captured.err
+
+
+def test_aborted_mission_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    text = COURSE_B.read_text().replace("threshold_deg: 1.0", "threshold_deg: 5.0")
+    assert "threshold_deg: 5.0" in text
+    path = tmp_path / "never.yaml"
+    path.write_text(text)
+    assert main(["dry-run", str(path), "--out", str(tmp_path / "run"), "--json"]) == 1
+    assert json.loads(capsys.readouterr().out)["result"] == "aborted"
+
+
+def test_plot_writes_a_png(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = tmp_path / "run"
+    assert main(["dry-run", str(COURSE_B), "--out", str(run)]) in (0, 1)
+    png = tmp_path / "fig13.png"
+    assert main(["plot", str(run), "-o", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["plot", str(tmp_path / "nope")]) == 2
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_signals_brake_flush_and_exit(tmp_path: Path, sig: signal.Signals, code: int) -> None:
+    mission = tmp_path / "long.yaml"
+    mission.write_text(LONG_MISSION)
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "airo_mission.cli", "dry-run", str(mission), "--out", str(out), "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    events = out / "events.jsonl"
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:  # wait until the inspection has started
+        if events.exists() and "inspection_started" in events.read_text():
+            break
+        time.sleep(0.05)
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == code, stderr.decode()
+    doc = json.loads(stdout)
+    assert doc["result"] == "interrupted" and doc["exit_code"] == code
+    assert json.loads((out / "summary.json").read_text())["result"] == "interrupted"
+    lines = events.read_text().splitlines()
+    assert json.loads(lines[-1])["to"] == "interrupted"
+    assert len((out / "telemetry.csv").read_text().splitlines()) - 1 == doc["ticks"]
