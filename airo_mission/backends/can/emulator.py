@@ -51,7 +51,7 @@ from airo_mission.backends.can.protocol import (
     Protocol,
     command_from_signals,
 )
-from airo_mission.errors import AiroMissionError
+from airo_mission.errors import AiroMissionError, BackendError
 from airo_mission.robot.params import RobotParams
 from airo_mission.robot.sensing import tau3_nm
 
@@ -193,7 +193,11 @@ class Emulator:
                     self.stats.stopped_by = "duration"
                     break
                 self._last_step_time = now
-                frame = self._step(frame, now)
+                stepped = self._step(frame, now)
+                if stepped is None:  # the simulator says the robot is silent this period
+                    next_t = self._schedule(next_t, now)
+                    continue
+                frame = stepped
                 if (
                     self.stop_at_odometry_m is not None
                     and frame.odometry_m >= self.stop_at_odometry_m
@@ -262,7 +266,7 @@ class Emulator:
             return False
         return now - self._last_cmd_time > self.watchdog_s
 
-    def _step(self, frame: SensorFrame, now: float) -> SensorFrame:
+    def _step(self, frame: SensorFrame, now: float) -> SensorFrame | None:
         self.stats.steps += 1
         if self.wait_for_host and not self._host_seen:
             return frame  # parked: the plant does not advance, the reading repeats
@@ -276,7 +280,11 @@ class Emulator:
             self._watchdog = False
             self.sim.send(self._pending)
             self._pending = None
-        return self.sim.read()
+        try:
+            return self.sim.read()
+        except BackendError as exc:  # the simulator's comm_loss fault: nothing goes out
+            log.debug("emulator: silent period: %s", exc)
+            return None
 
     # ------------------------------------------------------------ frames
 

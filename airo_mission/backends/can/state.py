@@ -3,7 +3,7 @@
 Shared by the live ``can`` backend and the ``replay`` backend, so a replayed
 log yields exactly the frames the live run saw. Time on the frame is the
 robot's: ``seq`` counts JointState periods (lost frames included, from the
-alive counter) and ``t_s = seq * period_s``; staleness is judged on the
+alive counter; 0 = the first one heard) and ``t_s = (seq + 1) * period_s`` (the first reading comes one period after start, as in simulation); staleness is judged on the
 receiver's clock against ``sensor_timeout_s``.
 """
 
@@ -92,7 +92,7 @@ class StateAssembler:
         imu = self._signals[IMU_ID]
         assert self.status is not None
         return SensorFrame(
-            t_s=round(self.seq * self.period_s, 9),
+            t_s=round((self.seq + 1) * self.period_s, 9),
             seq=self.seq,
             psi1_deg=joint["Psi1"],
             psi2_deg=joint["Psi2"],
