@@ -24,6 +24,7 @@ from airo_mission.campaign.trial import (
     TrialTask,
     record_from_run,
     run_task,
+    tee_order,
 )
 
 __all__ = [
@@ -49,4 +50,5 @@ __all__ = [
     "TrialTask",
     "record_from_run",
     "run_task",
+    "tee_order",
 ]

@@ -15,7 +15,7 @@ from typing import Any
 
 from airo_mission.mission.loader import LoadedMission
 
-__all__ = ["TBranchOutcome", "TrialRecord", "TrialTask", "record_from_run", "run_task"]
+__all__ = ["TBranchOutcome", "TrialRecord", "TrialTask", "record_from_run", "run_task", "tee_order"]
 
 #: A detection this far before the true contact-loss point still counts as at
 #: the junction (odometry and the loss point are both rounded to this).
@@ -68,7 +68,7 @@ class TrialTask:
     point_index: int = -1  # -1: the mission as written; else the sweep point
 
 
-def _tee_order(loaded: LoadedMission) -> list[int]:
+def tee_order(loaded: LoadedMission) -> list[int]:
     """Segment indices of the pipe's tees in travel order (the k-th T-branch step meets the k-th)."""
     if loaded.pipe is None:
         return []
@@ -77,27 +77,85 @@ def _tee_order(loaded: LoadedMission) -> list[int]:
 
 def _losses_by_tee(ground_truth: Mapping[str, Any], tees: Sequence[int]) -> dict[int, list[dict]]:
     """Contact losses grouped by tee ordinal, whether the sim numbers tees by segment or ordinal."""
-    losses = list(ground_truth.get("contact_losses") or [])
     out: dict[int, list[dict]] = {}
-    for loss in losses:
+    for loss in ground_truth.get("contact_losses") or []:
         idx = int(loss.get("tee_index", 0))
-        ordinal = tees.index(idx) if idx in tees else idx
+        ordinal = list(tees).index(idx) if idx in tees else idx
         out.setdefault(ordinal, []).append(loss)
     for items in out.values():
         items.sort(key=lambda x: float(x["t_s"]))
     return out
 
 
+def _attempt_windows(events: Sequence[Mapping[str, Any]], step_index: int) -> list[tuple[int, float, float]]:
+    """``(attempt, start_s, end_s)`` of each attempt of a step, from its ``detector_armed`` events."""
+    armed = sorted(
+        (int(e.get("attempt", 0)), float(e["t_s"]))
+        for e in events
+        if e.get("event") == "detector_armed" and e.get("step") == step_index
+    )
+    armed.sort(key=lambda a: a[1])
+    return [
+        (attempt, t0, armed[i + 1][1] if i + 1 < len(armed) else float("inf"))
+        for i, (attempt, t0) in enumerate(armed)
+    ]
+
+
+def _classify_attempts(
+    step: Mapping[str, Any],
+    windows: list[tuple[int, float, float]],
+    tee_losses: list[dict],
+) -> tuple[list[float], int, int]:
+    """Latencies, false triggers and missed junctions of one T-branch step, attempt by attempt.
+
+    In each attempt (from arming to the next arming): a trigger after a true
+    contact loss, at or past the loss point, gives a latency; a trigger before
+    it is a false trigger; a contact loss with no trigger is a missed junction.
+    A contact loss that comes after a false trigger (the traverse carried the
+    head on to the opening) is part of that failure, not a second one.
+    """
+    latencies: list[float] = []
+    false_triggers = missed = 0
+    detections = sorted(step.get("detections") or [], key=lambda d: float(d["t_s"]))
+    for attempt, t0, t1 in windows:
+        dets = [
+            d for d in detections
+            if (int(d["attempt"]) == attempt if "attempt" in d else t0 <= float(d["t_s"]) < t1)
+        ]
+        losses = [x for x in tee_losses if t0 <= float(x["t_s"]) < t1]
+        if not dets:
+            missed += 1 if losses else 0
+            continue
+        for det in dets:
+            t_det, d_det = float(det["t_s"]), float(det["distance_m"])
+            before = [
+                x for x in losses
+                if float(x["t_s"]) <= t_det
+                and d_det >= float(x["distance_m"]) - _DISTANCE_TOLERANCE_M
+            ]
+            if before:
+                latencies.append(t_det - float(before[-1]["t_s"]))
+                break  # the trigger that started this attempt's traverse
+            false_triggers += 1  # fired before the head reached the opening
+            break
+    return latencies, false_triggers, missed
+
+
 def record_from_run(
     summary: Mapping[str, Any],
     ground_truth: Mapping[str, Any],
+    events: Sequence[Mapping[str, Any]] = (),
     *,
     tees: Sequence[int] = (),
     mission_index: int = 0,
     trial_index: int = 0,
     seed: int = 0,
 ) -> TrialRecord:
-    """Boil a run's summary and the sim's ground truth down to a :class:`TrialRecord`."""
+    """Boil a run's summary, events and the sim's ground truth down to a :class:`TrialRecord`.
+
+    The k-th T-branch step of the mission meets the k-th tee of the pipe
+    (``tees`` lists the tees' segment indices in travel order).
+    """
     losses = _losses_by_tee(ground_truth, tees)
     outcomes: list[TBranchOutcome] = []
     latencies: list[float] = []
@@ -105,29 +163,14 @@ def record_from_run(
     tbranch_steps = [s for s in summary.get("steps", []) if s.get("kind") == "tbranch"]
     for ordinal, step in enumerate(tbranch_steps):
         attempts = int(step.get("attempts") or 0)
-        if attempts > 0:
-            outcomes.append(
-                TBranchOutcome(int(step["index"]), attempts, step.get("result") == "completed")
-            )
-        tee_losses = losses.get(ordinal, [])
-        loss_point_m = min((float(x["distance_m"]) for x in tee_losses), default=None)
-        answered: set[int] = set()
-        for det in sorted(step.get("detections") or [], key=lambda d: float(d["t_s"])):
-            t_det, d_det = float(det["t_s"]), float(det["distance_m"])
-            before = [k for k, x in enumerate(tee_losses) if float(x["t_s"]) <= t_det]
-            if (
-                not before
-                or loss_point_m is None
-                or d_det < loss_point_m - _DISTANCE_TOLERANCE_M
-            ):
-                false_triggers += 1  # fired before the head reached the junction
-                continue
-            k = before[-1]
-            if k in answered:
-                continue  # a second trigger on the same contact loss is not a new latency
-            answered.add(k)
-            latencies.append(t_det - float(tee_losses[k]["t_s"]))
-        missed += len(tee_losses) - len(answered)
+        if attempts <= 0 or step.get("result") == "not_reached":
+            continue
+        outcomes.append(TBranchOutcome(int(step["index"]), attempts, step.get("result") == "completed"))
+        windows = _attempt_windows(events, int(step["index"]))
+        lat, false_n, missed_n = _classify_attempts(step, windows, losses.get(ordinal, []))
+        latencies += lat
+        false_triggers += false_n
+        missed += missed_n
     traverse_failures = sum(1 for t in ground_truth.get("traverses") or [] if not t.get("passed"))
     return TrialRecord(
         mission_index=mission_index,
@@ -149,7 +192,7 @@ def run_task(task: TrialTask) -> list[TrialRecord]:
     """Run a batch of trials on the sim backend, in memory; one record per trial, in order."""
     from airo_mission.engine.runner import execute  # the engine pulls in the backends lazily
 
-    tees = _tee_order(task.loaded)
+    tees = tee_order(task.loaded)
     records = []
     for trial_index, seed in task.trials:
         result = execute(task.loaded, backend_name="sim", seed=seed, record=False)
@@ -157,6 +200,7 @@ def run_task(task: TrialTask) -> list[TrialRecord]:
             record_from_run(
                 result.summary,
                 result.ground_truth or {},
+                result.events,
                 tees=tees,
                 mission_index=task.mission_index,
                 trial_index=trial_index,
