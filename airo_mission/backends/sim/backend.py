@@ -37,10 +37,10 @@ from airo_mission.mission.model import SimOptions
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.robot.params import RobotParams
 
-__all__ = ["SimBackend"]
+__all__ = ["SimBackend", "PLACEMENT_TOLERANCE_M"]
 
-TRAVERSE_LOAD_FRACTION = 0.5
-"""Share of τ3d the joint still feels while it bends through a tee (wheels pressed on the walls)."""
+PLACEMENT_TOLERANCE_M = 0.005
+"""The head's initial position is drawn uniformly in [0, this) (odometry still starts at 0)."""
 
 
 class SimBackend(Backend):
@@ -86,6 +86,9 @@ class SimBackend(Backend):
         self.plant = Plant(self.pipe, self.robot, self.control_torque_nm)
         self.firmware = JointFirmware(self.robot, self.plant.posture.theta3in_deg)
         self.rng = np.random.default_rng(self.options.seed)
+        # The robot is placed at the pipe's start to within a few millimetres:
+        # this sets where, within a host period, the head reaches each edge.
+        self.plant.head_m = float(self.rng.uniform(0.0, PLACEMENT_TOLERANCE_M))
         self.noise = SensorNoise(self.options.noise, self.rng, self.period_s)
         self.faults = FaultSchedule(self.options.faults)
         self._t = 0.0
@@ -148,7 +151,7 @@ class SimBackend(Backend):
         self._moved = moved
         n, dt = self._n_sub, self._dt_sub
         if plant.joint_free:
-            offset = TRAVERSE_LOAD_FRACTION * self.control_torque_nm / self.robot.sea_stiffness_nm_per_deg
+            offset = plant.free_load_nm(self.control_torque_nm) / self.robot.sea_stiffness_nm_per_deg
 
             def joint(th_in: float, k: int) -> float:
                 return th_in - offset
@@ -172,6 +175,8 @@ class SimBackend(Backend):
                 return
         self._theta3 = fw.run(n, dt, joint)
         self._t = t0 + self.period_s
+        if plant.pending is not None:
+            plant.update_pending(self._theta3)
 
     def _frame(self, active: Any) -> SensorFrame:
         fw, r = self.firmware, self.robot

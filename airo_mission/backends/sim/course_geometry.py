@@ -22,7 +22,7 @@ import math
 from dataclasses import dataclass
 
 from airo_mission.mission.pipe import TeeParams
-from airo_mission.robot.geometry import DEFAULT_PIPE_DIAMETER_M, shaft_space_m
+from airo_mission.robot.geometry import DEFAULT_PIPE_DIAMETER_M
 from airo_mission.robot.params import RobotParams
 
 __all__ = ["TeeConditions", "tee_conditions"]
@@ -57,7 +57,7 @@ class TeeConditions:
     stall_m: float
     """Head travel past the opening's edge at which the head meets the far wall."""
     window_m: float
-    """Head travel past the edge within which a switch to angle control can still take the exit."""
+    """Head travel past the edge by which the head must start turning to take the exit leg."""
     rim_release_m: float
     """Head travel over which the opening's rim releases the head (no wall in front), 0 = at once."""
     climb_fraction: float
@@ -89,12 +89,12 @@ def tee_conditions(tee: TeeParams, robot: RobotParams, pipe_diameter_m: float = 
     gx, gy = _dot(g_dir, x_axis), _dot(g_dir, d_in)
     scale = math.hypot(gx, gy)
     gamma = math.degrees(math.atan2(-gy, gx)) if scale > 1e-9 else 0.0
-    hs = shaft_space_m(robot)
     rr = robot.sphere_wheel_radius_m
     dp = pipe_diameter_m
-    # The head sphere clears the opening while its turn starts within the slack
-    # between the sphere and the opening, less the zigzag offset of the head joint.
-    window = max(0.0, (dp - 2.0 * rr) / 2.0 - hs / 2.0)
+    # The turn must start (the middle joint bending past its straight angle)
+    # while the head's centre is still in the near half of the way to the exit
+    # leg's axis: a quarter of the opening past the edge.
+    window = dp / 4.0
     # With no wall in front the opening is a side hole of an equal tee: its rim
     # curves towards the head, so the sphere's contact is released over the
     # rim's sag across the sphere's width instead of at once.

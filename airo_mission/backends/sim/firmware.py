@@ -40,8 +40,8 @@ class FirmwareGains:
 
     torque_kp: float = 40.0
     torque_ki: float = 400.0
-    angle_kp: float = 25.0
-    angle_ki: float = 150.0
+    angle_kp: float = 10.0
+    angle_ki: float = 25.0
     angle_kd: float = 0.0
 
 

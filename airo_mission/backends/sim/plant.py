@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from airo_mission.backends.sim.contact_loss import GRAVITY_MPS2
 from airo_mission.backends.sim.course_geometry import TeeConditions, tee_conditions
 from airo_mission.backends.sim.rubber import joint_angle_change_deg, rubber_deflection_m
 from airo_mission.backends.sim.step_model import StepCurve, build_step_curve
@@ -37,6 +38,8 @@ BEND_ROLL_TOLERANCE_DEG = 20.0
 """How far the bending plane may be off a bend's plane for the robot to pass it."""
 ROLL_RATE_MAX_DEG_S = 30.0
 ENDLESS_PIPE_M = 1.0e6
+BEND_START_DEG = 0.0
+"""How far past its straight-pipe angle the middle joint must bend for the head to start turning."""
 
 
 @dataclass
@@ -77,7 +80,7 @@ class Plant:
         self.torque_ref_nm = torque_ref_nm
         self.spans: list[Span] = []
         s = 0.0
-        for i, seg in (pipe.features if pipe is not None else [(0, StraightParams(length_m=ENDLESS_PIPE_M))]):
+        for i, seg in (pipe.features if pipe is not None else [(0, StraightParams.model_construct(length_m=ENDLESS_PIPE_M, inclination_deg=0.0))]):
             if isinstance(seg, StraightParams):
                 span = Span(i, "straight", s, seg.length_m, seg)
             elif isinstance(seg, BendParams):
@@ -95,6 +98,8 @@ class Plant:
         self.jammed = False
         self.jam_reason = ""
         self.traversing: Span | None = None
+        self.pending: Span | None = None
+        self._pending_switch: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.active: Span | None = None  # tee whose opening the head is over
         self.contact_losses: list[dict[str, Any]] = []
         self.traverses: list[dict[str, Any]] = []
@@ -131,7 +136,26 @@ class Plant:
 
     @property
     def joint_free(self) -> bool:
-        return self.traversing is not None
+        return self.traversing is not None or self.pending is not None
+
+    def free_load_nm(self, torque_nm: float) -> float:
+        """Torque the joint carries while it bends through a tee [Nm].
+
+        A share of the pressing torque (the wheels stay pressed on the walls)
+        plus the gravity moment of links 3 and 4 about the middle joint in the
+        bending plane, the term (M3·Lg3 + M4·L3)·g·sin(φ3 + γ) of eq. (10):
+        bending the front up against gravity (course D) makes the joint lag
+        its trajectory, bending it down (course E) helps.
+        """
+        from airo_mission.backends.sim.traverse import TRAVERSE_LOAD_FRACTION
+
+        tee = self.pending or self.traversing
+        load = TRAVERSE_LOAD_FRACTION * torque_nm
+        if tee is not None and tee.cond is not None:
+            r, c = self.robot, tee.cond
+            moment = (r.link3_mass_kg * r.link3_cog_m + r.link4_mass_kg * r.link3_length_m) * GRAVITY_MPS2
+            load += moment * c.gravity_scale * math.sin(math.radians(self.posture.phi3_deg + c.gamma_deg))
+        return load
 
     def step_deg_at(self, t_s: float) -> float:
         """Δθ3 from the contact loss in progress at time ``t_s`` (0 with the head in contact)."""
@@ -153,32 +177,47 @@ class Plant:
     # ------------------------------------------------------------ angle-mode switch
 
     def on_angle_mode(self, t_s: float, odometry_m: float) -> None:
-        """The firmware just switched to angle control: decide the traverse (see :mod:`.traverse`)."""
+        """The firmware just switched to angle control (see :mod:`.traverse`).
+
+        Before the contact loss it is a false trigger (the robot jams at once).
+        Otherwise the traverse is *pending*: the joint bends freely and the
+        outcome is decided when the joint has bent :data:`BEND_START_DEG` past
+        its straight-pipe angle (the head starts turning into the exit leg),
+        from where the head is then.
+        """
         tee = self.active
         if tee is None:
             tee = next((sp for sp in self.spans if sp.kind == "tee" and not sp.done and sp.end_m > self.head_m), None)
-        if tee is None or tee.cond is None:
-            self._jam("false_trigger", -1, t_s)
+        if tee is None or tee.cond is None or tee.lost_at_t_s is None:
+            self._record(tee.index if tee is not None else -1, t_s, False, "false_trigger", None, odometry_m)
+            self._jam("false_trigger")
             return
-        past = self.head_m - tee.start_m if tee.lost_at_t_s is not None else -1.0
+        self.pending = tee
+        self._pending_switch = (t_s, self.head_m - tee.start_m, odometry_m)
+
+    def update_pending(self, theta3_deg: float) -> None:
+        """Decide a pending traverse once the joint bends or the head is past the allowed travel."""
+        tee = self.pending
+        if tee is None or tee.cond is None:
+            return
+        past = self.head_m - tee.start_m
+        if theta3_deg < self.posture.theta3_deg + BEND_START_DEG and past <= allowed_travel_m(tee.cond):
+            return
         decision = decide_traverse(tee.cond, past, self.robot)
-        self.traverses.append(
-            {
-                "tee_index": tee.index,
-                "t_s": t_s,
-                "passed": decision.passed,
-                "reason": decision.reason,
-                "switch_distance_past_loss_m": past if tee.lost_at_t_s is not None else None,
-                "odometry_m": odometry_m,
-            }
-        )
+        t_switch, past_switch, odo = self._pending_switch
+        self._record(tee.index, t_switch, decision.passed, decision.reason, past_switch, odo, past)
+        self.pending = None
         if decision.passed:
             self.traversing = tee
         else:
-            self._jam(decision.reason, tee.index, t_s)
+            self._jam(decision.reason)
 
     def on_angle_mode_end(self) -> None:
         """Angle control ended: a passing traverse leaves the robot in the exit leg."""
+        if self.pending is not None:
+            t_switch, past_switch, odo = self._pending_switch
+            self._record(self.pending.index, t_switch, False, "aborted", past_switch, odo)
+            self.pending = None
         tee = self.traversing
         if tee is not None:
             tee.done = True
@@ -188,11 +227,23 @@ class Plant:
         if self.jammed and self.jam_reason == "false_trigger":
             self.jammed = False
 
-    def _jam(self, reason: str, tee_index: int, t_s: float) -> None:
-        if tee_index < 0:
-            self.traverses.append(
-                {"tee_index": -1, "t_s": t_s, "passed": False, "reason": reason, "switch_distance_past_loss_m": None}
-            )
+    def _record(
+        self, tee_index: int, t_s: float, passed: bool, reason: str, past_m: float | None,
+        odometry_m: float, turn_past_m: float | None = None,
+    ) -> None:
+        self.traverses.append(
+            {
+                "tee_index": tee_index,
+                "t_s": t_s,
+                "passed": passed,
+                "reason": reason,
+                "switch_distance_past_loss_m": past_m,
+                "turn_distance_past_loss_m": turn_past_m,
+                "odometry_m": odometry_m,
+            }
+        )
+
+    def _jam(self, reason: str) -> None:
         self.jammed = True
         self.jam_reason = reason
 
@@ -230,7 +281,7 @@ class Plant:
                 if abs(_wrap_deg(self.roll_deg - plane)) > BEND_ROLL_TOLERANCE_DEG:
                     limit = min(limit, sp.start_m)
             elif sp.kind == "tee" and sp.cond is not None and not sp.done and sp.cond.turns:
-                if self.traversing is sp:
+                if self.traversing is sp or self.pending is sp:
                     continue
                 if sp.cond.wall_in_front:
                     limit = min(limit, sp.start_m + sp.cond.stall_m)
@@ -267,7 +318,7 @@ class Plant:
                     self.active = None
                 if self.jammed and self.jam_reason != "false_trigger":
                     self.jammed = False
-            if (not sp.cond.wall_in_front and self.traversing is not sp and sp.lost_at_t_s is not None
+            if (not sp.cond.wall_in_front and self.traversing is not sp and self.pending is not sp and sp.lost_at_t_s is not None
                     and new >= sp.start_m + sp.cond.opening_m and not sp.through):
                 sp.through = True  # missed the branch: on along the main line, head on the far wall
                 if self.active is sp:

@@ -27,7 +27,10 @@ from airo_mission.backends.sim.contact_loss import GRAVITY_MPS2
 from airo_mission.backends.sim.course_geometry import TeeConditions
 from airo_mission.robot.params import RobotParams
 
-__all__ = ["TraverseDecision", "decide_traverse", "allowed_travel_m"]
+__all__ = ["TraverseDecision", "decide_traverse", "allowed_travel_m", "TRAVERSE_LOAD_FRACTION"]
+
+TRAVERSE_LOAD_FRACTION = 0.5
+"""Share of τ3d the joint still carries while it bends through a tee (wheels kept pressed)."""
 
 
 @dataclass(frozen=True, slots=True)
