@@ -24,7 +24,10 @@ LOG_NAME = "frames.blf"
 
 
 class FrameLog:
-    """A BLF file written from any thread (the writer itself is not thread-safe)."""
+    """A BLF file written from any thread (the writer itself is not thread-safe).
+
+    Every frame is logged on BLF channel 1 (one bus per run).
+    """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
@@ -37,6 +40,9 @@ class FrameLog:
         self.frames_written = 0
 
     def write(self, msg: can.Message) -> None:
+        # BLF keeps channels as small numbers; python-can would read trailing
+        # digits out of a channel *name* (``vcan0``, ``sil-4f2309``), which may not fit.
+        msg.channel = 0
         with self._lock:
             if self._writer is not None:
                 self._writer.on_message_received(msg)
