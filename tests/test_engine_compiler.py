@@ -149,7 +149,7 @@ def test_graph_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> No
     code = main(["graph", str(MISSIONS / "course-D.yaml")])
     out = capsys.readouterr().out
     assert code == 0
-    assert out.lstrip("-\n course-D").startswith("stateDiagram-v2") or "stateDiagram-v2" in out
+    assert "\nstateDiagram-v2\n" in out
     assert 'state "step1 tbranch" as step1' in out
     bad = _write(tmp_path, "version: 1\nname: x\nsteps: []\n")
     assert main(["graph", str(bad)]) == 2

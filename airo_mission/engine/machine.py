@@ -104,7 +104,7 @@ def mermaid(spec: MachineSpec, title: str | None = None, labels: dict[str, str] 
         auto_transitions=False,
         graph_engine="mermaid",
         show_conditions=True,
-        title=title,
+        title=title or "",
     )
     text: str = graph.get_graph().draw(None)
     # transitions 0.9.3 writes "Class x style"; Mermaid's keyword is lower-case "class".

@@ -37,6 +37,8 @@ def _params(cls: type[Step], raw: Any, index: int, kind: str) -> Any:
     model: type[BaseModel] | None = getattr(cls, "Params", None)
     if model is None or isinstance(raw, model):
         return raw
+    if isinstance(raw, BaseModel):  # a built-in kind's model handed to a replacement class
+        raw = raw.model_dump()
     try:
         return model.model_validate(raw if raw is not None else {})
     except ValidationError as exc:
