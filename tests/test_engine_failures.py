@@ -5,13 +5,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from airo_mission.backends.base import BRAKE, Mode
+from airo_mission.backends.base import BRAKE, BackendContext, Mode
 from airo_mission.engine.plan import make_plan
 from airo_mission.engine.runner import Runner, backend_options, execute
 from airo_mission.mission.loader import load_mission
 from airo_mission.registry import BACKENDS, Registry
 from airo_mission.telemetry.recorder import Recorder
-from airo_mission.backends.base import BackendContext
 
 COURSE_D = """\
 version: 1
