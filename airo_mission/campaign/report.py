@@ -81,7 +81,7 @@ def plot_campaign(
     doc: Mapping[str, Any],
     path: str | Path,
     *,
-    reference: Mapping[str, float] | None = None,
+    reference: Mapping[str, float | tuple[float, float, float]] | None = None,
     reference_label: str = "reference",
 ) -> Path:
     """Bars of first-attempt rate per mission with Wilson 95% intervals (and a reference)."""
@@ -99,17 +99,23 @@ def plot_campaign(
         label="simulated, first attempt (95% Wilson)",
     )
     if reference:
-        ref = [100 * reference[m["name"]] if m["name"] in reference else float("nan") for m in missions]
-        ax.plot(xs, ref, "D", color="#c44e52", label=reference_label)
+        # A reference is a rate, or (rate, low, high) with its own interval.
+        ref = [reference.get(m["name"]) for m in missions]
+        pts = [(r, r, r) if isinstance(r, float | int) else r for r in ref]
+        ys = [100 * p[0] if p is not None else float("nan") for p in pts]
+        lo = [100 * (p[0] - p[1]) if p is not None else 0.0 for p in pts]
+        hi = [100 * (p[2] - p[0]) if p is not None else 0.0 for p in pts]
+        offset = [x + 0.25 for x in xs]
+        ax.errorbar(offset, ys, yerr=[lo, hi], fmt="D", color="#c44e52", capsize=3, label=reference_label)
     ax.set_xticks(xs, [m["name"] for m in missions], rotation=30, ha="right")
     ax.set_ylim(0, 105)
     ax.set_ylabel("T-branch success [%]")
     ax.set_title(f"{doc['campaign']['trials']} trials per mission, seed {doc['campaign']['seed']}")
-    ax.legend(loc="lower left", fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.28), ncol=2, fontsize=8, frameon=False)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     out = Path(path)
-    fig.savefig(out)
+    fig.savefig(out, bbox_inches="tight")
     return out
 
 
@@ -137,7 +143,7 @@ def plot_sweep(doc: Mapping[str, Any], path: str | Path) -> Path:
     ax.set_title(f"sweep, {doc['campaign']['trials']} trials per point")
     fig.tight_layout()
     out = Path(path)
-    fig.savefig(out)
+    fig.savefig(out, bbox_inches="tight")
     return out
 
 
