@@ -78,3 +78,17 @@ def test_adaptations_per_attempt() -> None:
     budget.next_attempt()
     budget.next_attempt()
     assert budget.attempt == 3 and not budget.can_retry and budget.backoff_m() == 0.3
+
+
+def test_signal_handlers_are_restored_after_the_run() -> None:
+    import signal
+
+    from airo_mission.engine.signals import StopRequest, stop_on_signals
+
+    before = (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM))
+    stop = StopRequest()
+    with stop_on_signals(stop):
+        assert signal.getsignal(signal.SIGTERM) is not before[1]
+        signal.raise_signal(signal.SIGTERM)  # only sets the flag
+    assert stop.requested and stop.exit_code == 143
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before

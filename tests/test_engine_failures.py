@@ -109,3 +109,15 @@ def test_same_mission_and_seed_give_identical_telemetry(tmp_path: Path) -> None:
     assert ta != (tmp_path / "c" / "telemetry.csv").read_bytes()
     assert a.summary["seed"] == 7 and c.summary["seed"] == 8
     assert a.summary["steps"] == b.summary["steps"]
+
+
+def test_the_mission_timeout_aborts(tmp_path: Path) -> None:
+    path = tmp_path / "slow.yaml"
+    path.write_text(
+        "version: 1\nname: slow\nsafety: {mission_timeout_s: 2.0}\nsteps:\n  - straight: {distance_m: 1.0}\n"
+    )
+    result = execute(load_mission(path), record=False)
+    s = result.summary
+    assert s["result"] == "aborted" and result.exit_code == 1
+    assert "mission_timeout" in s["reason"]
+    assert 1.99 < s["sim_time_s"] <= 2.1

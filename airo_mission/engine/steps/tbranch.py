@@ -231,7 +231,7 @@ class TBranchStep(Step):
         detection = self.detector.update(
             DetectorSample(ctx.t_s, frame.psi1_deg, frame.psi2_deg, ctx.tau3_nm, odo)
         )
-        ctx.delta_psi2_deg = self.detector.statistic
+        ctx.delta_psi2_deg = getattr(self.detector, "statistic", math.nan)
         ctx.threshold_deg = self.threshold_deg
         if detection is not None:
             record = {
