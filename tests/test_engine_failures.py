@@ -90,6 +90,7 @@ def test_a_sensor_freeze_faults_brakes_and_keeps_telemetry(tmp_path: Path) -> No
     assert s["result"] == "faulted" and result.exit_code == 3
     assert s["reason"].startswith("stale_sensor")
     assert runner.last_command == BRAKE and runner.last_command.mode is Mode.BRAKE
+    assert backend.firmware.command.mode is Mode.BRAKE  # the simulated firmware got it
     rows = (run_dir / "telemetry.csv").read_text().splitlines()[1:]
     last_t = float(rows[-1].split(",")[0])
     assert 2.9 <= last_t <= 3.0 + 0.2 + 0.1  # up to the fault: freeze at 3 s + sensor_timeout_s
