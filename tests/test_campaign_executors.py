@@ -43,3 +43,13 @@ def test_make_executor_choices() -> None:
 def test_dask_local_executor_keeps_order() -> None:
     pytest.importorskip("distributed")
     _check(make_executor(2, dask_local=True))
+
+
+def test_dask_scheduler_address_executor_keeps_order() -> None:
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        executor = make_executor(scheduler=cluster.scheduler_address)
+        assert executor.workers == 2 and executor.describe() == cluster.scheduler_address
+        _check(executor)
