@@ -1,0 +1,47 @@
+"""``airo-mission summarize RUN_DIR [--json]``: rebuild a run's summary.json from its files.
+
+For a run directory whose process was killed before it wrote its summary
+(SIGKILL, power loss), or whose summary was lost: the summary is rebuilt
+from ``telemetry.csv`` and ``events.jsonl`` (:mod:`airo_mission.telemetry.rebuild`)
+and written to ``RUN_DIR/summary.json``. Exit 0; 2 when RUN_DIR is not a run
+directory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from airo_mission.telemetry.rebuild import write_rebuilt_summary
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "summarize",
+        help="rebuild summary.json of a run directory from its telemetry and events",
+        description=(
+            "Rebuild RUN_DIR/summary.json from telemetry.csv and events.jsonl (for a run that was "
+            "killed before it wrote its summary). Exit 0; 2 if RUN_DIR is not a run directory."
+        ),
+    )
+    p.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="run directory")
+    p.add_argument("--json", action="store_true", help="print only the summary document on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    doc = write_rebuilt_summary(args.run_dir)
+    if args.json:
+        print(json.dumps(doc, indent=2))
+        return 0
+    print(f"{doc['mission']}: {doc['result']} ({doc['reason']})")
+    for step in doc["steps"]:
+        print(f"  step {step['index']} {step['kind']}: {step['result']}, attempts {step['attempts']}")
+    print(f"  {doc['ticks']} ticks, sim time {doc['sim_time_s']:.2f} s; wrote {args.run_dir / 'summary.json'}",
+          file=sys.stderr)
+    return 0
