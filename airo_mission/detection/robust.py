@@ -1,0 +1,130 @@
+"""Online, robust baseline and noise estimates of one sensor channel.
+
+A change detector needs three things about the pre-junction signal: its level
+(the baseline the change is measured from), its noise level σ, and how
+correlated the noise is (lag-1 coefficient ρ), because a sum of correlated
+samples is noisier than the same sum of white ones. All three are estimated
+here from the samples themselves, so a detector needs no noise figure from
+the mission author:
+
+* the baseline is an exponentially weighted mean of the samples *lagged* by a
+  guard of a few samples (so the samples being tested are never part of their
+  own reference), with each update clipped at a few σ (a spike moves it
+  little); until ``baseline_samples`` have been seen it is the plain running
+  mean, like eq. (18)'s;
+* σ is 1.4826·median|x − baseline| over the last ``window_samples`` lagged
+  samples (the median absolute deviation: spikes do not move it);
+* σ_d = 1.4826·median|Δx| / √2 from the first differences, which a slow drift
+  does not move; for white noise σ_d ≈ σ, for AR(1) noise σ_d² = σ²(1 − ρ),
+  which gives ρ = 1 − (σ_d/σ)².
+
+Estimates are refreshed every ``update_every`` samples from preallocated ring
+buffers (one in-place sort of ``window_samples`` floats), so a tick costs a
+few float operations.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["ChannelNoise", "MAD_TO_SIGMA"]
+
+MAD_TO_SIGMA = 1.4826
+"""σ of a Gaussian per unit of median absolute deviation."""
+
+_RHO_MAX = 0.95
+
+
+class ChannelNoise:
+    """Baseline, σ and lag-1 correlation of one channel, updated one sample at a time."""
+
+    __slots__ = (
+        "baseline_samples", "guard_samples", "window_samples", "update_every", "sigma_floor",
+        "clip_sigma", "count", "baseline", "sigma", "sigma_diff", "rho",
+        "_delay", "_resid", "_diff", "_scratch", "_n_base", "_prev", "_n_resid", "_n_diff",
+    )
+
+    def __init__(
+        self,
+        *,
+        baseline_samples: int = 40,
+        guard_samples: int = 4,
+        window_samples: int = 40,
+        update_every: int = 5,
+        sigma_floor: float = 0.02,
+        clip_sigma: float = 3.0,
+    ) -> None:
+        self.baseline_samples = max(1, int(baseline_samples))
+        self.guard_samples = max(0, int(guard_samples))
+        self.window_samples = max(4, int(window_samples))
+        self.update_every = max(1, int(update_every))
+        self.sigma_floor = float(sigma_floor)
+        self.clip_sigma = float(clip_sigma)
+        self._delay = [0.0] * (self.guard_samples + 1)
+        self._resid = [0.0] * self.window_samples
+        self._diff = [0.0] * self.window_samples
+        self._scratch = [0.0] * self.window_samples
+        self.reset()
+
+    def reset(self) -> None:
+        self.count = 0
+        self.baseline = math.nan
+        self.sigma = self.sigma_floor
+        self.sigma_diff = self.sigma_floor
+        self.rho = 0.0
+        self._n_base = 0
+        self._prev = math.nan
+        self._n_resid = 0
+        self._n_diff = 0
+
+    def push(self, x: float) -> float:
+        """Feed one sample; returns its residual against the (lagged) baseline."""
+        n = self.count
+        self.count = n + 1
+        if n == 0:
+            self.baseline = x
+        else:
+            self._diff[self._n_diff % self.window_samples] = x - self._prev
+            self._n_diff += 1
+        self._prev = x
+        residual = x - self.baseline
+        # the sample leaving the guard delay updates the baseline
+        g = self.guard_samples
+        slot = n % (g + 1)
+        if n >= g:
+            old = self._delay[slot] if g > 0 else x
+            self._absorb(old)
+        self._delay[slot] = x
+        if self.count % self.update_every == 0:
+            self._estimate()
+        return residual
+
+    def _absorb(self, x_old: float) -> None:
+        self._n_base += 1
+        r = x_old - self.baseline
+        self._resid[self._n_resid % self.window_samples] = r
+        self._n_resid += 1
+        limit = self.clip_sigma * self.sigma
+        if self._n_base > 8:  # clip only once σ means something
+            r = max(-limit, min(limit, r))
+        alpha = max(1.0 / self._n_base, 1.0 / self.baseline_samples)
+        self.baseline += alpha * r
+
+    def _median_abs(self, ring: list[float], n: int) -> float:
+        k = min(n, self.window_samples)
+        s = self._scratch
+        for i in range(k):
+            s[i] = abs(ring[i])
+        for i in range(k, self.window_samples):
+            s[i] = math.inf
+        s.sort()
+        return s[k // 2] if k % 2 else 0.5 * (s[k // 2 - 1] + s[k // 2])
+
+    def _estimate(self) -> None:
+        if self._n_resid < 6 or self._n_diff < 6:
+            return
+        sigma = max(MAD_TO_SIGMA * self._median_abs(self._resid, self._n_resid), self.sigma_floor)
+        sigma_d = max(MAD_TO_SIGMA * self._median_abs(self._diff, self._n_diff) / math.sqrt(2.0), self.sigma_floor)
+        self.sigma = max(sigma, sigma_d)
+        self.sigma_diff = sigma_d
+        self.rho = min(_RHO_MAX, max(0.0, 1.0 - (sigma_d / self.sigma) ** 2))

@@ -1,0 +1,163 @@
+"""A detector that fuses both potentiometers of the SEA and checks the torque.
+
+Physics (docs/detection.md): at contact loss the pipe lets θ3 rise by Δθ3
+(eq. 12). Potentiometer 2 sees R2·Δθ3. The torque loop (eqs 15-16) keeps the
+spring's twist at τ3d/Ke, so the motor side follows and potentiometer 1 sees
+about R1·Δθ3 a few tens of milliseconds later — a second, independent
+measurement of the same motion (its noise is its own). The torque
+τ3 = Ke·(ψ1/R1 − ψ2/R2) (eqs 3-4) is a linear combination of the two, so it
+carries no third piece of evidence about θ3; what it does tell is whether the
+two potentiometers *agree*: during a real contact loss τ3 moves by only a few
+hundredths of a Nm (the loop holds it), while a spike on one potentiometer
+shows as a torque jump of Ke·spike/R.
+
+So, per sample:
+
+1. residuals r1, r2 of ψ1 and ψ2 against their lagged baselines, with σ1, σ2
+   estimated online (:class:`.robust.ChannelNoise`);
+2. the inverse-variance estimate of the ψ2 change from both,
+   u = (a·r1/σ1² + r2/σ2²) / (a²/σ1² + 1/σ2²), where a = ``psi1_ratio`` is the
+   expected ψ1 change per degree of ψ2 change (R1/R2 = 0.64 on AIRo-5.2);
+3. the torque gate: when |τ3 − baseline| exceeds ``torque_gate_sigma`` of its
+   own online σ, the pots disagree and only the evidence both share,
+   min(r1/a, r2), is kept;
+4. a matched filter for the rising transient (the n3 drop of eqs 9-11 takes
+   about 0.2 s, slower with no wall in front): over the last m ≤
+   ``window_samples`` samples, S_m = Σ_j j·u_j with ramp weights, normalised
+   by its own standard deviation under the estimated σ_u and lag-1 correlation
+   ρ_u of u; the statistic is max_m S_m / sd(S_m), in σ units, and it triggers
+   above ``threshold_sigma``.
+
+The ramp weights are what a change whose size grows over the window calls
+for (the matched filter of a linear rise); a step that is already full after
+one sample still drives the m = 1 term.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+from pydantic import Field
+
+from airo_mission.detection.base import Detection, Detector, DetectorParams, DetectorSample
+from airo_mission.detection.robust import ChannelNoise
+
+__all__ = ["SeaTorqueDetector", "SeaTorqueParams"]
+
+
+class SeaTorqueParams(DetectorParams):
+    threshold_sigma: float = Field(5.0, gt=0, le=100, description="trigger when the matched statistic exceeds this [σ]")
+    window_samples: int = Field(4, ge=1, le=20, description="longest transient the matched filter spans [samples]")
+    psi1_ratio: float = Field(0.64, ge=0, le=10, description="expected Δψ1 per Δψ2 at contact loss (R1/R2); 0 = ψ2 only")
+    torque_gate_sigma: float = Field(5.0, gt=0, le=100, description="|τ3 residual| above this [σ] means the pots disagree")
+    clip_sigma: float = Field(6.0, gt=0, le=100, description="cap on one fused sample's residual [σ]")
+    min_samples: int = Field(20, ge=8, le=10_000, description="warm-up: samples before the test starts")
+    baseline_samples: int = Field(40, ge=1, le=100_000, description="time constant of the baseline means [samples]")
+    noise_window_samples: int = Field(40, ge=8, le=1000, description="samples in each noise estimate")
+    sigma_floor_deg: float = Field(0.02, gt=0, le=10, description="lower bound on the estimated σ of ψ1 and ψ2")
+    sigma_floor_nm: float = Field(0.005, gt=0, le=10, description="lower bound on the estimated σ of τ3")
+
+
+class SeaTorqueDetector(Detector):
+    """ψ1 + ψ2 fused by inverse variance, gated by τ3, matched to a rising transient."""
+
+    Params: ClassVar[type[SeaTorqueParams]] = SeaTorqueParams
+    name: ClassVar[str] = "sea_torque"
+
+    def __init__(self, params: SeaTorqueParams) -> None:
+        super().__init__(params)
+        p = params
+        self._h = float(p.threshold_sigma)
+        self._L = int(p.window_samples)
+        self._a = float(p.psi1_ratio)
+        self._gate = float(p.torque_gate_sigma)
+        self._c = float(p.clip_sigma)
+        self._min = int(p.min_samples)
+        guard = self._L  # the tested window never feeds its own baseline
+        common = dict(baseline_samples=p.baseline_samples, guard_samples=guard, window_samples=p.noise_window_samples)
+        self._n1 = ChannelNoise(sigma_floor=p.sigma_floor_deg, **common)
+        self._n2 = ChannelNoise(sigma_floor=p.sigma_floor_deg, **common)
+        self._nt = ChannelNoise(sigma_floor=p.sigma_floor_nm, **common)
+        # u has no level of its own (residuals are already centred): a long,
+        # unlagged baseline only tracks a possible bias; σ_u and ρ_u are what matter
+        self._nu = ChannelNoise(
+            baseline_samples=10 * p.baseline_samples, guard_samples=guard, window_samples=p.noise_window_samples,
+            sigma_floor=p.sigma_floor_deg / 4.0,
+        )
+        self._u = [0.0] * self._L
+        self._sd = [1.0] * self._L  # sd(S_m) / σ_u for m = 1..L at the current ρ_u
+        self._sd_rho = math.nan
+        self._delta_deg = 0.0
+
+    def reset(self) -> None:
+        for n in (self._n1, self._n2, self._nt, self._nu):
+            n.reset()
+        for i in range(self._L):
+            self._u[i] = 0.0
+        self.statistic = math.nan
+        self._delta_deg = 0.0
+
+    def _refresh_sd(self, rho: float) -> None:
+        """sd(Σ_{j≤m} j·e_j) for AR(1) e with unit σ and lag-1 correlation ρ, m = 1..L."""
+        if rho == self._sd_rho:
+            return
+        self._sd_rho = rho
+        for m in range(1, self._L + 1):
+            v = 0.0
+            for i in range(1, m + 1):
+                for j in range(1, m + 1):
+                    v += i * j * rho ** abs(i - j)
+            self._sd[m - 1] = math.sqrt(v)
+
+    def _fuse(self, r1: float, r2: float, rt: float) -> float:
+        a = self._a
+        if a <= 0.0 or not math.isfinite(r1):
+            return r2
+        w1 = a / (self._n1.sigma ** 2)
+        w2 = 1.0 / (self._n2.sigma ** 2)
+        if abs(rt) > self._gate * self._nt.sigma:
+            return min(r1 / a, r2)  # the pots disagree: keep only what both see
+        return (w1 * r1 + w2 * r2) / (w1 * a + w2)
+
+    def update(self, sample: DetectorSample) -> Detection | None:
+        p1, p2, tau = sample.psi1_deg, sample.psi2_deg, sample.tau3_nm
+        if not math.isfinite(p2):
+            return None
+        r2 = self._n2.push(p2)
+        r1 = self._n1.push(p1) if math.isfinite(p1) else math.nan
+        rt = self._nt.push(tau) if math.isfinite(tau) else 0.0
+        u = self._fuse(r1, r2, rt)
+        self._nu.push(u)
+        n = self._n2.count
+        L = self._L
+        buf = self._u
+        buf[n % L] = u
+        if n < self._min:
+            self.statistic = math.nan
+            return None
+        nu = self._nu
+        self._refresh_sd(round(nu.rho, 2))
+        sigma_u = nu.sigma
+        cap = self._c * sigma_u
+        best = -math.inf
+        best_mean = 0.0
+        s = 0.0
+        wsum = 0.0
+        # S_m over the last m samples, the newest weighted m, the oldest 1
+        for m in range(1, min(L, n) + 1):
+            s = 0.0
+            wsum = 0.0
+            for j in range(1, m + 1):
+                x = buf[(n - m + j) % L]
+                s += j * (x if x < cap else cap)
+                wsum += j
+            stat = s / (sigma_u * self._sd[m - 1])
+            if stat > best:
+                best = stat
+                best_mean = s / wsum
+        self.statistic = best
+        self._delta_deg = best_mean
+        if best > self._h:
+            return Detection(sample.t_s, sample.odometry_m, r2, best, self.name)
+        return None
