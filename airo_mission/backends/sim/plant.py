@@ -281,7 +281,7 @@ class Plant:
                 if abs(_wrap_deg(self.roll_deg - plane)) > BEND_ROLL_TOLERANCE_DEG:
                     limit = min(limit, sp.start_m)
             elif sp.kind == "tee" and sp.cond is not None and not sp.done and sp.cond.turns:
-                if self.traversing is sp or self.pending is sp:
+                if self.traversing is sp:
                     continue
                 if sp.cond.wall_in_front:
                     limit = min(limit, sp.start_m + sp.cond.stall_m)

@@ -32,10 +32,11 @@ from airo_mission.backends.sim.contact_loss import (
     Reading,
 )
 from airo_mission.backends.sim.course_geometry import TeeConditions
+from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.robot.geometry import shaft_space_m
 from airo_mission.robot.params import RobotParams
 
-__all__ = ["StepCurve", "build_step_curve", "gravity_preload_n"]
+__all__ = ["StepCurve", "build_step_curve", "gravity_preload_n", "predicted_step_deg"]
 
 GRID_DT_S = 1e-3
 GRID_END_S = 3.0
@@ -120,3 +121,31 @@ def _eq12_adding_deg(n0: float, n3: NDArray[np.float64], robot: RobotParams, pre
     ch3 = np.arccos(np.clip((hs - 2.0 * rest) / l3, -1.0, 1.0)) - math.acos(hs / l3)
     ch2 = np.arccos(np.clip((hs - rest) / l2, -1.0, 1.0)) - math.acos(hs / l2)
     return np.asarray(np.degrees(ch3 + ch2), dtype=float)
+
+
+def predicted_step_deg(
+    pipe: PipeNetwork,
+    tee_index: int,
+    robot: RobotParams,
+    torque_nm: float = -1.0,
+    *,
+    speed_mps: float = 0.05,
+    at_s: float = 0.2,
+) -> float:
+    """Δψ2 [deg] the simulator predicts ``at_s`` after the head loses contact at tee ``tee_index``.
+
+    ``tee_index`` is the segment index of the tee in ``pipe.segments``. This
+    is the step the detector has to see within the paper's 0.2 s horizon.
+    """
+    from airo_mission.backends.sim.course_geometry import tee_conditions
+    from airo_mission.errors import ConfigError
+    from airo_mission.mission.pipe import TeeParams
+
+    feats = dict(pipe.features)
+    tee = feats.get(tee_index)
+    if not isinstance(tee, TeeParams):
+        tees = [i for i, f in pipe.features if isinstance(f, TeeParams)]
+        raise ConfigError(f"segment {tee_index} of pipe '{pipe.name}' is not a tee; tees are at {tees}")
+    cond = tee_conditions(tee, robot, pipe.inner_diameter_m)
+    curve = build_step_curve(cond, robot, torque_nm, speed_mps, pipe_diameter_m=pipe.inner_diameter_m)
+    return curve.at(at_s) * robot.pot2_gear_ratio

@@ -1,0 +1,133 @@
+"""``airo-mission transient``: the T-branch contact-loss response (n3(t), Δθ3, Δψ2).
+
+Robot engineers ask "what does this spring or this rubber do to T-branch
+detection?": ``--set`` changes parameters by name, ``--sweep`` runs one
+parameter over several values, ``--plot`` draws n3(t) like the paper's
+Figs 7-9, ``--json`` prints one JSON document.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+from airo_mission.errors import ConfigError
+
+__all__ = ["register", "run"]
+
+_INPUT_NAMES = ("gamma_deg", "torque_nm", "gravity_scale")
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "transient",
+        help="contact-loss response at a T-branch (n3(t), Δθ3, Δψ2)",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--gamma-deg", type=float, default=0.0, help="pipe tilt γ of eq. (7) [deg] (default 0)")
+    p.add_argument("--torque-nm", type=float, default=-1.0, help="middle-joint torque τ3d [Nm] (default -1)")
+    p.add_argument("--set", dest="sets", action="append", metavar="NAME=VALUE", help="robot parameter override (repeatable)")
+    p.add_argument("--sweep", metavar="NAME=V1,V2,...", help="run once per value of one parameter (or gamma_deg)")
+    p.add_argument("--reading", choices=("held", "swinging"), default="held", help="reading of eqs 9-11 (docs/simulator.md)")
+    p.add_argument("--t-end-s", type=float, default=1.0, help="length of the simulated response [s]")
+    p.add_argument("--plot", metavar="FILE", help="write an n3(t) plot (PNG/PDF/SVG by extension)")
+    p.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    p.set_defaults(func=run)
+
+
+def _parse_sweep(text: str) -> tuple[str, list[float]]:
+    name, sep, values = text.partition("=")
+    if not sep or not name.strip() or not values.strip():
+        raise ConfigError(f"--sweep expects NAME=V1,V2,..., got '{text}'")
+    out: list[float] = []
+    for v in values.split(","):
+        try:
+            x = float(v)
+        except ValueError:
+            raise ConfigError(f"--sweep {name}: '{v}' is not a number") from None
+        if not math.isfinite(x):
+            raise ConfigError(f"--sweep {name}: value must be finite, got '{v}'")
+        out.append(x)
+    return name.strip(), out
+
+
+def run(args: argparse.Namespace) -> int:
+    from airo_mission.backends.sim.contact_loss import ContactLossInputs
+    from airo_mission.backends.sim.transient import transient_report
+    from airo_mission.robot.params import RobotParams, apply_overrides, parse_set_options
+
+    if not (0.0 < args.t_end_s <= 30.0) or not math.isfinite(args.gamma_deg) or not math.isfinite(args.torque_nm):
+        raise ConfigError("--t-end-s must be in (0, 30] and --gamma-deg/--torque-nm finite")
+    sets = parse_set_options(args.sets)
+    inputs = {"gamma_deg": args.gamma_deg, "torque_nm": args.torque_nm, "gravity_scale": 1.0}
+    for name in _INPUT_NAMES:
+        if name in sets:
+            inputs[name] = sets.pop(name)
+    base = apply_overrides(RobotParams(), sets)
+    sweep: list[tuple[str, float]] = []
+    if args.sweep:
+        name, values = _parse_sweep(args.sweep)
+        if name not in _INPUT_NAMES:
+            apply_overrides(base, {name: values[0]})  # unknown names fail here, with a suggestion
+        sweep = [(name, v) for v in values]
+    runs: list[dict[str, Any]] = []
+    for name, value in sweep or [("", 0.0)]:
+        inp = dict(inputs)
+        robot = base
+        if name in _INPUT_NAMES:
+            inp[name] = value
+        elif name:
+            robot = apply_overrides(base, {name: value})
+        rep = transient_report(
+            robot,
+            ContactLossInputs(reading=args.reading, **inp),
+            t_end_s=args.t_end_s,
+        )
+        if name:
+            rep["params"]["sweep"] = {"name": name, "value": value}
+        runs.append(rep)
+    if args.plot:
+        _plot(runs, args.plot, sweep[0][0] if sweep else "")
+    doc: dict[str, Any] = {"runs": runs} if sweep else runs[0]
+    if args.json:
+        json.dump(doc, sys.stdout)
+        sys.stdout.write("\n")
+    else:
+        for rep in runs:
+            label = f"{rep['params']['sweep']['name']}={rep['params']['sweep']['value']:g}: " if sweep else ""
+            print(
+                f"{label}n3 {rep['n3_initial_N']:.2f} N → {rep['n3_at_0_2s_N']:.2f} N at 0.2 s → "
+                f"{rep['n3_final_N']:.2f} N; Δθ3 = {rep['delta_theta3_deg']:.3f}°, Δψ2 = {rep['delta_psi2_deg']:.3f}°"
+            )
+        if args.plot:
+            print(f"plot written to {args.plot}")
+    return 0
+
+
+def _plot(runs: list[dict[str, Any]], path: str, sweep_name: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    for rep in runs:
+        label = f"{sweep_name} = {rep['params']['sweep']['value']:g}" if sweep_name else f"γ = {rep['params']['gamma_deg']:g}°"
+        ax.plot(rep["t_s"], rep["n3_N"], label=label)
+    ax.axvline(0.2, color="0.6", linestyle="--", linewidth=0.8)
+    ax.set_xlabel("time after contact loss [s]")
+    ax.set_ylabel("normal force $n_3$ [N]")
+    ax.set_title("Head wheel contact loss: $n_3$(t) (eqs 9-11)")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    try:
+        fig.savefig(path)
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"--plot {path}: cannot write: {exc}") from None
+    finally:
+        plt.close(fig)

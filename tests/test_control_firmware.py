@@ -1,0 +1,64 @@
+"""The joint firmware model: torque PI (eqs 15-16), angle PID (eqs 13-14), limits, watchdog."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from airo_mission.backends.base import Command, Mode
+from airo_mission.backends.sim.firmware import WATCHDOG_S, JointFirmware
+from airo_mission.control.trajectory import cosine_angle_deg
+from airo_mission.robot.params import RobotParams
+
+R = RobotParams()
+DT = 1e-3
+
+
+def test_torque_loop_settles_on_the_target_twist() -> None:
+    fw = JointFirmware(R, theta3in_deg=-18.41)
+    fw.receive(Command(Mode.TORQUE, torque_nm=-1.5), 0.0)
+    theta3 = fw.run(1000, DT, lambda th_in, k: -18.41)
+    assert fw.tau3_nm(theta3) == pytest.approx(-1.5, abs=1e-3)
+    assert fw.is_quiescent(theta3, tol=1e-3)
+
+
+def test_angle_loop_tracks_the_cosine_trajectory() -> None:
+    fw = JointFirmware(R, theta3in_deg=-20.0)
+    errors = []
+    theta3 = -20.0
+    for tick in range(60):
+        t = tick * 0.05
+        fw.receive(Command(Mode.ANGLE, angle_deg=cosine_angle_deg(t, 35, 15, 1.6)), t)
+        theta3 = fw.run(50, DT, lambda th_in, k: th_in)  # a free joint
+        errors.append(abs(theta3 - cosine_angle_deg(t + 0.05, 35, 15, 1.6)))
+    assert max(errors[10:]) < 6.0
+    assert theta3 == pytest.approx(cosine_angle_deg(3.0, 35, 15, 1.6), abs=6.0)
+
+
+def test_motor_rate_is_limited_to_the_joint_speed() -> None:
+    fw = JointFirmware(R, theta3in_deg=0.0)
+    fw.receive(Command(Mode.ANGLE, angle_deg=80.0), 0.0)
+    theta3 = fw.run(100, DT, lambda th_in, k: th_in)
+    assert theta3 == pytest.approx(math.degrees(R.joint_speed_rad_s) * 0.1, rel=0.02)
+
+
+def test_blocked_joint_stalls_the_motor_at_peak_torque() -> None:
+    fw = JointFirmware(R, theta3in_deg=-18.41)
+    fw.receive(Command(Mode.ANGLE, angle_deg=50.0), 0.0)
+    theta3 = fw.run(3000, DT, lambda th_in, k: -18.41)
+    assert fw.tau3_nm(theta3) == pytest.approx(R.peak_torque_nm, rel=1e-6)
+    assert fw.faults(theta3) & 1  # OVER_TORQUE
+
+
+def test_watchdog_and_modes() -> None:
+    fw = JointFirmware(R, theta3in_deg=0.0)
+    fw.receive(Command(Mode.TORQUE, torque_nm=-1.0, wheel_speed_mps=0.2), 0.0)
+    assert fw.wheel_speed_cmd_mps == pytest.approx(R.max_speed_mps)
+    fw.check_watchdog(WATCHDOG_S / 2)
+    assert fw.mode == Mode.TORQUE
+    fw.check_watchdog(WATCHDOG_S)
+    assert fw.mode == Mode.BRAKE and fw.watchdog_tripped and fw.wheel_speed_cmd_mps == 0.0
+    before = fw.theta3in_deg
+    fw.run(50, DT, lambda th_in, k: th_in + 3.0)
+    assert fw.theta3in_deg == before  # braked: the motor holds
