@@ -71,8 +71,10 @@ def read_frames(path: str | Path) -> Iterator[can.Message]:
     p = find_log(path)
     try:
         reader = can.LogReader(str(p))
-    except (ValueError, OSError) as exc:
-        raise BackendError(f"cannot read frame log {p}: {exc}") from None
+    except OSError as exc:
+        raise BackendError(f"cannot read frame log {p}: {exc.strerror}") from None
+    except Exception as exc:  # struct.error, BLFParseError, ValueError ... on a damaged file
+        raise BackendError(f"not a readable frame log {p}: {type(exc).__name__}: {exc}") from None
     try:
         yield from reader
     except Exception as exc:  # python-can raises assorted errors on a damaged file

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from importlib import resources
-from typing import Any
+from typing import Any, cast
 
 import cantools
 from cantools.database.can import Database, Message
@@ -175,7 +175,7 @@ class Protocol:
     def decode(self, frame_id: int, data: bytes | bytearray) -> dict[str, float]:
         """Scaled signal values (choices as integers); no range check (see checks.py)."""
         decoded = self.messages[frame_id].decode(bytes(data), decode_choices=False, scaling=True)
-        return {k: float(v) for k, v in decoded.items()}  # type: ignore[arg-type]
+        return cast(dict[str, float], decoded)  # numbers only: choices are not decoded
 
 
 class AliveCounter:
