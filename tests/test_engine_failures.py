@@ -122,3 +122,20 @@ def test_the_mission_timeout_aborts(tmp_path: Path) -> None:
     assert s["result"] == "aborted" and result.exit_code == 1
     assert "mission_timeout" in s["reason"]
     assert 1.99 < s["sim_time_s"] <= 2.1
+
+
+def test_threshold_adaptations_apply_per_attempt_but_not_over_an_override(tmp_path: Path) -> None:
+    text = _mission(tmp_path, threshold=1.0, attempts=4).read_text().replace(
+        "backoff_m: 0.25}", "backoff_m: 0.25, adapt: {threshold_deg: [5.0, 1.0]}}"
+    )
+    path = tmp_path / "adapt.yaml"
+    path.write_text(text)
+    loaded = load_mission(path)
+    result = execute(loaded, record=False)
+    armed = [e["params"]["threshold_deg"] for e in result.events if e["event"] == "detector_armed"]
+    assert armed[:2] == [5.0, 1.0] and all(t == 1.0 for t in armed[1:])
+    tb = result.summary["steps"][1]
+    assert tb["attempts"] >= 2
+    assert all(d["attempt"] >= 2 for d in tb["detections"])  # 5 deg never triggers
+    over = execute(loaded, record=False, detector_override={"moving_average": {"threshold_deg": 1.5}})
+    assert {e["params"]["threshold_deg"] for e in over.events if e["event"] == "detector_armed"} == {1.5}

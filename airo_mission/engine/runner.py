@@ -28,7 +28,7 @@ from airo_mission.engine.plan import Plan, make_plan
 from airo_mission.engine.safety import FaultKind, SafetyMonitor, SensorCheckFault
 from airo_mission.engine.signals import StopRequest
 from airo_mission.engine.status import Outcome, Status
-from airo_mission.errors import BackendError
+from airo_mission.errors import BackendError, SensorFault
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.registry import BACKENDS, Registry
 from airo_mission.telemetry.recorder import Recorder
@@ -333,6 +333,8 @@ class Runner:
                 self.fault(exc.kind, str(exc))
             except BackendError as exc:
                 self.fault(FaultKind.BACKEND, str(exc))
+            except SensorFault as exc:  # raised by a backend itself
+                self.fault(FaultKind.SENSOR, str(exc))
             except KeyboardInterrupt:
                 self.stop.request(2)
                 self.interrupt()

@@ -28,6 +28,7 @@ class FaultKind:
     OVER_TORQUE = "over_torque"
     ROBOT = "robot_fault"
     BACKEND = "backend_error"
+    SENSOR = "sensor_fault"
     EXCEPTION = "exception"
 
 

@@ -97,6 +97,8 @@ class TBranchStep(Step):
         self.drive_command = Command(Mode.TORQUE, torque_nm=self.torque, wheel_speed_mps=self.speed)
         self.backoff_command = Command(Mode.TORQUE, torque_nm=self.torque, wheel_speed_mps=-self.speed)
         spec = mission_ctx.detector_override or params.detector
+        # an override (replay, campaign sweeps) is taken as given: no per-attempt threshold
+        self._adapt_threshold = mission_ctx.detector_override is None
         (self.detector_name, raw), = spec.items()
         self._detector_cls: type[Detector] = mission_ctx.detectors.get(self.detector_name)
         self._detector_params = [
@@ -130,7 +132,7 @@ class TBranchStep(Step):
     def _params_for(self, raw: dict[str, Any], attempt: int) -> BaseModel:
         data = dict(raw)
         fields = self._detector_cls.Params.model_fields
-        if "threshold_deg" in fields:
+        if "threshold_deg" in fields and self._adapt_threshold:
             default = data.get("threshold_deg", fields["threshold_deg"].default)
             if default is not None:
                 self.budget.attempt = attempt
