@@ -112,3 +112,31 @@ def test_signals_brake_flush_and_exit(tmp_path: Path, sig: signal.Signals, code:
     lines = events.read_text().splitlines()
     assert json.loads(lines[-1])["to"] == "interrupted"
     assert len((out / "telemetry.csv").read_text().splitlines()) - 1 == doc["ticks"]
+
+
+def test_a_killed_run_keeps_its_telemetry_up_to_the_last_flush(tmp_path: Path) -> None:
+    mission = tmp_path / "long.yaml"
+    mission.write_text(LONG_MISSION)
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "airo_mission.cli", "dry-run", str(mission), "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    telemetry = out / "telemetry.csv"
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        if telemetry.exists() and len(telemetry.read_text().splitlines()) > 200:
+            break
+        time.sleep(0.05)
+    proc.kill()  # no handler runs: only what was flushed survives
+    proc.wait(timeout=30)
+    assert not (out / "summary.json").exists()
+    lines = telemetry.read_text().splitlines()
+    assert len(lines) > 200
+    for line in lines[1:-1]:
+        assert len(line.split(",")) == 14
+    events = [json.loads(x) for x in (out / "events.jsonl").read_text().splitlines()]
+    assert any(e["event"] == "inspection_started" for e in events)
+    # the plot command still reads the truncated run
+    assert main(["plot", str(out), "-o", str(tmp_path / "p.png")]) == 0

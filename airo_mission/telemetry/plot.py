@@ -28,11 +28,15 @@ def read_telemetry(run_dir: Path) -> dict[str, list[Any]]:
             reader = csv.reader(f)
             header = next(reader)
             cols: dict[str, list[Any]] = {h: [] for h in header}
-            for row in reader:
-                for h, v in zip(header, row, strict=False):
-                    cols[h].append(v if h in ("state", "mode") else float(v))
+            rows = list(reader)
     except (OSError, StopIteration) as exc:
         raise ConfigError(f"{path}: cannot read telemetry ({exc})") from None
+    if rows and len(rows[-1]) != len(header):
+        rows.pop()  # a crash can leave a partial last line
+    try:
+        for row in rows:
+            for h, v in zip(header, row, strict=True):
+                cols[h].append(v if h in ("state", "mode") else float(v))
     except ValueError as exc:
         raise ConfigError(f"{path}: malformed telemetry ({exc})") from None
     return cols
@@ -72,6 +76,8 @@ def plot_run(run_dir: Path, output: Path | None = None) -> Path:
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir}: not a run directory")
     cols = read_telemetry(run_dir)
+    if not cols.get("t_s"):
+        raise ConfigError(f"{run_dir}: telemetry has no rows to plot")
     events = read_events(run_dir)
     t = cols["t_s"]
     title = run_dir.name
