@@ -169,6 +169,8 @@ class Runner:
         Raises the fault exceptions (SensorCheckFault, BackendError, ...); ``run()``
         turns them into a braked, recorded fault.
         """
+        if self.result is not None:
+            return False  # already ended; never command a stopped robot again
         frame: SensorFrame = self.backend.read()
         ctx = self.ctx
         p1, p2, odo = frame.psi1_deg, frame.psi2_deg, frame.odometry_m
