@@ -121,3 +121,10 @@ def test_fault_plan_parsing() -> None:
         parse_fault_plan("lose=0.1")
     with pytest.raises(ConfigError, match="not a valid value"):
         parse_fault_plan("delay_s=soon")
+
+
+def test_own_commands_echoed_back_are_ignored_not_bad() -> None:
+    checker = FrameChecker(PROTOCOL, ROBOT_TO_HOST_IDS, ignore_ids={COMMAND_ID})
+    cmd = can.Message(arbitration_id=COMMAND_ID, data=PROTOCOL.encode(COMMAND_ID, {}, 0), is_extended_id=False)
+    assert checker.check(cmd).verdict is Verdict.IGNORED
+    assert checker.stats.rejected == 0 and checker.stats.accepted == 0

@@ -113,12 +113,12 @@ class CanBackend(Backend):
         self._given_bus = bus
         self.bus: can.BusABC | None = None
         self.framelog: FrameLog | None = None
-        self.checker = FrameChecker(self.protocol, ROBOT_TO_HOST_IDS)
+        self.checker = FrameChecker(self.protocol, ROBOT_TO_HOST_IDS, ignore_ids={COMMAND_ID})
         self.state = StateAssembler(period_s, sensor_timeout_s, self.protocol.cycle_time_s(STATUS_ID))
         self._inbox = _Inbox(self.checker)
         self._notifier: can.Notifier | None = None
         self._counter = AliveCounter()
-        self._send_lock = threading.Lock()
+        self._send_lock = threading.RLock()  # safe_stop may interrupt a send
         self._send_failures = 0
         self.commands_sent = 0
         self.last_command: Command | None = None

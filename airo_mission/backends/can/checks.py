@@ -31,6 +31,7 @@ class Verdict(enum.Enum):
     """Outcome of checking one frame."""
 
     OK = "ok"
+    IGNORED = "ignored"
     ERROR_FRAME = "error_frame"
     UNKNOWN_ID = "unknown_id"
     WRONG_DIRECTION = "wrong_direction"
@@ -67,7 +68,7 @@ class CheckStats:
 
     @property
     def rejected(self) -> int:
-        return sum(n for k, n in self.verdicts.items() if k != Verdict.OK.value)
+        return sum(n for k, n in self.verdicts.items() if k not in (Verdict.OK.value, Verdict.IGNORED.value))
 
     def as_dict(self) -> dict[str, object]:
         return {
@@ -80,18 +81,24 @@ class CheckStats:
 
 
 class FrameChecker:
-    """Checks frames of the ids one side receives (the host: robot→host messages)."""
+    """Checks frames of the ids one side receives (the host: robot→host messages).
+
+    ``ignore_ids`` are expected but not for this side (a bus that echoes our
+    own frames, like udp_multicast): counted as ``ignored``, not as bad.
+    """
 
     def __init__(
         self,
         protocol: Protocol,
         accept_ids: Collection[int],
         *,
+        ignore_ids: Collection[int] = (),
         log_first: int = 10,
         log_every: int = 100,
     ) -> None:
         self.protocol = protocol
         self.accept_ids = frozenset(accept_ids)
+        self.ignore_ids = frozenset(ignore_ids)
         self.stats = CheckStats()
         self._last_counter: dict[int, int] = {}
         self._log_first = log_first
@@ -105,7 +112,7 @@ class FrameChecker:
         """Check one frame; the verdict is counted (and logged when bad)."""
         result = self._check(msg)
         self.stats.verdicts[result.verdict.value] += 1
-        if not result.ok:
+        if not result.ok and result.verdict is not Verdict.IGNORED:
             self._log(result)
         return result
 
@@ -116,6 +123,8 @@ class FrameChecker:
         message = self.protocol.messages.get(fid)
         if message is None or msg.is_extended_id:
             return CheckResult(Verdict.UNKNOWN_ID, fid, detail=f"id 0x{fid:X}")
+        if fid in self.ignore_ids and not msg.is_extended_id:
+            return CheckResult(Verdict.IGNORED, fid)
         if fid not in self.accept_ids:
             return CheckResult(Verdict.WRONG_DIRECTION, fid, detail=message.name)
         data = msg.data

@@ -36,7 +36,7 @@ class FrameLog:
             self._writer: can.BLFWriter | None = can.BLFWriter(str(self.path))
         except OSError as exc:
             raise BackendError(f"cannot write frame log {self.path}: {exc.strerror}") from None
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()
         self.frames_written = 0
 
     def write(self, msg: can.Message) -> None:

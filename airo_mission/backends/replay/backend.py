@@ -58,7 +58,9 @@ class ReplayBackend(Backend):
         self.sensor_timeout_s = sensor_timeout_s
         self.period_s = period_s
         self.protocol = protocol or Protocol()
-        self.checker = FrameChecker(self.protocol, ROBOT_TO_HOST_IDS, log_first=0, log_every=10**9)
+        self.checker = FrameChecker(
+            self.protocol, ROBOT_TO_HOST_IDS, ignore_ids={COMMAND_ID}, log_first=0, log_every=10**9
+        )
         self.ticks: list[ReplayTick] = []
         self.logged_commands: list[Command] = []
         self.commands: list[Command] = []
