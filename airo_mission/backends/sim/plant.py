@@ -154,7 +154,10 @@ class Plant:
         if tee is not None and tee.cond is not None:
             r, c = self.robot, tee.cond
             moment = (r.link3_mass_kg * r.link3_cog_m + r.link4_mass_kg * r.link3_length_m) * GRAVITY_MPS2
-            load += moment * c.gravity_scale * math.sin(math.radians(self.posture.phi3_deg + c.gamma_deg))
+            # the head bends towards the exit leg: away from the head's wall when it hangs in the opposite leg
+            towards = -1.0 if c.head_into_opposite_leg else 1.0
+            gamma = c.gamma_deg if towards > 0 else 180.0 - c.gamma_deg
+            load += moment * c.gravity_scale * math.sin(math.radians(self.posture.phi3_deg + gamma))
         return load
 
     def step_deg_at(self, t_s: float) -> float:
