@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import io
 import os
+import re
 from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
@@ -20,6 +21,13 @@ from airo_mission.mission.loader import load_mission
 
 INVALID = Path(__file__).parent / "data" / "invalid"
 CASES = sorted(p.stem for p in INVALID.glob("*.yaml"))
+# The list of known names depends on which plugins are installed; the golden
+# files keep only the "did you mean" part exact.
+_KNOWN = re.compile(r"; known: [^\n]*")
+
+
+def _golden(text: str) -> str:
+    return _KNOWN.sub("; known: ...", text)
 
 
 def run_validate(argv: list[str]) -> int:
@@ -53,7 +61,7 @@ def test_golden_errors(name: str) -> None:
     assert code == 2
     assert "Traceback" not in out + err
     expected = (INVALID / f"{name}.expected").read_text(encoding="utf-8")
-    assert out == expected
+    assert _golden(out) == _golden(expected)
     for line in out.splitlines():
         file, lineno, col, _rest = line.split(":", 3)
         assert file.endswith(".yaml")
