@@ -1,0 +1,153 @@
+"""Fault matrix, CAN column (docs/faults.md): every row over the real protocol on python-can's virtual bus.
+
+The host (``CanBackend``) talks to the robot emulator (which wraps the
+simulator) through DBC frames with counters and CRCs; sensor faults are
+injected into the emulated robot's simulator (``FaultInjection``), link
+faults with the fault-injecting bus (``FaultyBus``) on the host's side of
+the link. Each run is a short straight in real time (≤ 2.1 s). Checked: the
+outcome and event, the BRAKE command frame right after the last recorded
+tick (from the frame log), complete telemetry and summary.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+from can_helpers import log_facts, straight_mission, write_mission
+from test_faults_sim import FAULT_TICK, TIMEOUT_TICKS, check_complete_run
+
+from airo_mission.backends.base import Mode
+from airo_mission.backends.can.faults import FaultPlan
+from airo_mission.backends.can.sil import SilCanBackend, build_sim
+from airo_mission.engine.runner import RunResult, execute
+from airo_mission.mission.model import FaultInjection, SimOptions
+
+pytestmark = pytest.mark.slow
+
+SEED = 1
+
+
+def run_can(
+    tmp_path: Path,
+    *,
+    sim_faults: list[FaultInjection] | None = None,
+    host_faults: FaultPlan | None = None,
+    distance_m: float = 0.16,
+) -> tuple[RunResult, SilCanBackend]:
+    loaded = write_mission(tmp_path, straight_mission(distance_m))
+    sim = build_sim(loaded.pipe, loaded.robot, seed=SEED, options=SimOptions(seed=SEED, faults=sim_faults or []))
+    run_dir = tmp_path / "run"
+    backend = SilCanBackend(loaded.robot, sim, run_dir=run_dir, host_faults=host_faults)
+    return execute(loaded, backend=backend, out_dir=run_dir, seed=SEED), backend
+
+
+def check_brake_frames(result: RunResult) -> None:
+    """The HostCommand frames: the run's own commands, then BRAKE from the faulting tick on."""
+    assert result.run_dir is not None
+    modes = [mode for _, mode in log_facts(result.run_dir).commands]
+    ticks = result.summary["ticks"]
+    assert len(modes) >= ticks + 1
+    assert all(m is not Mode.BRAKE for m in modes[:ticks])
+    assert modes[ticks] is Mode.BRAKE, f"command after the last tick: {modes[ticks].name}"
+    assert all(m is Mode.BRAKE for m in modes[ticks:])
+
+
+def _fault(result: RunResult) -> dict[str, Any]:
+    return next(e for e in result.events if e["event"] == "fault")
+
+
+def _sim_fault(kind: str, duration_s: float = 1.0) -> list[FaultInjection]:
+    return [FaultInjection(kind=kind, at_s=1.0, duration_s=duration_s)]  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("kind", "event_kind", "reason_has"),
+    [
+        ("out_of_range", "robot_fault", "SENSOR_RANGE"),  # frames rejected, then the robot's own flag
+        ("nan", "robot_fault", "SENSOR_RANGE"),  # sent railed by the firmware, same path
+        ("torque_spike", "over_torque", "over the limit"),
+    ],
+)
+def test_sensor_faults_over_can(tmp_path: Path, kind: str, event_kind: str, reason_has: str) -> None:
+    result, backend = run_can(tmp_path, sim_faults=_sim_fault(kind))
+    check_complete_run(result, result_name="faulted", exit_code=3)
+    fault = _fault(result)
+    assert fault["kind"] == event_kind and reason_has in fault["reason"], fault
+    # detected within two ticks of the robot's 20th period, whatever the phase of host and robot
+    assert result.summary["ticks"] + 1 <= FAULT_TICK + 2 + 1
+    check_brake_frames(result)
+
+
+def test_a_frozen_reading_with_live_counters_ends_in_a_stall_abort(tmp_path: Path) -> None:
+    """The emulator keeps counting while the value freezes: the host sees fresh frames that do not move,
+    and the straight step's stall check (1 s without progress) aborts."""
+    result, _ = run_can(tmp_path, sim_faults=_sim_fault("freeze"))
+    check_complete_run(result, result_name="aborted", exit_code=1)
+    assert "stalled" in result.summary["reason"]
+    modes = [m for _, m in log_facts(result.run_dir).commands]  # type: ignore[arg-type]
+    assert modes[result.summary["ticks"]] is Mode.BRAKE
+
+
+def test_a_short_link_loss_is_tolerated(tmp_path: Path) -> None:
+    plan = FaultPlan(drop_rate=1.0, start_s=1.0, duration_s=0.1)
+    result, backend = run_can(tmp_path, host_faults=plan)
+    check_complete_run(result, result_name="completed", exit_code=0)
+    assert backend.link_stats()["lost_frames"] > 0  # the loss happened and was counted
+
+
+@pytest.mark.parametrize(
+    "how",
+    ["link", "robot_silent"],
+)
+def test_a_long_communication_loss_faults(tmp_path: Path, how: str) -> None:
+    if how == "link":
+        result, _ = run_can(tmp_path, host_faults=FaultPlan(drop_rate=1.0, start_s=1.0, duration_s=1.0))
+    else:
+        result, _ = run_can(tmp_path, sim_faults=_sim_fault("comm_loss"))
+    check_complete_run(result, result_name="faulted", exit_code=3)
+    assert "stale" in _fault(result)["reason"]
+    assert result.summary["ticks"] <= FAULT_TICK + TIMEOUT_TICKS + 4
+    check_brake_frames(result)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="BUG runner: the CAN backend raises SensorFault('JointState stale ...'), which the runner "
+    "only catches as a generic exception: fault kind 'exception', not 'stale_sensor'",
+)
+def test_a_long_link_loss_is_reported_as_stale_sensor(tmp_path: Path) -> None:
+    result, _ = run_can(tmp_path, host_faults=FaultPlan(drop_rate=1.0, start_s=1.0, duration_s=1.0))
+    assert _fault(result)["kind"] == "stale_sensor"
+
+
+@pytest.mark.parametrize(
+    ("plan", "verdict"),
+    [
+        (FaultPlan(corrupt_crc_rate=0.05, seed=3), "bad_crc"),
+        (FaultPlan(stale_counter_rate=0.15, seed=3), "counter_repeat"),
+        (FaultPlan(unknown_id_rate=0.3, seed=3), "unknown_id"),
+    ],
+    ids=["crc", "counter", "unknown-id"],
+)
+def test_sporadic_bus_errors_are_counted_and_tolerated(tmp_path: Path, plan: FaultPlan, verdict: str) -> None:
+    result, backend = run_can(tmp_path, host_faults=plan)
+    check_complete_run(result, result_name="completed", exit_code=0)
+    assert backend.link_stats()["verdicts"].get(verdict, 0) > 0
+
+
+def test_a_burst_of_bad_frames_faults(tmp_path: Path) -> None:
+    result, backend = run_can(tmp_path, host_faults=FaultPlan(corrupt_crc_rate=1.0, start_s=1.0, duration_s=1.0))
+    check_complete_run(result, result_name="faulted", exit_code=3)
+    assert "stale" in _fault(result)["reason"]
+    assert backend.link_stats()["verdicts"]["bad_crc"] >= 3
+    check_brake_frames(result)
+
+
+def test_lost_commands_trip_the_robots_watchdog(tmp_path: Path) -> None:
+    result, backend = run_can(tmp_path, host_faults=FaultPlan(tx_drop_rate=1.0, start_s=1.0, duration_s=1.0))
+    check_complete_run(result, result_name="faulted", exit_code=3)
+    fault = _fault(result)
+    assert fault["kind"] == "robot_fault" and "WATCHDOG" in fault["reason"]
+    assert backend.emulator is None  # stopped with the backend
