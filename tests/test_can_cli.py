@@ -61,6 +61,7 @@ def test_emulate_serves_a_host_then_exits_0(capsys: pytest.CaptureFixture[str]) 
         ["emulate", "--interface", "no-such-interface", "--channel", "x", "--duration-s", "1"],
         ["emulate", "--interface", "virtual", "--channel", "x", "--inject", "drop_rate=7"],
         ["emulate", "--interface", "virtual", "--channel", "x", "--pipe", "no/such/pipe.yaml"],
+        ["emulate", "--interface", "virtual", "--channel", "x", "--mission", "/no/such/mission.yaml"],
         ["export-log", "/no/such/run"],
         ["replay", "/no/such/run", "--mission", "/no/such/mission.yaml"],
     ],
@@ -109,3 +110,9 @@ def test_run_with_emulator_writes_a_can_run_directory(tmp_path: Path, capsys: py
     assert summary["result"] == "completed"
     assert (out / "frames.blf").is_file() and (out / "summary.json").is_file()
     assert log_facts(out).commands[-1][1] is Mode.BRAKE
+
+
+def test_run_with_emulator_is_only_for_the_can_backend(tmp_path: Path) -> None:
+    args = argparse.Namespace(file=str(tmp_path / "m.yaml"), out=None, json=False, seed=None, backend="sim")
+    with pytest.raises(ConfigError, match="--emulate"):
+        run_with_emulator(args)

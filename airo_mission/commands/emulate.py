@@ -18,9 +18,9 @@ import can
 
 from airo_mission.backends.can.emulator import Emulator
 from airo_mission.backends.can.faults import FaultyBus, parse_fault_plan
-from airo_mission.backends.can.sil import build_sim
+from airo_mission.backends.can.sil import build_sim, sim_for_mission
 from airo_mission.errors import BackendError, ConfigError
-from airo_mission.mission.loader import load_pipe
+from airo_mission.mission.loader import load_mission, load_pipe
 from airo_mission.robot.params import robot_profile
 
 __all__ = ["register", "run"]
@@ -40,6 +40,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--channel", required=True, help="python-can channel (vcan0, 239.74.163.2, ...)")
     p.add_argument("--bitrate", type=int, help="bit rate, for interfaces that need one")
     p.add_argument("--pipe", default="courses/A", help="pipe network: built-in course or pipe file (default courses/A)")
+    p.add_argument(
+        "--mission",
+        metavar="FILE",
+        help="build the simulator as dry-run does for this mission (its pipe, robot, torque); overrides --pipe",
+    )
     p.add_argument("--seed", type=int, default=0, help="simulator seed (default 0)")
     p.add_argument("--torque-nm", type=float, default=-1.0, help="the firmware's control torque (default -1.0)")
     p.add_argument("--duration-s", type=float, help="stop after this many seconds")
@@ -54,9 +59,15 @@ def run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise ConfigError("--seed must not be negative")
     plan = parse_fault_plan(args.inject) if args.inject else None
-    robot = robot_profile("airo-5.2")
-    pipe = load_pipe(args.pipe)
-    sim = build_sim(pipe, robot, seed=args.seed, torque_nm=args.torque_nm)
+    if args.mission:
+        loaded = load_mission(args.mission)
+        robot = loaded.robot
+        sim = sim_for_mission(loaded, args.seed)
+        where = args.mission
+    else:
+        robot = robot_profile("airo-5.2")
+        sim = build_sim(load_pipe(args.pipe), robot, seed=args.seed, torque_nm=args.torque_nm)
+        where = args.pipe
     kwargs: dict[str, Any] = {"interface": args.interface, "channel": args.channel}
     if args.bitrate is not None:
         kwargs["bitrate"] = args.bitrate
@@ -66,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         raise BackendError(f"cannot open CAN bus {args.interface}:{args.channel}: {exc}") from None
     if plan is not None:
         bus = FaultyBus(bus, plan)
-    print(f"emulating AIRo-5.2 on {args.interface}:{args.channel} ({args.pipe}, seed {args.seed}); Ctrl-C stops",
+    print(f"emulating {robot.name} on {args.interface}:{args.channel} ({where}, seed {args.seed}); Ctrl-C stops",
           file=sys.stderr)
     try:
         stats = Emulator(bus, sim, robot).run(args.duration_s)
@@ -105,6 +116,8 @@ def run_with_emulator(args: argparse.Namespace) -> int:
     from airo_mission.engine.signals import StopRequest, stop_on_signals
     from airo_mission.telemetry.run_dir import default_run_dir, make_run_dir
 
+    if getattr(args, "backend", None) not in (None, "can"):
+        raise ConfigError(f"--emulate runs the can backend against the emulator, not '{args.backend}'")
     loaded = load_or_report(args.file)
     if loaded is None:
         return 2

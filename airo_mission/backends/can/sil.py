@@ -27,7 +27,7 @@ from airo_mission.mission.model import SimOptions
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.robot.params import RobotParams
 
-__all__ = ["SilCanBackend", "build_sim", "sil_backend", "unique_channel"]
+__all__ = ["SilCanBackend", "build_sim", "sim_for_mission", "sil_backend", "unique_channel"]
 
 _serial = itertools.count(1)
 
@@ -54,7 +54,7 @@ def build_sim(
     return SimBackend(pipe, robot, opts, control_torque_nm=torque_nm)
 
 
-def _sim_for(loaded: LoadedMission, seed: int | None) -> Backend:
+def sim_for_mission(loaded: LoadedMission, seed: int | None) -> Backend:
     """The simulator as ``dry-run`` builds it for this mission and seed."""
     from airo_mission.backends.sim.backend import SimBackend
 
@@ -135,7 +135,7 @@ def sil_backend(
     """The software-in-the-loop backend for a mission: same simulator and seed as its dry-run."""
     return SilCanBackend(
         loaded.robot,
-        _sim_for(loaded, seed),
+        sim_for_mission(loaded, seed),
         sensor_timeout_s=loaded.mission.safety.sensor_timeout_s,
         run_dir=run_dir,
         **kwargs,
