@@ -38,6 +38,8 @@ BEND_ROLL_TOLERANCE_DEG = 20.0
 """How far the bending plane may be off a bend's plane for the robot to pass it."""
 ROLL_RATE_MAX_DEG_S = 30.0
 ENDLESS_PIPE_M = 1.0e6
+DETECTION_TIME_S = 0.2
+"""Ground truth reports the Δψ2 step reached this long after contact loss (the paper's horizon)."""
 BEND_START_DEG = 0.0
 """How far past its straight-pipe angle the middle joint must bend for the head to start turning."""
 
@@ -57,7 +59,7 @@ class Span:
     lost_at_t_s: float | None = None
     done: bool = False
     through: bool = False
-    extra: dict[str, Any] = field(default_factory=dict)
+    curves: dict[float, StepCurve] = field(default_factory=dict)
 
     @property
     def end_m(self) -> float:
@@ -120,10 +122,10 @@ class Plant:
         """The tee's Δθ3(t) for the speed at which the head reaches the edge (cached)."""
         assert span.cond is not None
         key = round(speed_mps, 4)
-        curve = span.extra.get(key)
+        curve = span.curves.get(key)
         if curve is None:
             curve = build_step_curve(span.cond, self.robot, self.torque_ref_nm, key, pipe_diameter_m=self.diameter_m)
-            span.extra[key] = curve
+            span.curves[key] = curve
         return curve
 
     # ------------------------------------------------------------ joint side
@@ -302,15 +304,13 @@ class Plant:
                 sp.lost_at_t_s = t_loss
                 self.active = sp
                 sp.curve = self.curve_for(sp, abs(v))
-                window_s = allowed_travel_m(sp.cond) / max(abs(v), 1e-6)
-                step = sp.curve.at(min(sp.cond.window_m / max(abs(v), 1e-6), 3.0)) if sp.curve else 0.0
+                step = sp.curve.at(DETECTION_TIME_S)
                 self.contact_losses.append(
                     {
                         "t_s": t_loss,
                         "distance_m": odometry_m + (edge - old),
                         "tee_index": sp.index,
                         "delta_psi2_deg": step * self.robot.pot2_gear_ratio,
-                        "window_s": window_s,
                     }
                 )
             elif new < edge and (sp.lost_at_t_s is not None or sp.through):
