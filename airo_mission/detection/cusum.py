@@ -39,7 +39,7 @@ class CusumParams(DetectorParams):
     min_samples: int = Field(20, ge=8, le=10_000, description="warm-up: samples before the test starts")
     baseline_samples: int = Field(40, ge=1, le=100_000, description="time constant of the baseline mean [samples]")
     guard_samples: int = Field(4, ge=0, le=100, description="lag between the baseline and the tested sample [samples]")
-    window_samples: int = Field(40, ge=8, le=1000, description="samples in the noise estimate")
+    window_samples: int = Field(100, ge=8, le=1000, description="samples in the noise estimate")
     sigma_floor_deg: float = Field(0.02, gt=0, le=10, description="lower bound on the estimated σ of ψ2")
 
 

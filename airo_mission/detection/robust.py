@@ -12,11 +12,18 @@ the mission author:
   own reference), with each update clipped at a few σ (a spike moves it
   little); until ``baseline_samples`` have been seen it is the plain running
   mean, like eq. (18)'s;
-* σ is 1.4826·median|x − baseline| over the last ``window_samples`` lagged
-  samples (the median absolute deviation: spikes do not move it);
-* σ_d = 1.4826·median|Δx| / √2 from the first differences, which a slow drift
-  does not move; for white noise σ_d ≈ σ, for AR(1) noise σ_d² = σ²(1 − ρ),
-  which gives ρ = 1 − (σ_d/σ)².
+* σ is the RMS of the residuals x − baseline over the last
+  ``window_samples`` lagged samples, each winsorised at 2.5 times the
+  median-absolute-deviation σ (1.4826·median|r|) and corrected for the
+  winsorising: a spike adds no more than an ordinary 2.5σ sample, and the
+  estimate is nearly as efficient as a plain RMS (the MAD alone needs about
+  2.7 times the samples for the same accuracy);
+* ρ is the lag-1 autocorrelation of the same winsorised residuals, shrunk by
+  one standard error (1/√n) and clipped to [0, 0.95], so white noise reads 0
+  and correlated noise widens the test instead of fooling it;
+* σ_d = 1.4826·median|Δx| / √2 from the first differences (what a slow drift
+  does not move) is kept for reference: for AR(1) noise it reads σ·sqrt(1 − ρ),
+  too low, which is why it is not the σ used.
 
 Estimates are refreshed every ``update_every`` samples from preallocated ring
 buffers (one in-place sort of ``window_samples`` floats), so a tick costs a
@@ -27,12 +34,17 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["ChannelNoise", "MAD_TO_SIGMA"]
+__all__ = ["ChannelNoise", "MAD_TO_SIGMA", "RHO_MAX"]
 
 MAD_TO_SIGMA = 1.4826
 """σ of a Gaussian per unit of median absolute deviation."""
 
-_RHO_MAX = 0.95
+RHO_MAX = 0.95
+"""Largest lag-1 correlation used (beyond it the normalisation explodes)."""
+WINSOR_SIGMA = 2.5
+"""Residuals are winsorised at this many MAD-σ before the variance is taken."""
+WINSOR_VAR_FACTOR = 0.97756
+"""E[min(Z², 2.5²)] for a standard normal Z: the winsorised variance's bias."""
 
 
 class ChannelNoise:
@@ -49,7 +61,7 @@ class ChannelNoise:
         *,
         baseline_samples: int = 40,
         guard_samples: int = 4,
-        window_samples: int = 40,
+        window_samples: int = 100,
         update_every: int = 5,
         sigma_floor: float = 0.02,
         clip_sigma: float = 3.0,
@@ -60,7 +72,7 @@ class ChannelNoise:
         self.update_every = max(1, int(update_every))
         self.sigma_floor = float(sigma_floor)
         self.clip_sigma = float(clip_sigma)
-        self._delay = [0.0] * (self.guard_samples + 1)
+        self._delay = [0.0] * max(1, self.guard_samples)
         self._resid = [0.0] * self.window_samples
         self._diff = [0.0] * self.window_samples
         self._scratch = [0.0] * self.window_samples
@@ -90,11 +102,13 @@ class ChannelNoise:
         residual = x - self.baseline
         # the sample leaving the guard delay updates the baseline
         g = self.guard_samples
-        slot = n % (g + 1)
-        if n >= g:
-            old = self._delay[slot] if g > 0 else x
-            self._absorb(old)
-        self._delay[slot] = x
+        if g == 0:
+            self._absorb(x)
+        else:
+            slot = n % g  # holds x_{n-g}, the sample leaving the delay now
+            if n >= g:
+                self._absorb(self._delay[slot])
+            self._delay[slot] = x
         if self.count % self.update_every == 0:
             self._estimate()
         return residual
@@ -121,10 +135,40 @@ class ChannelNoise:
         return s[k // 2] if k % 2 else 0.5 * (s[k // 2 - 1] + s[k // 2])
 
     def _estimate(self) -> None:
-        if self._n_resid < 6 or self._n_diff < 6:
+        n = self._n_resid
+        if n < 6:
             return
-        sigma = max(MAD_TO_SIGMA * self._median_abs(self._resid, self._n_resid), self.sigma_floor)
-        sigma_d = max(MAD_TO_SIGMA * self._median_abs(self._diff, self._n_diff) / math.sqrt(2.0), self.sigma_floor)
-        self.sigma = max(sigma, sigma_d)
-        self.sigma_diff = sigma_d
-        self.rho = min(_RHO_MAX, max(0.0, 1.0 - (sigma_d / self.sigma) ** 2))
+        w = self.window_samples
+        k = min(n, w)
+        mad = max(MAD_TO_SIGMA * self._median_abs(self._resid, n), self.sigma_floor)
+        # winsorised variance: as robust as the MAD to spikes, far less noisy
+        cap = WINSOR_SIGMA * mad
+        ring = self._resid
+        first = (n - k) % w  # oldest entry, then chronological order
+        sq = 0.0
+        lag = 0.0
+        prev = 0.0
+        for i in range(k):
+            r = ring[(first + i) % w]
+            r = cap if r > cap else (-cap if r < -cap else r)
+            sq += r * r
+            if i:
+                lag += r * prev
+            prev = r
+        sigma = max(math.sqrt(sq / (k * WINSOR_VAR_FACTOR)), self.sigma_floor)
+        if self._n_diff >= 6:
+            self.sigma_diff = max(
+                MAD_TO_SIGMA * self._median_abs(self._diff, self._n_diff) / math.sqrt(2.0), self.sigma_floor
+            )
+        self.sigma = sigma
+        # lag-1 correlation, shrunk by one standard error so white noise reads ρ = 0
+        rho = lag / sq if sq > 0.0 else 0.0
+        self.rho = min(RHO_MAX, max(0.0, rho - 1.0 / math.sqrt(k)))
+
+    @property
+    def baseline_variance_factor(self) -> float:
+        """Variance of the baseline in units of σ² (white noise), for the test's normalisation."""
+        if self._n_base == 0:
+            return 1.0
+        alpha = max(1.0 / self._n_base, 1.0 / self.baseline_samples)
+        return alpha if alpha >= 1.0 / self._n_base else alpha / (2.0 - alpha)

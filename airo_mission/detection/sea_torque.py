@@ -53,8 +53,8 @@ class SeaTorqueParams(DetectorParams):
     torque_gate_sigma: float = Field(5.0, gt=0, le=100, description="|τ3 residual| above this [σ] means the pots disagree")
     clip_sigma: float = Field(6.0, gt=0, le=100, description="cap on one fused sample's residual [σ]")
     min_samples: int = Field(20, ge=8, le=10_000, description="warm-up: samples before the test starts")
-    baseline_samples: int = Field(40, ge=1, le=100_000, description="time constant of the baseline means [samples]")
-    noise_window_samples: int = Field(40, ge=8, le=1000, description="samples in each noise estimate")
+    baseline_samples: int = Field(30, ge=1, le=100_000, description="time constant of the baseline means [samples]")
+    noise_window_samples: int = Field(100, ge=8, le=1000, description="samples in each noise estimate")
     sigma_floor_deg: float = Field(0.02, gt=0, le=10, description="lower bound on the estimated σ of ψ1 and ψ2")
     sigma_floor_nm: float = Field(0.005, gt=0, le=10, description="lower bound on the estimated σ of τ3")
 
@@ -87,7 +87,7 @@ class SeaTorqueDetector(Detector):
         )
         self._u = [0.0] * self._L
         self._sd = [1.0] * self._L  # sd(S_m) / σ_u for m = 1..L at the current ρ_u
-        self._sd_rho = math.nan
+        self._sd_key: tuple[float, float] = (math.nan, math.nan)
         self._delta_deg = 0.0
 
     def reset(self) -> None:
@@ -98,17 +98,25 @@ class SeaTorqueDetector(Detector):
         self.statistic = math.nan
         self._delta_deg = 0.0
 
-    def _refresh_sd(self, rho: float) -> None:
-        """sd(Σ_{j≤m} j·e_j) for AR(1) e with unit σ and lag-1 correlation ρ, m = 1..L."""
-        if rho == self._sd_rho:
+    def _refresh_sd(self, rho: float, vb: float) -> None:
+        """sd(S_m)/σ_u for m = 1..L: AR(1) noise of lag-1 correlation ρ plus the baseline's own error.
+
+        Var(Σ_{j≤m} j·e_j) = Σ_i Σ_j i·j·ρ^|i−j|, and a baseline error b (variance
+        vb·σ², widened by the long-run factor (1 + ρ)/(1 − ρ)) enters every term
+        with the same sign: (Σ_{j≤m} j)²·vb·(1 + ρ)/(1 − ρ).
+        """
+        key = (rho, vb)
+        if key == self._sd_key:
             return
-        self._sd_rho = rho
+        self._sd_key = key
+        longrun = (1.0 + rho) / (1.0 - rho)
         for m in range(1, self._L + 1):
             v = 0.0
             for i in range(1, m + 1):
                 for j in range(1, m + 1):
                     v += i * j * rho ** abs(i - j)
-            self._sd[m - 1] = math.sqrt(v)
+            wsum = m * (m + 1) / 2.0
+            self._sd[m - 1] = math.sqrt(v + wsum * wsum * vb * longrun)
 
     def _fuse(self, r1: float, r2: float, rt: float) -> float:
         a = self._a
@@ -116,7 +124,7 @@ class SeaTorqueDetector(Detector):
             return r2
         w1 = a / (self._n1.sigma ** 2)
         w2 = 1.0 / (self._n2.sigma ** 2)
-        if abs(rt) > self._gate * self._nt.sigma:
+        if self._nt.count >= self._min and abs(rt) > self._gate * self._nt.sigma:
             return min(r1 / a, r2)  # the pots disagree: keep only what both see
         return (w1 * r1 + w2 * r2) / (w1 * a + w2)
 
@@ -137,13 +145,11 @@ class SeaTorqueDetector(Detector):
             self.statistic = math.nan
             return None
         nu = self._nu
-        self._refresh_sd(round(nu.rho, 2))
+        self._refresh_sd(round(nu.rho, 2), round(self._n2.baseline_variance_factor, 3))
         sigma_u = nu.sigma
         cap = self._c * sigma_u
         best = -math.inf
         best_mean = 0.0
-        s = 0.0
-        wsum = 0.0
         # S_m over the last m samples, the newest weighted m, the oldest 1
         for m in range(1, min(L, n) + 1):
             s = 0.0
