@@ -7,6 +7,7 @@ replay must reproduce its detections exactly.
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -70,6 +71,8 @@ def test_frame_log_holds_every_frame_and_ends_braked(runs: dict[str, object]) ->
     assert len(facts.commands) == stats["commands_sent"] >= live.summary["ticks"]
     assert facts.commands[-1][1] is Mode.BRAKE
     assert telemetry_rows(live.run_dir) == live.summary["ticks"]
+    link = json.loads((live.run_dir / "can_link.json").read_text())
+    assert link["logged"] == facts.rx_frames + len(facts.commands)
 
 
 def test_export_log_decodes_with_cantools(runs: dict[str, object], tmp_path: Path) -> None:
@@ -108,8 +111,6 @@ def test_replay_reproduces_detections_exactly(runs: dict[str, object], tmp_path:
 
 
 def test_replay_command_tries_another_detector(runs: dict[str, object], capsys: pytest.CaptureFixture[str]) -> None:
-    import json
-
     live = runs["live"]
     assert isinstance(live, RunResult) and live.run_dir is not None
     mission = str(Path(runs["root"]) / "mission.yaml")  # type: ignore[arg-type]

@@ -20,6 +20,7 @@ period).
 from __future__ import annotations
 
 import collections
+import json
 import logging
 import threading
 import time
@@ -44,11 +45,12 @@ from airo_mission.errors import BackendError
 from airo_mission.mission.model import CanOptions
 from airo_mission.robot.params import RobotParams
 
-__all__ = ["CanBackend", "open_bus"]
+__all__ = ["CanBackend", "open_bus", "LINK_STATS_NAME"]
 
 log = logging.getLogger("airo_mission.can")
 
 _MAX_SEND_FAILURES = 3
+LINK_STATS_NAME = "can_link.json"
 
 
 def open_bus(options: CanOptions | None) -> can.BusABC:
@@ -166,6 +168,8 @@ class CanBackend(Backend):
         self._take_in()  # log what came after the last tick
         if self.framelog is not None:
             self.framelog.close()
+        if self.run_dir is not None:
+            self._write_link_stats()
         if self.bus is not None and self._given_bus is None:
             self.bus.shutdown()
 
@@ -223,6 +227,13 @@ class CanBackend(Backend):
             log.warning("safe stop: BRAKE frame not sent: %s", exc)
 
     # ------------------------------------------------------------ reporting
+
+    def _write_link_stats(self) -> None:
+        assert self.run_dir is not None
+        try:
+            (self.run_dir / LINK_STATS_NAME).write_text(json.dumps(self.link_stats(), indent=2) + "\n")
+        except OSError as exc:
+            log.warning("cannot write %s: %s", LINK_STATS_NAME, exc.strerror)
 
     def link_stats(self) -> dict[str, Any]:
         """Frame counts of this run: received, checked, rejected by kind, lost, sent."""

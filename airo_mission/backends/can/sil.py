@@ -11,6 +11,7 @@ put on either side of the link (:mod:`.faults`).
 from __future__ import annotations
 
 import itertools
+import logging
 import os
 import uuid
 from pathlib import Path
@@ -30,6 +31,7 @@ from airo_mission.robot.params import RobotParams
 __all__ = ["SilCanBackend", "build_sim", "sim_for_mission", "sil_backend", "unique_channel"]
 
 _serial = itertools.count(1)
+log = logging.getLogger("airo_mission.can")
 
 
 def unique_channel(prefix: str = "airo-sil") -> str:
@@ -86,6 +88,7 @@ class SilCanBackend(CanBackend):
         self.robot_faults = robot_faults
         self.emulator_options = dict(emulator_options or {})
         self.emulator: Emulator | None = None
+        self.emulator_error: Exception | None = None
         self._buses: list[can.BusABC] = []
 
     def open(self) -> None:
@@ -118,6 +121,9 @@ class SilCanBackend(CanBackend):
         if self.emulator is not None:
             try:
                 self.emulator.stop()
+            except Exception as exc:  # the robot side crashed: the host saw it go silent (a fault)
+                self.emulator_error = exc
+                log.error("emulator failed: %s: %s", type(exc).__name__, exc)
             finally:
                 self.emulator = None
                 for bus in self._buses:
