@@ -12,7 +12,7 @@ import can
 import pytest
 from can_helpers import log_facts, straight_mission
 
-from airo_mission.backends.base import Command, Mode
+from airo_mission.backends.base import Command, FaultFlag, Mode
 from airo_mission.backends.can.backend import CanBackend
 from airo_mission.backends.can.framelog import FrameLog
 from airo_mission.backends.can.protocol import COMMAND_ID, JOINT_ID, Protocol
@@ -30,7 +30,7 @@ def test_emulate_serves_a_host_then_exits_0(capsys: pytest.CaptureFixture[str]) 
     codes: list[int] = []
     emulator = threading.Thread(
         target=lambda: codes.append(
-            main(["emulate", "--interface", "virtual", "--channel", channel, "--duration-s", "1.2", "--json"])
+            main(["emulate", "--interface", "virtual", "--channel", channel, "--duration-s", "1.6", "--json"])
         )
     )
     emulator.start()
@@ -42,6 +42,8 @@ def test_emulate_serves_a_host_then_exits_0(capsys: pytest.CaptureFixture[str]) 
             odometry.append(backend.read().odometry_m)
             backend.send(Command(Mode.TORQUE, torque_nm=-1.0, wheel_speed_mps=0.08))
             time.sleep(0.05)
+        time.sleep(0.4)  # no commands for longer than the robot's 0.2 s watchdog
+        braked = backend.read()
     finally:
         backend.close()
         host_bus.shutdown()
@@ -52,6 +54,8 @@ def test_emulate_serves_a_host_then_exits_0(capsys: pytest.CaptureFixture[str]) 
     assert stats["commands_received"] >= 10
     assert stats["watchdog_trips"] == 1  # the host stopped before the emulator did
     assert odometry[-1] > odometry[0] + 0.03  # the robot drove on the commands
+    assert braked.faults & FaultFlag.WATCHDOG and braked.mode is Mode.BRAKE
+    assert braked.wheel_speed_mps == 0.0
 
 
 @pytest.mark.parametrize(
