@@ -159,3 +159,35 @@ def test_bend_passes_only_with_the_roll_aligned() -> None:
     assert abs(rolled.roll_deg - 90.0) <= BEND_ROLL_TOLERANCE_DEG
     through = drive(b, FORWARD, 200)[-1]
     assert through.odometry_m > 0.5
+
+
+def test_torque_loop_restores_tau3_while_psi2_stays_raised() -> None:
+    from airo_mission.robot.sensing import tau3_nm
+
+    r = RobotParams()
+    b = backend("D")
+    before = drive(b, FORWARD, ticks_to_contact_loss(b) - 1)[-1]
+    first = drive(b, FORWARD, 1)[-1]
+    later = drive(b, FORWARD, 20)[-1]
+    assert later.psi2_deg - before.psi2_deg > 1.0
+    # the PI loop moves the motor: ψ1 follows ψ2 so that τ3 returns to τ3d
+    assert tau3_nm(later.psi1_deg, later.psi2_deg, r) == pytest.approx(-1.0, abs=0.005)
+    assert later.psi1_deg - before.psi1_deg == pytest.approx(
+        r.pot1_gear_ratio / r.pot2_gear_ratio * (later.psi2_deg - before.psi2_deg), abs=0.01
+    )
+    assert abs(tau3_nm(first.psi1_deg, first.psi2_deg, r) + 1.0) < 0.2
+
+
+def test_swinging_reading_gives_a_larger_step() -> None:
+    from sim_helpers import QUIET
+
+    from airo_mission.backends.sim.backend import SimBackend
+    from airo_mission.mission.model import SimOptions
+
+    steps = {}
+    for reading in ("held", "swinging"):
+        b = SimBackend(load_pipe("courses/D"), RobotParams(), SimOptions(noise=QUIET), reading=reading)
+        b.open()
+        drive(b, FORWARD, ticks_to_contact_loss(b) + 30)
+        steps[reading] = b.ground_truth()["contact_losses"][0]["delta_psi2_deg"]
+    assert steps["swinging"] > steps["held"]

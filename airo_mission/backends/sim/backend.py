@@ -28,6 +28,7 @@ from airo_mission.backends.base import (
     Mode,
     SensorFrame,
 )
+from airo_mission.backends.sim.contact_loss import Reading
 from airo_mission.backends.sim.faults import FaultSchedule
 from airo_mission.backends.sim.firmware import FIRMWARE_RATE_HZ, JointFirmware
 from airo_mission.backends.sim.noise import SensorNoise
@@ -44,7 +45,12 @@ PLACEMENT_TOLERANCE_M = 0.005
 
 
 class SimBackend(Backend):
-    """The AIRo-5.2 in a simulated pipe network (``pipe=None``: an endless straight 0.104 m pipe)."""
+    """The AIRo-5.2 in a simulated pipe network (``pipe=None``: an endless straight 0.104 m pipe).
+
+    ``control_torque_nm`` is the τ3d the straight-pipe posture is computed at
+    (the mission's ``control.torque_nm``); ``reading`` picks the reading of
+    eqs 9-11 for the contact-loss step (docs/simulator.md).
+    """
 
     Options = SimOptions
     simulated_time = True
@@ -58,6 +64,7 @@ class SimBackend(Backend):
         *,
         control_torque_nm: float = -1.0,
         period_s: float = 0.05,
+        reading: Reading = "held",
     ) -> None:
         if period_s <= 0 or not math.isfinite(period_s):
             raise BackendError(f"period_s must be positive, got {period_s}")
@@ -66,6 +73,9 @@ class SimBackend(Backend):
         self.options = options
         self.control_torque_nm = control_torque_nm
         self.period_s = period_s
+        if reading not in ("held", "swinging"):
+            raise BackendError(f"reading must be 'held' or 'swinging', got '{reading}'")
+        self.reading: Reading = reading
         self._opened = False
         self._closed = False
 
@@ -83,7 +93,7 @@ class SimBackend(Backend):
             raise BackendError("the simulator backend is closed")
         if self._opened:
             return
-        self.plant = Plant(self.pipe, self.robot, self.control_torque_nm)
+        self.plant = Plant(self.pipe, self.robot, self.control_torque_nm, self.reading)
         self.firmware = JointFirmware(self.robot, self.plant.posture.theta3in_deg)
         self.rng = np.random.default_rng(self.options.seed)
         # The robot is placed at the pipe's start to within a few millimetres:

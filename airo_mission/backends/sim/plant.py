@@ -23,7 +23,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from airo_mission.backends.sim.contact_loss import GRAVITY_MPS2
+from airo_mission.backends.sim.contact_loss import GRAVITY_MPS2, Reading
 from airo_mission.backends.sim.course_geometry import TeeConditions, tee_conditions
 from airo_mission.backends.sim.rubber import joint_angle_change_deg, rubber_deflection_m
 from airo_mission.backends.sim.step_model import StepCurve, build_step_curve
@@ -74,9 +74,10 @@ class Plant:
     """Robot in a pipe network; advanced by the backend one host period at a time."""
 
     def __init__(
-        self, pipe: PipeNetwork | None, robot: RobotParams, torque_ref_nm: float, speed_ref_mps: float = 0.05
+        self, pipe: PipeNetwork | None, robot: RobotParams, torque_ref_nm: float, reading: Reading = "held"
     ) -> None:
         self.robot = robot
+        self.reading: Reading = reading
         self.diameter_m = pipe.inner_diameter_m if pipe is not None else 0.104
         self.posture = straight_posture(robot, torque_ref_nm, self.diameter_m)
         self.torque_ref_nm = torque_ref_nm
@@ -124,7 +125,9 @@ class Plant:
         key = round(speed_mps, 4)
         curve = span.curves.get(key)
         if curve is None:
-            curve = build_step_curve(span.cond, self.robot, self.torque_ref_nm, key, pipe_diameter_m=self.diameter_m)
+            curve = build_step_curve(
+                span.cond, self.robot, self.torque_ref_nm, key, self.reading, pipe_diameter_m=self.diameter_m
+            )
             span.curves[key] = curve
         return curve
 
