@@ -22,6 +22,8 @@ from can_helpers import (
 from airo_mission.backends.base import Mode
 from airo_mission.backends.can.faults import FaultPlan
 from airo_mission.backends.can.protocol import DRIVE_ID, IMU_ID, JOINT_ID
+from airo_mission.backends.replay.backend import ReplayBackend
+from airo_mission.engine.runner import execute
 
 TIMEOUT_S = 0.2
 PERIOD_S = 0.05
@@ -78,6 +80,10 @@ def test_corrupted_frames_fault_within_two_ticks(tmp_path: Path, name: str, plan
     assert first_brake - facts.last_good_rx[JOINT_ID] <= TIMEOUT_S + 2 * PERIOD_S
     verdict = "bad_crc" if name == "crc" else "counter_repeat"
     assert backend.link_stats()["verdicts"][verdict] >= 3
+    # Offline, the same log faults the same way (staleness judged on log timestamps).
+    replay = execute(loaded, backend=ReplayBackend(run_dir), record=False)
+    assert replay.result == "faulted" and "JointState stale" in replay.summary["reason"]
+    assert abs(replay.summary["ticks"] - result.summary["ticks"]) <= 1
 
 
 def test_half_the_frames_lost_faults(tmp_path: Path) -> None:
