@@ -58,6 +58,9 @@ def test_can_run_matches_the_dry_run(runs: dict[str, object]) -> None:
     assert len(live_det) == len(dry_det) >= 1
     for a, b in zip(live_det, dry_det, strict=True):
         assert abs(float(a["t_s"]) - float(b["t_s"])) <= PERIOD_S + 1e-9  # within one tick
+    # The emulator phase-locked to the host: commands land mid-period, far from its steps.
+    offsets = sorted(list(runs["backend"].emulator_stats.command_offsets_ms)[10:])  # type: ignore[attr-defined]
+    assert 15.0 < offsets[len(offsets) // 2] < 35.0  # the median, once locked
     stats = runs["backend"].link_stats()  # type: ignore[attr-defined]
     assert stats["rejected"] == 0 and stats["accepted"] >= 3.5 * live.summary["ticks"] * 0.95  # 3 frames a tick + a heartbeat every 2
 

@@ -30,6 +30,7 @@ speed-proportional estimate (documented in docs/can-protocol.md).
 
 from __future__ import annotations
 
+import collections
 import logging
 import math
 import threading
@@ -87,6 +88,8 @@ class EmulatorStats:
     overruns: int = 0
     stopped_by: str = ""
     rejected: dict[str, object] = field(default_factory=dict)
+    #: When commands arrived after the step before them [ms], the last 1000 (half a period = locked).
+    command_offsets_ms: collections.deque[float] = field(default_factory=lambda: collections.deque(maxlen=1000))
 
 
 class Emulator:
@@ -256,8 +259,9 @@ class Emulator:
                 self._host_seen = True
                 if self.phase_lock:
                     self._rephase_at = arrival
-            elif self.phase_lock:
-                offset = (arrival - self._last_step_time) % self.period_s
+            offset = (arrival - self._last_step_time) % self.period_s
+            self.stats.command_offsets_ms.append(offset * 1000.0)
+            if self.phase_lock and self._rephase_at is None:
                 error = offset - self.period_s / 2
                 self._slew_s = max(-_PLL_MAX_SLEW_S, min(_PLL_MAX_SLEW_S, _PLL_GAIN * error))
 

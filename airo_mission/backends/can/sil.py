@@ -21,7 +21,7 @@ import can
 
 from airo_mission.backends.base import Backend, BackendContext
 from airo_mission.backends.can.backend import CanBackend
-from airo_mission.backends.can.emulator import Emulator
+from airo_mission.backends.can.emulator import Emulator, EmulatorStats
 from airo_mission.backends.can.faults import FaultPlan, FaultyBus
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.mission.model import SimOptions
@@ -89,6 +89,7 @@ class SilCanBackend(CanBackend):
         self.emulator_options = dict(emulator_options or {})
         self.emulator: Emulator | None = None
         self.emulator_error: Exception | None = None
+        self.emulator_stats: EmulatorStats | None = None  # kept after close
         self._buses: list[can.BusABC] = []
 
     def open(self) -> None:
@@ -119,6 +120,7 @@ class SilCanBackend(CanBackend):
 
     def _stop_emulator(self) -> None:
         if self.emulator is not None:
+            self.emulator_stats = self.emulator.stats
             try:
                 self.emulator.stop()
             except Exception as exc:  # the robot side crashed: the host saw it go silent (a fault)
