@@ -1,0 +1,3 @@
+version: 1
+name: &a m
+steps: [*a, *a]

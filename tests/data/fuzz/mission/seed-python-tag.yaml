@@ -1,0 +1,3 @@
+version: 1
+name: !!python/object/apply:os.system ['true']
+steps: []

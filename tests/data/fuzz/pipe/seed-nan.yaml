@@ -1,0 +1,3 @@
+name: p
+inner_diameter_m: .nan
+segments: []
