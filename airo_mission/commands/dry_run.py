@@ -11,13 +11,16 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from airo_mission.backends.base import Backend
 from airo_mission.engine.runner import RunResult, execute
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import MissionFileError
 from airo_mission.mission.loader import LoadedMission, load_mission
+from airo_mission.telemetry.run_dir import make_run_dir
 
 __all__ = ["register", "run", "run_mission_command", "print_result", "add_common_arguments"]
 
@@ -77,13 +80,34 @@ def print_result(result: RunResult, as_json: bool) -> None:
         print(f"  run directory: {result.run_dir}", file=out)
 
 
-def run_mission_command(args: argparse.Namespace, *, backend_name: str | None, seed: int | None) -> int:
+def run_mission_command(
+    args: argparse.Namespace,
+    *,
+    backend_name: str | None,
+    seed: int | None,
+    resume: Path | None = None,
+    make_backend: Callable[[LoadedMission, Path], Backend] | None = None,
+) -> int:
+    """Load, run under the signal handlers, print; ``make_backend(loaded, run_dir)`` builds the backend.
+
+    With ``make_backend`` the run directory is made here (the backend needs
+    it for its own files, e.g. the CAN frame log) or, with ``resume``, is the
+    resumed one.
+    """
     loaded = load_or_report(args.file)
     if loaded is None:
         return EXIT_INVALID
+    backend: Backend | None = None
+    out = args.out
+    if make_backend is not None:
+        run_dir = Path(resume) if resume is not None else make_run_dir(out, loaded.mission.name)
+        backend = make_backend(loaded, run_dir)
+        out = run_dir
     stop = StopRequest()
     with stop_on_signals(stop):
-        result = execute(loaded, backend_name=backend_name, out_dir=args.out, seed=seed, stop=stop)
+        result = execute(
+            loaded, backend_name=backend_name, backend=backend, out_dir=out, seed=seed, stop=stop, resume=resume
+        )
     print_result(result, args.json)
     return result.exit_code
 

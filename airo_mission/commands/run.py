@@ -1,18 +1,27 @@
-"""``airo-mission run FILE [--backend NAME] [--out DIR] [--json]``: the mission on its backend.
+"""``airo-mission run FILE [--backend NAME] [--emulate] [--resume RUN_DIR] [--out DIR] [--json]``.
 
 The backend is the mission's ``backend:`` unless ``--backend`` names another
 one (any registered backend, plugins included). Hardware backends run on the
-wall clock's drift-free 50 ms schedule. Exit codes as ``dry-run``.
+wall clock's drift-free 50 ms schedule. ``--emulate`` (CAN only) starts the
+robot emulator on an in-process python-can ``virtual`` bus beside the engine:
+the whole CAN path in one command, like a flight stack's software in the
+loop. ``--resume RUN_DIR`` continues a stopped run from its checkpoint into
+the same directory (docs/engine.md, "Checkpoint and resume"). Exit codes as
+``dry-run``.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
 from typing import Any
 
-from airo_mission.commands.dry_run import add_common_arguments, run_mission_command
+from airo_mission.backends.base import Backend
+from airo_mission.commands.dry_run import EXIT_INVALID, add_common_arguments, run_mission_command
+from airo_mission.mission.loader import LoadedMission
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "emulated_can_backend"]
 
 
 def register(subparsers: Any) -> None:
@@ -26,8 +35,49 @@ def register(subparsers: Any) -> None:
     )
     add_common_arguments(p)
     p.add_argument("--backend", metavar="NAME", help="backend to use instead of the mission's")
+    p.add_argument(
+        "--emulate",
+        action="store_true",
+        help="with the can backend: run the robot emulator on an in-process virtual CAN bus",
+    )
+    p.add_argument(
+        "--resume",
+        type=Path,
+        metavar="RUN_DIR",
+        help="continue the stopped run in RUN_DIR from its last checkpoint (same mission file)",
+    )
     p.set_defaults(func=run)
 
 
+def emulated_can_backend(loaded: LoadedMission, run_dir: Path) -> Backend:
+    """The CAN backend with its emulator (same simulator and seed as the mission's dry-run)."""
+    from airo_mission.backends.can.sil import sil_backend
+
+    return sil_backend(loaded, run_dir=run_dir)
+
+
+def _error(message: str) -> int:
+    print(f"airo-mission run: error: {message}", file=sys.stderr)
+    return EXIT_INVALID
+
+
 def run(args: argparse.Namespace) -> int:
-    return run_mission_command(args, backend_name=args.backend, seed=None)
+    resume: Path | None = getattr(args, "resume", None)
+    emulate = bool(getattr(args, "emulate", False))
+    if resume is not None and args.out is not None:
+        return _error("--resume RUN_DIR continues in RUN_DIR; --out cannot be given with it")
+    if emulate and args.backend != "can":
+        return _error("--emulate runs the robot emulator for the can backend; give --backend can with it")
+    if not emulate:
+        return run_mission_command(args, backend_name=args.backend, seed=None, resume=resume)
+    # the summary's seed is the simulator's, as in the dry-run of the same mission
+    from airo_mission.commands.dry_run import load_or_report
+    from airo_mission.engine.runner import backend_options
+
+    loaded = load_or_report(args.file)
+    if loaded is None:
+        return EXIT_INVALID
+    seed = int(backend_options(loaded, "sim").seed)
+    return run_mission_command(
+        args, backend_name="can", seed=seed, resume=resume, make_backend=emulated_can_backend
+    )

@@ -20,24 +20,33 @@ from typing import Any
 from airo_mission.backends.base import BRAKE, Backend, BackendContext, Command, SensorFrame
 from airo_mission.control.filters import RCFilter
 from airo_mission.engine.abort_return import AbortReturn
+from airo_mission.engine.checkpoint import Checkpoint, ResumeError, write_checkpoint
 from airo_mission.engine.clock import Clock, SimClock, WallClock
-from airo_mission.engine.compiler import BEGIN, MISSION_TIMEOUT
+from airo_mission.engine.compiler import BEGIN, MISSION_TIMEOUT, step_state
 from airo_mission.engine.context import TickContext
 from airo_mission.engine.machine import build_machine
 from airo_mission.engine.plan import Plan, make_plan
+from airo_mission.engine.resume import (
+    FrameShift,
+    ResumePoint,
+    prepare_resume,
+    set_aside_backend_files,
+)
 from airo_mission.engine.safety import FaultKind, SafetyMonitor, SensorCheckFault
 from airo_mission.engine.signals import StopRequest
 from airo_mission.engine.status import Outcome, Status
 from airo_mission.errors import BackendError, SensorFault
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.registry import BACKENDS, Registry
-from airo_mission.telemetry.recorder import Recorder
+from airo_mission.telemetry.recorder import Recorder, json_safe
 from airo_mission.telemetry.run_dir import make_run_dir
 from airo_mission.telemetry.summary import build_summary, step_entry
 
-__all__ = ["Runner", "RunResult", "execute", "EXIT_CODES", "backend_options"]
+__all__ = ["Runner", "RunResult", "execute", "EXIT_CODES", "backend_options", "RESUME"]
 
 EXIT_CODES = {"completed": 0, "aborted": 1, "faulted": 3}
+#: The trigger that takes a resumed run from ``idle`` to the checkpoint's step.
+RESUME = "resume"
 
 
 @dataclass
@@ -76,6 +85,7 @@ class Runner:
         recorder: Recorder | None = None,
         seed: int | None = None,
         stop: StopRequest | None = None,
+        resume: ResumePoint | None = None,
     ) -> None:
         self.plan = plan
         self.mission = plan.loaded.mission
@@ -108,6 +118,27 @@ class Runner:
         self._inv_r1 = 1.0 / self.robot.pot1_gear_ratio
         self._inv_r2 = 1.0 / self.robot.pot2_gear_ratio
         self._ke = self.robot.sea_stiffness_nm_per_deg
+        # checkpoint and resume (engine/checkpoint.py, engine/resume.py)
+        self.resume = resume
+        self._checkpoint_seq = 0
+        self._resumes: list[dict[str, Any]] = []
+        self._shift: FrameShift | None = None
+        if resume is not None:
+            self._restore(resume)
+
+    def _restore(self, point: ResumePoint) -> None:
+        """Steps before the checkpoint's as recorded; the resume trigger into the checkpoint's step."""
+        cp = point.checkpoint
+        for i in range(cp.resume_step):
+            doc, rec, step = cp.steps[i], self.records[i], self.steps[i]
+            rec.result, rec.reason = str(doc["result"]), str(doc["reason"])
+            rec.started_s, rec.ended_s = doc["started_s"], doc["ended_s"]
+            step.restore(int(doc["attempts"]), list(doc["detections"]))
+        self._checkpoint_seq = cp.seq
+        self._resumes = [*cp.resumes, point.record()]
+        self.ticks = point.rows
+        self._shift = FrameShift(point.last_t_s, point.last_odometry_m, self.period_s)
+        self.machine.add_transition(RESUME, "idle", step_state(cp.resume_step))
 
     # ------------------------------------------------------------- machine hooks
     def enter_step(self, index: int, event: Any) -> None:
@@ -116,6 +147,12 @@ class Runner:
         rec = self.records[index]
         rec.started_s, rec.result = self.ctx.t_s, "running"
         step.enter(self.ctx)
+        point = self.resume
+        if point is not None and index == point.step and self.ticks == point.rows:
+            cp = point.checkpoint
+            step.restore(point.attempt, list(cp.steps[index]["detections"]))
+            if cp.reason == "retry" and cp.steps[index]["started_s"] is not None:
+                rec.started_s = cp.steps[index]["started_s"]
 
     def exit_step(self, index: int, event: Any) -> None:
         step = self.steps[index]
@@ -148,16 +185,61 @@ class Runner:
         record.update(data)
         self.recorder.event(record)
 
+    def _checkpoint(self, reason: str, resume_step: int, attempt: int) -> None:
+        """Write checkpoint.json (atomically) and a ``checkpoint`` event; only with a run directory."""
+        run_dir = self.recorder.run_dir
+        if run_dir is None:
+            return
+        self._checkpoint_seq += 1
+        ctx = self.ctx
+        steps = [
+            {
+                "index": i,
+                "kind": self.plan.kinds[i],
+                "result": rec.result,
+                "reason": rec.reason,
+                "attempts": step.attempts,
+                "started_s": rec.started_s,
+                "ended_s": rec.ended_s,
+                "detections": [dict(d) for d in step.detections],
+            }
+            for i, (step, rec) in enumerate(zip(self.steps, self.records, strict=True))
+        ]
+        cp = Checkpoint(
+            mission=self.mission.name,
+            mission_sha256=self.plan.loaded.sha256,
+            backend=type(self.backend).__name__,
+            seed=self.seed,
+            seq=self._checkpoint_seq,
+            reason=reason,
+            resume_step=resume_step,
+            resume_attempt=attempt,
+            state=self.model.state,
+            t_s=ctx.t_s,
+            distance_m=ctx.odometry_m,
+            t0_s=self.t0_s if self.t0_s is not None else ctx.t_s,
+            entry_odometry_m=float(ctx.notes.get("entry_odometry_m", 0.0)),
+            ticks=self.ticks,
+            steps=json_safe(steps),
+            resumes=self._resumes,
+        )
+        write_checkpoint(run_dir, cp)
+        self._emit(
+            "checkpoint", {"seq": cp.seq, "reason": reason, "resume_step": resume_step, "resume_attempt": attempt}
+        )
+
     # ------------------------------------------------------------- lifecycle
     def start(self) -> None:
         """Open the backend and record the start (idempotent)."""
         if self._opened:
             return
         self._wall_start = time.perf_counter()
-        self.recorder.write_mission(self.plan.loaded.text)
+        if self.resume is None:
+            self.recorder.write_mission(self.plan.loaded.text)
         self.backend.open()
         self._opened = True
-        self._emit("run_started", {"mission": self.mission.name, "seed": self.seed, "state": self.model.state})
+        if self.resume is None:
+            self._emit("run_started", {"mission": self.mission.name, "seed": self.seed, "state": self.model.state})
 
     @property
     def finished(self) -> bool:
@@ -172,6 +254,8 @@ class Runner:
         if self.result is not None:
             return False  # already ended; never command a stopped robot again
         frame: SensorFrame = self.backend.read()
+        if self._shift is not None:
+            frame = self._shift.apply(frame)
         ctx = self.ctx
         p1, p2, odo = frame.psi1_deg, frame.psi2_deg, frame.odometry_m
         theta3in = p1 * self._inv_r1  # eq. (1)
@@ -183,9 +267,7 @@ class Runner:
         tau3f = self.tau_filter.update(tau3) if math.isfinite(tau3) else tau3
         ctx.tau3_filtered_nm = tau3f
         if self.t0_s is None:
-            self.t0_s = frame.t_s
-            ctx.notes["entry_odometry_m"] = odo
-            self._fire(Outcome(BEGIN, "mission started"))
+            self._begin(frame)
         active = self._active
         if active is None:  # a final state
             self._finish_from_state()
@@ -214,7 +296,7 @@ class Runner:
         self.ticks += 1
         if status is not Status.RUNNING:
             self._fire(active.outcome)
-        elif frame.t_s - self.t0_s > self.mission.safety.mission_timeout_s:
+        elif frame.t_s - (self.t0_s or 0.0) > self.mission.safety.mission_timeout_s:
             self._fire(
                 Outcome(
                     MISSION_TIMEOUT,
@@ -227,11 +309,38 @@ class Runner:
             return False
         return True
 
+    def _begin(self, frame: SensorFrame) -> None:
+        """The first tick: into step 0, or for a resumed run into the checkpoint's step."""
+        point = self.resume
+        if point is None:
+            self.t0_s = frame.t_s
+            self.ctx.notes["entry_odometry_m"] = frame.odometry_m
+            self._fire(Outcome(BEGIN, "mission started"))
+            self._checkpoint("started", 0, 1)
+            return
+        cp, shift = point.checkpoint, self._shift
+        self.t0_s = cp.t0_s
+        self.ctx.notes["entry_odometry_m"] = cp.entry_odometry_m
+        self._emit(
+            "resumed",
+            {
+                "mission": self.mission.name,
+                "seed": self.seed,
+                **point.record(),
+                "time_offset_s": shift.time_offset_s if shift is not None else 0.0,
+                "odometry_offset_m": shift.odometry_offset_m if shift is not None else 0.0,
+                "set_aside": [list(p) for p in point.set_aside],
+            },
+        )
+        self._fire(Outcome(RESUME, f"resumed from checkpoint {cp.seq} at step {point.step}, attempt {point.attempt}"))
+        self._checkpoint("resumed", point.step, point.attempt)
+
     def _fire(self, outcome: Outcome | None) -> None:
         if outcome is None:
             raise RuntimeError(f"state {self.model.state} ended without an outcome")
         source = self.model.state
         index = self._active_index
+        attempts_before = self.steps[index].attempts if index is not None else 0
         if outcome.status is Status.FAILURE:
             data: dict[str, Any] = {"state": source, "reason": outcome.reason}
             if index is not None:
@@ -243,8 +352,14 @@ class Runner:
             raise err
         dest = self.model.state
         self._emit("transition", {"trigger": outcome.event, "from": source, "to": dest, "reason": outcome.reason})
-        if index is not None and not dest.startswith(f"step{index}_") and dest != f"step{index}":
+        if index is None:
+            return
+        if not dest.startswith(f"step{index}_") and dest != f"step{index}":
             self._close_step(index, outcome, dest)
+            if self.records[index].result == "completed":
+                self._checkpoint("step_completed", index + 1, 1)
+        elif self.steps[index].attempts > attempts_before:
+            self._checkpoint("retry", index, self.steps[index].attempts)
 
     def _close_step(self, index: int, outcome: Outcome, dest: str) -> None:
         rec = self.records[index]
@@ -385,6 +500,7 @@ class Runner:
                 "overruns": self.clock.overruns,
                 "distance_m": self.ctx.odometry_m,
                 "mission_sha256": self.plan.loaded.sha256,
+                **({"resumes": self._resumes} if self._resumes else {}),
             },
         )
 
@@ -412,15 +528,26 @@ def execute(
     clock: Clock | None = None,
     stop: StopRequest | None = None,
     runs_root: Path = Path("runs"),
+    resume: Path | None = None,
 ) -> RunResult:
     """Run a loaded mission to the end and return its result (see module docstring).
 
     ``backend`` passes a ready instance (replay, CAN tests); otherwise the
     backend named ``backend_name`` (default: the mission's) is built through
-    the registry. ``record=False`` keeps everything in memory.
+    the registry. ``record=False`` keeps everything in memory. ``resume``
+    names a run directory to continue from its checkpoint (``out_dir`` is then
+    not used; the seed defaults to the checkpoint's); a ResumeError (exit 2)
+    when it cannot be resumed with this mission file and backend.
     """
     plan = make_plan(loaded, detector_override=detector_override)
-    run_dir = make_run_dir(out_dir, loaded.mission.name, runs_root) if record else None
+    point: ResumePoint | None = None
+    if resume is not None:
+        point = prepare_resume(Path(resume), loaded)
+        run_dir: Path | None = point.run_dir
+        if seed is None:
+            seed = point.checkpoint.seed
+    else:
+        run_dir = make_run_dir(out_dir, loaded.mission.name, runs_root) if record else None
     summary_seed = seed
     if backend is None:
         name = backend_name or loaded.mission.backend.name
@@ -431,12 +558,20 @@ def execute(
         )
         if summary_seed is None:
             summary_seed = getattr(options, "seed", None)
+    if point is not None:
+        if type(backend).__name__ != point.checkpoint.backend:
+            raise ResumeError(
+                f"--resume {point.run_dir}: the run was made with the {point.checkpoint.backend} backend, "
+                f"not {type(backend).__name__}; resume it with the same backend"
+            )
+        set_aside_backend_files(point)  # before the backend opens and writes its own files
     runner = Runner(
         plan,
         backend,
         clock=clock,
-        recorder=Recorder(run_dir),
+        recorder=Recorder(run_dir, append=point is not None),
         seed=summary_seed,
         stop=stop,
+        resume=point,
     )
     return runner.run()

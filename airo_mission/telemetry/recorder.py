@@ -51,10 +51,26 @@ def json_safe(value: Any) -> Any:
     return value
 
 
-class Recorder:
-    """Writes (or keeps) telemetry rows, events and the summary of one run."""
+def _trim_partial_line(path: Path) -> int:
+    """Cut a partial last line (a crash mid-write) so appended lines start clean; the size left."""
+    if not path.is_file():
+        return 0
+    with open(path, "r+b") as f:
+        data = f.read()
+        end = data.rfind(b"\n") + 1
+        if end != len(data):
+            f.truncate(end)
+    return end
 
-    def __init__(self, run_dir: Path | None, *, flush_every: int = 20) -> None:
+
+class Recorder:
+    """Writes (or keeps) telemetry rows, events and the summary of one run.
+
+    ``append=True`` (a resumed run) appends to the run directory's existing
+    files: no second CSV header, a partial last line left by a crash trimmed.
+    """
+
+    def __init__(self, run_dir: Path | None, *, flush_every: int = 20, append: bool = False) -> None:
         self.run_dir = run_dir
         self.flush_every = flush_every
         self.events: list[dict[str, Any]] = []
@@ -65,9 +81,15 @@ class Recorder:
         self._events: IO[str] | None = None
         header = ",".join(COLUMNS) + "\n"
         if run_dir is not None:
-            self._csv = open(run_dir / TELEMETRY_FILE, "w", encoding="utf-8", newline="")
-            self._events = open(run_dir / EVENTS_FILE, "w", encoding="utf-8", newline="")
-            self._csv.write(header)
+            mode = "a" if append else "w"
+            fresh = True
+            if append:
+                fresh = _trim_partial_line(run_dir / TELEMETRY_FILE) == 0
+                _trim_partial_line(run_dir / EVENTS_FILE)
+            self._csv = open(run_dir / TELEMETRY_FILE, mode, encoding="utf-8", newline="")
+            self._events = open(run_dir / EVENTS_FILE, mode, encoding="utf-8", newline="")
+            if fresh:
+                self._csv.write(header)
             self._csv.flush()
         else:
             self.lines.append(header)

@@ -90,6 +90,16 @@ class Step:
         """True while a failed attempt may be followed by another one."""
         return False
 
+    def restore(self, attempts: int, detections: list[dict[str, Any]]) -> None:
+        """A resumed run: this step had made ``attempts`` attempts and these detections.
+
+        Called after :meth:`enter` for the checkpoint's step (before its first
+        phase is entered), and for the steps before it, which are not entered.
+        A step with its own attempt counter overrides this to set it too.
+        """
+        self.attempts = attempts
+        self.detections = list(detections)
+
     # -- helpers for subclasses ---------------------------------------------------
     def succeed(self, event: str, reason: str = "") -> Status:
         self.outcome = Outcome(event, reason, Status.SUCCESS)

@@ -162,6 +162,10 @@ class TBranchStep(Step):
     def can_retry(self) -> bool:
         return self.budget.can_retry
 
+    def restore(self, attempts: int, detections: list[dict[str, Any]]) -> None:
+        super().restore(attempts, detections)
+        self.budget.attempt = attempts  # the approach is armed with this attempt's parameters
+
     def enter_phase(self, phase: str, ctx: TickContext) -> None:
         previous = self.phase
         super().enter_phase(phase, ctx)

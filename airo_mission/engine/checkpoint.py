@@ -1,0 +1,183 @@
+"""Where a run is, written to ``checkpoint.json`` so that ``run --resume RUN_DIR`` can go on.
+
+The runner writes a checkpoint when the run starts, after every completed
+step and whenever a retried step begins its next attempt (after the back-off),
+each time atomically (temporary file + ``os.replace``), so the file on disk is
+always one whole checkpoint even after SIGKILL. A checkpoint names the step
+to resume with and the attempt to resume at, the per-step results so far
+(attempts, reasons, detections), the time and odometry of the moment, and the
+mission file's sha256: a resume with a different mission file is refused.
+
+:func:`load_checkpoint` reads and checks one; :func:`last_row` reads the last
+complete telemetry row (where the robot was when the run stopped, which may be
+after the checkpoint). Semantics of a resume: docs/engine.md, "Checkpoint and
+resume".
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from airo_mission.errors import ConfigError
+from airo_mission.mission.loader import LoadedMission
+from airo_mission.telemetry.recorder import COLUMNS
+from airo_mission.telemetry.run_dir import SUMMARY_FILE, TELEMETRY_FILE
+
+__all__ = [
+    "CHECKPOINT_FILE",
+    "CHECKPOINT_VERSION",
+    "Checkpoint",
+    "ResumeError",
+    "write_checkpoint",
+    "load_checkpoint",
+    "last_row",
+    "MAX_CHECKPOINT_BYTES",
+]
+
+CHECKPOINT_FILE = "checkpoint.json"
+CHECKPOINT_VERSION = 1
+#: A checkpoint holds a few hundred bytes per step; anything this large is not ours.
+MAX_CHECKPOINT_BYTES = 4 * 1024 * 1024
+_T_COL = COLUMNS.index("t_s")
+_ODO_COL = COLUMNS.index("odometry_m")
+
+
+class ResumeError(ConfigError):
+    """A run directory cannot be resumed: no or damaged checkpoint, another mission file, nothing left.
+
+    Examples: ``--resume`` names a directory without ``checkpoint.json``; the
+    mission file was edited since the run (sha256 differs); the run already
+    completed every step; the run was made with another backend.
+    """
+
+
+@dataclass
+class Checkpoint:
+    """One checkpoint document (see the module docstring); ``to_json``/``from_json`` round-trip."""
+
+    mission: str
+    mission_sha256: str
+    backend: str
+    seed: int | None
+    seq: int
+    reason: str
+    resume_step: int
+    resume_attempt: int
+    state: str
+    t_s: float
+    distance_m: float
+    t0_s: float
+    entry_odometry_m: float
+    ticks: int
+    steps: list[dict[str, Any]]
+    resumes: list[dict[str, Any]] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        doc: dict[str, Any] = {"version": CHECKPOINT_VERSION}
+        doc.update(self.__dict__)
+        doc["sim_time_s"] = self.t_s - self.t0_s
+        return doc
+
+    @classmethod
+    def from_json(cls, doc: Any, where: Path) -> Checkpoint:
+        if not isinstance(doc, dict) or doc.get("version") != CHECKPOINT_VERSION:
+            raise ResumeError(f"{where}: not a version-{CHECKPOINT_VERSION} checkpoint")
+        try:
+            cp = cls(
+                mission=str(doc["mission"]),
+                mission_sha256=str(doc["mission_sha256"]),
+                backend=str(doc["backend"]),
+                seed=None if doc["seed"] is None else int(doc["seed"]),
+                seq=int(doc["seq"]),
+                reason=str(doc["reason"]),
+                resume_step=int(doc["resume_step"]),
+                resume_attempt=int(doc["resume_attempt"]),
+                state=str(doc["state"]),
+                t_s=float(doc["t_s"]),
+                distance_m=float(doc["distance_m"]),
+                t0_s=float(doc["t0_s"]),
+                entry_odometry_m=float(doc["entry_odometry_m"]),
+                ticks=int(doc["ticks"]),
+                steps=[dict(s) for s in doc["steps"]],
+                resumes=[dict(r) for r in doc.get("resumes", [])],
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ResumeError(f"{where}: damaged checkpoint ({type(exc).__name__}: {exc})") from None
+        if cp.resume_step < 0 or cp.resume_attempt < 1 or len(cp.steps) < cp.resume_step:
+            raise ResumeError(f"{where}: damaged checkpoint (step {cp.resume_step}, attempt {cp.resume_attempt})")
+        return cp
+
+
+def write_checkpoint(run_dir: Path, checkpoint: Checkpoint) -> Path:
+    """Write ``checkpoint.json`` atomically: a reader sees the old or the new one, never half."""
+    path = run_dir / CHECKPOINT_FILE
+    tmp = path.with_name(CHECKPOINT_FILE + ".tmp")
+    with open(tmp, "w", encoding="utf-8") as f:
+        json.dump(checkpoint.to_json(), f, indent=1, allow_nan=False)
+        f.write("\n")
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    return path
+
+
+def load_checkpoint(run_dir: Path, loaded: LoadedMission) -> Checkpoint:
+    """The run directory's checkpoint, checked against the mission file about to be resumed."""
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise ResumeError(f"--resume {run_dir}: not a run directory")
+    path = run_dir / CHECKPOINT_FILE
+    if not path.is_file():
+        raise ResumeError(f"--resume {run_dir}: no {CHECKPOINT_FILE}; this directory holds no resumable run")
+    if path.stat().st_size > MAX_CHECKPOINT_BYTES:
+        raise ResumeError(f"{path}: larger than {MAX_CHECKPOINT_BYTES} bytes; not a checkpoint")
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ResumeError(f"{path}: unreadable checkpoint ({exc})") from None
+    cp = Checkpoint.from_json(doc, path)
+    if cp.mission_sha256 != loaded.sha256:
+        raise ResumeError(
+            f"--resume {run_dir}: mission file {loaded.path} (sha256 {loaded.sha256[:12]}…) is not the one this "
+            f"run was made with (sha256 {cp.mission_sha256[:12]}…, mission '{cp.mission}')"
+        )
+    if len(cp.steps) != len(loaded.mission.steps):
+        raise ResumeError(f"{path}: {len(cp.steps)} steps recorded, the mission has {len(loaded.mission.steps)}")
+    if cp.resume_step >= len(cp.steps):
+        raise ResumeError(f"--resume {run_dir}: nothing to resume, all {len(cp.steps)} steps completed")
+    summary = run_dir / SUMMARY_FILE
+    if summary.is_file():
+        try:
+            result = json.loads(summary.read_text(encoding="utf-8")).get("result")
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError):
+            result = None  # a damaged summary is rewritten at the end of the resumed run
+        if result == "completed":
+            raise ResumeError(f"--resume {run_dir}: the run completed; nothing to resume")
+    return cp
+
+
+def last_row(run_dir: Path) -> tuple[int, float, float] | None:
+    """(rows, t_s, odometry_m) of telemetry.csv's last complete row, or None when it has no row.
+
+    ``rows`` counts complete data rows; a partial last line (a crash while
+    writing) is not counted (the recorder trims it before appending).
+    """
+    path = Path(run_dir) / TELEMETRY_FILE
+    if not path.is_file():
+        return None
+    lines = path.read_bytes().split(b"\n")
+    complete = lines[:-1]  # the piece after the last newline is partial (or empty)
+    rows = max(0, len(complete) - 1)
+    if rows == 0:
+        return None
+    for line in reversed(complete[1:]):
+        cells = line.decode("utf-8", "replace").split(",")
+        try:
+            return rows, float(cells[_T_COL]), float(cells[_ODO_COL])
+        except (IndexError, ValueError):
+            continue
+    return None

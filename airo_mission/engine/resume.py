@@ -1,0 +1,118 @@
+"""Resuming a run from its checkpoint: what is restored, and how the new frames join the old ones.
+
+A resumed run goes on in the same run directory. The engine restores the
+steps before the checkpoint's step (results, reasons, attempts, detections)
+and enters the checkpoint's step at the checkpoint's attempt (a step
+interrupted midway starts again from its beginning, at the robot's current
+place). The backend is a fresh one: a fresh simulation starts at the pipe's
+entry (it cannot be placed mid-pipe), a real robot is wherever it stopped.
+Either way the frames are shifted by constant offsets so that time and
+odometry continue from the last recorded telemetry row (:class:`FrameShift`);
+for a robot that kept its odometry counter the odometry offset is only what
+it rolled while the host was away. Files a backend wrote into the run
+directory (a CAN frame log) are kept under a segment name
+(``frames.blf`` → ``frames.part1.blf``) so the resumed backend cannot
+overwrite them. docs/engine.md, "Checkpoint and resume", says what this
+means per backend.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from airo_mission.backends.base import SensorFrame
+from airo_mission.engine.checkpoint import CHECKPOINT_FILE, Checkpoint, last_row, load_checkpoint
+from airo_mission.mission.loader import LoadedMission
+from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
+
+__all__ = ["FrameShift", "ResumePoint", "prepare_resume", "set_aside_backend_files", "ENGINE_FILES"]
+
+#: The engine's own files in a run directory (appended to or rewritten by a resume).
+ENGINE_FILES = frozenset({MISSION_FILE, TELEMETRY_FILE, EVENTS_FILE, SUMMARY_FILE, CHECKPOINT_FILE})
+
+
+class FrameShift:
+    """Constant offsets on ``t_s`` and ``odometry_m``, fixed at the first frame after the resume.
+
+    The first frame lands one period after the last recorded row, at the last
+    recorded odometry; every later frame keeps its distance from the first.
+    """
+
+    __slots__ = ("last_t_s", "last_odometry_m", "period_s", "time_offset_s", "odometry_offset_m")
+
+    def __init__(self, last_t_s: float, last_odometry_m: float, period_s: float) -> None:
+        self.last_t_s = last_t_s
+        self.last_odometry_m = last_odometry_m
+        self.period_s = period_s
+        self.time_offset_s: float | None = None
+        self.odometry_offset_m = 0.0
+
+    def apply(self, frame: SensorFrame) -> SensorFrame:
+        if self.time_offset_s is None:
+            self.time_offset_s = self.last_t_s + self.period_s - frame.t_s
+            self.odometry_offset_m = self.last_odometry_m - frame.odometry_m
+        return replace(
+            frame, t_s=frame.t_s + self.time_offset_s, odometry_m=frame.odometry_m + self.odometry_offset_m
+        )
+
+
+@dataclass
+class ResumePoint:
+    """A checked checkpoint plus what the run directory says about the moment the run stopped."""
+
+    run_dir: Path
+    checkpoint: Checkpoint
+    #: complete telemetry rows already recorded
+    rows: int
+    last_t_s: float
+    last_odometry_m: float
+    #: backend files renamed out of the way: (old name, new name)
+    set_aside: list[tuple[str, str]] = field(default_factory=list)
+
+    @property
+    def step(self) -> int:
+        return self.checkpoint.resume_step
+
+    @property
+    def attempt(self) -> int:
+        return self.checkpoint.resume_attempt
+
+    def record(self) -> dict[str, Any]:
+        """This resume, as kept in later checkpoints and the summary's ``resumes`` list."""
+        return {
+            "checkpoint": self.checkpoint.seq,
+            "step": self.step,
+            "attempt": self.attempt,
+            "checkpoint_t_s": self.checkpoint.t_s,
+            "checkpoint_distance_m": self.checkpoint.distance_m,
+            "stopped_t_s": self.last_t_s,
+            "stopped_distance_m": self.last_odometry_m,
+        }
+
+
+def prepare_resume(run_dir: Path, loaded: LoadedMission) -> ResumePoint:
+    """Load and check the checkpoint (ResumeError on any problem); nothing is changed on disk yet."""
+    run_dir = Path(run_dir)
+    cp = load_checkpoint(run_dir, loaded)
+    tail = last_row(run_dir)
+    if tail is None:
+        rows, last_t, last_odo = 0, cp.t_s, cp.distance_m
+    else:
+        rows, last_t, last_odo = tail
+    return ResumePoint(run_dir, cp, rows, last_t, last_odo)
+
+
+def set_aside_backend_files(point: ResumePoint) -> list[tuple[str, str]]:
+    """Rename files that are not the engine's (``frames.blf`` → ``frames.part<N>.blf``)."""
+    segment = len(point.checkpoint.resumes) + 1
+    moved: list[tuple[str, str]] = []
+    for path in sorted(point.run_dir.iterdir()):
+        if not path.is_file() or path.name in ENGINE_FILES or path.name.endswith(".tmp") or ".part" in path.name:
+            continue
+        target = path.with_name(f"{path.stem}.part{segment}{path.suffix}")
+        path.replace(target)
+        moved.append((path.name, target.name))
+    point.set_aside = moved
+    return moved
