@@ -15,8 +15,9 @@ baseline,
 (18)'s fixed threshold in degrees, h is in units of the noise *measured on
 this approach* (:class:`.robust.ChannelNoise`: median absolute deviation,
 so spikes and drift do not fool it), and correlated noise widens σ by the
-long-run factor sqrt((1 + ρ)/(1 − ρ)). Clipping each increment bounds what
-one spike can add.
+long-run factor sqrt((1 + ρ)/(1 − ρ)), and while σ rests on few samples by
+the ratio of the Student-t to the normal quantile at the clip level.
+Clipping each increment bounds what one spike can add.
 """
 
 from __future__ import annotations
@@ -27,13 +28,13 @@ from typing import ClassVar
 from pydantic import Field
 
 from airo_mission.detection.base import Detection, Detector, DetectorParams, DetectorSample
-from airo_mission.detection.robust import ChannelNoise
+from airo_mission.detection.robust import ChannelNoise, student_threshold
 
 __all__ = ["CusumDetector", "CusumParams"]
 
 
 class CusumParams(DetectorParams):
-    threshold_sigma: float = Field(6.0, gt=0, le=100, description="h: trigger when the CUSUM exceeds this [σ]")
+    threshold_sigma: float = Field(3.0, gt=0, le=100, description="h: trigger when the CUSUM exceeds this [σ]")
     drift_sigma: float = Field(1.5, ge=0, le=20, description="k: reference drift, half the shift tuned for [σ]")
     clip_sigma: float = Field(4.0, gt=0, le=100, description="cap on one sample's standardised residual [σ]")
     min_samples: int = Field(20, ge=8, le=10_000, description="warm-up: samples before the test starts")
@@ -88,7 +89,10 @@ class CusumDetector(Detector):
             self.statistic = math.nan
             return None
         rho = noise.rho
-        sigma = noise.sigma * math.sqrt((1.0 + rho) / (1.0 - rho))
+        # long-run σ for correlated noise; widened like a Student-t quantile at
+        # the clip level while σ rests on few samples
+        widen = student_threshold(self._c, noise.dof) / self._c
+        sigma = noise.sigma * math.sqrt((1.0 + rho) / (1.0 - rho)) * widen
         z = residual / sigma
         g = self._g + min(z, self._c) - self._k
         self._g = g = g if g > 0.0 else 0.0

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["ChannelNoise", "MAD_TO_SIGMA", "RHO_MAX"]
+__all__ = ["ChannelNoise", "MAD_TO_SIGMA", "RHO_MAX", "student_threshold"]
 
 MAD_TO_SIGMA = 1.4826
 """σ of a Gaussian per unit of median absolute deviation."""
@@ -45,6 +45,26 @@ WINSOR_SIGMA = 2.5
 """Residuals are winsorised at this many MAD-σ before the variance is taken."""
 WINSOR_VAR_FACTOR = 0.97756
 """E[min(Z², 2.5²)] for a standard normal Z: the winsorised variance's bias."""
+
+
+WINSOR_EFFICIENCY = 0.9
+"""Degrees of freedom of the winsorised variance per residual (vs a plain RMS of Gaussian noise)."""
+
+
+def student_threshold(z: float, dof: float) -> float:
+    """The Student-t quantile matching the normal quantile ``z`` at ``dof`` degrees of freedom.
+
+    A statistic standardised by an *estimated* σ has heavier tails than a
+    normal one (Student's t); without this, the first seconds of an approach,
+    with σ from a handful of samples, trigger far more often than the
+    threshold promises. Cornish-Fisher expansion to 1/ν² (within 1.5% of the
+    exact quantile for ν ≥ 18 at z ≤ 5), no SciPy needed.
+    """
+    if dof <= 0.0:
+        return math.inf
+    z3 = z * z * z
+    z5 = z3 * z * z
+    return z + (z3 + z) / (4.0 * dof) + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * dof * dof)
 
 
 class ChannelNoise:
@@ -164,6 +184,14 @@ class ChannelNoise:
         # lag-1 correlation, shrunk by one standard error so white noise reads ρ = 0
         rho = lag / sq if sq > 0.0 else 0.0
         self.rho = min(RHO_MAX, max(0.0, rho - 1.0 / math.sqrt(k)))
+
+    @property
+    def dof(self) -> float:
+        """Effective degrees of freedom of the σ estimate (0 before the first estimate)."""
+        if self._n_resid < 6:
+            return 0.0
+        n = WINSOR_EFFICIENCY * min(self._n_resid, self.window_samples)
+        return n * (1.0 - self.rho) / (1.0 + self.rho)  # correlated samples count less
 
     @property
     def baseline_variance_factor(self) -> float:

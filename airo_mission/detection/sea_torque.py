@@ -18,15 +18,24 @@ So, per sample:
 2. the inverse-variance estimate of the ψ2 change from both,
    u = (a·r1/σ1² + r2/σ2²) / (a²/σ1² + 1/σ2²), where a = ``psi1_ratio`` is the
    expected ψ1 change per degree of ψ2 change (R1/R2 = 0.64 on AIRo-5.2);
-3. the torque gate: when |τ3 − baseline| exceeds ``torque_gate_sigma`` of its
-   own online σ, the pots disagree and only the evidence both share,
-   min(r1/a, r2), is kept;
+3. the torque check: the disagreement of the two estimates, r2 − r1/a, is
+   the SEA torque residual −(R2/Ke)·Δτ3 (for a = R1/R2; computed from the
+   pots so that no robot constant is needed). Neither pot's estimate may run
+   ahead of the other's by more than ``agreement_sigma`` times that
+   residual's noise: when one does (a spike on one potentiometer, a torque
+   jump the loop would never allow), that sample keeps only the smaller
+   estimate, shrunk to the noise level of a fused sample, while a real
+   contact loss, where ψ1 follows ψ2 within a few hundredths of a Nm,
+   passes unchanged;
 4. a matched filter for the rising transient (the n3 drop of eqs 9-11 takes
    about 0.2 s, slower with no wall in front): over the last m ≤
    ``window_samples`` samples, S_m = Σ_j j·u_j with ramp weights, normalised
    by its own standard deviation under the estimated σ_u and lag-1 correlation
    ρ_u of u; the statistic is max_m S_m / sd(S_m), in σ units, and it triggers
-   above ``threshold_sigma``.
+   above ``threshold_sigma`` — widened to the Student-t quantile of the same
+   tail probability for the degrees of freedom of the σ estimate
+   (:func:`.robust.student_threshold`), so a threshold means the same
+   false-alarm rate early in an approach as late.
 
 The ramp weights are what a change whose size grows over the window calls
 for (the matched filter of a linear rise); a step that is already full after
@@ -41,26 +50,25 @@ from typing import ClassVar
 from pydantic import Field
 
 from airo_mission.detection.base import Detection, Detector, DetectorParams, DetectorSample
-from airo_mission.detection.robust import ChannelNoise
+from airo_mission.detection.robust import ChannelNoise, student_threshold
 
 __all__ = ["SeaTorqueDetector", "SeaTorqueParams"]
 
 
 class SeaTorqueParams(DetectorParams):
-    threshold_sigma: float = Field(5.0, gt=0, le=100, description="trigger when the matched statistic exceeds this [σ]")
+    threshold_sigma: float = Field(4.0, gt=0, le=100, description="trigger when the matched statistic exceeds this [σ]")
     window_samples: int = Field(4, ge=1, le=20, description="longest transient the matched filter spans [samples]")
     psi1_ratio: float = Field(0.64, ge=0, le=10, description="expected Δψ1 per Δψ2 at contact loss (R1/R2); 0 = ψ2 only")
-    torque_gate_sigma: float = Field(5.0, gt=0, le=100, description="|τ3 residual| above this [σ] means the pots disagree")
+    agreement_sigma: float = Field(2.0, gt=0, le=100, description="how far one pot may run ahead of the other [σ of the τ3 residual]")
     clip_sigma: float = Field(6.0, gt=0, le=100, description="cap on one fused sample's residual [σ]")
     min_samples: int = Field(20, ge=8, le=10_000, description="warm-up: samples before the test starts")
     baseline_samples: int = Field(30, ge=1, le=100_000, description="time constant of the baseline means [samples]")
-    noise_window_samples: int = Field(100, ge=8, le=1000, description="samples in each noise estimate")
+    noise_window_samples: int = Field(200, ge=8, le=1000, description="samples in each noise estimate")
     sigma_floor_deg: float = Field(0.02, gt=0, le=10, description="lower bound on the estimated σ of ψ1 and ψ2")
-    sigma_floor_nm: float = Field(0.005, gt=0, le=10, description="lower bound on the estimated σ of τ3")
 
 
 class SeaTorqueDetector(Detector):
-    """ψ1 + ψ2 fused by inverse variance, gated by τ3, matched to a rising transient."""
+    """ψ1 + ψ2 fused by inverse variance, checked against the τ3 residual, matched to a rising transient."""
 
     Params: ClassVar[type[SeaTorqueParams]] = SeaTorqueParams
     name: ClassVar[str] = "sea_torque"
@@ -71,14 +79,13 @@ class SeaTorqueDetector(Detector):
         self._h = float(p.threshold_sigma)
         self._L = int(p.window_samples)
         self._a = float(p.psi1_ratio)
-        self._gate = float(p.torque_gate_sigma)
+        self._gate = float(p.agreement_sigma)
         self._c = float(p.clip_sigma)
         self._min = int(p.min_samples)
         guard = self._L  # the tested window never feeds its own baseline
         common = dict(baseline_samples=p.baseline_samples, guard_samples=guard, window_samples=p.noise_window_samples)
         self._n1 = ChannelNoise(sigma_floor=p.sigma_floor_deg, **common)
         self._n2 = ChannelNoise(sigma_floor=p.sigma_floor_deg, **common)
-        self._nt = ChannelNoise(sigma_floor=p.sigma_floor_nm, **common)
         # u has no level of its own (residuals are already centred): a long,
         # unlagged baseline only tracks a possible bias; σ_u and ρ_u are what matter
         self._nu = ChannelNoise(
@@ -91,7 +98,7 @@ class SeaTorqueDetector(Detector):
         self._delta_deg = 0.0
 
     def reset(self) -> None:
-        for n in (self._n1, self._n2, self._nt, self._nu):
+        for n in (self._n1, self._n2, self._nu):
             n.reset()
         for i in range(self._L):
             self._u[i] = 0.0
@@ -118,27 +125,40 @@ class SeaTorqueDetector(Detector):
             wsum = m * (m + 1) / 2.0
             self._sd[m - 1] = math.sqrt(v + wsum * wsum * vb * longrun)
 
-    def _fuse(self, r1: float, r2: float, rt: float) -> float:
+    def _fuse(self, r1: float, r2: float) -> float:
+        """Inverse-variance ψ2-equivalent change from both pots, each capped by what the other supports."""
         a = self._a
         if a <= 0.0 or not math.isfinite(r1):
             return r2
-        w1 = a / (self._n1.sigma ** 2)
-        w2 = 1.0 / (self._n2.sigma ** 2)
-        if self._nt.count >= self._min and abs(rt) > self._gate * self._nt.sigma:
-            return min(r1 / a, r2)  # the pots disagree: keep only what both see
-        return (w1 * r1 + w2 * r2) / (w1 * a + w2)
+        e1 = r1 / a  # ψ1's estimate of the ψ2 change
+        s1 = self._n1.sigma / a
+        s2 = self._n2.sigma
+        # e2 − e1 is −(R2/Ke)·Δτ3 when a = R1/R2: the SEA's torque residual. The torque
+        # loop holds τ3 through a real contact loss, so neither pot may run ahead of
+        # the other by more than agreement_sigma of that residual's noise (a spike on
+        # one potentiometer is a torque jump).
+        margin = self._gate * math.sqrt(s1 * s1 + s2 * s2)
+        w1 = 1.0 / (s1 * s1)
+        w2 = 1.0 / (s2 * s2)
+        fused_sd = 1.0 / math.sqrt(w1 + w2)
+        if abs(r2 - e1) > margin:
+            # one pot is an outlier: keep the smaller estimate alone, shrunk so its
+            # noise is that of a fused sample (it then adds evidence at the same
+            # false-alarm rate as any other sample)
+            return e1 * fused_sd / s1 if r2 > e1 else r2 * fused_sd / s2
+        return (w1 * e1 + w2 * r2) / (w1 + w2)
 
     def update(self, sample: DetectorSample) -> Detection | None:
-        p1, p2, tau = sample.psi1_deg, sample.psi2_deg, sample.tau3_nm
+        p1, p2 = sample.psi1_deg, sample.psi2_deg
         if not math.isfinite(p2):
             return None
         r2 = self._n2.push(p2)
         r1 = self._n1.push(p1) if math.isfinite(p1) else math.nan
-        rt = self._nt.push(tau) if math.isfinite(tau) else 0.0
-        u = self._fuse(r1, r2, rt)
-        self._nu.push(u)
+        u = self._fuse(r1, r2)
         n = self._n2.count
         L = self._L
+        if n > 2 * L:  # before that the channel baselines rest on the first sample alone
+            self._nu.push(u)
         buf = self._u
         buf[n % L] = u
         if n < self._min:
@@ -164,6 +184,6 @@ class SeaTorqueDetector(Detector):
                 best_mean = s / wsum
         self.statistic = best
         self._delta_deg = best_mean
-        if best > self._h:
+        if best > student_threshold(self._h, nu.dof):
             return Detection(sample.t_s, sample.odometry_m, r2, best, self.name)
         return None
