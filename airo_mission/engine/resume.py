@@ -3,13 +3,15 @@
 A resumed run goes on in the same run directory. The engine restores the
 steps before the checkpoint's step (results, reasons, attempts, detections)
 and enters the checkpoint's step at the checkpoint's attempt (a step
-interrupted midway starts again from its beginning, at the robot's current
-place). The backend is a fresh one: a fresh simulation starts at the pipe's
-entry (it cannot be placed mid-pipe), a real robot is wherever it stopped.
-Either way the frames are shifted by constant offsets so that time and
-odometry continue from the last recorded telemetry row (:class:`FrameShift`);
-for a robot that kept its odometry counter the odometry offset is only what
-it rolled while the host was away. Files a backend wrote into the run
+interrupted midway starts again from its beginning). The backend is a fresh
+one. A real robot is wherever it stopped and its odometry goes on from there.
+A fresh simulation would start at the pipe's entry and cannot be placed
+mid-pipe, so :mod:`airo_mission.engine.catch_up` first re-drives it
+silently, with the same mission and seed, to where the checkpoint's step (and
+attempt) begins: the simulated robot resumes at the checkpoint's place with
+the physical state an uninterrupted run has there. Frame times are shifted by
+a constant (:class:`FrameShift`) so that time goes on from the last recorded
+telemetry row; odometry is the backend's own. Files a backend wrote into the run
 directory (a CAN frame log) are kept under a segment name
 (``frames.blf`` → ``frames.part1.blf``) so the resumed backend cannot
 overwrite them. docs/engine.md, "Checkpoint and resume", says what this
@@ -34,28 +36,23 @@ ENGINE_FILES = frozenset({MISSION_FILE, TELEMETRY_FILE, EVENTS_FILE, SUMMARY_FIL
 
 
 class FrameShift:
-    """Constant offsets on ``t_s`` and ``odometry_m``, fixed at the first frame after the resume.
+    """A constant offset on ``t_s``, fixed at the first frame after the resume.
 
-    The first frame lands one period after the last recorded row, at the last
-    recorded odometry; every later frame keeps its distance from the first.
+    The first frame lands one period after the last recorded row; every later
+    frame keeps its time from the first, so telemetry time never runs back.
     """
 
-    __slots__ = ("last_t_s", "last_odometry_m", "period_s", "time_offset_s", "odometry_offset_m")
+    __slots__ = ("last_t_s", "period_s", "time_offset_s")
 
-    def __init__(self, last_t_s: float, last_odometry_m: float, period_s: float) -> None:
+    def __init__(self, last_t_s: float, period_s: float) -> None:
         self.last_t_s = last_t_s
-        self.last_odometry_m = last_odometry_m
         self.period_s = period_s
         self.time_offset_s: float | None = None
-        self.odometry_offset_m = 0.0
 
     def apply(self, frame: SensorFrame) -> SensorFrame:
         if self.time_offset_s is None:
             self.time_offset_s = self.last_t_s + self.period_s - frame.t_s
-            self.odometry_offset_m = self.last_odometry_m - frame.odometry_m
-        return replace(
-            frame, t_s=frame.t_s + self.time_offset_s, odometry_m=frame.odometry_m + self.odometry_offset_m
-        )
+        return replace(frame, t_s=frame.t_s + self.time_offset_s)
 
 
 @dataclass

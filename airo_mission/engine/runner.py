@@ -123,6 +123,11 @@ class Runner:
         self._checkpoint_seq = 0
         self._resumes: list[dict[str, Any]] = []
         self._shift: FrameShift | None = None
+        #: set by catch_up: stop as soon as the checkpoint (step, attempt) is reached
+        self.target: tuple[int, int] | None = None
+        self.reached = False
+        #: the backend was re-driven to the checkpoint before this resumed run (engine/catch_up.py)
+        self.caught_up = False
         if resume is not None:
             self._restore(resume)
 
@@ -137,7 +142,7 @@ class Runner:
         self._checkpoint_seq = cp.seq
         self._resumes = [*cp.resumes, point.record()]
         self.ticks = point.rows
-        self._shift = FrameShift(point.last_t_s, point.last_odometry_m, self.period_s)
+        self._shift = FrameShift(point.last_t_s, self.period_s)
         self.machine.add_transition(RESUME, "idle", step_state(cp.resume_step))
 
     # ------------------------------------------------------------- machine hooks
@@ -187,6 +192,8 @@ class Runner:
 
     def _checkpoint(self, reason: str, resume_step: int, attempt: int) -> None:
         """Write checkpoint.json (atomically) and a ``checkpoint`` event; only with a run directory."""
+        if self.target == (resume_step, attempt):
+            self.reached = True
         run_dir = self.recorder.run_dir
         if run_dir is None:
             return
@@ -328,7 +335,7 @@ class Runner:
                 "seed": self.seed,
                 **point.record(),
                 "time_offset_s": shift.time_offset_s if shift is not None else 0.0,
-                "odometry_offset_m": shift.odometry_offset_m if shift is not None else 0.0,
+                "caught_up": self.caught_up,
                 "set_aside": [list(p) for p in point.set_aside],
             },
         )
@@ -565,6 +572,12 @@ def execute(
                 f"not {type(backend).__name__}; resume it with the same backend"
             )
         set_aside_backend_files(point)  # before the backend opens and writes its own files
+        caught_up, silent = False, None
+        if backend.simulated_time:
+            from airo_mission.engine.catch_up import catch_up  # imports this module
+
+            silent = catch_up(loaded, backend, point, detector_override=detector_override, seed=summary_seed)
+            caught_up = True
     runner = Runner(
         plan,
         backend,
@@ -574,4 +587,8 @@ def execute(
         stop=stop,
         resume=point,
     )
+    if point is not None:
+        runner.caught_up = caught_up
+        if silent is not None:
+            runner.tau_filter = silent.tau_filter
     return runner.run()

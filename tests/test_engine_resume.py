@@ -1,0 +1,230 @@
+"""Checkpoint and resume on the real simulator: stop or fault a run, resume it, check the whole record."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from airo_mission.backends.base import BackendContext, SensorFrame
+from airo_mission.backends.sim.backend import SimBackend as _RealSimBackend
+from airo_mission.cli import main
+from airo_mission.engine.checkpoint import CHECKPOINT_FILE, ResumeError
+from airo_mission.engine.runner import backend_options, execute
+from airo_mission.engine.signals import StopRequest
+from airo_mission.errors import BackendError
+from airo_mission.mission.loader import load_mission
+from airo_mission.telemetry.recorder import COLUMNS
+
+ROOT = Path(__file__).resolve().parent.parent
+SURVEY = ROOT / "missions" / "survey.yaml"
+HEADER = ",".join(COLUMNS)
+
+# course D with a detector that never triggers: every attempt misses, the budget runs out
+NEVER_TRIGGERS = """\
+version: 1
+name: d-never
+pipe: courses/D
+backend:
+  sim: {seed: 4}
+steps:
+  - straight: {distance_m: 0.25}
+  - tbranch:
+      exit: branch
+      trajectory: {alpha_deg: 35, beta_deg: 15, omega_rad_s: 1.6}
+      detector: {moving_average: {threshold_deg: 5.0, min_samples: 10}}
+      retry: {attempts: 4, backoff_m: 0.25}
+  - straight: {distance_m: 0.3}
+"""
+
+
+class StopWhen(StopRequest):
+    """A Ctrl-C that arrives ``delay`` polls after ``predicate(run_dir)`` first holds."""
+
+    def __init__(self, run_dir: Path, predicate: Callable[[dict], bool], delay: int = 10) -> None:
+        super().__init__()
+        self.run_dir, self.predicate, self.delay = run_dir, predicate, delay
+        self.armed_at: int | None = None
+        self.polls = 0
+
+    @property
+    def requested(self) -> bool:
+        self.polls += 1
+        if self.signum is None and self.armed_at is None:
+            path = self.run_dir / CHECKPOINT_FILE
+            if path.is_file() and self.predicate(json.loads(path.read_text())):
+                self.armed_at = self.polls
+        if self.signum is None and self.armed_at is not None and self.polls >= self.armed_at + self.delay:
+            self.signum = 2
+        return self.signum is not None
+
+
+def _events(run_dir: Path) -> list[dict]:
+    return [json.loads(line) for line in (run_dir / "events.jsonl").read_text().splitlines()]
+
+
+def _rows(run_dir: Path) -> list[list[str]]:
+    lines = (run_dir / "telemetry.csv").read_text().splitlines()
+    assert lines[0] == HEADER
+    assert HEADER not in lines[1:], "a second header in the appended telemetry"
+    return [line.split(",") for line in lines[1:]]
+
+
+def _interrupted_survey(run_dir: Path) -> dict:
+    stop = StopWhen(run_dir, lambda cp: cp["resume_step"] >= 3)
+    first = execute(load_mission(SURVEY), out_dir=run_dir, stop=stop)
+    assert first.result == "interrupted" and first.exit_code == 130
+    return first.summary
+
+
+def test_a_stopped_run_resumes_at_its_checkpoint_and_covers_every_step(tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    first = _interrupted_survey(run_dir)
+    cp = json.loads((run_dir / CHECKPOINT_FILE).read_text())
+    k = cp["resume_step"]
+    assert k == 3 and cp["reason"] == "step_completed" and cp["mission_sha256"] == first["mission_sha256"]
+    assert [s["result"] for s in first["steps"][:k]] == ["completed"] * k
+    assert first["steps"][k]["result"] == "interrupted"
+    rows_before = len(_rows(run_dir))
+
+    second = execute(load_mission(SURVEY), resume=run_dir)
+    s = second.summary
+    assert second.exit_code == 0 and s["result"] == "completed"
+    assert [st["result"] for st in s["steps"]] == ["completed"] * len(s["steps"])
+    # the steps before the checkpoint are the first run's, not run again
+    for i in range(k):
+        assert s["steps"][i]["started_s"] == first["steps"][i]["started_s"]
+        assert s["steps"][i]["duration_s"] == first["steps"][i]["duration_s"]
+    assert s["steps"][k]["started_s"] > first["steps"][k]["started_s"]  # the interrupted step ran again
+    assert json.loads((run_dir / "summary.json").read_text()) == s
+    assert s["resumes"][0]["checkpoint"] == cp["seq"] and s["resumes"][0]["step"] == k
+
+    rows = _rows(run_dir)
+    assert len(rows) == s["ticks"] > rows_before
+    times = [float(r[0]) for r in rows]
+    assert all(b > a for a, b in zip(times, times[1:], strict=False)), "time goes on across the seam"
+    seam = rows_before
+    assert abs(float(rows[seam][12]) - cp["distance_m"]) < 0.01  # the simulated robot is back at the checkpoint
+    assert rows[seam][1] == f"step{k}"
+    # the re-driven simulation is where an uninterrupted run is at the checkpoint: the rest is that run's
+    whole = execute(load_mission(SURVEY), record=False)
+    assert [st["result"] for st in whole.summary["steps"]] == [st["result"] for st in s["steps"]]
+    tail = [line.rstrip("\n").split(",")[1:] for line in whole.telemetry_lines[1 + cp["ticks"] :]]
+    assert [r[1:] for r in rows[seam:]] == tail
+    events = _events(run_dir)
+    names = [e["event"] for e in events]
+    assert names.count("run_started") == 1 and names.count("resumed") == 1
+    assert names.index("interrupted") < names.index("resumed")
+    seqs = [e["seq"] for e in events if e["event"] == "checkpoint"]
+    assert seqs == list(range(1, len(seqs) + 1))
+    assert json.loads((run_dir / CHECKPOINT_FILE).read_text())["seq"] == seqs[-1]
+    assert not list(run_dir.glob("*.tmp"))
+
+
+def test_attempts_carry_over_into_the_resumed_run(tmp_path: Path) -> None:
+    mission = tmp_path / "d.yaml"
+    mission.write_text(NEVER_TRIGGERS, encoding="utf-8")
+    run_dir = tmp_path / "run"
+    # stopped in the middle of attempt 2 (after its checkpoint, before it fails)
+    stop = StopWhen(run_dir, lambda cp: cp["reason"] == "retry" and cp["resume_attempt"] == 2, delay=20)
+    first = execute(load_mission(mission), out_dir=run_dir, stop=stop)
+    assert first.result == "interrupted" and first.summary["steps"][1]["attempts"] == 2
+    cp = json.loads((run_dir / CHECKPOINT_FILE).read_text())
+    assert (cp["resume_step"], cp["resume_attempt"]) == (1, 2)
+    assert cp["steps"][1]["attempts"] == 2
+
+    second = execute(load_mission(mission), resume=run_dir)
+    tb = second.summary["steps"][1]
+    assert second.result == "aborted" and tb["attempts"] == 4 and "retries exhausted after 4" in tb["reason"]
+    resumed_at = [e["event"] for e in _events(run_dir)].index("resumed")
+    armed = [e["attempt"] for e in _events(run_dir)[resumed_at:] if e["event"] == "detector_armed"]
+    assert armed == [2, 3, 4]  # attempt 1 is not made again
+
+
+def test_a_backend_fault_then_resume(tmp_path: Path) -> None:
+    class SimBackend(_RealSimBackend):  # the real simulator with a cable glitch at frame 150
+        def read(self) -> SensorFrame:
+            frame = super().read()
+            if frame.seq == 150:
+                raise BackendError("cable glitch")
+            return frame
+
+    loaded = load_mission(SURVEY)
+    ctx = BackendContext(loaded.mission, loaded.pipe, loaded.robot, backend_options(loaded, "sim"))
+    run_dir = tmp_path / "run"
+    first = execute(loaded, backend=SimBackend.from_context(ctx), out_dir=run_dir)
+    assert first.result == "faulted" and first.exit_code == 3
+    faulted_step = next(st["index"] for st in first.summary["steps"] if st["result"] == "faulted")
+    cp = json.loads((run_dir / CHECKPOINT_FILE).read_text())
+    assert cp["resume_step"] == faulted_step
+    second = execute(load_mission(SURVEY), resume=run_dir)
+    assert second.result == "completed"
+    assert len(_rows(run_dir)) == second.summary["ticks"]
+
+
+def test_a_crash_mid_row_is_trimmed_before_appending(tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    _interrupted_survey(run_dir)
+    (run_dir / "summary.json").unlink()  # as after SIGKILL: no summary, a half-written row
+    with open(run_dir / "telemetry.csv", "a", encoding="utf-8") as f:
+        f.write("12.3,step3,TOR")
+    with open(run_dir / "events.jsonl", "a", encoding="utf-8") as f:
+        f.write('{"t_s": 12.3, "eve')
+    result = execute(load_mission(SURVEY), resume=run_dir)
+    assert result.result == "completed"
+    assert all(len(r) == len(COLUMNS) for r in _rows(run_dir))
+    assert len(_events(run_dir)) > 0  # every line parses
+
+
+def test_an_edited_mission_file_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run_dir = tmp_path / "run"
+    _interrupted_survey(run_dir)
+    before = {p.name: p.read_bytes() for p in run_dir.iterdir()}
+    edited = tmp_path / "survey.yaml"
+    pipe = SURVEY.parent / "pipes" / "survey.yaml"
+    edited.write_text(SURVEY.read_text().replace("pipes/survey.yaml", str(pipe)) + "# edited\n", encoding="utf-8")
+    with pytest.raises(ResumeError, match="not the one this run was made with"):
+        execute(load_mission(edited), resume=run_dir)
+    assert main(["run", str(edited), "--resume", str(run_dir)]) == 2
+    err = capsys.readouterr().err
+    assert "sha256" in err and "Traceback" not in err
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir()} == before  # nothing touched
+
+
+def test_resume_refusals_are_clear_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    done = tmp_path / "done"
+    assert main(["run", str(SURVEY), "--out", str(done)]) == 0
+    capsys.readouterr()
+    assert main(["run", str(SURVEY), "--resume", str(done)]) == 2
+    assert "nothing to resume" in capsys.readouterr().err
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["run", str(SURVEY), "--resume", str(empty)]) == 2
+    assert "checkpoint.json" in capsys.readouterr().err
+    assert main(["run", str(SURVEY), "--resume", str(tmp_path / "missing")]) == 2
+    assert main(["run", str(SURVEY), "--resume", str(done), "--out", str(tmp_path / "x")]) == 2
+    assert "--out" in capsys.readouterr().err
+    (done / CHECKPOINT_FILE).write_text("{not json", encoding="utf-8")
+    assert main(["run", str(SURVEY), "--resume", str(done)]) == 2
+    assert "Traceback" not in capsys.readouterr().err
+    assert main(["run", str(SURVEY), "--emulate", "--out", str(tmp_path / "e")]) == 2
+    assert "--backend can" in capsys.readouterr().err
+    assert not (tmp_path / "e").exists()
+
+
+def test_resume_with_another_backend_is_refused(tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    _interrupted_survey(run_dir)
+    with pytest.raises(ResumeError, match="SimBackend"):
+        execute(load_mission(SURVEY), backend_name="can", resume=run_dir)
+
+
+def test_cli_resume_prints_the_whole_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run_dir = tmp_path / "run"
+    _interrupted_survey(run_dir)
+    assert main(["run", str(SURVEY), "--resume", str(run_dir), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["result"] == "completed" and doc["seed"] == 11
+    assert doc == json.loads((run_dir / "summary.json").read_text())
