@@ -9,9 +9,10 @@ the mission author:
 
 * the baseline is an exponentially weighted mean of the samples *lagged* by a
   guard of a few samples (so the samples being tested are never part of their
-  own reference), with each update clipped at a few σ (a spike moves it
-  little); until ``baseline_samples`` have been seen it is the plain running
-  mean, like eq. (18)'s;
+  own reference), started on the median of the first nine and then updated
+  with each step clipped at a few σ (a spike moves it little); until
+  ``baseline_samples`` have been seen it weighs every sample alike, like
+  eq. (18)'s mean;
 * σ is the RMS of the residuals x − baseline over the last
   ``window_samples`` lagged samples, each winsorised at 2.5 times the
   median-absolute-deviation σ (1.4826·median|r|) and corrected for the
@@ -47,6 +48,8 @@ WINSOR_VAR_FACTOR = 0.97756
 """E[min(Z², 2.5²)] for a standard normal Z: the winsorised variance's bias."""
 
 
+_ROBUST_START = 9
+"""Samples whose median starts the baseline (then the clipped EWMA takes over)."""
 WINSOR_EFFICIENCY = 0.9
 """Degrees of freedom of the winsorised variance per residual (vs a plain RMS of Gaussian noise)."""
 
@@ -73,7 +76,7 @@ class ChannelNoise:
     __slots__ = (
         "baseline_samples", "guard_samples", "window_samples", "update_every", "sigma_floor",
         "clip_sigma", "count", "baseline", "sigma", "sigma_diff", "rho",
-        "_delay", "_resid", "_diff", "_scratch", "_n_base", "_prev", "_n_resid", "_n_diff",
+        "_delay", "_resid", "_diff", "_scratch", "_start", "_n_base", "_prev", "_n_resid", "_n_diff",
     )
 
     def __init__(
@@ -96,6 +99,7 @@ class ChannelNoise:
         self._resid = [0.0] * self.window_samples
         self._diff = [0.0] * self.window_samples
         self._scratch = [0.0] * self.window_samples
+        self._start = [0.0] * _ROBUST_START
         self.reset()
 
     def reset(self) -> None:
@@ -138,11 +142,30 @@ class ChannelNoise:
         r = x_old - self.baseline
         self._resid[self._n_resid % self.window_samples] = r
         self._n_resid += 1
+        if self._n_base <= _ROBUST_START:
+            self._start[self._n_base - 1] = x_old
+            if self._n_base == _ROBUST_START:
+                self._restart()
+                return
+            # the plain running mean until a median of the first samples exists
+            self.baseline += r / self._n_base
+            return
         limit = self.clip_sigma * self.sigma
-        if self._n_base > 8:  # clip only once σ means something
-            r = max(-limit, min(limit, r))
+        r = max(-limit, min(limit, r))
         alpha = max(1.0 / self._n_base, 1.0 / self.baseline_samples)
         self.baseline += alpha * r
+
+    def _restart(self) -> None:
+        """Re-centre on the median of the first samples (a spike among them must not set the level)."""
+        st = self._start
+        st.sort()
+        k = len(st)
+        median = st[k // 2] if k % 2 else 0.5 * (st[k // 2 - 1] + st[k // 2])
+        shift = median - self.baseline
+        for i in range(min(self._n_resid, self.window_samples)):
+            self._resid[i] -= shift
+        self.baseline = median
+        self._estimate()
 
     def _median_abs(self, ring: list[float], n: int) -> float:
         k = min(n, self.window_samples)
