@@ -140,3 +140,24 @@ def test_a_killed_run_keeps_its_telemetry_up_to_the_last_flush(tmp_path: Path) -
     assert any(e["event"] == "inspection_started" for e in events)
     # the plot command still reads the truncated run
     assert main(["plot", str(out), "-o", str(tmp_path / "p.png")]) == 0
+
+
+def test_run_over_can_with_the_emulator_matches_the_dry_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The one real-time test here (~17 s): course A with a shorter last straight, over CAN."""
+    text = (ROOT / "missions" / "course-A.yaml").read_text().replace("{distance_m: 0.3}", "{distance_m: 0.05}")
+    mission = tmp_path / "a.yaml"
+    mission.write_text(text, encoding="utf-8")
+    assert main(["dry-run", str(mission), "--out", str(tmp_path / "dry"), "--json"]) == 0
+    dry = json.loads(capsys.readouterr().out)
+    assert main(["run", str(mission), "--backend", "can", "--emulate", "--out", str(tmp_path / "can"), "--json"]) == 0
+    can = json.loads(capsys.readouterr().out)
+    assert can["result"] == dry["result"] == "completed"
+    assert can["backend"] == "SilCanBackend" and can["seed"] == dry["seed"]
+    assert [(s["kind"], s["result"], s["attempts"]) for s in can["steps"]] == [
+        (s["kind"], s["result"], s["attempts"]) for s in dry["steps"]
+    ]
+    (d_can,), (d_dry,) = can["steps"][1]["detections"], dry["steps"][1]["detections"]
+    assert abs(d_can["t_s"] - d_dry["t_s"]) <= 0.05 + 1e-9  # within one tick
+    assert (tmp_path / "can" / "frames.blf").is_file() and (tmp_path / "can" / "checkpoint.json").is_file()

@@ -49,11 +49,30 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def emulated_can_backend(loaded: LoadedMission, run_dir: Path) -> Backend:
-    """The CAN backend with its emulator (same simulator and seed as the mission's dry-run)."""
-    from airo_mission.backends.can.sil import sil_backend
+def emulated_can_backend(loaded: LoadedMission, run_dir: Path, resume: Path | None = None) -> Backend:
+    """The CAN backend with its emulator (same simulator and seed as the mission's dry-run).
 
-    return sil_backend(loaded, run_dir=run_dir)
+    Resuming, the emulator's simulator is first re-driven silently to the
+    checkpoint (as a resumed sim run is), so the emulated robot is where the
+    checkpoint's step begins and its odometry goes on from there.
+    """
+    from airo_mission.backends.can.sil import SilCanBackend, sil_backend
+
+    if resume is None:
+        return sil_backend(loaded, run_dir=run_dir)
+    from airo_mission.backends.base import BackendContext
+    from airo_mission.backends.sim.backend import SimBackend
+    from airo_mission.engine.catch_up import catch_up
+    from airo_mission.engine.resume import prepare_resume
+    from airo_mission.engine.runner import backend_options
+
+    point = prepare_resume(resume, loaded)
+    options = backend_options(loaded, "sim")
+    sim = SimBackend.from_context(BackendContext(loaded.mission, loaded.pipe, loaded.robot, options))
+    catch_up(loaded, sim, point, seed=options.seed)
+    return SilCanBackend(
+        loaded.robot, sim, sensor_timeout_s=loaded.mission.safety.sensor_timeout_s, run_dir=run_dir
+    )
 
 
 def _error(message: str) -> int:
@@ -79,5 +98,9 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_INVALID
     seed = int(backend_options(loaded, "sim").seed)
     return run_mission_command(
-        args, backend_name="can", seed=seed, resume=resume, make_backend=emulated_can_backend
+        args,
+        backend_name="can",
+        seed=seed,
+        resume=resume,
+        make_backend=lambda loaded, run_dir: emulated_can_backend(loaded, run_dir, resume),
     )
