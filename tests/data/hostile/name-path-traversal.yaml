@@ -1,0 +1,4 @@
+version: 1
+name: ../../../../../../tmp/airo-hostile-escape
+steps:
+  - straight: {distance_m: 0.05}

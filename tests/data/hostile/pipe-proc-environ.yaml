@@ -1,0 +1,5 @@
+version: 1
+name: environ
+pipe: /proc/self/environ
+steps:
+  - straight: {distance_m: 0.1}

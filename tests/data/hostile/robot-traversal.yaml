@@ -1,0 +1,5 @@
+version: 1
+name: r
+robot: ../../../../etc/passwd
+steps:
+  - straight: {distance_m: 0.1}

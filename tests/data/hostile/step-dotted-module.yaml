@@ -1,0 +1,4 @@
+version: 1
+name: importer
+steps:
+  - subprocess.Popen: {args: [touch, PWNED-dotted]}

@@ -1,0 +1,3 @@
+version: 1
+name: !!python/module:subprocess
+steps: []
