@@ -228,3 +228,22 @@ def test_cli_resume_prints_the_whole_summary(tmp_path: Path, capsys: pytest.Capt
     doc = json.loads(capsys.readouterr().out)
     assert doc["result"] == "completed" and doc["seed"] == 11
     assert doc == json.loads((run_dir / "summary.json").read_text())
+
+
+def test_a_resumed_run_can_be_stopped_and_resumed_again(tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    execute(load_mission(SURVEY), out_dir=run_dir, stop=StopWhen(run_dir, lambda cp: cp["resume_step"] >= 2))
+    (run_dir / "frames.blf").write_bytes(b"segment 1")  # as a CAN backend would leave it
+    second = execute(
+        load_mission(SURVEY), resume=run_dir, stop=StopWhen(run_dir, lambda cp: cp["resume_step"] >= 5)
+    )
+    assert second.result == "interrupted"
+    (run_dir / "frames.blf").write_bytes(b"segment 2")
+    third = execute(load_mission(SURVEY), resume=run_dir)
+    s = third.summary
+    assert s["result"] == "completed" and [r["step"] for r in s["resumes"]] == [2, 5]
+    assert (run_dir / "frames.part1.blf").read_bytes() == b"segment 1"
+    assert (run_dir / "frames.part2.blf").read_bytes() == b"segment 2"
+    assert len(_rows(run_dir)) == s["ticks"]
+    whole = execute(load_mission(SURVEY), record=False)
+    assert [st["duration_s"] for st in s["steps"]] == [st["duration_s"] for st in whole.summary["steps"]]

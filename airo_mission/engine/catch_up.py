@@ -47,7 +47,7 @@ def catch_up(
     runner = Runner(make_plan(loaded, detector_override=detector_override), backend, clock=SimClock(), seed=seed)
     runner.target = (point.step, point.attempt)
     runner.start()
-    if point.checkpoint.reason == "started":
+    if (point.step, point.attempt) == (0, 1):
         return runner  # resuming at the very start: nothing to re-drive
     try:
         while not runner.reached:
