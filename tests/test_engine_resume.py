@@ -206,9 +206,20 @@ def test_resume_refusals_are_clear_errors(tmp_path: Path, capsys: pytest.Capture
     assert main(["run", str(SURVEY), "--resume", str(tmp_path / "missing")]) == 2
     assert main(["run", str(SURVEY), "--resume", str(done), "--out", str(tmp_path / "x")]) == 2
     assert "--out" in capsys.readouterr().err
-    (done / CHECKPOINT_FILE).write_text("{not json", encoding="utf-8")
-    assert main(["run", str(SURVEY), "--resume", str(done)]) == 2
-    assert "Traceback" not in capsys.readouterr().err
+    (done / "summary.json").unlink()
+    good = json.loads((done / CHECKPOINT_FILE).read_text())
+    damaged = [
+        "{not json",
+        json.dumps({**good, "version": 99}),
+        json.dumps({**good, "resume_step": 1, "steps": [{"index": 0}] * len(good["steps"])}),
+        json.dumps({**good, "resume_step": 1, "seq": "x"}),
+        json.dumps([1, 2]),
+    ]
+    for text in damaged:
+        (done / CHECKPOINT_FILE).write_text(text, encoding="utf-8")
+        assert main(["run", str(SURVEY), "--resume", str(done)]) == 2
+        err = capsys.readouterr().err
+        assert "Traceback" not in err and CHECKPOINT_FILE in err
     assert main(["run", str(SURVEY), "--emulate", "--out", str(tmp_path / "e")]) == 2
     assert "--backend can" in capsys.readouterr().err
     assert not (tmp_path / "e").exists()

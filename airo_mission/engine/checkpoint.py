@@ -42,6 +42,7 @@ CHECKPOINT_FILE = "checkpoint.json"
 CHECKPOINT_VERSION = 1
 #: A checkpoint holds a few hundred bytes per step; anything this large is not ours.
 MAX_CHECKPOINT_BYTES = 4 * 1024 * 1024
+_STEP_KEYS = frozenset({"index", "kind", "result", "reason", "attempts", "started_s", "ended_s", "detections"})
 _T_COL = COLUMNS.index("t_s")
 _ODO_COL = COLUMNS.index("odometry_m")
 
@@ -109,6 +110,18 @@ class Checkpoint:
             raise ResumeError(f"{where}: damaged checkpoint ({type(exc).__name__}: {exc})") from None
         if cp.resume_step < 0 or cp.resume_attempt < 1 or len(cp.steps) < cp.resume_step:
             raise ResumeError(f"{where}: damaged checkpoint (step {cp.resume_step}, attempt {cp.resume_attempt})")
+        for i, step in enumerate(cp.steps):
+            if not _STEP_KEYS <= step.keys() or not isinstance(step["detections"], list):
+                raise ResumeError(f"{where}: damaged checkpoint (step entry {i})")
+            try:
+                int(step["attempts"])
+                for key in ("started_s", "ended_s"):
+                    if step[key] is not None:
+                        float(step[key])
+            except (TypeError, ValueError):
+                raise ResumeError(f"{where}: damaged checkpoint (step entry {i})") from None
+            if not all(isinstance(d, dict) for d in step["detections"]):
+                raise ResumeError(f"{where}: damaged checkpoint (step entry {i} detections)")
         return cp
 
 
