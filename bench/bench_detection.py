@@ -86,6 +86,8 @@ class Stream:
     samples: list[DetectorSample]
     loss_t_s: float | None
     distance_m: float
+    window_s: float = math.inf
+    """How late after contact loss a switch still takes the exit (the simulator's traverse window)."""
 
 
 def _sample(frame: Any, robot: RobotParams) -> DetectorSample:
@@ -112,6 +114,7 @@ def course_stream(course: str, seed: int, noise: NoiseOptions, robot: RobotParam
     cmd = Command(Mode.TORQUE, torque_nm=TORQUE_NM, wheel_speed_mps=SPEED_MPS)
     first = Command(Mode.TORQUE, torque_nm=TORQUE_NM, wheel_speed_mps=SPEED_MPS * max(phase, 1e-3))
     loss: float | None = None
+    window_s = math.inf
     with sim:
         sim.send(first)
         sim.read()
@@ -123,9 +126,23 @@ def course_stream(course: str, seed: int, noise: NoiseOptions, robot: RobotParam
             losses = sim.ground_truth()["contact_losses"]
             if losses and loss is None:
                 loss = float(losses[0]["t_s"])
+                window_s = _traverse_window_s(sim, losses[0])
             if loss is not None and frame.t_s > loss + AFTER_LOSS_S:
                 break
-    return Stream(samples, loss, approach_m)
+    return Stream(samples, loss, approach_m, window_s)
+
+
+def _traverse_window_s(sim: SimBackend, loss: dict[str, Any]) -> float:
+    """How long after contact loss a switch still takes the exit, in this simulator (inf if unknown)."""
+    if "window_s" in loss:
+        return float(loss["window_s"])
+    try:  # evaluation only: the simulator's own traverse rule (never used by a detector)
+        from airo_mission.backends.sim.traverse import allowed_travel_m
+
+        span = sim.plant.active
+        return float(allowed_travel_m(span.cond)) / SPEED_MPS if span is not None and span.cond is not None else math.inf
+    except (ImportError, AttributeError):
+        return math.inf
 
 
 def _first_tee_m(pipe: Any) -> float:
@@ -182,6 +199,7 @@ def evaluate(
     rates = []
     for course, streams in courses.items():
         hits = 0
+        in_window = 0
         early = 0
         lat: list[float] = []
         for st in streams:
@@ -196,12 +214,15 @@ def evaluate(
             lat.append(latency)
             if latency <= WINDOW_S + 1e-9:
                 hits += 1
+            if latency <= st.window_s + 1e-9:
+                in_window += 1
         n = max(1, len(streams))
         rates.append(hits / n)
         out[course] = {
             "detect_rate": round(hits / n, 4),
             "latency_s_median": round(statistics.median(lat), 4) if lat else None,
             "early_rate": round(early / n, 4),
+            "detect_rate_in_traverse_window": round(in_window / n, 4),
         }
     dist = sum(s.distance_m for s in straight)
     fts = sum(false_triggers(det, s) for s in straight)
@@ -220,6 +241,37 @@ def streams_for(
     pieces = max(1, int(math.ceil(straight_m / 25.0)))
     straight = [straight_stream(straight_m / pieces, seed0 + 10_000 + i, noise, robot) for i in range(pieces)]
     return courses, straight
+
+
+def oracle_bound(trials: int, robot: RobotParams, seed0: int, false_alarm_per_sample: float) -> dict[str, Any]:
+    """The best any detector could do within WINDOW_S at a given per-sample false-alarm rate.
+
+    An oracle that knows the exact noise-free transient of the trial (both
+    potentiometers, its phase, the baseline) and the noise (white, 0.25° on
+    each pot) tests the matched filter of the samples up to WINDOW_S after
+    contact loss: its statistic is N(‖s‖/σ, 1), so it detects with
+    probability Φ(‖s‖/σ − z), z the threshold giving ``false_alarm_per_sample``
+    (2.5e-5 ≈ one false trigger per 100 m at 0.05 m/s). Averaged over the
+    simulator's placement (phase) of each trial.
+    """
+    nd = statistics.NormalDist()
+    z = nd.inv_cdf(1.0 - false_alarm_per_sample)
+    quiet = NoiseOptions(psi1_sigma_deg=0.0, psi2_sigma_deg=0.0, odometry_sigma_m_per_m=0.0)
+    sigma = NoiseOptions().psi2_sigma_deg
+    out: dict[str, Any] = {"false_alarm_per_sample": false_alarm_per_sample, "threshold_sigma": round(z, 3), "courses": {}}
+    for c in COURSES:
+        both, psi2 = [], []
+        for i in range(trials):
+            st = course_stream(c, seed0 + i, quiet, robot)
+            assert st.loss_t_s is not None
+            pre = [s for s in st.samples if s.t_s <= st.loss_t_s][-1]
+            post = [s for s in st.samples if 0.0 < s.t_s - st.loss_t_s <= WINDOW_S + 1e-9]
+            e2 = sum((s.psi2_deg - pre.psi2_deg) ** 2 for s in post)
+            e1 = sum((s.psi1_deg - pre.psi1_deg) ** 2 for s in post)
+            both.append(nd.cdf(math.sqrt(e1 + e2) / sigma - z))
+            psi2.append(nd.cdf(math.sqrt(e2) / sigma - z))
+        out["courses"][c] = {"both_pots": round(statistics.fmean(both), 4), "psi2_only": round(statistics.fmean(psi2), 4)}
+    return out
 
 
 def _build(reg: Registry, name: str, params: dict[str, Any]) -> tuple[Detector, dict[str, Any]]:
@@ -267,6 +319,7 @@ def main(argv: list[str] | None = None) -> int:
             "seed": args.seed,
         },
     }
+    doc["oracle_bound"] = oracle_bound(min(args.trials, 40), robot, args.seed, 2.5e-5)
     if not args.no_variants:
         variants = []
         for vname, over in VARIANTS.items():

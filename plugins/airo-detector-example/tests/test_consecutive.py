@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 
 import pytest
+from airo_detector_example import ConsecutiveDetector, ConsecutiveParams
 from pydantic import ValidationError
 
-from airo_detector_example import ConsecutiveDetector, ConsecutiveParams
 from airo_mission.detection.base import DetectorSample
 from airo_mission.registry import DETECTORS, Registry
 from airo_mission.testing import check_detector

@@ -1,0 +1,89 @@
+"""Replaying a recorded CAN run with another detector gives that detector's events.
+
+One short real-time run of course A over the SIL CAN link (the emulator on
+python-can's virtual bus, ~9 s) is recorded with the paper's detector; the
+``airo-mission replay LOG --mission FILE --detector NAME[:k=v,...]`` command
+then re-runs the recorded frames through the state machine with the new
+detectors, and their own detection records and events must appear, near the
+recorded contact loss.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from can_helpers import run_sil, write_mission
+
+from airo_mission.cli import main
+
+pytestmark = pytest.mark.slow
+
+MISSION = """\
+version: 1
+name: course-A-replay
+pipe: courses/A
+backend:
+  can: {interface: virtual}
+control: {torque_nm: -1.0, speed_mps: 0.08}
+safety: {sensor_timeout_s: 0.2}
+steps:
+  - straight: {distance_m: 0.15}
+  - tbranch:
+      exit: main
+      trajectory: {alpha_deg: 35, beta_deg: 15, omega_rad_s: 2.3}
+      detector: {moving_average: {threshold_deg: 1.0, min_samples: 10}}
+      settle_m: 0.02
+"""
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
+    root = tmp_path_factory.mktemp("replay-detectors")
+    loaded = write_mission(root, MISSION)
+    live, _ = run_sil(loaded, root / "run", seed=1)
+    assert live.result == "completed", live.summary.get("reason")
+    first = live.summary["steps"][1]["detections"][0]
+    return {"root": root, "run": live.run_dir, "mission": str(root / "mission.yaml"), "first": first}
+
+
+def _replay(recorded: dict[str, object], spec: str, out: Path, capsys: pytest.CaptureFixture[str]) -> dict:
+    code = main(["replay", str(recorded["run"]), "--mission", str(recorded["mission"]), "--detector", spec,
+                 "--out", str(out), "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    doc["_exit"] = code
+    return doc
+
+
+@pytest.mark.parametrize("spec, name", [("sea_torque", "sea_torque"), ("cusum:threshold_sigma=3.5", "cusum")])
+def test_replay_with_another_detector_gives_its_events(
+    recorded: dict[str, object], spec: str, name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    doc = _replay(recorded, spec, tmp_path / name, capsys)
+    # the recorded frames do not react to the replay's commands: a later trigger
+    # makes the traverse outlast the log (exit 3, "replay log ended"), which is fine
+    assert doc["_exit"] in (0, 1, 3)
+    dets = [d for s in doc["steps"] for d in s["detections"]]
+    assert dets, f"{name} found nothing in the recorded run"
+    assert {d["detector"] for d in dets} == {name}
+    live = recorded["first"]
+    assert isinstance(live, dict)
+    # the same junction in the same frames: within a few ticks of the recorded trigger
+    assert abs(float(dets[0]["t_s"]) - float(live["t_s"])) <= 0.25 + 1e-9
+    events = [json.loads(line) for line in (tmp_path / name / "events.jsonl").read_text().splitlines()]
+    armed = [e for e in events if "detector_armed" in json.dumps(e)]
+    assert armed and all(e.get("detector") == name for e in armed)
+    if name == "cusum":
+        assert armed[0]["params"]["threshold_sigma"] == 3.5
+    found = [e for e in events if e.get("detector") == name and "statistic" in e]
+    assert found and found[0]["statistic"] > 0
+
+
+def test_replay_with_an_unknown_detector_is_an_input_error(
+    recorded: dict[str, object], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(["replay", str(recorded["run"]), "--mission", str(recorded["mission"]), "--detector", "sea_torqe"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "did you mean 'sea_torque'" in err
