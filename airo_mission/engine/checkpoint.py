@@ -24,7 +24,7 @@ from typing import Any
 
 from airo_mission.errors import ConfigError
 from airo_mission.mission.loader import LoadedMission
-from airo_mission.telemetry.recorder import COLUMNS
+from airo_mission.telemetry.recorder import COLUMNS, json_safe
 from airo_mission.telemetry.run_dir import SUMMARY_FILE, TELEMETRY_FILE
 
 __all__ = [
@@ -33,6 +33,7 @@ __all__ = [
     "Checkpoint",
     "ResumeError",
     "write_checkpoint",
+    "capture",
     "load_checkpoint",
     "last_row",
     "MAX_CHECKPOINT_BYTES",
@@ -123,6 +124,42 @@ class Checkpoint:
             if not all(isinstance(d, dict) for d in step["detections"]):
                 raise ResumeError(f"{where}: damaged checkpoint (step entry {i} detections)")
         return cp
+
+
+def capture(runner: Any, seq: int, reason: str, resume_step: int, attempt: int) -> Checkpoint:
+    """The checkpoint of a :class:`~airo_mission.engine.runner.Runner` now (its steps, records, context)."""
+    ctx = runner.ctx
+    steps = [
+        {
+            "index": i,
+            "kind": runner.plan.kinds[i],
+            "result": rec.result,
+            "reason": rec.reason,
+            "attempts": step.attempts,
+            "started_s": rec.started_s,
+            "ended_s": rec.ended_s,
+            "detections": [dict(d) for d in step.detections],
+        }
+        for i, (step, rec) in enumerate(zip(runner.steps, runner.records, strict=True))
+    ]
+    return Checkpoint(
+        mission=runner.mission.name,
+        mission_sha256=runner.plan.loaded.sha256,
+        backend=type(runner.backend).__name__,
+        seed=runner.seed,
+        seq=seq,
+        reason=reason,
+        resume_step=resume_step,
+        resume_attempt=attempt,
+        state=runner.model.state,
+        t_s=ctx.t_s,
+        distance_m=ctx.odometry_m,
+        t0_s=runner.t0_s if runner.t0_s is not None else ctx.t_s,
+        entry_odometry_m=float(ctx.notes.get("entry_odometry_m", 0.0)),
+        ticks=runner.ticks,
+        steps=json_safe(steps),
+        resumes=list(runner.resume_records),
+    )
 
 
 def write_checkpoint(run_dir: Path, checkpoint: Checkpoint) -> Path:

@@ -17,29 +17,24 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from airo_mission.backends.base import BRAKE, Backend, BackendContext, Command, SensorFrame
+from airo_mission.backends.base import BRAKE, Backend, Command, SensorFrame
 from airo_mission.control.filters import RCFilter
 from airo_mission.engine.abort_return import AbortReturn
-from airo_mission.engine.checkpoint import Checkpoint, ResumeError, write_checkpoint
+from airo_mission.engine.checkpoint import capture, write_checkpoint
 from airo_mission.engine.clock import Clock, SimClock, WallClock
 from airo_mission.engine.compiler import BEGIN, MISSION_TIMEOUT, step_state
 from airo_mission.engine.context import TickContext
 from airo_mission.engine.machine import build_machine
-from airo_mission.engine.plan import Plan, make_plan
+from airo_mission.engine.plan import Plan
 from airo_mission.engine.resume import (
     FrameShift,
     ResumePoint,
-    prepare_resume,
-    set_aside_backend_files,
 )
 from airo_mission.engine.safety import FaultKind, SafetyMonitor, SensorCheckFault
 from airo_mission.engine.signals import StopRequest
 from airo_mission.engine.status import Outcome, Status
 from airo_mission.errors import BackendError, SensorFault
-from airo_mission.mission.loader import LoadedMission
-from airo_mission.registry import BACKENDS, Registry
-from airo_mission.telemetry.recorder import Recorder, json_safe
-from airo_mission.telemetry.run_dir import make_run_dir
+from airo_mission.telemetry.recorder import Recorder
 from airo_mission.telemetry.summary import build_summary, step_entry
 
 __all__ = ["Runner", "RunResult", "execute", "EXIT_CODES", "backend_options", "RESUME"]
@@ -121,7 +116,7 @@ class Runner:
         # checkpoint and resume (engine/checkpoint.py, engine/resume.py)
         self.resume = resume
         self._checkpoint_seq = 0
-        self._resumes: list[dict[str, Any]] = []
+        self.resume_records: list[dict[str, Any]] = []
         self._shift: FrameShift | None = None
         #: set by catch_up: stop as soon as the checkpoint (step, attempt) is reached
         self.target: tuple[int, int] | None = None
@@ -140,7 +135,7 @@ class Runner:
             rec.started_s, rec.ended_s = doc["started_s"], doc["ended_s"]
             step.restore(int(doc["attempts"]), list(doc["detections"]))
         self._checkpoint_seq = cp.seq
-        self._resumes = [*cp.resumes, point.record()]
+        self.resume_records = [*cp.resumes, point.record()]
         self.ticks = point.rows
         self._shift = FrameShift(point.last_t_s, self.period_s)
         self.machine.add_transition(RESUME, "idle", step_state(cp.resume_step))
@@ -198,38 +193,7 @@ class Runner:
         if run_dir is None:
             return
         self._checkpoint_seq += 1
-        ctx = self.ctx
-        steps = [
-            {
-                "index": i,
-                "kind": self.plan.kinds[i],
-                "result": rec.result,
-                "reason": rec.reason,
-                "attempts": step.attempts,
-                "started_s": rec.started_s,
-                "ended_s": rec.ended_s,
-                "detections": [dict(d) for d in step.detections],
-            }
-            for i, (step, rec) in enumerate(zip(self.steps, self.records, strict=True))
-        ]
-        cp = Checkpoint(
-            mission=self.mission.name,
-            mission_sha256=self.plan.loaded.sha256,
-            backend=type(self.backend).__name__,
-            seed=self.seed,
-            seq=self._checkpoint_seq,
-            reason=reason,
-            resume_step=resume_step,
-            resume_attempt=attempt,
-            state=self.model.state,
-            t_s=ctx.t_s,
-            distance_m=ctx.odometry_m,
-            t0_s=self.t0_s if self.t0_s is not None else ctx.t_s,
-            entry_odometry_m=float(ctx.notes.get("entry_odometry_m", 0.0)),
-            ticks=self.ticks,
-            steps=json_safe(steps),
-            resumes=self._resumes,
-        )
+        cp = capture(self, self._checkpoint_seq, reason, resume_step, attempt)
         write_checkpoint(run_dir, cp)
         self._emit(
             "checkpoint", {"seq": cp.seq, "reason": reason, "resume_step": resume_step, "resume_attempt": attempt}
@@ -507,88 +471,10 @@ class Runner:
                 "overruns": self.clock.overruns,
                 "distance_m": self.ctx.odometry_m,
                 "mission_sha256": self.plan.loaded.sha256,
-                **({"resumes": self._resumes} if self._resumes else {}),
+                **({"resumes": self.resume_records} if self.resume_records else {}),
             },
         )
 
 
-def backend_options(loaded: LoadedMission, name: str) -> Any:
-    """The mission's options when it names this backend, else that backend's defaults."""
-    spec = loaded.mission.backend
-    if spec.name == name:
-        return spec.options
-    from airo_mission.mission import model as m  # the option models live with the mission
-
-    defaults = {"sim": m.SimOptions, "can": m.CanOptions}
-    return defaults[name]() if name in defaults else {}
-
-
-def execute(
-    loaded: LoadedMission,
-    *,
-    backend_name: str | None = None,
-    backend: Backend | None = None,
-    out_dir: Path | None = None,
-    seed: int | None = None,
-    detector_override: dict[str, dict[str, Any]] | None = None,
-    record: bool = True,
-    clock: Clock | None = None,
-    stop: StopRequest | None = None,
-    runs_root: Path = Path("runs"),
-    resume: Path | None = None,
-) -> RunResult:
-    """Run a loaded mission to the end and return its result (see module docstring).
-
-    ``backend`` passes a ready instance (replay, CAN tests); otherwise the
-    backend named ``backend_name`` (default: the mission's) is built through
-    the registry. ``record=False`` keeps everything in memory. ``resume``
-    names a run directory to continue from its checkpoint (``out_dir`` is then
-    not used; the seed defaults to the checkpoint's); a ResumeError (exit 2)
-    when it cannot be resumed with this mission file and backend.
-    """
-    plan = make_plan(loaded, detector_override=detector_override)
-    point: ResumePoint | None = None
-    if resume is not None:
-        point = prepare_resume(Path(resume), loaded)
-        run_dir: Path | None = point.run_dir
-        if seed is None:
-            seed = point.checkpoint.seed
-    else:
-        run_dir = make_run_dir(out_dir, loaded.mission.name, runs_root) if record else None
-    summary_seed = seed
-    if backend is None:
-        name = backend_name or loaded.mission.backend.name
-        cls = Registry(BACKENDS, "backend").get(name)
-        options = backend_options(loaded, name)
-        backend = cls.from_context(
-            BackendContext(loaded.mission, loaded.pipe, loaded.robot, options, run_dir=run_dir, seed=seed)
-        )
-        if summary_seed is None:
-            summary_seed = getattr(options, "seed", None)
-    if point is not None:
-        if type(backend).__name__ != point.checkpoint.backend:
-            raise ResumeError(
-                f"--resume {point.run_dir}: the run was made with the {point.checkpoint.backend} backend, "
-                f"not {type(backend).__name__}; resume it with the same backend"
-            )
-        set_aside_backend_files(point)  # before the backend opens and writes its own files
-        caught_up, silent = False, None
-        if backend.simulated_time:
-            from airo_mission.engine.catch_up import catch_up  # imports this module
-
-            silent = catch_up(loaded, backend, point, detector_override=detector_override, seed=summary_seed)
-            caught_up = True
-    runner = Runner(
-        plan,
-        backend,
-        clock=clock,
-        recorder=Recorder(run_dir, append=point is not None),
-        seed=summary_seed,
-        stop=stop,
-        resume=point,
-    )
-    if point is not None:
-        runner.caught_up = caught_up
-        if silent is not None:
-            runner.tau_filter = silent.tau_filter
-    return runner.run()
+# execute() and backend_options() live in engine/execute.py; importable from here as before.
+from airo_mission.engine.execute import backend_options, execute  # noqa: E402
