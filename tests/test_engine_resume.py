@@ -258,3 +258,18 @@ def test_a_resumed_run_can_be_stopped_and_resumed_again(tmp_path: Path) -> None:
     assert len(_rows(run_dir)) == s["ticks"]
     whole = execute(load_mission(SURVEY), record=False)
     assert [st["duration_s"] for st in s["steps"]] == [st["duration_s"] for st in whole.summary["steps"]]
+
+
+def test_the_emulators_simulator_is_re_driven_to_the_checkpoint(tmp_path: Path) -> None:
+    """`run --backend can --emulate --resume`: the emulated robot starts where the checkpoint's step begins."""
+    from airo_mission.backends.can.sil import SilCanBackend
+    from airo_mission.commands.run import emulated_can_backend
+
+    run_dir = tmp_path / "run"
+    _interrupted_survey(run_dir)
+    cp = json.loads((run_dir / CHECKPOINT_FILE).read_text())
+    backend = emulated_can_backend(load_mission(SURVEY), run_dir, resume=run_dir)
+    assert isinstance(backend, SilCanBackend)  # not opened: no bus, no emulator thread yet
+    truth = backend.sim.ground_truth()
+    assert cp["distance_m"] - 0.01 < truth["position_m"] < cp["distance_m"] + 0.02
+    assert abs(backend.sim.read().odometry_m - cp["distance_m"]) < 0.01
