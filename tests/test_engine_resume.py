@@ -271,5 +271,6 @@ def test_the_emulators_simulator_is_re_driven_to_the_checkpoint(tmp_path: Path) 
     backend = emulated_can_backend(load_mission(SURVEY), run_dir, resume=run_dir)
     assert isinstance(backend, SilCanBackend)  # not opened: no bus, no emulator thread yet
     truth = backend.sim.ground_truth()
+    assert truth is not None
     assert cp["distance_m"] - 0.01 < truth["position_m"] < cp["distance_m"] + 0.02
     assert abs(backend.sim.read().odometry_m - cp["distance_m"]) < 0.01
