@@ -65,16 +65,19 @@ def _has_emulate_flag() -> bool:
 
 def _can_command(mission: Path, out: Path) -> list[str]:
     if _has_emulate_flag():
-        return [sys.executable, "-m", "airo_mission.cli", "run", str(mission), "--emulate",
+        return [sys.executable, "-m", "airo_mission.cli", "run", str(mission), "--backend", "can", "--emulate",
                 "--out", str(out), "--json"]
     return [sys.executable, "-c", CAN_DRIVER, str(mission), str(out)]
 
 
-def _wait_for(predicate: object, timeout_s: float = 40.0) -> None:
+def _wait_for(predicate: object, timeout_s: float = 40.0, proc: subprocess.Popen | None = None) -> None:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if predicate():  # type: ignore[operator]
             return
+        if proc is not None and proc.poll() is not None:
+            raise AssertionError(f"the run ended early with exit {proc.returncode}: "
+                                 f"{proc.stderr.read().decode()[-2000:] if proc.stderr else ''}")
         time.sleep(0.02)
     raise AssertionError("the run did not get there in time")
 
@@ -143,7 +146,7 @@ def test_can_run_interrupted_by_a_signal(tmp_path: Path, sig: signal.Signals, co
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
     try:
         events = out / "events.jsonl"
-        _wait_for(lambda: events.exists() and when in events.read_text())
+        _wait_for(lambda: events.exists() and when in events.read_text(), proc=proc)
         _wait_for(lambda: len(_rows(out / "telemetry.csv")) > 1 or proc.poll() is not None)
         time.sleep(0.3)  # a few ticks into that state
         proc.send_signal(sig)
@@ -213,7 +216,7 @@ def test_sigkill_over_can_keeps_telemetry_and_summarize_rebuilds(tmp_path: Path)
     out = tmp_path / "run"
     proc = subprocess.Popen(_can_command(mission, out), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        _wait_for(lambda: len(_rows(out / "telemetry.csv")) > 41)
+        _wait_for(lambda: len(_rows(out / "telemetry.csv")) > 41, proc=proc)
         proc.kill()
         proc.wait(timeout=30)
     finally:
