@@ -156,3 +156,17 @@ def test_summarize_cli_json_and_bad_directories(tmp_path: Path) -> None:
     (tmp_path / "empty").mkdir()
     (tmp_path / "empty" / "telemetry.csv").write_text("not,a,telemetry,header\n")
     assert main(["summarize", str(tmp_path / "empty")]) == 2
+
+
+@pytest.mark.parametrize("stop_after", [60, 250], ids=["stopped-in-straight", "stopped-after-detection"])
+def test_a_resumed_run_is_rebuilt_as_the_runner_summarises_it(tmp_path: Path, stop_after: int) -> None:
+    """Stop, resume into the same directory (events and rows appended), then rebuild."""
+    loaded = load_mission(MISSIONS / "course-A.yaml")
+    out = tmp_path / "run"
+    first = execute(loaded, out_dir=out, stop=_StopAfter(stop_after, 2))
+    assert first.result == "interrupted"
+    live = execute(loaded, resume=out).summary
+    assert live["result"] == "completed"
+    (out / "summary.json").unlink()
+    rebuilt = rebuild_summary(out)
+    _assert_same({k: v for k, v in live.items() if k != "resumes"}, rebuilt)

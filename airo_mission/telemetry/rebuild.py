@@ -7,7 +7,8 @@ every event) behind; this module turns them back into the same document the
 runner would have written: step results from the ``transition`` events,
 attempts from ``detector_armed``, detections from ``detection``, the end from
 ``fault`` / ``interrupted`` / the final transition, times and ticks from the
-telemetry rows. A run that never reached a final state (killed) is reported
+telemetry rows. A resumed run (a ``resumed`` event, rows and events appended
+to the same directory) is rebuilt as one run, the way the runner summarises it. A run that never reached a final state (killed) is reported
 as ``interrupted`` with exit code 137 (128 + SIGKILL) and ``rebuilt: true``.
 
 Values that only the live process knew (``wall_time_s``, ``backend``,
@@ -227,7 +228,15 @@ def rebuild_summary(run_dir: Path) -> dict[str, Any]:
             last_distance = float(e["distance_m"])
         step_i = e.get("step") if isinstance(e.get("step"), int) and 0 <= e["step"] < n_steps else None
         if name == "run_started":
-            seed = e.get("seed")
+            seed = e.get("seed") if seed is None else seed
+        elif name == "resumed":
+            # A resumed run continues in the same directory: the earlier ending no longer holds, and
+            # the steps it cut short are entered again (docs/engine.md, "Checkpoint and resume").
+            result, reason, exit_code, reason_step = None, "", None, None
+            for st in steps:
+                if st.result in ("interrupted", "faulted", "running"):
+                    st.result, st.reason, st.ended_s = "not_reached", "", None
+                    st.started_s, st.attempts, st.detections, st.exhausted = None, 0, [], ""
         elif name == "detector_armed" and step_i is not None:
             steps[step_i].attempts = max(steps[step_i].attempts, int(e.get("attempt") or 1))
         elif name == "detection" and step_i is not None:
@@ -312,6 +321,7 @@ def rebuild_summary(run_dir: Path) -> dict[str, Any]:
             "overruns": prev.get("overruns"),
             "distance_m": last_distance,
             "mission_sha256": prev.get("mission_sha256", files.mission_sha256),
+            **({"resumes": prev["resumes"]} if "resumes" in prev else {}),
             "rebuilt": True,
             "rebuilt_after_crash": rebuilt_from_crash,
             "dropped_lines": files.dropped_lines,
