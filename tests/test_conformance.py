@@ -87,7 +87,7 @@ class _UnseededSim(SimBackend):
     """Draws its own seed: two instances differ."""
 
     def __init__(self) -> None:
-        super().__init__(PIPE, ROBOT, SimOptions(seed=int(np.random.SeedSequence().entropy % 2**32)))
+        super().__init__(PIPE, ROBOT, SimOptions(seed=int(np.random.default_rng().integers(0, 2**32))))
 
 
 class _CloseOnce(SimBackend):
