@@ -99,7 +99,7 @@ def _check_interrupted(out: Path, doc: dict, code: int) -> None:
 # ------------------------------------------------------------------ in-process, every state
 
 
-@pytest.mark.parametrize("state", ["step0", "step1_approach", "step1_traverse", "step1_settle", "step2"])
+@pytest.mark.parametrize("state", ["idle", "step0", "step1_approach", "step1_traverse", "step1_settle", "step2"])
 @pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_in_any_state_brakes_flushes_and_exits(
     tmp_path: Path, state: str, sig: signal.Signals, code: int
@@ -121,8 +121,11 @@ def test_a_signal_in_any_state_brakes_flushes_and_exits(
     assert result.exit_code == code
     _check_interrupted(out, result.summary, code)
     assert result.summary["ticks"] == ticks_before  # stopped at the next tick boundary
-    step = next(s for s in result.summary["steps"] if s["result"] == "interrupted")
-    assert f"step{step['index']}" == state.split("_")[0]
+    interrupted = [s for s in result.summary["steps"] if s["result"] == "interrupted"]
+    if state == "idle":  # stopped before the first tick: no step was entered
+        assert interrupted == [] and result.summary["ticks"] == 0
+    else:
+        assert [f"step{s['index']}" for s in interrupted] == [state.split("_")[0]]
     # BRAKE goes out right after the last tick's command, then the backend's own safe stop
     assert [c.mode for _, c in backend.sent[ticks_before:]] == [Mode.BRAKE, Mode.BRAKE]
     assert backend.inner.firmware.mode is Mode.BRAKE  # type: ignore[attr-defined]
@@ -209,12 +212,14 @@ def test_sigkill_on_the_sim_keeps_every_tick_up_to_the_last_flush(tmp_path: Path
     assert [s["result"] for s in doc["steps"]] == ["completed", "interrupted"]
 
 
-@pytest.mark.slow
-def test_sigkill_over_can_keeps_telemetry_and_summarize_rebuilds(tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def killed_can_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A CAN run (emulator, real time) killed with SIGKILL about 2 s in."""
+    tmp_path = tmp_path_factory.mktemp("killed-can")
     mission = tmp_path / "mission.yaml"
     mission.write_text(COURSE_A_QUICK)
     out = tmp_path / "run"
-    proc = subprocess.Popen(_can_command(mission, out), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(_can_command(mission, out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         _wait_for(lambda: len(_rows(out / "telemetry.csv")) > 41, proc=proc)
         proc.kill()
@@ -222,6 +227,14 @@ def test_sigkill_over_can_keeps_telemetry_and_summarize_rebuilds(tmp_path: Path)
     finally:
         if proc.poll() is None:
             proc.kill()
+        if proc.stderr is not None:
+            proc.stderr.close()
+    return out
+
+
+@pytest.mark.slow
+def test_sigkill_over_can_keeps_telemetry_and_summarize_rebuilds(killed_can_run: Path) -> None:
+    out = killed_can_run
     assert not (out / "summary.json").exists()
     rows = [r for r in (out / "telemetry.csv").read_text().split("\n")[1:-1]]
     assert len(rows) >= 40 and all(len(r.split(",")) == 14 for r in rows)
@@ -230,3 +243,17 @@ def test_sigkill_over_can_keeps_telemetry_and_summarize_rebuilds(tmp_path: Path)
     doc = _summarize(out)
     assert doc["result"] == "interrupted" and doc["ticks"] == len(rows)
     assert doc["steps"][0]["result"] in ("completed", "interrupted")
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="BUG backends/can/framelog.py FrameLog: python-can's BLFWriter buffers (and compresses) in "
+    "memory and writes the file header at stop(), so after SIGKILL frames.blf is empty: every raw "
+    "frame of the CAN run is lost, although telemetry survives",
+)
+def test_sigkill_over_can_keeps_the_frame_log_up_to_the_last_flush(killed_can_run: Path) -> None:
+    from airo_mission.backends.can.framelog import read_frames
+
+    commands = [m for m in read_frames(killed_can_run) if not m.is_rx]
+    assert len(commands) >= len(_rows(killed_can_run / "telemetry.csv")) - 1 - FLUSH_ROWS
