@@ -82,6 +82,9 @@ def test_sweep_out_dir_and_plot(capsys, tmp_path: Path) -> None:
         (["--sweep", "treshold_deg=1,2"], "did you mean 'threshold_deg'"),
         (["--sweep", "threshold_deg=1,x"], "'x' is not a number"),
         (["--sweep", "spring_stiffness_nm_per_deg=-0.1"], "greater than 0"),
+        (["--sweep", "threshold_deg=1,0"], "threshold_deg=0: mission 'course-D'"),
+        (["--set", "spring_stifness_nm_per_deg=0.03"], "did you mean 'spring_stiffness_nm_per_deg'"),
+        (["--set", "threshold_deg"], "NAME=VALUE"),
         (["--trials", "0"], "--trials"),
         (["--seed", "-3"], "--seed"),
         (["--jobs", "0"], "--jobs"),
@@ -102,3 +105,11 @@ def test_invalid_mission_exits_2_with_the_loader_messages(capsys, tmp_path: Path
     out = capsys.readouterr()
     assert code == 2 and out.out == ""
     assert f"{bad}:4:" in out.err and "distance_m" in out.err
+
+
+def test_set_fixes_a_parameter_for_every_trial(capsys) -> None:
+    code = main(["campaign", TWO[1], "--trials", "3", "--jobs", "1", "--json", "--set", "threshold_deg=20"])
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 0
+    (m,) = doc["missions"]
+    assert m["first_attempt_rate"] == 0.0 and m["latency_s"]["median"] is None and m["missed"] >= 3

@@ -117,7 +117,7 @@ def apply_parameter(loaded: LoadedMission, name: str, value: float) -> LoadedMis
     """``loaded`` with parameter ``name`` set to ``value`` (see the module docstring)."""
     kind = sweep_names().get(name)
     if kind is None:
-        raise unknown_name("sweep parameter", name, sweep_names())
+        raise unknown_name("parameter", name, sweep_names())
     mission = loaded.mission
     if kind == "robot":
         robot = apply_overrides(loaded.robot, {name: value})
@@ -137,6 +137,9 @@ def apply_parameter(loaded: LoadedMission, name: str, value: float) -> LoadedMis
             for det_name in list(detector):
                 detector[det_name] = {**(detector[det_name] or {}), name: value}
             _drop_adaptation(params, name)
+        changed = dataclasses.replace(loaded, mission=_rebuild(mission, data))
+        _check_detectors(changed)
+        return changed
     elif kind == "trajectory":
         for params in _tbranch_params(data):
             params["trajectory"][name] = value
@@ -148,6 +151,16 @@ def apply_parameter(loaded: LoadedMission, name: str, value: float) -> LoadedMis
         sim = {**sim, "noise": {**sim.get("noise", {}), name: value}}
         data["backend"] = {"sim": sim}
     return dataclasses.replace(loaded, mission=_rebuild(mission, data))
+
+
+def _check_detectors(loaded: LoadedMission) -> None:
+    """Detector parameters are checked by each detector's own model, which the engine's plan builds."""
+    from airo_mission.engine.plan import make_plan
+
+    try:
+        make_plan(loaded)
+    except AiroMissionError as exc:
+        raise ConfigError(f"mission '{loaded.mission.name}': {exc}") from None
 
 
 def check_sweep(missions: list[LoadedMission], sweep: Sweep) -> None:

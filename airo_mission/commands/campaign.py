@@ -46,6 +46,12 @@ def register(subparsers: Any) -> None:
         help="sweep a robot parameter, threshold_deg, a noise field (psi2_sigma_deg) "
         "or a trajectory field",
     )
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="NAME=VALUE",
+        help="fix a parameter for every trial (same names as --sweep); repeatable",
+    )
     p.set_defaults(func=run)
 
 
@@ -87,7 +93,8 @@ def run(args: argparse.Namespace) -> int:
     from airo_mission.campaign.executors import make_executor
     from airo_mission.campaign.report import format_sweep_table, format_table
     from airo_mission.campaign.seeds import check_campaign_seed
-    from airo_mission.campaign.sweep import parse_sweep
+    from airo_mission.campaign.sweep import apply_parameter, parse_sweep
+    from airo_mission.robot.params import parse_set_options
 
     sweep = parse_sweep(args.sweep) if args.sweep else None
     check_campaign_seed(args.seed)
@@ -96,6 +103,8 @@ def run(args: argparse.Namespace) -> int:
     missions = _load(args.files)
     if missions is None:
         return EXIT_INVALID
+    for name, value in parse_set_options(args.set).items():
+        missions = [apply_parameter(m, name, value) for m in missions]
     progress = not args.json and sys.stderr.isatty()
     try:
         with make_executor(args.jobs, args.scheduler, args.dask_local) as executor:
