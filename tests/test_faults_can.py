@@ -11,16 +11,21 @@ tick (from the frame log), complete telemetry and summary.
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import can
 import pytest
 from can_helpers import log_facts, straight_mission, write_mission
 from test_faults_sim import FAULT_TICK, TIMEOUT_TICKS, check_complete_run
 
 from airo_mission.backends.base import Mode
+from airo_mission.backends.can.backend import CanBackend
+from airo_mission.backends.can.emulator import Emulator
 from airo_mission.backends.can.faults import FaultPlan
-from airo_mission.backends.can.sil import SilCanBackend, build_sim
+from airo_mission.backends.can.sil import SilCanBackend, build_sim, unique_channel
 from airo_mission.engine.runner import RunResult, execute
 from airo_mission.mission.model import FaultInjection, SimOptions
 
@@ -151,3 +156,62 @@ def test_lost_commands_trip_the_robots_watchdog(tmp_path: Path) -> None:
     fault = _fault(result)
     assert fault["kind"] == "robot_fault" and "WATCHDOG" in fault["reason"]
     assert backend.emulator is None  # stopped with the backend
+
+
+class SendErrorBus(can.BusABC):
+    """The real virtual bus, except that chosen sends raise as a bus-off controller's would."""
+
+    def __init__(self, inner: can.BusABC, failing: Callable[[int], bool]) -> None:
+        self.inner = inner
+        self.failing = failing
+        self.sends = 0
+        super().__init__(channel=inner.channel_info)
+        self.channel_info = f"send-errors({inner.channel_info})"
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        return self.inner.recv(timeout=timeout), False
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        self.sends += 1
+        if self.failing(self.sends):
+            raise can.CanOperationError(f"injected: transmit buffer full (send {self.sends})")
+        self.inner.send(msg, timeout)
+
+    def shutdown(self) -> None:
+        super().shutdown()
+        self.inner.shutdown()
+
+
+def run_with_send_errors(
+    tmp_path: Path, failing: Callable[[int], bool], *, linger_s: float = 0.0
+) -> tuple[RunResult, Emulator]:
+    loaded = write_mission(tmp_path, straight_mission(0.16))
+    channel = unique_channel("faults")
+    robot_bus = can.Bus(interface="virtual", channel=channel)
+    host_bus = SendErrorBus(can.Bus(interface="virtual", channel=channel), failing)
+    emulator = Emulator(robot_bus, build_sim(loaded.pipe, loaded.robot, seed=SEED), loaded.robot).start()
+    try:
+        backend = CanBackend(loaded.robot, bus=host_bus, sensor_timeout_s=0.2, run_dir=tmp_path / "run")
+        result = execute(loaded, backend=backend, out_dir=tmp_path / "run", seed=SEED)
+        time.sleep(linger_s)  # e.g. long enough for the robot's 0.2 s watchdog
+    finally:
+        emulator.stop()
+        robot_bus.shutdown()
+        host_bus.shutdown()
+    return result, emulator
+
+
+def test_transient_send_errors_are_retried_on_the_next_tick(tmp_path: Path) -> None:
+    result, emulator = run_with_send_errors(tmp_path, lambda n: n in (20, 21))  # two in a row
+    check_complete_run(result, result_name="completed", exit_code=0)
+    assert emulator.stats.watchdog_trips == 0  # 2 lost commands = 0.1 s, under the 0.2 s watchdog
+
+
+def test_persistent_send_errors_fault_and_the_robots_watchdog_brakes(tmp_path: Path) -> None:
+    result, emulator = run_with_send_errors(tmp_path, lambda n: n >= 20, linger_s=0.4)
+    check_complete_run(result, result_name="faulted", exit_code=3)
+    fault = _fault(result)
+    assert fault["kind"] == "backend_error" and "3 times in a row" in fault["reason"]
+    assert result.summary["ticks"] == 21  # sends 20 and 21 failed quietly, the 22nd raised
+    assert any(e["event"] == "brake_send_failed" for e in result.events)
+    assert emulator.stats.watchdog_trips >= 1  # the host could not brake it: the robot did
