@@ -215,3 +215,8 @@ def test_persistent_send_errors_fault_and_the_robots_watchdog_brakes(tmp_path: P
     assert result.summary["ticks"] == 21  # sends 20 and 21 failed quietly, the 22nd raised
     assert any(e["event"] == "brake_send_failed" for e in result.events)
     assert emulator.stats.watchdog_trips >= 1  # the host could not brake it: the robot did
+
+
+def test_a_short_freeze_over_can_is_tolerated(tmp_path: Path) -> None:
+    result, _ = run_can(tmp_path, sim_faults=_sim_fault("freeze", 0.1))
+    check_complete_run(result, result_name="completed", exit_code=0)
