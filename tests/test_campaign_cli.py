@@ -113,3 +113,13 @@ def test_set_fixes_a_parameter_for_every_trial(capsys) -> None:
     assert code == 0
     (m,) = doc["missions"]
     assert m["first_attempt_rate"] == 0.0 and m["latency_s"]["median"] is None and m["missed"] >= 3
+
+
+def test_progress_bar_goes_to_stderr_only(capsys) -> None:
+    from airo_mission.campaign import run_campaign
+    from airo_mission.mission.loader import load_mission
+
+    run_campaign([load_mission(TWO[1])], trials=2, seed=0, progress=True)
+    out = capsys.readouterr()
+    assert out.out == ""
+    assert "2/2" in out.err and "trial" in out.err
