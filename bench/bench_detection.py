@@ -60,7 +60,7 @@ SWEEPS: dict[str, tuple[str, list[float]]] = {
 QUICK_SWEEPS: dict[str, tuple[str, list[float]]] = {
     "moving_average": ("threshold_deg", [0.8, 1.0]),
     "cusum": ("threshold_sigma", [3.0]),
-    "sea_torque": ("threshold_sigma", [4.0]),
+    "sea_torque": ("threshold_sigma", [3.75]),
 }
 #: Noise variants (NoiseOptions overrides) reported at each detector's default threshold.
 VARIANTS: dict[str, dict[str, float]] = {

@@ -95,9 +95,9 @@ def test_a_spike_or_step_on_one_pot_alone_is_not_a_junction() -> None:
     spikes[60::20] = 3.0  # 3° spikes on ψ2 every second: a torque jump of 0.38 Nm each
     assert _first(SeaTorqueDetector(SeaTorqueParams()), _synthetic(400, 4, spikes)) is None
     assert _first(MovingAverageDetector(MovingAverageParams()), _synthetic(400, 4, spikes)) is not None
-    # ψ2 moves, ψ1 does not: no joint motion the torque loop would follow. Not a
+    # ψ2 jumps, ψ1 does not: no joint motion the torque loop would follow. Not a
     # junction within 0.2 s (a lasting offset is absorbed by the baseline later on).
-    lone = _ramp(200, 120, 2.0)
+    lone = _ramp(200, 120, 2.0, rise=1)
     t_lone = _first(SeaTorqueDetector(SeaTorqueParams()), _synthetic(200, 5, lone))
     assert t_lone is None or t_lone > 6.2 + 1e-9
     t_both = _first(SeaTorqueDetector(SeaTorqueParams()), _synthetic(200, 5, lone, RATIO * lone))

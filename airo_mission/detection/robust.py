@@ -19,9 +19,10 @@ the mission author:
   winsorising: a spike adds no more than an ordinary 2.5σ sample, and the
   estimate is nearly as efficient as a plain RMS (the MAD alone needs about
   2.7 times the samples for the same accuracy);
-* ρ is the lag-1 autocorrelation of the same winsorised residuals, shrunk by
-  one standard error (1/√n) and clipped to [0, 0.95], so white noise reads 0
-  and correlated noise widens the test instead of fooling it;
+* ρ is the lag-1 autocorrelation of the same winsorised residuals, corrected
+  for its small-sample bias ((1 + 4ρ)/n), shrunk by half a standard error
+  (0.5/√n) and clipped to [0, 0.95], so white noise mostly reads 0 and
+  correlated noise widens the test instead of fooling it;
 * σ_d = 1.4826·median|Δx| / √2 from the first differences (what a slow drift
   does not move) is kept for reference: for AR(1) noise it reads σ·sqrt(1 − ρ),
   too low, which is why it is not the σ used.
@@ -204,9 +205,11 @@ class ChannelNoise:
                 MAD_TO_SIGMA * self._median_abs(self._diff, self._n_diff) / math.sqrt(2.0), self.sigma_floor
             )
         self.sigma = sigma
-        # lag-1 correlation, shrunk by one standard error so white noise reads ρ = 0
+        # lag-1 correlation: the sample estimate is biased low by about (1 + 4ρ)/n;
+        # shrunk by half a standard error so that white noise mostly reads ρ = 0
         rho = lag / sq if sq > 0.0 else 0.0
-        self.rho = min(RHO_MAX, max(0.0, rho - 1.0 / math.sqrt(k)))
+        rho += (1.0 + 4.0 * max(rho, 0.0)) / k
+        self.rho = min(RHO_MAX, max(0.0, rho - 0.5 / math.sqrt(k)))
 
     @property
     def dof(self) -> float:

@@ -29,9 +29,11 @@ So, per sample:
    passes unchanged;
 4. a matched filter for the rising transient (the n3 drop of eqs 9-11 takes
    about 0.2 s, slower with no wall in front): over the last m ≤
-   ``window_samples`` samples, S_m = Σ_j j·u_j with ramp weights, normalised
-   by its own standard deviation under the estimated σ_u and lag-1 correlation
-   ρ_u of u; the statistic is max_m S_m / sd(S_m), in σ units, and it triggers
+   ``window_samples`` samples, S_m = Σ_j j·u_j with ramp weights — on
+   AR(1)-whitened data (u_k − ρ_u·u_{k−1} against the whitened ramp) when
+   the noise is correlated — normalised by its own standard deviation under
+   the estimated σ_u and lag-1 correlation ρ_u of u; the statistic is
+   max_m S_m / sd(S_m), in σ units, and it triggers
    above ``threshold_sigma`` — widened to the Student-t quantile of the same
    tail probability for the degrees of freedom of the σ estimate
    (:func:`.robust.student_threshold`), so a threshold means the same
@@ -56,7 +58,7 @@ __all__ = ["SeaTorqueDetector", "SeaTorqueParams"]
 
 
 class SeaTorqueParams(DetectorParams):
-    threshold_sigma: float = Field(4.0, gt=0, le=100, description="trigger when the matched statistic exceeds this [σ]")
+    threshold_sigma: float = Field(3.75, gt=0, le=100, description="trigger when the matched statistic exceeds this [σ]")
     window_samples: int = Field(4, ge=1, le=20, description="longest transient the matched filter spans [samples]")
     psi1_ratio: float = Field(0.64, ge=0, le=10, description="expected Δψ1 per Δψ2 at contact loss (R1/R2); 0 = ψ2 only")
     agreement_sigma: float = Field(2.0, gt=0, le=100, description="how far one pot may run ahead of the other [σ of the τ3 residual]")
@@ -92,38 +94,41 @@ class SeaTorqueDetector(Detector):
             baseline_samples=10 * p.baseline_samples, guard_samples=guard, window_samples=p.noise_window_samples,
             sigma_floor=p.sigma_floor_deg / 4.0,
         )
-        self._u = [0.0] * self._L
+        self._u = [0.0] * (self._L + 1)
+        self._eps = [0.0] * self._L
+        self._tw = [float(j) for j in range(1, self._L + 1)]  # whitened ramp template
         self._sd = [1.0] * self._L  # sd(S_m) / σ_u for m = 1..L at the current ρ_u
         self._sd_key: tuple[float, float] = (math.nan, math.nan)
-        self._delta_deg = 0.0
 
     def reset(self) -> None:
         for n in (self._n1, self._n2, self._nu):
             n.reset()
-        for i in range(self._L):
+        for i in range(self._L + 1):
             self._u[i] = 0.0
         self.statistic = math.nan
-        self._delta_deg = 0.0
 
     def _refresh_sd(self, rho: float, vb: float) -> None:
-        """sd(S_m)/σ_u for m = 1..L: AR(1) noise of lag-1 correlation ρ plus the baseline's own error.
+        """Whitened ramp template and sd(S_m)/σ_u for m = 1..L at lag-1 correlation ρ.
 
-        Var(Σ_{j≤m} j·e_j) = Σ_i Σ_j i·j·ρ^|i−j|, and a baseline error b (variance
-        vb·σ², widened by the long-run factor (1 + ρ)/(1 − ρ)) enters every term
-        with the same sign: (Σ_{j≤m} j)²·vb·(1 + ρ)/(1 − ρ).
+        With AR(1) noise e_k = ρ·e_{k−1} + ε_k, the innovations ε_k = e_k − ρ·e_{k−1}
+        are white with variance σ²(1 − ρ²); the matched filter of the ramp s_j = j
+        (s_0 = 0, the sample before the window) on whitened data uses
+        s'_j = s_j − ρ·s_{j−1}, and Var(Σ s'_j·ε_j) = σ²(1 − ρ²)·Σ s'_j². A baseline
+        error b (variance vb·σ²·(1 + ρ)/(1 − ρ)) enters every ε as b(1 − ρ):
+        + σ²(1 − ρ²)·vb·(Σ s'_j)². For ρ = 0 this is the plain ramp filter.
         """
         key = (rho, vb)
         if key == self._sd_key:
             return
         self._sd_key = key
-        longrun = (1.0 + rho) / (1.0 - rho)
+        tw = self._tw
+        for j in range(1, self._L + 1):
+            tw[j - 1] = j - rho * (j - 1)
+        scale = 1.0 - rho * rho
         for m in range(1, self._L + 1):
-            v = 0.0
-            for i in range(1, m + 1):
-                for j in range(1, m + 1):
-                    v += i * j * rho ** abs(i - j)
-            wsum = m * (m + 1) / 2.0
-            self._sd[m - 1] = math.sqrt(v + wsum * wsum * vb * longrun)
+            sq = sum(t * t for t in tw[:m])
+            tot = sum(tw[:m])
+            self._sd[m - 1] = math.sqrt(scale * (sq + vb * tot * tot))
 
     def _fuse(self, r1: float, r2: float) -> float:
         """Inverse-variance ψ2-equivalent change from both pots, each capped by what the other supports."""
@@ -159,31 +164,36 @@ class SeaTorqueDetector(Detector):
         L = self._L
         if n > 2 * L:  # before that the channel baselines rest on the first sample alone
             self._nu.push(u)
+        size = L + 1  # the window and the sample before it
         buf = self._u
-        buf[n % L] = u
+        buf[n % size] = u
         if n < self._min:
             self.statistic = math.nan
             return None
         nu = self._nu
-        self._refresh_sd(round(nu.rho, 2), round(self._n2.baseline_variance_factor, 3))
+        rho = round(nu.rho, 2)
+        self._refresh_sd(rho, round(self._n2.baseline_variance_factor, 3))
         sigma_u = nu.sigma
         cap = self._c * sigma_u
+        tw = self._tw
         best = -math.inf
-        best_mean = 0.0
-        # S_m over the last m samples, the newest weighted m, the oldest 1
-        for m in range(1, min(L, n) + 1):
-            s = 0.0
-            wsum = 0.0
-            for j in range(1, m + 1):
-                x = buf[(n - m + j) % L]
-                s += j * (x if x < cap else cap)
-                wsum += j
-            stat = s / (sigma_u * self._sd[m - 1])
+        # S_m over the last m samples, whitened, the newest weighted most
+        prev = buf[(n - L) % size]
+        prev = prev if prev < cap else cap
+        eps = self._eps
+        for j in range(L):  # innovations of the last L samples, oldest first
+            x = buf[(n - L + 1 + j) % size]
+            x = x if x < cap else cap
+            eps[j] = x - rho * prev
+            prev = x
+        for m in range(1, min(L, n - 1) + 1):
+            acc = 0.0
+            for j in range(m):
+                acc += tw[j] * eps[L - m + j]
+            stat = acc / (sigma_u * self._sd[m - 1])
             if stat > best:
                 best = stat
-                best_mean = s / wsum
         self.statistic = best
-        self._delta_deg = best_mean
         if best > student_threshold(self._h, nu.dof):
             return Detection(sample.t_s, sample.odometry_m, r2, best, self.name)
         return None
