@@ -344,7 +344,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def plot(doc: dict[str, Any], path: str) -> None:
-    """ROC curves: worst-course and course-D detection rate against false triggers per 100 m."""
+    """ROC curves: course D, course H and the worst of the other eight, against false triggers per 100 m."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -352,18 +352,28 @@ def plot(doc: dict[str, Any], path: str) -> None:
 
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.4))
     colours = {"moving_average": "tab:red", "cusum": "tab:blue", "sea_torque": "tab:green"}
+    others = [c for c in COURSES if c not in "DH"]
     for name in colours:
         rows = [d for d in doc["detectors"] if d["name"] == name]
         if not rows:
             continue
         fa = [max(d["false_triggers_per_100m"], 0.05) for d in rows]
         for ax, key in zip(axes, ("D", "H", None), strict=True):
-            y = [d["min_detect_rate"] if key is None else d["courses"][key]["detect_rate"] for d in rows]
+            y = [
+                min(d["courses"][c]["detect_rate"] for c in others) if key is None else d["courses"][key]["detect_rate"]
+                for d in rows
+            ]
             ax.plot(fa, y, "o-", color=colours[name], label=name)
             thr = [next(v for k, v in d["params"].items() if k.startswith("threshold")) for d in rows]
             for x, yy, t in zip(fa, y, thr, strict=True):
                 ax.annotate(f"{t:g}", (x, yy), fontsize=7, xytext=(3, -9), textcoords="offset points")
-    for ax, title in zip(axes, ("course D", "course H", "worst course (A-J)"), strict=True):
+    oracle = doc.get("oracle_bound", {}).get("courses", {})
+    titles = ("course D", "course H", "worst of A, B, C, E, F, G, I, J")
+    for ax, key, title in zip(axes, ("D", "H", None), titles, strict=True):
+        if key in oracle:
+            ax.axhline(oracle[key]["both_pots"], color="tab:green", ls="--", lw=1)
+            ax.annotate("oracle bound at 1 / 100 m", (0.06, oracle[key]["both_pots"]), fontsize=7,
+                        xytext=(0, 3), textcoords="offset points", color="tab:green")
         ax.set_xscale("log")
         ax.axvline(1.0, color="grey", ls=":", lw=1)
         ax.axhline(0.95, color="grey", ls=":", lw=1)
