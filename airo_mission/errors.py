@@ -17,6 +17,7 @@ __all__ = [
     "UnknownNameError",
     "BackendError",
     "SensorFault",
+    "StaleSensorError",
     "ConfigError",
 ]
 
@@ -83,3 +84,11 @@ class BackendError(AiroMissionError, RuntimeError):
 
 class SensorFault(AiroMissionError, RuntimeError):
     """Sensor data cannot be trusted (stale, out of range, NaN): the robot must stop."""
+
+
+class StaleSensorError(SensorFault):
+    """No fresh sensor data for longer than ``safety.sensor_timeout_s`` (a link down, a robot silent).
+
+    Raised by a backend that judges staleness itself (the CAN backend's per-message
+    timeouts); the runner reports it as the fault kind ``stale_sensor``.
+    """

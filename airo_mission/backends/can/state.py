@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from airo_mission.backends.base import FaultFlag, Mode, SensorFrame
 from airo_mission.backends.can.checks import CheckResult
 from airo_mission.backends.can.protocol import DRIVE_ID, IMU_ID, JOINT_ID, STATUS_ID
-from airo_mission.errors import SensorFault
+from airo_mission.errors import StaleSensorError
 
 __all__ = ["StateAssembler", "RobotStatus"]
 
@@ -74,18 +74,18 @@ class StateAssembler:
         return self._rx_time.get(frame_id)
 
     def check_fresh(self, now_s: float) -> None:
-        """SensorFault if any message is missing or older than its timeout."""
+        """StaleSensorError if any message is missing or older than its timeout."""
         for fid, name in _NAMES.items():
             limit = self.status_timeout_s if fid == STATUS_ID else self.sensor_timeout_s
             rx = self._rx_time.get(fid)
             if rx is None:
-                raise SensorFault(f"no valid {name} frame received yet")
+                raise StaleSensorError(f"no valid {name} frame received yet")
             age = now_s - rx
             if age > limit:
-                raise SensorFault(f"{name} stale: last valid frame {age:.3f} s ago (timeout {limit:g} s)")
+                raise StaleSensorError(f"{name} stale: last valid frame {age:.3f} s ago (timeout {limit:g} s)")
 
     def snapshot(self, now_s: float) -> SensorFrame:
-        """The newest state as a SensorFrame; SensorFault when stale (see check_fresh)."""
+        """The newest state as a SensorFrame; StaleSensorError when stale (see check_fresh)."""
         self.check_fresh(now_s)
         joint = self._signals[JOINT_ID]
         drive = self._signals[DRIVE_ID]

@@ -101,7 +101,7 @@ class ReplayBackend(Backend):
         tick = self.ticks[self._index]
         self._index += 1
         if isinstance(tick, SensorFault):
-            raise SensorFault(str(tick))
+            raise type(tick)(str(tick))  # the live run's kind (a StaleSensorError stays one)
         return tick
 
     def send(self, command: Command) -> None:
