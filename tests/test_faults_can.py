@@ -117,11 +117,6 @@ def test_a_long_communication_loss_faults(tmp_path: Path, how: str) -> None:
     check_brake_frames(result)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG runner: the CAN backend raises SensorFault('JointState stale ...'), which the runner "
-    "only catches as a generic exception: fault kind 'exception', not 'stale_sensor'",
-)
 def test_a_long_link_loss_is_reported_as_stale_sensor(tmp_path: Path) -> None:
     result, _ = run_can(tmp_path, host_faults=FaultPlan(drop_rate=1.0, start_s=1.0, duration_s=1.0))
     assert _fault(result)["kind"] == "stale_sensor"

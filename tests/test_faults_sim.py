@@ -154,11 +154,6 @@ def test_a_long_communication_loss_faults_and_brakes(tmp_path: Path) -> None:
     assert reads - FAULT_TICK <= TIMEOUT_TICKS + 2
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG sim/runner: SimBackend.read raises BackendError on every comm_loss tick and the runner "
-    "faults on the first BackendError, so a loss shorter than sensor_timeout_s is not tolerated",
-)
 def test_a_short_communication_loss_is_tolerated(tmp_path: Path) -> None:
     result, _ = run_sim(tmp_path, sim_mission(tmp_path, "comm-short", "comm_loss", 0.1))
     assert result.result == "completed", result.summary["reason"]

@@ -33,7 +33,7 @@ from airo_mission.engine.resume import (
 from airo_mission.engine.safety import FaultKind, SafetyMonitor, SensorCheckFault
 from airo_mission.engine.signals import StopRequest
 from airo_mission.engine.status import Outcome, Status
-from airo_mission.errors import BackendError, SensorFault
+from airo_mission.errors import BackendError, SensorFault, StaleSensorError
 from airo_mission.telemetry.recorder import Recorder
 from airo_mission.telemetry.summary import build_summary, step_entry
 
@@ -107,6 +107,9 @@ class Runner:
         self.ticks = 0
         self.t0_s: float | None = None
         self.last_command: Command | None = None
+        self._last_row: tuple[Any, ...] | None = None
+        #: consecutive ticks whose read() failed (see _frameless_tick)
+        self._frameless_ticks = 0
         self._wall_start = 0.0
         self._opened = False
         # inverse gains of the sensing chain (eqs 1, 2, 4), hoisted out of the tick
@@ -224,7 +227,10 @@ class Runner:
         """
         if self.result is not None:
             return False  # already ended; never command a stopped robot again
-        frame: SensorFrame = self.backend.read()
+        try:
+            frame: SensorFrame = self.backend.read()
+        except BackendError as exc:
+            return self._frameless_tick(exc)
         if self._shift is not None:
             frame = self._shift.apply(frame)
         ctx = self.ctx
@@ -235,6 +241,9 @@ class Runner:
         ctx.t_s, ctx.odometry_m = frame.t_s, odo
         ctx.theta3in_deg, ctx.theta3_deg, ctx.tau3_nm = theta3in, theta3, tau3
         self.safety.check(frame, self.clock.now(), tau3)
+        if self._frameless_ticks:
+            self._emit("frames_resumed", {"ticks_without_frame": self._frameless_ticks})
+            self._frameless_ticks = 0
         tau3f = self.tau_filter.update(tau3) if math.isfinite(tau3) else tau3
         ctx.tau3_filtered_nm = tau3f
         if self.t0_s is None:
@@ -246,24 +255,24 @@ class Runner:
         status, command = active.update(frame, ctx)
         self.backend.send(command)
         self.last_command = command
-        self.recorder.row(
-            (
-                frame.t_s,
-                self.model.state,
-                command.mode.name,
-                p1,
-                p2,
-                theta3in,
-                theta3,
-                tau3,
-                tau3f,
-                ctx.delta_psi2_deg,
-                command.torque_nm,
-                command.angle_deg,
-                odo,
-                frame.wheel_speed_mps,
-            )
+        row = (
+            frame.t_s,
+            self.model.state,
+            command.mode.name,
+            p1,
+            p2,
+            theta3in,
+            theta3,
+            tau3,
+            tau3f,
+            ctx.delta_psi2_deg,
+            command.torque_nm,
+            command.angle_deg,
+            odo,
+            frame.wheel_speed_mps,
         )
+        self.recorder.row(row)
+        self._last_row = row
         self.ticks += 1
         if status is not Status.RUNNING:
             self._fire(active.outcome)
@@ -278,6 +287,30 @@ class Runner:
         if self._active is None:
             self._finish_from_state()
             return False
+        return True
+
+    def _frameless_tick(self, error: BackendError) -> bool:
+        """A tick whose read() failed: no new frame. Tolerated until ``sensor_timeout_s`` has passed.
+
+        The step is not updated (it must not act on old data); the last command
+        goes out again (best effort: a send error is tolerated too, the robot's
+        watchdog is the backstop) and the last telemetry row is repeated, so a
+        frameless tick is a row with the previous row's ``t_s`` and values.
+        ``frames_lost`` / ``frames_resumed`` events bracket the gap. Before the
+        first frame there is nothing to hold: the error is a backend fault.
+        """
+        if self._last_row is None or self.last_command is None or self._active is None:
+            raise error
+        self.safety.check_no_frame(self.clock.now(), str(error))
+        if self._frameless_ticks == 0:
+            self._emit("frames_lost", {"error": str(error)})
+        self._frameless_ticks += 1
+        try:
+            self.backend.send(self.last_command)
+        except BackendError as exc:
+            self._emit("command_resend_failed", {"error": str(exc)})
+        self.recorder.row(self._last_row)
+        self.ticks += 1
         return True
 
     def _begin(self, frame: SensorFrame) -> None:
@@ -421,6 +454,8 @@ class Runner:
                 self.fault(exc.kind, str(exc))
             except BackendError as exc:
                 self.fault(FaultKind.BACKEND, str(exc))
+            except StaleSensorError as exc:  # a backend's own timeout (CAN)
+                self.fault(FaultKind.STALE, str(exc))
             except SensorFault as exc:  # raised by a backend itself
                 self.fault(FaultKind.SENSOR, str(exc))
             except KeyboardInterrupt:

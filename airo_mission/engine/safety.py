@@ -63,6 +63,22 @@ class SafetyMonitor:
         self._last_t_s = -math.inf
         self._fresh_at_s: float | None = None
 
+    @property
+    def fresh_at_s(self) -> float | None:
+        """Clock time of the last fresh frame (None before the first)."""
+        return self._fresh_at_s
+
+    def check_no_frame(self, now_s: float, cause: str) -> None:
+        """A tick without a frame (the backend's read failed): stale fault once the timeout has passed."""
+        if self._fresh_at_s is None:
+            raise SensorCheckFault(FaultKind.STALE, f"no sensor frame yet: {cause}")
+        age_s = now_s - self._fresh_at_s
+        if age_s > self.timeout_s + 1e-9:
+            raise SensorCheckFault(
+                FaultKind.STALE,
+                f"sensor frames stale for {age_s:.3f} s (no frame: {cause}; limit {self.timeout_s} s)",
+            )
+
     def check(self, frame: SensorFrame, now_s: float, tau3_nm: float) -> None:
         """Raise if ``frame`` (read at clock time ``now_s``, with derived τ3) cannot be trusted."""
         fresh = (self._last_seq is None or frame.seq > self._last_seq) and frame.t_s > self._last_t_s
