@@ -152,11 +152,6 @@ def test_replaying_a_log_of_arbitrary_frames_raises_only_project_errors(
         backend.close()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG replay/backend.py ReplayBackend.open: a logged HostCommand (tx) frame shorter than 8 bytes "
-    "is decoded unchecked and cantools' DecodeError escapes instead of a BackendError",
-)
 def test_a_short_logged_command_frame_is_a_backend_error(tmp_path: Path) -> None:
     path = tmp_path / "frames.blf"
     writer = can.BLFWriter(str(path))

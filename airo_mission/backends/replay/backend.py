@@ -14,7 +14,10 @@ as one.
 Commands sent to this backend are ignored (kept in ``commands``): the robot
 did what it did. Not modelled: anything past the end of the log (reading
 past it raises :class:`BackendError`), the robot's reaction to commands that
-differ from the logged ones.
+differ from the logged ones. A logged HostCommand frame goes through the
+same checks as a live frame (length before decoding, CRC, counter); a damaged
+one is counted in ``command_checker.stats`` and closes no tick; a log without
+a single valid one is a :class:`BackendError`.
 """
 
 from __future__ import annotations
@@ -61,6 +64,8 @@ class ReplayBackend(Backend):
         self.checker = FrameChecker(
             self.protocol, ROBOT_TO_HOST_IDS, ignore_ids={COMMAND_ID}, log_first=0, log_every=10**9
         )
+        # Logged commands are checked like live frames (length, CRC, counter) before any decode.
+        self.command_checker = FrameChecker(self.protocol, {COMMAND_ID}, log_first=0, log_every=10**9)
         self.ticks: list[ReplayTick] = []
         self.logged_commands: list[Command] = []
         self.commands: list[Command] = []
@@ -84,13 +89,18 @@ class ReplayBackend(Backend):
             if msg.is_rx:
                 state.apply(self.checker.check(msg), msg.timestamp)
             elif fid == COMMAND_ID and not msg.is_extended_id:
+                checked = self.command_checker.check(msg)
+                if not checked.ok or checked.signals is None:
+                    continue  # a damaged command frame: counted in command_checker.stats, no tick
                 try:
                     self.ticks.append(state.snapshot(msg.timestamp))
                 except SensorFault as fault:
                     self.ticks.append(fault)
-                self.logged_commands.append(command_from_signals(self.protocol.decode(fid, msg.data)))
+                self.logged_commands.append(command_from_signals(checked.signals))
         if not self.ticks:
-            raise BackendError(f"{self.log_path}: no host ticks in the log (no HostCommand frames)")
+            bad = self.command_checker.stats.rejected
+            detail = f" ({bad} damaged HostCommand frame(s) skipped)" if bad else ""
+            raise BackendError(f"{self.log_path}: no host ticks in the log (no valid HostCommand frames){detail}")
         self._opened = True
 
     def read(self) -> SensorFrame:
