@@ -257,11 +257,6 @@ def test_a_pipe_path_cannot_read_files_outside_the_mission_directory(tmp_path: P
     assert "SECRET-TOKEN-4711" not in proc.stdout + proc.stderr
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG mission/safe_yaml.py read_text: opens any path, so a FIFO (or a slow device) as a pipe "
-    "or mission path blocks validate forever; non-regular files should be refused before reading",
-)
 def test_a_fifo_as_pipe_path_does_not_hang(tmp_path: Path) -> None:
     os.mkfifo(tmp_path / "fifo")
     (tmp_path / "m.yaml").write_text("version: 1\nname: f\npipe: fifo\nsteps:\n  - straight: {distance_m: 0.1}\n")

@@ -8,6 +8,7 @@ Python data is built here, so that:
 * aliases and anchors are rejected at the point they appear, before anything
   is expanded, so an alias bomb costs nothing;
 * duplicate keys are errors (PyYAML silently keeps the last one);
+* only regular files are read (a FIFO or device is refused before reading);
 * file size, nesting depth and node count are capped;
 * YAML 1.1 surprises are caught: ``012`` (octal) and ``1:30`` (base 60) are
   errors with a hint, and ``no``/``yes``/``on``/``off`` (booleans) or ``1e3``
@@ -17,7 +18,9 @@ Python data is built here, so that:
 
 from __future__ import annotations
 
+import os
 import re
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -78,23 +81,57 @@ def _fail(file: str, line: int, column: int, message: str, path: str = "") -> Mi
 
 
 def read_text(path: str | Path, file: str | None = None) -> tuple[str, bytes]:
-    """The text and raw bytes of ``path``; MissionFileError for anything unreadable."""
+    """The text and raw bytes of ``path``; MissionFileError for anything unreadable.
+
+    Only a regular file is read: the file is opened without blocking
+    (``O_NONBLOCK``: a FIFO would otherwise wait for a writer forever) and
+    ``fstat``-ed on the open descriptor (no race with a swapped path), so a
+    FIFO, socket or device (``/dev/zero``, a tty) is refused before any read,
+    and the size cap is checked on the stat before the bounded read.
+    """
     name = str(path) if file is None else file
-    p = Path(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
     try:
-        if p.is_dir():
-            raise _fail(name, 0, 0, "is a directory, not a mission file")
-        with p.open("rb") as fh:
-            raw = fh.read(MAX_FILE_BYTES + 1)
+        fd = os.open(path, flags)
     except FileNotFoundError:
         raise _fail(name, 0, 0, "file not found") from None
     except IsADirectoryError:
         raise _fail(name, 0, 0, "is a directory, not a mission file") from None
     except OSError as exc:
         raise _fail(name, 0, 0, f"cannot read: {exc.strerror or exc}") from None
-    if len(raw) > MAX_FILE_BYTES:
+    try:
+        st = os.fstat(fd)
+        if stat.S_ISDIR(st.st_mode):
+            raise _fail(name, 0, 0, "is a directory, not a mission file")
+        if not stat.S_ISREG(st.st_mode):
+            raise _fail(name, 0, 0, f"is not a regular file ({_file_kind(st.st_mode)}): not a mission file")
+        if st.st_size > MAX_FILE_BYTES:
+            raise _fail(name, 0, 0, f"file is larger than {MAX_FILE_BYTES // 1024} KiB: not a mission file")
+        chunks: list[bytes] = []
+        left = MAX_FILE_BYTES + 1
+        while left > 0:
+            chunk = os.read(fd, min(left, 1 << 16))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            left -= len(chunk)
+        raw = b"".join(chunks)
+    except OSError as exc:
+        raise _fail(name, 0, 0, f"cannot read: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    if len(raw) > MAX_FILE_BYTES:  # grew after the stat
         raise _fail(name, 0, 0, f"file is larger than {MAX_FILE_BYTES // 1024} KiB: not a mission file")
     return decode_text(raw, name), raw
+
+
+def _file_kind(mode: int) -> str:
+    """A word for a non-regular file type, for the error message."""
+    for test, word in ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return word
+    return "not a plain file"
 
 
 def _line_col(raw: bytes, offset: int) -> tuple[int, int]:
