@@ -148,15 +148,19 @@ def test_a_long_communication_loss_faults_and_brakes(tmp_path: Path) -> None:
     result, log = run_sim(tmp_path, sim_mission(tmp_path, "comm-long", "comm_loss", 1.0))
     check_complete_run(result, result_name="faulted", exit_code=3)
     fault = next(e for e in result.events if e["event"] == "fault")
-    assert fault["kind"] in ("backend_error", "stale_sensor")
+    assert fault["kind"] == "stale_sensor" and "communication lost" in fault["reason"]
     index, reads = first_brake(log)
     assert index == result.summary["ticks"]
     assert reads - FAULT_TICK <= TIMEOUT_TICKS + 2
 
 
 def test_a_short_communication_loss_is_tolerated(tmp_path: Path) -> None:
-    result, _ = run_sim(tmp_path, sim_mission(tmp_path, "comm-short", "comm_loss", 0.1))
+    result, log = run_sim(tmp_path, sim_mission(tmp_path, "comm-short", "comm_loss", 0.1))
     assert result.result == "completed", result.summary["reason"]
+    check_complete_run(result, result_name="completed", exit_code=0)
+    names = [e["event"] for e in result.events]
+    assert names.index("frames_lost") < names.index("frames_resumed")
+    assert [c.mode for _, c in log.sent].index(Mode.BRAKE) == len(log.sent) - 1  # BRAKE only at the end
 
 
 def test_no_fault_no_brake_until_the_end(tmp_path: Path) -> None:
