@@ -236,11 +236,6 @@ def test_a_mission_naming_unknown_plugins_is_an_error() -> None:
 # ------------------------------------------------------------------ reading files outside
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG mission/loader.py _pipe_source: pipe: accepts absolute and ../ paths, and validate then "
-    "echoes keys of that file in its errors ('unknown field ...'): a mission can print /etc/shadow lines",
-)
 def test_a_pipe_path_cannot_read_files_outside_the_mission_directory(tmp_path: Path) -> None:
     secret = tmp_path / "secret.txt"
     secret.write_text("SECRET-TOKEN-4711: value\n")

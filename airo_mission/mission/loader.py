@@ -103,6 +103,28 @@ def _pipe_source(ref: str, base_dir: Path | None) -> tuple[str, str]:
     return file, text
 
 
+def _outside_mission_folder(ref: str, base_dir: Path | None) -> str | None:
+    """Why a mission's ``pipe:`` path may not be read, or None when it is inside the mission's folder.
+
+    A mission file must not be able to make ``validate`` read (and echo keys of)
+    files elsewhere (``/etc/shadow``, ``../secret``): the path must be relative
+    and resolve, symlinks followed, inside the mission file's directory (the
+    working directory for a mission given as text). Built-in ``courses/X``
+    names are not paths and are not affected.
+    """
+    prefix = "pipe file must be inside the mission's folder"
+    if Path(ref).is_absolute():
+        return f"{prefix}: '{ref}' is an absolute path; give a path relative to the mission file"
+    try:
+        root = (base_dir if base_dir is not None else Path.cwd()).resolve()
+        target = (root / ref).resolve()
+    except (OSError, RuntimeError, ValueError) as exc:  # a symlink loop, a NUL byte
+        return f"{prefix}: '{ref}' cannot be resolved ({exc})"
+    if not target.is_relative_to(root):
+        return f"{prefix}: '{ref}' leads outside {root}"
+    return None
+
+
 def load_pipe(ref: str, base_dir: Path | None = None) -> PipeNetwork:
     """A pipe network by built-in name (``courses/D``) or path (relative to ``base_dir``).
 
@@ -124,6 +146,10 @@ def _mission_pipe(
     def here(message: str) -> ErrorItem:
         return ErrorItem(parsed.file, line, col, "pipe", message)
 
+    if not ref.startswith("courses/"):
+        outside = _outside_mission_folder(ref, base_dir)
+        if outside is not None:
+            return None, [here(outside)], []
     try:
         file, text = _pipe_source(ref, base_dir)
     except MissionFileError as exc:

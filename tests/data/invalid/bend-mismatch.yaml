@@ -1,6 +1,6 @@
 version: 1
 name: bend angle and plane do not match
-pipe: ../../../missions/pipes/survey.yaml
+pipe: pipes/survey.yaml
 steps:
   - straight: {distance_m: 0.6}
   - bend: {angle_deg: 45, plane_deg: 90}
