@@ -135,8 +135,6 @@ def test_replaying_a_log_of_arbitrary_frames_raises_only_project_errors(
             msg.data = msg.data[:8]
             msg.is_fd = False
         msg.dlc = min(msg.dlc, 8) if msg.dlc <= 8 else len(msg.data)
-        if not rx and msg.arbitration_id == COMMAND_ID and (len(msg.data) < 8 or msg.dlc < 8):
-            msg.is_rx = True  # a short logged command is a known bug: see the xfail test below
         writer.on_message_received(msg)
     writer.stop()
     backend = ReplayBackend(path)
