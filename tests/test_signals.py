@@ -246,12 +246,6 @@ def test_sigkill_over_can_keeps_telemetry_and_summarize_rebuilds(killed_can_run:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG backends/can/framelog.py FrameLog: python-can's BLFWriter buffers (and compresses) in "
-    "memory and writes the file header at stop(), so after SIGKILL frames.blf is empty: every raw "
-    "frame of the CAN run is lost, although telemetry survives",
-)
 def test_sigkill_over_can_keeps_the_frame_log_up_to_the_last_flush(killed_can_run: Path) -> None:
     from airo_mission.backends.can.framelog import read_frames
 

@@ -10,6 +10,7 @@ out, so the file order is the order the host acted on them (what
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TextIO
@@ -18,26 +19,42 @@ import can
 
 from airo_mission.errors import BackendError
 
-__all__ = ["LOG_NAME", "FrameLog", "find_log", "read_frames", "export_candump"]
+__all__ = ["LOG_NAME", "FLUSH_INTERVAL_S", "FrameLog", "find_log", "read_frames", "export_candump"]
 
 LOG_NAME = "frames.blf"
+
+
+#: Longest stretch of frames held only in memory [s]: what a SIGKILL or crash can lose.
+FLUSH_INTERVAL_S = 0.5
 
 
 class FrameLog:
     """A BLF file written from any thread (the writer itself is not thread-safe).
 
     Every frame is logged on BLF channel 1 (one bus per run).
+
+    Crash safety: python-can's ``BLFWriter`` keeps frames in memory until a
+    128 KiB container fills and writes the real file header only at
+    ``stop()``, so a killed run would leave an empty file. :meth:`flush` (done
+    by :meth:`write` at least every ``flush_interval_s``, 0.5 s, shorter than
+    the telemetry's 1 s) writes the buffered frames as a container, rewrites
+    the header with the counts and times so far, and hands the bytes to the
+    OS: after a SIGKILL the file is a complete BLF up to the last flush. (No
+    fsync: a power cut may lose more, as for telemetry.)
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, *, flush_interval_s: float = FLUSH_INTERVAL_S) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
             self._writer: can.BLFWriter | None = can.BLFWriter(str(self.path))
+            self._writer.file.flush()  # the header is on disk from the start: a valid (empty) log
         except OSError as exc:
             raise BackendError(f"cannot write frame log {self.path}: {exc.strerror}") from None
         self._lock = threading.RLock()
         self.frames_written = 0
+        self.flush_interval_s = flush_interval_s
+        self._flushed_at_s = time.monotonic()
 
     def write(self, msg: can.Message) -> None:
         # BLF keeps channels as small numbers; python-can would read trailing
@@ -47,6 +64,28 @@ class FrameLog:
             if self._writer is not None:
                 self._writer.on_message_received(msg)
                 self.frames_written += 1
+                if time.monotonic() - self._flushed_at_s >= self.flush_interval_s:
+                    self.flush()
+
+    def flush(self) -> None:
+        """Write the buffered frames and an up-to-date header, so the file is a complete BLF now."""
+        with self._lock:
+            writer = self._writer
+            if writer is None:
+                return
+            self._flushed_at_s = time.monotonic()
+            try:
+                # BLFWriter has no public flush: _flush() writes the buffered container and
+                # the header rewrite mirrors BLFWriter.stop() (python-can 4.6).
+                writer._flush()
+                f = writer.file
+                end = f.tell()
+                f.seek(0)
+                writer._write_header(end)
+                f.seek(end)
+                f.flush()
+            except OSError as exc:
+                raise BackendError(f"cannot write frame log {self.path}: {exc.strerror}") from None
 
     def close(self) -> None:
         """Flush and close (idempotent)."""
