@@ -81,6 +81,8 @@ def _assert_same(live: dict[str, Any], rebuilt: dict[str, Any]) -> None:
 
 
 SIM_FAULT = "{seed: 2, faults: [{kind: torque_spike, at_s: 2.0}]}"
+SIM_SHORT_LOSS = "{seed: 4, faults: [{kind: comm_loss, at_s: 2.0, duration_s: 0.1}]}"
+SIM_LONG_LOSS = "{seed: 2, faults: [{kind: comm_loss, at_s: 2.0, duration_s: 1.0}]}"
 
 
 @pytest.mark.parametrize(
@@ -90,6 +92,8 @@ SIM_FAULT = "{seed: 2, faults: [{kind: torque_spike, at_s: 2.0}]}"
         pytest.param(_course_d(threshold=5.0, attempts=3), {}, "aborted", id="retries-exhausted"),
         pytest.param(_course_d(threshold=5.0, attempts=2, on_abort="return"), {}, "aborted", id="abort-return"),
         pytest.param(_course_d(sim=SIM_FAULT), {}, "faulted", id="faulted"),
+        pytest.param(_course_d(sim=SIM_SHORT_LOSS), {}, "completed", id="frameless-ticks"),
+        pytest.param(_course_d(sim=SIM_LONG_LOSS), {}, "faulted", id="stale"),
         pytest.param(_course_d(), {"stop": _StopAfter(150, 15)}, "interrupted", id="sigterm"),
         pytest.param(_course_d(), {"stop": _StopAfter(40, 2)}, "interrupted", id="sigint"),
     ],
