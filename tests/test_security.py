@@ -222,11 +222,6 @@ def test_registries_resolve_installed_entry_points_only(group: str, name: str) -
         registry.get(name)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG mission/checks.py (loader): Mission.plugins is accepted but never checked; a mission "
-    "naming a plugin that is not installed (or an import path) validates as if it were fine",
-)
 def test_a_mission_naming_unknown_plugins_is_an_error() -> None:
     from airo_mission.mission.loader import check_file
 
@@ -309,3 +304,20 @@ def test_a_replay_log_over_a_size_cap_is_refused_before_reading(tmp_path: Path) 
         fh.truncate(3 << 30)
     with pytest.raises(BackendError, match="larger than|too large"):
         ReplayBackend(log).open()
+
+
+@pytest.mark.parametrize(
+    "options",
+    ['{interface: "os:system", channel: "touch PWNED-can"}', '{interface: "../../evil", channel: "x"}'],
+)
+def test_run_with_hostile_can_options_imports_nothing_and_is_a_clear_error(tmp_path: Path, options: str) -> None:
+    """python-can resolves an interface name only through its own table of interfaces and entry points."""
+    mission = tmp_path / "m.yaml"
+    mission.write_text(f"version: 1\nname: c\nbackend:\n  can: {options}\nsteps:\n  - straight: {{distance_m: 0.1}}\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "airo_mission.cli", "run", str(mission), "--out", str(tmp_path / "out")],
+        cwd=tmp_path, capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL,
+    )
+    assert proc.returncode in (2, 3) and "Traceback" not in proc.stderr + proc.stdout
+    assert "cannot open CAN bus" in proc.stderr + proc.stdout
+    assert not list(tmp_path.rglob(f"{MARKER}*"))
