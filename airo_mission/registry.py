@@ -10,18 +10,53 @@ not process globals, so tests build their own.
 from __future__ import annotations
 
 import importlib
+import re
 from collections.abc import Iterable, Mapping
-from importlib.metadata import entry_points
+from importlib.metadata import distributions, entry_points
 from typing import Any
 
 from airo_mission.errors import UnknownNameError
 from airo_mission.names import suggest
 
-__all__ = ["Registry", "BACKENDS", "STEPS", "DETECTORS", "PluginLoadError"]
+__all__ = [
+    "Registry",
+    "BACKENDS",
+    "STEPS",
+    "DETECTORS",
+    "PluginLoadError",
+    "PROJECT_DISTRIBUTION",
+    "canonical_distribution",
+    "plugin_distributions",
+]
 
 BACKENDS = "airo_mission.backends"
 STEPS = "airo_mission.steps"
 DETECTORS = "airo_mission.detectors"
+#: The distribution of this framework: names it provides need no ``plugins:`` entry.
+PROJECT_DISTRIBUTION = "airo-mission"
+_GROUP_PREFIX = "airo_mission."
+
+
+def canonical_distribution(name: str) -> str:
+    """A distribution name compared the way pip compares them (PEP 503: case, ``-_.`` alike)."""
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def plugin_distributions() -> dict[str, str]:
+    """Installed distributions other than this one with entry points in an ``airo_mission.*`` group.
+
+    Maps the canonical name to the name as the distribution spells it. Read from
+    package metadata only: nothing is imported.
+    """
+    found: dict[str, str] = {}
+    for dist in distributions():
+        if not any(ep.group.startswith(_GROUP_PREFIX) for ep in dist.entry_points):
+            continue
+        name = dist.metadata["Name"] or dist.name
+        key = canonical_distribution(name)
+        if key != PROJECT_DISTRIBUTION:
+            found.setdefault(key, name)
+    return found
 
 
 class PluginLoadError(UnknownNameError):
@@ -42,10 +77,17 @@ class Registry:
         self.group = group
         self.kind = kind
         self._targets: dict[str, str | Any] = {}
+        self._providers: dict[str, str] = {}
         if use_entry_points:
             for ep in entry_points(group=group):
-                self._targets.setdefault(ep.name, ep.value)
+                if ep.name in self._targets:
+                    continue
+                self._targets[ep.name] = ep.value
+                if ep.dist is not None:
+                    self._providers[ep.name] = ep.dist.metadata["Name"] or ep.dist.name
         self._targets.update(extra or {})
+        for name in extra or {}:
+            self._providers.pop(name, None)
         self._loaded: dict[str, Any] = {}
         self._broken: dict[str, str] = {}
 
@@ -58,8 +100,13 @@ class Registry:
     def register(self, name: str, target: str | Any) -> None:
         """Add ``name`` (a ``module:attr`` string or the object itself)."""
         self._targets[name] = target
+        self._providers.pop(name, None)
         self._loaded.pop(name, None)
         self._broken.pop(name, None)
+
+    def provider(self, name: str) -> str | None:
+        """The distribution whose entry point registered ``name`` (None: registered in code)."""
+        return self._providers.get(name)
 
     def get(self, name: str) -> Any:
         """The object called ``name``; UnknownNameError with a suggestion if there is none."""

@@ -37,7 +37,16 @@ from airo_mission.mission.model import (
 )
 from airo_mission.mission.positions import PathT, PositionMap, dotted, pydantic_errors
 from airo_mission.names import suggest
-from airo_mission.registry import BACKENDS, DETECTORS, STEPS, PluginLoadError, Registry
+from airo_mission.registry import (
+    BACKENDS,
+    DETECTORS,
+    PROJECT_DISTRIBUTION,
+    STEPS,
+    PluginLoadError,
+    Registry,
+    canonical_distribution,
+    plugin_distributions,
+)
 from airo_mission.robot.params import PROFILES, RobotParams
 
 __all__ = ["Registries", "MissionParts", "check_robot_and_plugins", "STEP_ADAPTER"]
@@ -59,6 +68,12 @@ class Registries:
         return cls(
             Registry(BACKENDS, "backend"), Registry(STEPS, "step"), Registry(DETECTORS, "detector")
         )
+
+
+@lru_cache(maxsize=1)
+def installed_plugins() -> dict[str, str]:
+    """Installed plugin distributions, canonical name → name (package metadata, read once)."""
+    return plugin_distributions()
 
 
 @lru_cache(maxsize=1)
@@ -133,6 +148,8 @@ class _Report:
     def __init__(self, file: str, data: Any, positions: PositionMap) -> None:
         self.file, self.data, self.positions = file, data, positions
         self.items: list[ErrorItem] = []
+        #: (what, name, registry, path) of every backend, step kind and detector found in a registry
+        self.used: list[tuple[str, str, Registry, PathT]] = []
 
     def at(self, path: PathT, message: str, *, key: bool = False) -> None:
         if key:
@@ -270,6 +287,8 @@ def _detectors(parts: MissionParts, data: dict[str, Any], regs: Registries, rep:
             continue  # the schema reports its shape
         (name, det_params), = det.items()
         path: PathT = ("steps", i, "tbranch", "detector", str(name))
+        if str(name) in regs.detectors:
+            rep.used.append(("detector", str(name), regs.detectors, path))
         cls = _lookup(regs.detectors, str(name), path, rep)
         if cls is None:
             continue
@@ -316,6 +335,7 @@ def _plugin_steps(data: dict[str, Any], parts: MissionParts, regs: Registries, r
             rep.at(path, f"unknown step kind '{kind}'{suggest(kind, known)}; "
                    f"known: {', '.join(known)}", key=True)
             continue
+        rep.used.append(("step kind", kind, regs.steps, path))
         cls = _lookup(regs.steps, kind, path, rep)
         if cls is not None:
             _validate_plugin(getattr(cls, "Params", None), step_params(step), path, rep)
@@ -332,9 +352,47 @@ def _plugin_backend(parts: MissionParts, regs: Registries, rep: _Report) -> None
         rep.at(path, f"unknown backend '{name}'{suggest(name, known)}; known: {', '.join(known)}",
                key=True)
         return
+    rep.used.append(("backend", name, regs.backends, path))
     cls = _lookup(regs.backends, name, path, rep)
     if cls is not None:
         _validate_plugin(getattr(cls, "Options", None), backend.options, path, rep)
+
+
+def _plugins(data: dict[str, Any], rep: _Report) -> None:
+    """``plugins:`` names installed plugin distributions, and covers every plugin name the mission uses.
+
+    Each entry is a distribution name (``airo-detector-example``, compared as
+    pip does) that must be installed and provide entry points in an
+    ``airo_mission.*`` group; nothing is imported. Every backend, step kind
+    and detector the mission uses that comes from a distribution other than
+    airo-mission must come from a listed plugin, so the file says what must
+    be installed to run it.
+    """
+    installed = installed_plugins()
+    known = sorted(installed.values())
+    listed: set[str] = set()
+    raw = data.get("plugins")
+    if isinstance(raw, list):
+        for i, item in enumerate(raw):
+            if not isinstance(item, str):
+                continue  # the schema reports it
+            key = canonical_distribution(item)
+            if key in installed:
+                listed.add(key)
+            elif key == PROJECT_DISTRIBUTION:
+                rep.at(("plugins", i), f"'{item}' is airo-mission itself, not a plugin; remove it")
+            else:
+                rep.at(("plugins", i), f"plugin '{item}' is not installed{suggest(item, known)}: "
+                       "plugins: lists installed distributions that provide airo_mission entry "
+                       f"points; installed plugins: {', '.join(known) or 'none'}")
+    for what, name, registry, path in rep.used:
+        provider = registry.provider(name)
+        if provider is None:
+            continue  # registered in code (tests, embedding applications)
+        key = canonical_distribution(provider)
+        if key != PROJECT_DISTRIBUTION and key not in listed:
+            rep.at(path, f"{what} '{name}' comes from plugin '{provider}'; add it to plugins: "
+                   f"(plugins: [{provider}])", key=True)
 
 
 def check_robot_and_plugins(
@@ -353,4 +411,5 @@ def check_robot_and_plugins(
     _detectors(parts, data, regs, rep)
     _plugin_steps(data, parts, regs, rep)
     _plugin_backend(parts, regs, rep)
+    _plugins(data, rep)
     return robot, rep.items
