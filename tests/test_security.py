@@ -30,7 +30,6 @@ HOSTILE = Path(__file__).resolve().parent / "data" / "hostile"
 VALID = {
     "ansi-escape-name.yaml",
     "name-path-traversal.yaml",
-    "plugins-import-names.yaml",  # see test_a_mission_naming_unknown_plugins_is_an_error (xfail)
     "replay-log-dev-zero.yaml",  # dry-run always runs the sim; `run` is tested below
     "replay-log-traversal.yaml",
 }
