@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 
@@ -144,11 +145,11 @@ def test_attempts_carry_over_into_the_resumed_run(tmp_path: Path) -> None:
 
 
 def test_a_backend_fault_then_resume(tmp_path: Path) -> None:
-    class SimBackend(_RealSimBackend):  # the real simulator with a cable glitch at frame 150
+    class SimBackend(_RealSimBackend):  # the real simulator with its cable cut at frame 150
         def read(self) -> SensorFrame:
             frame = super().read()
-            if frame.seq == 150:
-                raise BackendError("cable glitch")
+            if frame.seq >= 150:  # one lost frame is tolerated (a frameless tick); a cut is not
+                raise BackendError("cable cut")
             return frame
 
     loaded = load_mission(SURVEY)
@@ -183,8 +184,9 @@ def test_an_edited_mission_file_is_refused(tmp_path: Path, capsys: pytest.Captur
     _interrupted_survey(run_dir)
     before = {p.name: p.read_bytes() for p in run_dir.iterdir()}
     edited = tmp_path / "survey.yaml"
-    pipe = SURVEY.parent / "pipes" / "survey.yaml"
-    edited.write_text(SURVEY.read_text().replace("pipes/survey.yaml", str(pipe)) + "# edited\n", encoding="utf-8")
+    (tmp_path / "pipes").mkdir()  # a pipe path must stay inside the mission's folder
+    shutil.copy(SURVEY.parent / "pipes" / "survey.yaml", tmp_path / "pipes" / "survey.yaml")
+    edited.write_text(SURVEY.read_text() + "# edited\n", encoding="utf-8")
     with pytest.raises(ResumeError, match="not the one this run was made with"):
         execute(load_mission(edited), resume=run_dir)
     assert main(["run", str(edited), "--resume", str(run_dir)]) == 2
