@@ -24,6 +24,7 @@ from airo_mission.engine.checkpoint import capture, write_checkpoint
 from airo_mission.engine.clock import Clock, SimClock, WallClock
 from airo_mission.engine.compiler import BEGIN, MISSION_TIMEOUT, step_state
 from airo_mission.engine.context import TickContext
+from airo_mission.engine.frameless import frameless_tick
 from airo_mission.engine.machine import build_machine
 from airo_mission.engine.plan import Plan
 from airo_mission.engine.resume import (
@@ -107,9 +108,9 @@ class Runner:
         self.ticks = 0
         self.t0_s: float | None = None
         self.last_command: Command | None = None
-        self._last_row: tuple[Any, ...] | None = None
+        self.last_row: tuple[Any, ...] | None = None
         #: consecutive ticks whose read() failed (see _frameless_tick)
-        self._frameless_ticks = 0
+        self.frameless_ticks = 0
         self._wall_start = 0.0
         self._opened = False
         # inverse gains of the sensing chain (eqs 1, 2, 4), hoisted out of the tick
@@ -183,6 +184,10 @@ class Runner:
         self._machine_error = err
 
     # ------------------------------------------------------------- recording
+    def emit(self, name: str, data: dict[str, Any]) -> None:
+        """Record one event (``t_s`` and ``distance_m`` of the current tick added)."""
+        self._emit(name, data)
+
     def _emit(self, name: str, data: dict[str, Any]) -> None:
         record = {"t_s": self.ctx.t_s, "distance_m": self.ctx.odometry_m, "event": name}
         record.update(data)
@@ -230,7 +235,7 @@ class Runner:
         try:
             frame: SensorFrame = self.backend.read()
         except BackendError as exc:
-            return self._frameless_tick(exc)
+            return frameless_tick(self, exc)  # no new frame this tick (engine/frameless.py)
         if self._shift is not None:
             frame = self._shift.apply(frame)
         ctx = self.ctx
@@ -241,9 +246,9 @@ class Runner:
         ctx.t_s, ctx.odometry_m = frame.t_s, odo
         ctx.theta3in_deg, ctx.theta3_deg, ctx.tau3_nm = theta3in, theta3, tau3
         self.safety.check(frame, self.clock.now(), tau3)
-        if self._frameless_ticks:
-            self._emit("frames_resumed", {"ticks_without_frame": self._frameless_ticks})
-            self._frameless_ticks = 0
+        if self.frameless_ticks:
+            self._emit("frames_resumed", {"ticks_without_frame": self.frameless_ticks})
+            self.frameless_ticks = 0
         tau3f = self.tau_filter.update(tau3) if math.isfinite(tau3) else tau3
         ctx.tau3_filtered_nm = tau3f
         if self.t0_s is None:
@@ -272,7 +277,7 @@ class Runner:
             frame.wheel_speed_mps,
         )
         self.recorder.row(row)
-        self._last_row = row
+        self.last_row = row
         self.ticks += 1
         if status is not Status.RUNNING:
             self._fire(active.outcome)
@@ -287,30 +292,6 @@ class Runner:
         if self._active is None:
             self._finish_from_state()
             return False
-        return True
-
-    def _frameless_tick(self, error: BackendError) -> bool:
-        """A tick whose read() failed: no new frame. Tolerated until ``sensor_timeout_s`` has passed.
-
-        The step is not updated (it must not act on old data); the last command
-        goes out again (best effort: a send error is tolerated too, the robot's
-        watchdog is the backstop) and the last telemetry row is repeated, so a
-        frameless tick is a row with the previous row's ``t_s`` and values.
-        ``frames_lost`` / ``frames_resumed`` events bracket the gap. Before the
-        first frame there is nothing to hold: the error is a backend fault.
-        """
-        if self._last_row is None or self.last_command is None or self._active is None:
-            raise error
-        self.safety.check_no_frame(self.clock.now(), str(error))
-        if self._frameless_ticks == 0:
-            self._emit("frames_lost", {"error": str(error)})
-        self._frameless_ticks += 1
-        try:
-            self.backend.send(self.last_command)
-        except BackendError as exc:
-            self._emit("command_resend_failed", {"error": str(exc)})
-        self.recorder.row(self._last_row)
-        self.ticks += 1
         return True
 
     def _begin(self, frame: SensorFrame) -> None:
