@@ -14,7 +14,12 @@ from types import ModuleType
 import pytest
 
 FUZZ_DIR = Path(__file__).resolve().parent.parent / "fuzz"
-TARGETS = {"mission": "fuzz_mission", "pipe": "fuzz_pipe", "can_frame": "fuzz_can_frame"}
+TARGETS = {
+    "mission": "fuzz_mission",
+    "pipe": "fuzz_pipe",
+    "can_frame": "fuzz_can_frame",
+    "replay_log": "fuzz_replay_log",
+}
 
 
 def _target(module: str) -> ModuleType:
