@@ -122,4 +122,4 @@ def test_progress_bar_goes_to_stderr_only(capsys) -> None:
     run_campaign([load_mission(TWO[1])], trials=2, seed=0, progress=True)
     out = capsys.readouterr()
     assert out.out == ""
-    assert "2/2" in out.err and "trial" in out.err
+    assert "/2 [" in out.err and "trial/s" in out.err  # tqdm may skip refreshes under 0.1 s
