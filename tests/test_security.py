@@ -289,11 +289,6 @@ def test_summarize_caps_what_it_reads(tmp_path: Path, monkeypatch: pytest.Monkey
     assert issubclass(ConfigError, AiroMissionError)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="MISSING backends/replay + can/framelog: no size cap on a CAN log for replay; ReplayBackend.open "
-    "reads every frame of any file into memory (a 3 GiB file is parsed, not refused on its size)",
-)
 def test_a_replay_log_over_a_size_cap_is_refused_before_reading(tmp_path: Path) -> None:
     from airo_mission.backends.replay.backend import ReplayBackend
     from airo_mission.errors import BackendError

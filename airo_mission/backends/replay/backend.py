@@ -38,7 +38,10 @@ from airo_mission.backends.can.state import StateAssembler
 from airo_mission.errors import BackendError, SensorFault
 from airo_mission.mission.model import ReplayOptions
 
-__all__ = ["ReplayBackend", "ReplayTick"]
+__all__ = ["ReplayBackend", "ReplayTick", "MAX_LOG_BYTES"]
+
+MAX_LOG_BYTES = 256 << 20
+"""Largest frame log a replay reads (an hour-long run logs about 20 MiB of BLF)."""
 
 ReplayTick = SensorFrame | SensorFault
 """What one logged host tick read: a frame, or the fault the read raised."""
@@ -83,6 +86,15 @@ class ReplayBackend(Backend):
     def open(self) -> None:
         if self._opened:
             return
+        try:
+            size_bytes = self.log_path.stat().st_size
+        except OSError as exc:
+            raise BackendError(f"{self.log_path}: cannot read the frame log: {exc.strerror}") from None
+        if size_bytes > MAX_LOG_BYTES:
+            raise BackendError(
+                f"{self.log_path}: frame log is {size_bytes} bytes, larger than the replay cap of "
+                f"{MAX_LOG_BYTES} bytes"
+            )
         state = StateAssembler(self.period_s, self.sensor_timeout_s, self.protocol.cycle_time_s(STATUS_ID))
         for msg in read_frames(self.log_path):
             fid = msg.arbitration_id
