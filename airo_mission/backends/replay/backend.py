@@ -41,7 +41,7 @@ from airo_mission.mission.model import ReplayOptions
 __all__ = ["ReplayBackend", "ReplayTick", "MAX_LOG_BYTES"]
 
 MAX_LOG_BYTES = 256 << 20
-"""Largest frame log a replay reads (an hour-long run logs about 20 MiB of BLF)."""
+"""Largest frame log a replay reads (a run logs about 1.4 kB/s of BLF: the cap is ~2 days)."""
 
 ReplayTick = SensorFrame | SensorFault
 """What one logged host tick read: a frame, or the fault the read raised."""
