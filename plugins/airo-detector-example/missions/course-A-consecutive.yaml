@@ -4,6 +4,7 @@ version: 1
 name: course-A-consecutive
 description: "horizontal T, branch to main, wall in front; detector from the airo-detector-example plugin"
 robot: airo-5.2
+plugins: [airo-detector-example]   # the distribution that provides the 'consecutive' detector
 pipe: courses/A
 backend:
   sim: {seed: 1}
