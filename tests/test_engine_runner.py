@@ -52,16 +52,18 @@ def test_angle_commands_follow_eq17_from_the_trigger() -> None:
     runner.start()
     trigger_t = None
     samples = []
+    in_angle = False
     while runner.tick():
         cmd = runner.last_command
         assert cmd is not None
         if cmd.mode is Mode.ANGLE:
-            if trigger_t is None:
+            if not in_angle:  # a new attempt's traverse: its own trigger
                 detections = [e for e in runner.recorder.events if e["event"] == "detection"]
                 trigger_t = detections[-1]["t_s"]
-            samples.append((runner.ctx.t_s, cmd.angle_deg))
+            samples.append((runner.ctx.t_s, trigger_t, cmd.angle_deg))
+        in_angle = cmd.mode is Mode.ANGLE
     runner.backend.close()
     assert samples and trigger_t is not None
-    for t, theta3d in samples[:20]:
+    for t, t_trigger, theta3d in samples[:20]:
         # eq. (17) with α = 35, β = 15, ω = 1.6, t from the trigger tick
-        assert abs(theta3d - (-35.0 * math.cos(1.6 * (t - trigger_t)) + 15.0)) < 1e-9
+        assert abs(theta3d - (-35.0 * math.cos(1.6 * (t - t_trigger)) + 15.0)) < 1e-9

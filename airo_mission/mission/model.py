@@ -64,6 +64,10 @@ class NoiseOptions(_Strict):
     drift_deg_per_s: float = Field(0.0, ge=-10, le=10, description="slow potentiometer drift")
     adc_step_deg: float = Field(0.0, ge=0, le=5, description="quantisation step, 0 = off")
     odometry_sigma_m_per_m: float = Field(0.002, ge=0, le=0.5)
+    wheel_slip_sigma: float = Field(
+        0.01, ge=0, le=0.1,
+        description="relative scatter of the true distance vs the wheel encoders per drive (x2 reversing), 0 = off",
+    )
 
 
 class FaultInjection(_Strict):

@@ -8,7 +8,8 @@ and the plant's contact-loss physics moves the joint.
 
 What it does not model (see docs/simulator.md): the posture inside bends,
 the robot's own length when turning, roll at tees (assumed aligned with the
-tee plane), wheel and motor dynamics beyond speed/torque limits, electrical
+tee plane), wheel and motor dynamics beyond speed/torque limits and the
+per-drive wheel slip of :mod:`.slip`, electrical
 faults other than the injected ones, CAN latency. The engine never reads
 :meth:`ground_truth`; it is for campaigns and tests.
 """
@@ -33,6 +34,7 @@ from airo_mission.backends.sim.faults import FaultSchedule
 from airo_mission.backends.sim.firmware import FIRMWARE_RATE_HZ, JointFirmware
 from airo_mission.backends.sim.noise import SensorNoise
 from airo_mission.backends.sim.plant import Plant
+from airo_mission.backends.sim.slip import WheelSlip
 from airo_mission.errors import BackendError
 from airo_mission.mission.model import SimOptions
 from airo_mission.mission.pipe import PipeNetwork
@@ -99,6 +101,8 @@ class SimBackend(Backend):
         # The robot is placed at the pipe's start to within a few millimetres:
         # this sets where, within a host period, the head reaches each edge.
         self.plant.head_m = float(self.rng.uniform(0.0, PLACEMENT_TOLERANCE_M))
+        # The true travel differs from the wheel encoders' by a slip drawn per drive.
+        self.slip = WheelSlip(self.options.noise.wheel_slip_sigma, self.rng)
         self.noise = SensorNoise(self.options.noise, self.rng, self.period_s)
         self.faults = FaultSchedule(self.options.faults)
         self._t = 0.0
@@ -156,7 +160,9 @@ class SimBackend(Backend):
             elif self._prev_mode == Mode.ANGLE:
                 plant.on_angle_mode_end()
             self._prev_mode = mode
-        moved = plant.move(t0, self.period_s, fw.wheel_speed_cmd_mps, fw.roll_rate_cmd_deg_s, plant.displacement_m)
+        speed = fw.wheel_speed_cmd_mps
+        slip = self.slip.fraction_for(t0, speed)
+        moved = plant.move(t0, self.period_s, speed, fw.roll_rate_cmd_deg_s, plant.displacement_m, slip)
         plant.displacement_m += moved
         self._moved = moved
         n, dt = self._n_sub, self._dt_sub
@@ -232,4 +238,5 @@ class SimBackend(Backend):
             "jammed": p.jammed,
             "theta3_deg": self._theta3,
             "theta3in_deg": self.firmware.theta3in_deg,
+            "wheel_slip": [dict(d) for d in self.slip.drives],
         }

@@ -1,8 +1,9 @@
 """The plant: where the robot is in the pipe network and what its joint does.
 
 State: head position along the network's path [m] (0 = start of the first
-segment), roll around the pipe axis, displacement driven, and per tee the
-contact state of the head. The joint side θ3 follows from the motor side θ3in:
+segment), roll around the pipe axis, the displacement the wheel encoders count
+(the true travel differs by the drive's wheel slip, :mod:`.slip`), and per
+tee the contact state of the head. The joint side θ3 follows from the motor side θ3in:
 
 * *constrained* (the normal case, wheels on both walls): the pipe fixes θ3 to
   the straight-pipe posture, moved by the rubber: by the contact-loss step
@@ -257,23 +258,35 @@ class Plant:
 
     # ------------------------------------------------------------ motion
 
-    def move(self, t0_s: float, dt_s: float, speed_mps: float, roll_rate_deg_s: float, odometry_m: float) -> float:
-        """Drive for ``dt_s`` at ``speed_mps``; returns the distance actually travelled (signed)."""
+    def move(
+        self, t0_s: float, dt_s: float, speed_mps: float, roll_rate_deg_s: float, odometry_m: float,
+        slip_fraction: float = 0.0,
+    ) -> float:
+        """Drive for ``dt_s`` at ``speed_mps``; returns the distance the wheel encoders count (signed).
+
+        The head really moves ``speed_mps·dt_s·(1 + slip_fraction)`` (see
+        :mod:`.slip`), cut short by a jam, a stall at a bend or a wall; the
+        encoders count the distance really covered divided by (1 + ε), so
+        odometry stops when the robot is blocked (as before) but otherwise
+        differs from the true travel by the drive's slip.
+        """
         rate = max(-ROLL_RATE_MAX_DEG_S, min(ROLL_RATE_MAX_DEG_S, roll_rate_deg_s))
         if rate:
             self.roll_deg = _wrap_deg(self.roll_deg + rate * dt_s)
         if speed_mps == 0.0:
             return 0.0
+        scale = 1.0 + slip_fraction
+        true_speed_mps = speed_mps * scale
         old = self.head_m
-        new = old + speed_mps * dt_s
+        new = old + true_speed_mps * dt_s
         if speed_mps > 0.0:
             new = self._forward_limit(old, new)
         else:
             new = max(new, -1.0)
         self.head_m = new
         if new != old:
-            self._contact_events(old, new, t0_s, speed_mps, odometry_m)
-        return new - old
+            self._contact_events(old, new, t0_s, true_speed_mps, odometry_m, scale)
+        return (new - old) / scale
 
     def _forward_limit(self, old: float, new: float) -> float:
         if self.jammed:
@@ -297,7 +310,10 @@ class Plant:
                     limit = ENDLESS_PIPE_M  # on the main line past the tee, off the path
         return max(old, min(new, limit))
 
-    def _contact_events(self, old: float, new: float, t0_s: float, v: float, odometry_m: float) -> None:
+    def _contact_events(
+        self, old: float, new: float, t0_s: float, v: float, odometry_m: float, scale: float = 1.0
+    ) -> None:
+        """Contact lost/restored at the tees the head crossed (``v`` true speed, ``scale`` = true/encoder)."""
         for sp in self.spans:
             if sp.kind != "tee" or sp.cond is None or sp.done or not sp.cond.turns:
                 continue
@@ -311,7 +327,7 @@ class Plant:
                 self.contact_losses.append(
                     {
                         "t_s": t_loss,
-                        "distance_m": odometry_m + (edge - old),
+                        "distance_m": odometry_m + (edge - old) / scale,
                         "tee_index": sp.index,
                         "delta_psi2_deg": step * self.robot.pot2_gear_ratio,
                     }
