@@ -18,7 +18,6 @@ trial runs. Names:
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -29,6 +28,7 @@ from airo_mission.mission.loader import LoadedMission
 from airo_mission.mission.model import Mission, NoiseOptions, Trajectory
 from airo_mission.names import unknown_name
 from airo_mission.robot.params import RobotParams, apply_overrides
+from airo_mission.values import parse_number_list, split_assignment
 
 __all__ = ["Sweep", "SweepKind", "sweep_names", "parse_sweep", "apply_parameter", "check_sweep"]
 
@@ -69,27 +69,13 @@ class Sweep:
 
 def parse_sweep(text: str) -> Sweep:
     """``"NAME=V1,V2,..."`` into a :class:`Sweep`; unknown names get "did you mean"."""
-    name, sep, rest = text.partition("=")
-    name = name.strip()
-    if not sep or not name:
-        raise ConfigError(f"--sweep expects NAME=V1,V2,..., got '{text}'")
+    name, _ = split_assignment(text, "--sweep", "NAME=V1,V2,...")
     names = sweep_names()
     if name not in names:
         raise unknown_name("sweep parameter", name, names)
-    parts = [p.strip() for p in rest.split(",")]
-    if not rest.strip() or any(not p for p in parts):
-        raise ConfigError(f"--sweep {name}: expected a comma-separated list of numbers, got '{rest}'")
-    values: list[float] = []
-    for part in parts:
-        try:
-            value = float(part)
-        except ValueError:
-            raise ConfigError(f"--sweep {name}: '{part}' is not a number") from None
-        if not math.isfinite(value):
-            raise ConfigError(f"--sweep {name}: values must be finite, got '{part}'")
-        values.append(value)
+    name, values = parse_number_list(text)
     if len(set(values)) != len(values):
-        raise ConfigError(f"--sweep {name}: values repeat in '{rest}'")
+        raise ConfigError(f"--sweep {name}: values repeat in '{text.partition('=')[2]}'")
     return Sweep(name, names[name], tuple(values))
 
 

@@ -15,6 +15,7 @@ import sys
 from typing import Any
 
 from airo_mission.errors import ConfigError
+from airo_mission.values import parse_number_list
 
 __all__ = ["register", "run"]
 
@@ -39,22 +40,6 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _parse_sweep(text: str) -> tuple[str, list[float]]:
-    name, sep, values = text.partition("=")
-    if not sep or not name.strip() or not values.strip():
-        raise ConfigError(f"--sweep expects NAME=V1,V2,..., got '{text}'")
-    out: list[float] = []
-    for v in values.split(","):
-        try:
-            x = float(v)
-        except ValueError:
-            raise ConfigError(f"--sweep {name}: '{v}' is not a number") from None
-        if not math.isfinite(x):
-            raise ConfigError(f"--sweep {name}: value must be finite, got '{v}'")
-        out.append(x)
-    return name.strip(), out
-
-
 def run(args: argparse.Namespace) -> int:
     from airo_mission.backends.sim.contact_loss import ContactLossInputs
     from airo_mission.backends.sim.transient import transient_report
@@ -70,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     base = apply_overrides(RobotParams(), sets)
     sweep: list[tuple[str, float]] = []
     if args.sweep:
-        name, values = _parse_sweep(args.sweep)
+        name, values = parse_number_list(args.sweep)
         if name not in _INPUT_NAMES:
             apply_overrides(base, {name: values[0]})  # unknown names fail here, with a suggestion
         sweep = [(name, v) for v in values]

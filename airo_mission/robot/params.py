@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from airo_mission.errors import ConfigError
 from airo_mission.names import unknown_name
+from airo_mission.values import parse_finite, split_assignment
 
 __all__ = ["RobotParams", "PROFILES", "robot_profile", "apply_overrides", "parse_set_options"]
 
@@ -79,6 +80,16 @@ class RobotParams(BaseModel):
     peak_traction_n: float = Field(808.0, gt=0)
     total_mass_kg: float = Field(2.37, gt=0, description="Table I, without cable")
 
+    # Traction through a tee (docs/simulator.md, "Traction model"); not in the paper
+    wheel_wall_friction_coefficient: float = Field(
+        0.6, gt=0, le=2.0,
+        description="nominal friction coefficient mu of the wheel rubber on the pipe wall (dimensionless)",
+    )
+    traverse_corner_resistance_n: float = Field(
+        25.0, ge=0,
+        description="force to push the front body round a sharp corner with nothing in front to push on [N]",
+    )
+
     @model_validator(mode="after")
     def _check_ranges(self) -> RobotParams:
         if self.pipe_diameter_min_m > self.pipe_diameter_max_m:
@@ -137,14 +148,6 @@ def parse_set_options(items: list[str] | None) -> dict[str, float]:
     """``["NAME=VALUE", ...]`` from ``--set`` into a dict of floats, with clear errors."""
     out: dict[str, float] = {}
     for item in items or []:
-        name, sep, value = item.partition("=")
-        if not sep or not name.strip():
-            raise ConfigError(f"--set expects NAME=VALUE, got '{item}'")
-        try:
-            number = float(value)
-        except ValueError:
-            raise ConfigError(f"--set {name}: '{value}' is not a number") from None
-        if not math.isfinite(number):
-            raise ConfigError(f"--set {name}: value must be finite, got '{value}'")
-        out[name.strip()] = number
+        name, value = split_assignment(item, "--set", "NAME=VALUE")
+        out[name] = parse_finite(value, f"--set {name}")
     return out
