@@ -82,7 +82,8 @@ def _course_d_with_freeze(wheel_slip_sigma: float | None = None) -> LoadedMissio
     loaded = load_mission(MISSIONS / "course-D.yaml")
     opts: dict = {"faults": [{"kind": "freeze", "at_s": 2.0, "duration_s": 0.1}]}
     if wheel_slip_sigma is not None:
-        opts["noise"] = {"wheel_slip_sigma": wheel_slip_sigma}
+        # the surface friction spread off too: this is the slip-free reference, every attempt alike
+        opts["noise"] = {"wheel_slip_sigma": wheel_slip_sigma, "wall_friction_sigma_ln": 0.0}
     spec = loaded.mission.backend.model_copy(update={"sim": SimOptions.model_validate(opts)})
     return dataclasses.replace(loaded, mission=loaded.mission.model_copy(update={"backend": spec}))
 

@@ -68,6 +68,10 @@ class NoiseOptions(_Strict):
         0.01, ge=0, le=0.1,
         description="relative scatter of the true distance vs the wheel encoders per drive (x2 reversing), 0 = off",
     )
+    wall_friction_sigma_ln: float = Field(
+        0.3, ge=0, le=1.0,
+        description="lognormal spread (sigma of ln mu) of the wheel-wall friction per tee traverse (surface), 0 = off",
+    )
 
 
 class FaultInjection(_Strict):

@@ -86,7 +86,7 @@ class RobotParams(BaseModel):
         description="nominal friction coefficient mu of the wheel rubber on the pipe wall (dimensionless)",
     )
     traverse_corner_resistance_n: float = Field(
-        25.0, ge=0,
+        24.0, ge=0,
         description="force to push the front body round a sharp corner with nothing in front to push on [N]",
     )
 

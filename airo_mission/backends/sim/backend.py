@@ -35,6 +35,7 @@ from airo_mission.backends.sim.firmware import FIRMWARE_RATE_HZ, JointFirmware
 from airo_mission.backends.sim.noise import SensorNoise
 from airo_mission.backends.sim.plant import Plant
 from airo_mission.backends.sim.slip import WheelSlip
+from airo_mission.backends.sim.traction import SurfaceFriction
 from airo_mission.errors import BackendError
 from airo_mission.mission.model import SimOptions
 from airo_mission.mission.pipe import PipeNetwork
@@ -103,6 +104,10 @@ class SimBackend(Backend):
         self.plant.head_m = float(self.rng.uniform(0.0, PLACEMENT_TOLERANCE_M))
         # The true travel differs from the wheel encoders' by a slip drawn per drive.
         self.slip = WheelSlip(self.options.noise.wheel_slip_sigma, self.rng)
+        # The wall's friction varies with its surface: one μ per traverse (a block drawn now).
+        self.plant.friction = SurfaceFriction(
+            self.robot.wheel_wall_friction_coefficient, self.options.noise.wall_friction_sigma_ln, self.rng
+        )
         self.noise = SensorNoise(self.options.noise, self.rng, self.period_s)
         self.faults = FaultSchedule(self.options.faults)
         self._t = 0.0

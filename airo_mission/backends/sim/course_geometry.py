@@ -62,6 +62,10 @@ class TeeConditions:
     """Head travel over which the opening's rim releases the head (no wall in front), 0 = at once."""
     climb_fraction: float
     """sin of the exit leg's climb: the share of the robot's weight the traverse must lift."""
+    entry_climb_sin: float = 0.0
+    """sin of the entry leg's inclination along the travel (+ climbing, − descending)."""
+    exit_climb_sin: float = 0.0
+    """sin of the exit leg's inclination along the travel (+ climbing, − descending)."""
 
 
 def tee_conditions(tee: TeeParams, robot: RobotParams, pipe_diameter_m: float = DEFAULT_PIPE_DIAMETER_M) -> TeeConditions:
@@ -112,4 +116,6 @@ def tee_conditions(tee: TeeParams, robot: RobotParams, pipe_diameter_m: float = 
         window_m=window,
         rim_release_m=rim,
         climb_fraction=climb,
+        entry_climb_sin=d_in[2],
+        exit_climb_sin=d_out[2],
     )

@@ -28,6 +28,7 @@ from airo_mission.backends.sim.contact_loss import GRAVITY_MPS2, Reading
 from airo_mission.backends.sim.course_geometry import TeeConditions, tee_conditions
 from airo_mission.backends.sim.rubber import joint_angle_change_deg, rubber_deflection_m
 from airo_mission.backends.sim.step_model import StepCurve, build_step_curve
+from airo_mission.backends.sim.traction import SurfaceFriction, pressing_normal_force_n
 from airo_mission.backends.sim.traverse import allowed_travel_m, decide_traverse
 from airo_mission.mission.pipe import BendParams, PipeNetwork, StraightParams, TeeParams
 from airo_mission.robot.geometry import straight_posture
@@ -75,12 +76,16 @@ class Plant:
     """Robot in a pipe network; advanced by the backend one host period at a time."""
 
     def __init__(
-        self, pipe: PipeNetwork | None, robot: RobotParams, torque_ref_nm: float, reading: Reading = "held"
+        self, pipe: PipeNetwork | None, robot: RobotParams, torque_ref_nm: float, reading: Reading = "held",
+        friction: SurfaceFriction | None = None,
     ) -> None:
         self.robot = robot
+        self.friction = friction
+        """μ per traverse (None: the robot's nominal friction coefficient every time)."""
         self.reading: Reading = reading
         self.diameter_m = pipe.inner_diameter_m if pipe is not None else 0.104
         self.posture = straight_posture(robot, torque_ref_nm, self.diameter_m)
+        self.pair_normal_force_n = pressing_normal_force_n(robot, torque_ref_nm, self.diameter_m)
         self.torque_ref_nm = torque_ref_nm
         self.spans: list[Span] = []
         s = 0.0
@@ -212,9 +217,10 @@ class Plant:
         past = self.head_m - tee.start_m
         if theta3_deg < self.posture.theta3_deg + BEND_START_DEG and past <= allowed_travel_m(tee.cond):
             return
-        decision = decide_traverse(tee.cond, past, self.robot)
+        mu = self.friction.draw() if self.friction is not None else self.robot.wheel_wall_friction_coefficient
+        decision = decide_traverse(tee.cond, past, self.robot, mu, self.pair_normal_force_n)
         t_switch, past_switch, odo = self._pending_switch
-        self._record(tee.index, t_switch, decision.passed, decision.reason, past_switch, odo, past)
+        self._record(tee.index, t_switch, decision.passed, decision.reason, past_switch, odo, past, mu)
         self.pending = None
         if decision.passed:
             self.traversing = tee
@@ -238,7 +244,7 @@ class Plant:
 
     def _record(
         self, tee_index: int, t_s: float, passed: bool, reason: str, past_m: float | None,
-        odometry_m: float, turn_past_m: float | None = None,
+        odometry_m: float, turn_past_m: float | None = None, friction: float | None = None,
     ) -> None:
         self.traverses.append(
             {
@@ -249,6 +255,7 @@ class Plant:
                 "switch_distance_past_loss_m": past_m,
                 "turn_distance_past_loss_m": turn_past_m,
                 "odometry_m": odometry_m,
+                "friction": friction,
             }
         )
 

@@ -11,8 +11,9 @@ Decided once, at the switch to ANGLE mode, from physical conditions only
   (``TeeConditions.window_m``) with no wall in front or when the head hangs
   in the opposite leg (course C); with a wall in front the head can push on
   the far wall and bend into the exit leg from anywhere up to the stall;
-* traction: the wheels still in contact (two of three pairs with no wall in
-  front) must lift the robot's weight up a climbing leg;
+* traction (:mod:`.traction`): the wheel pairs in contact (two of three with
+  nothing in front to push on) must deliver μ·N enough to push the front body
+  round the corner and lift it up a climbing leg; μ is drawn per traverse;
 * otherwise the robot *passes*.
 
 A failure never shows as a flag: the plant jams (odometry stops advancing
@@ -23,8 +24,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from airo_mission.backends.sim.contact_loss import GRAVITY_MPS2
 from airo_mission.backends.sim.course_geometry import TeeConditions
+from airo_mission.backends.sim.traction import pressing_normal_force_n, traction_budget
 from airo_mission.robot.params import RobotParams
 
 __all__ = ["TraverseDecision", "decide_traverse", "allowed_travel_m", "TRAVERSE_LOAD_FRACTION"]
@@ -47,15 +48,25 @@ def allowed_travel_m(cond: TeeConditions) -> float:
     return cond.window_m
 
 
-def decide_traverse(cond: TeeConditions, head_past_edge_m: float, robot: RobotParams) -> TraverseDecision:
-    """The traverse outcome when angle control starts with the head ``head_past_edge_m`` past the edge."""
+def decide_traverse(
+    cond: TeeConditions,
+    head_past_edge_m: float,
+    robot: RobotParams,
+    friction: float | None = None,
+    normal_force_n: float | None = None,
+) -> TraverseDecision:
+    """The traverse outcome when angle control starts with the head ``head_past_edge_m`` past the edge.
+
+    ``friction`` is this traverse's wall friction coefficient (the robot's
+    nominal one if None); ``normal_force_n`` the wheel pair's pressing force
+    (computed at τ3d = −1 Nm if None).
+    """
     if head_past_edge_m < 0.0:
         return TraverseDecision(False, "false_trigger")
     if head_past_edge_m > allowed_travel_m(cond) + 1e-9:
         return TraverseDecision(False, "late")
-    share = 1.0 if cond.wall_in_front else 2.0 / 3.0
-    available_n = robot.max_continuous_traction_n * share
-    required_n = cond.climb_fraction * robot.total_mass_kg * GRAVITY_MPS2
-    if required_n > available_n:
+    mu = robot.wheel_wall_friction_coefficient if friction is None else friction
+    n_pair = pressing_normal_force_n(robot, -1.0) if normal_force_n is None else normal_force_n
+    if not traction_budget(cond, robot, mu, n_pair).sufficient:
         return TraverseDecision(False, "traction")
     return TraverseDecision(True, "passed")
