@@ -9,14 +9,18 @@ from airo_mission.mission.loader import load_pipe
 from airo_mission.mission.model import NoiseOptions, SimOptions
 from airo_mission.robot.params import RobotParams
 
-QUIET = NoiseOptions(psi1_sigma_deg=0.0, psi2_sigma_deg=0.0, odometry_sigma_m_per_m=0.0, wheel_slip_sigma=0.0)
+QUIET = NoiseOptions(
+    psi1_sigma_deg=0.0, psi2_sigma_deg=0.0, odometry_sigma_m_per_m=0.0, wheel_slip_sigma=0.0, wall_friction_sigma_ln=0.0
+)
 FORWARD = Command(Mode.TORQUE, torque_nm=-1.0, wheel_speed_mps=0.05)
 BACK = Command(Mode.TORQUE, torque_nm=-1.0, wheel_speed_mps=-0.05)
 
 
-def backend(course: str | None = None, seed: int = 1, noise: NoiseOptions = QUIET, **kw: object) -> SimBackend:
+def backend(
+    course: str | None = None, seed: int = 1, noise: NoiseOptions = QUIET, robot: RobotParams | None = None, **kw: object
+) -> SimBackend:
     pipe = load_pipe(f"courses/{course}") if course else None
-    b = SimBackend(pipe, RobotParams(), SimOptions(seed=seed, noise=noise, **kw))  # type: ignore[arg-type]
+    b = SimBackend(pipe, robot or RobotParams(), SimOptions(seed=seed, noise=noise, **kw))  # type: ignore[arg-type]
     b.open()
     return b
 
