@@ -23,10 +23,12 @@ of the robot, and thus cannot generate sufficient propulsive force"):
 μ varies with the wall's surface (dust, moisture, scale): a lognormal around
 the robot's nominal ``wheel_wall_friction_coefficient`` with σ(ln μ) =
 ``NoiseOptions.wall_friction_sigma_ln``, clipped to ±3σ, drawn once per
-traverse decision from the backend's seeded generator in blocks of
-:data:`BLOCK` (at construction, again after every :data:`BLOCK` traverses), so
-the sensor-noise draws do not depend on how many traverses a mission makes.
-With σ = 0 no draw is taken and μ is the nominal value.
+traverse decision. The draws come from a child stream spawned from the
+backend's seeded generator (``Generator.spawn``: deterministic per seed, and
+spawning consumes nothing from the parent), taken in blocks of :data:`BLOCK`;
+so the placement, slip and sensor-noise draws are exactly those of a
+simulator without the friction spread, and do not depend on how many
+traverses a mission makes. With σ = 0 μ is the nominal value.
 """
 
 from __future__ import annotations
@@ -108,8 +110,9 @@ class SurfaceFriction:
     def __init__(self, nominal: float, sigma_ln: float, rng: np.random.Generator) -> None:
         self.nominal = float(nominal)
         self.sigma_ln = float(sigma_ln)
-        self.rng = rng
-        self._normals = rng.standard_normal(BLOCK) if self.sigma_ln > 0.0 else np.zeros(0)
+        # A child stream: the parent's (sensor noise, slip) draws are not shifted.
+        self.rng = rng.spawn(1)[0]
+        self._normals = self.rng.standard_normal(BLOCK) if self.sigma_ln > 0.0 else np.zeros(0)
         self._i = 0
 
     def draw(self) -> float:
