@@ -106,3 +106,13 @@ def test_traction_failure_stalls_odometry_while_the_wheels_turn() -> None:
     drive(ok, FORWARD, ticks_to_contact_loss(ok) + 1)
     angle_trajectory(ok, 40)
     assert ok.ground_truth()["traverses"][-1]["passed"] is True
+
+
+def test_friction_spread_does_not_shift_the_other_draws() -> None:
+    """μ comes from a spawned child stream: placement, slip and sensor noise are those without it."""
+
+    def frames(sigma_ln: float) -> list[tuple[float, float, float]]:
+        b = backend("A", seed=6, noise=NoiseOptions(wall_friction_sigma_ln=sigma_ln))
+        return [(f.psi1_deg, f.psi2_deg, f.odometry_m) for f in drive(b, FORWARD, 60)]
+
+    assert frames(0.3) == frames(0.0)
