@@ -5,29 +5,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from mission_templates import COURSE_D
+
 from airo_mission.backends.base import BRAKE, BackendContext, Mode
 from airo_mission.engine.plan import make_plan
 from airo_mission.engine.runner import Runner, backend_options, execute
 from airo_mission.mission.loader import load_mission
 from airo_mission.registry import BACKENDS, Registry
 from airo_mission.telemetry.recorder import Recorder
-
-COURSE_D = """\
-version: 1
-name: {name}
-pipe: courses/D
-backend:
-  sim: {sim}
-on_abort: {on_abort}
-steps:
-  - straight: {{distance_m: 0.25}}
-  - tbranch:
-      exit: branch
-      trajectory: {{alpha_deg: 35, beta_deg: 15, omega_rad_s: 1.6}}
-      detector: {{moving_average: {{threshold_deg: {threshold}, min_samples: 10}}}}
-      retry: {{attempts: {attempts}, backoff_m: 0.25}}
-  - straight: {{distance_m: 0.3}}
-"""
 
 
 def _mission(tmp_path: Path, *, name: str = "d", sim: str = "{seed: 4}", threshold: float = 1.0,

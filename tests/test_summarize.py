@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from mission_templates import COURSE_D
 
 from airo_mission.cli import main
 from airo_mission.engine.runner import execute
@@ -25,22 +26,6 @@ from airo_mission.telemetry.rebuild import EXIT_KILLED, rebuild_summary
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 
-COURSE_D = """\
-version: 1
-name: {name}
-pipe: courses/D
-backend:
-  sim: {sim}
-on_abort: {on_abort}
-steps:
-  - straight: {{distance_m: 0.25}}
-  - tbranch:
-      exit: branch
-      trajectory: {{alpha_deg: 35, beta_deg: 15, omega_rad_s: 1.6}}
-      detector: {{moving_average: {{threshold_deg: {threshold}, min_samples: 10}}}}
-      retry: {{attempts: {attempts}, backoff_m: 0.25}}
-  - straight: {{distance_m: 0.3}}
-"""
 
 #: Only the live process knows these; the rebuild carries them over from an old summary or says None.
 LIVE_ONLY = {"wall_time_s", "backend", "overruns", "rebuilt", "rebuilt_after_crash", "dropped_lines"}

@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 from airo_mission.backends.base import BRAKE, Backend, Command, SensorFrame
@@ -27,6 +25,7 @@ from airo_mission.engine.context import TickContext
 from airo_mission.engine.frameless import frameless_tick
 from airo_mission.engine.machine import build_machine
 from airo_mission.engine.plan import Plan
+from airo_mission.engine.result import EXIT_CODES, RunResult, StepRecord, runner_summary
 from airo_mission.engine.resume import (
     FrameShift,
     ResumePoint,
@@ -36,37 +35,11 @@ from airo_mission.engine.signals import StopRequest
 from airo_mission.engine.status import Outcome, Status
 from airo_mission.errors import BackendError, SensorFault, StaleSensorError
 from airo_mission.telemetry.recorder import Recorder
-from airo_mission.telemetry.summary import build_summary, step_entry
 
 __all__ = ["Runner", "RunResult", "execute", "EXIT_CODES", "backend_options", "RESUME"]
 
-EXIT_CODES = {"completed": 0, "aborted": 1, "faulted": 3}
 #: The trigger that takes a resumed run from ``idle`` to the checkpoint's step.
 RESUME = "resume"
-
-
-@dataclass
-class RunResult:
-    """What a run produced; ``summary`` is the summary.json document."""
-
-    summary: dict[str, Any]
-    exit_code: int
-    run_dir: Path | None
-    ground_truth: dict[str, Any] | None
-    events: list[dict[str, Any]] = field(default_factory=list)
-    telemetry_lines: list[str] = field(default_factory=list)
-
-    @property
-    def result(self) -> str:
-        return str(self.summary["result"])
-
-
-@dataclass
-class _StepRecord:
-    result: str = "not_reached"
-    reason: str = ""
-    started_s: float | None = None
-    ended_s: float | None = None
 
 
 class Runner:
@@ -93,7 +66,7 @@ class Runner:
         self.seed = seed
         self.stop = stop or StopRequest()
         self.steps = plan.steps
-        self.records = [_StepRecord() for _ in self.steps]
+        self.records = [StepRecord() for _ in self.steps]
         self.ctx = TickContext(emit=self._emit)
         self.safety = SafetyMonitor(self.mission.safety, self.robot)
         self.tau_filter = RCFilter(self.mission.control.torque_filter_cutoff_hz, self.period_s)
@@ -463,33 +436,8 @@ class Runner:
         )
 
     def summary(self) -> dict[str, Any]:
-        steps = []
-        for i, (step, rec) in enumerate(zip(self.steps, self.records, strict=True)):
-            ended = rec.ended_s if rec.ended_s is not None else (self.ctx.t_s if rec.started_s is not None else None)
-            steps.append(
-                step_entry(i, self.plan.kinds[i], rec.result, rec.reason, step.attempts, rec.started_s, ended, step.detections)
-            )
-        result = self.result or "faulted"
-        t0 = self.t0_s if self.t0_s is not None else self.ctx.t_s
-        return build_summary(
-            mission=self.mission.name,
-            result=result,
-            reason=self.reason or ("run did not finish" if self.result is None else ""),
-            exit_code=self.exit_code if self.exit_code is not None else EXIT_CODES["faulted"],
-            steps=steps,
-            sim_time_s=self.ctx.t_s - t0,
-            wall_time_s=time.perf_counter() - self._wall_start if self._wall_start else 0.0,
-            seed=self.seed,
-            extra={
-                "backend": type(self.backend).__name__,
-                "final_state": self.model.state,
-                "ticks": self.ticks,
-                "overruns": self.clock.overruns,
-                "distance_m": self.ctx.odometry_m,
-                "mission_sha256": self.plan.loaded.sha256,
-                **({"resumes": self.resume_records} if self.resume_records else {}),
-            },
-        )
+        """The summary.json document of the run so far (also after a fault)."""
+        return runner_summary(self)
 
 
 # execute() and backend_options() live in engine/execute.py; importable from here as before.
