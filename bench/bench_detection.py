@@ -55,12 +55,12 @@ AFTER_LOSS_S = 1.0
 SWEEPS: dict[str, tuple[str, list[float]]] = {
     "moving_average": ("threshold_deg", [0.6, 0.7, 0.8, 0.9, 1.0, 1.2, 1.5]),
     "cusum": ("threshold_sigma", [1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0]),
-    "sea_torque": ("threshold_sigma", [3.25, 3.5, 3.75, 4.0, 4.25, 4.5, 5.0]),
+    "sea_torque": ("threshold_sigma", [3.25, 3.5, 3.75, 3.85, 4.0, 4.25, 4.5, 5.0]),
 }
 QUICK_SWEEPS: dict[str, tuple[str, list[float]]] = {
     "moving_average": ("threshold_deg", [0.8, 1.0]),
     "cusum": ("threshold_sigma", [3.0]),
-    "sea_torque": ("threshold_sigma", [3.75]),
+    "sea_torque": ("threshold_sigma", [3.85]),
 }
 #: Noise variants (NoiseOptions overrides) reported at each detector's default threshold.
 VARIANTS: dict[str, dict[str, float]] = {

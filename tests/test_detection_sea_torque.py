@@ -160,6 +160,39 @@ def test_no_false_trigger_on_20_m_of_straight_pipe() -> None:
     assert triggers == 0
 
 
+def test_the_first_tested_samples_are_not_where_false_triggers_gather() -> None:
+    """The warm-up (min_samples = 40) ends when the σ estimate can be trusted.
+
+    On the simulator's straight pipe, re-armed every 0.5 m, the statistic
+    crosses 3σ about ten times as often in the first 12 tested samples as
+    later when testing starts after 20 samples (the baseline and σ rest on a
+    dozen samples); from 40 on the early rate is within noise of the rest.
+    """
+    det = SeaTorqueDetector(SeaTorqueParams())
+    assert det.params.min_samples == 40
+    sim = SimBackend(None, ROBOT, SimOptions(seed=11))
+    start = det.params.min_samples - 1  # the min_samples-th sample is the first tested
+    early = later = n_early = n_later = 0
+    with sim:
+        for k in range(200 * 200):  # 100 m at 0.05 m/s, armed in 0.5 m windows
+            if k % 200 == 0:
+                det.reset()
+            sim.send(FORWARD)
+            f = sim.read()
+            det.update(DetectorSample(f.t_s, f.psi1_deg, f.psi2_deg, tau3_nm(f.psi1_deg, f.psi2_deg, ROBOT), f.odometry_m))
+            i = k % 200
+            if i < start:
+                assert math.isnan(det.statistic)
+                continue
+            high = det.statistic > 3.0
+            if i < start + 12:
+                early, n_early = early + high, n_early + 1
+            else:
+                later, n_later = later + high, n_later + 1
+    assert later > 10  # the comparison has events to stand on
+    assert (early / n_early) < 4.0 * (later / n_later)
+
+
 def test_a_mission_with_sea_torque_dry_runs_and_records_its_detections() -> None:
     text = (Path(__file__).resolve().parent.parent / "missions" / "course-H.yaml").read_text()
     text = text.replace("{moving_average: {threshold_deg: 1.0, min_samples: 10}}", "{sea_torque: {threshold_sigma: 4.0}}")

@@ -58,12 +58,12 @@ __all__ = ["SeaTorqueDetector", "SeaTorqueParams"]
 
 
 class SeaTorqueParams(DetectorParams):
-    threshold_sigma: float = Field(3.75, gt=0, le=100, description="trigger when the matched statistic exceeds this [σ]")
+    threshold_sigma: float = Field(3.85, gt=0, le=100, description="trigger when the matched statistic exceeds this [σ]")
     window_samples: int = Field(4, ge=1, le=20, description="longest transient the matched filter spans [samples]")
     psi1_ratio: float = Field(0.64, ge=0, le=10, description="expected Δψ1 per Δψ2 at contact loss (R1/R2); 0 = ψ2 only")
     agreement_sigma: float = Field(2.0, gt=0, le=100, description="how far one pot may run ahead of the other [σ of the τ3 residual]")
     clip_sigma: float = Field(6.0, gt=0, le=100, description="cap on one fused sample's residual [σ]")
-    min_samples: int = Field(20, ge=8, le=10_000, description="warm-up: samples before the test starts")
+    min_samples: int = Field(40, ge=8, le=10_000, description="warm-up: samples before the test starts")
     baseline_samples: int = Field(30, ge=1, le=100_000, description="time constant of the baseline means [samples]")
     noise_window_samples: int = Field(200, ge=8, le=1000, description="samples in each noise estimate")
     sigma_floor_deg: float = Field(0.02, gt=0, le=10, description="lower bound on the estimated σ of ψ1 and ψ2")
