@@ -8,7 +8,7 @@ seeds for every detector). Prints one JSON document: for each detector and
 course the first-attempt rate with its Wilson 95% interval, the mission
 success rate with retries, and the median detection latency.
 
-    python bench/bench_detection_campaign.py [--trials N] [--jobs J] [--detector NAME:k=v,...]...
+    python bench/bench_detection_campaign.py [--trials N] [--jobs J] [--courses DH] [--detector NAME:k=v,...]...
 """
 
 from __future__ import annotations
@@ -47,10 +47,12 @@ def _flow(params: dict[str, float]) -> str:
     return "{" + ", ".join(f"{k}: {v}" for k, v in params.items()) + "}"
 
 
-def missions_with(detector: str) -> list[LoadedMission]:
+def missions_with(detector: str, courses: str = "ABCDEFGHIJ") -> list[LoadedMission]:
     name, params = _spec(detector)
     out = []
     for path in sorted((REPO / "missions").glob("course-?.yaml")):
+        if path.stem[-1] not in courses:
+            continue
         text = path.read_text(encoding="utf-8")
         new, n = _DETECTOR_LINE.subn(f"detector: {{{name}: {_flow(params)}}}", text)
         if n != 1:
@@ -65,11 +67,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=default_jobs())
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--detector", action="append", help="NAME[:k=v,...] (repeatable); default: the paper's and ours")
+    ap.add_argument("--courses", default="ABCDEFGHIJ", help="course letters to run (default: all ten)")
     args = ap.parse_args(argv)
+    if not args.courses or set(args.courses) - set("ABCDEFGHIJ"):
+        ap.error(f"--courses: letters A-J only, got {args.courses!r}")
     rows: list[dict[str, Any]] = []
     started = time.perf_counter()
     for det in args.detector or DEFAULT_DETECTORS:
-        missions = missions_with(det)
+        missions = missions_with(det, args.courses)
         with ProcessExecutor(args.jobs) as ex:
             doc = run_campaign(missions, trials=args.trials, seed=args.seed, executor=ex)
         courses = {}
