@@ -44,8 +44,12 @@ COMMAND_MODULES = (
 class _Parser(argparse.ArgumentParser):
     """argparse that exits 2 with a one-line message (its default) but never a traceback."""
 
+    #: The sub-command parsers by name (top-level parser only), so an argument a
+    #: sub-command does not know is reported with that sub-command's usage.
+    commands: dict[str, argparse.ArgumentParser]
 
-def build_parser() -> argparse.ArgumentParser:
+
+def build_parser() -> _Parser:
     parser = _Parser(
         prog="airo-mission",
         description="Write, check, simulate and run AIRo-5.2 in-pipe robot missions.",
@@ -60,12 +64,17 @@ def build_parser() -> argparse.ArgumentParser:
                 continue  # command not built yet
             raise
         module.register(sub)
+    parser.commands = dict(sub.choices)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        # "airo-mission dry-run: error: unrecognized arguments: -o", with dry-run's usage
+        where = getattr(parser, "commands", {}).get(getattr(args, "command", None) or "", parser)
+        where.error(f"unrecognized arguments: {' '.join(unknown)}")
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return EXIT_INVALID

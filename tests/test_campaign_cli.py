@@ -88,6 +88,10 @@ def test_sweep_out_dir_and_plot(capsys, tmp_path: Path) -> None:
         (["--trials", "0"], "--trials"),
         (["--seed", "-3"], "--seed"),
         (["--jobs", "0"], "--jobs"),
+        (["--sweep", "threshold_sigma=3.5"], "detector 'moving_average' attempt 1: threshold_sigma: Extra inputs"),
+        (["--detector", "sea_torqe"], "did you mean 'sea_torque'"),
+        (["--detector", "sea_torque:threshold_sigma=-1"], "threshold_sigma: Input should be greater than 0"),
+        (["--detector", ":threshold_sigma=4"], "--detector expects NAME[:k=v,...]"),
     ],
 )
 def test_bad_options_exit_2(capsys, args: list[str], message: str) -> None:
@@ -123,3 +127,24 @@ def test_progress_bar_goes_to_stderr_only(capsys) -> None:
     out = capsys.readouterr()
     assert out.out == ""
     assert "/2 [" in out.err and "trial/s" in out.err  # tqdm may skip refreshes under 0.1 s
+
+
+def test_detector_replaces_every_tbranch_detector_and_its_threshold_sweeps(capsys) -> None:
+    """``--detector sea_torque`` on the paper's missions, swept over ``threshold_sigma``.
+
+    A threshold no approach reaches leaves every junction missed; a low one
+    detects on the first attempt most of the time: the sweep really changes
+    the detector that runs.
+    """
+    code = main([
+        "campaign", TWO[0], "--trials", "6", "--jobs", "1", "--json",
+        "--detector", "sea_torque", "--sweep", "threshold_sigma=3.5,60",
+    ])
+    out = capsys.readouterr()
+    assert code == 0, out.err
+    doc = json.loads(out.out)
+    assert doc["sweep"]["name"] == "threshold_sigma" and doc["sweep"]["kind"] == "detector"
+    (mission,) = doc["sweep"]["missions"]
+    points = {p["value"]: p for p in mission["points"]}
+    assert points[60.0]["first_attempt_rate"] == 0.0 and points[60.0]["missed"] > 0
+    assert points[3.5]["mission_success_rate"] == 1.0 and points[3.5]["missed"] == 0

@@ -161,3 +161,57 @@ def test_run_over_can_with_the_emulator_matches_the_dry_run(
     (d_can,), (d_dry,) = can["steps"][1]["detections"], dry["steps"][1]["detections"]
     assert abs(d_can["t_s"] - d_dry["t_s"]) <= 0.05 + 1e-9  # within one tick
     assert (tmp_path / "can" / "frames.blf").is_file() and (tmp_path / "can" / "checkpoint.json").is_file()
+
+
+def test_dry_run_detector_replaces_the_missions_detector(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    code = main(["dry-run", str(ROOT / "missions" / "course-D.yaml"), "--out", str(out),
+                 "--detector", "sea_torque:threshold_sigma=4.0"])
+    capsys.readouterr()
+    assert code == 0
+    events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+    armed = [e for e in events if e["event"] == "detector_armed"]
+    assert armed and {e["detector"] for e in armed} == {"sea_torque"}
+    assert all(e["params"]["threshold_sigma"] == 4.0 for e in armed)
+    detections = [e for e in events if e["event"] == "detection"]
+    assert detections and detections[0]["detector"] == "sea_torque"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--detector", "sea_torqe"], "airo-mission: error: unknown detector 'sea_torqe' (did you mean 'sea_torque'?)"),
+        (["--detector", "cusum:threshold_sigma=x"], "threshold_sigma"),
+        (["--detector", "cusum:threshold_sigma"], "--detector parameter expects k=v"),
+    ],
+)
+def test_dry_run_bad_detector_exits_2_and_writes_nothing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, args: list[str], message: str
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    code = main(["dry-run", str(COURSE_B), *args])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert message in err and "Traceback" not in err
+    assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["dry-run", str(COURSE_B), "-o", "somewhere"], "airo-mission dry-run: error: unrecognized arguments: -o somewhere"),
+        (["campaign", str(COURSE_B), "--trials", "2", "--jobz", "3"],
+         "airo-mission campaign: error: unrecognized arguments: --jobz 3"),
+        (["--bogus"], "airo-mission: error: unrecognized arguments: --bogus"),
+    ],
+)
+def test_an_unknown_option_is_reported_with_its_sub_commands_usage(
+    capsys: pytest.CaptureFixture[str], argv: list[str], message: str
+) -> None:
+    with pytest.raises(SystemExit) as caught:
+        main(argv)
+    err = capsys.readouterr().err
+    assert caught.value.code == 2
+    assert message in err
+    command = argv[0] if not argv[0].startswith("-") else ""
+    assert f"usage: airo-mission {command}".rstrip() in err

@@ -7,8 +7,10 @@ trial runs. Names:
 
 * any :class:`RobotParams` field (``spring_stiffness_nm_per_deg``,
   ``spring_natural_angle_deg``, ``rubber_exponent``, ...): a robot override;
-* ``threshold_deg``: the detector threshold of every T-branch step (per-attempt
-  threshold adaptations are dropped so the value holds on every attempt);
+* ``threshold_deg`` (``moving_average``) or ``threshold_sigma`` (``cusum``,
+  ``sea_torque``): the detector threshold of every T-branch step (per-attempt
+  threshold adaptations are dropped so the value holds on every attempt); a
+  detector without that parameter is an error naming the mission;
 * any simulator noise field (``psi2_sigma_deg``, ``ar1_coefficient``, ...): the
   sim backend's noise, which a dry-run uses whatever the mission's backend;
 * ``alpha_deg``, ``beta_deg``, ``omega_rad_s``: the eq. (17) trajectory of every
@@ -30,11 +32,11 @@ from airo_mission.names import unknown_name
 from airo_mission.robot.params import RobotParams, apply_overrides
 from airo_mission.values import parse_number_list, split_assignment
 
-__all__ = ["Sweep", "SweepKind", "sweep_names", "parse_sweep", "apply_parameter", "check_sweep"]
+__all__ = ["Sweep", "SweepKind", "sweep_names", "parse_sweep", "apply_parameter", "check_sweep", "with_detector"]
 
 SweepKind = Literal["robot", "detector", "noise", "trajectory"]
 
-_DETECTOR_NAMES = ("threshold_deg",)
+_DETECTOR_NAMES = ("threshold_deg", "threshold_sigma")
 
 
 def _robot_names() -> list[str]:
@@ -111,12 +113,7 @@ def apply_parameter(loaded: LoadedMission, name: str, value: float) -> LoadedMis
         return dataclasses.replace(
             loaded, mission=mission.model_copy(update={"robot_overrides": overrides}), robot=robot
         )
-    data = mission.model_dump(by_alias=True)
-    # BackendSpec dumps every slot (None for the unused ones); keep only the chosen one.
-    options = mission.backend.options
-    data["backend"] = {
-        mission.backend.name: options.model_dump() if hasattr(options, "model_dump") else options
-    }
+    data = _dump(mission)
     if kind == "detector":
         for params in _tbranch_params(data):
             detector = params["detector"]
@@ -137,6 +134,34 @@ def apply_parameter(loaded: LoadedMission, name: str, value: float) -> LoadedMis
         sim = {**sim, "noise": {**sim.get("noise", {}), name: value}}
         data["backend"] = {"sim": sim}
     return dataclasses.replace(loaded, mission=_rebuild(mission, data))
+
+
+def with_detector(loaded: LoadedMission, spec: dict[str, dict[str, Any]]) -> LoadedMission:
+    """``loaded`` with every T-branch step's detector replaced by ``spec`` (``{NAME: {params}}``).
+
+    As ``replay --detector`` does: per-attempt threshold adaptations are
+    dropped (they were written for the mission's own detector), and the name
+    and parameters are checked by the registry and the detector's model.
+    """
+    mission = loaded.mission
+    data = _dump(mission)
+    for params in _tbranch_params(data):
+        params["detector"] = {name: dict(p) for name, p in spec.items()}
+        _drop_adaptation(params, "threshold_deg")
+    changed = dataclasses.replace(loaded, mission=_rebuild(mission, data))
+    _check_detectors(changed)
+    return changed
+
+
+def _dump(mission: Mission) -> dict[str, Any]:
+    """The mission as data, ready for :func:`_rebuild`."""
+    data = mission.model_dump(by_alias=True)
+    # BackendSpec dumps every slot (None for the unused ones); keep only the chosen one.
+    options = mission.backend.options
+    data["backend"] = {
+        mission.backend.name: options.model_dump() if hasattr(options, "model_dump") else options
+    }
+    return data
 
 
 def _check_detectors(loaded: LoadedMission) -> None:

@@ -8,7 +8,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from airo_mission.commands.dry_run import add_detector_argument
 from airo_mission.errors import ConfigError, MissionFileError
+from airo_mission.values import parse_detector
 
 __all__ = ["register", "run"]
 
@@ -43,8 +45,8 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--sweep",
         metavar="NAME=V1,V2,...",
-        help="sweep a robot parameter, threshold_deg, a noise field (psi2_sigma_deg) "
-        "or a trajectory field",
+        help="sweep a robot parameter, threshold_deg or threshold_sigma, a noise field "
+        "(psi2_sigma_deg) or a trajectory field",
     )
     p.add_argument(
         "--set",
@@ -52,6 +54,7 @@ def register(subparsers: Any) -> None:
         metavar="NAME=VALUE",
         help="fix a parameter for every trial (same names as --sweep); repeatable",
     )
+    add_detector_argument(p)
     p.set_defaults(func=run)
 
 
@@ -93,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     from airo_mission.campaign.executors import make_executor
     from airo_mission.campaign.report import format_sweep_table, format_table
     from airo_mission.campaign.seeds import check_campaign_seed
-    from airo_mission.campaign.sweep import apply_parameter, parse_sweep
+    from airo_mission.campaign.sweep import apply_parameter, parse_sweep, with_detector
     from airo_mission.robot.params import parse_set_options
 
     sweep = parse_sweep(args.sweep) if args.sweep else None
@@ -103,6 +106,9 @@ def run(args: argparse.Namespace) -> int:
     missions = _load(args.files)
     if missions is None:
         return EXIT_INVALID
+    if args.detector:
+        spec = parse_detector(args.detector)
+        missions = [with_detector(m, spec) for m in missions]
     for name, value in parse_set_options(args.set).items():
         missions = [apply_parameter(m, name, value) for m in missions]
     progress = not args.json and sys.stderr.isatty()

@@ -1,8 +1,9 @@
-"""``airo-mission dry-run FILE [--seed N] [--out DIR] [--json]``: the mission on the simulator.
+"""``airo-mission dry-run FILE [--seed N] [--detector SPEC] [--out DIR] [--json]``: the mission on the simulator.
 
 Always the sim backend, whatever ``backend:`` says: the mission's sim options
 if it names the simulator, else the default ones; ``--seed`` overrides the
-seed. Exit codes: 0 completed, 1 aborted, 2 invalid input, 3 fault, 130/143
+seed; ``--detector NAME[:k=v,...]`` replaces every T-branch step's detector
+(the ``detector_armed`` events record which one ran). Exit codes: 0 completed, 1 aborted, 2 invalid input, 3 fault, 130/143
 interrupted. With ``--json`` stdout holds exactly the summary document.
 """
 
@@ -21,8 +22,9 @@ from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import MissionFileError
 from airo_mission.mission.loader import LoadedMission, load_mission
 from airo_mission.telemetry.run_dir import make_run_dir
+from airo_mission.values import parse_detector
 
-__all__ = ["register", "run", "run_mission_command", "print_result", "add_common_arguments"]
+__all__ = ["register", "run", "run_mission_command", "print_result", "add_common_arguments", "add_detector_argument"]
 
 EXIT_INVALID = 2
 
@@ -31,6 +33,14 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE", help="mission file")
     p.add_argument("--out", type=Path, metavar="DIR", help="run directory to create (default runs/<name>-<UTC>)")
     p.add_argument("--json", action="store_true", help="print only the summary document on stdout")
+
+
+def add_detector_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--detector",
+        metavar="NAME[:k=v,...]",
+        help="detector for every T-branch step instead of the mission's, e.g. sea_torque:threshold_sigma=4",
+    )
 
 
 def register(subparsers: Any) -> None:
@@ -45,6 +55,7 @@ def register(subparsers: Any) -> None:
     )
     add_common_arguments(p)
     p.add_argument("--seed", type=int, metavar="N", help="simulator seed (default: the mission's)")
+    add_detector_argument(p)
     p.set_defaults(func=run)
 
 
@@ -87,6 +98,7 @@ def run_mission_command(
     seed: int | None,
     resume: Path | None = None,
     make_backend: Callable[[LoadedMission, Path], Backend] | None = None,
+    detector_override: dict[str, dict[str, Any]] | None = None,
 ) -> int:
     """Load, run under the signal handlers, print; ``make_backend(loaded, run_dir)`` builds the backend.
 
@@ -106,11 +118,13 @@ def run_mission_command(
     stop = StopRequest()
     with stop_on_signals(stop):
         result = execute(
-            loaded, backend_name=backend_name, backend=backend, out_dir=out, seed=seed, stop=stop, resume=resume
+            loaded, backend_name=backend_name, backend=backend, out_dir=out, seed=seed, stop=stop, resume=resume,
+            detector_override=detector_override,
         )
     print_result(result, args.json)
     return result.exit_code
 
 
 def run(args: argparse.Namespace) -> int:
-    return run_mission_command(args, backend_name="sim", seed=args.seed)
+    detector = parse_detector(args.detector) if args.detector else None
+    return run_mission_command(args, backend_name="sim", seed=args.seed, detector_override=detector)

@@ -15,10 +15,10 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.backends.replay.backend import ReplayBackend
-from airo_mission.commands.dry_run import load_or_report, print_result
+from airo_mission.commands.dry_run import add_detector_argument, load_or_report, print_result
 from airo_mission.engine.runner import execute
 from airo_mission.engine.signals import StopRequest, stop_on_signals
-from airo_mission.errors import ConfigError
+from airo_mission.values import parse_detector
 
 __all__ = ["register", "run", "parse_detector"]
 
@@ -37,37 +37,10 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("log", metavar="LOG", help="run directory of a CAN run, or its frames.blf")
     p.add_argument("--mission", required=True, metavar="FILE", help="the mission file the run used")
-    p.add_argument("--detector", metavar="NAME[:k=v,...]", help="detector to use instead of the mission's")
+    add_detector_argument(p)
     p.add_argument("--out", type=Path, metavar="DIR", help="write a run directory for the replay")
     p.add_argument("--json", action="store_true", help="print only the summary document on stdout")
     p.set_defaults(func=run)
-
-
-def _value(text: str) -> Any:
-    lowered = text.strip().lower()
-    if lowered in ("true", "false"):
-        return lowered == "true"
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text.strip()
-
-
-def parse_detector(spec: str) -> dict[str, dict[str, Any]]:
-    """``moving_average:threshold_deg=0.8,min_samples=10`` → ``{name: {param: value}}``."""
-    name, _, params = spec.partition(":")
-    name = name.strip()
-    if not name:
-        raise ConfigError(f"--detector expects NAME[:k=v,...], got '{spec}'")
-    out: dict[str, Any] = {}
-    for item in filter(None, (s.strip() for s in params.split(","))):
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ConfigError(f"--detector parameter expects k=v, got '{item}'")
-        out[key.strip()] = _value(value)
-    return {name: out}
 
 
 def run(args: argparse.Namespace) -> int:
