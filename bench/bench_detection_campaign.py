@@ -1,8 +1,8 @@
 """Campaign of the ten course missions with each detector: first-attempt T-branch success.
 
-The course missions (``missions/course-*.yaml``) are rewritten with the
-detector of every tbranch step replaced (the mission text is changed in
-memory; the files stay as they are), then dry-run ``--trials`` times each
+The course missions (``missions/course-*.yaml``) get the detector of every
+tbranch step replaced (in memory, as ``campaign --detector`` does; the files
+stay as they are), then dry-run ``--trials`` times each
 through the campaign package (the real engine on the simulator, the same
 seeds for every detector). Prints one JSON document: for each detector and
 course the first-attempt rate with its Wilson 95% interval, the mission
@@ -15,14 +15,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from airo_mission.campaign import ProcessExecutor, default_jobs, run_campaign
-from airo_mission.mission.loader import LoadedMission, load_mission_text
+from airo_mission.campaign.sweep import with_detector
+from airo_mission.mission.loader import LoadedMission, load_mission
+from airo_mission.values import parse_detector
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_DETECTORS = [
@@ -31,34 +32,16 @@ DEFAULT_DETECTORS = [
     "sea_torque",
     "cusum",
 ]
-_DETECTOR_LINE = re.compile(r"detector: \{[^\n]*\}\}")
-
-
-def _spec(text: str) -> tuple[str, dict[str, float]]:
-    name, _, rest = text.partition(":")
-    params: dict[str, float] = {}
-    for item in filter(None, rest.split(",")):
-        k, _, v = item.partition("=")
-        params[k.strip()] = float(v) if "." in v else int(v)
-    return name.strip(), params
-
-
-def _flow(params: dict[str, float]) -> str:
-    return "{" + ", ".join(f"{k}: {v}" for k, v in params.items()) + "}"
 
 
 def missions_with(detector: str, courses: str = "ABCDEFGHIJ") -> list[LoadedMission]:
-    name, params = _spec(detector)
-    out = []
-    for path in sorted((REPO / "missions").glob("course-?.yaml")):
-        if path.stem[-1] not in courses:
-            continue
-        text = path.read_text(encoding="utf-8")
-        new, n = _DETECTOR_LINE.subn(f"detector: {{{name}: {_flow(params)}}}", text)
-        if n != 1:
-            raise SystemExit(f"{path}: expected one detector line, found {n}")
-        out.append(load_mission_text(new, str(path), path.parent))
-    return out
+    """The course missions with every T-branch detector replaced (``campaign --detector``)."""
+    spec = parse_detector(detector)
+    return [
+        with_detector(load_mission(path), spec)
+        for path in sorted((REPO / "missions").glob("course-?.yaml"))
+        if path.stem[-1] in courses
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:
