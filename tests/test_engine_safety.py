@@ -54,6 +54,40 @@ def test_a_repeated_time_with_a_new_seq_is_also_stale() -> None:
         m2.check(_frame(k, 0.05 * k), 0.05 * k, -1.0)
 
 
+def test_a_pot_that_repeats_its_exact_reading_in_fresh_frames_is_stuck() -> None:
+    """On a backend with noisy (analog) sensors: 0.5 s of one exact ψ2 reading while ψ1 lives."""
+    m = SafetyMonitor(Safety(stuck_sensor_s=0.5), RobotParams(), noisy_sensors=True)
+    for k in range(1, 11):  # ψ2 equal in frames 1..10: 0.45 s of sameness, tolerated
+        m.check(_frame(k, 0.05 * k, psi1=-34.46 + 0.01 * k), 0.05 * k, -1.0)
+    with pytest.raises(SensorCheckFault) as exc:
+        m.check(_frame(11, 0.55, psi1=-34.0), 0.55, -1.0)
+    assert exc.value.kind == FaultKind.STUCK
+    assert "psi2 has read exactly -46.03 deg" in str(exc.value) and "stuck_sensor_s" in str(exc.value)
+
+
+def test_a_changing_reading_a_noise_free_backend_or_null_never_trips_the_stuck_check() -> None:
+    moving = SafetyMonitor(Safety(), RobotParams(), noisy_sensors=True)
+    quiet = SafetyMonitor(Safety(), RobotParams(), noisy_sensors=False)  # digital encoders, noise-free sim
+    off = SafetyMonitor(Safety(stuck_sensor_s=None), RobotParams(), noisy_sensors=True)
+    for k in range(1, 200):
+        wobble = 0.01 * (k % 2)  # one count of the DBC's 0.01° step is enough
+        moving.check(_frame(k, 0.05 * k, psi1=-34.46 + wobble, psi2=-46.03 - wobble), 0.05 * k, -1.0)
+        quiet.check(_frame(k, 0.05 * k), 0.05 * k, -1.0)
+        off.check(_frame(k, 0.05 * k), 0.05 * k, -1.0)
+
+
+def test_the_simulator_says_whether_its_readings_can_repeat() -> None:
+    from airo_mission.backends.sim.backend import SimBackend
+    from airo_mission.mission.model import NoiseOptions, SimOptions
+
+    def noisy(**noise: float) -> bool:
+        return SimBackend(None, RobotParams(), SimOptions(noise=NoiseOptions(**noise))).noisy_sensors
+
+    assert noisy() is True
+    assert noisy(psi2_sigma_deg=0.0) is False
+    assert noisy(adc_step_deg=0.1) is False  # quantised readings may repeat
+
+
 @pytest.mark.parametrize(
     "frame, tau, kind",
     [

@@ -85,10 +85,34 @@ def test_sensor_faults_over_can(tmp_path: Path, kind: str, event_kind: str, reas
     check_brake_frames(result)
 
 
-def test_a_frozen_reading_with_live_counters_ends_in_a_stall_abort(tmp_path: Path) -> None:
-    """The emulator keeps counting while the value freezes: the host sees fresh frames that do not move,
-    and the straight step's stall check (1 s without progress) aborts."""
+def test_a_frozen_reading_with_live_counters_is_a_stuck_sensor_fault(tmp_path: Path) -> None:
+    """The emulator keeps counting while the value freezes: the host sees fresh frames that do not move.
+
+    An analog potentiometer never repeats its reading exactly, so after
+    ``safety.stuck_sensor_s`` (0.5 s = 10 frames) of identical readings the
+    run faults and brakes, instead of waiting for the straight step's stall
+    check (1 s) to abort it.
+    """
     result, _ = run_can(tmp_path, sim_faults=_sim_fault("freeze"))
+    check_complete_run(result, result_name="faulted", exit_code=3)
+    fault = _fault(result)
+    assert fault["kind"] == "sensor_stuck" and "stuck potentiometer" in fault["reason"], fault
+    # the frozen value is the last good one, from the robot's 19th or 20th period; 0.5 s of it
+    # is ~10 frames later (a tick or two of host/robot phase), long before the 1 s stall check
+    assert FAULT_TICK + 7 <= result.summary["ticks"] <= FAULT_TICK + 12
+    check_brake_frames(result)
+
+
+def test_a_stuck_sensor_check_can_be_turned_off(tmp_path: Path) -> None:
+    """``stuck_sensor_s: null`` (for sensors that can hold a value): the stall check is then what stops it."""
+    text = straight_mission(0.16).replace("safety: {", "safety: {stuck_sensor_s: null, ")
+    loaded = write_mission(tmp_path, text)
+    assert loaded.mission.safety.stuck_sensor_s is None
+    sim = build_sim(loaded.pipe, loaded.robot, seed=SEED,
+                    options=SimOptions(seed=SEED, faults=_sim_fault("freeze")))
+    run_dir = tmp_path / "run"
+    backend = SilCanBackend(loaded.robot, sim, run_dir=run_dir)
+    result = execute(loaded, backend=backend, out_dir=run_dir, seed=SEED)
     check_complete_run(result, result_name="aborted", exit_code=1)
     assert "stalled" in result.summary["reason"]
     modes = [m for _, m in log_facts(result.run_dir).commands]  # type: ignore[arg-type]

@@ -114,6 +114,12 @@ class Backend(abc.ABC):
     #: True when the backend runs in simulated time (the engine may then run
     #: as fast as the CPU allows); False for hardware on the wall clock.
     simulated_time: bool = True
+    #: True when the potentiometer readings always carry noise (analog pots, a
+    #: simulator with noise on), so an exactly repeated reading means a stuck
+    #: sensor (``safety.stuck_sensor_s``). False (the default) for anything
+    #: that may legitimately repeat a value: digital encoders, a noise-free
+    #: simulator, a plugin that does not say.
+    noisy_sensors: bool = False
 
     @classmethod
     def from_context(cls, ctx: BackendContext) -> Backend:

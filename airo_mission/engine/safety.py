@@ -2,9 +2,12 @@
 
 Stale frames (sequence number or time not advancing for longer than
 ``safety.sensor_timeout_s`` on the runner's clock), NaN or out-of-range
-potentiometer readings, a joint torque over ``safety.max_joint_torque_nm``,
-and fault bits the robot itself reports. These are faults, not outcomes:
-the runner brakes in the same tick.
+potentiometer readings, a stuck potentiometer (the exact same reading in
+fresh frames for ``safety.stuck_sensor_s``, on backends whose sensors are
+noisy: a frozen value behind a live firmware whose alive counters still run),
+a joint torque over ``safety.max_joint_torque_nm``, and fault bits the robot
+itself reports. These are faults, not outcomes: the runner brakes in the
+same tick.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ class FaultKind:
     STALE = "stale_sensor"
     NAN = "sensor_nan"
     RANGE = "sensor_out_of_range"
+    STUCK = "sensor_stuck"
     OVER_TORQUE = "over_torque"
     ROBOT = "robot_fault"
     BACKEND = "backend_error"
@@ -43,8 +47,10 @@ class SensorCheckFault(SensorFault):
 class SafetyMonitor:
     """Per-frame checks; ``check`` raises :class:`SensorCheckFault`, else returns None."""
 
-    def __init__(self, safety: Safety, robot: RobotParams) -> None:
+    def __init__(self, safety: Safety, robot: RobotParams, *, noisy_sensors: bool = False) -> None:
         self.timeout_s = safety.sensor_timeout_s
+        # an analog pot never repeats its exact reading; a noise-free source may
+        self.stuck_s = safety.stuck_sensor_s if noisy_sensors else None
         self.max_torque_nm = safety.max_joint_torque_nm
         # ψ2 covers the joint's mechanical range (eq. 2); ψ1 also the spring
         # twist the peak torque can cause (eqs 1, 3, 4). A small margin keeps
@@ -62,6 +68,8 @@ class SafetyMonitor:
         self._last_seq: int | None = None
         self._last_t_s = -math.inf
         self._fresh_at_s: float | None = None
+        #: per pot: (reading, frame time it was first seen) of the current run of equal readings
+        self._same: list[tuple[float, float]] = [(math.nan, 0.0), (math.nan, 0.0)]
 
     @property
     def fresh_at_s(self) -> float | None:
@@ -105,6 +113,8 @@ class SafetyMonitor:
                 f"potentiometer out of range: psi1={p1:.2f} deg (range {lo1:.1f}..{hi1:.1f}), "
                 f"psi2={p2:.2f} deg (range {lo2:.1f}..{hi2:.1f})",
             )
+        if fresh and self.stuck_s is not None:
+            self._check_stuck(frame.t_s, (p1, p2))
         if abs(tau3_nm) > self.max_torque_nm:
             raise SensorCheckFault(
                 FaultKind.OVER_TORQUE,
@@ -112,3 +122,18 @@ class SafetyMonitor:
             )
         if frame.faults != FaultFlag.NONE:
             raise SensorCheckFault(FaultKind.ROBOT, f"robot reports faults: {frame.faults!r}")
+
+    def _check_stuck(self, t_s: float, readings: tuple[float, float]) -> None:
+        """Raise when a pot has given the same reading in every fresh frame for ``stuck_s``."""
+        assert self.stuck_s is not None
+        for i, value in enumerate(readings):
+            first_value, since_s = self._same[i]
+            if value != first_value:
+                self._same[i] = (value, t_s)
+            elif t_s - since_s >= self.stuck_s - 1e-9:
+                raise SensorCheckFault(
+                    FaultKind.STUCK,
+                    f"psi{i + 1} has read exactly {value:.2f} deg in every frame for {t_s - since_s:.2f} s "
+                    f"while the frames keep coming: a stuck potentiometer (limit safety.stuck_sensor_s "
+                    f"{self.stuck_s} s; set it to null for sensors that can hold a value)",
+                )

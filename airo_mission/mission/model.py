@@ -154,6 +154,11 @@ class Safety(_Strict):
     sensor_timeout_s: float = Field(0.2, gt=0, le=10)
     mission_timeout_s: float = Field(1800.0, gt=0, le=86_400)
     max_tracking_error_deg: float = Field(15.0, gt=0, le=90, description="θ3 vs θ3d in angle mode")
+    stuck_sensor_s: float | None = Field(
+        0.5, gt=0, le=60,
+        description="fault when a potentiometer repeats its exact reading in fresh frames for this long "
+        "(analog pots are never that still; only on backends whose sensors are noisy); null = off",
+    )
 
     @model_validator(mode="after")
     def _order(self) -> Safety:

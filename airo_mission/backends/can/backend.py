@@ -92,6 +92,8 @@ class CanBackend(Backend):
     """Host side of the AIRo-5.2 CAN protocol (see ``docs/can-protocol.md``)."""
 
     simulated_time = False
+    #: AIRo-5.2's potentiometers are analog: their noise (~0.25°) is far above the DBC's 0.01° step.
+    noisy_sensors = True
 
     def __init__(
         self,

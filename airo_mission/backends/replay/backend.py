@@ -51,6 +51,8 @@ class ReplayBackend(Backend):
     """Yields the logged robot→host state once per logged host tick, as fast as the CPU allows."""
 
     simulated_time = True
+    #: The frames were recorded from the robot's analog potentiometers (as for CanBackend).
+    noisy_sensors = True
 
     def __init__(
         self,

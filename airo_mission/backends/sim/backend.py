@@ -79,6 +79,9 @@ class SimBackend(Backend):
         if reading not in ("held", "swinging"):
             raise BackendError(f"reading must be 'held' or 'swinging', got '{reading}'")
         self.reading: Reading = reading
+        noise = options.noise
+        # a repeated reading is impossible with continuous noise on both pots (not with an ADC step)
+        self.noisy_sensors = noise.psi1_sigma_deg > 0 and noise.psi2_sigma_deg > 0 and noise.adc_step_deg == 0
         self._opened = False
         self._closed = False
 
