@@ -1,0 +1,99 @@
+"""The CAN path across processes: ``airo-mission emulate`` in one process, ``airo-mission run`` in another.
+
+python-can's ``virtual`` bus works inside one process only, so every other
+CAN test keeps host and emulator together. Here they are two real
+``airo-mission`` processes on python-can's ``udp_multicast`` interface (msgpack
+comes with the test extras through dask), as docs/can-protocol.md tells a user
+to run them. The test needs a multicast route on the machine: without one (a
+network namespace with only ``lo``) it is skipped with that reason, which the
+probe below checks first with two buses in this process.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+pytestmark = pytest.mark.slow
+
+AIRO = [sys.executable, "-m", "airo_mission.cli"]
+#: A group of its own per test process, so concurrent runs on one machine do not hear each other.
+GROUP = f"239.74.163.{20 + os.getpid() % 200}"
+
+MISSION = f"""\
+version: 1
+name: cross-process
+pipe: courses/A
+backend:
+  can: {{interface: udp_multicast, channel: {GROUP}}}
+control: {{torque_nm: -1.0, speed_mps: 0.08}}
+steps:
+  - straight: {{distance_m: 0.16}}
+"""
+
+
+def _multicast_works() -> str | None:
+    """None if two udp_multicast buses on GROUP hear each other, else why not."""
+    try:
+        tx = can.Bus(interface="udp_multicast", channel=GROUP)
+        rx = can.Bus(interface="udp_multicast", channel=GROUP)
+    except Exception as exc:  # noqa: BLE001 - any failure to open means: not here
+        return f"udp_multicast cannot open {GROUP}: {exc}"
+    try:
+        tx.send(can.Message(arbitration_id=0x7F0, data=b"probe", is_extended_id=False))
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline:
+            msg = rx.recv(0.2)
+            if msg is not None and msg.arbitration_id == 0x7F0:
+                return None
+        return f"no multicast route: a frame sent to {GROUP} did not come back within 2 s"
+    finally:
+        tx.shutdown()
+        rx.shutdown()
+
+
+def test_a_mission_runs_against_the_emulator_in_another_process(tmp_path: Path) -> None:
+    why = _multicast_works()
+    if why is not None:
+        pytest.skip(why)
+    mission = tmp_path / "mission.yaml"
+    mission.write_text(MISSION, encoding="utf-8")
+    emulator = subprocess.Popen(
+        [*AIRO, "emulate", "--interface", "udp_multicast", "--channel", GROUP, "--mission", str(mission),
+         "--seed", "1", "--duration-s", "60", "--json"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        time.sleep(1.0)  # the emulator's bus is open and it sends its first frames
+        assert emulator.poll() is None, emulator.communicate()[1]
+        run_dir = tmp_path / "run"
+        host = subprocess.run(
+            [*AIRO, "run", str(mission), "--out", str(run_dir), "--json"],
+            capture_output=True, text=True, timeout=60,
+        )
+    finally:
+        emulator.send_signal(signal.SIGINT)
+        emu_out, emu_err = emulator.communicate(timeout=30)
+    assert host.returncode == 0, host.stderr
+    summary = json.loads(host.stdout)
+    assert summary["result"] == "completed", summary["reason"]
+    assert 38 <= summary["ticks"] <= 44  # 0.16 m at 0.08 m/s: 2 s of 50 ms ticks
+    events = [json.loads(line) for line in (run_dir / "events.jsonl").read_text().splitlines()]
+    assert not [e for e in events if e["event"] == "fault"]
+    rows = (run_dir / "telemetry.csv").read_text().splitlines()[1:]
+    assert len(rows) == summary["ticks"]
+    assert (run_dir / "frames.blf").stat().st_size > 0
+    # the robot side: it heard every command over the wire, all of them valid
+    assert emulator.returncode == 0, emu_err
+    stats = json.loads(emu_out)
+    assert stats["commands_received"] >= summary["ticks"]
+    assert stats["rejected_frames"]["rejected"] == 0
+    assert stats["frames_sent"] > stats["commands_received"]  # JointState + status frames at 20 Hz
