@@ -3,7 +3,7 @@
 python-can's ``virtual`` bus works inside one process only, so every other
 CAN test keeps host and emulator together. Here they are two real
 ``airo-mission`` processes on python-can's ``udp_multicast`` interface (msgpack
-comes with the test extras through dask), as docs/can-protocol.md tells a user
+is in the test extras), as docs/can-protocol.md tells a user
 to run them. The test needs a multicast route on the machine: without one (a
 network namespace with only ``lo``) it is skipped with that reason, which the
 probe below checks first with two buses in this process.
