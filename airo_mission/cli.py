@@ -73,7 +73,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args, unknown = parser.parse_known_args(argv)
     if unknown:
         # "airo-mission dry-run: error: unrecognized arguments: -o", with dry-run's usage
-        where = getattr(parser, "commands", {}).get(getattr(args, "command", None) or "", parser)
+        where = parser.commands.get(getattr(args, "command", None) or "", parser)
         where.error(f"unrecognized arguments: {' '.join(unknown)}")
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)

@@ -3,8 +3,9 @@
 Always the sim backend, whatever ``backend:`` says: the mission's sim options
 if it names the simulator, else the default ones; ``--seed`` overrides the
 seed; ``--detector NAME[:k=v,...]`` replaces every T-branch step's detector
-(the ``detector_armed`` events record which one ran). Exit codes: 0 completed, 1 aborted, 2 invalid input, 3 fault, 130/143
-interrupted. With ``--json`` stdout holds exactly the summary document.
+(the ``detector_armed`` events record which one ran). Exit codes: 0
+completed, 1 aborted, 2 invalid input, 3 fault, 130/143 interrupted. With
+``--json`` stdout holds exactly the summary document.
 """
 
 from __future__ import annotations

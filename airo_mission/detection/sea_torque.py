@@ -36,8 +36,11 @@ So, per sample:
    max_m S_m / sd(S_m), in σ units, and it triggers
    above ``threshold_sigma`` — widened to the Student-t quantile of the same
    tail probability for the degrees of freedom of the σ estimate
-   (:func:`.robust.student_threshold`), so a threshold means the same
-   false-alarm rate early in an approach as late.
+   (:func:`.robust.student_threshold`) — from the ``min_samples``-th sample
+   on. The widening alone does not cover the first tested samples: with
+   testing from the 20th sample the statistic crossed 3σ ten times as often
+   in the first dozen tested samples as later (the baselines then rest on a
+   dozen samples); from the 40th the rates agree (docs/detection.md).
 
 The ramp weights are what a change whose size grows over the window calls
 for (the matched filter of a linear rise); a step that is already full after
