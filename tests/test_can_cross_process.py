@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -60,6 +61,13 @@ def _multicast_works() -> str | None:
         rx.shutdown()
 
 
+def _first_line(proc: subprocess.Popen[str], timeout_s: float) -> str:
+    """The first line ``proc`` writes on stderr, waiting at most ``timeout_s`` (slow machines start slowly)."""
+    assert proc.stderr is not None
+    ready, _, _ = select.select([proc.stderr], [], [], timeout_s)
+    return proc.stderr.readline() if ready else f"(nothing on stderr within {timeout_s} s) "
+
+
 def test_a_mission_runs_against_the_emulator_in_another_process(tmp_path: Path) -> None:
     why = _multicast_works()
     if why is not None:
@@ -72,8 +80,9 @@ def test_a_mission_runs_against_the_emulator_in_another_process(tmp_path: Path) 
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     try:
-        time.sleep(1.0)  # the emulator's bus is open and it sends its first frames
-        assert emulator.poll() is None, emulator.communicate()[1]
+        banner = _first_line(emulator, timeout_s=60.0)  # printed once its bus is open
+        assert banner.startswith("emulating"), banner + emulator.communicate()[1]
+        time.sleep(0.3)  # a few of its 20 Hz frames are on the wire
         run_dir = tmp_path / "run"
         host = subprocess.run(
             [*AIRO, "run", str(mission), "--out", str(run_dir), "--json"],
