@@ -124,3 +124,20 @@ def test_threshold_adaptations_apply_per_attempt_but_not_over_an_override(tmp_pa
     assert all(d["attempt"] >= 2 for d in tb["detections"])  # 5 deg never triggers
     over = execute(loaded, record=False, detector_override={"moving_average": {"threshold_deg": 1.5}})
     assert {e["params"]["threshold_deg"] for e in over.events if e["event"] == "detector_armed"} == {1.5}
+
+
+def test_sigma_threshold_adaptations_apply_per_attempt_to_sea_torque(tmp_path: Path) -> None:
+    """``adapt.threshold_sigma`` does for the σ-scaled detectors what ``threshold_deg`` does for eq. (18)."""
+    text = _mission(tmp_path, threshold=1.0, attempts=4).read_text()
+    text = text.replace("{moving_average: {threshold_deg: 1.0, min_samples: 10}}", "{sea_torque: {}}").replace(
+        "backoff_m: 0.25}", "backoff_m: 0.25, adapt: {threshold_sigma: [60.0, 3.5]}}"
+    )
+    assert "sea_torque" in text and "threshold_sigma: [60.0, 3.5]" in text
+    path = tmp_path / "adapt-sigma.yaml"
+    path.write_text(text)
+    result = execute(load_mission(path), record=False)
+    armed = [e["params"]["threshold_sigma"] for e in result.events if e["event"] == "detector_armed"]
+    assert armed[:2] == [60.0, 3.5] and all(t == 3.5 for t in armed[1:])
+    tb = result.summary["steps"][1]
+    assert tb["attempts"] >= 2
+    assert all(d["attempt"] >= 2 for d in tb["detections"])  # 60σ never triggers

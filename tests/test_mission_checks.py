@@ -97,6 +97,8 @@ def test_trajectory_range_follows_overridden_joint_range() -> None:
     ("adapt", "needle"),
     [
         ("{threshold_deg: [1.0, -0.5]}", "greater than 0"),
+        ("{threshold_sigma: [4.0, 0]}", "greater than 0"),
+        ("{threshold_sigma: [3.5]}", "detector 'moving_average' has no threshold_sigma parameter to adapt"),
         ("{omega_rad_s: [1.6, 3.0]}", "peak joint speed"),
         ("{backoff_m: [0.25, 0.25, 0.25, 0.25]}", "4 values for 3 attempts"),
     ],

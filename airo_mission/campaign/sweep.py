@@ -27,7 +27,7 @@ from pydantic import ValidationError
 
 from airo_mission.errors import AiroMissionError, ConfigError
 from airo_mission.mission.loader import LoadedMission
-from airo_mission.mission.model import Mission, NoiseOptions, Trajectory
+from airo_mission.mission.model import THRESHOLD_FIELDS, Mission, NoiseOptions, Trajectory
 from airo_mission.names import unknown_name
 from airo_mission.robot.params import RobotParams, apply_overrides
 from airo_mission.values import parse_number_list, split_assignment
@@ -36,7 +36,7 @@ __all__ = ["Sweep", "SweepKind", "sweep_names", "parse_sweep", "apply_parameter"
 
 SweepKind = Literal["robot", "detector", "noise", "trajectory"]
 
-_DETECTOR_NAMES = ("threshold_deg", "threshold_sigma")
+_DETECTOR_NAMES = THRESHOLD_FIELDS
 
 
 def _robot_names() -> list[str]:
@@ -147,7 +147,8 @@ def with_detector(loaded: LoadedMission, spec: dict[str, dict[str, Any]]) -> Loa
     data = _dump(mission)
     for params in _tbranch_params(data):
         params["detector"] = {name: dict(p) for name, p in spec.items()}
-        _drop_adaptation(params, "threshold_deg")
+        for field_name in THRESHOLD_FIELDS:
+            _drop_adaptation(params, field_name)
     changed = dataclasses.replace(loaded, mission=_rebuild(mission, data))
     _check_detectors(changed)
     return changed

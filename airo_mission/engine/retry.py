@@ -43,9 +43,10 @@ class AttemptBudget:
     def can_retry(self) -> bool:
         return self.attempt < self.limit
 
-    def threshold_deg(self, default: float) -> float:
+    def threshold(self, name: str, default: float) -> float:
+        """This attempt's detector threshold ``name`` (``threshold_deg`` or ``threshold_sigma``)."""
         a = self.policy.adapt
-        return adapted(a.threshold_deg if a else None, self.attempt, default)
+        return adapted(getattr(a, name) if a else None, self.attempt, default)
 
     def omega_rad_s(self, default: float) -> float:
         a = self.policy.adapt

@@ -23,6 +23,7 @@ from airo_mission.mission.limits import fmt_number as _num
 from airo_mission.mission.model import (
     BUILTIN_STEP_KINDS,
     DEFAULT_DETECTOR,
+    THRESHOLD_FIELDS,
     BackendSpec,
     ControlDefaults,
     Mission,
@@ -211,10 +212,12 @@ def _detectors(parts: MissionParts, data: dict[str, Any], regs: Registries, rep:
         fields = _validate_plugin(getattr(cls, "Params", None), det_params, path, rep)
         params = step_params(step) if isinstance(step, TBranchStep) else None
         adapt = params.retry.adapt if params is not None else None
-        if adapt is not None and adapt.threshold_deg and fields is not None \
-                and "threshold_deg" not in fields:
-            rep.at(("steps", i, "tbranch", "retry", "adapt", "threshold_deg"),
-                   f"detector '{name}' has no threshold_deg parameter to adapt")
+        if adapt is None or fields is None:
+            continue
+        for field_name in THRESHOLD_FIELDS:
+            if getattr(adapt, field_name) and field_name not in fields:
+                rep.at(("steps", i, "tbranch", "retry", "adapt", field_name),
+                       f"detector '{name}' has no {field_name} parameter to adapt")
 
 
 def _lookup(reg: Registry, name: str, path: PathT, rep: _Report) -> Any:

@@ -16,6 +16,7 @@ from pydantic import BaseModel
 
 from airo_mission.mission.model import (
     BUILTIN_STEP_KINDS,
+    THRESHOLD_FIELDS,
     BendParams,
     ControlDefaults,
     PluginStep,
@@ -183,7 +184,7 @@ def _trajectory(params: TBranchParams, base: PathT, robot: RobotParams, rep: Rep
                "(joint_speed_rad_s, Table I)")
     if adapt is not None:
         apath = (*base, "retry", "adapt")
-        for name in ("threshold_deg", "omega_rad_s", "backoff_m"):
+        for name in (*THRESHOLD_FIELDS, "omega_rad_s", "backoff_m"):
             values = getattr(adapt, name)
             if not values:
                 continue

@@ -34,6 +34,7 @@ __all__ = [
     "Safety",
     "Trajectory",
     "RetryPolicy",
+    "THRESHOLD_FIELDS",
     "StraightParams",
     "BendParams",
     "TBranchParams",
@@ -193,10 +194,16 @@ class Trajectory(_Strict):
     periods: float = Field(1.0, gt=0, le=4, description="how much of the cosine to follow")
 
 
+THRESHOLD_FIELDS = ("threshold_deg", "threshold_sigma")
+"""Detector parameters ``retry.adapt`` may change per attempt (and ``--sweep`` may set)."""
+
+
 class Adaptations(_Strict):
     """Per-attempt changes: element k applies to attempt k+1 (the last one repeats)."""
 
     threshold_deg: list[float] | None = Field(None, min_length=1, max_length=100)
+    #: the same for detectors whose threshold is in σ units (cusum, sea_torque)
+    threshold_sigma: list[float] | None = Field(None, min_length=1, max_length=100)
     omega_rad_s: list[float] | None = Field(None, min_length=1, max_length=100)
     backoff_m: list[float] | None = Field(None, min_length=1, max_length=100)
 

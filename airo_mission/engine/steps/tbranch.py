@@ -45,7 +45,7 @@ from airo_mission.engine.retry import AttemptBudget
 from airo_mission.engine.status import Status
 from airo_mission.engine.steps.base import ProgressWatch, Step, StepSpec
 from airo_mission.errors import ConfigError
-from airo_mission.mission.model import TBranchParams, step_kind
+from airo_mission.mission.model import THRESHOLD_FIELDS, TBranchParams, step_kind
 from airo_mission.mission.pipe import TeeParams
 
 __all__ = ["TBranchStep", "TRACKING_GRACE_S", "TRAVERSE_TORQUE_FRACTION", "RETRYABLE"]
@@ -132,11 +132,13 @@ class TBranchStep(Step):
     def _params_for(self, raw: dict[str, Any], attempt: int) -> BaseModel:
         data = dict(raw)
         fields = self._detector_cls.Params.model_fields
-        if "threshold_deg" in fields and self._adapt_threshold:
-            default = data.get("threshold_deg", fields["threshold_deg"].default)
+        for name in THRESHOLD_FIELDS:
+            if name not in fields or not self._adapt_threshold:
+                continue
+            default = data.get(name, fields[name].default)
             if default is not None:
                 self.budget.attempt = attempt
-                data["threshold_deg"] = self.budget.threshold_deg(float(default))
+                data[name] = self.budget.threshold(name, float(default))
                 self.budget.attempt = 0
         try:
             return self._detector_cls.Params.model_validate(data)
