@@ -10,7 +10,6 @@ parts did not, so one pass reports every error of the file.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
@@ -18,7 +17,7 @@ from typing import Any
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
 from airo_mission.errors import ErrorItem, UnknownNameError
-from airo_mission.mission.limits import check_limits
+from airo_mission.mission.limits import check_limits, finite_number
 from airo_mission.mission.limits import fmt_number as _num
 from airo_mission.mission.model import (
     BUILTIN_STEP_KINDS,
@@ -172,8 +171,8 @@ def _robot(parts: MissionParts, rep: _Report) -> RobotParams | None:
         path = ("robot_overrides", key)
         if key not in names:
             rep.at(path, f"unknown robot parameter '{key}'{suggest(str(key), names)}", key=True)
-        elif isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
-            good[key] = float(value)
+        elif (number := finite_number(value)) is not None:
+            good[key] = number
         # other values: the schema reports them
     try:
         robot = RobotParams.model_validate({**base.model_dump(), **good})

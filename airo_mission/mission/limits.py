@@ -30,7 +30,7 @@ from airo_mission.mission.model import (
 from airo_mission.mission.positions import PathT
 from airo_mission.robot.params import RobotParams
 
-__all__ = ["Reporter", "check_limits", "fmt_number"]
+__all__ = ["Reporter", "check_limits", "finite_number", "fmt_number"]
 
 
 class Reporter(Protocol):
@@ -61,14 +61,15 @@ def _joint_span(path: PathT, alpha_deg: float, beta_deg: float, robot: RobotPara
                f"joint's range (middle_joint_min_deg {fmt_number(robot.middle_joint_min_deg)}°)")
 
 
-def _raw_number(mapping: Any, key: str) -> float | None:
-    """A finite number the file gives for ``key`` (booleans and strings are the schema's business)."""
-    if not isinstance(mapping, dict):
-        return None
-    value = mapping.get(key)
+def finite_number(value: Any) -> float | None:
+    """``value`` as a float if the file gave a finite number (booleans and strings are the schema's business)."""
     if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
         return float(value)
     return None
+
+
+def _raw_number(mapping: Any, key: str) -> float | None:
+    return finite_number(mapping.get(key)) if isinstance(mapping, dict) else None
 
 
 def _raw_step(data: dict[str, Any], index: int) -> tuple[str, dict[str, Any]] | None:
