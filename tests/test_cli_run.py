@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from airo_mission.cli import main
+from airo_mission.telemetry.recorder import COLUMNS
 
 ROOT = Path(__file__).resolve().parent.parent
 COURSE_B = ROOT / "missions" / "course-B.yaml"
@@ -135,7 +136,7 @@ def test_a_killed_run_keeps_its_telemetry_up_to_the_last_flush(tmp_path: Path) -
     lines = telemetry.read_text().splitlines()
     assert len(lines) > 200
     for line in lines[1:-1]:
-        assert len(line.split(",")) == 14
+        assert len(line.split(",")) == len(COLUMNS)
     events = [json.loads(x) for x in (out / "events.jsonl").read_text().splitlines()]
     assert any(e["event"] == "inspection_started" for e in events)
     # the plot command still reads the truncated run

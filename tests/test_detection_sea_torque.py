@@ -202,3 +202,16 @@ def test_a_mission_with_sea_torque_dry_runs_and_records_its_detections() -> None
     dets = [d for s in result.summary["steps"] for d in s["detections"]]
     assert dets and {d["detector"] for d in dets} == {"sea_torque"}
     assert Registry(DETECTORS, "detector").get("sea_torque") is SeaTorqueDetector
+
+
+def test_telemetry_keeps_degrees_and_the_statistic_in_their_own_columns(tmp_path: Path) -> None:
+    """``delta_psi2_deg`` is ψ2's change in degrees for every detector; the σ statistic has its own column."""
+    text = (Path(__file__).resolve().parent.parent / "missions" / "course-D-sea-torque.yaml").read_text()
+    result = execute(load_mission_text(text, "course-D-sea-torque.yaml"), backend_name="sim", out_dir=tmp_path / "run")
+    header, *rows = (tmp_path / "run" / "telemetry.csv").read_text().splitlines()
+    cols = header.split(",")
+    det = next(d for s in result.summary["steps"] for d in s["detections"])
+    row = next(r.split(",") for r in rows if abs(float(r.split(",")[0]) - det["t_s"]) < 1e-6)
+    assert float(row[cols.index("delta_psi2_deg")]) == pytest.approx(det["delta_psi2_deg"], abs=1e-4)
+    assert float(row[cols.index("detector_statistic")]) == pytest.approx(det["statistic"], abs=1e-4)
+    assert det["statistic"] > 3.85 and det["delta_psi2_deg"] < 3.0  # σ units, and degrees

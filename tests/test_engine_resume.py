@@ -227,6 +227,19 @@ def test_resume_refusals_are_clear_errors(tmp_path: Path, capsys: pytest.Capture
     assert not (tmp_path / "e").exists()
 
 
+def test_resume_refuses_telemetry_with_another_column_layout(tmp_path: Path) -> None:
+    """A run written by an older version (14 columns, no detector_statistic) is not appended to."""
+    run_dir = tmp_path / "run"
+    _interrupted_survey(run_dir)
+    path = run_dir / "telemetry.csv"
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(",".join(line.split(",")[:14]) for line in lines) + "\n")
+    before = path.read_text()
+    with pytest.raises(ResumeError, match="columns of another airo-mission version"):
+        execute(load_mission(SURVEY), resume=run_dir)
+    assert path.read_text() == before  # nothing appended
+
+
 def test_resume_with_another_backend_is_refused(tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
     _interrupted_survey(run_dir)

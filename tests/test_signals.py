@@ -32,7 +32,7 @@ from airo_mission.engine.plan import make_plan
 from airo_mission.engine.runner import Runner, execute
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.mission.loader import load_mission, load_mission_text
-from airo_mission.telemetry.recorder import Recorder
+from airo_mission.telemetry.recorder import COLUMNS, Recorder
 
 ROOT = Path(__file__).resolve().parent.parent
 COURSE_A = ROOT / "missions" / "course-A.yaml"
@@ -237,7 +237,7 @@ def test_sigkill_over_can_keeps_telemetry_and_summarize_rebuilds(killed_can_run:
     out = killed_can_run
     assert not (out / "summary.json").exists()
     rows = [r for r in (out / "telemetry.csv").read_text().split("\n")[1:-1]]
-    assert len(rows) >= 40 and all(len(r.split(",")) == 14 for r in rows)
+    assert len(rows) >= 40 and all(len(r.split(",")) == len(COLUMNS) for r in rows)
     times = [float(r.split(",")[0]) for r in rows]
     assert times == sorted(times)
     doc = _summarize(out)

@@ -16,7 +16,8 @@ from airo_mission.telemetry.summary import build_summary, step_entry
 
 
 def _row(i: int) -> tuple[object, ...]:
-    return (0.05 * i, "step0", "TORQUE", -34.46, -46.03, -21.5, -18.4, -1.0, -1.0, math.nan, -1.0, 0.0, 0.0025 * i, 0.05)
+    return (0.05 * i, "step0", "TORQUE", -34.46, -46.03, -21.5, -18.4, -1.0, -1.0, math.nan, -1.0, 0.0, 0.0025 * i, 0.05,
+            math.nan)
 
 
 def test_rows_have_fixed_formats(tmp_path: Path) -> None:
@@ -25,7 +26,7 @@ def test_rows_have_fixed_formats(tmp_path: Path) -> None:
     rec.close()
     lines = (tmp_path / "telemetry.csv").read_text().splitlines()
     assert lines[0] == ",".join(COLUMNS)
-    assert lines[1] == "0.150,step0,TORQUE,-34.4600,-46.0300,-21.5000,-18.4000,-1.0000,-1.0000,nan,-1.0000,0.0000,0.00750,0.0500"
+    assert lines[1] == "0.150,step0,TORQUE,-34.4600,-46.0300,-21.5000,-18.4000,-1.0000,-1.0000,nan,-1.0000,0.0000,0.00750,0.0500,nan"
 
 
 def test_flushed_every_20_rows_and_on_every_event(tmp_path: Path) -> None:

@@ -68,18 +68,30 @@ class Detector(abc.ABC):
     resets it on every back-off); ``update(sample)`` once per tick returns a
     :class:`Detection` when it triggers, else None. After ``update`` the
     attribute ``statistic`` holds the current test value (NaN while not
-    armed), so telemetry can log it every tick.
+    armed) and ``delta_psi2_deg`` the ψ2 change in degrees, so telemetry can
+    log both every tick.
     """
 
     Params: ClassVar[type[BaseModel]] = DetectorParams
     #: Registry name, used in :class:`Detection` records.
     name: ClassVar[str] = "detector"
-    #: Value used for the ``delta_psi2_deg`` telemetry column (NaN = none).
+    #: This tick's test value, in the detector's own units (degrees for eq. 18,
+    #: σ for the σ-scaled detectors): the ``detector_statistic`` telemetry column
+    #: (NaN = not testing).
     statistic: float
 
     def __init__(self, params: BaseModel) -> None:
         self.params = params
         self.statistic = math.nan
+
+    @property
+    def delta_psi2_deg(self) -> float:
+        """This tick's change of ψ2 against the detector's reference [deg] (the ``delta_psi2_deg`` column).
+
+        By default the statistic itself, which is right for eq. (18), whose test
+        value *is* Δψ2; a detector whose statistic has other units overrides it.
+        """
+        return self.statistic
 
     @abc.abstractmethod
     def reset(self) -> None:

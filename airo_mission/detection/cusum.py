@@ -63,6 +63,12 @@ class CusumDetector(Detector):
             sigma_floor=params.sigma_floor_deg,
         )
         self._g = 0.0
+        self._dpsi2 = math.nan
+
+    @property
+    def delta_psi2_deg(self) -> float:
+        """ψ2 against its lagged baseline [deg] (the statistic is the CUSUM in σ)."""
+        return self._dpsi2
 
     @property
     def sigma_deg(self) -> float:
@@ -78,6 +84,7 @@ class CusumDetector(Detector):
         self._noise.reset()
         self._g = 0.0
         self.statistic = math.nan
+        self._dpsi2 = math.nan
 
     def update(self, sample: DetectorSample) -> Detection | None:
         x = sample.psi2_deg
@@ -85,6 +92,7 @@ class CusumDetector(Detector):
             return None  # a lost sample carries no evidence either way
         noise = self._noise
         residual = noise.push(x)
+        self._dpsi2 = residual
         if noise.count < self._min:
             self.statistic = math.nan
             return None

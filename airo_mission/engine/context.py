@@ -54,8 +54,10 @@ class TickContext:
     theta3_deg: float = 0.0
     tau3_nm: float = 0.0
     tau3_filtered_nm: float = 0.0
-    #: Written by the active detector's step: the test value for telemetry (NaN = none).
+    #: Written by the active detector's step: the ψ2 change it sees [deg] (NaN = none).
     delta_psi2_deg: float = math.nan
+    #: Written by the active detector's step: its test value, in its own units (NaN = none).
+    detector_statistic: float = math.nan
     #: Written by the step: a threshold line for plots (NaN = none).
     threshold_deg: float = math.nan
     #: Free-form per-run notes steps may keep (e.g. the entry odometry).

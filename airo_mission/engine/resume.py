@@ -25,8 +25,15 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.backends.base import SensorFrame
-from airo_mission.engine.checkpoint import CHECKPOINT_FILE, Checkpoint, last_row, load_checkpoint
+from airo_mission.engine.checkpoint import (
+    CHECKPOINT_FILE,
+    Checkpoint,
+    ResumeError,
+    last_row,
+    load_checkpoint,
+)
 from airo_mission.mission.loader import LoadedMission
+from airo_mission.telemetry.recorder import COLUMNS
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
 
 __all__ = ["FrameShift", "ResumePoint", "prepare_resume", "set_aside_backend_files", "ENGINE_FILES"]
@@ -89,10 +96,26 @@ class ResumePoint:
         }
 
 
+def _check_columns(run_dir: Path) -> None:
+    """Appending rows of another layout under the file's header would make it unreadable."""
+    path = run_dir / TELEMETRY_FILE
+    if not path.is_file():
+        return
+    with open(path, encoding="utf-8", errors="replace") as f:
+        header = f.readline().rstrip("\n")
+    if header and tuple(header.split(",")) != COLUMNS:
+        raise ResumeError(
+            f"--resume {run_dir}: its telemetry.csv has the columns of another airo-mission version "
+            f"({len(header.split(','))} columns, this one writes {len(COLUMNS)}); resume it with the version "
+            "that made it"
+        )
+
+
 def prepare_resume(run_dir: Path, loaded: LoadedMission) -> ResumePoint:
     """Load and check the checkpoint (ResumeError on any problem); nothing is changed on disk yet."""
     run_dir = Path(run_dir)
     cp = load_checkpoint(run_dir, loaded)
+    _check_columns(run_dir)
     tail = last_row(run_dir)
     if tail is None:
         rows, last_t, last_odo = 0, cp.t_s, cp.distance_m

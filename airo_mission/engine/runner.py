@@ -250,6 +250,7 @@ class Runner:
             command.angle_deg,
             odo,
             frame.wheel_speed_mps,
+            ctx.detector_statistic,
         )
         self.recorder.row(row)
         self.last_row = row

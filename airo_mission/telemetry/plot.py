@@ -65,6 +65,21 @@ def _segments(t: list[float], states: list[str]) -> list[tuple[str, float, float
     return segs
 
 
+def _sigma_statistic(ax: Any, t: list[float], cols: dict[str, list[Any]], armed: list[dict[str, Any]]) -> None:
+    """A σ-scaled detector's statistic and threshold on a second axis (its units are not degrees)."""
+    sigma_armed = [e for e in armed if "threshold_sigma" in (e.get("params") or {})]
+    if not sigma_armed or "detector_statistic" not in cols:
+        return
+    twin = ax.twinx()
+    twin.plot(t, cols["detector_statistic"], color="tab:green", lw=0.9, label="statistic")
+    for i, e in enumerate(sigma_armed):
+        end = sigma_armed[i + 1]["t_s"] if i + 1 < len(sigma_armed) else t[-1]
+        twin.hlines(e["params"]["threshold_sigma"], e["t_s"], end, colors="tab:green", linestyles=":",
+                    label="threshold [σ]" if i == 0 else None)
+    twin.set_ylabel(f"{sigma_armed[0].get('detector', 'detector')} statistic [σ]")
+    twin.legend(loc="upper right", fontsize=8)
+
+
 def plot_run(run_dir: Path, output: Path | None = None) -> Path:
     """Write the PNG (default ``RUN_DIR/plot.png``) and return its path."""
     import matplotlib
@@ -120,7 +135,8 @@ def plot_run(run_dir: Path, output: Path | None = None) -> Path:
         if e.get("event") == "detection":
             ax.axvline(e["t_s"], color="k", lw=0.8, alpha=0.6)
     ax.set_ylabel("Δψ2 [deg]")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="upper left", fontsize=8)
+    _sigma_statistic(ax, t, cols, armed)
 
     ax = axes[3]
     segs = _segments(t, cols["state"])

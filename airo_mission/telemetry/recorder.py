@@ -34,8 +34,9 @@ COLUMNS = (
     "theta3d_deg",
     "odometry_m",
     "speed_mps",
+    "detector_statistic",
 )
-ROW_FORMAT = "%.3f,%s,%s,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.5f,%.4f\n"
+ROW_FORMAT = "%.3f,%s,%s,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.5f,%.4f,%.4f\n"
 
 
 def json_safe(value: Any) -> Any:

@@ -212,10 +212,10 @@ class TBranchStep(Step):
                 reason=self.last_failure,
             )
         if phase != "approach":
-            ctx.delta_psi2_deg = math.nan
+            ctx.delta_psi2_deg = ctx.detector_statistic = math.nan
 
     def exit(self, ctx: TickContext, status: Status) -> None:
-        ctx.delta_psi2_deg = math.nan
+        ctx.delta_psi2_deg = ctx.detector_statistic = math.nan
         ctx.threshold_deg = math.nan
 
     def fail(self, event: str, reason: str) -> Status:
@@ -239,7 +239,8 @@ class TBranchStep(Step):
         detection = self.detector.update(
             DetectorSample(ctx.t_s, frame.psi1_deg, frame.psi2_deg, ctx.tau3_nm, odo)
         )
-        ctx.delta_psi2_deg = getattr(self.detector, "statistic", math.nan)
+        ctx.delta_psi2_deg = getattr(self.detector, "delta_psi2_deg", math.nan)
+        ctx.detector_statistic = getattr(self.detector, "statistic", math.nan)
         ctx.threshold_deg = self.threshold_deg
         if detection is not None:
             record = {
