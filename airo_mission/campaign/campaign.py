@@ -72,11 +72,15 @@ def run_campaign(
     executor: Executor | None = None,
     sweep: Sweep | None = None,
     progress: bool = False,
+    records: list[TrialRecord] | None = None,
 ) -> dict[str, Any]:
     """Run the campaign and return its JSON document (missions in the order given).
 
     ``progress`` shows a tqdm bar on stderr. Identical inputs give identical
-    ``missions`` and ``sweep`` sections whatever the executor.
+    ``missions`` and ``sweep`` sections whatever the executor. ``records``, if
+    given, receives every trial's record (in task order): two campaigns with
+    the same seed run the same trial seeds, so their records pair up for a
+    paired comparison (``bench/bench_detection_campaign.py``).
     """
     if not missions:
         raise ConfigError("a campaign needs at least one mission")
@@ -107,9 +111,11 @@ def run_campaign(
     wall_s = time.perf_counter() - started
 
     grouped: dict[tuple[int, int], list[TrialRecord]] = {}
-    for task, records in zip(tasks, batches, strict=True):
-        grouped.setdefault((task.point_index, task.mission_index), []).extend(records)
-    all_records = [r for records in batches for r in records]
+    for task, batch in zip(tasks, batches, strict=True):
+        grouped.setdefault((task.point_index, task.mission_index), []).extend(batch)
+    all_records = [r for batch in batches for r in batch]
+    if records is not None:
+        records.extend(all_records)
     doc: dict[str, Any] = {
         "campaign": {
             "trials": trials,
