@@ -83,15 +83,21 @@ class Detector(abc.ABC):
     def __init__(self, params: BaseModel) -> None:
         self.params = params
         self.statistic = math.nan
+        self._delta_psi2_deg: float | None = None
 
     @property
     def delta_psi2_deg(self) -> float:
         """This tick's change of ψ2 against the detector's reference [deg] (the ``delta_psi2_deg`` column).
 
         By default the statistic itself, which is right for eq. (18), whose test
-        value *is* Δψ2; a detector whose statistic has other units overrides it.
+        value *is* Δψ2; a detector whose statistic has other units assigns this
+        attribute in ``update`` (and NaN in ``reset``).
         """
-        return self.statistic
+        return self.statistic if self._delta_psi2_deg is None else self._delta_psi2_deg
+
+    @delta_psi2_deg.setter
+    def delta_psi2_deg(self, value: float) -> None:
+        self._delta_psi2_deg = value
 
     @abc.abstractmethod
     def reset(self) -> None:

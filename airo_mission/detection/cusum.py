@@ -63,12 +63,7 @@ class CusumDetector(Detector):
             sigma_floor=params.sigma_floor_deg,
         )
         self._g = 0.0
-        self._dpsi2 = math.nan
-
-    @property
-    def delta_psi2_deg(self) -> float:
-        """ψ2 against its lagged baseline [deg] (the statistic is the CUSUM in σ)."""
-        return self._dpsi2
+        self.delta_psi2_deg = math.nan  # ψ2 against its lagged baseline; the statistic is the CUSUM in σ
 
     @property
     def sigma_deg(self) -> float:
@@ -84,7 +79,7 @@ class CusumDetector(Detector):
         self._noise.reset()
         self._g = 0.0
         self.statistic = math.nan
-        self._dpsi2 = math.nan
+        self.delta_psi2_deg = math.nan
 
     def update(self, sample: DetectorSample) -> Detection | None:
         x = sample.psi2_deg
@@ -92,7 +87,7 @@ class CusumDetector(Detector):
             return None  # a lost sample carries no evidence either way
         noise = self._noise
         residual = noise.push(x)
-        self._dpsi2 = residual
+        self.delta_psi2_deg = residual
         if noise.count < self._min:
             self.statistic = math.nan
             return None

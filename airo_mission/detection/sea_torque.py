@@ -102,12 +102,7 @@ class SeaTorqueDetector(Detector):
         self._tw = [float(j) for j in range(1, self._L + 1)]  # whitened ramp template
         self._sd = [1.0] * self._L  # sd(S_m) / σ_u for m = 1..L at the current ρ_u
         self._sd_key: tuple[float, float] = (math.nan, math.nan)
-        self._dpsi2 = math.nan
-
-    @property
-    def delta_psi2_deg(self) -> float:
-        """ψ2 against its lagged baseline [deg] (the statistic is the matched filter in σ)."""
-        return self._dpsi2
+        self.delta_psi2_deg = math.nan  # ψ2 against its lagged baseline; the statistic is the matched filter in σ
 
     def reset(self) -> None:
         for n in (self._n1, self._n2, self._nu):
@@ -115,7 +110,7 @@ class SeaTorqueDetector(Detector):
         for i in range(self._L + 1):
             self._u[i] = 0.0
         self.statistic = math.nan
-        self._dpsi2 = math.nan
+        self.delta_psi2_deg = math.nan
 
     def _refresh_sd(self, rho: float, vb: float) -> None:
         """Whitened ramp template and sd(S_m)/σ_u for m = 1..L at lag-1 correlation ρ.
@@ -168,7 +163,7 @@ class SeaTorqueDetector(Detector):
         if not math.isfinite(p2):
             return None
         r2 = self._n2.push(p2)
-        self._dpsi2 = r2
+        self.delta_psi2_deg = r2
         r1 = self._n1.push(p1) if math.isfinite(p1) else math.nan
         u = self._fuse(r1, r2)
         n = self._n2.count

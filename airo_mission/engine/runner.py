@@ -68,9 +68,7 @@ class Runner:
         self.steps = plan.steps
         self.records = [StepRecord() for _ in self.steps]
         self.ctx = TickContext(emit=self._emit)
-        self.safety = SafetyMonitor(
-            self.mission.safety, self.robot, noisy_sensors=bool(getattr(backend, "noisy_sensors", False))
-        )
+        self.safety = SafetyMonitor(self.mission.safety, self.robot, noisy_sensors=backend.noisy_sensors)
         self.tau_filter = RCFilter(self.mission.control.torque_filter_cutoff_hz, self.period_s)
         self.abort_return = AbortReturn(self.mission.control.torque_nm, self.mission.control.speed_mps)
         self.machine, self.model = build_machine(plan.spec, self)

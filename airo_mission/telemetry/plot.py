@@ -65,18 +65,24 @@ def _segments(t: list[float], states: list[str]) -> list[tuple[str, float, float
     return segs
 
 
+def _threshold_lines(ax: Any, armed: list[dict[str, Any]], key: str, t_end: float, color: str, label: str) -> bool:
+    """Each armed attempt's threshold ``key`` from its arming to the next one; False if none has it."""
+    with_key = [e for e in armed if (e.get("params") or {}).get(key) is not None]
+    for i, e in enumerate(with_key):
+        end = with_key[i + 1]["t_s"] if i + 1 < len(with_key) else t_end
+        ax.hlines(e["params"][key], e["t_s"], end, colors=color, linestyles=":", label=label if i == 0 else None)
+    return bool(with_key)
+
+
 def _sigma_statistic(ax: Any, t: list[float], cols: dict[str, list[Any]], armed: list[dict[str, Any]]) -> None:
     """A σ-scaled detector's statistic and threshold on a second axis (its units are not degrees)."""
-    sigma_armed = [e for e in armed if "threshold_sigma" in (e.get("params") or {})]
-    if not sigma_armed or "detector_statistic" not in cols:
+    if "detector_statistic" not in cols or not any("threshold_sigma" in (e.get("params") or {}) for e in armed):
         return
     twin = ax.twinx()
     twin.plot(t, cols["detector_statistic"], color="tab:green", lw=0.9, label="statistic")
-    for i, e in enumerate(sigma_armed):
-        end = sigma_armed[i + 1]["t_s"] if i + 1 < len(sigma_armed) else t[-1]
-        twin.hlines(e["params"]["threshold_sigma"], e["t_s"], end, colors="tab:green", linestyles=":",
-                    label="threshold [σ]" if i == 0 else None)
-    twin.set_ylabel(f"{sigma_armed[0].get('detector', 'detector')} statistic [σ]")
+    _threshold_lines(twin, armed, "threshold_sigma", t[-1], "tab:green", "threshold [σ]")
+    detector = next(e.get("detector", "detector") for e in armed if "threshold_sigma" in (e.get("params") or {}))
+    twin.set_ylabel(f"{detector} statistic [σ]")
     twin.legend(loc="upper right", fontsize=8)
 
 
@@ -125,12 +131,7 @@ def plot_run(run_dir: Path, output: Path | None = None) -> Path:
     ax = axes[2]
     ax.plot(t, cols["delta_psi2_deg"], label="Δψ2", lw=1)
     armed = [e for e in events if e.get("event") == "detector_armed"]
-    for i, e in enumerate(armed):
-        thr = (e.get("params") or {}).get("threshold_deg")
-        if thr is None:
-            continue
-        end = armed[i + 1]["t_s"] if i + 1 < len(armed) else (t[-1] if t else e["t_s"])
-        ax.hlines(thr, e["t_s"], end, colors="r", linestyles=":", label="threshold" if i == 0 else None)
+    _threshold_lines(ax, armed, "threshold_deg", t[-1], "r", "threshold")
     for e in events:
         if e.get("event") == "detection":
             ax.axvline(e["t_s"], color="k", lw=0.8, alpha=0.6)

@@ -132,8 +132,8 @@ class TBranchStep(Step):
     def _params_for(self, raw: dict[str, Any], attempt: int) -> BaseModel:
         data = dict(raw)
         fields = self._detector_cls.Params.model_fields
-        for name in THRESHOLD_FIELDS:
-            if name not in fields or not self._adapt_threshold:
+        for name in THRESHOLD_FIELDS if self._adapt_threshold else ():
+            if name not in fields:
                 continue
             default = data.get(name, fields[name].default)
             if default is not None:
