@@ -27,10 +27,9 @@ from typing import Any
 from airo_mission.backends.base import Backend, BackendContext, Command, SensorFrame
 from airo_mission.engine.clock import SimClock
 from airo_mission.engine.plan import make_plan
-from airo_mission.engine.runner import Runner, backend_options, execute
+from airo_mission.engine.session import Session, backend_options, execute
 from airo_mission.mission.loader import load_mission
 from airo_mission.registry import BACKENDS, Registry
-from airo_mission.telemetry.recorder import Recorder
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSION = ROOT / "missions" / "course-D.yaml"
@@ -82,7 +81,8 @@ def _sim(loaded: Any, seed: int) -> Backend:
 def tick_overheads_ms(loaded: Any, seed: int, run_dir: Path, totals: list[float]) -> list[float]:
     run_dir.mkdir(parents=True, exist_ok=True)
     backend = TimedBackend(_sim(loaded, seed))
-    runner = Runner(make_plan(loaded), backend, clock=SimClock(), recorder=Recorder(run_dir), seed=seed)
+    session = Session(loaded, backend=backend, backend_name="sim", out_dir=run_dir, seed=seed, clock=SimClock())
+    runner = session.build()
     runner.start()
     out: list[float] = []
     clock = runner.clock
@@ -100,8 +100,9 @@ def tick_overheads_ms(loaded: Any, seed: int, run_dir: Path, totals: list[float]
             k += 1
             clock.sleep_until(k * runner.period_s)
     finally:
-        runner.recorder.close()
-        backend.close()
+        runner.close()
+        assert session.recorder is not None
+        session.recorder.close()
     return out
 
 

@@ -28,7 +28,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from airo_mission.engine.runner import execute
+from airo_mission.engine.session import execute
 from airo_mission.mission.loader import LoadedMission, load_mission
 
 ROOT = Path(__file__).resolve().parent.parent

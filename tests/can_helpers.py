@@ -16,7 +16,7 @@ from airo_mission.backends.can.protocol import (
     command_from_signals,
 )
 from airo_mission.backends.can.sil import SilCanBackend, sil_backend
-from airo_mission.engine.runner import RunResult, execute
+from airo_mission.engine.session import RunResult, execute
 from airo_mission.mission.loader import LoadedMission, load_mission
 
 PROTOCOL = Protocol()

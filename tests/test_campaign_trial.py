@@ -8,7 +8,7 @@ import pytest
 
 from airo_mission.campaign.sweep import apply_parameter
 from airo_mission.campaign.trial import TrialTask, record_from_run, run_task, tee_order
-from airo_mission.engine.runner import execute
+from airo_mission.engine.session import execute
 from airo_mission.mission.loader import load_mission
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"

@@ -26,7 +26,7 @@ from airo_mission.backends.base import Mode
 from airo_mission.backends.can.protocol import dbc_path
 from airo_mission.backends.replay.backend import ReplayBackend
 from airo_mission.cli import main
-from airo_mission.engine.runner import RunResult, execute
+from airo_mission.engine.session import RunResult, execute
 
 pytestmark = pytest.mark.slow
 

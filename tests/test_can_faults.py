@@ -23,7 +23,7 @@ from airo_mission.backends.base import Mode
 from airo_mission.backends.can.faults import FaultPlan
 from airo_mission.backends.can.protocol import DRIVE_ID, IMU_ID, JOINT_ID
 from airo_mission.backends.replay.backend import ReplayBackend
-from airo_mission.engine.runner import execute
+from airo_mission.engine.session import execute
 
 TIMEOUT_S = 0.2
 PERIOD_S = 0.05

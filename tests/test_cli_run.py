@@ -111,7 +111,8 @@ def test_signals_brake_flush_and_exit(tmp_path: Path, sig: signal.Signals, code:
     assert doc["result"] == "interrupted" and doc["exit_code"] == code
     assert json.loads((out / "summary.json").read_text())["result"] == "interrupted"
     lines = events.read_text().splitlines()
-    assert json.loads(lines[-1])["to"] == "interrupted"
+    assert json.loads(lines[-1])["event"] == "run_ended" and json.loads(lines[-1])["result"] == "interrupted"
+    assert [json.loads(x) for x in lines if '"transition"' in x][-1]["to"] == "interrupted"
     assert len((out / "telemetry.csv").read_text().splitlines()) - 1 == doc["ticks"]
 
 
@@ -155,7 +156,7 @@ def test_run_over_can_with_the_emulator_matches_the_dry_run(
     assert main(["run", str(mission), "--backend", "can", "--emulate", "--out", str(tmp_path / "can"), "--json"]) == 0
     can = json.loads(capsys.readouterr().out)
     assert can["result"] == dry["result"] == "completed"
-    assert can["backend"] == "SilCanBackend" and can["seed"] == dry["seed"]
+    assert can["backend"] == "can" and dry["backend"] == "sim" and can["seed"] == dry["seed"]
     assert [(s["kind"], s["result"], s["attempts"]) for s in can["steps"]] == [
         (s["kind"], s["result"], s["attempts"]) for s in dry["steps"]
     ]

@@ -22,7 +22,7 @@ from airo_mission.backends.can.sil import SilCanBackend, build_sim
 from airo_mission.backends.replay.backend import ReplayBackend
 from airo_mission.backends.sim.backend import SimBackend
 from airo_mission.detection.moving_average import MovingAverageDetector, MovingAverageParams
-from airo_mission.engine.runner import execute
+from airo_mission.engine.session import execute
 from airo_mission.mission.loader import load_pipe
 from airo_mission.mission.model import SimOptions
 from airo_mission.registry import DETECTORS, Registry

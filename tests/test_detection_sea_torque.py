@@ -14,7 +14,7 @@ from airo_mission.backends.sim.backend import SimBackend
 from airo_mission.detection.base import DetectorSample
 from airo_mission.detection.moving_average import MovingAverageDetector, MovingAverageParams
 from airo_mission.detection.sea_torque import SeaTorqueDetector, SeaTorqueParams
-from airo_mission.engine.runner import execute
+from airo_mission.engine.session import execute
 from airo_mission.mission.loader import load_mission_text, load_pipe
 from airo_mission.mission.model import SimOptions
 from airo_mission.registry import DETECTORS, Registry

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from airo_mission.engine.clock import SimClock, WallClock
-from airo_mission.engine.retry import AttemptBudget, adapted
+from airo_mission.engine.retry import adapted, attempt_value
 from airo_mission.engine.steps.base import ProgressWatch
 from airo_mission.mission.model import RetryPolicy
 
@@ -72,12 +72,13 @@ def test_adaptations_per_attempt() -> None:
     assert adapted([1.0, 0.9, 0.8], 3, 5.0) == 0.8
     assert adapted([1.0, 0.9, 0.8], 7, 5.0) == 0.8  # the last one repeats
     assert adapted(None, 2, 5.0) == 5.0
-    budget = AttemptBudget(RetryPolicy.model_validate({"attempts": 3, "backoff_m": 0.2, "adapt": {"backoff_m": [0.1, 0.3]}}))
-    budget.start_feature()
-    assert budget.can_retry and budget.backoff_m() == 0.1
-    budget.next_attempt()
-    budget.next_attempt()
-    assert budget.attempt == 3 and not budget.can_retry and budget.backoff_m() == 0.3
+    policy = RetryPolicy.model_validate({"attempts": 3, "backoff_m": 0.2, "adapt": {"backoff_m": [0.1, 0.3]}})
+    assert attempt_value(policy, "backoff_m", 1, policy.backoff_m) == 0.1
+    assert attempt_value(policy, "backoff_m", 3, policy.backoff_m) == 0.3
+    # nothing adapted: the default, whatever the attempt
+    assert attempt_value(policy, "omega_rad_s", 2, 1.6) == 1.6
+    with pytest.raises(KeyError):
+        attempt_value(policy, "speed_mps", 1, 0.05)
 
 
 def test_signal_handlers_are_restored_after_the_run() -> None:

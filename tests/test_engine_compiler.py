@@ -11,9 +11,9 @@ from airo_mission.cli import main
 from airo_mission.engine.compiler import compile_spec
 from airo_mission.engine.machine import build_machine, mermaid
 from airo_mission.engine.plan import make_plan
-from airo_mission.engine.steps.bend import BendStep
-from airo_mission.engine.steps.straight import StraightStep
-from airo_mission.engine.steps.tbranch import TBranchStep
+from airo_mission.engine.steps.bend import BendBehaviour
+from airo_mission.engine.steps.straight import StraightBehaviour
+from airo_mission.engine.steps.tbranch import TBranchBehaviour
 from airo_mission.errors import ConfigError, UnknownNameError
 from airo_mission.mission.loader import load_mission
 
@@ -45,7 +45,7 @@ def _names(states: list[Any]) -> list[str]:
 
 
 def test_top_level_states_and_tbranch_children() -> None:
-    spec = compile_spec([("straight", StraightStep.spec), ("tbranch", TBranchStep.spec)])
+    spec = compile_spec([("straight", StraightBehaviour.spec), ("tbranch", TBranchBehaviour.spec)])
     assert _names(spec.states) == ["idle", "step0", "step1", "completed", "aborted", "faulted", "interrupted"]
     step1 = spec.states[2]
     assert step1["children"] == ["approach", "traverse", "settle", "backoff"]
@@ -62,7 +62,7 @@ def test_top_level_states_and_tbranch_children() -> None:
 
 
 def test_on_abort_return_adds_the_aborting_state() -> None:
-    spec = compile_spec([("bend", BendStep.spec)], on_abort="return")
+    spec = compile_spec([("bend", BendBehaviour.spec)], on_abort="return")
     assert "aborting" in _names(spec.states)
     dests = {t["dest"] for t in spec.transitions if t["source"] == "step0" and t["trigger"] == "stalled"}
     assert dests == {"aborting"}
@@ -98,7 +98,7 @@ class _Hooks:
 
 @pytest.mark.parametrize("retry, expected", [(True, "step1_backoff"), (False, "aborted")])
 def test_failures_retry_while_attempts_remain(retry: bool, expected: str) -> None:
-    spec = compile_spec([("straight", StraightStep.spec), ("tbranch", TBranchStep.spec)])
+    spec = compile_spec([("straight", StraightBehaviour.spec), ("tbranch", TBranchBehaviour.spec)])
     hooks = _Hooks(retry)
     _machine, model = build_machine(spec, hooks)
     for trigger in ("begin", "done", "missed_junction"):
@@ -114,7 +114,7 @@ def test_failures_retry_while_attempts_remain(retry: bool, expected: str) -> Non
 
 
 def test_exceptions_in_callbacks_reach_on_exception() -> None:
-    spec = compile_spec([("straight", StraightStep.spec)])
+    spec = compile_spec([("straight", StraightBehaviour.spec)])
     hooks = _Hooks(True)
 
     def boom(index: int, event: Any) -> None:

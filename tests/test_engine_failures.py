@@ -8,11 +8,9 @@ from pathlib import Path
 from mission_templates import COURSE_D
 
 from airo_mission.backends.base import BRAKE, BackendContext, Mode
-from airo_mission.engine.plan import make_plan
-from airo_mission.engine.runner import Runner, backend_options, execute
+from airo_mission.engine.session import Session, backend_options, execute
 from airo_mission.mission.loader import load_mission
 from airo_mission.registry import BACKENDS, Registry
-from airo_mission.telemetry.recorder import Recorder
 
 
 def _mission(tmp_path: Path, *, name: str = "d", sim: str = "{seed: 4}", threshold: float = 1.0,
@@ -69,8 +67,9 @@ def test_a_sensor_freeze_faults_brakes_and_keeps_telemetry(tmp_path: Path) -> No
     )
     run_dir = tmp_path / "run"
     run_dir.mkdir()
-    runner = Runner(make_plan(loaded), backend, recorder=Recorder(run_dir))
-    result = runner.run()
+    session = Session(loaded, backend=backend, out_dir=run_dir)
+    runner = session.build()
+    result = session.run()
     s = result.summary
     assert s["result"] == "faulted" and result.exit_code == 3
     assert s["reason"].startswith("stale_sensor")

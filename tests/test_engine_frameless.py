@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from airo_mission.engine.runner import execute
+from airo_mission.engine.session import execute
 from airo_mission.mission.loader import check_file, load_mission_text
 
 MISSION = """\

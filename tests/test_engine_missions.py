@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from airo_mission.engine.runner import execute
+from airo_mission.engine.session import execute
 from airo_mission.mission.loader import load_mission
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"

@@ -13,7 +13,7 @@ from airo_mission.backends.base import BackendContext, SensorFrame
 from airo_mission.backends.sim.backend import SimBackend as _RealSimBackend
 from airo_mission.cli import main
 from airo_mission.engine.checkpoint import CHECKPOINT_FILE, ResumeError
-from airo_mission.engine.runner import backend_options, execute
+from airo_mission.engine.session import backend_options, execute
 from airo_mission.engine.signals import StopRequest
 from airo_mission.errors import BackendError
 from airo_mission.mission.loader import load_mission
@@ -243,8 +243,10 @@ def test_resume_refuses_telemetry_with_another_column_layout(tmp_path: Path) -> 
 def test_resume_with_another_backend_is_refused(tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
     _interrupted_survey(run_dir)
-    with pytest.raises(ResumeError, match="SimBackend"):
+    with pytest.raises(ResumeError, match="made with the sim backend, not can") as err:
         execute(load_mission(SURVEY), backend_name="can", resume=run_dir)
+    # the message gives the exact command line that resumes it
+    assert f"airo-mission run {SURVEY} --backend sim --resume {run_dir}" in str(err.value)
 
 
 def test_cli_resume_prints_the_whole_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

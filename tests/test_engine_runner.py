@@ -4,34 +4,33 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from airo_mission.backends.base import BackendContext, Mode
+from airo_mission.backends.base import Mode
 from airo_mission.engine.clock import SimClock
-from airo_mission.engine.plan import make_plan
-from airo_mission.engine.runner import Runner, backend_options
+from airo_mission.engine.session import Session
 from airo_mission.mission.loader import load_mission
-from airo_mission.registry import BACKENDS, Registry
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 
 
-def _runner(name: str, seed: int) -> Runner:
+def _session(name: str, seed: int) -> Session:
     loaded = load_mission(MISSIONS / name)
-    backend = Registry(BACKENDS, "backend").get("sim").from_context(
-        BackendContext(loaded.mission, loaded.pipe, loaded.robot, backend_options(loaded, "sim"), seed=seed)
-    )
-    return Runner(make_plan(loaded), backend, clock=SimClock(), seed=seed)
+    session = Session(loaded, backend_name="sim", seed=seed, record=False, clock=SimClock())
+    session.build()
+    return session
 
 
 def test_tick_by_hand_until_the_end() -> None:
-    runner = _runner("course-D.yaml", seed=1)
+    session = _session("course-D.yaml", seed=1)
+    runner, recorder = session.runner, session.recorder
+    assert runner is not None and recorder is not None
     runner.start()
     ticks = 0
     while runner.tick():
         ticks += 1
-    runner.backend.close()
-    assert runner.result == "completed" and runner.exit_code == 0
-    rows = [line.split(",") for line in runner.recorder.lines[1:]]
-    assert len(rows) == runner.ticks == ticks + 1
+    runner.close()
+    assert runner.state.result == "completed" and runner.state.exit_code == 0
+    rows = [line.split(",") for line in recorder.lines[1:]]
+    assert len(rows) == runner.state.tick == ticks + 1
     states = [r[1] for r in rows]
     modes = [r[2] for r in rows]
     # torque control → angle control only in the traverse → torque control again
@@ -39,7 +38,7 @@ def test_tick_by_hand_until_the_end() -> None:
     assert set(modes[:first_angle]) == {"TORQUE"} and "TORQUE" in modes[first_angle:]
     assert all(s.endswith("_traverse") for s, m in zip(states, modes, strict=True) if m == "ANGLE")
     # triggers fire only on state changes: one transition event per change, plus begin and the last
-    transitions = [e for e in runner.recorder.events if e["event"] == "transition"]
+    transitions = [e for e in recorder.events if e["event"] == "transition"]
     changes = sum(1 for a, b in zip(states, states[1:], strict=False) if a != b)
     assert len(transitions) == changes + 2
     assert [t["to"] for t in transitions][-1] == "completed"
@@ -48,7 +47,9 @@ def test_tick_by_hand_until_the_end() -> None:
 def test_angle_commands_follow_eq17_from_the_trigger() -> None:
     import math
 
-    runner = _runner("course-D.yaml", seed=2)
+    session = _session("course-D.yaml", seed=2)
+    runner, recorder = session.runner, session.recorder
+    assert runner is not None and recorder is not None
     runner.start()
     trigger_t = None
     samples = []
@@ -58,11 +59,11 @@ def test_angle_commands_follow_eq17_from_the_trigger() -> None:
         assert cmd is not None
         if cmd.mode is Mode.ANGLE:
             if not in_angle:  # a new attempt's traverse: its own trigger
-                detections = [e for e in runner.recorder.events if e["event"] == "detection"]
+                detections = [e for e in recorder.events if e["event"] == "detection"]
                 trigger_t = detections[-1]["t_s"]
             samples.append((runner.ctx.t_s, trigger_t, cmd.angle_deg))
         in_angle = cmd.mode is Mode.ANGLE
-    runner.backend.close()
+    runner.close()
     assert samples and trigger_t is not None
     for t, t_trigger, theta3d in samples[:20]:
         # eq. (17) with α = 35, β = 15, ω = 1.6, t from the trigger tick

@@ -11,16 +11,14 @@ from pydantic import BaseModel, ConfigDict
 
 from airo_mission.backends.base import BRAKE, BackendContext, Command, FaultFlag, Mode, SensorFrame
 from airo_mission.engine.context import TickContext
-from airo_mission.engine.plan import make_plan
-from airo_mission.engine.runner import Runner, backend_options
 from airo_mission.engine.safety import FaultKind, SafetyMonitor, SensorCheckFault
+from airo_mission.engine.session import Session, backend_options
 from airo_mission.engine.status import Status
-from airo_mission.engine.steps.base import Step, StepSpec
+from airo_mission.engine.steps.base import StepBehaviour, StepSpec
 from airo_mission.mission.loader import load_mission
 from airo_mission.mission.model import Safety
 from airo_mission.registry import BACKENDS, STEPS, Registry
 from airo_mission.robot.params import RobotParams
-from airo_mission.telemetry.recorder import Recorder
 
 
 def _frame(seq: int, t_s: float, psi1: float = -34.46, psi2: float = -46.03, **kw: Any) -> SensorFrame:
@@ -109,7 +107,7 @@ class BrokenParams(BaseModel):
     after_s: float = 1.0
 
 
-class BrokenStep(Step):
+class BrokenStep(StepBehaviour):
     """A plugin-style step with a bug: it raises after ``after_s``."""
 
     Params: ClassVar[type[BaseModel]] = BrokenParams
@@ -132,14 +130,14 @@ def test_an_exception_in_a_step_faults_and_brakes(tmp_path: Path) -> None:
     loaded = load_mission(mission)
     # swap in the broken step kind for 'straight' through a registry scoped to this test
     steps = Registry(STEPS, "step", {"straight": BrokenStep}, use_entry_points=False)
-    plan = make_plan(loaded, steps_registry=steps)
     backend = Registry(BACKENDS, "backend").get("sim").from_context(
         BackendContext(loaded.mission, loaded.pipe, loaded.robot, backend_options(loaded, "sim"))
     )
     run_dir = tmp_path / "run"
     run_dir.mkdir()
-    runner = Runner(plan, backend, recorder=Recorder(run_dir))
-    result = runner.run()
+    session = Session(loaded, backend=backend, out_dir=run_dir, steps=steps)
+    runner = session.build()
+    result = session.run()
     assert result.summary["result"] == "faulted" and result.exit_code == 3
     assert "ZeroDivisionError" in result.summary["reason"]
     assert result.summary["steps"][0]["result"] == "faulted"

@@ -26,7 +26,7 @@ from airo_mission.backends.can.backend import CanBackend
 from airo_mission.backends.can.emulator import Emulator
 from airo_mission.backends.can.faults import FaultPlan
 from airo_mission.backends.can.sil import SilCanBackend, build_sim, unique_channel
-from airo_mission.engine.runner import RunResult, execute
+from airo_mission.engine.session import RunResult, execute
 from airo_mission.mission.model import FaultInjection, SimOptions
 
 pytestmark = pytest.mark.slow

@@ -19,7 +19,7 @@ import pytest
 
 from airo_mission.backends.base import BRAKE, Backend, Command, Mode, SensorFrame
 from airo_mission.backends.sim.backend import SimBackend
-from airo_mission.engine.runner import RunResult, execute
+from airo_mission.engine.session import RunResult, execute
 from airo_mission.mission.loader import LoadedMission, load_mission_text
 
 PERIOD_S = 0.05

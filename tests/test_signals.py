@@ -28,11 +28,10 @@ from test_faults_sim import CommandLog
 
 from airo_mission.backends.base import Mode
 from airo_mission.backends.sim.backend import SimBackend
-from airo_mission.engine.plan import make_plan
-from airo_mission.engine.runner import Runner, execute
+from airo_mission.engine.session import Session, execute
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.mission.loader import load_mission, load_mission_text
-from airo_mission.telemetry.recorder import COLUMNS, Recorder
+from airo_mission.telemetry.recorder import COLUMNS
 
 ROOT = Path(__file__).resolve().parent.parent
 COURSE_A = ROOT / "missions" / "course-A.yaml"
@@ -92,7 +91,8 @@ def _check_interrupted(out: Path, doc: dict, code: int) -> None:
     events = [json.loads(x) for x in (out / "events.jsonl").read_text().splitlines()]
     interrupted = [e for e in events if e["event"] == "interrupted"]
     assert len(interrupted) == 1 and interrupted[0]["kind"] == ("sigterm" if code == 143 else "sigint")
-    assert events[-1]["event"] == "transition" and events[-1]["to"] == "interrupted"
+    assert events[-1]["event"] == "run_ended" and events[-1]["result"] == "interrupted"
+    assert events[-2]["event"] == "transition" and events[-2]["to"] == "interrupted"
     assert len(_rows(out / "telemetry.csv")) - 1 == doc["ticks"]
 
 
@@ -109,15 +109,16 @@ def test_a_signal_in_any_state_brakes_flushes_and_exits(
     out = tmp_path / "run"
     out.mkdir()
     stop = StopRequest()
-    runner = Runner(make_plan(loaded), backend, recorder=Recorder(out), stop=stop)
+    session = Session(loaded, backend=backend, out_dir=out, stop=stop)
+    runner = session.build()
     runner.start()
     while runner.model.state != state:
         assert runner.tick(), f"mission ended before reaching {state}"
-    ticks_before = runner.ticks
+    ticks_before = runner.state.tick
     with stop_on_signals(stop):
         signal.raise_signal(sig)  # delivered to this process; the handler only sets the flag
         assert stop.requested
-        result = runner.run()
+        result = session.run()
     assert result.exit_code == code
     _check_interrupted(out, result.summary, code)
     assert result.summary["ticks"] == ticks_before  # stopped at the next tick boundary

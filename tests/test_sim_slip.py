@@ -11,7 +11,7 @@ from sim_helpers import BACK, FORWARD, backend, drive
 
 from airo_mission.backends.base import BRAKE
 from airo_mission.backends.sim.slip import REVERSE_SLIP_FACTOR, SLIP_CLIP_SIGMAS, WheelSlip
-from airo_mission.engine.runner import execute
+from airo_mission.engine.session import execute
 from airo_mission.mission.loader import LoadedMission, load_mission
 from airo_mission.mission.model import NoiseOptions, SimOptions
 

@@ -19,10 +19,11 @@ import pytest
 from mission_templates import COURSE_D
 
 from airo_mission.cli import main
-from airo_mission.engine.runner import execute
+from airo_mission.engine.session import execute
 from airo_mission.engine.signals import StopRequest
+from airo_mission.exit_codes import ExitCode
 from airo_mission.mission.loader import load_mission, load_mission_text
-from airo_mission.telemetry.rebuild import EXIT_KILLED, rebuild_summary
+from airo_mission.telemetry.rebuild import rebuild_summary
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 
@@ -116,7 +117,7 @@ def test_a_killed_run_is_rebuilt_from_what_was_flushed(tmp_path: Path) -> None:
     text = "".join(json.dumps(e) + "\n" for e in kept) + '{"event": "transi'
     (out / "events.jsonl").write_text(text)
     doc = rebuild_summary(out)
-    assert doc["result"] == "interrupted" and doc["exit_code"] == EXIT_KILLED
+    assert doc["result"] == "interrupted" and doc["exit_code"] == ExitCode.KILLED
     assert doc["rebuilt_after_crash"] is True and doc["dropped_lines"] == 2
     assert doc["ticks"] == keep_rows
     assert doc["sim_time_s"] == pytest.approx(last_t - 0.05)

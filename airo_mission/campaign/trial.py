@@ -190,7 +190,7 @@ def record_from_run(
 
 def run_task(task: TrialTask) -> list[TrialRecord]:
     """Run a batch of trials on the sim backend, in memory; one record per trial, in order."""
-    from airo_mission.engine.runner import execute  # the engine pulls in the backends lazily
+    from airo_mission.engine.session import execute  # the engine pulls in the backends lazily
 
     tees = tee_order(task.loaded)
     records = []

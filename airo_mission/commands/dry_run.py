@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.backends.base import Backend
-from airo_mission.engine.runner import RunResult, execute
+from airo_mission.engine.session import RunResult, execute
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import MissionFileError
 from airo_mission.mission.loader import LoadedMission, load_mission

@@ -112,7 +112,7 @@ def run_with_emulator(args: argparse.Namespace) -> int:
     """
     from airo_mission.backends.can.sil import sil_backend
     from airo_mission.commands.dry_run import load_or_report, print_result
-    from airo_mission.engine.runner import execute
+    from airo_mission.engine.session import execute
     from airo_mission.engine.signals import StopRequest, stop_on_signals
     from airo_mission.telemetry.run_dir import default_run_dir, make_run_dir
 

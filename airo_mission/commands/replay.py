@@ -16,7 +16,7 @@ from typing import Any
 
 from airo_mission.backends.replay.backend import ReplayBackend
 from airo_mission.commands.dry_run import add_detector_argument, load_or_report, print_result
-from airo_mission.engine.runner import execute
+from airo_mission.engine.session import execute
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.values import parse_detector
 

@@ -62,14 +62,13 @@ def emulated_can_backend(loaded: LoadedMission, run_dir: Path, resume: Path | No
         return sil_backend(loaded, run_dir=run_dir)
     from airo_mission.backends.base import BackendContext
     from airo_mission.backends.sim.backend import SimBackend
-    from airo_mission.engine.catch_up import catch_up
     from airo_mission.engine.resume import prepare_resume
-    from airo_mission.engine.runner import backend_options
+    from airo_mission.engine.session import backend_options, catch_up
 
     point = prepare_resume(resume, loaded)
     options = backend_options(loaded, "sim")
     sim = SimBackend.from_context(BackendContext(loaded.mission, loaded.pipe, loaded.robot, options))
-    catch_up(loaded, sim, point, seed=options.seed)
+    catch_up(loaded, sim, point)
     return SilCanBackend(
         loaded.robot, sim, sensor_timeout_s=loaded.mission.safety.sensor_timeout_s, run_dir=run_dir
     )
@@ -91,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         return run_mission_command(args, backend_name=args.backend, seed=None, resume=resume)
     # the summary's seed is the simulator's, as in the dry-run of the same mission
     from airo_mission.commands.dry_run import load_or_report
-    from airo_mission.engine.runner import backend_options
+    from airo_mission.engine.session import backend_options
 
     loaded = load_or_report(args.file)
     if loaded is None:

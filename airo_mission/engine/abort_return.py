@@ -24,7 +24,7 @@ class AbortReturn:
 
     def enter(self, ctx: TickContext) -> None:
         self.outcome = None
-        self.drive.start(float(ctx.notes.get("entry_odometry_m", 0.0)), ctx)
+        self.drive.start(ctx.entry_odometry_m, ctx)
         ctx.event("abort_return_started", target_m=self.drive.target_m)
 
     def update(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:

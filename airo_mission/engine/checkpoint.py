@@ -16,16 +16,20 @@ resume".
 
 from __future__ import annotations
 
+import hashlib
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from airo_mission.engine.reducer import SummaryReducer
 from airo_mission.errors import ConfigError
 from airo_mission.mission.loader import LoadedMission
-from airo_mission.telemetry.recorder import COLUMNS, json_safe
-from airo_mission.telemetry.run_dir import SUMMARY_FILE, TELEMETRY_FILE
+from airo_mission.telemetry.recorder import json_safe
+from airo_mission.telemetry.rows import COLUMNS
+from airo_mission.telemetry.run_dir import EVENTS_FILE, SUMMARY_FILE, TELEMETRY_FILE
 
 __all__ = [
     "CHECKPOINT_FILE",
@@ -34,6 +38,7 @@ __all__ = [
     "ResumeError",
     "write_checkpoint",
     "capture",
+    "Checkpointer",
     "load_checkpoint",
     "last_row",
     "MAX_CHECKPOINT_BYTES",
@@ -82,12 +87,18 @@ class Checkpoint:
         doc: dict[str, Any] = {"version": CHECKPOINT_VERSION}
         doc.update(self.__dict__)
         doc["sim_time_s"] = self.t_s - self.t0_s
+        doc["sha256"] = checksum(doc)
         return doc
 
     @classmethod
     def from_json(cls, doc: Any, where: Path) -> Checkpoint:
         if not isinstance(doc, dict) or doc.get("version") != CHECKPOINT_VERSION:
             raise ResumeError(f"{where}: not a version-{CHECKPOINT_VERSION} checkpoint")
+        if doc.get("sha256") != checksum(doc):
+            raise ResumeError(
+                f"{where}: checksum mismatch: the checkpoint was changed after it was written; "
+                "it cannot be trusted to resume from"
+            )
         try:
             cp = cls(
                 mission=str(doc["mission"]),
@@ -111,6 +122,16 @@ class Checkpoint:
             raise ResumeError(f"{where}: damaged checkpoint ({type(exc).__name__}: {exc})") from None
         if cp.resume_step < 0 or cp.resume_attempt < 1 or len(cp.steps) < cp.resume_step:
             raise ResumeError(f"{where}: damaged checkpoint (step {cp.resume_step}, attempt {cp.resume_attempt})")
+        numbers = {"t_s": cp.t_s, "distance_m": cp.distance_m, "t0_s": cp.t0_s, "entry_odometry_m": cp.entry_odometry_m}
+        bad = [k for k, v in numbers.items() if not math.isfinite(v)]
+        if bad or cp.t_s < cp.t0_s or cp.ticks < 0 or cp.seq < 1:
+            raise ResumeError(f"{where}: damaged checkpoint (values {', '.join(bad) or 't_s/ticks/seq'} out of range)")
+        skipped = [i for i, st in enumerate(cp.steps[: cp.resume_step]) if st.get("result") != "completed"]
+        if skipped:
+            raise ResumeError(
+                f"{where}: damaged checkpoint: it resumes at step {cp.resume_step} but step {skipped[0]} "
+                f"did not complete ({cp.steps[skipped[0]].get('result')})"
+            )
         for i, step in enumerate(cp.steps):
             if not _STEP_KEYS <= step.keys() or not isinstance(step["detections"], list):
                 raise ResumeError(f"{where}: damaged checkpoint (step entry {i})")
@@ -126,40 +147,54 @@ class Checkpoint:
         return cp
 
 
-def capture(runner: Any, seq: int, reason: str, resume_step: int, attempt: int) -> Checkpoint:
-    """The checkpoint of a :class:`~airo_mission.engine.runner.Runner` now (its steps, records, context)."""
-    ctx = runner.ctx
-    steps = [
-        {
-            "index": i,
-            "kind": runner.plan.kinds[i],
-            "result": rec.result,
-            "reason": rec.reason,
-            "attempts": step.attempts,
-            "started_s": rec.started_s,
-            "ended_s": rec.ended_s,
-            "detections": [dict(d) for d in step.detections],
-        }
-        for i, (step, rec) in enumerate(zip(runner.steps, runner.records, strict=True))
-    ]
+def capture(
+    reducer: SummaryReducer,
+    *,
+    mission: str,
+    mission_sha256: str,
+    backend: str,
+    seed: int | None,
+    event: dict[str, Any],
+) -> Checkpoint:
+    """The checkpoint at a ``checkpoint`` event, from the summary reducer's fold of the run so far."""
+    t_s = float(event.get("t_s") or 0.0)
     return Checkpoint(
-        mission=runner.mission.name,
-        mission_sha256=runner.plan.loaded.sha256,
-        backend=type(runner.backend).__name__,
-        seed=runner.seed,
-        seq=seq,
-        reason=reason,
-        resume_step=resume_step,
-        resume_attempt=attempt,
-        state=runner.model.state,
-        t_s=ctx.t_s,
-        distance_m=ctx.odometry_m,
-        t0_s=runner.t0_s if runner.t0_s is not None else ctx.t_s,
-        entry_odometry_m=float(ctx.notes.get("entry_odometry_m", 0.0)),
-        ticks=runner.ticks,
-        steps=json_safe(steps),
-        resumes=list(runner.resume_records),
+        mission=mission,
+        mission_sha256=mission_sha256,
+        backend=backend,
+        seed=seed,
+        seq=int(event["seq"]),
+        reason=str(event["reason"]),
+        resume_step=int(event["resume_step"]),
+        resume_attempt=int(event["resume_attempt"]),
+        state=reducer.final_state,
+        t_s=t_s,
+        distance_m=float(event.get("distance_m") or 0.0),
+        t0_s=reducer.t0_s if reducer.t0_s is not None else t_s,
+        entry_odometry_m=reducer.entry_odometry_m,
+        ticks=int(event.get("tick", 0)),
+        steps=json_safe([rec.to_json(i) for i, rec in enumerate(reducer.steps)]),
+        resumes=[dict(r) for r in reducer.resumes],
     )
+
+
+class Checkpointer:
+    """Observer that writes ``checkpoint.json`` at every ``checkpoint`` event (registered after the reducer)."""
+
+    def __init__(self, run_dir: Path, reducer: SummaryReducer, **identity: Any) -> None:
+        self.run_dir = run_dir
+        self.reducer = reducer
+        self.identity = identity
+
+    def event(self, record: dict[str, Any]) -> None:
+        if record.get("event") == "checkpoint":
+            write_checkpoint(self.run_dir, capture(self.reducer, event=record, **self.identity))
+
+
+def checksum(doc: dict[str, Any]) -> str:
+    """sha256 of the checkpoint's canonical JSON without its own ``sha256`` field."""
+    body = {k: v for k, v in doc.items() if k != "sha256"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True, allow_nan=False).encode()).hexdigest()
 
 
 def write_checkpoint(run_dir: Path, checkpoint: Checkpoint) -> Path:
@@ -187,7 +222,9 @@ def load_checkpoint(run_dir: Path, loaded: LoadedMission) -> Checkpoint:
         raise ResumeError(f"{path}: larger than {MAX_CHECKPOINT_BYTES} bytes; not a checkpoint")
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except RecursionError:
+        raise ResumeError(f"{path}: unreadable checkpoint (nested too deeply)") from None
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise ResumeError(f"{path}: unreadable checkpoint ({exc})") from None
     cp = Checkpoint.from_json(doc, path)
     if cp.mission_sha256 != loaded.sha256:
@@ -197,6 +234,7 @@ def load_checkpoint(run_dir: Path, loaded: LoadedMission) -> Checkpoint:
         )
     if len(cp.steps) != len(loaded.mission.steps):
         raise ResumeError(f"{path}: {len(cp.steps)} steps recorded, the mission has {len(loaded.mission.steps)}")
+    _check_against_events(run_dir, cp, path)
     if cp.resume_step >= len(cp.steps):
         raise ResumeError(f"--resume {run_dir}: nothing to resume, all {len(cp.steps)} steps completed")
     summary = run_dir / SUMMARY_FILE
@@ -208,6 +246,42 @@ def load_checkpoint(run_dir: Path, loaded: LoadedMission) -> Checkpoint:
         if result == "completed":
             raise ResumeError(f"--resume {run_dir}: the run completed; nothing to resume")
     return cp
+
+
+def _check_against_events(run_dir: Path, cp: Checkpoint, path: Path) -> None:
+    """The checkpoint must be the last one ``events.jsonl`` recorded (same seq, step and attempt).
+
+    The file is written just before its event line, so a run stopped between
+    the two leaves a checkpoint one ahead of the events: that one is accepted.
+    """
+    events = run_dir / EVENTS_FILE
+    if not events.is_file():
+        return
+    last: dict[str, Any] | None = None
+    try:
+        with open(events, "rb") as f:
+            for raw in f:
+                if b'"checkpoint"' not in raw or not raw.endswith(b"\n"):
+                    continue
+                try:
+                    doc = json.loads(raw)
+                except (ValueError, RecursionError):
+                    continue
+                if isinstance(doc, dict) and doc.get("event") == "checkpoint":
+                    last = doc
+    except OSError as exc:
+        raise ResumeError(f"{events}: cannot read ({exc.strerror or exc})") from None
+    if last is None:
+        return
+    recorded = (last.get("seq"), last.get("resume_step"), last.get("resume_attempt"))
+    if isinstance(recorded[0], int) and cp.seq == recorded[0] + 1:
+        return  # written just before its event line, and the run stopped in between
+    if recorded != (cp.seq, cp.resume_step, cp.resume_attempt):
+        raise ResumeError(
+            f"{path}: does not match the run's events (events.jsonl's last checkpoint is seq {recorded[0]}, "
+            f"step {recorded[1]}, attempt {recorded[2]}; the file says seq {cp.seq}, step {cp.resume_step}, "
+            f"attempt {cp.resume_attempt}); it cannot be trusted to resume from"
+        )
 
 
 def last_row(run_dir: Path) -> tuple[int, float, float] | None:

@@ -11,8 +11,9 @@ from __future__ import annotations
 import abc
 import time
 from collections.abc import Callable
+from datetime import UTC, datetime
 
-__all__ = ["Clock", "SimClock", "WallClock"]
+__all__ = ["Clock", "SimClock", "WallClock", "utc_now"]
 
 
 class Clock(abc.ABC):
@@ -68,3 +69,8 @@ class WallClock(Clock):
             self.overruns += 1
             return
         self._sleep(remaining)
+
+
+def utc_now() -> str:
+    """The wall-clock time as ISO 8601 UTC (the only wall-clock values of a run are these and wall_time_s)."""
+    return datetime.now(UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z")

@@ -53,7 +53,6 @@ class MachineSpec:
     initial: str = "idle"
     #: step index → its StepSpec (for binding callbacks)
     steps: dict[int, StepSpec] = field(default_factory=dict)
-    abort_state: str = "aborted"
 
 
 def compile_spec(specs: Sequence[tuple[str, StepSpec]], *, on_abort: str = "stop") -> MachineSpec:
@@ -104,5 +103,4 @@ def compile_spec(specs: Sequence[tuple[str, StepSpec]], *, on_abort: str = "stop
         states=states,
         transitions=transitions,
         steps={i: spec for i, (_k, spec) in enumerate(specs)},
-        abort_state=abort_dest,
     )

@@ -30,7 +30,6 @@ class MissionContext:
     robot: RobotParams
     pipe: PipeNetwork | None
     detectors: Registry
-    period_s: float = 0.05
     #: Replaces every tbranch's detector (replay, campaigns): ``{NAME: {params}}``.
     detector_override: dict[str, dict[str, Any]] | None = None
 
@@ -58,9 +57,9 @@ class TickContext:
     delta_psi2_deg: float = math.nan
     #: Written by the active detector's step: its test value, in its own units (NaN = none).
     detector_statistic: float = math.nan
-    #: Written by the step: a threshold line for plots (NaN = none).
-    threshold_deg: float = math.nan
-    #: Free-form per-run notes steps may keep (e.g. the entry odometry).
+    #: Odometry where the mission started (``return`` and ``on_abort: return`` drive back to it).
+    entry_odometry_m: float = 0.0
+    #: Free-form per-run notes a plugin step may keep.
     notes: dict[str, Any] = field(default_factory=dict)
 
     def event(self, name: str, **data: Any) -> None:

@@ -15,7 +15,7 @@ from pydantic import BaseModel, ValidationError
 
 from airo_mission.engine.compiler import MachineSpec, compile_spec
 from airo_mission.engine.context import MissionContext
-from airo_mission.engine.steps.base import Step
+from airo_mission.engine.steps.base import StepBehaviour
 from airo_mission.errors import ConfigError
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.mission.model import step_kind, step_params
@@ -28,12 +28,12 @@ __all__ = ["Plan", "make_plan"]
 class Plan:
     loaded: LoadedMission
     mission_ctx: MissionContext
-    steps: list[Step]
+    steps: list[StepBehaviour]
     kinds: list[str]
     spec: MachineSpec
 
 
-def _params(cls: type[Step], raw: Any, index: int, kind: str) -> Any:
+def _params(cls: type[StepBehaviour], raw: Any, index: int, kind: str) -> Any:
     model: type[BaseModel] | None = getattr(cls, "Params", None)
     if model is None or isinstance(raw, model):
         return raw
@@ -52,7 +52,6 @@ def make_plan(
     loaded: LoadedMission,
     *,
     detector_override: dict[str, dict[str, Any]] | None = None,
-    period_s: float = 0.05,
     steps_registry: Registry | None = None,
     detectors_registry: Registry | None = None,
 ) -> Plan:
@@ -65,14 +64,13 @@ def make_plan(
         robot=loaded.robot,
         pipe=loaded.pipe,
         detectors=detectors_registry or Registry(DETECTORS, "detector"),
-        period_s=period_s,
         detector_override=detector_override,
     )
-    steps: list[Step] = []
+    steps: list[StepBehaviour] = []
     kinds: list[str] = []
     for i, step in enumerate(loaded.mission.steps):
         kind = step_kind(step)
-        cls: type[Step] = steps_reg.get(kind)
+        cls: type[StepBehaviour] = steps_reg.get(kind)
         steps.append(cls(_params(cls, step_params(step), i, kind), i, mission_ctx))
         kinds.append(kind)
     spec = compile_spec(

@@ -6,7 +6,7 @@ and enters the checkpoint's step at the checkpoint's attempt (a step
 interrupted midway starts again from its beginning). The backend is a fresh
 one. A real robot is wherever it stopped and its odometry goes on from there.
 A fresh simulation would start at the pipe's entry and cannot be placed
-mid-pipe, so :mod:`airo_mission.engine.catch_up` first re-drives it
+mid-pipe, so :func:`airo_mission.engine.session.catch_up` first re-drives it
 silently, with the same mission and seed, to where the checkpoint's step (and
 attempt) begins: the simulated robot resumes at the checkpoint's place with
 the physical state an uninterrupted run has there. Frame times are shifted by
@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from airo_mission.backends.base import SensorFrame
+from airo_mission.backends.base import Backend, Command, SensorFrame
 from airo_mission.engine.checkpoint import (
     CHECKPOINT_FILE,
     Checkpoint,
@@ -33,10 +33,10 @@ from airo_mission.engine.checkpoint import (
     load_checkpoint,
 )
 from airo_mission.mission.loader import LoadedMission
-from airo_mission.telemetry.recorder import COLUMNS
+from airo_mission.telemetry.rows import COLUMNS
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
 
-__all__ = ["FrameShift", "ResumePoint", "prepare_resume", "set_aside_backend_files", "ENGINE_FILES"]
+__all__ = ["FrameShift", "ShiftedBackend", "ResumePoint", "prepare_resume", "set_aside_backend_files", "ENGINE_FILES"]
 
 #: The engine's own files in a run directory (appended to or rewritten by a resume).
 ENGINE_FILES = frozenset({MISSION_FILE, TELEMETRY_FILE, EVENTS_FILE, SUMMARY_FILE, CHECKPOINT_FILE})
@@ -60,6 +60,42 @@ class FrameShift:
         if self.time_offset_s is None:
             self.time_offset_s = self.last_t_s + self.period_s - frame.t_s
         return replace(frame, t_s=frame.t_s + self.time_offset_s)
+
+
+class ShiftedBackend(Backend):
+    """The resumed run's backend with :class:`FrameShift` applied to every frame it reads.
+
+    Everything else goes to the wrapped backend unchanged (attributes too),
+    so the runner's tick knows nothing of resumes.
+    """
+
+    def __init__(self, inner: Backend, shift: FrameShift) -> None:
+        self.inner = inner
+        self.shift = shift
+        self.period_s = inner.period_s
+        self.simulated_time = inner.simulated_time
+        self.noisy_sensors = inner.noisy_sensors
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
+
+    def open(self) -> None:
+        self.inner.open()
+
+    def read(self) -> SensorFrame:
+        return self.shift.apply(self.inner.read())
+
+    def send(self, command: Command) -> None:
+        self.inner.send(command)
+
+    def safe_stop(self) -> None:
+        self.inner.safe_stop()
+
+    def close(self) -> None:
+        self.inner.close()
+
+    def ground_truth(self) -> dict[str, Any] | None:
+        return self.inner.ground_truth()
 
 
 @dataclass

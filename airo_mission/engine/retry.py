@@ -1,10 +1,11 @@
-"""Attempts per pipe feature, and the mission's per-attempt adaptations.
+"""Per-attempt values of a T-branch step: one pure function of (name, default, attempt).
 
 The ``transitions`` Retry feature resets its counter whenever a state is
 entered from another one, so a back-off → approach loop would never exhaust
-it (LIBRARY-NOTES.md). The count lives here instead, in the step that owns
-the feature: it survives every sub-state change and is reset only when the
-step itself is entered.
+it (LIBRARY-NOTES.md). The attempt counter lives in the step that owns the
+pipe feature (:attr:`StepBehaviour.attempt`); the values a mission adapts
+per attempt (``retry.adapt``: detector thresholds, ω, back-off) come from
+:func:`attempt_value`, which keeps no state.
 """
 
 from __future__ import annotations
@@ -13,7 +14,10 @@ from collections.abc import Sequence
 
 from airo_mission.mission.model import RetryPolicy
 
-__all__ = ["AttemptBudget", "adapted"]
+__all__ = ["adapted", "attempt_value", "ADAPTABLE"]
+
+#: The names ``retry.adapt`` may list per attempt.
+ADAPTABLE = ("threshold_deg", "threshold_sigma", "omega_rad_s", "backoff_m")
 
 
 def adapted(values: Sequence[float] | None, attempt: int, default: float) -> float:
@@ -23,36 +27,9 @@ def adapted(values: Sequence[float] | None, attempt: int, default: float) -> flo
     return float(values[min(attempt, len(values)) - 1])
 
 
-class AttemptBudget:
-    """``attempts`` in all, the first included; ``attempt`` is the current one (1-based)."""
-
-    def __init__(self, policy: RetryPolicy) -> None:
-        self.policy = policy
-        self.limit = policy.attempts
-        self.attempt = 0
-
-    def start_feature(self) -> None:
-        """The step is entered: the first attempt begins."""
-        self.attempt = 1
-
-    def next_attempt(self) -> int:
-        self.attempt += 1
-        return self.attempt
-
-    @property
-    def can_retry(self) -> bool:
-        return self.attempt < self.limit
-
-    def threshold(self, name: str, default: float) -> float:
-        """This attempt's detector threshold ``name`` (``threshold_deg`` or ``threshold_sigma``)."""
-        a = self.policy.adapt
-        return adapted(getattr(a, name) if a else None, self.attempt, default)
-
-    def omega_rad_s(self, default: float) -> float:
-        a = self.policy.adapt
-        return adapted(a.omega_rad_s if a else None, self.attempt, default)
-
-    def backoff_m(self) -> float:
-        """Back-off after the current attempt failed (adapt.backoff_m[attempt−1])."""
-        a = self.policy.adapt
-        return adapted(a.backoff_m if a else None, self.attempt, self.policy.backoff_m)
+def attempt_value(policy: RetryPolicy, name: str, attempt: int, default: float) -> float:
+    """``name``'s value for ``attempt`` under ``policy`` (``default`` when the mission adapts nothing)."""
+    if name not in ADAPTABLE:
+        raise KeyError(f"'{name}' is not adapted per attempt; one of {', '.join(ADAPTABLE)}")
+    adapt = policy.adapt
+    return adapted(getattr(adapt, name, None) if adapt is not None else None, attempt, default)

@@ -15,11 +15,11 @@ from __future__ import annotations
 import math
 
 from airo_mission.backends.base import FaultFlag, SensorFrame
-from airo_mission.errors import SensorFault
+from airo_mission.errors import BackendError, SensorFault, StaleSensorError
 from airo_mission.mission.model import Safety
 from airo_mission.robot.params import RobotParams
 
-__all__ = ["SafetyMonitor", "FaultKind", "SensorCheckFault"]
+__all__ = ["SafetyMonitor", "FaultKind", "SensorCheckFault", "classify_fault"]
 
 
 class FaultKind:
@@ -34,6 +34,7 @@ class FaultKind:
     BACKEND = "backend_error"
     SENSOR = "sensor_fault"
     EXCEPTION = "exception"
+    RECORDING = "recording_failed"
 
 
 class SensorCheckFault(SensorFault):
@@ -137,3 +138,19 @@ class SafetyMonitor:
                     f"while the frames keep coming: a stuck potentiometer (limit safety.stuck_sensor_s "
                     f"{self.stuck_s} s; set it to null for sensors that can hold a value)",
                 )
+
+
+def classify_fault(exc: Exception) -> tuple[str, str]:
+    """The fault kind and reason of an exception that ends a run (the runner's fault boundary)."""
+    if isinstance(exc, SensorCheckFault):
+        return exc.kind, str(exc)
+    if isinstance(exc, BackendError):
+        return FaultKind.BACKEND, str(exc)
+    if isinstance(exc, StaleSensorError):  # a backend's own timeout (CAN)
+        return FaultKind.STALE, str(exc)
+    if isinstance(exc, SensorFault):  # raised by a backend itself
+        return FaultKind.SENSOR, str(exc)
+    if isinstance(exc, OSError):  # the recorder cannot write: stop the robot, keep what was recorded
+        where = f"{exc.filename}: " if exc.filename else ""
+        return FaultKind.RECORDING, f"cannot record: {where}{exc.strerror or exc}"
+    return FaultKind.EXCEPTION, f"{type(exc).__name__}: {exc}"

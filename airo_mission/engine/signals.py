@@ -14,10 +14,12 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
 
+from airo_mission.exit_codes import ExitCode
+
 __all__ = ["StopRequest", "stop_on_signals", "EXIT_SIGINT", "EXIT_SIGTERM"]
 
-EXIT_SIGINT = 130
-EXIT_SIGTERM = 143
+EXIT_SIGINT = int(ExitCode.SIGINT)
+EXIT_SIGTERM = int(ExitCode.SIGTERM)
 
 
 class StopRequest:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from airo_mission.robot.params import RobotParams
 
-__all__ = ["theta3in_deg", "theta3_deg", "spring_twist_deg", "tau3_nm", "psi1_for", "psi2_for"]
+__all__ = ["theta3in_deg", "theta3_deg", "spring_twist_deg", "tau3_nm", "psi1_for", "psi2_for", "SensingChain"]
 
 
 def theta3in_deg(psi1_deg: float, params: RobotParams) -> float:
@@ -40,3 +40,23 @@ def psi1_for(theta3in: float, params: RobotParams) -> float:
 def psi2_for(theta3: float, params: RobotParams) -> float:
     """Potentiometer-2 reading for a joint angle θ3 [deg] (inverse of eq. 2)."""
     return theta3 * params.pot2_gear_ratio
+
+
+class SensingChain:
+    """Eqs 1-4 for one robot with the gains hoisted, for the 50 ms tick (one call, no lookups).
+
+    ``derive(ψ1, ψ2)`` returns (θ3in, θ3, τ3) exactly as :func:`theta3in_deg`,
+    :func:`theta3_deg` and :func:`tau3_nm` compute them.
+    """
+
+    __slots__ = ("_inv_r1", "_inv_r2", "_ke")
+
+    def __init__(self, params: RobotParams) -> None:
+        self._inv_r1 = 1.0 / params.pot1_gear_ratio
+        self._inv_r2 = 1.0 / params.pot2_gear_ratio
+        self._ke = params.sea_stiffness_nm_per_deg
+
+    def derive(self, psi1_deg: float, psi2_deg: float) -> tuple[float, float, float]:
+        theta3in = psi1_deg * self._inv_r1  # eq. (1)
+        theta3 = psi2_deg * self._inv_r2  # eq. (2)
+        return theta3in, theta3, self._ke * (theta3in - theta3)  # eqs (3), (4)

@@ -1,21 +1,19 @@
-"""Rebuild ``summary.json`` from what a run directory still holds after a crash.
+"""Rebuild ``summary.json`` from what a run directory holds (after a crash, or to check a record).
 
-The runner writes ``summary.json`` only at the end of a run. A run killed
-with SIGKILL (or a host that lost power) leaves ``telemetry.csv`` (flushed
-every 20 rows, i.e. at most 1 s at risk) and ``events.jsonl`` (flushed on
-every event) behind; this module turns them back into the same document the
-runner would have written: step results from the ``transition`` events,
-attempts from ``detector_armed``, detections from ``detection``, the end from
-``fault`` / ``interrupted`` / the final transition, times and ticks from the
-telemetry rows. A resumed run (a ``resumed`` event, rows and events appended
-to the same directory) is rebuilt as one run, the way the runner summarises it. A run that never reached a final state (killed) is reported
-as ``interrupted`` with exit code 137 (128 + SIGKILL) and ``rebuilt: true``.
+The runner's session writes ``summary.json`` at the end of a run from the
+summary reducer (:mod:`airo_mission.engine.reducer`), a fold over the run's
+events and rows. A run killed with SIGKILL (or a host that lost power) leaves
+``telemetry.csv`` (flushed every 20 rows, i.e. at most 1 s at risk) and
+``events.jsonl`` (flushed on every event) behind; this module feeds them to
+the same reducer, so a completed run's rebuilt summary equals its live one in
+every field but the wall-clock ones, and a killed run is reported as
+``interrupted`` with exit code 137 and ``rebuilt_after_crash: true``.
 
-Values that only the live process knew (``wall_time_s``, ``backend``,
-``overruns``) are taken from an existing ``summary.json`` when one is there
-and readable, else ``None``. A partial last line in either file (a crash
-mid-write) is ignored. Reading is capped (:data:`MAX_RUN_FILE_BYTES`) so a
-hostile or corrupted run directory cannot exhaust memory.
+Values that only the live process knew (``wall_time_s``, ``overruns``) are
+taken from an existing ``summary.json`` when one is there and readable. A
+partial last line in either file (a crash mid-write) is ignored. Reading is
+capped (:data:`MAX_RUN_FILE_BYTES`, nesting depth, integer size) so a hostile
+or corrupted run directory cannot exhaust memory or raise a traceback.
 """
 
 from __future__ import annotations
@@ -24,29 +22,30 @@ import csv
 import hashlib
 import io
 import json
-import re
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
+from airo_mission.engine.reducer import SummaryReducer
 from airo_mission.errors import ConfigError
-from airo_mission.telemetry.recorder import COLUMNS, json_safe
+from airo_mission.telemetry.rows import COLUMNS
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
-from airo_mission.telemetry.summary import build_summary, step_entry
 
-__all__ = ["rebuild_summary", "write_rebuilt_summary", "RunFiles", "read_run_files", "EXIT_KILLED",
-           "MAX_RUN_FILE_BYTES"]
+__all__ = ["rebuild_summary", "write_rebuilt_summary", "RunFiles", "read_run_files", "MAX_RUN_FILE_BYTES",
+           "PREVIOUS_SUMMARY_FILE", "WALL_CLOCK_FIELDS"]
 
-EXIT_KILLED = 137
-"""Exit code reported for a run that ended without a final state (128 + SIGKILL)."""
+#: Where ``summarize`` keeps a summary.json that differs from the rebuilt one (never destroyed).
+PREVIOUS_SUMMARY_FILE = "summary.previous.json"
+#: Fields only the live process can know; everything else a rebuild reproduces.
+WALL_CLOCK_FIELDS = ("wall_time_s",)
 
 MAX_RUN_FILE_BYTES = 512 << 20
 """A 50 ms run of 24 h is ~130 MB of telemetry; anything beyond 512 MiB is not a run file."""
 
-_FINAL = {"completed", "aborted", "faulted", "interrupted"}
-_STEP_STATE = re.compile(r"^step(\d+)(?:_|$)")
-_EXIT_BY_KIND = {"sigint": 130, "sigterm": 143}
-_DETECTION_KEYS = ("t_s", "distance_m", "delta_psi2_deg", "statistic", "detector", "attempt")
+#: markers a rebuilt summary has and a live one has not
+REBUILD_MARKERS = ("rebuilt", "rebuilt_after_crash", "dropped_lines", "mission_copy_matches")
 
 
 @dataclass
@@ -94,7 +93,7 @@ def _read_events(path: Path) -> tuple[list[dict[str, Any]], int]:
             continue
         try:
             record = json.loads(line)
-        except json.JSONDecodeError:
+        except (ValueError, RecursionError):  # also a 4,300-digit integer or nesting past the limit
             dropped += 1
             continue
         if isinstance(record, dict) and isinstance(record.get("event"), str):
@@ -170,7 +169,7 @@ def read_run_files(run_dir: Path) -> RunFiles:
         try:
             doc = json.loads(_read_capped(summary_path))
             previous = doc if isinstance(doc, dict) else None
-        except (json.JSONDecodeError, UnicodeDecodeError):
+        except (ValueError, RecursionError):
             previous = None
     if not name:
         started = next((e for e in events if e["event"] == "run_started"), None)
@@ -180,165 +179,53 @@ def read_run_files(run_dir: Path) -> RunFiles:
     return files
 
 
-@dataclass
-class _Step:
-    result: str = "not_reached"
-    reason: str = ""
-    started_s: float | None = None
-    ended_s: float | None = None
-    attempts: int = 0
-    detections: list[dict[str, Any]] = field(default_factory=list)
-    exhausted: str = ""
-
-
-def _step_of(state: Any) -> int | None:
-    m = _STEP_STATE.match(state) if isinstance(state, str) else None
-    return int(m.group(1)) if m else None
-
-
 def rebuild_summary(run_dir: Path) -> dict[str, Any]:
-    """The summary document of the run in ``run_dir``, rebuilt from its telemetry and events."""
+    """The summary document of the run in ``run_dir``, folded from its events and telemetry rows."""
     files = read_run_files(run_dir)
-    events = files.events
-    n_steps = len(files.step_kinds)
-    for e in events:  # a mission copy may be missing: size the steps from the events
-        for key in ("from", "to", "state"):
-            idx = _step_of(e.get(key))
-            if idx is not None:
-                n_steps = max(n_steps, idx + 1)
-        if isinstance(e.get("step"), int):
-            n_steps = max(n_steps, e["step"] + 1)
-    kinds = files.step_kinds + ["?"] * (n_steps - len(files.step_kinds))
-    steps = [_Step() for _ in range(n_steps)]
-    result: str | None = None
-    reason = ""
-    exit_code: int | None = None
-    final_state = "idle"
-    last_t = files.t_s[-1] if files.t_s else 0.0
-    last_distance = files.odometry_m[-1] if files.odometry_m else 0.0
-    seed: Any = None
-    reason_step: int | None = None
-    for e in events:
-        name = e["event"]
-        t = e.get("t_s")
-        t = float(t) if isinstance(t, int | float) else None
-        if t is not None:
-            last_t = max(last_t, t)
-        if isinstance(e.get("distance_m"), int | float):
-            last_distance = float(e["distance_m"])
-        step_i = e.get("step") if isinstance(e.get("step"), int) and 0 <= e["step"] < n_steps else None
-        if name == "run_started":
-            seed = e.get("seed") if seed is None else seed
-        elif name == "resumed":
-            # A resumed run continues in the same directory: the earlier ending no longer holds, and
-            # the steps it cut short are entered again (docs/engine.md, "Checkpoint and resume").
-            result, reason, exit_code, reason_step = None, "", None, None
-            for st in steps:
-                if st.result in ("interrupted", "faulted", "running"):
-                    st.result, st.reason, st.ended_s = "not_reached", "", None
-                    st.started_s, st.attempts, st.detections, st.exhausted = None, 0, [], ""
-        elif name == "detector_armed" and step_i is not None:
-            steps[step_i].attempts = max(steps[step_i].attempts, int(e.get("attempt") or 1))
-        elif name == "detection" and step_i is not None:
-            steps[step_i].detections.append({k: e[k] for k in _DETECTION_KEYS if k in e})
-        elif name == "retries_exhausted" and step_i is not None:
-            # Recorded right after the step's closing transition: it refines that step's reason.
-            st = steps[step_i]
-            st.exhausted = str(e.get("reason", ""))
-            if st.result == "aborted":
-                st.reason = st.exhausted
-                if reason_step == step_i:
-                    reason = f"step {step_i} ({kinds[step_i]}): {st.reason}"
-        elif name == "transition":
-            src, dst = e.get("from"), str(e.get("to", ""))
-            final_state = dst
-            i_src, i_dst = _step_of(src), _step_of(dst)
-            if i_dst is not None and i_dst != i_src:
-                st = steps[i_dst]
-                st.started_s, st.result = t, "running"
-                st.attempts = max(st.attempts, 1)
-            trigger = str(e.get("trigger", ""))
-            if i_src is not None and i_dst != i_src and trigger not in ("sigint", "sigterm") and dst not in (
-                "faulted", "interrupted"
-            ):
-                st = steps[i_src]
-                st.ended_s = t
-                if dst.startswith("step") or dst == "completed":
-                    st.result, st.reason = "completed", str(e.get("reason", ""))
-                else:
-                    st.result = "aborted"
-                    st.reason = st.exhausted or f"{trigger}: {e.get('reason', '')}"
-                    if not reason:
-                        reason = f"step {i_src} ({kinds[i_src]}): {st.reason}"
-                        reason_step = i_src
-            if dst == "completed":
-                result, reason = "completed", f"all {n_steps} steps completed"
-            elif dst == "aborted":
-                result, reason = "aborted", reason or "aborted"
-        elif name in ("fault", "interrupted"):
-            kind = str(e.get("kind", ""))
-            result = "faulted" if name == "fault" else "interrupted"
-            reason = f"{kind}: {e.get('reason', '')}"
-            exit_code = 3 if name == "fault" else _EXIT_BY_KIND.get(kind, 130)
-            i_state = _step_of(e.get("state"))
-            if i_state is not None and i_state < n_steps:
-                st = steps[i_state]
-                st.result, st.reason, st.ended_s = result, reason, t
-            final_state = result
-    rebuilt_from_crash = result is None
-    if result is None:
-        result = "interrupted"
-        reason = (
-            f"run ended without a final state (process killed?); rebuilt from {len(files.t_s)} "
-            f"telemetry rows and {len(events)} events"
-        )
-        exit_code = EXIT_KILLED
-        for st in steps:
-            if st.result == "running":
-                st.result, st.reason, st.ended_s = "interrupted", "run ended here", last_t
-    if exit_code is None:
-        exit_code = {"completed": 0, "aborted": 1}[result]
-    first_t = files.t_s[0] if files.t_s else last_t
-    entries = []
-    for i, st in enumerate(steps):
-        ended = st.ended_s if st.ended_s is not None else (last_t if st.started_s is not None else None)
-        entries.append(step_entry(i, kinds[i], st.result, st.reason, st.attempts, st.started_s, ended,
-                                  st.detections))
+    reducer = SummaryReducer()
+    for record in files.events:
+        reducer.event(record)
+    row = SimpleNamespace(t_s=0.0, odometry_m=0.0)
+    for t, d in zip(files.t_s, files.odometry_m, strict=True):
+        row.t_s, row.odometry_m = t, d
+        reducer.row(row)
+    if not reducer.mission:
+        reducer.mission = files.mission_name
     prev = files.previous or {}
-    doc = build_summary(
-        mission=files.mission_name,
-        result=result,
-        reason=reason,
-        exit_code=exit_code,
-        steps=entries,
-        sim_time_s=last_t - first_t,
-        wall_time_s=0.0,
-        seed=prev.get("seed", seed),
-        extra={
-            "backend": prev.get("backend"),
-            "final_state": final_state,
-            "ticks": len(files.t_s),
-            "overruns": prev.get("overruns"),
-            "distance_m": last_distance,
-            "mission_sha256": prev.get("mission_sha256", files.mission_sha256),
-            **({"resumes": prev["resumes"]} if "resumes" in prev else {}),
-            "rebuilt": True,
-            "rebuilt_after_crash": rebuilt_from_crash,
-            "dropped_lines": files.dropped_lines,
-        },
-    )
-    doc["wall_time_s"] = prev.get("wall_time_s")
-    return json_safe(doc)  # type: ignore[no-any-return]
+    doc = reducer.summary(extra={"wall_time_s": prev.get("wall_time_s"), "overruns": prev.get("overruns")})
+    doc["rebuilt"] = True
+    doc["rebuilt_after_crash"] = not reducer.ended
+    doc["dropped_lines"] = files.dropped_lines
+    if reducer.mission_sha256 is not None and files.mission_sha256 is not None:
+        doc["mission_copy_matches"] = reducer.mission_sha256 == files.mission_sha256
+    return doc
 
 
 def write_rebuilt_summary(run_dir: Path) -> dict[str, Any]:
-    """Rebuild and write ``summary.json`` atomically (temporary file + rename); returns it."""
+    """Rebuild and write ``summary.json`` atomically; a different one already there is kept beside it.
+
+    The earlier file goes to ``summary.previous.json`` (never overwritten by
+    a worse record), unless it equals the rebuilt one apart from the
+    rebuild markers.
+    """
     doc = rebuild_summary(run_dir)
     path = Path(run_dir) / SUMMARY_FILE
     tmp = path.with_suffix(".json.tmp")
     try:
-        tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+        if path.is_file():
+            old = json.loads(_read_capped(path)) if path.stat().st_size else None
+            same = isinstance(old, dict) and {k: v for k, v in old.items() if k not in REBUILD_MARKERS} == {
+                k: v for k, v in doc.items() if k not in REBUILD_MARKERS
+            }
+            if not same:
+                os.replace(path, path.with_name(PREVIOUS_SUMMARY_FILE))
+        tmp.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+        tmp.replace(path)
+    except (ValueError, RecursionError):
+        os.replace(path, path.with_name(PREVIOUS_SUMMARY_FILE))
+        tmp.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n", encoding="utf-8")
         tmp.replace(path)
     except OSError as exc:
-        raise ConfigError(f"cannot write {path}: {exc.strerror or exc}") from None
+        tmp.unlink(missing_ok=True)
+        raise ConfigError(f"cannot write {exc.filename or path}: {exc.strerror or exc}") from None
     return doc

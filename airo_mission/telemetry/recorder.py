@@ -12,31 +12,15 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 from typing import IO, Any
 
+from airo_mission.telemetry.rows import COLUMNS, ROW_FORMAT, TelemetryRow
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
 
 __all__ = ["Recorder", "COLUMNS", "ROW_FORMAT", "json_safe"]
 
-COLUMNS = (
-    "t_s",
-    "state",
-    "mode",
-    "psi1_deg",
-    "psi2_deg",
-    "theta3in_deg",
-    "theta3_deg",
-    "tau3_nm",
-    "tau3_filtered_nm",
-    "delta_psi2_deg",
-    "tau3d_nm",
-    "theta3d_deg",
-    "odometry_m",
-    "speed_mps",
-    "detector_statistic",
-)
-ROW_FORMAT = "%.3f,%s,%s,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.5f,%.4f,%.4f\n"
 
 
 def json_safe(value: Any) -> Any:
@@ -99,9 +83,9 @@ class Recorder:
         if self.run_dir is not None:
             (self.run_dir / MISSION_FILE).write_text(text, encoding="utf-8")
 
-    def row(self, values: tuple[Any, ...]) -> None:
-        """One tick, in COLUMNS order."""
-        line = ROW_FORMAT % values
+    def row(self, row: TelemetryRow) -> None:
+        """One tick (an observer of the run: rows arrive in tick order)."""
+        line = ROW_FORMAT % row
         if self._csv is None:
             self.lines.append(line)
             self.rows += 1
@@ -114,10 +98,11 @@ class Recorder:
             self._since_flush = 0
 
     def event(self, record: dict[str, Any]) -> None:
+        """One event (an observer of the run), stored and written JSON-safe (NaN/inf as null)."""
         safe = json_safe(record)
         self.events.append(safe)
         if self._events is not None and self._csv is not None:
-            self._events.write(json.dumps(safe, sort_keys=True) + "\n")
+            self._events.write(json.dumps(safe, sort_keys=True, allow_nan=False) + "\n")
             self._events.flush()
             self._csv.flush()
             self._since_flush = 0
@@ -133,8 +118,15 @@ class Recorder:
             return
         path = self.run_dir / SUMMARY_FILE
         tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n", encoding="utf-8")
-        tmp.replace(path)
+        try:
+            with open(tmp, "w", encoding="utf-8") as f:
+                f.write(json.dumps(summary, indent=2, sort_keys=False, allow_nan=False) + "\n")
+                f.flush()
+                os.fsync(f.fileno())
+            tmp.replace(path)
+        except OSError:
+            tmp.unlink(missing_ok=True)  # never leave a stray .tmp beside the record
+            raise
 
     def close(self) -> None:
         for f in (self._csv, self._events):

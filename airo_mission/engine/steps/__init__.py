@@ -1,5 +1,5 @@
 """Built-in step kinds: straight, bend, tbranch, inspect, return (registered by entry points)."""
 
-from airo_mission.engine.steps.base import ProgressWatch, Step, StepSpec
+from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 
-__all__ = ["Step", "StepSpec", "ProgressWatch"]
+__all__ = ["StepBehaviour", "StepSpec", "ProgressWatch"]

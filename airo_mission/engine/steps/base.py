@@ -5,7 +5,7 @@ robot around. ``enter(ctx)`` runs each time the step's state is entered;
 ``enter_phase(phase, ctx)`` each time one of its sub-states is entered (the
 state machine calls both). ``update(frame, ctx)`` is called once per tick,
 never blocks, and returns ``(Status, Command)``: RUNNING keeps the state,
-SUCCESS/FAILURE end it and :attr:`Step.outcome` names the trigger and reason.
+SUCCESS/FAILURE end it and :attr:`StepBehaviour.outcome` names the trigger and reason.
 ``exit(ctx, status)`` runs when the step's state is left.
 
 A step class declares its shape for the compiler with :class:`StepSpec`:
@@ -16,7 +16,7 @@ and which failures may be retried through a back-off phase.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from pydantic import BaseModel
@@ -25,7 +25,7 @@ from airo_mission.backends.base import Command, SensorFrame
 from airo_mission.engine.context import MissionContext, TickContext
 from airo_mission.engine.status import Outcome, Status
 
-__all__ = ["Step", "StepSpec", "ProgressWatch", "PROGRESS_MIN_M", "PROGRESS_WINDOW_S"]
+__all__ = ["StepBehaviour", "StepSpec", "ProgressWatch", "PROGRESS_MIN_M", "PROGRESS_WINDOW_S"]
 
 #: Odometry progress below this over PROGRESS_WINDOW_S counts as a stall.
 PROGRESS_MIN_M = 0.005
@@ -52,8 +52,14 @@ class StepSpec:
     retry_phase: str | None = None
 
 
-class Step:
-    """Base of every step kind (built-in or plugin)."""
+class StepBehaviour:
+    """Base of every step kind's runtime behaviour (built-in or plugin).
+
+    The step owns its attempt counter (:attr:`attempt`, 1-based): it starts
+    at 1 when the step is entered, and a step with retries moves it on with
+    :meth:`start_attempt`. Attempt starts and ends are events the step
+    reports itself (``attempt_started`` / ``attempt_ended``).
+    """
 
     Params: ClassVar[type[BaseModel]]
     kind: ClassVar[str] = "step"
@@ -65,15 +71,18 @@ class Step:
         self.mission_ctx = mission_ctx
         self.outcome: Outcome | None = None
         self.phase: str | None = None
-        #: Attempts made (1 for steps without retries once entered).
-        self.attempts = 0
-        self.detections: list[dict[str, Any]] = []
+        #: the current attempt (0 before the step is entered)
+        self.attempt = 0
+        #: a resumed run enters the step at this attempt (set before the first tick)
+        self._resume_attempt: int | None = None
 
     # -- lifecycle -------------------------------------------------------------
     def enter(self, ctx: TickContext) -> None:
-        """The step's state is entered."""
+        """The step's state is entered: its first attempt (or a resumed run's attempt) begins."""
         self.outcome = None
-        self.attempts = max(self.attempts, 1)
+        self.phase = None
+        attempt, self._resume_attempt = self._resume_attempt or 1, None
+        self.start_attempt(attempt, ctx)
 
     def enter_phase(self, phase: str, ctx: TickContext) -> None:
         """One of the step's sub-states is entered."""
@@ -84,21 +93,42 @@ class Step:
         raise NotImplementedError
 
     def exit(self, ctx: TickContext, status: Status) -> None:
-        """The step's state is left (``status``: how it ended)."""
+        """The step's state is left (``status``: how it ended); its last attempt ends with it."""
+        self.end_attempt(ctx, status is Status.SUCCESS)
 
     def can_retry(self) -> bool:
         """True while a failed attempt may be followed by another one."""
         return False
 
-    def restore(self, attempts: int, detections: list[dict[str, Any]]) -> None:
-        """A resumed run: this step had made ``attempts`` attempts and these detections.
+    def resume_at(self, attempt: int) -> None:
+        """A resumed run enters this step at ``attempt`` (called before the first tick)."""
+        self._resume_attempt = attempt
 
-        Called after :meth:`enter` for the checkpoint's step (before its first
-        phase is entered), and for the steps before it, which are not entered.
-        A step with its own attempt counter overrides this to set it too.
-        """
-        self.attempts = attempts
-        self.detections = list(detections)
+    def ending(self, outcome: Outcome) -> tuple[str, str, bool]:
+        """How the step ends with ``outcome``: (result, reason, retries exhausted)."""
+        spec = type(self).spec
+        if outcome.event == spec.success:
+            return "completed", outcome.reason, False
+        if outcome.event in {t for t, _ in spec.retryable}:
+            last = f"{outcome.event}: {outcome.reason}"
+            return "aborted", f"retries exhausted after {self.attempt} attempt(s); last: {last}", True
+        return "aborted", f"{outcome.event}: {outcome.reason}", False
+
+    # -- attempts ------------------------------------------------------------------
+    def start_attempt(self, attempt: int, ctx: TickContext) -> None:
+        self.attempt = attempt
+        ctx.event("attempt_started", step=self.index, attempt=attempt)
+
+    def end_attempt(self, ctx: TickContext, succeeded: bool) -> None:
+        outcome = self.outcome
+        ctx.event(
+            "attempt_ended",
+            step=self.index,
+            attempt=self.attempt,
+            succeeded=succeeded,
+            trigger=outcome.event if outcome is not None else "",
+            reason=outcome.reason if outcome is not None else "",
+        )
 
     # -- helpers for subclasses ---------------------------------------------------
     def succeed(self, event: str, reason: str = "") -> Status:
@@ -150,17 +180,3 @@ class ProgressWatch:
             self._odo0 = odometry_m
             return False
         return t_s - self._t0 >= self.window_s - 1e-9
-
-
-@dataclass
-class StepRecord:
-    """What the summary says about one step (filled by the runner)."""
-
-    index: int
-    kind: str
-    result: str = "pending"
-    reason: str = ""
-    attempts: int = 0
-    started_s: float | None = None
-    ended_s: float | None = None
-    detections: list[dict[str, Any]] = field(default_factory=list)

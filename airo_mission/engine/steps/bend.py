@@ -15,11 +15,11 @@ from typing import ClassVar
 from airo_mission.backends.base import Command, Mode, SensorFrame
 from airo_mission.engine.context import MissionContext, TickContext
 from airo_mission.engine.status import Status
-from airo_mission.engine.steps.base import ProgressWatch, Step, StepSpec
+from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.mission.model import BendParams, step_kind
 from airo_mission.mission.pipe import BendParams as PipeBend
 
-__all__ = ["BendStep", "DEFAULT_BEND_LENGTH_M", "ROLL_RATE_DEG_S"]
+__all__ = ["BendBehaviour", "DEFAULT_BEND_LENGTH_M", "ROLL_RATE_DEG_S"]
 
 #: Drive length through a bend when the pipe is not known (a 90° bend of radius ≈ 1.9 in).
 DEFAULT_BEND_LENGTH_M = 0.3
@@ -33,7 +33,7 @@ def _wrap_deg(angle_deg: float) -> float:
     return (angle_deg + 180.0) % 360.0 - 180.0
 
 
-class BendStep(Step):
+class BendBehaviour(StepBehaviour):
     """Roll into the bend plane, then drive the arc length."""
 
     Params: ClassVar[type[BendParams]] = BendParams

@@ -7,13 +7,13 @@ from typing import ClassVar
 from airo_mission.backends.base import Command, Mode, SensorFrame
 from airo_mission.engine.context import MissionContext, TickContext
 from airo_mission.engine.status import Status
-from airo_mission.engine.steps.base import Step, StepSpec
+from airo_mission.engine.steps.base import StepBehaviour, StepSpec
 from airo_mission.mission.model import InspectParams
 
-__all__ = ["InspectStep"]
+__all__ = ["InspectBehaviour"]
 
 
-class InspectStep(Step):
+class InspectBehaviour(StepBehaviour):
     """Holds τ3d (wheels stay pressed on the wall) with the wheels stopped."""
 
     Params: ClassVar[type[InspectParams]] = InspectParams

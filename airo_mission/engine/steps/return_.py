@@ -7,10 +7,10 @@ from typing import ClassVar
 from airo_mission.backends.base import Command, Mode, SensorFrame
 from airo_mission.engine.context import MissionContext, TickContext
 from airo_mission.engine.status import Status
-from airo_mission.engine.steps.base import ProgressWatch, Step, StepSpec
+from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.mission.model import ReturnParams
 
-__all__ = ["ReturnStep", "ReturnDrive", "ARRIVAL_TOLERANCE_M"]
+__all__ = ["ReturnBehaviour", "ReturnDrive", "ARRIVAL_TOLERANCE_M"]
 
 #: How close to the target odometry counts as arrived.
 ARRIVAL_TOLERANCE_M = 0.002
@@ -35,7 +35,7 @@ class ReturnDrive:
         return self.watch.stalled(t_s, odometry_m)
 
 
-class ReturnStep(Step):
+class ReturnBehaviour(StepBehaviour):
     """Reverses until the target odometry; a stall fails the step."""
 
     Params: ClassVar[type[ReturnParams]] = ReturnParams
@@ -51,7 +51,7 @@ class ReturnStep(Step):
         if self.params.distance_m is not None:
             target = ctx.odometry_m - self.params.distance_m
         else:
-            target = float(ctx.notes.get("entry_odometry_m", 0.0))
+            target = ctx.entry_odometry_m
         self.drive.start(target, ctx)
 
     def update(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:

@@ -7,13 +7,13 @@ from typing import ClassVar
 from airo_mission.backends.base import Command, Mode, SensorFrame
 from airo_mission.engine.context import MissionContext, TickContext
 from airo_mission.engine.status import Status
-from airo_mission.engine.steps.base import ProgressWatch, Step, StepSpec
+from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.mission.model import StraightParams
 
-__all__ = ["StraightStep"]
+__all__ = ["StraightBehaviour"]
 
 
-class StraightStep(Step):
+class StraightBehaviour(StepBehaviour):
     """Torque control at τ3d presses the wheels on the wall (the paper's straight-pipe mode)."""
 
     Params: ClassVar[type[StraightParams]] = StraightParams

@@ -41,14 +41,14 @@ from airo_mission.backends.base import Command, Mode, SensorFrame
 from airo_mission.control.trajectory import cosine_angle_deg, trajectory_duration_s
 from airo_mission.detection.base import Detector, DetectorSample
 from airo_mission.engine.context import MissionContext, TickContext
-from airo_mission.engine.retry import AttemptBudget
+from airo_mission.engine.retry import attempt_value
 from airo_mission.engine.status import Status
-from airo_mission.engine.steps.base import ProgressWatch, Step, StepSpec
+from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.errors import ConfigError
 from airo_mission.mission.model import THRESHOLD_FIELDS, TBranchParams, step_kind
 from airo_mission.mission.pipe import TeeParams
 
-__all__ = ["TBranchStep", "TRACKING_GRACE_S", "TRAVERSE_TORQUE_FRACTION", "RETRYABLE"]
+__all__ = ["TBranchBehaviour", "TRACKING_GRACE_S", "TRAVERSE_TORQUE_FRACTION", "RETRYABLE"]
 
 #: How long |θ3 − θ3d| may exceed the limit before the traverse counts as failed.
 TRACKING_GRACE_S = 0.5
@@ -68,7 +68,7 @@ RETRYABLE: tuple[tuple[str, str], ...] = (
 )
 
 
-class TBranchStep(Step):
+class TBranchBehaviour(StepBehaviour):
     """The paper's automatic T-branch travel (section IV-C) with back-off and retry."""
 
     Params: ClassVar[type[TBranchParams]] = TBranchParams
@@ -88,7 +88,8 @@ class TBranchStep(Step):
 
     def __init__(self, params: TBranchParams, step_index: int, mission_ctx: MissionContext) -> None:
         super().__init__(params, step_index, mission_ctx)
-        self.budget = AttemptBudget(params.retry)
+        self.policy = params.retry
+        self.attempt_limit = params.retry.attempts
         self.torque = self.torque_nm(params.torque_nm)
         self.speed = self.speed_mps(params.speed_mps)
         self.bend = self._turns(mission_ctx)
@@ -102,7 +103,7 @@ class TBranchStep(Step):
         (self.detector_name, raw), = spec.items()
         self._detector_cls: type[Detector] = mission_ctx.detectors.get(self.detector_name)
         self._detector_params = [
-            self._params_for(raw, attempt) for attempt in range(1, self.budget.limit + 1)
+            self._params_for(raw, attempt) for attempt in range(1, self.attempt_limit + 1)
         ]
         self.detector: Detector | None = None
         self.watch = ProgressWatch()
@@ -114,7 +115,6 @@ class TBranchStep(Step):
         self.backoff_target_m = 0.0
         self.duration_s = 0.0
         self.omega_rad_s = params.trajectory.omega_rad_s
-        self.threshold_deg = math.nan
         self._tracking_bad_since: float | None = None
 
     # -- configuration ------------------------------------------------------------
@@ -137,9 +137,7 @@ class TBranchStep(Step):
                 continue
             default = data.get(name, fields[name].default)
             if default is not None:
-                self.budget.attempt = attempt
-                data[name] = self.budget.threshold(name, float(default))
-                self.budget.attempt = 0
+                data[name] = attempt_value(self.policy, name, attempt, float(default))
         try:
             return self._detector_cls.Params.model_validate(data)
         except ValidationError as exc:
@@ -156,17 +154,10 @@ class TBranchStep(Step):
     # -- lifecycle ------------------------------------------------------------------
     def enter(self, ctx: TickContext) -> None:
         super().enter(ctx)
-        self.budget.start_feature()
-        self.attempts = 1
-        self.detections = []
         self.last_failure = ""
 
     def can_retry(self) -> bool:
-        return self.budget.can_retry
-
-    def restore(self, attempts: int, detections: list[dict[str, Any]]) -> None:
-        super().restore(attempts, detections)
-        self.budget.attempt = attempts  # the approach is armed with this attempt's parameters
+        return self.attempt < self.attempt_limit
 
     def enter_phase(self, phase: str, ctx: TickContext) -> None:
         previous = self.phase
@@ -174,18 +165,19 @@ class TBranchStep(Step):
         t, odo = ctx.t_s, ctx.odometry_m
         if phase == "approach":
             if previous == "backoff":
-                self.attempts = self.budget.next_attempt()
-            params = self.detector_params(self.attempts)
+                self.start_attempt(self.attempt + 1, ctx)
+            params = self.detector_params(self.attempt)
             self.detector = self._detector_cls(params)
             self.detector.reset()
-            self.threshold_deg = float(getattr(params, "threshold_deg", math.nan))
-            self.omega_rad_s = self.budget.omega_rad_s(self.params.trajectory.omega_rad_s)
+            self.omega_rad_s = attempt_value(
+                self.policy, "omega_rad_s", self.attempt, self.params.trajectory.omega_rad_s
+            )
             self.arm_m = odo
             self.watch.reset(t, odo, 1.0)
             ctx.event(
                 "detector_armed",
                 step=self.index,
-                attempt=self.attempts,
+                attempt=self.attempt,
                 detector=self.detector_name,
                 params=params.model_dump(),
             )
@@ -198,7 +190,8 @@ class TBranchStep(Step):
             self.start_m = odo
             self.watch.reset(t, odo, 1.0)
         elif phase == "backoff":
-            backoff_m = self.budget.backoff_m()
+            backoff_m = attempt_value(self.policy, "backoff_m", self.attempt, self.policy.backoff_m)
+            self.end_attempt(ctx, False)
             self.backoff_target_m = odo - backoff_m
             self.watch.reset(t, odo, -1.0)
             if self.detector is not None:
@@ -206,8 +199,8 @@ class TBranchStep(Step):
             ctx.event(
                 "retry",
                 step=self.index,
-                failed_attempt=self.attempts,
-                next_attempt=self.attempts + 1,
+                failed_attempt=self.attempt,
+                next_attempt=self.attempt + 1,
                 backoff_m=backoff_m,
                 reason=self.last_failure,
             )
@@ -215,11 +208,11 @@ class TBranchStep(Step):
             ctx.delta_psi2_deg = ctx.detector_statistic = math.nan
 
     def exit(self, ctx: TickContext, status: Status) -> None:
+        super().exit(ctx, status)
         ctx.delta_psi2_deg = ctx.detector_statistic = math.nan
-        ctx.threshold_deg = math.nan
 
     def fail(self, event: str, reason: str) -> Status:
-        self.last_failure = f"{event}: {reason} (attempt {self.attempts}/{self.budget.limit})"
+        self.last_failure = f"{event}: {reason} (attempt {self.attempt}/{self.attempt_limit})"
         return super().fail(event, reason)
 
     # -- per tick -------------------------------------------------------------------
@@ -241,18 +234,15 @@ class TBranchStep(Step):
         )
         ctx.delta_psi2_deg = getattr(self.detector, "delta_psi2_deg", math.nan)
         ctx.detector_statistic = getattr(self.detector, "statistic", math.nan)
-        ctx.threshold_deg = self.threshold_deg
         if detection is not None:
-            record = {
-                "t_s": detection.t_s,
-                "distance_m": detection.distance_m,
-                "delta_psi2_deg": detection.delta_psi2_deg,
-                "statistic": detection.statistic,
-                "detector": detection.detector,
-                "attempt": self.attempts,
-            }
-            self.detections.append(record)
-            ctx.event("detection", step=self.index, **{k: v for k, v in record.items() if k != "t_s"})
+            ctx.event(
+                "detection",
+                step=self.index,
+                attempt=self.attempt,
+                detector=detection.detector,
+                statistic=detection.statistic,
+                delta_psi2_deg=detection.delta_psi2_deg,
+            )
             reason = f"{detection.detector}: statistic {detection.statistic:.3f} at {odo:.3f} m"
             return self.succeed("junction_detected", reason), self.drive_command
         if odo - self.arm_m >= self.params.search_m:

@@ -1,0 +1,371 @@
+"""A run session: builds backend, observers and runner for a loaded mission; resume and catch-up.
+
+:func:`execute` is the one-call entry point the command line, campaigns and
+tests use; :class:`Session` is the object behind it for callers that want to
+watch (``subscribe``) or steer a run. A session
+
+- resolves the backend by name through a registry (built-ins and plugins
+  alike) and checks the run can start before anything is written;
+- registers its observers on the runner, in this order: the summary reducer
+  (the summary and checkpoints are folds over the events), the checkpointer
+  (``checkpoint.json`` is written before its event line), the recorder (run
+  directory), then every subscriber;
+- for a resume (``resume=RUN_DIR``): checks the checkpoint against the mission
+  file and backend, feeds the run's earlier events to the reducer (so the
+  live summary is the one ``summarize`` rebuilds), sets the backend's old
+  files aside, re-drives a simulated backend silently to the checkpoint
+  (``Runner.run(until=...)``), wraps the backend to shift frame times, and
+  hands the runner an :class:`~airo_mission.engine.runner.Entry` into the
+  checkpoint's step — all before the first tick.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from airo_mission import __version__
+from airo_mission.backends.base import Backend, BackendContext
+from airo_mission.engine.checkpoint import Checkpointer, ResumeError
+from airo_mission.engine.clock import Clock, SimClock, utc_now
+from airo_mission.engine.compiler import step_state
+from airo_mission.engine.entry import Entry
+from airo_mission.engine.plan import Plan, make_plan
+from airo_mission.engine.reducer import SummaryReducer
+from airo_mission.engine.resume import (
+    FrameShift,
+    ResumePoint,
+    ShiftedBackend,
+    prepare_resume,
+    set_aside_backend_files,
+)
+from airo_mission.engine.runner import Runner
+from airo_mission.engine.signals import StopRequest
+from airo_mission.mission.loader import LoadedMission
+from airo_mission.registry import BACKENDS, Registry
+from airo_mission.telemetry.recorder import Recorder
+from airo_mission.telemetry.run_dir import EVENTS_FILE, make_run_dir
+
+__all__ = ["execute", "backend_options", "catch_up", "Session", "RunResult", "RESUME"]
+
+#: The trigger that takes a resumed run from ``idle`` to the checkpoint's step.
+RESUME = "resume"
+
+
+@dataclass
+class RunResult:
+    """What a run produced; ``summary`` is the summary.json document."""
+
+    summary: dict[str, Any]
+    exit_code: int
+    run_dir: Path | None
+    ground_truth: dict[str, Any] | None
+    events: list[dict[str, Any]] = field(default_factory=list)
+    telemetry_lines: list[str] = field(default_factory=list)
+    #: the summary could not be written (one line naming the path and the cause), exit code 3
+    recording_error: str | None = None
+
+    @property
+    def result(self) -> str:
+        return str(self.summary["result"])
+
+
+def backend_options(loaded: LoadedMission, name: str, registry: Registry | None = None) -> Any:
+    """The mission's options when it names this backend, else that backend's ``Options()`` defaults."""
+    spec = loaded.mission.backend
+    if spec.name == name:
+        return spec.options
+    cls = (registry or Registry(BACKENDS, "backend")).get(name)
+    model = getattr(cls, "Options", None)
+    return model() if model is not None else {}
+
+
+class _Reached:
+    """Observer of a silent catch-up run: has the checkpoint (step, attempt) been reached?"""
+
+    def __init__(self, target: tuple[int, int]) -> None:
+        self.target = target
+        self.reached = False
+
+    def event(self, record: dict[str, Any]) -> None:
+        if record.get("event") == "checkpoint" and (record["resume_step"], record["resume_attempt"]) == self.target:
+            self.reached = True
+
+
+def _earlier_events(run_dir: Path) -> list[dict[str, Any]]:
+    """The complete lines of a run directory's ``events.jsonl`` (a torn last line is skipped)."""
+    path = run_dir / EVENTS_FILE
+    if not path.is_file():
+        return []
+    out = []
+    with open(path, "rb") as f:
+        for raw in f:
+            if not raw.endswith(b"\n"):
+                continue
+            try:
+                doc = json.loads(raw)
+            except (ValueError, RecursionError):
+                continue
+            if isinstance(doc, dict) and isinstance(doc.get("event"), str):
+                out.append(doc)
+    return out
+
+
+def catch_up(
+    loaded: LoadedMission,
+    backend: Backend,
+    point: ResumePoint,
+    *,
+    detector_override: dict[str, dict[str, Any]] | None = None,
+) -> float | None:
+    """Re-drive a fresh simulation silently to the checkpoint; its τ3 filter output (None: no re-drive).
+
+    A simulation cannot be placed mid-pipe: its state (where the head is,
+    which tees were passed and how) comes from driving there. The simulator
+    is deterministic for a mission and seed, so a silent run of the same
+    mission on the same backend (opened here, left open) reaches the
+    checkpoint's step and attempt with the physical state an uninterrupted
+    run has there; the resumed run then takes over the backend, and its τ3
+    filter starts from the silent run's. A ResumeError when the silent run
+    ends or faults before it gets there.
+    """
+    if not backend.simulated_time:
+        return None
+    target = (point.step, point.attempt)
+    reached = _Reached(target)
+    silent = Runner(
+        make_plan(loaded, detector_override=detector_override),
+        backend,
+        clock=SimClock(),
+        observers=[reached],
+        entry=Entry(run_started={}),
+    )
+    silent.start()
+    if target == (0, 1):
+        return None  # resuming at the very start: nothing to re-drive
+    silent.run(until=lambda: reached.reached)
+    if not reached.reached:
+        cp = point.checkpoint
+        raise ResumeError(
+            f"re-driving the simulation to checkpoint {cp.seq} (step {point.step}, attempt {point.attempt}) "
+            f"ended first at t = {silent.ctx.t_s:.2f} s: {silent.state.result}: {silent.state.reason}"
+        )
+    return silent.tau_filter.value
+
+
+class Session:
+    """One run of one mission: backend, observers and runner, built and checked before the first tick."""
+
+    def __init__(
+        self,
+        loaded: LoadedMission,
+        *,
+        backend_name: str | None = None,
+        backend: Backend | None = None,
+        out_dir: Path | None = None,
+        seed: int | None = None,
+        detector_override: dict[str, dict[str, Any]] | None = None,
+        record: bool = True,
+        clock: Clock | None = None,
+        stop: StopRequest | None = None,
+        runs_root: Path = Path("runs"),
+        resume: Path | None = None,
+        backends: Registry | None = None,
+        steps: Registry | None = None,
+        detectors: Registry | None = None,
+        observers: list[Any] | None = None,
+    ) -> None:
+        self.loaded = loaded
+        self.detector_override = detector_override
+        self.backends = backends or Registry(BACKENDS, "backend")
+        self.plan = make_plan(
+            loaded, detector_override=detector_override, steps_registry=steps, detectors_registry=detectors
+        )
+        self.point: ResumePoint | None = None
+        if resume is not None:
+            self.point = prepare_resume(Path(resume), loaded)
+            seed = self.point.checkpoint.seed if seed is None else seed
+        self.backend_name = backend_name or loaded.mission.backend.name
+        self.seed = seed
+        if backend is None:
+            cls = self.backends.get(self.backend_name)
+            options = backend_options(loaded, self.backend_name, self.backends)
+            if self.seed is None:
+                self.seed = getattr(options, "seed", None)
+        if self.point is not None and self.point.checkpoint.backend != self.backend_name:
+            raise ResumeError(
+                f"--resume {self.point.run_dir}: the run was made with the {self.point.checkpoint.backend} "
+                f"backend, not {self.backend_name}; resume it with: airo-mission run {loaded.path} "
+                f"--backend {self.point.checkpoint.backend} --resume {self.point.run_dir}"
+            )
+        if self.point is not None:
+            self.run_dir: Path | None = self.point.run_dir
+        else:
+            self.run_dir = make_run_dir(out_dir, loaded.mission.name, runs_root) if record else None
+        if backend is None:
+            backend = cls.from_context(
+                BackendContext(loaded.mission, loaded.pipe, loaded.robot, options, run_dir=self.run_dir, seed=seed)
+            )
+        self.backend = backend
+        self.clock = clock
+        self.stop = stop
+        self.reducer = SummaryReducer()
+        self.subscribers: list[Any] = list(observers or [])
+        self.recorder: Recorder | None = None
+        self.runner: Runner | None = None
+
+    def subscribe(self, observer: Any) -> None:
+        """Add an observer (``event(record)`` and/or ``row(row)``) before the run starts."""
+        if self.runner is not None:
+            self.runner.subscribe(observer)
+        else:
+            self.subscribers.append(observer)
+
+    # ------------------------------------------------------------- building
+    def _run_started(self) -> dict[str, Any]:
+        mission = self.loaded.mission
+        return {
+            "mission": mission.name,
+            "seed": self.seed,
+            "state": "idle",
+            "backend": self.backend_name,
+            "mission_sha256": self.loaded.sha256,
+            "steps": list(self.plan.kinds),
+            "started_utc": utc_now(),
+            "software_version": __version__,
+        }
+
+    def _entry(self) -> tuple[Entry, Plan]:
+        point = self.point
+        if point is None:
+            return Entry(run_started=self._run_started()), self.plan
+        cp = point.checkpoint
+        plan = copy.copy(self.plan)
+        plan.spec = copy.deepcopy(self.plan.spec)
+        plan.spec.transitions.append({"trigger": RESUME, "source": "idle", "dest": step_state(cp.resume_step)})
+        self.plan.steps[cp.resume_step].resume_at(cp.resume_attempt)
+        started = cp.steps[cp.resume_step]["started_s"]
+        shift = FrameShift(point.last_t_s, float(getattr(self.backend, "period_s", 0.05)))
+        self.backend = ShiftedBackend(self.backend, shift)
+
+        def resumed() -> dict[str, Any]:
+            return {
+                "mission": self.loaded.mission.name,
+                "seed": self.seed,
+                **point.record(),
+                "t0_s": cp.t0_s,
+                "entry_odometry_m": cp.entry_odometry_m,
+                "rows": point.rows,
+                "reason": cp.reason,
+                "steps": cp.steps,
+                "time_offset_s": shift.time_offset_s if shift.time_offset_s is not None else 0.0,
+                "caught_up": self.backend.simulated_time,
+                "set_aside": [list(p) for p in point.set_aside],
+            }
+
+        entry = Entry(
+            trigger=RESUME,
+            reason=f"resumed from checkpoint {cp.seq} at step {cp.resume_step}, attempt {cp.resume_attempt}",
+            event="resumed",
+            event_data=resumed,
+            t0_s=cp.t0_s,
+            entry_odometry_m=cp.entry_odometry_m,
+            tick=point.rows,
+            checkpoint_seq=cp.seq,
+            checkpoint=("resumed", cp.resume_step, cp.resume_attempt),
+            started_s={cp.resume_step: started} if cp.reason == "retry" and started is not None else {},
+        )
+        return entry, plan
+
+    def build(self) -> Runner:
+        """The runner, with every observer registered (a resume is prepared and caught up here)."""
+        point = self.point
+        if point is not None:
+            for record in _earlier_events(point.run_dir):
+                self.reducer.event(record)
+            set_aside_backend_files(point)  # before the backend opens and writes its own files
+            tau3f = catch_up(self.loaded, self.backend, point, detector_override=self.detector_override)
+        entry, plan = self._entry()
+        if point is not None:
+            entry.tau3_filtered_nm = tau3f
+        observers: list[Any] = [self.reducer]
+        if self.run_dir is not None:
+            observers.append(
+                Checkpointer(
+                    self.run_dir,
+                    self.reducer,
+                    mission=self.loaded.mission.name,
+                    mission_sha256=self.loaded.sha256,
+                    backend=self.backend_name,
+                    seed=self.seed,
+                )
+            )
+        self.recorder = Recorder(self.run_dir, append=point is not None)
+        if point is None:
+            self.recorder.write_mission(self.loaded.text)
+        observers.append(self.recorder)
+        observers.extend(self.subscribers)
+        self.runner = Runner(plan, self.backend, clock=self.clock, observers=observers, stop=self.stop, entry=entry)
+        return self.runner
+
+    # ------------------------------------------------------------- running
+    def summary(self) -> dict[str, Any]:
+        """The summary.json document of the run so far (live-only fields included)."""
+        runner = self.runner
+        extra: dict[str, Any] = {}
+        ticks = None
+        if runner is not None:
+            wall = time.perf_counter() - runner.wall_start_s if runner.wall_start_s else 0.0
+            extra = {"wall_time_s": wall, "overruns": runner.clock.overruns}
+            ticks = runner.state.tick
+        return self.reducer.summary(extra=extra, ticks=ticks)
+
+    def run(self) -> RunResult:
+        """Run to the end (faults included) and write the summary; the backend is closed after."""
+        runner = self.runner or self.build()
+        ground_truth = None
+        try:
+            runner.run()
+            ground_truth = self.backend.ground_truth() if runner.state.result is not None else None
+        finally:
+            try:
+                runner.close()
+            finally:
+                summary = self.summary()
+                error = None
+                assert self.recorder is not None
+                try:
+                    self.recorder.write_summary(summary)
+                except OSError as exc:
+                    error = f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
+                try:
+                    self.recorder.close()
+                except OSError as exc:
+                    error = error or f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
+        exit_code = int(summary["exit_code"]) if error is None else 3
+        return RunResult(
+            summary=summary,
+            exit_code=exit_code,
+            run_dir=self.run_dir,
+            ground_truth=ground_truth,
+            events=list(self.recorder.events),
+            telemetry_lines=self.recorder.lines,
+            recording_error=error,
+        )
+
+
+def execute(loaded: LoadedMission, **kwargs: Any) -> RunResult:
+    """Run a loaded mission to the end and return its result (see :class:`Session` for the options).
+
+    ``backend`` passes a ready instance (replay, CAN tests); otherwise the
+    backend named ``backend_name`` (default: the mission's) is built through
+    the registry. ``record=False`` keeps everything in memory. ``resume``
+    names a run directory to continue from its checkpoint (``out_dir`` is
+    then not used; the seed defaults to the checkpoint's); a ResumeError
+    (exit 2) when it cannot be resumed with this mission file and backend.
+    """
+    return Session(loaded, **kwargs).run()
