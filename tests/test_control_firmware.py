@@ -62,3 +62,22 @@ def test_watchdog_and_modes() -> None:
     before = fw.theta3in_deg
     fw.run(50, DT, lambda th_in, k: th_in + 3.0)
     assert fw.theta3in_deg == before  # braked: the motor holds
+
+
+def test_the_loops_are_control_pid_controllers() -> None:
+    """The firmware runs control/pid.py's PI and PID (eqs 14, 16), not a copy of them."""
+    from airo_mission.control.pid import PIController, PIDController
+
+    fw = JointFirmware(R, theta3in_deg=-18.41)
+    assert isinstance(fw.torque_pi, PIController) and isinstance(fw.angle_pid, PIDController)
+    fw.receive(Command(Mode.TORQUE, torque_nm=-1.5), 0.0)
+    fw.torque_pi = PIController(kp=0.0, ki=0.0)  # a loop with no gain moves nothing
+    fw.run(500, DT, lambda th_in, k: -18.41)
+    assert fw.theta3in_deg == -18.41
+    # the anti-windup limit lets the integral ask for at most the joint's rate limit (Table I)
+    fw2 = JointFirmware(R, theta3in_deg=-18.41)
+    limit = fw2.torque_pi.integral_limit * fw2.gains.torque_ki / R.pot1_gear_ratio
+    assert limit == pytest.approx(math.degrees(R.joint_speed_rad_s))
+    fw2.receive(Command(Mode.ANGLE, angle_deg=40.0), 0.0)
+    fw2.run(3000, DT, lambda th_in, k: -18.41)  # a blocked joint: the integral winds up to its clamp
+    assert abs(fw2.angle_pid.integral) == pytest.approx(fw2.angle_pid.integral_limit)

@@ -40,6 +40,7 @@ from airo_mission.errors import BackendError
 from airo_mission.mission.model import SimOptions
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.robot.params import RobotParams
+from airo_mission.robot.sensing import psi1_for, psi2_for, theta3_deg
 
 __all__ = ["SimBackend", "PLACEMENT_TOLERANCE_M"]
 
@@ -205,19 +206,19 @@ class SimBackend(Backend):
     def _frame(self, active: Any) -> SensorFrame:
         fw, r = self.firmware, self.robot
         self._seq += 1
-        psi1 = fw.theta3in_deg * r.pot1_gear_ratio
-        psi2 = self._theta3 * r.pot2_gear_ratio
+        psi1 = psi1_for(fw.theta3in_deg, r)  # eq. (1)
+        psi2 = psi2_for(self._theta3, r)  # eq. (2)
         p1, p2, odo_err = self.noise.apply(self._t, psi1, psi2, self._moved)
         flags = fw.faults(self._theta3)
         if active:
             if "out_of_range" in active:
-                p2 = r.pot2_gear_ratio * (r.middle_joint_max_deg + 30.0)
+                p2 = psi2_for(r.middle_joint_max_deg + 30.0, r)
                 flags |= FaultFlag.SENSOR_RANGE
             if "nan" in active:
                 p1 = p2 = math.nan
             if "torque_spike" in active:
                 twist = 1.2 * r.peak_torque_nm / r.sea_stiffness_nm_per_deg
-                p1 = r.pot1_gear_ratio * (p2 / r.pot2_gear_ratio + twist)
+                p1 = psi1_for(theta3_deg(p2, r) + twist, r)  # a spring twist past the peak torque (eqs 1-4)
                 flags |= FaultFlag.OVER_TORQUE
         return SensorFrame(
             t_s=self._t,

@@ -26,7 +26,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from airo_mission.backends.base import Command, FaultFlag, Mode
+from airo_mission.control.pid import PIController, PIDController, psi1_error_deg, psi2_target_deg
 from airo_mission.robot.params import RobotParams
+from airo_mission.robot.sensing import psi2_for
 
 __all__ = ["FirmwareGains", "JointFirmware", "WATCHDOG_S", "FIRMWARE_RATE_HZ"]
 
@@ -56,12 +58,19 @@ class JointFirmware:
         self.command = Command(Mode.IDLE)
         self.last_command_t_s = 0.0
         self.watchdog_tripped = False
-        self._integral = 0.0
-        self._last_psi2: float | None = None
         r = robot
         self._r1, self._r2, self._ke = r.pot1_gear_ratio, r.pot2_gear_ratio, r.sea_stiffness_nm_per_deg
         self._rate_max_deg_s = math.degrees(r.joint_speed_rad_s)
         self._twist_max_deg = r.peak_torque_nm / r.sea_stiffness_nm_per_deg
+        g = self.gains
+        # anti-windup: the integral alone may ask for at most the motor's rate limit
+        rmax = self._rate_max_deg_s
+        self.torque_pi = PIController(  # eq. (16)
+            g.torque_kp, g.torque_ki, rmax * self._r1 / g.torque_ki if g.torque_ki > 0 else math.inf
+        )
+        self.angle_pid = PIDController(  # eq. (14)
+            g.angle_kp, g.angle_ki, g.angle_kd, rmax * self._r2 / g.angle_ki if g.angle_ki > 0 else math.inf
+        )
 
     # ------------------------------------------------------------ commands
 
@@ -84,8 +93,8 @@ class JointFirmware:
 
     def _set_mode(self, mode: Mode) -> None:
         if mode != self.mode:
-            self._integral = 0.0
-            self._last_psi2 = None
+            self.torque_pi.reset()
+            self.angle_pid.reset()
         self.mode = mode
 
     @property
@@ -118,17 +127,17 @@ class JointFirmware:
     def error(self, theta3_deg: float) -> float:
         """Loop error in potentiometer degrees for the current mode (0 when braked)."""
         if self.mode == Mode.TORQUE:
-            psi1d = self._r1 * (theta3_deg + self.command.torque_nm / self._ke)  # eq. (15)
-            return psi1d - self._r1 * self.theta3in_deg
+            return psi1_error_deg(theta3_deg, self.theta3in_deg, self.command.torque_nm / self._ke, self._r1)
         if self.mode == Mode.ANGLE:
-            return self._r2 * self.command.angle_deg - self._r2 * theta3_deg  # eq. (13)
+            return psi2_target_deg(self.command.angle_deg, self._r2) - psi2_for(theta3_deg, self.robot)
         return 0.0
 
     def is_quiescent(self, theta3_deg: float, tol: float = 1e-7) -> bool:
         """True when one more step would change nothing (braked, or settled on target)."""
         if self.mode not in (Mode.TORQUE, Mode.ANGLE):
             return True
-        return abs(self.error(theta3_deg)) < tol and abs(self._integral) < tol
+        integral = self.torque_pi.integral if self.mode == Mode.TORQUE else self.angle_pid.integral
+        return abs(self.error(theta3_deg)) < tol and abs(integral) < tol
 
     def run(self, n_steps: int, dt_s: float, joint_angle: Callable[[float, int], float]) -> float:
         """Advance ``n_steps`` firmware steps; ``joint_angle(θ3in, k)`` gives θ3 at step k. Returns θ3."""
@@ -139,30 +148,17 @@ class JointFirmware:
             for k in range(1, n_steps + 1):
                 theta3 = joint_angle(th_in, k)
             return theta3
-        g = self.gains
         r1, r2 = self._r1, self._r2
         rmax, twist = self._rate_max_deg_s, self._twist_max_deg
-        integ = self._integral
         offset = self.command.torque_nm / self._ke
-        psi2d = r2 * self.command.angle_deg
-        last = self._last_psi2
-        # anti-windup: the integral alone may ask for at most the motor's rate limit
-        ilim_t = rmax * r1 / g.torque_ki if g.torque_ki > 0 else math.inf
-        ilim_a = rmax * r2 / g.angle_ki if g.angle_ki > 0 else math.inf
+        psi2d = psi2_target_deg(self.command.angle_deg, r2)  # eq. (13)
+        pi, pid = self.torque_pi.update, self.angle_pid.update
         for k in range(1, n_steps + 1):
             if mode == Mode.TORQUE:
-                e = r1 * (theta3 + offset - th_in)  # eqs (15)-(16)
-                integ += e * dt_s
-                integ = max(-ilim_t, min(ilim_t, integ))
-                rate = (g.torque_kp * e + g.torque_ki * integ) / r1
+                rate = pi(psi1_error_deg(theta3, th_in, offset, r1), dt_s) / r1  # eqs (15)-(16)
             else:
-                psi2 = r2 * theta3
-                e = psi2d - psi2  # eqs (13)-(14)
-                integ += e * dt_s
-                integ = max(-ilim_a, min(ilim_a, integ))
-                d = 0.0 if last is None else (psi2 - last) / dt_s
-                last = psi2
-                rate = (g.angle_kp * e + g.angle_ki * integ - g.angle_kd * d) / r2
+                psi2 = r2 * theta3  # eq. (2)
+                rate = pid(psi2d - psi2, psi2, dt_s) / r2  # eqs (13)-(14)
             if rate > rmax:
                 rate = rmax
             elif rate < -rmax:
@@ -174,6 +170,4 @@ class JointFirmware:
                 th_in = theta3 - twist
             theta3 = joint_angle(th_in, k)
         self.theta3in_deg = th_in
-        self._integral = integ
-        self._last_psi2 = last
         return theta3
