@@ -291,3 +291,58 @@ def test_the_emulators_simulator_is_re_driven_to_the_checkpoint(tmp_path: Path) 
     assert truth is not None
     assert cp["distance_m"] - 0.01 < truth["position_m"] < cp["distance_m"] + 0.02
     assert abs(backend.sim.read().odometry_m - cp["distance_m"]) < 0.01
+
+
+# ------------------------------------------------------------------ a checkpoint that was tampered with
+
+
+def _tamper(run_dir: Path, change: Callable[[dict], None], *, rechecksum: bool) -> None:
+    from airo_mission.engine.checkpoint import checksum
+
+    path = run_dir / CHECKPOINT_FILE
+    doc = json.loads(path.read_text())
+    change(doc)
+    if rechecksum:
+        doc["sha256"] = checksum(doc)
+    path.write_text(json.dumps(doc))
+
+
+def _skip_a_step(doc: dict) -> None:
+    doc["resume_step"] += 1
+
+
+def _nan_time(doc: dict) -> None:
+    doc["t_s"] = float("nan")
+
+
+@pytest.mark.parametrize(
+    ("change", "rechecksum", "message"),
+    [
+        (_skip_a_step, False, "checksum mismatch"),  # edited by hand
+        (_skip_a_step, True, "did not complete"),  # edited with the checksum recomputed
+        (_nan_time, True, "out of range|unreadable|damaged"),
+    ],
+)
+def test_a_tampered_checkpoint_is_refused_and_nothing_changes(
+    tmp_path: Path, change: Callable[[dict], None], rechecksum: bool, message: str
+) -> None:
+    run_dir = tmp_path / "run"
+    _interrupted_survey(run_dir)
+    _tamper(run_dir, change, rechecksum=rechecksum)
+    before = {p.name: p.read_bytes() for p in run_dir.iterdir()}
+    with pytest.raises(ResumeError, match=message):
+        execute(load_mission(SURVEY), resume=run_dir)
+    assert {p.name: p.read_bytes() for p in run_dir.iterdir()} == before
+
+
+def test_a_checkpoint_that_is_not_the_runs_last_is_refused(tmp_path: Path) -> None:
+    run_dir = tmp_path / "run"
+    _interrupted_survey(run_dir)
+    # an older (valid, checksummed) checkpoint put back: the events say the run got further
+    def older(doc: dict) -> None:
+        doc["seq"] -= 2
+        doc["resume_step"] -= 1
+        doc["steps"][doc["resume_step"]]["result"] = "running"
+    _tamper(run_dir, older, rechecksum=True)
+    with pytest.raises(ResumeError, match="does not match the run's events"):
+        execute(load_mission(SURVEY), resume=run_dir)

@@ -45,7 +45,7 @@ __all__ = [
 ]
 
 CHECKPOINT_FILE = "checkpoint.json"
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2
 #: A checkpoint holds a few hundred bytes per step; anything this large is not ours.
 MAX_CHECKPOINT_BYTES = 4 * 1024 * 1024
 _STEP_KEYS = frozenset({"index", "kind", "result", "reason", "attempts", "started_s", "ended_s", "detections"})
@@ -194,7 +194,7 @@ class Checkpointer:
 def checksum(doc: dict[str, Any]) -> str:
     """sha256 of the checkpoint's canonical JSON without its own ``sha256`` field."""
     body = {k: v for k, v in doc.items() if k != "sha256"}
-    return hashlib.sha256(json.dumps(body, sort_keys=True, allow_nan=False).encode()).hexdigest()
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
 
 
 def write_checkpoint(run_dir: Path, checkpoint: Checkpoint) -> Path:
