@@ -27,6 +27,12 @@ class AbortReturn:
         self.drive.start(ctx.entry_odometry_m, ctx)
         ctx.event("abort_return_started", target_m=self.drive.target_m)
 
+    def shift_time(self, dt_s: float) -> None:
+        self.drive.shift_time(dt_s)
+
+    def can_retry(self) -> bool:
+        return False
+
     def update(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
         odo = frame.odometry_m
         if self.drive.arrived(odo):

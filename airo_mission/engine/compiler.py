@@ -25,6 +25,8 @@ __all__ = [
     "FAULT",
     "INTERRUPT",
     "MISSION_TIMEOUT",
+    "OPERATOR_ABORT",
+    "OPERATOR_RETRY",
     "RETURNED",
     "CAN_RETRY",
 ]
@@ -33,6 +35,10 @@ BEGIN = "begin"
 FAULT = "fault"
 INTERRUPT = "interrupt"
 MISSION_TIMEOUT = "mission_timeout"
+#: The operator's ``abort`` (to ``aborted``, or ``aborting`` with ``on_abort: return``).
+OPERATOR_ABORT = "operator_abort"
+#: The operator's ``retry``: from a phase that can fail into the back-off, while attempts remain.
+OPERATOR_RETRY = "operator_retry"
 RETURNED = "returned"
 RETURN_STALLED = "return_stalled"
 #: Name of the condition (a model method) guarding retry transitions.
@@ -88,6 +94,13 @@ def compile_spec(specs: Sequence[tuple[str, StepSpec]], *, on_abort: str = "stop
         for trigger in spec.failures:
             transitions.append({"trigger": trigger, "source": name, "dest": abort_dest})
         transitions.append({"trigger": MISSION_TIMEOUT, "source": name, "dest": abort_dest})
+        transitions.append({"trigger": OPERATOR_ABORT, "source": name, "dest": abort_dest})
+        if spec.retry_phase:
+            for src in dict.fromkeys(src for _, src in spec.retryable):
+                transitions.append(
+                    {"trigger": OPERATOR_RETRY, "source": f"{name}_{src}", "dest": f"{name}_{spec.retry_phase}",
+                     "conditions": [CAN_RETRY]}
+                )
     transitions.insert(0, {"trigger": BEGIN, "source": "idle", "dest": step_state(0) if n else "completed"})
     if abort_dest == "aborting":
         states.append("aborting")

@@ -80,6 +80,12 @@ EVENT_FIELDS: dict[str, dict[str, Any]] = {
     "brake_send_failed": {"error": _STR},
     "safe_stop_failed": {"error": _STR},
     "recording_failed": {"error": _STR},
+    # the operator
+    "operator_command": {"command": _STR, "args": _OBJ, "source": _STR, "accepted": _BOOL, "reason": _STR},
+    "operator_brake": {"kind": _STR, "state": _STR, "reason": _STR},
+    "hold_started": {"reason": _STR},
+    "hold_ended": {"held_s": _NUM},
+    "jog_ended": {"target_m": _NUM, "arrived": _BOOL},
 }
 
 #: The event of a failed state, named by its trigger (``missed_junction`` …).

@@ -25,13 +25,17 @@ from airo_mission.engine.compiler import MISSION_TIMEOUT
 from airo_mission.engine.context import TickContext
 from airo_mission.engine.entry import Entry
 from airo_mission.engine.machine import build_machine
+from airo_mission.engine.operating import Operated
+from airo_mission.engine.operator import CommandQueue
+from airo_mission.engine.operator_script import OperatorScript
 from airo_mission.engine.plan import Plan
 from airo_mission.engine.safety import FaultKind, SafetyMonitor, classify_fault
 from airo_mission.engine.signals import StopRequest
 from airo_mission.engine.state import RunState
 from airo_mission.engine.status import Outcome, Status
+from airo_mission.engine.stopping import Stopping
 from airo_mission.errors import BackendError
-from airo_mission.exit_codes import ExitCode, for_result
+from airo_mission.exit_codes import for_result
 from airo_mission.robot.sensing import SensingChain
 from airo_mission.telemetry.recorder import json_safe
 from airo_mission.telemetry.rows import TelemetryRow
@@ -39,7 +43,7 @@ from airo_mission.telemetry.rows import TelemetryRow
 __all__ = ["Runner"]
 
 
-class Runner:
+class Runner(Operated, Stopping):
     """Drives one mission on one backend. ``tick()`` is one step; ``run()`` loops on the clock."""
 
     def __init__(
@@ -51,6 +55,8 @@ class Runner:
         observers: Iterable[Any] = (),
         stop: StopRequest | None = None,
         entry: Entry | None = None,
+        commands: CommandQueue | None = None,
+        script: OperatorScript | None = None,
     ) -> None:
         self.plan = plan
         mission = self.mission = plan.loaded.mission
@@ -82,6 +88,7 @@ class Runner:
         self.wall_start_s = 0.0
         self.last_command: Command | None = None
         self.last_row: TelemetryRow | None = None
+        self._init_operator(commands, script)
 
     def subscribe(self, observer: Any) -> None:
         """Send ``observer`` this run's events (``event(record)``) and rows (``row(row)``) from now on."""
@@ -121,6 +128,8 @@ class Runner:
             {"step": index, "kind": self.plan.kinds[index], "attempt": step.attempt,
              "started_s": self.entry.started_s.pop(index, self.ctx.t_s)},
         )
+        if step.kind == "return":
+            self._confirm("return")
 
     def exit_step(self, index: int, event: Any) -> None:
         step = self.steps[index]
@@ -141,11 +150,14 @@ class Runner:
         step.enter_phase(phase, self.ctx)
         self.state.phase, self.state.attempt = phase, step.attempt
         self._emit("phase_entered", {"step": index, "phase": phase})
+        if phase == type(step).spec.retry_phase:
+            self._confirm("retry")
 
     def enter_special(self, name: str, event: Any) -> None:
         self._active = self.abort_return if name == "aborting" else None
         if self._active is not None:
             self._active.enter(self.ctx)
+            self._confirm("return")
 
     def can_retry(self, event: Any) -> bool:
         return self._active is not None and bool(self._active.can_retry())
@@ -194,11 +206,18 @@ class Runner:
         ctx.tau3_filtered_nm = tau3f
         if not self._begun:
             self._begin(frame)
+        if self.script is not None or self.commands:
+            self._take_commands(frame)  # operating.py; a brake ends the run here
+            if st.result is not None:
+                return False
         active = self._active
         if active is None:  # a final state
             self._finish_from_state()
             return False
-        status, command = active.update(frame, ctx)
+        if st.held:
+            status, command = Status.RUNNING, self._held_command(frame)
+        else:
+            status, command = active.update(frame, ctx)
         self.backend.send(command)
         self.last_command = command
         row = TelemetryRow(
@@ -224,7 +243,7 @@ class Runner:
         st.tick += 1
         if status is not Status.RUNNING:
             self._fire(active.outcome)
-        elif frame.t_s - (st.t0_s or 0.0) > self.mission.safety.mission_timeout_s:
+        elif frame.t_s - (st.t0_s or 0.0) - st.held_s > self.mission.safety.mission_timeout_s:
             limit = self.mission.safety.mission_timeout_s
             self._fire(Outcome(MISSION_TIMEOUT, f"mission_timeout_s {limit} s exceeded", Status.FAILURE))
         if self._active is None:
@@ -323,44 +342,6 @@ class Runner:
             {"result": st.result, "reason": st.reason, "exit_code": st.exit_code, "final_state": self.model.state,
              "ticks": st.tick, "ended_utc": utc_now()},
         )
-
-    # ------------------------------------------------------------- faults and stops
-    def _safe_stop(self) -> None:
-        """BRAKE now, then the backend's own safe stop; best effort, never raises."""
-        try:
-            self.backend.send(BRAKE)
-            self.last_command = BRAKE
-        except Exception as exc:  # noqa: BLE001 - already stopping; record and go on
-            self._emit("brake_send_failed", {"error": f"{type(exc).__name__}: {exc}"})
-        try:
-            self.backend.safe_stop()
-        except Exception as exc:  # noqa: BLE001
-            self._emit("safe_stop_failed", {"error": f"{type(exc).__name__}: {exc}"})
-
-    def _end_abnormally(self, result: str, kind: str, reason: str, exit_code: int) -> None:
-        st = self.state
-        self._ending = True
-        self._safe_stop()  # the brake goes out before anything is recorded
-        source, index = self.model.state, st.step
-        if index is not None:
-            step = self.steps[index]
-            self._emit("step_ended", {"step": index, "kind": self.plan.kinds[index], "result": result,
-                                      "reason": f"{kind}: {reason}", "attempts": step.attempt})
-        self._emit("fault" if result == "faulted" else "interrupted", {"kind": kind, "state": source, "reason": reason})
-        self.machine.set_state(result, model=self.model)
-        st.machine_state = result
-        self._emit("transition", {"trigger": kind, "from": source, "to": result, "reason": reason})
-        self._active = None
-        st.step = st.phase = None
-        st.result, st.reason, st.exit_code = result, f"{kind}: {reason}", exit_code
-        self._emit_run_ended()
-
-    def fault(self, kind: str, reason: str) -> None:
-        self._end_abnormally("faulted", kind, reason, int(ExitCode.FAULT))
-
-    def interrupt(self) -> None:
-        name = "SIGTERM" if self.stop.exit_code == ExitCode.SIGTERM else "SIGINT"
-        self._end_abnormally("interrupted", name.lower(), f"stopped by {name}", self.stop.exit_code)
 
     # ------------------------------------------------------------- the loop
     def run(self, until: Callable[[], bool] | None = None) -> None:

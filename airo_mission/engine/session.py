@@ -24,6 +24,7 @@ from __future__ import annotations
 import copy
 import json
 import time
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,6 +35,8 @@ from airo_mission.engine.checkpoint import Checkpointer, ResumeError
 from airo_mission.engine.clock import Clock, SimClock, utc_now
 from airo_mission.engine.compiler import step_state
 from airo_mission.engine.entry import Entry
+from airo_mission.engine.operator import CommandQueue, CommandResult, parse_command
+from airo_mission.engine.operator_script import OperatorScript
 from airo_mission.engine.plan import Plan, make_plan
 from airo_mission.engine.reducer import SummaryReducer
 from airo_mission.engine.resume import (
@@ -178,6 +181,7 @@ class Session:
         steps: Registry | None = None,
         detectors: Registry | None = None,
         observers: list[Any] | None = None,
+        operator_script: OperatorScript | None = None,
     ) -> None:
         self.loaded = loaded
         self.detector_override = detector_override
@@ -217,6 +221,8 @@ class Session:
         self.subscribers: list[Any] = list(observers or [])
         self.recorder: Recorder | None = None
         self.runner: Runner | None = None
+        self.commands = CommandQueue()
+        self.operator_script = operator_script
 
     def subscribe(self, observer: Any) -> None:
         """Add an observer (``event(record)`` and/or ``row(row)``) before the run starts."""
@@ -224,6 +230,14 @@ class Session:
             self.runner.subscribe(observer)
         else:
             self.subscribers.append(observer)
+
+    def command(self, name: str, args: dict[str, Any] | None = None, source: str = "api") -> Future[CommandResult]:
+        """Queue an operator command (thread-safe); the runner decides it at its next tick.
+
+        The future resolves to accepted or refused-with-reason; a malformed
+        command is a ConfigError here, before it is queued.
+        """
+        return self.commands.put(parse_command(name, args, source))
 
     # ------------------------------------------------------------- building
     def _run_started(self) -> dict[str, Any]:
@@ -309,7 +323,8 @@ class Session:
             self.recorder.write_mission(self.loaded.text)
         observers.append(self.recorder)
         observers.extend(self.subscribers)
-        self.runner = Runner(plan, self.backend, clock=self.clock, observers=observers, stop=self.stop, entry=entry)
+        self.runner = Runner(plan, self.backend, clock=self.clock, observers=observers, stop=self.stop, entry=entry,
+                             commands=self.commands, script=self.operator_script)
         return self.runner
 
     # ------------------------------------------------------------- running

@@ -33,6 +33,13 @@ class RunState:
     phase: str | None = None
     #: the active step's attempt (1-based; 0 outside steps)
     attempt: int = 0
+    #: the operator (or a confirmation the mission asks for) holds the robot: wheels stopped, step paused
+    held: bool = False
+    hold_reason: str = ""
+    #: held time so far (not counted by the mission timeout) [s]
+    held_s: float = 0.0
+    #: a jog is moving while held
+    jogging: bool = False
     #: consecutive ticks whose ``read()`` failed
     frameless_ticks: int = 0
     #: checkpoints written so far (the next one is ``checkpoint_seq + 1``)

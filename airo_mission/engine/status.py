@@ -27,3 +27,5 @@ class Outcome:
     event: str
     reason: str = ""
     status: Status = Status.SUCCESS
+    #: the operator ended the step with ``skip`` (its result is ``skipped``, the mission goes on)
+    skipped: bool = False

@@ -17,6 +17,7 @@ from pydantic import (
     Discriminator,
     Field,
     Tag,
+    field_validator,
     model_validator,
 )
 
@@ -24,6 +25,7 @@ from airo_mission.mission.pipe import single_key
 
 __all__ = [
     "Mission",
+    "OperatorPolicy",
     "NoiseOptions",
     "FaultInjection",
     "SimOptions",
@@ -339,6 +341,37 @@ def step_params(step: BaseModel) -> Any:
     return next(iter(step.__dict__.values()))
 
 
+# ---------------------------------------------------------------- operator
+
+
+class OperatorPolicy(_Strict):
+    """What the operator must confirm and may skip (FlexBE's autonomy levels; docs/operating.md).
+
+    ``confirm`` lists transitions the engine waits for the operator's
+    ``resume`` before: ``retry`` (each back-off after a failed T-branch
+    attempt) and ``return`` (a ``return`` step, and ``on_abort: return``'s
+    drive back). The T-branch switch is never held: detection must act
+    within a tick. ``allow_skip`` lists the step kinds ``skip`` may end.
+    """
+
+    confirm: list[Literal["retry", "return"]] = Field(
+        default_factory=list, description="transitions that wait for the operator's resume"
+    )
+    allow_skip: list[str] = Field(
+        default_factory=lambda: ["inspect"], description="step kinds the operator may skip"
+    )
+
+    @field_validator("confirm", mode="before")
+    @classmethod
+    def _never_the_switch(cls, value: Any) -> Any:
+        if isinstance(value, list) and "switch" in value:
+            raise ValueError(
+                "the T-branch switch is never held for confirmation (detection must act within a tick); "
+                "confirm takes retry and return"
+            )
+        return value
+
+
 # ---------------------------------------------------------------- mission
 
 
@@ -356,6 +389,7 @@ class Mission(_Strict):
     control: ControlDefaults = ControlDefaults()
     safety: Safety = Safety()
     on_abort: Literal["stop", "return"] = Field("stop", description="'return' drives to the entry")
+    operator: OperatorPolicy = Field(default_factory=OperatorPolicy)
     steps: list[Step] = Field(min_length=1, max_length=10_000)
     # Robot-dependent checks (speeds, torques, joint range against the profile
     # with its overrides) run in the loader, where each error gets its position.

@@ -100,6 +100,19 @@ class StepBehaviour:
         """True while a failed attempt may be followed by another one."""
         return False
 
+    def switch(self, ctx: TickContext, source: str) -> Outcome | None:
+        """The operator's ``switch``: the outcome that takes the step on as a detection would (None: cannot)."""
+        return None
+
+    def can_switch(self) -> bool:
+        return False
+
+    def shift_time(self, dt_s: float) -> None:
+        """A hold of ``dt_s`` ended: move the step's time anchors so its timers did not run meanwhile."""
+        for value in vars(self).values():
+            if isinstance(value, ProgressWatch):
+                value.shift(dt_s)
+
     def resume_at(self, attempt: int) -> None:
         """A resumed run enters this step at ``attempt`` (called before the first tick)."""
         self._resume_attempt = attempt
@@ -108,7 +121,7 @@ class StepBehaviour:
         """How the step ends with ``outcome``: (result, reason, retries exhausted)."""
         spec = type(self).spec
         if outcome.event == spec.success:
-            return "completed", outcome.reason, False
+            return ("skipped" if outcome.skipped else "completed"), outcome.reason, False
         if outcome.event in {t for t, _ in spec.retryable}:
             last = f"{outcome.event}: {outcome.reason}"
             return "aborted", f"retries exhausted after {self.attempt} attempt(s); last: {last}", True
@@ -170,6 +183,10 @@ class ProgressWatch:
         self._odo0 = odometry_m
         if direction is not None:
             self.direction = direction
+
+    def shift(self, dt_s: float) -> None:
+        """Time stood still for ``dt_s`` (an operator's hold): the window starts that much later."""
+        self._t0 += dt_s
 
     def stalled(self, t_s: float, odometry_m: float) -> bool:
         if self._t0 != self._t0:  # NaN: first call

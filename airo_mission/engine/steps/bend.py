@@ -71,6 +71,10 @@ class BendBehaviour(StepBehaviour):
             return None
         return bends[k].radius_m * math.radians(bends[k].angle_deg)
 
+    def shift_time(self, dt_s: float) -> None:
+        super().shift_time(dt_s)
+        self.phase_start_s += dt_s
+
     def enter_phase(self, phase: str, ctx: TickContext) -> None:
         super().enter_phase(phase, ctx)
         self.phase_start_s = ctx.t_s

@@ -30,6 +30,9 @@ class InspectBehaviour(StepBehaviour):
         self.start_s = ctx.t_s
         ctx.event("inspection_started", label=self.params.label, dwell_s=self.params.dwell_s)
 
+    def shift_time(self, dt_s: float) -> None:
+        self.start_s += dt_s  # a hold does not count as dwell time
+
     def update(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
         if ctx.t_s - self.start_s >= self.params.dwell_s - 1e-9:
             return self.succeed("done", f"inspected '{self.params.label}'"), self.command

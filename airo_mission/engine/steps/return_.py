@@ -34,6 +34,9 @@ class ReturnDrive:
     def stalled(self, t_s: float, odometry_m: float) -> bool:
         return self.watch.stalled(t_s, odometry_m)
 
+    def shift_time(self, dt_s: float) -> None:
+        self.watch.shift(dt_s)
+
 
 class ReturnBehaviour(StepBehaviour):
     """Reverses until the target odometry; a stall fails the step."""
@@ -53,6 +56,9 @@ class ReturnBehaviour(StepBehaviour):
         else:
             target = ctx.entry_odometry_m
         self.drive.start(target, ctx)
+
+    def shift_time(self, dt_s: float) -> None:
+        self.drive.shift_time(dt_s)
 
     def update(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
         odo = frame.odometry_m

@@ -42,7 +42,7 @@ from airo_mission.control.trajectory import cosine_angle_deg, trajectory_duratio
 from airo_mission.detection.base import Detector, DetectorSample
 from airo_mission.engine.context import MissionContext, TickContext
 from airo_mission.engine.retry import attempt_value
-from airo_mission.engine.status import Status
+from airo_mission.engine.status import Outcome, Status
 from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.errors import ConfigError
 from airo_mission.mission.model import THRESHOLD_FIELDS, TBranchParams, step_kind
@@ -210,6 +210,21 @@ class TBranchBehaviour(StepBehaviour):
     def exit(self, ctx: TickContext, status: Status) -> None:
         super().exit(ctx, status)
         ctx.delta_psi2_deg = ctx.detector_statistic = math.nan
+
+    def can_switch(self) -> bool:
+        return self.phase == "approach"
+
+    def switch(self, ctx: TickContext, source: str) -> Outcome | None:
+        """The operator saw the junction: into angle control now, recorded as a detection by ``operator``."""
+        if self.phase != "approach":
+            return None
+        ctx.event("detection", step=self.index, attempt=self.attempt, detector="operator", statistic=None,
+                  delta_psi2_deg=None, source=source)
+        return Outcome("junction_detected", f"switched by the operator ({source}) at {ctx.odometry_m:.3f} m")
+
+    def shift_time(self, dt_s: float) -> None:
+        super().shift_time(dt_s)
+        self.trigger_s += dt_s  # attempt_timeout counts from the trigger, without the hold
 
     def fail(self, event: str, reason: str) -> Status:
         self.last_failure = f"{event}: {reason} (attempt {self.attempt}/{self.attempt_limit})"
