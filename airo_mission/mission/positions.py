@@ -18,6 +18,7 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from airo_mission.errors import ErrorItem
+from airo_mission.mission.units import degrees_per_s_advice, number_advice
 from airo_mission.names import suggest
 
 __all__ = ["PathT", "PositionMap", "locate", "dotted", "pydantic_errors", "allowed_fields"]
@@ -193,6 +194,15 @@ def _message(err: dict[str, Any], value: Any, root: type[BaseModel] | None, pare
         if allowed:
             return f"unknown field '{name}'{suggest(name, allowed)}; allowed: {', '.join(allowed)}"
         return f"unknown field '{name}'"
+    field_name = next((str(p) for p in reversed(parent) if isinstance(p, str)), "")
+    if etype in _WANTS_NUMBER and isinstance(value, str):
+        advice = number_advice(field_name, value)
+        if advice is not None:
+            return advice
+    if etype == "less_than_equal" and isinstance(value, int | float) and parent and parent[-1] == field_name:
+        hint = degrees_per_s_advice(field_name, float(value))
+        if hint is not None:
+            return f"{msg}, got {_show(value)} ({hint})"
     if etype in ("model_type", "dict_type", "model_attributes_type"):
         msg = "expected a mapping (name: value pairs)"
     elif etype == "finite_number":

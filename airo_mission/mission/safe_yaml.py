@@ -8,27 +8,34 @@ Python data is built here, so that:
 * aliases and anchors are rejected at the point they appear, before anything
   is expanded, so an alias bomb costs nothing;
 * duplicate keys are errors (PyYAML silently keeps the last one);
-* only regular files are read (a FIFO or device is refused before reading);
+* only regular files are read (a FIFO or device is refused before reading:
+  :mod:`.textfile`);
 * file size, nesting depth and node count are capped;
-* YAML 1.1 surprises are caught: ``012`` (octal) and ``1:30`` (base 60) are
-  errors with a hint, and ``no``/``yes``/``on``/``off`` (booleans) or ``1e3``
-  (text) carry a hint that is shown if the schema then rejects the value;
+* YAML 1.1 surprises are caught (:mod:`.yaml_scalars`): ``012`` (octal),
+  ``1:30`` (base 60) and other non-decimal numbers are errors with a hint,
+  with or without an explicit tag (``!!int 012``), and ``no``/``yes``/``on``/
+  ``off`` (booleans) or ``1e3`` (text) carry a hint that is shown if the
+  schema then rejects the value;
+* a decimal comma in a flow mapping (``{distance_m: 0,3}``, which YAML reads
+  as ``0`` and a key ``3``) is an error that suggests ``0.3``;
 * every key and value gets its 1-based line and column (:class:`PositionMap`).
 """
 
 from __future__ import annotations
 
-import os
 import re
-import stat
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import yaml
 
 from airo_mission.errors import ErrorItem, MissionFileError
 from airo_mission.mission.positions import PathT, PositionMap
+from airo_mission.mission.textfile import MAX_FILE_BYTES, decode_text, read_text
+from airo_mission.mission.textfile import fail as _fail
+from airo_mission.mission.yaml_scalars import CORE as _CORE
+from airo_mission.mission.yaml_scalars import SCALAR_TAGS as _SCALAR_TAGS
+from airo_mission.mission.yaml_scalars import ScalarFatal, read_scalar, tag_message
 
 __all__ = [
     "MAX_FILE_BYTES",
@@ -40,19 +47,12 @@ __all__ = [
     "parse_yaml",
 ]
 
-MAX_FILE_BYTES = 1 << 20
-"""A mission file over 1 MiB is certainly a mistake (a typical one is ~1 KB)."""
 MAX_DEPTH = 64
 MAX_NODES = 100_000
 
 _Loader: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
-_CORE = "tag:yaml.org,2002:"
-_SCALAR_TAGS = {_CORE + t for t in ("str", "int", "float", "bool", "null")}
-# Implicit tags that YAML 1.1 resolves but mission files read as plain text.
-_AS_TEXT = {_CORE + "timestamp", _CORE + "value", _CORE + "merge"}
-_OCTAL = re.compile(r"[-+]?0[0-7_]+$")
-_YAML11_BOOL_WORDS = {"yes", "no", "on", "off"}
+_PLAIN_INT = re.compile(r"[-+]?[0-9]+$")
 
 
 @dataclass
@@ -74,89 +74,6 @@ class _Fatal(Exception):
     def __init__(self, line: int, column: int, message: str, path: PathT = ()) -> None:
         super().__init__(message)
         self.line, self.column, self.message, self.path = line, column, message, path
-
-
-def _fail(file: str, line: int, column: int, message: str, path: str = "") -> MissionFileError:
-    return MissionFileError(file, [ErrorItem(file, line, column, path, message)])
-
-
-def read_text(path: str | Path, file: str | None = None) -> tuple[str, bytes]:
-    """The text and raw bytes of ``path``; MissionFileError for anything unreadable.
-
-    Only a regular file is read: the file is opened without blocking
-    (``O_NONBLOCK``: a FIFO would otherwise wait for a writer forever) and
-    ``fstat``-ed on the open descriptor (no race with a swapped path), so a
-    FIFO, socket or device (``/dev/zero``, a tty) is refused before any read,
-    and the size cap is checked on the stat before the bounded read.
-    """
-    name = str(path) if file is None else file
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
-    try:
-        fd = os.open(path, flags)
-    except FileNotFoundError:
-        raise _fail(name, 0, 0, "file not found") from None
-    except IsADirectoryError:
-        raise _fail(name, 0, 0, "is a directory, not a mission file") from None
-    except OSError as exc:
-        raise _fail(name, 0, 0, f"cannot read: {exc.strerror or exc}") from None
-    try:
-        st = os.fstat(fd)
-        if stat.S_ISDIR(st.st_mode):
-            raise _fail(name, 0, 0, "is a directory, not a mission file")
-        if not stat.S_ISREG(st.st_mode):
-            raise _fail(name, 0, 0, f"is not a regular file ({_file_kind(st.st_mode)}): not a mission file")
-        if st.st_size > MAX_FILE_BYTES:
-            raise _fail(name, 0, 0, f"file is larger than {MAX_FILE_BYTES // 1024} KiB: not a mission file")
-        chunks: list[bytes] = []
-        left = MAX_FILE_BYTES + 1
-        while left > 0:
-            chunk = os.read(fd, min(left, 1 << 16))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            left -= len(chunk)
-        raw = b"".join(chunks)
-    except OSError as exc:
-        raise _fail(name, 0, 0, f"cannot read: {exc.strerror or exc}") from None
-    finally:
-        os.close(fd)
-    if len(raw) > MAX_FILE_BYTES:  # grew after the stat
-        raise _fail(name, 0, 0, f"file is larger than {MAX_FILE_BYTES // 1024} KiB: not a mission file")
-    return decode_text(raw, name), raw
-
-
-def _file_kind(mode: int) -> str:
-    """A word for a non-regular file type, for the error message."""
-    for test, word in ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
-                       (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
-        if test(mode):
-            return word
-    return "not a plain file"
-
-
-def _line_col(raw: bytes, offset: int) -> tuple[int, int]:
-    line = raw.count(b"\n", 0, offset) + 1
-    return line, offset - (raw.rfind(b"\n", 0, offset) + 1) + 1
-
-
-def decode_text(raw: bytes, file: str) -> str:
-    """UTF-8 text of ``raw`` (a BOM is dropped); binary or other encodings are errors."""
-    if len(raw) > MAX_FILE_BYTES:
-        raise _fail(file, 0, 0, f"file is larger than {MAX_FILE_BYTES // 1024} KiB: not a mission file")
-    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
-        raise _fail(file, 1, 1, "UTF-16 text; save the file as UTF-8")
-    nul = raw.find(b"\x00")
-    if nul >= 0:
-        line, col = _line_col(raw, nul)
-        raise _fail(file, line, col, "binary file (contains NUL bytes), not YAML text")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line, col = _line_col(raw, exc.start)
-        raise _fail(
-            file, line, col, f"not UTF-8 text (byte 0x{raw[exc.start]:02x}); save the file as UTF-8"
-        ) from None
-    return text[1:] if text.startswith("\ufeff") else text
 
 
 def _has_tab(text: str, line: int, col: int) -> bool:
@@ -191,7 +108,7 @@ def parse_yaml(text: str, file: str, *, what: str = "mission file") -> ParsedYam
     parsed = ParsedYaml(file, None, PositionMap())
     loader = _Loader(text)
     try:
-        parsed.data = _build(loader, parsed)
+        parsed.data = _build(loader, parsed, text.split("\n"))
     except _Fatal as exc:
         raise MissionFileError(
             file, [*parsed.errors, ErrorItem(file, exc.line, exc.column, _dotted(exc.path), exc.message)]
@@ -226,20 +143,45 @@ def _dotted(path: PathT) -> str:
 
 
 class _Frame:
-    __slots__ = ("obj", "path", "key", "key_pos")
+    __slots__ = ("obj", "path", "key", "key_pos", "flow", "last_int", "drop")
 
-    def __init__(self, obj: dict[str, Any] | list[Any], path: PathT) -> None:
+    def __init__(self, obj: dict[str, Any] | list[Any], path: PathT, flow: bool = False) -> None:
         self.obj = obj
         self.path = path
         self.key: str | None = None
         self.key_pos: tuple[int, int] = (0, 0)
+        self.flow = flow
+        #: (raw, path, position, end line, end column) of the last plain integer value
+        self.last_int: tuple[str, PathT, tuple[int, int], int, int] | None = None
+        #: the current key is the tail of a decimal comma (``{x: 0,3}``): drop it and its value
+        self.drop = False
+
+
+def _decimal_comma(parent: _Frame, event: Any, lines: list[str]) -> tuple[str, PathT, tuple[int, int]] | None:
+    """``{distance_m: 0,3}`` reads as ``distance_m: 0`` and a key ``3``: (error, value path, position).
+
+    Only a comma with digits right on both sides inside a flow mapping counts
+    (``{a: 1, b: 2}`` has a space and a name after its comma).
+    """
+    last = parent.last_int
+    parent.last_int = None
+    if not (parent.flow and last is not None and event.implicit[0] and event.tag in (None, "!")
+            and event.value.isdigit()):
+        return None
+    raw, vpath, vpos, end_line, end_col = last
+    mark = event.start_mark
+    text = lines[end_line] if 0 <= end_line < len(lines) else ""
+    if (mark.line, mark.column) != (end_line, end_col + 1) or text[end_col:end_col + 1] != ",":
+        return None
+    return (f"{raw},{event.value} is read as {raw} followed by a key '{event.value}' (inside {{ }} "
+            f"a comma separates entries): write {raw}.{event.value} with a decimal point", vpath, vpos)
 
 
 def _pos(event: Any) -> tuple[int, int]:
     return event.start_mark.line + 1, event.start_mark.column + 1
 
 
-def _build(loader: Any, parsed: ParsedYaml) -> Any:
+def _build(loader: Any, parsed: ParsedYaml, lines: list[str]) -> Any:
     """Walk the event stream once, building dicts, lists and scalars."""
     stack: list[_Frame] = []
     root: Any = None
@@ -286,6 +228,13 @@ def _build(loader: Any, parsed: ParsedYaml) -> Any:
             assert parent is not None
             if etype is not yaml.ScalarEvent:
                 raise _Fatal(line, col, "a key must be a plain name, not a mapping or a list", path)
+            comma = _decimal_comma(parent, event, lines)
+            if comma is not None:
+                message, vpath, vpos = comma
+                parsed.errors.append(ErrorItem(parsed.file, *vpos, _dotted(vpath), message))
+                parsed.flagged.add(vpath)
+                parent.key, parent.drop = "", True
+                continue
             key = _key_text(loader, event, line, col, path)
             if key in parent.obj:
                 first = positions.keys.get((*parent.path, key), (0, 0))
@@ -306,6 +255,9 @@ def _build(loader: Any, parsed: ParsedYaml) -> Any:
                 root = value
             else:
                 _attach(parent, value)
+                if parent.flow and isinstance(value, int) and _PLAIN_INT.match(event.value):
+                    end = event.end_mark
+                    parent.last_int = (event.value, path, (line, col), end.line, end.column)
             continue
         # Mapping or sequence start.
         if len(stack) >= MAX_DEPTH:
@@ -313,114 +265,46 @@ def _build(loader: Any, parsed: ParsedYaml) -> Any:
         tag = event.tag
         if etype is yaml.MappingStartEvent:
             if tag not in (None, "!", _CORE + "map"):
-                raise _Fatal(line, col, _tag_message(tag), path)
+                raise _Fatal(line, col, tag_message(tag), path)
             container: dict[str, Any] | list[Any] = {}
         else:
             if tag not in (None, "!", _CORE + "seq"):
-                raise _Fatal(line, col, _tag_message(tag), path)
+                raise _Fatal(line, col, tag_message(tag), path)
             container = []
         if parent is not None:
             _attach(parent, container)
-        stack.append(_Frame(container, path))
+        stack.append(_Frame(container, path, bool(getattr(event, "flow_style", False))))
     return root
 
 
 def _attach(parent: _Frame, value: Any) -> None:
     if isinstance(parent.obj, list):
         parent.obj.append(value)
+    elif parent.drop:
+        parent.drop, parent.key = False, None
     else:
         parent.obj[parent.key or ""] = value
         parent.key = None
 
 
-def _tag_message(tag: str) -> str:
-    shown = "!!" + tag[len(_CORE):] if tag.startswith(_CORE) else tag
-    return (
-        f"tag '{shown}' is not allowed in mission files: only plain values, lists and mappings "
-        "(tags that build objects are refused)"
-    )
-
-
 def _key_text(loader: Any, event: Any, line: int, col: int, path: PathT) -> str:
     tag = event.tag
     if tag not in (None, "!") and tag not in _SCALAR_TAGS:
-        raise _Fatal(line, col, _tag_message(tag), path)
+        raise _Fatal(line, col, tag_message(tag), path)
     if tag is None and event.implicit[0] and event.value == "<<":
         raise _Fatal(line, col, "merge keys (<<) are not allowed in mission files", path)
     return str(event.value)
 
 
 def _scalar(loader: Any, event: Any, parsed: ParsedYaml, path: PathT, line: int, col: int) -> Any:
-    raw: str = event.value
-    tag = event.tag
-    plain = bool(event.implicit[0]) and tag in (None, "!")
-    if tag is None or tag == "!":
-        tag = loader.resolve(yaml.ScalarNode, raw, event.implicit)
-    if tag in _AS_TEXT:
-        tag = _CORE + "str"
-    if tag not in _SCALAR_TAGS:
-        raise _Fatal(line, col, _tag_message(tag), path)
-    if tag == _CORE + "str":
-        if plain and _looks_numeric(raw):
-            parsed.hints[path] = ("number",
-                f"YAML 1.1 reads {raw} as text, not a number: write it with a decimal point and a "
-                f"signed exponent (e.g. {_float_hint(raw)}) or as a plain number"
-            )
-        return raw
-    node = yaml.ScalarNode(tag, raw, event.start_mark, event.end_mark, event.style)
+    """The value of a scalar; a YAML 1.1 surprise is recorded as an error (raw text kept) or a hint."""
     try:
-        if tag == _CORE + "null":
-            value: Any = None
-        elif tag == _CORE + "bool":
-            value = loader.construct_yaml_bool(node)
-        elif tag == _CORE + "int":
-            value = loader.construct_yaml_int(node)
-        else:
-            value = loader.construct_yaml_float(node)
-    except (ValueError, KeyError, yaml.YAMLError):
-        raise _Fatal(line, col, f"'{raw}' cannot be read as !!{tag[len(_CORE):]}", path) from None
-    if plain and tag == _CORE + "int" and (":" in raw or _OCTAL.match(raw)):
-        kind = "base-60 number" if ":" in raw else "octal number"
-        parsed.errors.append(ErrorItem(
-            parsed.file, line, col, _dotted(path),
-            f"YAML 1.1 reads {raw} as the {kind} {value}: write {value} if you mean that "
-            f"number, or '{raw}' in quotes for text",
-        ))
+        scalar = read_scalar(loader, event)
+    except ScalarFatal as exc:
+        raise _Fatal(line, col, str(exc), path) from None
+    if scalar.error is not None:
+        parsed.errors.append(ErrorItem(parsed.file, line, col, _dotted(path), scalar.error))
         parsed.flagged.add(path)
-        return raw
-    if plain and tag == _CORE + "float" and ":" in raw:
-        parsed.errors.append(ErrorItem(
-            parsed.file, line, col, _dotted(path),
-            f"YAML 1.1 reads {raw} as the base-60 number {value}: write {value} if you mean that "
-            f"number, or '{raw}' in quotes for text",
-        ))
-        parsed.flagged.add(path)
-        return raw
-    if tag == _CORE + "bool" and plain:
-        word = raw.lower()
-        if word in _YAML11_BOOL_WORDS:
-            parsed.hints[path] = ("text",
-                f"YAML 1.1 reads {raw} as the boolean {str(value).lower()}; "
-                f"write '{raw}' in quotes if you mean the text")
-        else:
-            parsed.hints[path] = ("text", f"{raw} is read as a boolean; write '{raw}' in quotes")
-    elif tag == _CORE + "null" and plain:
-        parsed.hints[path] = ("any", "the value is empty: YAML reads nothing, ~ and null as no value")
-    elif tag in (_CORE + "int", _CORE + "float") and plain:
-        parsed.hints[path] = ("text", f"{raw} is read as a number; write '{raw}' in quotes for text")
-    return value
-
-
-def _looks_numeric(raw: str) -> bool:
-    try:
-        float(raw.replace("_", ""))
-    except ValueError:
-        return False
-    return raw.strip().lower().lstrip("+-") not in ("nan", "inf", "infinity")
-
-
-def _float_hint(raw: str) -> str:
-    try:
-        return f"{float(raw):.1e}".replace("e+0", "e+").replace("e-0", "e-")
-    except ValueError:  # pragma: no cover - guarded by _looks_numeric
-        return "1.0e+3"
+    elif scalar.hint is not None:
+        parsed.hints[path] = scalar.hint
+    return scalar.value
