@@ -21,6 +21,7 @@ from pydantic import ValidationError
 from airo_mission.errors import ErrorItem, MissionFileError
 from airo_mission.mission.checks import MissionParts, Registries, check_robot_and_plugins
 from airo_mission.mission.feasibility import check_feasibility
+from airo_mission.mission.limits import finite_number
 from airo_mission.mission.model import Mission
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.mission.positions import pydantic_errors
@@ -76,8 +77,37 @@ def _sort(items: list[ErrorItem]) -> list[ErrorItem]:
 # ---------------------------------------------------------------- pipes
 
 
+def _raw_bore_m(data: Any) -> float | None:
+    """The pipe's inner diameter as written, if it is a number the schema accepts."""
+    bore = finite_number(data.get("inner_diameter_m")) if isinstance(data, dict) else None
+    return bore if bore is not None and 0 < bore <= 2.0 else None
+
+
+def _geometry_errors(parsed: ParsedYaml) -> list[ErrorItem]:
+    """Geometry no pipe can have, judged on the numbers as written (so it shows beside schema errors).
+
+    A bend whose centre-line radius is less than half the bore would fold the
+    pipe's inner wall through its own axis.
+    """
+    bore = _raw_bore_m(parsed.data)
+    segments = parsed.data.get("segments") if isinstance(parsed.data, dict) else None
+    if bore is None or not isinstance(segments, list):
+        return []
+    out: list[ErrorItem] = []
+    for i, seg in enumerate(segments):
+        bend = seg.get("bend") if isinstance(seg, dict) and len(seg) == 1 else None
+        radius = finite_number(bend.get("radius_m")) if isinstance(bend, dict) else None
+        if radius is not None and 0 < radius < bore / 2:
+            path = ("segments", i, "bend", "radius_m")
+            line, col = parsed.positions.of_value(path)
+            out.append(ErrorItem(parsed.file, line, col, ".".join(map(str, path)),
+                                 f"a bend's centre-line radius {radius:g} m is less than half the bore "
+                                 f"(inner_diameter_m {bore:g} m / 2 = {bore / 2:g} m): no pipe bends that tightly"))
+    return out
+
+
 def _pipe_from_parsed(parsed: ParsedYaml) -> tuple[PipeNetwork | None, list[ErrorItem]]:
-    errors = list(parsed.errors)
+    errors = list(parsed.errors) + _geometry_errors(parsed)
     try:
         pipe = PipeNetwork.model_validate(parsed.data)
     except ValidationError as exc:
@@ -139,8 +169,12 @@ def load_pipe(ref: str, base_dir: Path | None = None) -> PipeNetwork:
 
 def _mission_pipe(
     ref: str, base_dir: Path | None, parsed: ParsedYaml
-) -> tuple[PipeNetwork | None, list[ErrorItem], list[ErrorItem]]:
-    """(pipe, errors at the mission's ``pipe`` key, errors inside the pipe file)."""
+) -> tuple[PipeNetwork | None, list[ErrorItem], list[ErrorItem], float | None]:
+    """(pipe, errors at the mission's ``pipe`` key, errors inside the pipe file, bore as written).
+
+    The bore is given even when the pipe file has errors, so that the robot's
+    range is checked in the same run.
+    """
     line, col = parsed.positions.of_value(("pipe",))
 
     def here(message: str) -> ErrorItem:
@@ -149,25 +183,25 @@ def _mission_pipe(
     if not ref.startswith("courses/"):
         outside = _outside_mission_folder(ref, base_dir)
         if outside is not None:
-            return None, [here(outside)], []
+            return None, [here(outside)], [], None
     try:
         file, text = _pipe_source(ref, base_dir)
     except MissionFileError as exc:
         first = exc.errors[0]
         if first.line == 0:
             what = "pipe file" if not ref.startswith("courses/") else "pipe network"
-            return None, [here(f"{what} '{ref}': {first.message}")], []
-        return None, [here(f"pipe file '{ref}' cannot be read")], exc.errors
+            return None, [here(f"{what} '{ref}': {first.message}")], [], None
+        return None, [here(f"pipe file '{ref}' cannot be read")], exc.errors, None
     try:
         parsed_pipe = parse_yaml(text, file, what="pipe file")
     except MissionFileError as exc:
-        return None, [here(f"pipe file '{ref}' is invalid (see {file})")], exc.errors
+        return None, [here(f"pipe file '{ref}' is invalid (see {file})")], exc.errors, None
     pipe, errors = _pipe_from_parsed(parsed_pipe)
     if pipe is None:
         n = len(errors)
         return None, [here(f"pipe file '{ref}' has {n} error{'s' if n != 1 else ''} "
-                           f"(see {file})")], errors
-    return pipe, [], []
+                           f"(see {file})")], errors, _raw_bore_m(parsed_pipe.data)
+    return pipe, [], [], pipe.inner_diameter_m
 
 
 # ---------------------------------------------------------------- missions
@@ -194,21 +228,19 @@ def _check_mission(
     pipe: PipeNetwork | None = None
     pipe_errors: list[ErrorItem] = []
     if parts.pipe is not None:
-        pipe, here, pipe_errors = _mission_pipe(parts.pipe, base_dir, parsed)
+        pipe, here, pipe_errors, bore_m = _mission_pipe(parts.pipe, base_dir, parsed)
         errors += here
+        if bore_m is not None and robot is not None and not (
+            robot.pipe_diameter_min_m - 1e-9 <= bore_m <= robot.pipe_diameter_max_m + 1e-9
+        ):
+            line, col = parsed.positions.of_value(("pipe",))
+            errors.append(ErrorItem(
+                parsed.file, line, col, "pipe",
+                f"pipe inner diameter {bore_m * 1000:.0f} mm is outside the "
+                f"robot's range {robot.pipe_diameter_min_m * 1000:.1f}-"
+                f"{robot.pipe_diameter_max_m * 1000:.1f} mm (4-5 in for AIRo-5.2)",
+            ))
         if pipe is not None:
-            if robot is not None and not (
-                robot.pipe_diameter_min_m - 1e-9
-                <= pipe.inner_diameter_m
-                <= robot.pipe_diameter_max_m + 1e-9
-            ):
-                line, col = parsed.positions.of_value(("pipe",))
-                errors.append(ErrorItem(
-                    parsed.file, line, col, "pipe",
-                    f"pipe inner diameter {pipe.inner_diameter_m * 1000:.0f} mm is outside the "
-                    f"robot's range {robot.pipe_diameter_min_m * 1000:.1f}-"
-                    f"{robot.pipe_diameter_max_m * 1000:.1f} mm (4-5 in for AIRo-5.2)",
-                ))
             errors += check_feasibility(parts.steps, pipe, parsed.file, data, parsed.positions)
     # Do not report a field twice (e.g. a YAML 1.1 number already explained).
     unique: list[ErrorItem] = []

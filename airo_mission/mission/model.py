@@ -17,10 +17,11 @@ from pydantic import (
     Discriminator,
     Field,
     Tag,
+    field_validator,
     model_validator,
 )
 
-from airo_mission.mission.pipe import single_key
+from airo_mission.mission.pipe import check_version, single_key
 
 __all__ = [
     "Mission",
@@ -357,5 +358,17 @@ class Mission(_Strict):
     safety: Safety = Safety()
     on_abort: Literal["stop", "return"] = Field("stop", description="'return' drives to the entry")
     steps: list[Step] = Field(min_length=1, max_length=10_000)
+
+    @field_validator("version", mode="before")
+    @classmethod
+    def _version(cls, value: Any) -> Any:
+        return check_version(value, "mission file")
+
+    @field_validator("steps", mode="before")
+    @classmethod
+    def _some_steps(cls, value: Any) -> Any:
+        if isinstance(value, list) and not value:
+            raise ValueError("a mission needs at least one step, e.g. steps: [{straight: {distance_m: 0.5}}]")
+        return value
     # Robot-dependent checks (speeds, torques, joint range against the profile
     # with its overrides) run in the loader, where each error gets its position.

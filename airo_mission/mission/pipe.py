@@ -12,9 +12,36 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
 
-__all__ = ["single_key", "StraightSegment", "BendSegment", "TeeSegment", "Segment", "PipeNetwork"]
+__all__ = ["FILE_VERSIONS", "check_version", "single_key", "StraightSegment", "BendSegment", "TeeSegment", "Segment", "PipeNetwork"]
+
+
+FILE_VERSIONS = (1,)
+"""The mission and pipe file versions this airo-mission reads."""
+
+
+def check_version(value: Any, what: str) -> Any:
+    """``version`` as written, refused unless it is exactly one of :data:`FILE_VERSIONS`.
+
+    No coercion: ``true`` and ``1.0`` compare equal to 1 in Python, so a
+    Literal alone would let them through; text and unknown numbers get a
+    message that lists the versions that exist (quoting never helps).
+    """
+    known = ", ".join(str(v) for v in FILE_VERSIONS)
+    write = f"write version: {FILE_VERSIONS[-1]}"
+    if isinstance(value, bool):
+        raise ValueError(f"the version is a whole number (versions that exist: {known}), got "
+                         f"{str(value).lower()}; {write}")
+    if isinstance(value, float):
+        raise ValueError(f"the version is a whole number (versions that exist: {known}), got {value!r}; {write}")
+    if isinstance(value, str):
+        if value.strip() in {str(v) for v in FILE_VERSIONS}:
+            raise ValueError(f"version is a number, not text: {write} without quotes")
+        raise ValueError(f"unknown {what} version '{value}'; the versions that exist: {known} ({write})")
+    if isinstance(value, int) and value not in FILE_VERSIONS:
+        raise ValueError(f"unknown {what} version {value}; the versions that exist: {known} ({write})")
+    return value
 
 
 class _Strict(BaseModel):
@@ -98,6 +125,18 @@ class PipeNetwork(_Strict):
     description: str = ""
     inner_diameter_m: float = Field(gt=0, le=2.0)
     segments: list[Segment] = Field(min_length=1, max_length=10_000)
+
+    @field_validator("version", mode="before")
+    @classmethod
+    def _version(cls, value: Any) -> Any:
+        return check_version(value, "pipe file")
+
+    @field_validator("segments", mode="before")
+    @classmethod
+    def _some_segments(cls, value: Any) -> Any:
+        if isinstance(value, list) and not value:
+            raise ValueError("a pipe file needs at least one segment, e.g. segments: [{straight: {length_m: 1.0}}]")
+        return value
 
     @property
     def features(self) -> list[tuple[int, StraightParams | BendParams | TeeParams]]:
