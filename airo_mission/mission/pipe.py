@@ -12,9 +12,20 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    field_validator,
+    model_validator,
+)
 
-__all__ = ["FILE_VERSIONS", "check_version", "single_key", "StraightSegment", "BendSegment", "TeeSegment", "Segment", "PipeNetwork"]
+__all__ = [
+    "FILE_VERSIONS", "check_version", "single_key", "StraightSegment", "BendSegment", "TeeSegment",
+    "Segment", "PipeNetwork",
+]
 
 
 FILE_VERSIONS = (1,)
