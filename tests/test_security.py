@@ -30,9 +30,9 @@ HOSTILE = Path(__file__).resolve().parent / "data" / "hostile"
 VALID = {
     "ansi-escape-name.yaml",
     "name-path-traversal.yaml",
-    "replay-log-dev-zero.yaml",  # dry-run always runs the sim; `run` is tested below
-    "replay-log-traversal.yaml",
 }
+# replay-log-dev-zero.yaml and replay-log-traversal.yaml: a replay log_path is confined to the
+# mission's folder as pipe: is (issue 19), so both are refused at their log_path.
 RUN_FILES = {"mission.yaml", "telemetry.csv", "events.jsonl", "summary.json", "checkpoint.json", "frames.blf"}
 MARKER = "PWNED"  # every code-execution attempt in the corpus would create a file named PWNED-*
 

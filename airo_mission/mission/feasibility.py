@@ -51,6 +51,7 @@ __all__ = [
     "pipe_features",
     "describe_feature",
     "check_feasibility",
+    "feasibility_report",
 ]
 
 TOLERANCE_M = 0.1
@@ -112,6 +113,11 @@ class _Walk:
         self.s = 0.0
         self.file, self.data, self.positions = file, data, positions
         self.items: list[ErrorItem] = []
+        self.warnings: list[ErrorItem] = []
+
+    def warn(self, path: PathT, message: str) -> None:
+        line, col = self.positions.of_key(path)
+        self.warnings.append(ErrorItem(self.file, line, col, dotted(path), message))
 
     def error(self, path: PathT, message: str, *, key: bool = True) -> None:
         line, col = self.positions.of_key(path) if key else self.positions.of_value(path)
@@ -218,8 +224,32 @@ def _tbranch(w: _Walk, p: TBranchParams, path: PathT) -> bool:
         w.error((*path, "settle_m"), f"settle_m {p.settle_m:g} m is longer than the exit leg "
                 f"({w.straight_end(after) - after.start_m:.2f} m)")
         return False
+    _search_reach(w, p, f, path)
     w.s = after.start_m + p.settle_m
     return True
+
+
+def _search_reach(w: _Walk, p: TBranchParams, tee: Feature, path: PathT) -> None:
+    """Warn when a missed junction on a straight-through tee would run into the next feature.
+
+    Passing a tee along the main line, the robot that misses the trigger
+    keeps driving along the route in the pipe file; the search window must
+    end before the next bend or tee (or the pipe's end). Turning into a
+    branch, a robot that misses drives on along the main line, which the
+    pipe file does not map, so nothing is judged there.
+    """
+    params: TeeParams = tee.params
+    if params.turns:
+        return
+    nxt = next((g for g in w.features[tee.index + 1:] if g.kind != "straight"), None)
+    limit_m = nxt.start_m if nxt is not None else w.total_m
+    reach_m = w.s + p.search_m
+    if reach_m <= limit_m + _EPS:
+        return
+    what = f"the start of {describe_feature(nxt)}" if nxt is not None else "the end of the pipe"
+    w.warn((*path, "search_m"), f"the search window (search_m {p.search_m:g} m from {_where(w.s)}) "
+           f"reaches {reach_m:.2f} m, past {what} at {limit_m:.2f} m: a missed junction would carry "
+           f"the robot into it; make search_m at most {max(limit_m - w.s, 0.0):.2f}")
 
 
 def _return(w: _Walk, p: ReturnParams, path: PathT) -> bool:
@@ -243,6 +273,17 @@ def check_feasibility(
     positions: PositionMap,
 ) -> list[ErrorItem]:
     """Errors where the steps do not fit ``pipe``; stops at the first step it cannot follow."""
+    return feasibility_report(steps, pipe, file, data, positions)[0]
+
+
+def feasibility_report(
+    steps: list[BaseModel | None],
+    pipe: PipeNetwork,
+    file: str,
+    data: Any,
+    positions: PositionMap,
+) -> tuple[list[ErrorItem], list[ErrorItem]]:
+    """(errors, warnings) of the steps against ``pipe``, walking until a step cannot be followed."""
     w = _Walk(pipe, file, data, positions)
     for i, step in enumerate(steps):
         if step is None or isinstance(step, PluginStep):
@@ -263,4 +304,4 @@ def check_feasibility(
             ok = True
         if not ok:
             break
-    return w.items
+    return w.items, w.warnings

@@ -19,10 +19,11 @@ from typing import Any
 from pydantic import ValidationError
 
 from airo_mission.errors import ErrorItem, MissionFileError
+from airo_mission.mission.advice import mission_warnings
 from airo_mission.mission.checks import MissionParts, Registries, check_robot_and_plugins
-from airo_mission.mission.feasibility import check_feasibility
+from airo_mission.mission.feasibility import feasibility_report
 from airo_mission.mission.limits import finite_number
-from airo_mission.mission.model import Mission
+from airo_mission.mission.model import BackendSpec, Mission, ReplayOptions
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.mission.positions import pydantic_errors
 from airo_mission.mission.safe_yaml import ParsedYaml, decode_text, parse_yaml, read_text
@@ -35,6 +36,7 @@ __all__ = [
     "load_mission_text",
     "load_pipe",
     "check_file",
+    "check_file_report",
     "builtin_courses",
     "is_pipe_data",
 ]
@@ -50,6 +52,8 @@ class LoadedMission:
     mission: Mission
     pipe: PipeNetwork | None
     robot: RobotParams
+    warnings: tuple[ErrorItem, ...] = ()
+    """Settings that validate but cannot work as meant (``validate`` prints them; see mission/advice.py)."""
 
 
 def _courses_root() -> Any:
@@ -133,26 +137,45 @@ def _pipe_source(ref: str, base_dir: Path | None) -> tuple[str, str]:
     return file, text
 
 
-def _outside_mission_folder(ref: str, base_dir: Path | None) -> str | None:
-    """Why a mission's ``pipe:`` path may not be read, or None when it is inside the mission's folder.
+def _inside_mission_folder(ref: str, base_dir: Path | None, what: str) -> tuple[Path | None, str | None]:
+    """(resolved path, None) when ``ref`` lies inside the mission's folder, else (None, why not).
 
-    A mission file must not be able to make ``validate`` read (and echo keys of)
-    files elsewhere (``/etc/shadow``, ``../secret``): the path must be relative
+    A mission file must not be able to make ``validate`` or a run read (and
+    echo) files elsewhere (``/etc/shadow``, ``../secret``, ``/dev/zero``):
+    the ``pipe:`` path and a replay backend's ``log_path`` must be relative
     and resolve, symlinks followed, inside the mission file's directory (the
     working directory for a mission given as text). Built-in ``courses/X``
     names are not paths and are not affected.
     """
-    prefix = "pipe file must be inside the mission's folder"
+    prefix = f"{what} must be inside the mission's folder"
     if Path(ref).is_absolute():
-        return f"{prefix}: '{ref}' is an absolute path; give a path relative to the mission file"
+        return None, f"{prefix}: '{ref}' is an absolute path; give a path relative to the mission file"
     try:
         root = (base_dir if base_dir is not None else Path.cwd()).resolve()
         target = (root / ref).resolve()
     except (OSError, RuntimeError, ValueError) as exc:  # a symlink loop, a NUL byte
-        return f"{prefix}: '{ref}' cannot be resolved ({exc})"
+        return None, f"{prefix}: '{ref}' cannot be resolved ({exc})"
     if not target.is_relative_to(root):
-        return f"{prefix}: '{ref}' leads outside {root}"
-    return None
+        return None, f"{prefix}: '{ref}' leads outside {root}"
+    return target, None
+
+
+def _outside_mission_folder(ref: str, base_dir: Path | None) -> str | None:
+    """Why a mission's ``pipe:`` path may not be read, or None when it is inside the mission's folder."""
+    return _inside_mission_folder(ref, base_dir, "pipe file")[1]
+
+
+def _replay_log(parts: MissionParts, base_dir: Path | None, parsed: ParsedYaml) -> tuple[Path | None, list[ErrorItem]]:
+    """A replay backend's ``log_path`` resolved inside the mission's folder, as ``pipe:`` is."""
+    backend = parts.backend
+    if backend is None or backend.name != "replay" or not isinstance(backend.replay, ReplayOptions):
+        return None, []
+    target, why = _inside_mission_folder(backend.replay.log_path, base_dir, "replay frame log")
+    if why is None:
+        return target, []
+    path = ("backend", "replay", "log_path")
+    line, col = parsed.positions.of_value(path)
+    return None, [ErrorItem(parsed.file, line, col, ".".join(path), why)]
 
 
 def load_pipe(ref: str, base_dir: Path | None = None) -> PipeNetwork:
@@ -207,9 +230,16 @@ def _mission_pipe(
 # ---------------------------------------------------------------- missions
 
 
-def _check_mission(
-    parsed: ParsedYaml, base_dir: Path | None, registries: Registries | None
-) -> tuple[Mission | None, PipeNetwork | None, RobotParams | None, list[ErrorItem]]:
+@dataclass(frozen=True)
+class _Checked:
+    mission: Mission | None
+    pipe: PipeNetwork | None
+    robot: RobotParams | None
+    errors: list[ErrorItem]
+    warnings: list[ErrorItem]
+
+
+def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Registries | None) -> _Checked:
     data: dict[str, Any] = parsed.data
     errors = list(parsed.errors)
     mission: Mission | None
@@ -225,6 +255,13 @@ def _check_mission(
         parts, data, parsed.positions, parsed.file, registries
     )
     errors += robot_errors
+    warnings = mission_warnings(parts.steps, parts.control, data, parsed.positions, parsed.file)
+    log_path, log_errors = _replay_log(parts, base_dir, parsed)
+    errors += log_errors
+    if mission is not None and log_path is not None:
+        # The backend opens exactly the file checked here, wherever the command runs from.
+        mission = mission.model_copy(update={"backend": BackendSpec.model_validate(
+            {"replay": {"log_path": str(log_path)}})})
     pipe: PipeNetwork | None = None
     pipe_errors: list[ErrorItem] = []
     if parts.pipe is not None:
@@ -241,7 +278,10 @@ def _check_mission(
                 f"{robot.pipe_diameter_max_m * 1000:.1f} mm (4-5 in for AIRo-5.2)",
             ))
         if pipe is not None:
-            errors += check_feasibility(parts.steps, pipe, parsed.file, data, parsed.positions)
+            walk_errors, walk_warnings = feasibility_report(parts.steps, pipe, parsed.file, data,
+                                                            parsed.positions)
+            errors += walk_errors
+            warnings += walk_warnings
     # Do not report a field twice (e.g. a YAML 1.1 number already explained).
     unique: list[ErrorItem] = []
     seen: set[tuple[int, int, str, str]] = set()
@@ -250,7 +290,7 @@ def _check_mission(
         if k not in seen:
             seen.add(k)
             unique.append(e)
-    return mission, pipe, robot, _sort(unique) + pipe_errors
+    return _Checked(mission, pipe, robot, _sort(unique) + pipe_errors, _sort(warnings))
 
 
 def load_mission_text(
@@ -262,11 +302,12 @@ def load_mission_text(
 ) -> LoadedMission:
     """Validate and resolve mission ``text`` (``file`` names it in errors)."""
     parsed = parse_yaml(text, file)
-    mission, pipe, robot, errors = _check_mission(parsed, base_dir, registries)
+    checked = _check_mission(parsed, base_dir, registries)
+    mission, robot, errors = checked.mission, checked.robot, checked.errors
     if errors or mission is None or robot is None:
         raise MissionFileError(file, errors or [ErrorItem(file, 1, 1, "", "invalid mission")])
     digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
-    return LoadedMission(file, text, digest, mission, pipe, robot)
+    return LoadedMission(file, text, digest, mission, checked.pipe, robot, tuple(checked.warnings))
 
 
 def load_mission(path: str | Path, *, registries: Registries | None = None) -> LoadedMission:
@@ -278,7 +319,7 @@ def load_mission(path: str | Path, *, registries: Registries | None = None) -> L
     text, raw = read_text(path, file)
     loaded = load_mission_text(text, file, Path(path).parent, registries=registries)
     return LoadedMission(file, text, hashlib.sha256(raw).hexdigest(), loaded.mission,
-                         loaded.pipe, loaded.robot)
+                         loaded.pipe, loaded.robot, loaded.warnings)
 
 
 def is_pipe_data(data: Any) -> bool:
@@ -292,12 +333,24 @@ def check_file(path: str | Path, *, registries: Registries | None = None) -> lis
     Used by ``airo-mission validate``: pipe files (``missions/pipes/*.yaml``) are
     recognised by their ``segments`` key and checked as pipe networks.
     """
+    return check_file_report(path, registries=registries)[0]
+
+
+def check_file_report(
+    path: str | Path, *, registries: Registries | None = None
+) -> tuple[list[ErrorItem], list[ErrorItem]]:
+    """(errors, warnings) of a mission or pipe file; never raises for bad input.
+
+    Warnings (mission/advice.py, the search-window check of
+    mission/feasibility.py) do not make a file invalid.
+    """
     file = str(path)
     try:
         text, _ = read_text(path, file)
         parsed = parse_yaml(text, file)
         if is_pipe_data(parsed.data):
-            return _pipe_from_parsed(parsed)[1]
-        return _check_mission(parsed, Path(path).parent, registries)[3]
+            return _pipe_from_parsed(parsed)[1], []
+        checked = _check_mission(parsed, Path(path).parent, registries)
+        return checked.errors, checked.warnings
     except MissionFileError as exc:
-        return list(exc.errors)
+        return list(exc.errors), []

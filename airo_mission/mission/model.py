@@ -22,6 +22,7 @@ from pydantic import (
 )
 
 from airo_mission.mission.pipe import check_version, single_key
+from airo_mission.mission.timing import default_timeout_s, traverse_s
 
 __all__ = [
     "Mission",
@@ -228,7 +229,11 @@ class TBranchParams(_Strict):
         description="one detector name with its parameters",
     )
     search_m: float = Field(0.5, gt=0, le=100, description="beyond this with no trigger: missed")
-    timeout_s: float = Field(10.0, gt=0, le=3600, description="per attempt; the paper's goal")
+    timeout_s: float = Field(
+        10.0, gt=0, le=3600,
+        description="per attempt, from the trigger; in a mission the default is the paper's 10 s or, when "
+        "longer, 1.5 x (traverse time + settle_m / speed) rounded up (docs/mission-files.md)",
+    )
     settle_m: float = Field(0.1, ge=0, le=10, description="odometry that proves the traverse")
     retry: RetryPolicy = RetryPolicy()
     speed_mps: float | None = Field(None, gt=0)
@@ -370,5 +375,26 @@ class Mission(_Strict):
         if isinstance(value, list) and not value:
             raise ValueError("a mission needs at least one step, e.g. steps: [{straight: {distance_m: 0.5}}]")
         return value
+
+    @model_validator(mode="after")
+    def _tbranch_timeouts(self) -> Mission:
+        """Each T-branch step without ``timeout_s`` gets one from its speed (mission/timing.py).
+
+        A fixed 10 s aborts every slow run (0.0125 m/s needs ~12 s to settle);
+        the engine reads ``params.timeout_s`` as a plain float, so it is filled
+        in here, where the mission's speed is known.
+        """
+        steps: list[Any] = []
+        for step in self.steps:
+            if isinstance(step, TBranchStep) and "timeout_s" not in step.tbranch.model_fields_set:
+                p = step.tbranch
+                adapt = p.retry.adapt
+                travel_s = traverse_s(p.trajectory.omega_rad_s, p.trajectory.periods,
+                                      adapt.omega_rad_s if adapt is not None else None)
+                timeout = default_timeout_s(travel_s, p.settle_m, p.speed_mps or self.control.speed_mps)
+                step = step.model_copy(update={"tbranch": p.model_copy(update={"timeout_s": timeout})})
+            steps.append(step)
+        self.__dict__["steps"] = steps  # frozen model: set once, during validation
+        return self
     # Robot-dependent checks (speeds, torques, joint range against the profile
     # with its overrides) run in the loader, where each error gets its position.

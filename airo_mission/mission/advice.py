@@ -1,0 +1,112 @@
+"""Warnings: settings that validate but cannot work as the inspector means them.
+
+``validate`` prints these without failing (exit 0 when there is nothing
+else): a unit mix-up that is still in range (``alpha_deg: 0.6``, radians
+written into a degrees field), a T-branch back-off shorter than its search
+window (after a missed junction every retry starts further on, so retries
+creep past the junction), and a ``timeout_s`` shorter than the traverse and
+settle need at the step's speed (mission/timing.py). The search window
+reaching the next pipe feature needs the pipe map: mission/feasibility.py.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+from pydantic import BaseModel
+
+from airo_mission.errors import ErrorItem
+from airo_mission.mission.model import BendParams, ControlDefaults, TBranchParams, step_params
+from airo_mission.mission.positions import PathT, PositionMap, dotted
+from airo_mission.mission.timing import default_timeout_s, needed_s, traverse_s
+
+__all__ = ["mission_warnings"]
+
+_SMALLEST_DEG = math.pi / 2
+"""An eq. (17) swing or a pipe bend of at most π/2 "degrees" is almost surely radians."""
+
+
+class _Warnings:
+    def __init__(self, file: str, positions: PositionMap) -> None:
+        self.file, self.positions = file, positions
+        self.items: list[ErrorItem] = []
+
+    def at(self, path: PathT, message: str) -> None:
+        line, col = self.positions.of_value(path)
+        self.items.append(ErrorItem(self.file, line, col, dotted(path), message))
+
+
+def _written(data: Any, index: int, *keys: str) -> bool:
+    """Whether the file itself gives ``steps[index].tbranch.<keys>`` (not a default)."""
+    steps = data.get("steps") if isinstance(data, dict) else None
+    node: Any = steps[index] if isinstance(steps, list) and index < len(steps) else None
+    for key in ("tbranch", *keys):
+        if not isinstance(node, dict) or key not in node:
+            return False
+        node = node[key]
+    return True
+
+
+def _degrees(rep: _Warnings, path: PathT, value_deg: float, what: str) -> None:
+    if 0 < value_deg <= _SMALLEST_DEG + 1e-9:
+        rep.at(path, f"{path[-1]} is in degrees: {what} of {value_deg:g}° is hardly any; if you meant "
+               f"{value_deg:g} rad, write {math.degrees(value_deg):.4g}")
+
+
+def _backoff(rep: _Warnings, p: TBranchParams, base: PathT) -> None:
+    """Back-off after attempt k (k < attempts) shorter than search_m: retries creep forward."""
+    retry = p.retry
+    listed = retry.adapt.backoff_m if retry.adapt is not None else None
+    for attempt in range(1, retry.attempts):
+        if listed:
+            j = min(attempt, len(listed)) - 1
+            backoff_m, path = listed[j], (*base, "retry", "adapt", "backoff_m", j)
+        else:
+            backoff_m, path = retry.backoff_m, (*base, "retry", "backoff_m")
+        if backoff_m < p.search_m - 1e-9:
+            rep.at(path, f"back-off {backoff_m:g} m is shorter than search_m {p.search_m:g} m: after a "
+                   f"missed junction each retry starts {p.search_m - backoff_m:.2f} m further on, so "
+                   f"retries creep forward past the junction; make backoff_m at least {p.search_m:g} "
+                   f"(or search_m at most {backoff_m:g})")
+            return
+
+
+def _timeout(rep: _Warnings, p: TBranchParams, base: PathT, speed_mps: float) -> None:
+    adapt = p.retry.adapt
+    travel_s = traverse_s(p.trajectory.omega_rad_s, p.trajectory.periods,
+                          adapt.omega_rad_s if adapt is not None else None)
+    need_s = needed_s(travel_s, p.settle_m, speed_mps)
+    if p.timeout_s >= need_s - 1e-9:
+        return
+    rep.at((*base, "timeout_s"),
+           f"timeout_s {p.timeout_s:g} s cannot be met at {speed_mps:g} m/s: from the trigger the "
+           f"traverse takes {travel_s:.2f} s (periods x 2 pi / omega_rad_s) and settle_m "
+           f"{p.settle_m:g} m another {p.settle_m / speed_mps:.2f} s, {need_s:.2f} s in all; write at "
+           f"least {math.ceil(need_s)} or leave timeout_s out (the default here is "
+           f"{default_timeout_s(travel_s, p.settle_m, speed_mps):g} s)")
+
+
+def mission_warnings(
+    steps: Sequence[BaseModel | None],
+    control: ControlDefaults | None,
+    data: Any,
+    positions: PositionMap,
+    file: str,
+) -> list[ErrorItem]:
+    """Every warning of a mission's valid steps (invalid ones wait for their errors to be fixed)."""
+    rep = _Warnings(file, positions)
+    speed_default = (control or ControlDefaults()).speed_mps
+    for i, step in enumerate(steps):
+        params = step_params(step) if step is not None else None
+        if isinstance(params, BendParams):
+            _degrees(rep, ("steps", i, "bend", "angle_deg"), params.angle_deg, "a bend")
+        if not isinstance(params, TBranchParams):
+            continue
+        base: PathT = ("steps", i, "tbranch")
+        _degrees(rep, (*base, "trajectory", "alpha_deg"), params.trajectory.alpha_deg, "a swing")
+        _backoff(rep, params, base)
+        if _written(data, i, "timeout_s"):
+            _timeout(rep, params, base, params.speed_mps or speed_default)
+    return rep.items
