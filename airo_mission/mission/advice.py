@@ -24,8 +24,10 @@ from airo_mission.mission.timing import default_timeout_s, needed_s, traverse_s
 
 __all__ = ["mission_warnings"]
 
-_SMALLEST_DEG = math.pi / 2
-"""An eq. (17) swing or a pipe bend of at most π/2 "degrees" is almost surely radians."""
+_SWING_MAX_RAD = math.pi / 2
+"""An eq. (17) swing α of at most π/2 "degrees" (90° in radians) is almost surely radians."""
+_BEND_MAX_RAD = math.pi
+"""No pipe fitting bends by π (180° in radians) degrees or less."""
 
 
 class _Warnings:
@@ -49,8 +51,8 @@ def _written(data: Any, index: int, *keys: str) -> bool:
     return True
 
 
-def _degrees(rep: _Warnings, path: PathT, value_deg: float, what: str) -> None:
-    if 0 < value_deg <= _SMALLEST_DEG + 1e-9:
+def _degrees(rep: _Warnings, path: PathT, value_deg: float, what: str, max_rad: float) -> None:
+    if 0 < value_deg <= max_rad + 1e-6:
         rep.at(path, f"{path[-1]} is in degrees: {what} of {value_deg:g}° is hardly any; if you meant "
                f"{value_deg:g} rad, write {math.degrees(value_deg):.4g}")
 
@@ -101,11 +103,12 @@ def mission_warnings(
     for i, step in enumerate(steps):
         params = step_params(step) if step is not None else None
         if isinstance(params, BendParams):
-            _degrees(rep, ("steps", i, "bend", "angle_deg"), params.angle_deg, "a bend")
+            _degrees(rep, ("steps", i, "bend", "angle_deg"), params.angle_deg, "a bend", _BEND_MAX_RAD)
         if not isinstance(params, TBranchParams):
             continue
         base: PathT = ("steps", i, "tbranch")
-        _degrees(rep, (*base, "trajectory", "alpha_deg"), params.trajectory.alpha_deg, "a swing")
+        _degrees(rep, (*base, "trajectory", "alpha_deg"), params.trajectory.alpha_deg, "a swing",
+                 _SWING_MAX_RAD)
         _backoff(rep, params, base)
         if _written(data, i, "timeout_s"):
             _timeout(rep, params, base, params.speed_mps or speed_default)

@@ -116,7 +116,7 @@ class _Walk:
         self.warnings: list[ErrorItem] = []
 
     def warn(self, path: PathT, message: str) -> None:
-        line, col = self.positions.of_key(path)
+        line, col = self.positions.of_value(path)
         self.warnings.append(ErrorItem(self.file, line, col, dotted(path), message))
 
     def error(self, path: PathT, message: str, *, key: bool = True) -> None:
@@ -247,9 +247,9 @@ def _search_reach(w: _Walk, p: TBranchParams, tee: Feature, path: PathT) -> None
     if reach_m <= limit_m + _EPS:
         return
     what = f"the start of {describe_feature(nxt)}" if nxt is not None else "the end of the pipe"
-    w.warn((*path, "search_m"), f"the search window (search_m {p.search_m:g} m from {_where(w.s)}) "
-           f"reaches {reach_m:.2f} m, past {what} at {limit_m:.2f} m: a missed junction would carry "
-           f"the robot into it; make search_m at most {max(limit_m - w.s, 0.0):.2f}")
+    w.warn((*path, "search_m"), f"search_m {p.search_m:g} m from the head at {w.s:.2f} m reaches "
+           f"{reach_m:.2f} m, past {what} at {limit_m:.2f} m: a missed junction would carry the robot "
+           f"into it; make search_m at most {max(limit_m - w.s, 0.0):.2f}")
 
 
 def _return(w: _Walk, p: ReturnParams, path: PathT) -> bool:

@@ -28,7 +28,7 @@ from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.mission.positions import pydantic_errors
 from airo_mission.mission.safe_yaml import ParsedYaml, decode_text, parse_yaml, read_text
 from airo_mission.names import suggest
-from airo_mission.robot.params import RobotParams
+from airo_mission.robot.params import PROFILES, RobotParams
 
 __all__ = [
     "LoadedMission",
@@ -108,6 +108,20 @@ def _geometry_errors(parsed: ParsedYaml) -> list[ErrorItem]:
                                  f"a bend's centre-line radius {radius:g} m is less than half the bore "
                                  f"(inner_diameter_m {bore:g} m / 2 = {bore / 2:g} m): no pipe bends that tightly"))
     return out
+
+
+def _pipe_warnings(parsed: ParsedYaml) -> list[ErrorItem]:
+    """A pipe file alone: a bore no built-in robot profile fits (a mission's overrides may still)."""
+    bore = _raw_bore_m(parsed.data)
+    if bore is None or any(r.pipe_diameter_min_m - 1e-9 <= bore <= r.pipe_diameter_max_m + 1e-9
+                           for r in PROFILES.values()):
+        return []
+    ranges = ", ".join(f"{name} {r.pipe_diameter_min_m * 1000:.1f}-{r.pipe_diameter_max_m * 1000:.1f} mm"
+                       for name, r in PROFILES.items())
+    line, col = parsed.positions.of_value(("inner_diameter_m",))
+    return [ErrorItem(parsed.file, line, col, "inner_diameter_m",
+                      f"inner diameter {bore * 1000:.0f} mm fits no robot profile ({ranges}): a mission "
+                      "cannot run in this pipe without robot_overrides")]
 
 
 def _pipe_from_parsed(parsed: ParsedYaml) -> tuple[PipeNetwork | None, list[ErrorItem]]:
@@ -349,7 +363,7 @@ def check_file_report(
         text, _ = read_text(path, file)
         parsed = parse_yaml(text, file)
         if is_pipe_data(parsed.data):
-            return _pipe_from_parsed(parsed)[1], []
+            return _pipe_from_parsed(parsed)[1], _pipe_warnings(parsed)
         checked = _check_mission(parsed, Path(path).parent, registries)
         return checked.errors, checked.warnings
     except MissionFileError as exc:

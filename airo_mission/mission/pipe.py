@@ -48,7 +48,7 @@ def check_version(value: Any, what: str) -> Any:
         raise ValueError(f"the version is a whole number (versions that exist: {known}), got {value!r}; {write}")
     if isinstance(value, str):
         if value.strip() in {str(v) for v in FILE_VERSIONS}:
-            raise ValueError(f"version is a number, not text: {write} without quotes")
+            raise ValueError(f"the version is a number, not text: {write} without quotes")
         raise ValueError(f"unknown {what} version '{value}'; the versions that exist: {known} ({write})")
     if isinstance(value, int) and value not in FILE_VERSIONS:
         raise ValueError(f"unknown {what} version {value}; the versions that exist: {known} ({write})")

@@ -1,0 +1,4 @@
+version: 1
+name: decimal comma in braces
+steps:
+  - straight: {distance_m: 0,3}

@@ -1,0 +1,4 @@
+version: true
+name: a boolean version
+steps:
+  - straight: {distance_m: 0.25}
