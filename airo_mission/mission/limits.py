@@ -28,6 +28,7 @@ from airo_mission.mission.model import (
     step_params,
 )
 from airo_mission.mission.positions import PathT
+from airo_mission.mission.units import range_advice
 from airo_mission.robot.params import RobotParams
 
 __all__ = ["Reporter", "check_limits", "finite_number", "fmt_number"]
@@ -45,8 +46,9 @@ def fmt_number(x: float) -> str:
 
 def _speed(path: PathT, speed: float | None, max_speed: float, rep: Reporter) -> None:
     if speed is not None and speed > max_speed:
+        hint = range_advice(str(path[-1]), speed, max_speed)
         rep.at(path, f"speed {fmt_number(speed)} m/s is over the robot's maximum "
-               f"of {fmt_number(max_speed)} m/s (max_speed_mps)")
+               f"of {fmt_number(max_speed)} m/s (max_speed_mps)" + (f" ({hint})" if hint else ""))
 
 
 def _joint_span(path: PathT, alpha_deg: float, beta_deg: float, robot: RobotParams, rep: Reporter) -> None:

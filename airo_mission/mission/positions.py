@@ -18,7 +18,7 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from airo_mission.errors import ErrorItem
-from airo_mission.mission.units import degrees_per_s_advice, number_advice
+from airo_mission.mission.units import number_advice, range_advice
 from airo_mission.names import suggest
 
 __all__ = ["PathT", "PositionMap", "locate", "dotted", "pydantic_errors", "allowed_fields"]
@@ -200,7 +200,8 @@ def _message(err: dict[str, Any], value: Any, root: type[BaseModel] | None, pare
         if advice is not None:
             return advice
     if etype == "less_than_equal" and isinstance(value, int | float) and parent and parent[-1] == field_name:
-        hint = degrees_per_s_advice(field_name, float(value))
+        limit = (err.get("ctx") or {}).get("le")
+        hint = range_advice(field_name, float(value), float(limit) if isinstance(limit, int | float) else None)
         if hint is not None:
             return f"{msg}, got {_show(value)} ({hint})"
     if etype in ("model_type", "dict_type", "model_attributes_type"):

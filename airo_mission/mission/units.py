@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import re
 
-__all__ = ["field_unit", "number_advice", "degrees_per_s_advice", "fmt"]
+__all__ = ["field_unit", "number_advice", "range_advice", "fmt"]
 
 # Field-name suffix → (quantity, how the unit is said). Longest suffixes first.
 _FIELD_SUFFIXES: tuple[tuple[str, str, str], ...] = (
@@ -103,9 +103,24 @@ def number_advice(field: str, raw: str) -> str | None:
     return f"{head}: {field} is in {words}; write {number * factor:.4g} for {fixed} {unit_text}{comma_note}"
 
 
-def degrees_per_s_advice(field: str, value: float) -> str | None:
-    """A hint when a ``*_rad_s`` value above its limit looks like degrees per second."""
-    if not field.endswith("_rad_s") or not 10.0 < value <= 720.0:
-        return None
-    return (f"{field} is in radians per second: {fmt(value)} looks like degrees per second, "
-            f"which is {value / _DEG_PER_RAD:.3g} rad/s")
+def range_advice(field: str, value: float, limit: float | None) -> str | None:
+    """A hint when a value over its upper ``limit`` is surely in the wrong unit.
+
+    ``omega_rad_s: 90`` looks like degrees per second; ``inner_diameter_m: 104``
+    like millimetres; a speed over the robot's maximum like cm/s or mm/s.
+    """
+    if field.endswith("_rad_s") and 10.0 < value <= 720.0:
+        return (f"{field} is in radians per second: {fmt(value)} looks like degrees per second, "
+                f"which is {value / _DEG_PER_RAD:.3g} rad/s")
+    if limit is None or value < 10 * limit:
+        return None  # only an order of magnitude over the limit is surely a unit slip
+    # (field suffix, unit in words, symbol, the smaller units a slip of the hand writes)
+    for suffix, words, symbol, smaller in (("_m", "metres", "m", ((1000.0, "millimetres"),)),
+                                           ("_mps", "metres per second", "m/s",
+                                            ((100.0, "centimetres per second"), (1000.0, "millimetres per second")))):
+        if not field.endswith(suffix):
+            continue
+        for factor, unit in smaller:
+            if value / factor <= limit:
+                return f"{field} is in {words}: {fmt(value)} looks like {unit}, which is {fmt(value / factor)} {symbol}"
+    return None
