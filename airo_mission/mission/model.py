@@ -21,7 +21,15 @@ from pydantic import (
     model_validator,
 )
 
-from airo_mission.mission.pipe import check_version, single_key
+from airo_mission.mission.backend_options import (
+    BackendSpec,
+    CanOptions,
+    FaultInjection,
+    NoiseOptions,
+    ReplayOptions,
+    SimOptions,
+)
+from airo_mission.mission.pipe import StrictModel, check_version, single_key
 from airo_mission.mission.timing import default_timeout_s, traverse_s
 
 __all__ = [
@@ -47,111 +55,19 @@ __all__ = [
     "DEFAULT_DETECTOR",
 ]
 
-
-class _Strict(BaseModel):
-    # allow_inf_nan=False: .nan or .inf in a mission is always a mistake.
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
-
-
-# ---------------------------------------------------------------- backends
-
-
-class NoiseOptions(_Strict):
-    """Sensor noise of the simulator (PHYSICS.md, "Sensing and noise")."""
-
-    psi2_sigma_deg: float = Field(0.25, ge=0, le=10, description="white noise on ψ2")
-    psi1_sigma_deg: float = Field(0.25, ge=0, le=10, description="white noise on ψ1")
-    ar1_coefficient: float = Field(0.0, ge=0, lt=1, description="correlation per sample")
-    spike_rate_hz: float = Field(0.0, ge=0, le=20, description="rate of impulsive spikes")
-    spike_amplitude_deg: float = Field(0.0, ge=0, le=90)
-    drift_deg_per_s: float = Field(0.0, ge=-10, le=10, description="slow potentiometer drift")
-    adc_step_deg: float = Field(0.0, ge=0, le=5, description="quantisation step, 0 = off")
-    odometry_sigma_m_per_m: float = Field(0.002, ge=0, le=0.5)
-    wheel_slip_sigma: float = Field(
-        0.01, ge=0, le=0.1,
-        description="relative scatter of the true distance vs the wheel encoders per drive (x2 reversing), 0 = off",
-    )
-    wall_friction_sigma_ln: float = Field(
-        0.3, ge=0, le=1.0,
-        description="lognormal spread (sigma of ln mu) of the wheel-wall friction per tee traverse (surface), 0 = off",
-    )
-
-
-class FaultInjection(_Strict):
-    """A fault the simulator injects into its sensor frames (tests, fault drills)."""
-
-    kind: Literal["freeze", "out_of_range", "nan", "torque_spike", "comm_loss"]
-    at_s: float = Field(ge=0, description="simulated time the fault starts")
-    duration_s: float = Field(1e9, gt=0, description="how long it lasts")
-
-
-class SimOptions(_Strict):
-    seed: int = Field(0, ge=0, lt=2**63)
-    noise: NoiseOptions = NoiseOptions()
-    faults: list[FaultInjection] = Field(default_factory=list, max_length=100)
-
-
-class CanOptions(_Strict):
-    """Bus settings; absent ones come from python-can's own configuration."""
-
-    interface: str | None = Field(None, min_length=1, max_length=64)
-    channel: str | None = Field(None, min_length=1, max_length=256)
-    bitrate: int | None = Field(None, gt=0, le=8_000_000)
-
-
-class ReplayOptions(_Strict):
-    log_path: str = Field(min_length=1, max_length=4096)
-
-
-class BackendSpec(BaseModel):
-    """Exactly one of ``sim``, ``can``, ``replay`` or a plugin backend's name."""
-
-    model_config = ConfigDict(extra="allow", frozen=True)
-
-    sim: SimOptions | None = None
-    can: CanOptions | None = None
-    replay: ReplayOptions | None = None
-
-    @model_validator(mode="before")
-    @classmethod
-    def _one_key(cls, data: Any) -> Any:
-        if not isinstance(data, dict) or len(data) != 1:
-            raise ValueError("backend names exactly one backend: sim, can, replay or a plugin")
-        (name, options), = data.items()
-        if not isinstance(name, str):
-            raise ValueError("a backend name is a string")
-        if options is None:
-            data = {name: {}}
-        elif name not in ("sim", "can", "replay") and not isinstance(options, dict):
-            raise ValueError(f"options of backend '{name}' must be a mapping")
-        return data
-
-    @property
-    def name(self) -> str:
-        for key in ("sim", "can", "replay"):
-            if getattr(self, key) is not None:
-                return key
-        return next(iter(self.model_extra or {"sim": None}))
-
-    @property
-    def options(self) -> Any:
-        """The options model (built-ins) or mapping (plugins) of the chosen backend."""
-        name = self.name
-        if name in ("sim", "can", "replay"):
-            return getattr(self, name)
-        return (self.model_extra or {})[name]
+# Backend options live in backend_options.py (re-exported here).
 
 
 # ---------------------------------------------------------------- defaults
 
 
-class ControlDefaults(_Strict):
+class ControlDefaults(StrictModel):
     torque_nm: float = Field(-1.0, description="τ3d under torque control")
     speed_mps: float = Field(0.05, gt=0, description="wheel speed, at most the robot's maximum")
     torque_filter_cutoff_hz: float = Field(1.36, gt=0, le=25, description="RC filter on τ3")
 
 
-class Safety(_Strict):
+class Safety(StrictModel):
     max_joint_torque_nm: float = Field(3.76, gt=0, description="Table I: continuous")
     peak_joint_torque_nm: float = Field(15.0, gt=0, description="Table I: peak")
     sensor_timeout_s: float = Field(0.2, gt=0, le=10)
@@ -173,13 +89,13 @@ class Safety(_Strict):
 # ---------------------------------------------------------------- steps
 
 
-class StraightParams(_Strict):
+class StraightParams(StrictModel):
     distance_m: float = Field(gt=0, le=1000)
     speed_mps: float | None = Field(None, gt=0)
     torque_nm: float | None = None
 
 
-class BendParams(_Strict):
+class BendParams(StrictModel):
     angle_deg: float = Field(gt=0, le=180)
     plane_deg: float = Field(0.0, ge=-180, le=180, description="bend plane the robot rolls to")
     roll_tolerance_deg: float = Field(10.0, gt=0, le=90)
@@ -187,7 +103,7 @@ class BendParams(_Strict):
     torque_nm: float | None = None
 
 
-class Trajectory(_Strict):
+class Trajectory(StrictModel):
     """Cosine trajectory of the middle joint, eq. (17): θ3 = −α·cos(ωt) + β."""
 
     alpha_deg: float = Field(35.0, gt=0, le=90)
@@ -200,7 +116,7 @@ THRESHOLD_FIELDS = ("threshold_deg", "threshold_sigma")
 """Detector parameters ``retry.adapt`` may change per attempt (and ``--sweep`` may set)."""
 
 
-class Adaptations(_Strict):
+class Adaptations(StrictModel):
     """Per-attempt changes: element k applies to attempt k+1 (the last one repeats)."""
 
     threshold_deg: list[float] | None = Field(None, min_length=1, max_length=100)
@@ -210,7 +126,7 @@ class Adaptations(_Strict):
     backoff_m: list[float] | None = Field(None, min_length=1, max_length=100)
 
 
-class RetryPolicy(_Strict):
+class RetryPolicy(StrictModel):
     attempts: int = Field(3, ge=1, le=100, description="attempts in all, the first included")
     backoff_m: float = Field(0.25, gt=0, le=10)
     adapt: Adaptations | None = None
@@ -221,7 +137,7 @@ DEFAULT_DETECTOR: dict[str, dict[str, Any]] = {
 }
 
 
-class TBranchParams(_Strict):
+class TBranchParams(StrictModel):
     exit: Literal["main", "branch"]
     trajectory: Trajectory = Trajectory()
     detector: dict[str, dict[str, Any]] = Field(
@@ -253,12 +169,12 @@ class TBranchParams(_Strict):
         return data
 
 
-class InspectParams(_Strict):
+class InspectParams(StrictModel):
     label: str = Field(min_length=1, max_length=200)
     dwell_s: float = Field(5.0, ge=0, le=3600)
 
 
-class ReturnParams(_Strict):
+class ReturnParams(StrictModel):
     """Drive back: to the entry (``to: entry``) or by ``distance_m``."""
 
     to: Literal["entry"] | None = None
@@ -272,23 +188,23 @@ class ReturnParams(_Strict):
         return self
 
 
-class StraightStep(_Strict):
+class StraightStep(StrictModel):
     straight: StraightParams
 
 
-class BendStep(_Strict):
+class BendStep(StrictModel):
     bend: BendParams
 
 
-class TBranchStep(_Strict):
+class TBranchStep(StrictModel):
     tbranch: TBranchParams
 
 
-class InspectStep(_Strict):
+class InspectStep(StrictModel):
     inspect: InspectParams
 
 
-class ReturnStep(_Strict):
+class ReturnStep(StrictModel):
     return_: ReturnParams = Field(alias="return")
     model_config = ConfigDict(
         extra="forbid", frozen=True, strict=True, populate_by_name=True, allow_inf_nan=False
@@ -348,7 +264,7 @@ def step_params(step: BaseModel) -> Any:
 # ---------------------------------------------------------------- mission
 
 
-class Mission(_Strict):
+class Mission(StrictModel):
     """A whole mission file, version 1."""
 
     version: Literal[1]

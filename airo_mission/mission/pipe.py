@@ -23,7 +23,7 @@ from pydantic import (
 )
 
 __all__ = [
-    "FILE_VERSIONS", "check_version", "single_key", "StraightSegment", "BendSegment", "TeeSegment",
+    "FILE_VERSIONS", "StrictModel", "check_version", "single_key", "StraightSegment", "BendSegment", "TeeSegment",
     "Segment", "PipeNetwork",
 ]
 
@@ -55,23 +55,27 @@ def check_version(value: Any, what: str) -> Any:
     return value
 
 
-class _Strict(BaseModel):
+class StrictModel(BaseModel):
+    """Base of every mission and pipe file model: unknown keys refused, no coercion, frozen."""
+
     # allow_inf_nan=False: .nan or .inf in a mission is always a mistake.
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
 
-class StraightParams(_Strict):
+
+
+class StraightParams(StrictModel):
     length_m: float = Field(gt=0, le=1000, description="length along the axis")
     inclination_deg: float = Field(0.0, ge=-90, le=90, description="+90 = travel straight up")
 
 
-class BendParams(_Strict):
+class BendParams(StrictModel):
     angle_deg: float = Field(gt=0, le=180, description="how far the axis turns")
     radius_m: float = Field(gt=0, le=10, description="centre-line radius of curvature")
     plane_deg: float = Field(0.0, ge=-180, le=180, description="bend plane, around the pipe axis")
 
 
-class TeeParams(_Strict):
+class TeeParams(StrictModel):
     entry: Literal["main", "branch"] = Field(description="leg the robot comes from")
     exit: Literal["main", "branch"] = Field(description="leg the robot leaves by")
     entry_inclination_deg: float = Field(0.0, ge=-90, le=90)
@@ -95,15 +99,15 @@ class TeeParams(_Strict):
         return not (self.entry == "main" and self.exit == "main")
 
 
-class StraightSegment(_Strict):
+class StraightSegment(StrictModel):
     straight: StraightParams
 
 
-class BendSegment(_Strict):
+class BendSegment(StrictModel):
     bend: BendParams
 
 
-class TeeSegment(_Strict):
+class TeeSegment(StrictModel):
     tee: TeeParams
 
 
@@ -128,7 +132,7 @@ Segment = Annotated[
 ]
 
 
-class PipeNetwork(_Strict):
+class PipeNetwork(StrictModel):
     """A pipe run: inner diameter and segments in travel order."""
 
     version: Literal[1] = 1
