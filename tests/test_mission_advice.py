@@ -108,3 +108,10 @@ def test_the_example_missions_have_no_errors_and_only_the_back_off_warning() -> 
         errors, warnings = check_file_report(path)
         assert errors == [], path
         assert all(w.path.endswith("retry.backoff_m") for w in warnings), (path, warnings)
+
+
+def test_the_defaults_never_warn_and_back_off_follows_search_m(tmp_path: Path) -> None:
+    text = "version: 1\nname: t\nsteps:\n  - tbranch: {exit: branch, search_m: 0.4}\n  - tbranch: {exit: main}\n"
+    assert _warnings(tmp_path, text) == []
+    steps = load_mission_text(text, "m.yaml").mission.steps
+    assert [s.tbranch.retry.backoff_m for s in steps] == [0.4, 0.5]  # type: ignore[union-attr]

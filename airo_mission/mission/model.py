@@ -128,7 +128,10 @@ class Adaptations(StrictModel):
 
 class RetryPolicy(StrictModel):
     attempts: int = Field(3, ge=1, le=100, description="attempts in all, the first included")
-    backoff_m: float = Field(0.25, gt=0, le=10)
+    backoff_m: float = Field(
+        0.25, gt=0, le=10,
+        description="reverse this far after a failed attempt; in a tbranch step the default is its search_m",
+    )
     adapt: Adaptations | None = None
 
 
@@ -154,6 +157,17 @@ class TBranchParams(StrictModel):
     retry: RetryPolicy = RetryPolicy()
     speed_mps: float | None = Field(None, gt=0)
     torque_nm: float | None = None
+
+    @model_validator(mode="after")
+    def _backoff_default(self) -> TBranchParams:
+        """Without ``retry.backoff_m`` a retry backs off ``search_m``: back to where the search began.
+
+        A shorter back-off makes every retry after a missed junction start
+        further on (validate warns about it), so the default never does.
+        """
+        if "backoff_m" not in self.retry.model_fields_set:
+            self.__dict__["retry"] = self.retry.model_copy(update={"backoff_m": min(self.search_m, 10.0)})
+        return self
 
     @model_validator(mode="before")
     @classmethod
