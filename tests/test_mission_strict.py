@@ -6,6 +6,8 @@ import os
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from airo_mission.errors import MissionFileError
 from airo_mission.mission.loader import check_file, load_mission, load_mission_text, load_pipe
@@ -53,6 +55,21 @@ def test_an_explicit_str_tag_keeps_text() -> None:
     text = "version: 1\nname: !!str 012\nsteps:\n  - inspect: {label: !!str 1:20}\n"
     m = load_mission_text(text, "m.yaml").mission
     assert m.name == "012" and m.steps[0].inspect.label == "1:20"  # type: ignore[union-attr]
+
+
+SEED = "version: 1\nname: t\nbackend:\n  sim: {{seed: {value}}}\nsteps:\n  - straight: {{distance_m: 0.1}}\n"
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(min_value=8, max_value=10**9), st.booleans())
+def test_decimal_passes_and_octal_fails_whatever_the_tag(n: int, tagged: bool) -> None:
+    tag = "!!int " if tagged else ""
+    options = load_mission_text(SEED.format(value=f"{tag}{n}"), "m.yaml").mission.backend.options
+    assert options.seed == n
+    with pytest.raises(MissionFileError) as info:
+        load_mission_text(SEED.format(value=f"{tag}0{n:o}"), "m.yaml")
+    (err,) = info.value.errors
+    assert err.path == "backend.sim.seed" and f"octal number {n}" in err.message
 
 
 @pytest.mark.parametrize(("version", "words"), [
