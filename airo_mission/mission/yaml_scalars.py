@@ -104,7 +104,7 @@ def read_scalar(loader: Any, event: Any) -> Scalar:
             value = loader.construct_yaml_int(node)
         else:
             value = loader.construct_yaml_float(node)
-    except (ValueError, KeyError, yaml.YAMLError):
+    except (ValueError, KeyError, IndexError, OverflowError, yaml.YAMLError):  # "!!float" with no text
         raise ScalarFatal(f"'{raw}' cannot be read as !!{short}") from None
     if tag in (CORE + "int", CORE + "float"):
         kind = _non_decimal(raw, tag)
