@@ -134,7 +134,7 @@ def test_a_replay_log_inside_the_folder_is_resolved_against_the_mission_file(
     assert os.path.isabs(options.log_path)
 
 
-@pytest.mark.parametrize("value", ["!!float", "!!float ''", "!!int", "!!int ''"])
+@pytest.mark.parametrize("value", ["!!float ", "!!float ''", "!!int ", "!!int ''"])
 def test_an_empty_tagged_number_is_an_error_not_a_crash(value: str) -> None:
     with pytest.raises(MissionFileError) as info:
         load_mission_text(INSPECT.format(value=value), "m.yaml")
