@@ -19,14 +19,16 @@ from typing import Any
 from pydantic import ValidationError
 
 from airo_mission.errors import ErrorItem, MissionFileError
+from airo_mission.mission.advice import mission_warnings
 from airo_mission.mission.checks import MissionParts, Registries, check_robot_and_plugins
-from airo_mission.mission.feasibility import check_feasibility
-from airo_mission.mission.model import Mission
+from airo_mission.mission.feasibility import feasibility_report
+from airo_mission.mission.limits import finite_number
+from airo_mission.mission.model import BackendSpec, Mission, ReplayOptions
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.mission.positions import pydantic_errors
 from airo_mission.mission.safe_yaml import ParsedYaml, decode_text, parse_yaml, read_text
 from airo_mission.names import suggest
-from airo_mission.robot.params import RobotParams
+from airo_mission.robot.params import PROFILES, RobotParams
 
 __all__ = [
     "LoadedMission",
@@ -34,6 +36,7 @@ __all__ = [
     "load_mission_text",
     "load_pipe",
     "check_file",
+    "check_file_report",
     "builtin_courses",
     "is_pipe_data",
 ]
@@ -49,6 +52,8 @@ class LoadedMission:
     mission: Mission
     pipe: PipeNetwork | None
     robot: RobotParams
+    warnings: tuple[ErrorItem, ...] = ()
+    """Settings that validate but cannot work as meant (``validate`` prints them; see mission/advice.py)."""
 
 
 def _courses_root() -> Any:
@@ -76,8 +81,51 @@ def _sort(items: list[ErrorItem]) -> list[ErrorItem]:
 # ---------------------------------------------------------------- pipes
 
 
+def _raw_bore_m(data: Any) -> float | None:
+    """The pipe's inner diameter as written, if it is a number the schema accepts."""
+    bore = finite_number(data.get("inner_diameter_m")) if isinstance(data, dict) else None
+    return bore if bore is not None and 0 < bore <= 2.0 else None
+
+
+def _geometry_errors(parsed: ParsedYaml) -> list[ErrorItem]:
+    """Geometry no pipe can have, judged on the numbers as written (so it shows beside schema errors).
+
+    A bend whose centre-line radius is less than half the bore would fold the
+    pipe's inner wall through its own axis.
+    """
+    bore = _raw_bore_m(parsed.data)
+    segments = parsed.data.get("segments") if isinstance(parsed.data, dict) else None
+    if bore is None or not isinstance(segments, list):
+        return []
+    out: list[ErrorItem] = []
+    for i, seg in enumerate(segments):
+        bend = seg.get("bend") if isinstance(seg, dict) and len(seg) == 1 else None
+        radius = finite_number(bend.get("radius_m")) if isinstance(bend, dict) else None
+        if radius is not None and 0 < radius < bore / 2:
+            path = ("segments", i, "bend", "radius_m")
+            line, col = parsed.positions.of_value(path)
+            out.append(ErrorItem(parsed.file, line, col, ".".join(map(str, path)),
+                                 f"a bend's centre-line radius {radius:g} m is less than half the bore "
+                                 f"(inner_diameter_m {bore:g} m / 2 = {bore / 2:g} m): no pipe bends that tightly"))
+    return out
+
+
+def _pipe_warnings(parsed: ParsedYaml) -> list[ErrorItem]:
+    """A pipe file alone: a bore no built-in robot profile fits (a mission's overrides may still)."""
+    bore = _raw_bore_m(parsed.data)
+    if bore is None or any(r.pipe_diameter_min_m - 1e-9 <= bore <= r.pipe_diameter_max_m + 1e-9
+                           for r in PROFILES.values()):
+        return []
+    ranges = ", ".join(f"{name} {r.pipe_diameter_min_m * 1000:.1f}-{r.pipe_diameter_max_m * 1000:.1f} mm"
+                       for name, r in PROFILES.items())
+    line, col = parsed.positions.of_value(("inner_diameter_m",))
+    return [ErrorItem(parsed.file, line, col, "inner_diameter_m",
+                      f"inner diameter {bore * 1000:.0f} mm fits no robot profile ({ranges}): a mission "
+                      "cannot run in this pipe without robot_overrides")]
+
+
 def _pipe_from_parsed(parsed: ParsedYaml) -> tuple[PipeNetwork | None, list[ErrorItem]]:
-    errors = list(parsed.errors)
+    errors = list(parsed.errors) + _geometry_errors(parsed)
     try:
         pipe = PipeNetwork.model_validate(parsed.data)
     except ValidationError as exc:
@@ -103,26 +151,45 @@ def _pipe_source(ref: str, base_dir: Path | None) -> tuple[str, str]:
     return file, text
 
 
-def _outside_mission_folder(ref: str, base_dir: Path | None) -> str | None:
-    """Why a mission's ``pipe:`` path may not be read, or None when it is inside the mission's folder.
+def _inside_mission_folder(ref: str, base_dir: Path | None, what: str) -> tuple[Path | None, str | None]:
+    """(resolved path, None) when ``ref`` lies inside the mission's folder, else (None, why not).
 
-    A mission file must not be able to make ``validate`` read (and echo keys of)
-    files elsewhere (``/etc/shadow``, ``../secret``): the path must be relative
+    A mission file must not be able to make ``validate`` or a run read (and
+    echo) files elsewhere (``/etc/shadow``, ``../secret``, ``/dev/zero``):
+    the ``pipe:`` path and a replay backend's ``log_path`` must be relative
     and resolve, symlinks followed, inside the mission file's directory (the
     working directory for a mission given as text). Built-in ``courses/X``
     names are not paths and are not affected.
     """
-    prefix = "pipe file must be inside the mission's folder"
+    prefix = f"{what} must be inside the mission's folder"
     if Path(ref).is_absolute():
-        return f"{prefix}: '{ref}' is an absolute path; give a path relative to the mission file"
+        return None, f"{prefix}: '{ref}' is an absolute path; give a path relative to the mission file"
     try:
         root = (base_dir if base_dir is not None else Path.cwd()).resolve()
         target = (root / ref).resolve()
     except (OSError, RuntimeError, ValueError) as exc:  # a symlink loop, a NUL byte
-        return f"{prefix}: '{ref}' cannot be resolved ({exc})"
+        return None, f"{prefix}: '{ref}' cannot be resolved ({exc})"
     if not target.is_relative_to(root):
-        return f"{prefix}: '{ref}' leads outside {root}"
-    return None
+        return None, f"{prefix}: '{ref}' leads outside {root}"
+    return target, None
+
+
+def _outside_mission_folder(ref: str, base_dir: Path | None) -> str | None:
+    """Why a mission's ``pipe:`` path may not be read, or None when it is inside the mission's folder."""
+    return _inside_mission_folder(ref, base_dir, "pipe file")[1]
+
+
+def _replay_log(parts: MissionParts, base_dir: Path | None, parsed: ParsedYaml) -> tuple[Path | None, list[ErrorItem]]:
+    """A replay backend's ``log_path`` resolved inside the mission's folder, as ``pipe:`` is."""
+    backend = parts.backend
+    if backend is None or backend.name != "replay" or not isinstance(backend.replay, ReplayOptions):
+        return None, []
+    target, why = _inside_mission_folder(backend.replay.log_path, base_dir, "replay frame log")
+    if why is None:
+        return target, []
+    path = ("backend", "replay", "log_path")
+    line, col = parsed.positions.of_value(path)
+    return None, [ErrorItem(parsed.file, line, col, ".".join(path), why)]
 
 
 def load_pipe(ref: str, base_dir: Path | None = None) -> PipeNetwork:
@@ -139,8 +206,12 @@ def load_pipe(ref: str, base_dir: Path | None = None) -> PipeNetwork:
 
 def _mission_pipe(
     ref: str, base_dir: Path | None, parsed: ParsedYaml
-) -> tuple[PipeNetwork | None, list[ErrorItem], list[ErrorItem]]:
-    """(pipe, errors at the mission's ``pipe`` key, errors inside the pipe file)."""
+) -> tuple[PipeNetwork | None, list[ErrorItem], list[ErrorItem], float | None]:
+    """(pipe, errors at the mission's ``pipe`` key, errors inside the pipe file, bore as written).
+
+    The bore is given even when the pipe file has errors, so that the robot's
+    range is checked in the same run.
+    """
     line, col = parsed.positions.of_value(("pipe",))
 
     def here(message: str) -> ErrorItem:
@@ -149,33 +220,40 @@ def _mission_pipe(
     if not ref.startswith("courses/"):
         outside = _outside_mission_folder(ref, base_dir)
         if outside is not None:
-            return None, [here(outside)], []
+            return None, [here(outside)], [], None
     try:
         file, text = _pipe_source(ref, base_dir)
     except MissionFileError as exc:
         first = exc.errors[0]
         if first.line == 0:
             what = "pipe file" if not ref.startswith("courses/") else "pipe network"
-            return None, [here(f"{what} '{ref}': {first.message}")], []
-        return None, [here(f"pipe file '{ref}' cannot be read")], exc.errors
+            return None, [here(f"{what} '{ref}': {first.message}")], [], None
+        return None, [here(f"pipe file '{ref}' cannot be read")], exc.errors, None
     try:
         parsed_pipe = parse_yaml(text, file, what="pipe file")
     except MissionFileError as exc:
-        return None, [here(f"pipe file '{ref}' is invalid (see {file})")], exc.errors
+        return None, [here(f"pipe file '{ref}' is invalid (see {file})")], exc.errors, None
     pipe, errors = _pipe_from_parsed(parsed_pipe)
     if pipe is None:
         n = len(errors)
         return None, [here(f"pipe file '{ref}' has {n} error{'s' if n != 1 else ''} "
-                           f"(see {file})")], errors
-    return pipe, [], []
+                           f"(see {file})")], errors, _raw_bore_m(parsed_pipe.data)
+    return pipe, [], [], pipe.inner_diameter_m
 
 
 # ---------------------------------------------------------------- missions
 
 
-def _check_mission(
-    parsed: ParsedYaml, base_dir: Path | None, registries: Registries | None
-) -> tuple[Mission | None, PipeNetwork | None, RobotParams | None, list[ErrorItem]]:
+@dataclass(frozen=True)
+class _Checked:
+    mission: Mission | None
+    pipe: PipeNetwork | None
+    robot: RobotParams | None
+    errors: list[ErrorItem]
+    warnings: list[ErrorItem]
+
+
+def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Registries | None) -> _Checked:
     data: dict[str, Any] = parsed.data
     errors = list(parsed.errors)
     mission: Mission | None
@@ -191,25 +269,33 @@ def _check_mission(
         parts, data, parsed.positions, parsed.file, registries
     )
     errors += robot_errors
+    warnings = mission_warnings(parts.steps, parts.control, data, parsed.positions, parsed.file)
+    log_path, log_errors = _replay_log(parts, base_dir, parsed)
+    errors += log_errors
+    if mission is not None and log_path is not None:
+        # The backend opens exactly the file checked here, wherever the command runs from.
+        mission = mission.model_copy(update={"backend": BackendSpec.model_validate(
+            {"replay": {"log_path": str(log_path)}})})
     pipe: PipeNetwork | None = None
     pipe_errors: list[ErrorItem] = []
     if parts.pipe is not None:
-        pipe, here, pipe_errors = _mission_pipe(parts.pipe, base_dir, parsed)
+        pipe, here, pipe_errors, bore_m = _mission_pipe(parts.pipe, base_dir, parsed)
         errors += here
+        if bore_m is not None and robot is not None and not (
+            robot.pipe_diameter_min_m - 1e-9 <= bore_m <= robot.pipe_diameter_max_m + 1e-9
+        ):
+            line, col = parsed.positions.of_value(("pipe",))
+            errors.append(ErrorItem(
+                parsed.file, line, col, "pipe",
+                f"pipe inner diameter {bore_m * 1000:.0f} mm is outside the "
+                f"robot's range {robot.pipe_diameter_min_m * 1000:.1f}-"
+                f"{robot.pipe_diameter_max_m * 1000:.1f} mm (4-5 in for AIRo-5.2)",
+            ))
         if pipe is not None:
-            if robot is not None and not (
-                robot.pipe_diameter_min_m - 1e-9
-                <= pipe.inner_diameter_m
-                <= robot.pipe_diameter_max_m + 1e-9
-            ):
-                line, col = parsed.positions.of_value(("pipe",))
-                errors.append(ErrorItem(
-                    parsed.file, line, col, "pipe",
-                    f"pipe inner diameter {pipe.inner_diameter_m * 1000:.0f} mm is outside the "
-                    f"robot's range {robot.pipe_diameter_min_m * 1000:.1f}-"
-                    f"{robot.pipe_diameter_max_m * 1000:.1f} mm (4-5 in for AIRo-5.2)",
-                ))
-            errors += check_feasibility(parts.steps, pipe, parsed.file, data, parsed.positions)
+            walk_errors, walk_warnings = feasibility_report(parts.steps, pipe, parsed.file, data,
+                                                            parsed.positions)
+            errors += walk_errors
+            warnings += walk_warnings
     # Do not report a field twice (e.g. a YAML 1.1 number already explained).
     unique: list[ErrorItem] = []
     seen: set[tuple[int, int, str, str]] = set()
@@ -218,7 +304,7 @@ def _check_mission(
         if k not in seen:
             seen.add(k)
             unique.append(e)
-    return mission, pipe, robot, _sort(unique) + pipe_errors
+    return _Checked(mission, pipe, robot, _sort(unique) + pipe_errors, _sort(warnings))
 
 
 def load_mission_text(
@@ -230,11 +316,12 @@ def load_mission_text(
 ) -> LoadedMission:
     """Validate and resolve mission ``text`` (``file`` names it in errors)."""
     parsed = parse_yaml(text, file)
-    mission, pipe, robot, errors = _check_mission(parsed, base_dir, registries)
+    checked = _check_mission(parsed, base_dir, registries)
+    mission, robot, errors = checked.mission, checked.robot, checked.errors
     if errors or mission is None or robot is None:
         raise MissionFileError(file, errors or [ErrorItem(file, 1, 1, "", "invalid mission")])
     digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
-    return LoadedMission(file, text, digest, mission, pipe, robot)
+    return LoadedMission(file, text, digest, mission, checked.pipe, robot, tuple(checked.warnings))
 
 
 def load_mission(path: str | Path, *, registries: Registries | None = None) -> LoadedMission:
@@ -246,7 +333,7 @@ def load_mission(path: str | Path, *, registries: Registries | None = None) -> L
     text, raw = read_text(path, file)
     loaded = load_mission_text(text, file, Path(path).parent, registries=registries)
     return LoadedMission(file, text, hashlib.sha256(raw).hexdigest(), loaded.mission,
-                         loaded.pipe, loaded.robot)
+                         loaded.pipe, loaded.robot, loaded.warnings)
 
 
 def is_pipe_data(data: Any) -> bool:
@@ -260,12 +347,24 @@ def check_file(path: str | Path, *, registries: Registries | None = None) -> lis
     Used by ``airo-mission validate``: pipe files (``missions/pipes/*.yaml``) are
     recognised by their ``segments`` key and checked as pipe networks.
     """
+    return check_file_report(path, registries=registries)[0]
+
+
+def check_file_report(
+    path: str | Path, *, registries: Registries | None = None
+) -> tuple[list[ErrorItem], list[ErrorItem]]:
+    """(errors, warnings) of a mission or pipe file; never raises for bad input.
+
+    Warnings (mission/advice.py, the search-window check of
+    mission/feasibility.py) do not make a file invalid.
+    """
     file = str(path)
     try:
         text, _ = read_text(path, file)
         parsed = parse_yaml(text, file)
         if is_pipe_data(parsed.data):
-            return _pipe_from_parsed(parsed)[1]
-        return _check_mission(parsed, Path(path).parent, registries)[3]
+            return _pipe_from_parsed(parsed)[1], _pipe_warnings(parsed)
+        checked = _check_mission(parsed, Path(path).parent, registries)
+        return checked.errors, checked.warnings
     except MissionFileError as exc:
-        return list(exc.errors)
+        return list(exc.errors), []

@@ -21,7 +21,16 @@ from pydantic import (
     model_validator,
 )
 
-from airo_mission.mission.pipe import single_key
+from airo_mission.mission.backend_options import (
+    BackendSpec,
+    CanOptions,
+    FaultInjection,
+    NoiseOptions,
+    ReplayOptions,
+    SimOptions,
+)
+from airo_mission.mission.pipe import StrictModel, check_version, single_key
+from airo_mission.mission.timing import default_timeout_s, traverse_s
 
 __all__ = [
     "Mission",
@@ -47,111 +56,19 @@ __all__ = [
     "DEFAULT_DETECTOR",
 ]
 
-
-class _Strict(BaseModel):
-    # allow_inf_nan=False: .nan or .inf in a mission is always a mistake.
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
-
-
-# ---------------------------------------------------------------- backends
-
-
-class NoiseOptions(_Strict):
-    """Sensor noise of the simulator (PHYSICS.md, "Sensing and noise")."""
-
-    psi2_sigma_deg: float = Field(0.25, ge=0, le=10, description="white noise on ψ2")
-    psi1_sigma_deg: float = Field(0.25, ge=0, le=10, description="white noise on ψ1")
-    ar1_coefficient: float = Field(0.0, ge=0, lt=1, description="correlation per sample")
-    spike_rate_hz: float = Field(0.0, ge=0, le=20, description="rate of impulsive spikes")
-    spike_amplitude_deg: float = Field(0.0, ge=0, le=90)
-    drift_deg_per_s: float = Field(0.0, ge=-10, le=10, description="slow potentiometer drift")
-    adc_step_deg: float = Field(0.0, ge=0, le=5, description="quantisation step, 0 = off")
-    odometry_sigma_m_per_m: float = Field(0.002, ge=0, le=0.5)
-    wheel_slip_sigma: float = Field(
-        0.01, ge=0, le=0.1,
-        description="relative scatter of the true distance vs the wheel encoders per drive (x2 reversing), 0 = off",
-    )
-    wall_friction_sigma_ln: float = Field(
-        0.3, ge=0, le=1.0,
-        description="lognormal spread (sigma of ln mu) of the wheel-wall friction per tee traverse (surface), 0 = off",
-    )
-
-
-class FaultInjection(_Strict):
-    """A fault the simulator injects into its sensor frames (tests, fault drills)."""
-
-    kind: Literal["freeze", "out_of_range", "nan", "torque_spike", "comm_loss"]
-    at_s: float = Field(ge=0, description="simulated time the fault starts")
-    duration_s: float = Field(1e9, gt=0, description="how long it lasts")
-
-
-class SimOptions(_Strict):
-    seed: int = Field(0, ge=0, lt=2**63)
-    noise: NoiseOptions = NoiseOptions()
-    faults: list[FaultInjection] = Field(default_factory=list, max_length=100)
-
-
-class CanOptions(_Strict):
-    """Bus settings; absent ones come from python-can's own configuration."""
-
-    interface: str | None = Field(None, min_length=1, max_length=64)
-    channel: str | None = Field(None, min_length=1, max_length=256)
-    bitrate: int | None = Field(None, gt=0, le=8_000_000)
-
-
-class ReplayOptions(_Strict):
-    log_path: str = Field(min_length=1, max_length=4096)
-
-
-class BackendSpec(BaseModel):
-    """Exactly one of ``sim``, ``can``, ``replay`` or a plugin backend's name."""
-
-    model_config = ConfigDict(extra="allow", frozen=True)
-
-    sim: SimOptions | None = None
-    can: CanOptions | None = None
-    replay: ReplayOptions | None = None
-
-    @model_validator(mode="before")
-    @classmethod
-    def _one_key(cls, data: Any) -> Any:
-        if not isinstance(data, dict) or len(data) != 1:
-            raise ValueError("backend names exactly one backend: sim, can, replay or a plugin")
-        (name, options), = data.items()
-        if not isinstance(name, str):
-            raise ValueError("a backend name is a string")
-        if options is None:
-            data = {name: {}}
-        elif name not in ("sim", "can", "replay") and not isinstance(options, dict):
-            raise ValueError(f"options of backend '{name}' must be a mapping")
-        return data
-
-    @property
-    def name(self) -> str:
-        for key in ("sim", "can", "replay"):
-            if getattr(self, key) is not None:
-                return key
-        return next(iter(self.model_extra or {"sim": None}))
-
-    @property
-    def options(self) -> Any:
-        """The options model (built-ins) or mapping (plugins) of the chosen backend."""
-        name = self.name
-        if name in ("sim", "can", "replay"):
-            return getattr(self, name)
-        return (self.model_extra or {})[name]
+# Backend options live in backend_options.py (re-exported here).
 
 
 # ---------------------------------------------------------------- defaults
 
 
-class ControlDefaults(_Strict):
+class ControlDefaults(StrictModel):
     torque_nm: float = Field(-1.0, description="τ3d under torque control")
     speed_mps: float = Field(0.05, gt=0, description="wheel speed, at most the robot's maximum")
     torque_filter_cutoff_hz: float = Field(1.36, gt=0, le=25, description="RC filter on τ3")
 
 
-class Safety(_Strict):
+class Safety(StrictModel):
     max_joint_torque_nm: float = Field(3.76, gt=0, description="Table I: continuous")
     peak_joint_torque_nm: float = Field(15.0, gt=0, description="Table I: peak")
     sensor_timeout_s: float = Field(0.2, gt=0, le=10)
@@ -173,13 +90,13 @@ class Safety(_Strict):
 # ---------------------------------------------------------------- steps
 
 
-class StraightParams(_Strict):
+class StraightParams(StrictModel):
     distance_m: float = Field(gt=0, le=1000)
     speed_mps: float | None = Field(None, gt=0)
     torque_nm: float | None = None
 
 
-class BendParams(_Strict):
+class BendParams(StrictModel):
     angle_deg: float = Field(gt=0, le=180)
     plane_deg: float = Field(0.0, ge=-180, le=180, description="bend plane the robot rolls to")
     roll_tolerance_deg: float = Field(10.0, gt=0, le=90)
@@ -187,7 +104,7 @@ class BendParams(_Strict):
     torque_nm: float | None = None
 
 
-class Trajectory(_Strict):
+class Trajectory(StrictModel):
     """Cosine trajectory of the middle joint, eq. (17): θ3 = −α·cos(ωt) + β."""
 
     alpha_deg: float = Field(35.0, gt=0, le=90)
@@ -200,7 +117,7 @@ THRESHOLD_FIELDS = ("threshold_deg", "threshold_sigma")
 """Detector parameters ``retry.adapt`` may change per attempt (and ``--sweep`` may set)."""
 
 
-class Adaptations(_Strict):
+class Adaptations(StrictModel):
     """Per-attempt changes: element k applies to attempt k+1 (the last one repeats)."""
 
     threshold_deg: list[float] | None = Field(None, min_length=1, max_length=100)
@@ -210,9 +127,12 @@ class Adaptations(_Strict):
     backoff_m: list[float] | None = Field(None, min_length=1, max_length=100)
 
 
-class RetryPolicy(_Strict):
+class RetryPolicy(StrictModel):
     attempts: int = Field(3, ge=1, le=100, description="attempts in all, the first included")
-    backoff_m: float = Field(0.25, gt=0, le=10)
+    backoff_m: float = Field(
+        0.25, gt=0, le=10,
+        description="reverse this far after a failed attempt; in a tbranch step the default is its search_m",
+    )
     adapt: Adaptations | None = None
 
 
@@ -221,7 +141,7 @@ DEFAULT_DETECTOR: dict[str, dict[str, Any]] = {
 }
 
 
-class TBranchParams(_Strict):
+class TBranchParams(StrictModel):
     exit: Literal["main", "branch"]
     trajectory: Trajectory = Trajectory()
     detector: dict[str, dict[str, Any]] = Field(
@@ -229,11 +149,26 @@ class TBranchParams(_Strict):
         description="one detector name with its parameters",
     )
     search_m: float = Field(0.5, gt=0, le=100, description="beyond this with no trigger: missed")
-    timeout_s: float = Field(10.0, gt=0, le=3600, description="per attempt; the paper's goal")
+    timeout_s: float = Field(
+        10.0, gt=0, le=3600,
+        description="per attempt, from the trigger; in a mission the default is the paper's 10 s or, when "
+        "longer, 1.5 x (traverse time + settle_m / speed) rounded up (docs/mission-files.md)",
+    )
     settle_m: float = Field(0.1, ge=0, le=10, description="odometry that proves the traverse")
     retry: RetryPolicy = RetryPolicy()
     speed_mps: float | None = Field(None, gt=0)
     torque_nm: float | None = None
+
+    @model_validator(mode="after")
+    def _backoff_default(self) -> TBranchParams:
+        """Without ``retry.backoff_m`` a retry backs off ``search_m``: back to where the search began.
+
+        A shorter back-off makes every retry after a missed junction start
+        further on (validate warns about it), so the default never does.
+        """
+        if "backoff_m" not in self.retry.model_fields_set:
+            self.__dict__["retry"] = self.retry.model_copy(update={"backoff_m": min(self.search_m, 10.0)})
+        return self
 
     @model_validator(mode="before")
     @classmethod
@@ -249,12 +184,12 @@ class TBranchParams(_Strict):
         return data
 
 
-class InspectParams(_Strict):
+class InspectParams(StrictModel):
     label: str = Field(min_length=1, max_length=200)
     dwell_s: float = Field(5.0, ge=0, le=3600)
 
 
-class ReturnParams(_Strict):
+class ReturnParams(StrictModel):
     """Drive back: to the entry (``to: entry``) or by ``distance_m``."""
 
     to: Literal["entry"] | None = None
@@ -268,23 +203,23 @@ class ReturnParams(_Strict):
         return self
 
 
-class StraightStep(_Strict):
+class StraightStep(StrictModel):
     straight: StraightParams
 
 
-class BendStep(_Strict):
+class BendStep(StrictModel):
     bend: BendParams
 
 
-class TBranchStep(_Strict):
+class TBranchStep(StrictModel):
     tbranch: TBranchParams
 
 
-class InspectStep(_Strict):
+class InspectStep(StrictModel):
     inspect: InspectParams
 
 
-class ReturnStep(_Strict):
+class ReturnStep(StrictModel):
     return_: ReturnParams = Field(alias="return")
     model_config = ConfigDict(
         extra="forbid", frozen=True, strict=True, populate_by_name=True, allow_inf_nan=False
@@ -375,7 +310,7 @@ class OperatorPolicy(_Strict):
 # ---------------------------------------------------------------- mission
 
 
-class Mission(_Strict):
+class Mission(StrictModel):
     """A whole mission file, version 1."""
 
     version: Literal[1]
@@ -391,5 +326,38 @@ class Mission(_Strict):
     on_abort: Literal["stop", "return"] = Field("stop", description="'return' drives to the entry")
     operator: OperatorPolicy = Field(default_factory=OperatorPolicy)
     steps: list[Step] = Field(min_length=1, max_length=10_000)
+
+    @field_validator("version", mode="before")
+    @classmethod
+    def _version(cls, value: Any) -> Any:
+        return check_version(value, "mission file")
+
+    @field_validator("steps", mode="before")
+    @classmethod
+    def _some_steps(cls, value: Any) -> Any:
+        if isinstance(value, list) and not value:
+            raise ValueError("a mission needs at least one step, e.g. steps: [{straight: {distance_m: 0.5}}]")
+        return value
+
+    @model_validator(mode="after")
+    def _tbranch_timeouts(self) -> Mission:
+        """Each T-branch step without ``timeout_s`` gets one from its speed (mission/timing.py).
+
+        A fixed 10 s aborts every slow run (0.0125 m/s needs ~12 s to settle);
+        the engine reads ``params.timeout_s`` as a plain float, so it is filled
+        in here, where the mission's speed is known.
+        """
+        steps: list[Any] = []
+        for step in self.steps:
+            if isinstance(step, TBranchStep) and "timeout_s" not in step.tbranch.model_fields_set:
+                p = step.tbranch
+                adapt = p.retry.adapt
+                travel_s = traverse_s(p.trajectory.omega_rad_s, p.trajectory.periods,
+                                      adapt.omega_rad_s if adapt is not None else None)
+                timeout = default_timeout_s(travel_s, p.settle_m, p.speed_mps or self.control.speed_mps)
+                step = step.model_copy(update={"tbranch": p.model_copy(update={"timeout_s": timeout})})
+            steps.append(step)
+        self.__dict__["steps"] = steps  # frozen model: set once, during validation
+        return self
     # Robot-dependent checks (speeds, torques, joint range against the profile
     # with its overrides) run in the loader, where each error gets its position.
