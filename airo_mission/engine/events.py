@@ -83,6 +83,7 @@ EVENT_FIELDS: dict[str, dict[str, Any]] = {
     # the operator
     "operator_command": {"command": _STR, "args": _OBJ, "source": _STR, "accepted": _BOOL, "reason": _STR},
     "operator_brake": {"kind": _STR, "state": _STR, "reason": _STR},
+    "hold_timeout": {"kind": _STR, "state": _STR, "reason": _STR},
     "hold_started": {"reason": _STR},
     "hold_ended": {"held_s": _NUM},
     "jog_ended": {"target_m": _NUM, "arrived": _BOOL},

@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from airo_mission.backends.base import Command, Mode, SensorFrame
+from airo_mission.backends.base import BRAKE, Command, Mode, SensorFrame
 from airo_mission.engine.compiler import OPERATOR_ABORT, OPERATOR_RETRY
 from airo_mission.engine.operator import (
     CommandQueue,
@@ -166,6 +166,11 @@ class Operated:
 
     def _held_command(self, frame: SensorFrame) -> Command:
         """This tick's command while held: wheels stopped with the joint pressing, or a jog."""
+        if frame.t_s - self._hold_since_s > self._policy.max_hold_s:  # nobody came: stop here, braked
+            limit = self._policy.max_hold_s
+            self._end_abnormally("aborted", "hold_timeout", f"held for more than operator.max_hold_s {limit} s "
+                                 f"({self.state.hold_reason})", int(ExitCode.FAILED))
+            return BRAKE
         if self._jog is None:
             return self._hold_command
         target, direction, watch = self._jog

@@ -75,13 +75,10 @@ def load_operator_script(path: str | Path) -> OperatorScript:
     """Read and check a script; MissionFileError (FILE:LINE:COL per error) when it is not a valid one."""
     file = str(path)
     text, _raw = read_text(path)
-    parsed = parse_yaml(text, file, what="operator script")
+    parsed = parse_yaml(text, file, what="operator script (entries {at_s | at_m, command, args})", root=list)
     data = parsed.data
     if parsed.errors:
         raise MissionFileError(file, parsed.errors)
-    if not isinstance(data, list):
-        raise MissionFileError(file, [ErrorItem(file, 1, 1, "", "an operator script is a list of "
-                                                                 "{at_s | at_m, command, args} entries")])
     try:
         entries = _SCRIPT.validate_python(data)
     except ValidationError as exc:

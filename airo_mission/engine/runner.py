@@ -216,6 +216,8 @@ class Runner(Operated, Stopping):
             return False
         if st.held:
             status, command = Status.RUNNING, self._held_command(frame)
+            if st.result is not None:
+                return False
         else:
             status, command = active.update(frame, ctx)
         self.backend.send(command)

@@ -279,7 +279,7 @@ def step_params(step: BaseModel) -> Any:
 # ---------------------------------------------------------------- operator
 
 
-class OperatorPolicy(_Strict):
+class OperatorPolicy(StrictModel):
     """What the operator must confirm and may skip (FlexBE's autonomy levels; docs/operating.md).
 
     ``confirm`` lists transitions the engine waits for the operator's
@@ -287,6 +287,8 @@ class OperatorPolicy(_Strict):
     attempt) and ``return`` (a ``return`` step, and ``on_abort: return``'s
     drive back). The T-branch switch is never held: detection must act
     within a tick. ``allow_skip`` lists the step kinds ``skip`` may end.
+    ``max_hold_s`` bounds a hold: a run nobody resumes (a dry-run with a
+    confirmation and no operator script) aborts instead of waiting forever.
     """
 
     confirm: list[Literal["retry", "return"]] = Field(
@@ -294,6 +296,9 @@ class OperatorPolicy(_Strict):
     )
     allow_skip: list[str] = Field(
         default_factory=lambda: ["inspect"], description="step kinds the operator may skip"
+    )
+    max_hold_s: float = Field(
+        1800.0, gt=0, le=86_400, description="a hold (or a confirmation nobody gives) longer than this aborts"
     )
 
     @field_validator("confirm", mode="before")

@@ -94,8 +94,8 @@ def _syntax_message(exc: yaml.MarkedYAMLError, tab: bool = False) -> str:
     return f"YAML syntax error: {problem}"
 
 
-def parse_yaml(text: str, file: str, *, what: str = "mission file") -> ParsedYaml:
-    """Plain data and positions of the single YAML document in ``text``.
+def parse_yaml(text: str, file: str, *, what: str = "mission file", root: type = dict) -> ParsedYaml:
+    """Plain data and positions of the single YAML document in ``text`` (a mapping, or ``root``).
 
     Raises MissionFileError for syntax errors, forbidden tags, aliases, caps
     and empty documents; duplicate keys and YAML 1.1 numbers are collected in
@@ -129,12 +129,13 @@ def parse_yaml(text: str, file: str, *, what: str = "mission file") -> ParsedYam
         raise _fail(file, 0, 0, "nested too deeply") from None
     finally:
         loader.dispose()
+    shape = "a mapping of fields (name: value)" if root is dict else "a list"
     if parsed.data is None:
-        raise _fail(file, 1, 1, f"the file is empty: a {what} is a mapping of fields")
-    if not isinstance(parsed.data, dict):
-        kind = "a list" if isinstance(parsed.data, list) else "a single value"
+        raise _fail(file, 1, 1, f"the file is empty: a {what} is {shape}")
+    if not isinstance(parsed.data, root):
+        kind = {dict: "a mapping", list: "a list"}.get(type(parsed.data), "a single value")
         line, col = parsed.positions.values.get((), (1, 1))
-        raise _fail(file, line, col, f"a {what} is a mapping of fields (name: value), found {kind}")
+        raise _fail(file, line, col, f"a {what} is {shape}, found {kind}")
     return parsed
 
 
