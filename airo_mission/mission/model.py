@@ -24,6 +24,7 @@ from airo_mission.mission.pipe import single_key
 
 __all__ = [
     "Mission",
+    "JobInfo",
     "NoiseOptions",
     "FaultInjection",
     "SimOptions",
@@ -342,6 +343,20 @@ def step_params(step: BaseModel) -> Any:
 # ---------------------------------------------------------------- mission
 
 
+class JobInfo(_Strict):
+    """Who the run is for and where: the header of the inspection report (``airo-mission report``).
+
+    Every field is optional free text; ``--operator NAME`` on run/dry-run
+    names the operator when the mission file does not.
+    """
+
+    site: str = Field("", max_length=200, description="site or street of the inspection")
+    pipe_id: str = Field("", max_length=200, description="the client's identifier of the pipe run")
+    client: str = Field("", max_length=200)
+    operator: str = Field("", max_length=200, description="who drove the robot")
+    notes: str = Field("", max_length=10_000)
+
+
 class Mission(_Strict):
     """A whole mission file, version 1."""
 
@@ -356,6 +371,7 @@ class Mission(_Strict):
     control: ControlDefaults = ControlDefaults()
     safety: Safety = Safety()
     on_abort: Literal["stop", "return"] = Field("stop", description="'return' drives to the entry")
+    job: JobInfo | None = Field(None, description="job data for the inspection report (site, pipe, client, ...)")
     steps: list[Step] = Field(min_length=1, max_length=10_000)
     # Robot-dependent checks (speeds, torques, joint range against the profile
     # with its overrides) run in the loader, where each error gets its position.
