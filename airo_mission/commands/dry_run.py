@@ -22,6 +22,7 @@ from airo_mission.engine.runner import RunResult, execute
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import MissionFileError
 from airo_mission.mission.loader import LoadedMission, load_mission
+from airo_mission.report.record import check_operator, record_job
 from airo_mission.telemetry.run_dir import make_run_dir
 from airo_mission.values import parse_detector
 
@@ -34,6 +35,7 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE", help="mission file")
     p.add_argument("--out", type=Path, metavar="DIR", help="run directory to create (default runs/<name>-<UTC>)")
     p.add_argument("--json", action="store_true", help="print only the summary document on stdout")
+    p.add_argument("--operator", metavar="NAME", help="who drives the robot (job.json, in the report's header)")
 
 
 def add_detector_argument(p: argparse.ArgumentParser) -> None:
@@ -107,6 +109,7 @@ def run_mission_command(
     it for its own files, e.g. the CAN frame log) or, with ``resume``, is the
     resumed one.
     """
+    operator = check_operator(getattr(args, "operator", None))  # before anything runs
     loaded = load_or_report(args.file)
     if loaded is None:
         return EXIT_INVALID
@@ -122,6 +125,8 @@ def run_mission_command(
             loaded, backend_name=backend_name, backend=backend, out_dir=out, seed=seed, stop=stop, resume=resume,
             detector_override=detector_override,
         )
+    if result.run_dir is not None:
+        record_job(result.run_dir, loaded.pipe, operator)
     print_result(result, args.json)
     return result.exit_code
 

@@ -1,8 +1,10 @@
-"""``airo-mission plot RUN_DIR [-o FILE]``: a Fig. 13-style PNG of a run.
+"""``airo-mission plot RUN_DIR [-o FILE] [--x time|distance]``: a Fig. 13-style PNG of a run.
 
-Panels: θ3in and θ3; τ3d, τ3 and filtered τ3; Δψ2 with its threshold; the
-state timeline. Default output ``RUN_DIR/plot.png``. Exit 0, or 2 when the
-run directory cannot be read.
+Panels: θ3in and θ3; τ3d, τ3 and filtered τ3; Δψ2 with its threshold, failed
+attempts shaded with their cause; every state labelled. ``--x distance``
+puts odometry (chainage) on the x axis. Default output ``RUN_DIR/plot.png``;
+``-o`` must name a ``.png`` file, which is written atomically. Exit 0, or 2
+when the run directory cannot be read or the output cannot be written.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from airo_mission.telemetry.plot import plot_run
+from airo_mission.telemetry.plot import X_AXES, plot_run
 
 __all__ = ["register", "run"]
 
@@ -25,10 +27,12 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="a run directory (from dry-run or run)")
     p.add_argument("-o", "--output", type=Path, metavar="FILE", help="PNG to write (default RUN_DIR/plot.png)")
+    p.add_argument("--x", dest="x_axis", choices=sorted(X_AXES), default="time",
+                   help="x axis: time [s] (default) or distance along the pipe [m]")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    out = plot_run(args.run_dir, args.output)
+    out = plot_run(args.run_dir, args.output, args.x_axis)
     print(f"wrote {out}", file=sys.stderr)
     return 0

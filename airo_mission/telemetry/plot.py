@@ -2,22 +2,30 @@
 
 Matplotlib with the Agg backend (no display needed). The threshold comes
 from the ``detector_armed`` events (it may change per attempt), detections
-are marked on the Δψ2 panel, and the bottom panel shows which state was
-active when.
+are marked on the Δψ2 panel, failed attempts are shaded from their arming to
+their failure and named with their cause, and the bottom panel labels every
+state, short ones too (staggered labels). The x axis is time or, with
+``x="distance"``, odometry (chainage, as inspection reports use); then the
+curves follow the robot back and forth (back-offs, the return).
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from pathlib import Path
 from typing import Any
 
 from airo_mission.errors import ConfigError
-from airo_mission.telemetry.run_dir import EVENTS_FILE, SUMMARY_FILE, TELEMETRY_FILE
+from airo_mission.telemetry.run_dir import SUMMARY_FILE, TELEMETRY_FILE
 
-__all__ = ["plot_run", "read_telemetry", "read_events"]
+__all__ = ["plot_run", "plot_png", "read_telemetry", "read_events", "X_AXES", "state_segments"]
+
+#: The x axes a plot can have: the column each uses and its label.
+X_AXES = {"time": ("t_s", "time [s]"), "distance": ("odometry_m", "distance along the pipe (odometry) [m]")}
+_TEXT_COLUMNS = ("state", "mode")
 
 
 def read_telemetry(run_dir: Path) -> dict[str, list[Any]]:
@@ -29,134 +37,223 @@ def read_telemetry(run_dir: Path) -> dict[str, list[Any]]:
             header = next(reader)
             cols: dict[str, list[Any]] = {h: [] for h in header}
             rows = list(reader)
-    except (OSError, StopIteration) as exc:
+    except (OSError, StopIteration, UnicodeDecodeError, csv.Error) as exc:
         raise ConfigError(f"{path}: cannot read telemetry ({exc})") from None
     if rows and len(rows[-1]) != len(header):
         rows.pop()  # a crash can leave a partial last line
     try:
         for row in rows:
             for h, v in zip(header, row, strict=True):
-                cols[h].append(v if h in ("state", "mode") else float(v))
+                cols[h].append(v if h in _TEXT_COLUMNS else float(v))
     except ValueError as exc:
-        raise ConfigError(f"{path}: malformed telemetry ({exc})") from None
+        raise ConfigError(f"{path}: malformed telemetry ({str(exc)[:100]})") from None
     return cols
 
 
 def read_events(run_dir: Path) -> list[dict[str, Any]]:
-    path = Path(run_dir) / EVENTS_FILE
-    if not path.exists():
-        return []
-    out = []
-    for line in path.read_text(encoding="utf-8").splitlines():
-        try:
-            out.append(json.loads(line))
-        except json.JSONDecodeError:
-            break  # a crash can leave a partial last line
-    return out
+    """The events of a run (bounded reading: see :func:`airo_mission.report.inputs.read_events`)."""
+    from airo_mission.report.inputs import read_events as read
+
+    return read(Path(run_dir))
 
 
-def _segments(t: list[float], states: list[str]) -> list[tuple[str, float, float]]:
-    segs: list[tuple[str, float, float]] = []
-    for ti, s in zip(t, states, strict=True):
+def state_segments(xs: list[float], ts: list[float], states: list[str]) -> list[tuple[str, float, float, float]]:
+    """(state, x at start, x at end, duration) of each run of equal states."""
+    segs: list[tuple[str, float, float, float]] = []
+    t0 = ts[0] if ts else 0.0
+    for x, t, s in zip(xs, ts, states, strict=True):
         if segs and segs[-1][0] == s:
-            segs[-1] = (s, segs[-1][1], ti)
+            segs[-1] = (s, segs[-1][1], x, t - t0)
         else:
-            segs.append((s, ti, ti))
+            t0 = t
+            segs.append((s, x, x, 0.0))
     return segs
 
 
-def _threshold_lines(ax: Any, armed: list[dict[str, Any]], key: str, t_end: float, color: str, label: str) -> bool:
+def _short(state: str) -> str:
+    """``step5_approach`` → ``5 approach``: room for labels."""
+    if state.startswith("step"):
+        return state[4:].replace("_", " ", 1)
+    return state
+
+
+def _threshold_lines(ax: Any, armed: list[dict[str, Any]], key: str, x_end: float, color: str, label: str,
+                     xkey: str) -> bool:
     """Each armed attempt's threshold ``key`` from its arming to the next one; False if none has it."""
     with_key = [e for e in armed if (e.get("params") or {}).get(key) is not None]
     for i, e in enumerate(with_key):
-        end = with_key[i + 1]["t_s"] if i + 1 < len(with_key) else t_end
-        ax.hlines(e["params"][key], e["t_s"], end, colors=color, linestyles=":", label=label if i == 0 else None)
+        end = with_key[i + 1][xkey] if i + 1 < len(with_key) else x_end
+        ax.hlines(e["params"][key], e[xkey], end, colors=color, linestyles=":", label=label if i == 0 else None)
     return bool(with_key)
 
 
-def _sigma_statistic(ax: Any, t: list[float], cols: dict[str, list[Any]], armed: list[dict[str, Any]]) -> None:
+def _sigma_statistic(ax: Any, x: list[float], cols: dict[str, list[Any]], armed: list[dict[str, Any]],
+                     xkey: str) -> None:
     """A σ-scaled detector's statistic and threshold on a second axis (its units are not degrees)."""
     if "detector_statistic" not in cols or not any("threshold_sigma" in (e.get("params") or {}) for e in armed):
         return
     twin = ax.twinx()
-    twin.plot(t, cols["detector_statistic"], color="tab:green", lw=0.9, label="statistic")
-    _threshold_lines(twin, armed, "threshold_sigma", t[-1], "tab:green", "threshold [σ]")
+    twin.plot(x, cols["detector_statistic"], color="tab:green", lw=0.9, label="statistic")
+    _threshold_lines(twin, armed, "threshold_sigma", x[-1], "tab:green", "threshold [σ]", xkey)
     detector = next(e.get("detector", "detector") for e in armed if "threshold_sigma" in (e.get("params") or {}))
     twin.set_ylabel(f"{detector} statistic [σ]")
     twin.legend(loc="upper right", fontsize=8)
 
 
-def plot_run(run_dir: Path, output: Path | None = None) -> Path:
-    """Write the PNG (default ``RUN_DIR/plot.png``) and return its path."""
+def _failed_attempts(events: list[dict[str, Any]], xkey: str) -> list[tuple[float, float, str]]:
+    """(x of arming, x of failure, label) of every failed attempt, from the events."""
+    from airo_mission.telemetry.observations import observation_rows
+
+    armed = {(e.get("step"), e.get("attempt")): e for e in events if e.get("event") == "detector_armed"}
+    out = []
+    for row in observation_rows(None, events):
+        if row.kind != "failed attempt":
+            continue
+        start = armed.get((row.step, row.attempt))
+        x_fail = row.t_s if xkey == "t_s" else row.distance_m
+        x0 = float(start[xkey]) if start is not None else x_fail
+        out.append((x0, x_fail, f"attempt {row.attempt}: {row.cause}"))
+    return out
+
+
+def _lanes(segs: list[tuple[str, float, float, float]], gap: float) -> list[int]:
+    """A lane per segment so that no two overlap in x (against distance the robot goes back and forth)."""
+    taken: list[list[tuple[float, float]]] = []
+    out = []
+    for _s, a, b, _d in segs:
+        lo, hi = min(a, b), max(a, b)
+        for k, ivs in enumerate(taken):
+            if all(hi + gap <= l0 or lo >= h0 + gap for l0, h0 in ivs):
+                ivs.append((lo, hi))
+                out.append(k)
+                break
+        else:
+            taken.append([(lo, hi)])
+            out.append(len(taken) - 1)
+    return out
+
+
+def _states_panel(ax: Any, x: list[float], t: list[float], states: list[str]) -> None:
+    import matplotlib.pyplot as plt
+
+    segs = state_segments(x, t, states)
+    names = list(dict.fromkeys(s for s, *_ in segs))
+    cmap = plt.get_cmap("tab20")
+    span = (max(x) - min(x)) or 1e-9
+    lanes = _lanes(segs, span * 0.001)
+    stagger = 0
+    for (s, a, b, _dur), lane in zip(segs, lanes, strict=True):
+        lo, hi = min(a, b), max(a, b)
+        y0 = -3.0 * lane
+        ax.barh(y0, max(hi - lo, span * 0.002), left=lo, height=1.0, color=cmap(names.index(s) % 20),
+                edgecolor="none")
+        if hi - lo > 0.06 * span:
+            ax.text((lo + hi) / 2, y0, _short(s), ha="center", va="center", fontsize=6)
+        else:  # too short to hold its name: stagger the label above and below the bar
+            stagger += 1
+            up = stagger % 2 == 1
+            dy = 1.0 if (stagger // 2) % 2 == 0 else 1.35
+            ax.annotate(_short(s), xy=((lo + hi) / 2, y0 + (0.5 if up else -0.5)),
+                        xytext=((lo + hi) / 2, y0 + (dy if up else -dy)), ha="center", va="center",
+                        fontsize=5.5, arrowprops={"arrowstyle": "-", "lw": 0.4, "color": "0.4"})
+    ax.set_ylim(-3.0 * max(lanes, default=0) - 1.6, 1.6)
+    ax.set_yticks([])
+
+
+def plot_figure(run_dir: Path, x_axis: str = "time") -> Any:
+    """The figure of a run (caller closes it); ConfigError for an unreadable run directory."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if x_axis not in X_AXES:
+        raise ConfigError(f"--x {x_axis}: not one of {', '.join(X_AXES)}")
+    xkey, xlabel = X_AXES[x_axis]
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir}: not a run directory")
     cols = read_telemetry(run_dir)
     if not cols.get("t_s"):
         raise ConfigError(f"{run_dir}: telemetry has no rows to plot")
+    if xkey not in cols:
+        raise ConfigError(f"{run_dir}: telemetry has no {xkey} column")
     events = read_events(run_dir)
-    t = cols["t_s"]
+    evkey = "t_s" if xkey == "t_s" else "distance_m"
+    events = [e for e in events if isinstance(e.get(evkey), int | float)]
+    x, t = cols[xkey], cols["t_s"]
     title = run_dir.name
     summary_path = run_dir / SUMMARY_FILE
     if summary_path.exists():
         try:
             s = json.loads(summary_path.read_text(encoding="utf-8"))
             title = f"{s.get('mission', title)}: {s.get('result', '?')}"
-        except json.JSONDecodeError:
+        except (ValueError, OSError, RecursionError, AttributeError):
             pass
 
-    fig, axes = plt.subplots(4, 1, figsize=(10, 9), sharex=True, height_ratios=[3, 3, 3, 1.4])
+    fig, axes = plt.subplots(4, 1, figsize=(10, 9.5), sharex=True, height_ratios=[3, 3, 3, 1.8])
     ax = axes[0]
-    ax.plot(t, cols["theta3in_deg"], label="θ3in", lw=1)
-    ax.plot(t, cols["theta3_deg"], label="θ3", lw=1)
+    ax.plot(x, cols["theta3in_deg"], label="θ3in", lw=1)
+    ax.plot(x, cols["theta3_deg"], label="θ3", lw=1)
     theta3d = [v if m == "ANGLE" else math.nan for v, m in zip(cols["theta3d_deg"], cols["mode"], strict=True)]
-    ax.plot(t, theta3d, "--", label="θ3d (angle control)", lw=1)
+    ax.plot(x, theta3d, "--", label="θ3d (angle control)", lw=1)
     ax.set_ylabel("angle [deg]")
     ax.legend(loc="upper right", fontsize=8)
     ax.set_title(title)
 
     ax = axes[1]
     tau3d = [v if m == "TORQUE" else math.nan for v, m in zip(cols["tau3d_nm"], cols["mode"], strict=True)]
-    ax.plot(t, tau3d, "--", label="τ3d", lw=1)
-    ax.plot(t, cols["tau3_nm"], label="τ3", lw=0.6, alpha=0.7)
-    ax.plot(t, cols["tau3_filtered_nm"], label="τ3f (RC filter)", lw=1.2)
+    ax.plot(x, tau3d, "--", label="τ3d", lw=1)
+    ax.plot(x, cols["tau3_nm"], label="τ3", lw=0.6, alpha=0.7)
+    ax.plot(x, cols["tau3_filtered_nm"], label="τ3f (RC filter)", lw=1.2)
     ax.set_ylabel("torque [Nm]")
     ax.legend(loc="upper right", fontsize=8)
 
     ax = axes[2]
-    ax.plot(t, cols["delta_psi2_deg"], label="Δψ2", lw=1)
+    ax.plot(x, cols["delta_psi2_deg"], label="Δψ2", lw=1)
     armed = [e for e in events if e.get("event") == "detector_armed"]
-    _threshold_lines(ax, armed, "threshold_deg", t[-1], "r", "threshold")
+    _threshold_lines(ax, armed, "threshold_deg", x[-1], "r", "threshold", evkey)
     for e in events:
         if e.get("event") == "detection":
-            ax.axvline(e["t_s"], color="k", lw=0.8, alpha=0.6)
+            ax.axvline(e[evkey], color="k", lw=0.8, alpha=0.6)
     ax.set_ylabel("Δψ2 [deg]")
     ax.legend(loc="upper left", fontsize=8)
-    _sigma_statistic(ax, t, cols, armed)
+    _sigma_statistic(ax, x, cols, armed, evkey)
 
-    ax = axes[3]
-    segs = _segments(t, cols["state"])
-    names = sorted({s for s, _, _ in segs}, key=lambda n: [x for x, _, _ in segs].index(n))
-    cmap = plt.get_cmap("tab20")
-    for s, a, b in segs:
-        k = names.index(s)
-        ax.barh(0, max(b - a, 0.05), left=a, color=cmap(k % 20), edgecolor="none")
-        if b - a > 0.04 * max(t[-1] - t[0], 1e-9) if t else False:
-            ax.text((a + b) / 2, 0, s.replace("_", "\n", 1), ha="center", va="center", fontsize=6)
-    ax.set_yticks([])
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("state")
+    for i, (x0, x1, label) in enumerate(_failed_attempts(events, evkey)):
+        for a in axes[:3]:
+            a.axvspan(min(x0, x1), max(x0, x1) or x1, color="tab:red", alpha=0.10, lw=0)
+            a.axvline(x1, color="tab:red", lw=1.0, ls="--")
+        axes[0].annotate(f"✗ {label}", xy=(x1, 1.0 - 0.09 * (i % 4)), xycoords=("data", "axes fraction"),
+                         fontsize=7, color="tab:red", ha="left", va="top")
+
+    _states_panel(axes[3], x, t, cols["state"])
+    axes[3].set_xlabel(xlabel)
+    axes[3].set_ylabel("state")
     fig.tight_layout()
-    out = Path(output) if output is not None else run_dir / "plot.png"
+    return fig
+
+
+def plot_png(run_dir: Path, x_axis: str = "time", dpi: int = 110) -> bytes:
+    """The plot of a run as PNG bytes."""
+    import matplotlib.pyplot as plt
+
+    fig = plot_figure(run_dir, x_axis)
+    buf = io.BytesIO()
     try:
-        fig.savefig(out, dpi=110)
-    except OSError as exc:
-        raise ConfigError(f"cannot write {out}: {exc.strerror}") from None
+        fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
     finally:
         plt.close(fig)
-    return out
+    return buf.getvalue()
+
+
+def plot_run(run_dir: Path, output: Path | None = None, x_axis: str = "time") -> Path:
+    """Write the PNG (default ``RUN_DIR/plot.png``) atomically and return its path.
+
+    ``output`` must be a ``.png`` file name (or a device such as ``/dev/null``);
+    a directory or another extension is refused before plotting.
+    """
+    from airo_mission.report.files import check_output, write_atomic
+
+    out = check_output(Path(output), (".png",)) if output is not None else Path(run_dir) / "plot.png"
+    return write_atomic(out, plot_png(run_dir, x_axis))

@@ -1,0 +1,337 @@
+"""The observations table of a run: everything that happened, at its distance along the pipe.
+
+In-pipe inspection is reported against chainage (distance from the entry),
+so this module folds a run's events (the dicts of ``events.jsonl``) and the
+mission's pipe network into rows: each pipe feature passed (bend with its
+angle and plane, tee with the exit taken and the attempts it needed), each
+inspection stop, each failed attempt with its cause in words, each fault and
+operator command, the start and the end. ``distance_m`` is the robot's
+odometry as the events record it (the engine never sees the simulator's
+ground truth, and neither does this table).
+
+:func:`observation_rows` is the pure core (the engine may call it at the end
+of a run); :func:`write_observations` writes ``observations.csv`` and
+``observations.json`` into a run directory, each atomically. Causes are
+derived in :func:`failure_cause`; ``docs/report.md`` explains each one.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from airo_mission.mission.model import Mission, TBranchParams, step_kind, step_params
+from airo_mission.mission.pipe import BendParams, PipeNetwork
+from airo_mission.telemetry.causes import AT_JUNCTION, CAUSES, FeatureSpan, failure_cause, lay_out
+
+__all__ = [
+    "Observation",
+    "FeatureSpan",
+    "CAUSES",
+    "AT_JUNCTION",
+    "COLUMNS",
+    "lay_out",
+    "failure_cause",
+    "observation_rows",
+    "write_observations",
+    "rows_to_csv",
+    "rows_to_json",
+    "OBSERVATIONS_CSV",
+    "OBSERVATIONS_JSON",
+]
+
+OBSERVATIONS_CSV = "observations.csv"
+OBSERVATIONS_JSON = "observations.json"
+
+#: The CSV columns, in order (also the keys of each JSON row).
+COLUMNS = ("t_s", "distance_m", "kind", "label", "step", "attempt", "cause", "detail")
+
+#: Events that stop or endanger a run (a fault of the robot, the sensors or the link).
+_FAULT_EVENTS = {"fault", "interrupted", "frames_lost", "brake_send_failed", "safe_stop_failed",
+                 "command_resend_failed"}
+_OPERATOR_COMMANDS_THAT_FAIL = {"retry", "skip", "abort"}
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """One row of the table. ``cause`` is set on failed attempts only."""
+
+    t_s: float
+    distance_m: float
+    kind: str
+    label: str
+    step: int | None = None
+    attempt: int | None = None
+    cause: str = ""
+    detail: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _num(v: Any) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return math.nan
+    return f
+
+
+def _crossing(track: Sequence[tuple[float, float]], at_m: float) -> tuple[float, float] | None:
+    """(t, distance) where the track first reaches ``at_m`` going forward, interpolated; None if never."""
+    for (t0, d0), (t1, d1) in zip(track, track[1:], strict=False):
+        if d0 < at_m <= d1:
+            f = (at_m - d0) / (d1 - d0)
+            return t0 + f * (t1 - t0), at_m
+    if track and track[0][1] >= at_m and at_m <= 0.0:
+        return track[0]
+    return None
+
+
+def _fmt_m(v: float) -> str:
+    return f"{v:.2f} m"
+
+
+class _Fold:
+    """The state of the fold over the events; rows are appended as events arrive."""
+
+    def __init__(self, mission: Mission | None, pipe: PipeNetwork | None) -> None:
+        self.rows: list[Observation] = []
+        self.spans = lay_out(pipe) if pipe is not None else []
+        self.diameter_m = pipe.inner_diameter_m if pipe is not None else 0.104
+        tees = [s for s in self.spans if s.kind == "tee"]
+        self.step_kinds: dict[int, str] = {}
+        self.step_tee: dict[int, FeatureSpan] = {}
+        self.step_exit: dict[int, str] = {}
+        self.step_params: dict[int, Any] = {}
+        k = 0
+        for i, step in enumerate(mission.steps if mission is not None else []):
+            kind = step_kind(step)
+            self.step_kinds[i] = kind
+            self.step_params[i] = params = step_params(step)
+            if kind == "tbranch":
+                if isinstance(params, TBranchParams):
+                    self.step_exit[i] = params.exit
+                if k < len(tees):
+                    self.step_tee[i] = tees[k]
+                k += 1
+        self.detection: dict[int, float] = {}  # step -> distance of the current attempt's trigger
+        self.detection_t: dict[int, float] = {}
+        self.inspect_steps = [i for i, k in self.step_kinds.items() if k == "inspect"]
+        self.attempts: dict[int, int] = {}
+        self.failed: dict[tuple[int, int], Observation] = {}  # (step, attempt) -> failure row
+        self.pending_operator: dict[int, str] = {}  # step -> accepted command that fails an attempt
+        self.tee_rows: set[int] = set()
+
+    def add(self, e: dict[str, Any], t: float, d: float, kind: str, label: str, **kw: Any) -> None:
+        self.rows.append(Observation(t, d, kind, label, **kw))
+
+    def event(self, e: dict[str, Any]) -> None:
+        name = str(e.get("event", ""))
+        t, d = _num(e.get("t_s")), _num(e.get("distance_m"))
+        step = e.get("step") if isinstance(e.get("step"), int) else None
+        if name == "run_started":
+            self.add(e, t, d, "start", "run started", detail=f"mission {e.get('mission', '?')}, seed {e.get('seed')}")
+        elif name == "resumed":
+            self.add(e, t, d, "start", "run resumed", step=e.get("step"), attempt=e.get("attempt"))
+        elif name == "inspection_started":
+            label = str(e.get("label", ""))
+            at = next((i for i in self.inspect_steps if self._inspect_label(i) == label), None)
+            if at is not None:
+                self.inspect_steps.remove(at)
+            self.add(e, t, d, "inspection", label, step=at, detail=f"stop of {_num(e.get('dwell_s')):g} s")
+        elif name == "detector_armed" and step is not None:
+            self.detection.pop(step, None)
+            self.attempts[step] = int(e.get("attempt") or 1)
+        elif name == "detection" and step is not None:
+            self.detection[step] = d
+            self.detection_t[step] = t
+        elif name == "operator_command":
+            self.operator(e, t, d)
+        elif name == "retry" and step is not None:
+            self.retry(e, step)
+        elif name == "retries_exhausted" and step is not None:
+            row = self.failed.get((step, int(e.get("attempts") or 0)))
+            if row is not None:
+                self.replace(row, detail=f"{row.detail}; retries exhausted, step aborted")
+        elif name == "transition":
+            self.transition(e, t, d)
+        elif name in _FAULT_EVENTS:
+            what = e.get("kind") or e.get("error") or name
+            self.add(e, t, d, "fault", f"{name}: {what}" if what != name else name, step=step,
+                     detail=str(e.get("reason") or e.get("error") or ""))
+        elif name == "capture":
+            files = ", ".join(str(f) for f in e.get("files") or [])
+            self.add(e, t, d, "capture", str(e.get("label", "capture")), step=step, detail=files)
+        elif step is not None and "reason" in e and "state" in e:
+            self.failure(e, name, t, d, step)
+
+    def _inspect_label(self, index: int) -> str:
+        return str(getattr(self.step_params.get(index), "label", ""))
+
+    def operator(self, e: dict[str, Any], t: float, d: float) -> None:
+        cmd = str(e.get("command", "?"))
+        accepted = bool(e.get("accepted"))
+        source = e.get("source") or "operator"
+        detail = f"from {source}, " + ("accepted" if accepted else f"refused: {e.get('reason') or 'no reason given'}")
+        args = e.get("args")
+        if cmd == "note" and isinstance(args, dict) and args.get("text"):
+            detail = f"{args['text']} ({detail})"
+        step = e.get("step") if isinstance(e.get("step"), int) else None
+        self.add(e, t, d, "operator", cmd, step=step, detail=detail)
+        if accepted and cmd in _OPERATOR_COMMANDS_THAT_FAIL:
+            for s in ([step] if step is not None else list(self.attempts)):
+                self.pending_operator[s] = cmd
+
+    def failure(self, e: dict[str, Any], trigger: str, t: float, d: float, step: int) -> None:
+        attempt = int(e.get("attempt") or self.attempts.get(step, 1))
+        if step in self.pending_operator:
+            cause = "operator"
+            self.pending_operator.pop(step)
+        else:
+            cause = failure_cause(trigger, self.detection.get(step), self.step_tee.get(step), self.diameter_m, d)
+        det = self.detection.get(step)
+        where = f"triggered at {_fmt_m(det)}" if det is not None else "no trigger"
+        tee = self.step_tee.get(step)
+        if tee is not None:
+            where += f", tee edge at {_fmt_m(tee.start_m)} by the pipe file"
+        if self.step_kinds.get(step, "tbranch") == "tbranch":
+            kind, label = "failed attempt", f"attempt {attempt} failed: {cause}"
+        else:
+            kind, label, where = "step failed", f"step {step} failed: {cause}", f"step {step}"
+        row = Observation(t, d, kind, label, step, attempt, cause, f"{trigger}: {e.get('reason', '')} ({where})")
+        self.rows.append(row)
+        self.failed[(step, attempt)] = row
+
+    def retry(self, e: dict[str, Any], step: int) -> None:
+        failed = int(e.get("failed_attempt") or 0)
+        row = self.failed.get((step, failed))
+        if row is None:  # a retry without its failure event (an operator's retry, say)
+            t, d = _num(e.get("t_s")), _num(e.get("distance_m"))
+            cause = "operator" if self.pending_operator.pop(step, None) else "unknown"
+            row = Observation(t, d, "failed attempt", f"attempt {failed} failed: {cause}", step, failed, cause,
+                              str(e.get("reason", "")))
+            self.rows.append(row)
+            self.failed[(step, failed)] = row
+        self.replace(row, detail=f"{row.detail}; retry {e.get('next_attempt')} after backing off "
+                                 f"{_num(e.get('backoff_m')):g} m")
+
+    def replace(self, row: Observation, **kw: Any) -> None:
+        i = self.rows.index(row)
+        new = Observation(**{**row.as_dict(), **kw})
+        self.rows[i] = new
+        for key, r in self.failed.items():
+            if r is row:
+                self.failed[key] = new
+
+    def transition(self, e: dict[str, Any], t: float, d: float) -> None:
+        src, dest, trig = str(e.get("from", "")), str(e.get("to", "")), str(e.get("trigger", ""))
+        if dest in ("completed", "aborted", "faulted", "interrupted"):
+            self.add(e, t, d, "end", f"run {dest}", detail=str(e.get("reason", "")))
+            return
+        if trig != "settled" or not src.startswith("step"):
+            return
+        step = int(src[4:].split("_", 1)[0])
+        tee = self.step_tee.get(step)
+        det = self.detection.get(step, d)
+        t = self.detection_t.get(step, t)
+        attempts = self.attempts.get(step, 1)
+        exit_leg = self.step_exit.get(step, "?")
+        detail = f"found at {_fmt_m(det)}"
+        if tee is not None:
+            self.tee_rows.add(tee.index)
+            p = tee.params
+            detail = (f"entered from the {p.entry} line, left by the {p.exit}; " + detail
+                      + f"; at {_fmt_m(tee.start_m)} by the pipe file")
+        label = f"tee, exit {exit_leg} taken"
+        self.rows.append(Observation(t, det, "tee", label, step, attempts, "",
+                                     f"{attempts} attempt(s); {detail}"))
+
+    def features(self, track: Sequence[tuple[float, float]]) -> None:
+        """Bends (and tees no T-branch step went through) where odometry first reaches them."""
+        for span in self.spans:
+            if span.kind == "straight" or span.index in self.tee_rows:
+                continue
+            hit = _crossing(track, span.start_m)
+            if hit is None:
+                continue
+            p = span.params
+            if isinstance(p, BendParams):
+                label = f"bend {p.angle_deg:g}° in plane {p.plane_deg:g}°"
+                detail = f"radius {p.radius_m:g} m, {span.length_m:.2f} m of arc, pipe segment {span.index}"
+            else:
+                label = f"tee, {p.exit} line ahead"
+                detail = f"entered from the {p.entry} line; pipe segment {span.index}"
+            self.rows.append(Observation(hit[0], hit[1], span.kind, label, detail=detail))
+
+
+def observation_rows(
+    mission: Any,
+    events: Iterable[dict[str, Any]],
+    pipe: PipeNetwork | None = None,
+    track: Sequence[tuple[float, float]] | None = None,
+) -> list[Observation]:
+    """The observations of a run, in time order (a pure function of its arguments).
+
+    ``mission`` is a :class:`Mission` or a ``LoadedMission`` (whose pipe is used
+    when ``pipe`` is None); ``track`` the (t_s, odometry_m) of every telemetry
+    row, which places the bends exactly (without it, the events' own positions).
+    """
+    if pipe is None:
+        pipe = getattr(mission, "pipe", None)
+    model = getattr(mission, "mission", mission)
+    fold = _Fold(model if isinstance(model, Mission) else None, pipe if isinstance(pipe, PipeNetwork) else None)
+    points: list[tuple[float, float]] = []
+    for e in events:
+        if not isinstance(e, dict):
+            continue
+        fold.event(e)
+        t, d = _num(e.get("t_s")), _num(e.get("distance_m"))
+        if math.isfinite(t) and math.isfinite(d):
+            points.append((t, d))
+    fold.features(track if track else points)
+    order = {"start": 0, "end": 2}
+    return sorted(fold.rows, key=lambda r: (order.get(r.kind, 1), r.t_s if math.isfinite(r.t_s) else 0.0))
+
+
+def rows_to_csv(rows: Sequence[Observation]) -> str:
+    """The table as CSV text (millimetre distances, centisecond times)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(COLUMNS)
+    for r in rows:
+        w.writerow([f"{r.t_s:.2f}", f"{r.distance_m:.3f}", r.kind, r.label,
+                    "" if r.step is None else r.step, "" if r.attempt is None else r.attempt, r.cause, r.detail])
+    return buf.getvalue()
+
+
+def _json_row(r: Observation) -> dict[str, Any]:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.as_dict().items()}
+
+
+def rows_to_json(mission_name: str, rows: Sequence[Observation]) -> str:
+    """The table as one JSON document (no NaN: an unknown number is null)."""
+    data = {"mission": mission_name, "columns": list(COLUMNS), "rows": [_json_row(r) for r in rows]}
+    return json.dumps(data, indent=1, allow_nan=False) + "\n"
+
+
+def write_observations(run_dir: Path, pipe: PipeNetwork | None = None) -> list[Observation]:
+    """Build the table of ``run_dir`` from its files and write both forms (each atomically).
+
+    ``pipe`` overrides the pipe network found by :func:`airo_mission.report.inputs.run_pipe`.
+    ConfigError when the run directory cannot be read or written.
+    """
+    # the run-directory readers and the atomic writer live with the report (lazily: no cycle)
+    from airo_mission.report.files import write_atomic
+    from airo_mission.report.inputs import load_run
+
+    run = load_run(Path(run_dir), pipe=pipe)
+    write_atomic(Path(run_dir) / OBSERVATIONS_CSV, rows_to_csv(run.observations))
+    write_atomic(Path(run_dir) / OBSERVATIONS_JSON, rows_to_json(run.mission_name, run.observations))
+    return run.observations
