@@ -38,6 +38,7 @@ COMMAND_MODULES = (
     "replay",
     "export_log",
     "summarize",
+    "report",
 )
 
 

@@ -45,6 +45,13 @@ def check_output(path: Path, extensions: tuple[str, ...], what: str = "-o") -> P
     return path
 
 
+def _file_mode() -> int:
+    """0666 less the process's umask (what ``open()`` would have made)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def write_atomic(path: Path, data: bytes | str) -> Path:
     """Write ``data`` to ``path`` via a temporary file and a rename; ConfigError on any OS error."""
     path = Path(path)
@@ -63,6 +70,7 @@ def write_atomic(path: Path, data: bytes | str) -> Path:
             f.write(raw)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, _file_mode())  # mkstemp makes 0600; an output file is as readable as any other
         os.replace(tmp, path)
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)

@@ -94,7 +94,7 @@ def _sigma_statistic(ax: Any, x: list[float], cols: dict[str, list[Any]], armed:
         return
     twin = ax.twinx()
     twin.plot(x, cols["detector_statistic"], color="tab:green", lw=0.9, label="statistic")
-    _threshold_lines(twin, armed, "threshold_sigma", x[-1], "tab:green", "threshold [σ]", xkey)
+    _threshold_lines(twin, armed, "threshold_sigma", max(x), "tab:green", "threshold [σ]", xkey)
     detector = next(e.get("detector", "detector") for e in armed if "threshold_sigma" in (e.get("params") or {}))
     twin.set_ylabel(f"{detector} statistic [σ]")
     twin.legend(loc="upper right", fontsize=8)
@@ -212,7 +212,7 @@ def plot_figure(run_dir: Path, x_axis: str = "time") -> Any:
     ax = axes[2]
     ax.plot(x, cols["delta_psi2_deg"], label="Δψ2", lw=1)
     armed = [e for e in events if e.get("event") == "detector_armed"]
-    _threshold_lines(ax, armed, "threshold_deg", x[-1], "r", "threshold", evkey)
+    _threshold_lines(ax, armed, "threshold_deg", max(x), "r", "threshold", evkey)
     for e in events:
         if e.get("event") == "detection":
             ax.axvline(e[evkey], color="k", lw=0.8, alpha=0.6)

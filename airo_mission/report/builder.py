@@ -1,0 +1,231 @@
+"""Building the inspection report of a run directory (or a campaign directory) as HTML, Markdown or PDF.
+
+The report is a pure function of the directory: everything comes from its
+files, images are embedded (base64 PNG), and the only thing that changes
+between two builds of the same directory is the generation time, printed in
+one place (``generated_utc``). The templates are Jinja2 files shipped in the
+package, with autoescape on for HTML (mission names, labels and notes are
+text from files, never markup). PDF is the HTML through WeasyPrint (the
+``report`` extra); without it ``--format pdf`` is refused in one line.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+from collections.abc import Callable
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from airo_mission import __version__
+from airo_mission.errors import ConfigError
+from airo_mission.mission.pipe import PipeNetwork
+from airo_mission.report.inputs import JOB_FIELDS, RunData, load_run, read_json
+from airo_mission.report.plan import MARKER_COLOURS, plan_png
+from airo_mission.telemetry.observations import OBSERVATIONS_CSV, OBSERVATIONS_JSON
+
+__all__ = ["FORMATS", "build_report", "render", "run_context", "campaign_context", "is_campaign_dir", "to_pdf"]
+
+FORMATS = ("html", "md", "pdf")
+CAMPAIGN_FILE = "campaign.json"
+_JOB_TITLES = {"site": "Site", "pipe_id": "Pipe", "client": "Client", "operator": "Operator", "notes": "Notes"}
+
+
+def _b64(png: bytes) -> str:
+    return base64.b64encode(png).decode("ascii")
+
+
+def _num(v: Any, fmt: str, unit: str = "", missing: str = "not recorded") -> str:
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        return missing
+    return f"{v:{fmt}}{unit}"
+
+
+def _travel(odo: list[float]) -> tuple[float, float]:
+    """(total distance driven, farthest chainage reached) from the odometry column."""
+    good = [v for v in odo if math.isfinite(v)]
+    if not good:
+        return math.nan, math.nan
+    return sum(abs(b - a) for a, b in zip(good, good[1:], strict=False)), max(good)
+
+
+def run_context(run: RunData) -> dict[str, Any]:
+    """Everything the run templates show, as plain values (no Markup)."""
+    from airo_mission.telemetry.plot import plot_png
+
+    s = run.summary
+    odo = [float(v) for v in run.telemetry.get("odometry_m", [])]
+    driven, farthest = _travel(odo)
+    job = [(title, run.job.get(key) or "not given") for key, title in _JOB_TITLES.items() if key in JOB_FIELDS]
+    robot = s.get("robot")
+    if isinstance(robot, dict):
+        robot = ", ".join(f"{k} {v}" for k, v in robot.items())
+    robot = robot or (f"{run.mission.robot} (mission file)" if run.mission is not None else "not recorded")
+    header = [
+        ("Mission", run.mission_name),
+        ("Description", run.mission.description if run.mission is not None and run.mission.description else "—"),
+        *job,
+        ("Started (UTC)", str(s.get("started_utc") or "unknown (not recorded in this run)")),
+        ("Ended (UTC)", str(s.get("ended_utc") or "unknown (not recorded in this run)")),
+        ("Robot", str(robot)),
+        ("Backend", str(s.get("backend") or "not recorded") + (f", seed {s['seed']}" if s.get("seed") is not None else "")),
+        ("Software", str(s.get("software_version") or "not recorded in this run")),
+        ("Mission SHA-256", str(s.get("mission_sha256") or "not recorded")),
+        ("Pipe network", run.pipe.name + f" ({run.pipe_source})" if run.pipe is not None else run.pipe_source),
+    ]
+    steps = [st for st in s.get("steps") or [] if isinstance(st, dict)]
+    tees = [st for st in steps if st.get("kind") == "tbranch"]
+    summary = [
+        ("Result", f"{s.get('result', 'unknown')}" + (f" ({s['reason']})" if s.get("reason") else "")),
+        ("Duration", _num(s.get("sim_time_s"), ".1f", " s")),
+        ("Distance driven", _num(driven, ".2f", " m")),
+        ("Farthest chainage", _num(farthest, ".2f", " m")),
+        ("Final position", _num(odo[-1] if odo else s.get("distance_m"), ".2f", " m")),
+        ("Attempts at tees", ", ".join(f"step {st.get('index')}: {st.get('attempts')}" for st in tees) or "no tees"),
+        ("Observations", str(len(run.observations))),
+    ]
+    rows = [
+        {"n": i, "t": _num(r.t_s, ".2f", missing="—"), "d": _num(r.distance_m, ".2f", missing="—"),
+         "kind": r.kind, "label": r.label, "step": "" if r.step is None else r.step,
+         "attempt": "" if r.attempt is None else r.attempt, "cause": r.cause, "detail": r.detail,
+         "colour": MARKER_COLOURS.get(r.kind, "gray")}
+        for i, r in enumerate(run.observations, 1)
+    ]
+    images: list[tuple[str, str]] = [("Route: plan view", _b64(plan_png(run.pipe, odo, run.observations)))]
+    notes: list[str] = []
+    if run.telemetry.get("t_s"):
+        images.append(("Telemetry against distance along the pipe", _b64(plot_png(run.run_dir, "distance"))))
+        images.append(("Telemetry against time", _b64(plot_png(run.run_dir, "time"))))
+    else:
+        notes.append("telemetry.csv is missing or empty: no plots")
+    faults = [row for row in rows if row["kind"] in ("fault", "failed attempt", "step failed")]
+    return {
+        "kind": "run", "title": f"Inspection report: {run.mission_name}", "header": header, "summary": summary,
+        "steps": steps, "rows": rows, "images": images, "faults": faults, "notes": notes,
+        "result": s.get("result", "unknown"), "version": __version__,
+    }
+
+
+def is_campaign_dir(path: Path) -> bool:
+    return (Path(path) / CAMPAIGN_FILE).is_file()
+
+
+def _rate(v: Any, ci: Any) -> str:
+    if not isinstance(v, int | float) or isinstance(v, bool):
+        return "—"
+    text = f"{100 * v:.1f} %"
+    if isinstance(ci, list | tuple) and len(ci) == 2 and all(isinstance(c, int | float) for c in ci):
+        text += f" [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}]"
+    return text
+
+
+def _histogram_key(kv: tuple[str, Any]) -> int:
+    return int(kv[0]) if kv[0].isdigit() else 0
+
+
+def campaign_context(path: Path) -> dict[str, Any]:
+    """The campaign templates' values from ``campaign.json`` (and ``campaign.png`` if present)."""
+    doc = read_json(Path(path) / CAMPAIGN_FILE)
+    if not isinstance(doc, dict) or not isinstance(doc.get("missions"), list):
+        raise ConfigError(f"{Path(path) / CAMPAIGN_FILE}: not a campaign document")
+    info: dict[str, Any] = doc["campaign"] if isinstance(doc.get("campaign"), dict) else {}
+    missions = []
+    for m in doc["missions"]:
+        if not isinstance(m, dict):
+            continue
+        latency: dict[str, Any] = m["latency_s"] if isinstance(m.get("latency_s"), dict) else {}
+        causes = [("false trigger", m.get("false_triggers")), ("missed junction", m.get("missed")),
+                  ("traverse failed after the trigger (late trigger or traction loss)", m.get("traverse_failures"))]
+        results: dict[str, Any] = m["results"] if isinstance(m.get("results"), dict) else {}
+        histogram: dict[str, Any] = m["attempts_histogram"] if isinstance(m.get("attempts_histogram"), dict) else {}
+        hist: list[tuple[str, Any]] = sorted(((str(k), v) for k, v in histogram.items()), key=_histogram_key)
+        missions.append({
+            "name": str(m.get("name") or m.get("mission") or "?"),
+            "first": _rate(m.get("first_attempt_rate"), m.get("first_attempt_ci")),
+            "per_attempt": _rate(m.get("per_attempt_rate"), m.get("per_attempt_ci")),
+            "mission": _rate(m.get("mission_success_rate"), m.get("mission_success_ci")),
+            "attempts": _num(m.get("mean_attempts"), ".2f", missing="—"),
+            "latency": _num(latency.get("median"), ".3f", " s", missing="—")
+            + " / " + _num(latency.get("p95"), ".3f", " s", missing="—"),
+            "causes": [(k, v) for k, v in causes if isinstance(v, int)],
+            "results": sorted((str(k), v) for k, v in results.items()),
+            "histogram": hist,
+        })
+    images = []
+    png = Path(path) / "campaign.png"
+    if png.is_file():
+        images.append(("Success rates", _b64(png.read_bytes())))
+    header = [(k.replace("_", " "), f"{v:.4g}" if isinstance(v, float) else str(v)) for k, v in info.items()]
+    return {"kind": "campaign", "title": f"Campaign report: {Path(path).name}", "header": header,
+            "missions": missions, "images": images, "version": __version__}
+
+
+def _md_cell(value: Any) -> str:
+    """A Markdown table cell: no pipes or newlines to break the table."""
+    return str(value).replace("\\", "\\\\").replace("|", "\\|").replace("\n", " ").replace("\r", " ")
+
+
+def _environment() -> Any:
+    from jinja2 import Environment, PackageLoader, StrictUndefined
+
+    env = Environment(
+        loader=PackageLoader("airo_mission.report", "templates"),
+        autoescape=lambda name: name is not None and name.endswith(".html.j2"),
+        undefined=StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+    )
+    env.filters["md"] = _md_cell
+    return env
+
+
+def render(context: dict[str, Any], fmt: str, generated_utc: str) -> str:
+    """The report text in ``fmt`` (html or md) from a context."""
+    name = f"{context['kind']}.{'md' if fmt == 'md' else 'html'}.j2"
+    return str(_environment().get_template(name).render(**context, generated_utc=generated_utc))
+
+
+def to_pdf(html: str) -> bytes:
+    """HTML → PDF through WeasyPrint (the ``report`` extra)."""
+    try:
+        from weasyprint import HTML
+    except ImportError:
+        raise ConfigError("--format pdf needs WeasyPrint: pip install 'airo-mission[report]'") from None
+    except OSError as exc:  # WeasyPrint is there but pango is not
+        raise ConfigError(f"--format pdf: WeasyPrint cannot load its libraries ({str(exc)[:120]}); "
+                          "install pango (docs/report.md)") from None
+    return bytes(HTML(string=html).write_pdf())
+
+
+def build_report(
+    path: Path, fmt: str = "html", pipe: PipeNetwork | None = None,
+    now: Callable[[], datetime] = lambda: datetime.now(UTC),
+) -> bytes:
+    """The report of a run or campaign directory in ``fmt``; writes the observations files if missing."""
+    if fmt not in FORMATS:
+        raise ConfigError(f"--format {fmt}: not one of {', '.join(FORMATS)}")
+    path = Path(path)
+    if is_campaign_dir(path):
+        context = campaign_context(path)
+    else:
+        run = load_run(path, pipe=pipe)
+        if not (path / OBSERVATIONS_CSV).exists() or not (path / OBSERVATIONS_JSON).exists():
+            _write_observations_quietly(run)
+        context = run_context(run)
+    generated = now().strftime("%Y-%m-%dT%H:%M:%SZ")
+    text = render(context, "md" if fmt == "md" else "html", generated)
+    return to_pdf(text) if fmt == "pdf" else text.encode("utf-8")
+
+
+def _write_observations_quietly(run: RunData) -> None:
+    """The table beside the run, for spreadsheets; a read-only run directory only loses the files."""
+    from airo_mission.report.files import write_atomic
+    from airo_mission.telemetry.observations import rows_to_csv, rows_to_json
+
+    try:
+        write_atomic(run.run_dir / OBSERVATIONS_CSV, rows_to_csv(run.observations))
+        write_atomic(run.run_dir / OBSERVATIONS_JSON, rows_to_json(run.mission_name, run.observations))
+    except ConfigError:
+        pass
