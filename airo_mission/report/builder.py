@@ -50,6 +50,13 @@ def _travel(odo: list[float]) -> tuple[float, float]:
     return sum(abs(b - a) for a, b in zip(good, good[1:], strict=False)), max(good)
 
 
+def _css_colour(name: str) -> str:
+    """A matplotlib colour name as CSS hex (the plan view's markers and the table's dots match)."""
+    from matplotlib.colors import to_hex
+
+    return str(to_hex(name))
+
+
 def run_context(run: RunData) -> dict[str, Any]:
     """Everything the run templates show, as plain values (no Markup)."""
     from airo_mission.telemetry.plot import plot_png
@@ -89,7 +96,7 @@ def run_context(run: RunData) -> dict[str, Any]:
         {"n": i, "t": _num(r.t_s, ".2f", missing="—"), "d": _num(r.distance_m, ".2f", missing="—"),
          "kind": r.kind, "label": r.label, "step": "" if r.step is None else r.step,
          "attempt": "" if r.attempt is None else r.attempt, "cause": r.cause, "detail": r.detail,
-         "colour": MARKER_COLOURS.get(r.kind, "gray")}
+         "colour": _css_colour(MARKER_COLOURS.get(r.kind, "gray"))}
         for i, r in enumerate(run.observations, 1)
     ]
     images: list[tuple[str, str]] = [("Route: plan view", _b64(plan_png(run.pipe, odo, run.observations)))]
