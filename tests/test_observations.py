@@ -156,3 +156,17 @@ def test_written_atomically_in_both_forms(failing_run: Path) -> None:
     assert [r["kind"] for r in table] == [r["kind"] for r in doc["rows"]]
     assert table[1]["cause"] == doc["rows"][1]["cause"] == AT_JUNCTION
     assert not list(failing_run.glob("*.tmp")) and not list(failing_run.glob(".*"))
+
+
+def test_a_tee_never_passed_is_in_the_table(tmp_path: Path) -> None:
+    text = COURSE_D.read_text().replace("threshold_deg: 1.0", "threshold_deg: 5.0")  # never triggers
+    assert "threshold_deg: 5.0" in text
+    mission = tmp_path / "never.yaml"
+    mission.write_text(text)
+    result = execute(load_mission(mission), record=False)
+    rows = observation_rows(load_mission(mission), result.events)
+    (tee,) = [r for r in rows if r.kind == "tee"]
+    assert tee.label == "tee, exit branch not taken" and tee.attempt == 5 and "retries exhausted" in tee.detail
+    failed = [r for r in rows if r.kind == "failed attempt"]
+    assert len(failed) == 5 and {r.cause for r in failed} == {"missed junction"}
+    assert rows[-1].label == "run aborted"

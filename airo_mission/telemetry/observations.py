@@ -160,6 +160,7 @@ class _Fold:
             row = self.failed.get((step, int(e.get("attempts") or 0)))
             if row is not None:
                 self.replace(row, detail=f"{row.detail}; retries exhausted, step aborted")
+            self.tee_not_passed(e, step, t, d)
         elif name == "transition":
             self.transition(e, t, d)
         elif name in _FAULT_EVENTS:
@@ -252,6 +253,19 @@ class _Fold:
         label = f"tee, exit {exit_leg} taken"
         self.rows.append(Observation(t, det, "tee", label, step, attempts, "",
                                      f"{attempts} attempt(s); {detail}"))
+
+    def tee_not_passed(self, e: dict[str, Any], step: int, t: float, d: float) -> None:
+        """A T-branch step that ran out of attempts: its tee is in the table too, as not passed."""
+        if self.step_kinds.get(step, "tbranch") != "tbranch":
+            return
+        tee = self.step_tee.get(step)
+        attempts = int(e.get("attempts") or self.attempts.get(step, 1))
+        detail = f"{attempts} attempt(s), retries exhausted"
+        if tee is not None:
+            self.tee_rows.add(tee.index)
+            detail += f"; entered from the {tee.params.entry} line; at {_fmt_m(tee.start_m)} by the pipe file"
+        label = f"tee, exit {self.step_exit.get(step, '?')} not taken"
+        self.rows.append(Observation(t, d, "tee", label, step, attempts, "", detail))
 
     def features(self, track: Sequence[tuple[float, float]]) -> None:
         """Bends (and tees no T-branch step went through) where odometry first reaches them."""
