@@ -228,11 +228,9 @@ def build_report(
 
 def _write_observations_quietly(run: RunData) -> None:
     """The table beside the run, for spreadsheets; a read-only run directory only loses the files."""
-    from airo_mission.report.files import write_atomic
-    from airo_mission.telemetry.observations import rows_to_csv, rows_to_json
+    from airo_mission.telemetry.observations import save_observations
 
     try:
-        write_atomic(run.run_dir / OBSERVATIONS_CSV, rows_to_csv(run.observations))
-        write_atomic(run.run_dir / OBSERVATIONS_JSON, rows_to_json(run.mission_name, run.observations))
+        save_observations(run.run_dir, run.mission_name, run.observations)
     except ConfigError:
         pass

@@ -40,6 +40,7 @@ __all__ = [
     "failure_cause",
     "observation_rows",
     "write_observations",
+    "save_observations",
     "rows_to_csv",
     "rows_to_json",
     "OBSERVATIONS_CSV",
@@ -335,17 +336,28 @@ def rows_to_json(mission_name: str, rows: Sequence[Observation]) -> str:
     return json.dumps(data, indent=1, allow_nan=False) + "\n"
 
 
+def save_observations(run_dir: Path, mission_name: str, rows: Sequence[Observation]) -> None:
+    """Write ``rows`` as ``observations.csv`` and ``observations.json`` into ``run_dir`` (each atomically).
+
+    For the engine at the end of a run: ``save_observations(run_dir, name,
+    observation_rows(loaded, events))``. ConfigError (one line) on an OS error.
+    """
+    from airo_mission.report.files import write_atomic  # the one atomic writer (lazily: no cycle)
+
+    write_atomic(Path(run_dir) / OBSERVATIONS_CSV, rows_to_csv(rows))
+    write_atomic(Path(run_dir) / OBSERVATIONS_JSON, rows_to_json(mission_name, rows))
+
+
 def write_observations(run_dir: Path, pipe: PipeNetwork | None = None) -> list[Observation]:
     """Build the table of ``run_dir`` from its files and write both forms (each atomically).
 
-    ``pipe`` overrides the pipe network found by :func:`airo_mission.report.inputs.run_pipe`.
-    ConfigError when the run directory cannot be read or written.
+    ``pipe`` overrides the pipe network the run directory gives (its ``pipe.yaml``,
+    else the built-in course its mission names). ConfigError when the run
+    directory cannot be read or written.
     """
-    # the run-directory readers and the atomic writer live with the report (lazily: no cycle)
-    from airo_mission.report.files import write_atomic
+    # the run-directory readers live with the report
     from airo_mission.report.inputs import load_run
 
     run = load_run(Path(run_dir), pipe=pipe)
-    write_atomic(Path(run_dir) / OBSERVATIONS_CSV, rows_to_csv(run.observations))
-    write_atomic(Path(run_dir) / OBSERVATIONS_JSON, rows_to_json(run.mission_name, run.observations))
+    save_observations(run_dir, run.mission_name, run.observations)
     return run.observations
