@@ -35,6 +35,7 @@ from airo_mission.mission.timing import default_timeout_s, traverse_s
 __all__ = [
     "Mission",
     "OperatorPolicy",
+    "JobInfo",
     "NoiseOptions",
     "FaultInjection",
     "SimOptions",
@@ -315,6 +316,20 @@ class OperatorPolicy(StrictModel):
 # ---------------------------------------------------------------- mission
 
 
+class JobInfo(StrictModel):
+    """Who the run is for and where: the header of the inspection report (``airo-mission report``).
+
+    Every field is optional free text; ``--operator NAME`` on run/dry-run
+    names the operator when the mission file does not.
+    """
+
+    site: str = Field("", max_length=200, description="site or street of the inspection")
+    pipe_id: str = Field("", max_length=200, description="the client's identifier of the pipe run")
+    client: str = Field("", max_length=200)
+    operator: str = Field("", max_length=200, description="who drove the robot")
+    notes: str = Field("", max_length=10_000)
+
+
 class Mission(StrictModel):
     """A whole mission file, version 1."""
 
@@ -330,6 +345,7 @@ class Mission(StrictModel):
     safety: Safety = Safety()
     on_abort: Literal["stop", "return"] = Field("stop", description="'return' drives to the entry")
     operator: OperatorPolicy = Field(default_factory=OperatorPolicy)
+    job: JobInfo | None = Field(None, description="job data for the inspection report (site, pipe, client, ...)")
     steps: list[Step] = Field(min_length=1, max_length=10_000)
 
     @field_validator("version", mode="before")

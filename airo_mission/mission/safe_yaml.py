@@ -131,7 +131,8 @@ def parse_yaml(text: str, file: str, *, what: str = "mission file", root: type =
         loader.dispose()
     shape = "a mapping of fields (name: value)" if root is dict else "a list"
     if parsed.data is None:
-        raise _fail(file, 1, 1, f"the file is empty: a {what} is {shape}")
+        empty = "a mapping of fields" if root is dict else "a list"
+        raise _fail(file, 1, 1, f"the file is empty: a {what} is {empty}")
     if not isinstance(parsed.data, root):
         kind = {dict: "a mapping", list: "a list"}.get(type(parsed.data), "a single value")
         line, col = parsed.positions.values.get((), (1, 1))
