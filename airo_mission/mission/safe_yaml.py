@@ -134,7 +134,8 @@ def parse_yaml(text: str, file: str, *, what: str = "mission file", root: type =
         empty = "a mapping of fields" if root is dict else "a list"
         raise _fail(file, 1, 1, f"the file is empty: a {what} is {empty}")
     if not isinstance(parsed.data, root):
-        kind = {dict: "a mapping", list: "a list"}.get(type(parsed.data), "a single value")
+        data = parsed.data
+        kind = "a mapping" if isinstance(data, dict) else "a list" if isinstance(data, list) else "a single value"
         line, col = parsed.positions.values.get((), (1, 1))
         raise _fail(file, line, col, f"a {what} is {shape}, found {kind}")
     return parsed
