@@ -18,10 +18,13 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.backends.base import Backend
-from airo_mission.engine.session import RunResult, execute
+from airo_mission.engine.clock import WallClock
+from airo_mission.engine.operator_script import load_operator_script
+from airo_mission.engine.session import RunResult, Session
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import MissionFileError
 from airo_mission.mission.loader import LoadedMission, load_mission
+from airo_mission.operator.monitor import monitor_for
 from airo_mission.report.record import check_operator, record_job
 from airo_mission.telemetry.run_dir import make_run_dir
 from airo_mission.values import parse_detector
@@ -36,6 +39,15 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, metavar="DIR", help="run directory to create (default runs/<name>-<UTC>)")
     p.add_argument("--json", action="store_true", help="print only the summary document on stdout")
     p.add_argument("--operator", metavar="NAME", help="who drives the robot (job.json, in the report's header)")
+    p.add_argument(
+        "--operator-script",
+        type=Path,
+        metavar="FILE",
+        help="operator commands at set times: a YAML list of {at_s | at_m, command, args} (docs/operating.md)",
+    )
+    p.add_argument(
+        "--quiet", action="store_true", help="no live view on a terminal: one status line per second on stderr"
+    )
 
 
 def add_detector_argument(p: argparse.ArgumentParser) -> None:
@@ -58,6 +70,9 @@ def register(subparsers: Any) -> None:
     )
     add_common_arguments(p)
     p.add_argument("--seed", type=int, metavar="N", help="simulator seed (default: the mission's)")
+    p.add_argument(
+        "--realtime", action="store_true", help="run the simulator on the wall clock (50 ms ticks), to train on the live view"
+    )
     add_detector_argument(p)
     p.set_defaults(func=run)
 
@@ -110,6 +125,14 @@ def run_mission_command(
     resumed one.
     """
     operator = check_operator(getattr(args, "operator", None))  # before anything runs
+    script = None
+    if getattr(args, "operator_script", None) is not None:
+        try:
+            script = load_operator_script(args.operator_script)
+        except MissionFileError as exc:
+            for item in exc.errors:
+                print(item.format(), file=sys.stderr)
+            return EXIT_INVALID
     loaded = load_or_report(args.file)
     if loaded is None:
         return EXIT_INVALID
@@ -120,11 +143,13 @@ def run_mission_command(
         backend = make_backend(loaded, run_dir)
         out = run_dir
     stop = StopRequest()
-    with stop_on_signals(stop):
-        result = execute(
-            loaded, backend_name=backend_name, backend=backend, out_dir=out, seed=seed, stop=stop, resume=resume,
-            detector_override=detector_override,
-        )
+    session = Session(
+        loaded, backend_name=backend_name, backend=backend, out_dir=out, seed=seed, stop=stop, resume=resume,
+        detector_override=detector_override, operator_script=script,
+        clock=WallClock() if getattr(args, "realtime", False) else None,
+    )
+    with stop_on_signals(stop), monitor_for(session, live=not (args.json or getattr(args, "quiet", False))) as monitor:
+        result = session.run(idle=monitor.idle)
     if result.run_dir is not None:
         record_job(result.run_dir, loaded.pipe, operator)
     print_result(result, args.json)

@@ -346,11 +346,13 @@ class Runner(Operated, Stopping):
         )
 
     # ------------------------------------------------------------- the loop
-    def run(self, until: Callable[[], bool] | None = None) -> None:
+    def run(self, until: Callable[[], bool] | None = None, idle: Callable[[float], None] | None = None) -> None:
         """Tick on the clock's drift-free schedule until a final state (or until ``until()`` holds).
 
         Every fault ends the run braked and recorded (``state.result``); the
-        backend stays open (the session closes it).
+        backend stays open (the session closes it). ``idle(next_tick_s)`` is
+        called between ticks, before the sleep, with the clock time of the
+        next tick: a live view draws there, in the tick loop's own thread.
         """
         st = self.state
         try:
@@ -366,6 +368,8 @@ class Runner(Operated, Stopping):
                 if not self.tick():
                     break
                 k += 1
+                if idle is not None:
+                    idle(start_s + k * self.period_s)
                 self.clock.sleep_until(start_s + k * self.period_s)  # start + k·period: no drift
         except KeyboardInterrupt:
             self.stop.request(2)

@@ -24,6 +24,7 @@ from __future__ import annotations
 import copy
 import json
 import time
+from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -339,12 +340,15 @@ class Session:
             ticks = runner.state.tick
         return self.reducer.summary(extra=extra, ticks=ticks)
 
-    def run(self) -> RunResult:
-        """Run to the end (faults included) and write the summary; the backend is closed after."""
+    def run(self, idle: Callable[[float], None] | None = None) -> RunResult:
+        """Run to the end (faults included) and write the summary; the backend is closed after.
+
+        ``idle(next_tick_s)`` runs between ticks (a live view, status lines).
+        """
         runner = self.runner or self.build()
         ground_truth = None
         try:
-            runner.run()
+            runner.run(idle=idle)
             ground_truth = self.backend.ground_truth() if runner.state.result is not None else None
         finally:
             try:

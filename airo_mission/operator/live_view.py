@@ -1,0 +1,193 @@
+"""The terminal live view of a run (rich), its keys, and the plain status lines without a terminal.
+
+Both are drawn from the runner's idle hook, between ticks, in the tick
+loop's own thread: no drawing thread competes with the control loop for the
+interpreter, and on the wall clock a frame is drawn only when at least
+:data:`MIN_IDLE_S` is left before the next tick. The view shows what the
+engine decided from sensor frames (the newest telemetry row, the run state,
+the events), never simulator ground truth, and refreshes at
+:data:`REFRESH_S`. Keys put commands on the session's queue (source
+``keyboard``); the runner decides them at its next tick like any other
+channel. Ctrl-C still stops the run (the terminal keeps its signal keys).
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import sys
+import time
+from typing import Any, TextIO
+
+from rich.console import Console, Group
+from rich.live import Live
+from rich.panel import Panel
+from rich.table import Table
+from rich.text import Text
+
+from airo_mission.engine.clock import WallClock
+from airo_mission.errors import AiroMissionError
+from airo_mission.operator.snapshot import Snapshot, status_line
+
+__all__ = ["KEYS", "LiveView", "StatusLines", "REFRESH_S", "MIN_IDLE_S", "JOG_STEP_M"]
+
+REFRESH_S = 0.25
+MIN_IDLE_S = 0.010
+#: One press of a jog key moves this far.
+JOG_STEP_M = 0.05
+
+#: key → (command, args, label)
+KEYS: dict[str, tuple[str, dict[str, Any], str]] = {
+    "h": ("hold", {}, "hold"),
+    "r": ("resume", {}, "resume"),
+    "s": ("switch", {}, "switch now"),
+    "t": ("retry", {}, "retry"),
+    "k": ("skip", {}, "skip step"),
+    "a": ("abort", {}, "abort"),
+    "b": ("brake", {}, "BRAKE"),
+    "-": ("jog", {"distance_m": -JOG_STEP_M}, f"jog −{JOG_STEP_M * 100:.0f} cm"),
+    "+": ("jog", {"distance_m": JOG_STEP_M}, f"jog +{JOG_STEP_M * 100:.0f} cm"),
+}
+
+
+class _Paced:
+    """Draw at most every REFRESH_S of wall time, and on the wall clock only with idle time left."""
+
+    def __init__(self, runner: Any) -> None:
+        self.runner = runner
+        self.realtime = isinstance(runner.clock, WallClock)
+        self.last = 0.0
+
+    def due(self, next_tick_s: float) -> bool:
+        now = time.monotonic()
+        if now - self.last < REFRESH_S:
+            return False
+        if self.realtime and next_tick_s - self.runner.clock.now() < MIN_IDLE_S:
+            return False
+        self.last = now
+        return True
+
+
+class StatusLines:
+    """Without a terminal (or with ``--quiet``/``--json``): one status line per second on stderr."""
+
+    def __init__(self, session: Any, snapshot: Snapshot, out: TextIO | None = None, every_s: float = 1.0) -> None:
+        self.session, self.snapshot = session, snapshot
+        self.out = out or sys.stderr
+        self.every_s = every_s
+        self.last = 0.0
+
+    def idle(self, next_tick_s: float) -> None:
+        now = time.monotonic()
+        if now - self.last < self.every_s:
+            return
+        self.last = now
+        runner = self.session.runner
+        print(status_line(self.snapshot, runner.state, runner.clock.overruns), file=self.out, flush=True)
+
+
+class LiveView:
+    """rich live view on the terminal, with keys for the operator commands."""
+
+    def __init__(self, session: Any, snapshot: Snapshot, *, keys: bool = True, console: Console | None = None) -> None:
+        self.session, self.snapshot = session, snapshot
+        self.console = console or Console(stderr=True)
+        self.keys = keys
+        self._live: Live | None = None
+        self._paced: _Paced | None = None
+        self._fd: int | None = None
+        self._saved: Any = None
+        self.message = ""
+
+    # ------------------------------------------------------------- lifecycle
+    def __enter__(self) -> LiveView:
+        if self.keys and sys.stdin.isatty():
+            import termios
+            import tty
+
+            self._fd = sys.stdin.fileno()
+            self._saved = termios.tcgetattr(self._fd)
+            tty.setcbreak(self._fd)  # keys without Enter; Ctrl-C still sends SIGINT
+        self._live = Live(self._render(), console=self.console, auto_refresh=False, transient=False)
+        self._live.start()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        try:
+            if self._live is not None:
+                self._live.update(self._render(), refresh=True)
+                self._live.stop()
+        finally:
+            if self._fd is not None:
+                import termios
+
+                termios.tcsetattr(self._fd, termios.TCSADRAIN, self._saved)
+
+    # ------------------------------------------------------------- per idle
+    def idle(self, next_tick_s: float) -> None:
+        if self._fd is not None:
+            self._read_keys()
+        if self._paced is None:
+            self._paced = _Paced(self.session.runner)
+        if self._live is not None and self._paced.due(next_tick_s):
+            self._live.update(self._render(), refresh=True)
+
+    def _read_keys(self) -> None:
+        assert self._fd is not None
+        while select.select([self._fd], [], [], 0)[0]:
+            data = os.read(self._fd, 32).decode("utf-8", "replace")
+            if not data:
+                return
+            for ch in data:
+                self.press(ch)
+
+    def press(self, key: str) -> None:
+        """One key: its command goes on the queue (an unknown key says which keys there are)."""
+        entry = KEYS.get("+" if key == "=" else key)
+        if entry is None:
+            self.message = f"key {key!r}: " + ", ".join(f"{k} {label}" for k, (_, _, label) in KEYS.items())
+            return
+        name, args, label = entry
+        try:
+            self.session.command(name, dict(args), source="keyboard")
+            self.message = f"{label}: sent"
+        except AiroMissionError as exc:
+            self.message = f"{label}: {exc}"
+
+    # ------------------------------------------------------------- drawing
+    def _render(self) -> Any:
+        snap, runner = self.snapshot, self.session.runner
+        state = runner.state if runner is not None else None
+        row = snap.last_row
+        info = Table.grid(padding=(0, 2))
+        info.add_column(style="bold")
+        info.add_column()
+        if state is None or row is None:
+            info.add_row("mission", f"{snap.mission}: starting")
+        else:
+            step = state.step
+            where = (f"step {step} {snap.kinds[step]}" if step is not None and 0 <= step < len(snap.kinds)
+                     else state.machine_state)
+            info.add_row("mission", snap.mission + (f"  — {snap.result}" if snap.result else ""))
+            info.add_row("step", f"{where}{' / ' + state.phase if state.phase else ''}   attempt {state.attempt}")
+            info.add_row("time / distance", f"{row.t_s:.2f} s   {row.odometry_m:.3f} m along the pipe")
+            target = f" (θ3d {row.theta3d_deg:+.1f}°)" if row.mode == "ANGLE" else ""
+            info.add_row("mode", Text(f"{row.mode}   τ3 {row.tau3_nm:+.2f} Nm (τ3d {row.tau3d_nm:+.2f})   "
+                                      f"θ3 {row.theta3_deg:+.1f}°{target}   v {row.speed_mps:.3f} m/s"))
+            info.add_row("detector", Text(snap.signal()))
+            info.add_row("held", Text(state.hold_reason, style="bold yellow") if state.held else Text("no"))
+            info.add_row("faults", Text(snap.fault, style="bold red") if snap.fault else Text("none"))
+            info.add_row("overruns", str(runner.clock.overruns))
+            info.add_row("last command", Text(snap.last_command or "—"))
+        keys = Table(show_header=False, box=None, padding=(0, 1))
+        keys.add_column(style="bold cyan")
+        keys.add_column()
+        allowed = runner.availability() if runner is not None else {}
+        for key, (name, _, label) in KEYS.items():
+            why = allowed.get(name, "not running")
+            keys.add_row(Text(key), Text(label) if why is None else Text(f"{label} — {why}", style="dim"))
+        log = Text("\n".join(snap.log))
+        parts: list[Any] = [info, Panel(keys, title="keys"), Panel(log, title="events")]
+        if self.message:
+            parts.append(Text(self.message, style="italic"))
+        return Panel(Group(*parts), title="airo-mission live")
