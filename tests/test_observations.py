@@ -22,8 +22,9 @@ from airo_mission.engine.steps.return_ import ReturnBehaviour
 from airo_mission.engine.steps.straight import StraightBehaviour
 from airo_mission.engine.steps.tbranch import RETRYABLE, TBranchBehaviour
 from airo_mission.mission.loader import load_mission, load_pipe
+from airo_mission.report.inputs import write_observations
 from airo_mission.telemetry.causes import AT_JUNCTION, CAUSES, FeatureSpan, failure_cause, lay_out
-from airo_mission.telemetry.observations import observation_rows, write_observations
+from airo_mission.telemetry.observations import observation_rows
 
 
 @pytest.fixture(scope="module")

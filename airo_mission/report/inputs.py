@@ -10,7 +10,6 @@ on top. Bad files give a ConfigError (one line), never a traceback.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,16 +18,15 @@ from typing import Any
 from airo_mission.errors import AiroMissionError, ConfigError
 from airo_mission.mission.model import Mission
 from airo_mission.mission.pipe import PipeNetwork
-from airo_mission.telemetry.observations import Observation, observation_rows
+from airo_mission.telemetry.observations import Observation, observation_rows, save_observations
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
+from airo_mission.telemetry.run_files import read_events, read_json
 
-__all__ = ["RunData", "load_run", "read_json", "read_events", "JOB_FILE", "PIPE_FILE", "JOB_FIELDS"]
+__all__ = ["RunData", "load_run", "write_observations", "read_json", "read_events", "JOB_FILE", "PIPE_FILE", "JOB_FIELDS"]
 
 JOB_FILE = "job.json"
 PIPE_FILE = "pipe.yaml"
 JOB_FIELDS = ("site", "pipe_id", "client", "operator", "notes")
-#: A line of events.jsonl longer than this is not an event (bounded reading).
-MAX_EVENT_LINE = 1 << 20
 
 
 @dataclass
@@ -45,40 +43,6 @@ class RunData:
     events: list[dict[str, Any]]
     telemetry: dict[str, list[Any]]
     observations: list[Observation] = field(default_factory=list)
-
-
-def read_json(path: Path) -> Any:
-    """A JSON file, or None when absent; ConfigError when unreadable or malformed."""
-    if not path.exists():
-        return None
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read ({exc})") from None
-    except (ValueError, RecursionError) as exc:
-        raise ConfigError(f"{path}: not valid JSON ({str(exc)[:80]})") from None
-
-
-def read_events(run_dir: Path) -> list[dict[str, Any]]:
-    """The events of ``events.jsonl`` (a torn last line, as a crash leaves it, is dropped)."""
-    path = run_dir / EVENTS_FILE
-    if not path.exists():
-        return []
-    out: list[dict[str, Any]] = []
-    try:
-        with open(path, encoding="utf-8") as f:
-            for n, line in enumerate(f, 1):
-                if len(line) > MAX_EVENT_LINE:
-                    raise ConfigError(f"{path}:{n}: line of {len(line)} characters is not an event")
-                try:
-                    e = json.loads(line)
-                except (ValueError, RecursionError):
-                    break  # a partial last line (or garbage from there on)
-                if isinstance(e, dict):
-                    out.append(e)
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read events ({exc})") from None
-    return out
 
 
 def _mission(run_dir: Path) -> Mission | None:
@@ -157,3 +121,15 @@ def load_run(run_dir: Path, pipe: PipeNetwork | None = None) -> RunData:
     run = RunData(run_dir, name, mission, net, source, summary, _job(run_dir, mission, summary), events, cols)
     run.observations = observation_rows(mission, events, net, _track(cols))
     return run
+
+
+def write_observations(run_dir: Path, pipe: PipeNetwork | None = None) -> list[Observation]:
+    """Build the table of ``run_dir`` from its files and write both forms (each atomically).
+
+    ``pipe`` overrides the pipe network the run directory gives (its ``pipe.yaml``,
+    else the built-in course its mission names). ConfigError when the run
+    directory cannot be read or written.
+    """
+    run = load_run(Path(run_dir), pipe=pipe)
+    save_observations(run_dir, run.mission_name, run.observations)
+    return run.observations

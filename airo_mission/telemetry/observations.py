@@ -10,7 +10,7 @@ odometry as the events record it (the engine never sees the simulator's
 ground truth, and neither does this table).
 
 :func:`observation_rows` is the pure core (the engine may call it at the end
-of a run); :func:`write_observations` writes ``observations.csv`` and
+of a run); :func:`airo_mission.report.inputs.write_observations` writes ``observations.csv`` and
 ``observations.json`` into a run directory, each atomically. Causes are
 derived in :func:`failure_cause`; ``docs/report.md`` explains each one.
 """
@@ -39,7 +39,6 @@ __all__ = [
     "lay_out",
     "failure_cause",
     "observation_rows",
-    "write_observations",
     "save_observations",
     "rows_to_csv",
     "rows_to_json",
@@ -346,18 +345,3 @@ def save_observations(run_dir: Path, mission_name: str, rows: Sequence[Observati
 
     write_atomic(Path(run_dir) / OBSERVATIONS_CSV, rows_to_csv(rows))
     write_atomic(Path(run_dir) / OBSERVATIONS_JSON, rows_to_json(mission_name, rows))
-
-
-def write_observations(run_dir: Path, pipe: PipeNetwork | None = None) -> list[Observation]:
-    """Build the table of ``run_dir`` from its files and write both forms (each atomically).
-
-    ``pipe`` overrides the pipe network the run directory gives (its ``pipe.yaml``,
-    else the built-in course its mission names). ConfigError when the run
-    directory cannot be read or written.
-    """
-    # the run-directory readers live with the report
-    from airo_mission.report.inputs import load_run
-
-    run = load_run(Path(run_dir), pipe=pipe)
-    save_observations(run_dir, run.mission_name, run.observations)
-    return run.observations

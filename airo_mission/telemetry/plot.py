@@ -20,6 +20,7 @@ from typing import Any
 
 from airo_mission.errors import ConfigError
 from airo_mission.telemetry.run_dir import SUMMARY_FILE, TELEMETRY_FILE
+from airo_mission.telemetry.run_files import read_events as read
 
 __all__ = ["plot_run", "plot_png", "read_telemetry", "read_events", "X_AXES", "state_segments"]
 
@@ -51,9 +52,7 @@ def read_telemetry(run_dir: Path) -> dict[str, list[Any]]:
 
 
 def read_events(run_dir: Path) -> list[dict[str, Any]]:
-    """The events of a run (bounded reading: see :func:`airo_mission.report.inputs.read_events`)."""
-    from airo_mission.report.inputs import read_events as read
-
+    """The events of a run (bounded reading: :func:`airo_mission.telemetry.run_files.read_events`)."""
     return read(Path(run_dir))
 
 
