@@ -11,9 +11,9 @@ from collections.abc import Sequence
 from typing import Any
 
 from airo_mission.campaign.stats import median_p95, rate, wilson_interval
-from airo_mission.campaign.trial import TrialRecord
+from airo_mission.campaign.trial import FAILURE_CAUSES, TrialRecord
 
-__all__ = ["aggregate_mission", "rate_entry"]
+__all__ = ["aggregate_mission", "rate_entry", "failure_breakdown"]
 
 
 def _ci(successes: int, n: int) -> list[float] | None:
@@ -23,6 +23,22 @@ def _ci(successes: int, n: int) -> list[float] | None:
 def rate_entry(successes: int, n: int) -> dict[str, Any]:
     """``{"rate", "ci", "successes", "n"}`` for one proportion."""
     return {"rate": rate(successes, n), "ci": _ci(successes, n), "successes": successes, "n": n}
+
+
+def failure_breakdown(records: Sequence[TrialRecord]) -> tuple[dict[str, int], list[dict[str, Any]]]:
+    """Failed trials by cause (every cause listed, zeros included) and each failed trial with its seed.
+
+    ``dry-run --seed SEED`` of the same mission (with the campaign's
+    ``--detector``) reproduces a listed trial exactly: a trial is that dry-run, in memory.
+    """
+    causes = Counter(r.failure_cause or "other" for r in records if not r.completed)
+    failing = [
+        {"trial": r.trial_index, "seed": r.seed, "result": r.result, "cause": r.failure_cause or "other",
+         "reason": r.reason}
+        for r in records
+        if not r.completed
+    ]
+    return {c: causes[c] for c in FAILURE_CAUSES}, failing
 
 
 def aggregate_mission(records: Sequence[TrialRecord]) -> dict[str, Any]:
@@ -48,6 +64,7 @@ def aggregate_mission(records: Sequence[TrialRecord]) -> dict[str, Any]:
     for o in outcomes:
         per_step.setdefault(o.step_index, []).append(o)
     results = Counter(r.result for r in records)
+    failures, failing = failure_breakdown(records)
     return {
         "first_attempt_rate": rate(first_ok, steps_n),
         "first_attempt_ci": _ci(first_ok, steps_n),
@@ -62,6 +79,9 @@ def aggregate_mission(records: Sequence[TrialRecord]) -> dict[str, Any]:
         "per_attempt_ci": _ci(passed, attempts_total),
         "attempts_histogram": {str(k): histogram[k] for k in sorted(histogram)},
         "results": {k: results[k] for k in sorted(results)},
+        "trials_finished": trials_n,
+        "failures": failures,
+        "failing_trials": failing,
         "tbranch_steps": [
             {
                 "step_index": index,

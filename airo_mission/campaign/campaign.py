@@ -18,6 +18,7 @@ from airo_mission.campaign.executors import Executor, InlineExecutor
 from airo_mission.campaign.seeds import check_campaign_seed, trial_seeds
 from airo_mission.campaign.sweep import Sweep, apply_parameter, check_sweep
 from airo_mission.campaign.trial import TrialRecord, TrialTask, run_task
+from airo_mission.engine.signals import StopRequest
 from airo_mission.errors import ConfigError
 from airo_mission.mission.loader import LoadedMission
 
@@ -73,8 +74,17 @@ def run_campaign(
     sweep: Sweep | None = None,
     progress: bool = False,
     records: list[TrialRecord] | None = None,
+    keep_partial: bool = False,
+    stop: StopRequest | None = None,
 ) -> dict[str, Any]:
     """Run the campaign and return its JSON document (missions in the order given).
+
+    ``keep_partial``: a KeyboardInterrupt (Ctrl-C, or the command's SIGTERM
+    handler) stops the workers and returns the document of the batches that
+    had finished, with ``"partial": true`` (a batch cut short is left out
+    whole, so every counted trial ran to its end); otherwise it propagates.
+    ``stop``: the command's stop flag; a batch that ends after it was set is
+    not counted (a trial in this process may have ended as "interrupted").
 
     ``progress`` shows a tqdm bar on stderr. Identical inputs give identical
     ``missions`` and ``sweep`` sections whatever the executor. ``records``, if
@@ -104,19 +114,35 @@ def run_campaign(
         dynamic_ncols=True,
     )
     started = time.perf_counter()
+    index_of = {id(task): i for i, task in enumerate(tasks)}
+    finished: dict[int, list[TrialRecord]] = {}
+
+    def done(task: TrialTask, batch: list[TrialRecord]) -> None:
+        if stop is not None and stop.requested:
+            raise KeyboardInterrupt  # the in-process runner turned the signal into an interrupted trial
+        finished[index_of[id(task)]] = batch
+        bar.update(len(task.trials))
+
+    partial = False
     try:
-        batches = executor.map(run_task, tasks, lambda task, _res: bar.update(len(task.trials)))
+        executor.map(run_task, tasks, done)
+    except KeyboardInterrupt:
+        if not keep_partial:
+            raise
+        partial = True
     finally:
         bar.close()
     wall_s = time.perf_counter() - started
 
     grouped: dict[tuple[int, int], list[TrialRecord]] = {}
-    for task, batch in zip(tasks, batches, strict=True):
-        grouped.setdefault((task.point_index, task.mission_index), []).extend(batch)
-    all_records = [r for batch in batches for r in batch]
+    for i in sorted(finished):
+        task = tasks[i]
+        grouped.setdefault((task.point_index, task.mission_index), []).extend(finished[i])
+    all_records = [r for i in sorted(finished) for r in finished[i]]
     if records is not None:
         records.extend(all_records)
     doc: dict[str, Any] = {
+        "partial": partial,
         "campaign": {
             "trials": trials,
             "seed": seed,
@@ -126,7 +152,7 @@ def run_campaign(
             "wall_time_s": wall_s,
         },
         "missions": [
-            _mission_entry(loaded, grouped[(-1, m)]) for m, loaded in enumerate(missions)
+            _mission_entry(loaded, grouped.get((-1, m), [])) for m, loaded in enumerate(missions)
         ],
     }
     if sweep is not None:
@@ -140,7 +166,7 @@ def run_campaign(
                     "mission": loaded.path,
                     "name": loaded.mission.name,
                     "points": [
-                        {"value": value, **aggregate_mission(grouped[(p, m)])}
+                        {"value": value, **aggregate_mission(grouped.get((p, m), []))}
                         for p, value in enumerate(sweep.values)
                     ],
                 }

@@ -11,7 +11,10 @@ progress bar). Dask is an optional extra (``pip install
 from __future__ import annotations
 
 import concurrent.futures as cf
+import ctypes
+import ctypes.util
 import os
+import signal
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
@@ -25,7 +28,12 @@ __all__ = [
     "DaskExecutor",
     "make_executor",
     "default_jobs",
+    "cap_jobs",
+    "MAX_JOBS",
 ]
+
+#: Most worker processes even with ``--jobs-force`` (a typo guard against forking thousands).
+MAX_JOBS = 256
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -38,6 +46,41 @@ def default_jobs() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # pragma: no cover - not Linux
         return max(1, os.cpu_count() or 1)
+
+
+def cap_jobs(jobs: int | None, force: bool = False) -> tuple[int | None, str | None]:
+    """``--jobs`` capped at the CPU count unless ``force``; returns the count and a note when capped.
+
+    More processes than CPUs only share the same cores (each trial is pure
+    Python, CPU-bound) and cost memory; ``--jobs 999`` on 2 cores is a typo.
+    """
+    if jobs is None:
+        return None, None
+    if jobs < 1:
+        raise ConfigError(f"--jobs must be at least 1, got {jobs}")
+    if jobs > MAX_JOBS:
+        raise ConfigError(f"--jobs must be at most {MAX_JOBS}, got {jobs}")
+    cpus = default_jobs()
+    if jobs <= cpus or force:
+        return jobs, None
+    return cpus, f"--jobs {jobs} capped at {cpus}, the CPUs this process may use (--jobs-force runs {jobs})"
+
+
+def _worker_init() -> None:
+    """In each worker: Ctrl-C is the parent's to handle, SIGTERM ends the worker, and so does the parent's death.
+
+    The parent stops the workers itself on SIGINT/SIGTERM; a worker that also
+    got the terminal's SIGINT would print its own traceback. A fork inherits
+    the parent's handlers, hence the reset. ``PR_SET_PDEATHSIG`` (Linux) sends
+    SIGTERM when the parent dies, SIGKILL included, so no worker is orphaned.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
 
 
 class Executor(ABC):
@@ -92,7 +135,7 @@ class ProcessExecutor(Executor):
 
     def map(self, fn: Callable[[T], R], tasks: Sequence[T], on_done: OnDone | None = None) -> list[R]:
         if self._pool is None:
-            self._pool = cf.ProcessPoolExecutor(max_workers=self.workers)
+            self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, initializer=_worker_init)
         futures = {self._pool.submit(fn, task): i for i, task in enumerate(tasks)}
         out: list[Any] = [None] * len(tasks)
         try:
@@ -104,8 +147,27 @@ class ProcessExecutor(Executor):
         except BaseException:
             for fut in futures:
                 fut.cancel()
+            self.terminate()
             raise
         return out
+
+    def terminate(self) -> None:
+        """Stop every worker now (SIGTERM, then SIGKILL after 2 s): no orphan outlives an interrupted campaign."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        # ProcessPoolExecutor has no public way to stop running tasks before Python 3.14
+        # (terminate_workers); its _processes map is the worker list.
+        procs = list(getattr(pool, "_processes", {}).values())
+        for proc in procs:
+            if proc.is_alive():
+                proc.terminate()
+        for proc in procs:
+            proc.join(timeout=2.0)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(timeout=2.0)
+        pool.shutdown(wait=False, cancel_futures=True)
 
     def describe(self) -> str:
         return f"local:{self.workers}"

@@ -10,7 +10,24 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-__all__ = ["format_table", "format_sweep_table", "plot_campaign", "plot_sweep", "plot_document"]
+from airo_mission.output_files import save_figure_atomic
+from airo_mission.printable import printable
+
+__all__ = ["format_table", "format_failures", "format_sweep_table", "plot_campaign", "plot_sweep", "plot_document",
+           "LEGEND", "MAX_LISTED_FAILURES"]
+
+#: What each short column of the table means (printed under it; docs/campaigns.md has the same list).
+LEGEND = (
+    "columns: 1st attempt = T-branch steps passed on their first attempt (of steps attempted); "
+    "95% CI = its Wilson 95% interval; per att. = passes out of all attempts, retries included (Table III); "
+    "mission = trials whose mission completed; attempts = mean attempts per T-branch step; "
+    "lat. ms / p95 = median / 95th-percentile time from the true contact loss to the trigger [ms]; "
+    "false = false triggers (before the junction); missed = junctions never detected; "
+    "trav.f = traverses the simulator judged failed (counts are totals over all trials)"
+)
+
+#: Failing trials listed per mission in the text table (``--json`` lists them all).
+MAX_LISTED_FAILURES = 10
 
 
 def _pct(x: float | None) -> str:
@@ -28,9 +45,10 @@ def _ms(x: float | None) -> str:
 def format_table(doc: Mapping[str, Any]) -> str:
     """The missions of a campaign, one line each, rates with their Wilson 95% intervals."""
     camp = doc["campaign"]
+    partial = " (PARTIAL: interrupted, finished trials only)" if doc.get("partial") else ""
     lines = [
         f"campaign: {camp['trials']} trials per mission, seed {camp['seed']}, "
-        f"{camp.get('executor', '?')}, {camp.get('wall_time_s', 0):.1f} s wall",
+        f"{camp.get('executor', '?')}, {camp.get('wall_time_s', 0):.1f} s wall{partial}",
         f"{'mission':<20} {'1st attempt':>7} {'95% CI':>14} {'per att.':>8} {'mission':>7} "
         f"{'attempts':>8} {'lat. ms':>7} {'p95':>5} {'false':>5} {'missed':>6} {'trav.f':>6}",
     ]
@@ -38,11 +56,32 @@ def format_table(doc: Mapping[str, Any]) -> str:
         lat = m["latency_s"]
         mean_att = "-" if m["mean_attempts"] is None else f"{m['mean_attempts']:.2f}"
         lines.append(
-            f"{m['name'][:20]:<20} {_pct(m['first_attempt_rate']):>11} {_ci(m['first_attempt_ci']):>14} "
+            f"{printable(m['name'])[:20]:<20} {_pct(m['first_attempt_rate']):>11} {_ci(m['first_attempt_ci']):>14} "
             f"{_pct(m.get('per_attempt_rate')):>8} {_pct(m['mission_success_rate']):>7} "
             f"{mean_att:>8} {_ms(lat['median']):>7} {_ms(lat['p95']):>5} "
             f"{m['false_triggers']:>5} {m['missed']:>6} {m['traverse_failures']:>6}"
         )
+    lines.append(format_failures(doc))
+    lines.append(LEGEND)
+    return "\n".join(lines)
+
+
+def format_failures(doc: Mapping[str, Any]) -> str:
+    """Failed trials of each mission by cause, and the first few with the command that reproduces each."""
+    lines = ["failures by cause:"]
+    for m in doc["missions"]:
+        failing = m.get("failing_trials") or []
+        name = printable(m["name"])
+        if not failing:
+            lines.append(f"  {name}: none")
+            continue
+        causes = ", ".join(f"{c} {n}" for c, n in (m.get("failures") or {}).items() if n)
+        lines.append(f"  {name}: {len(failing)} of {m.get('trials_finished', '?')} trials failed: {causes}")
+        for f in failing[:MAX_LISTED_FAILURES]:
+            how = f.get("reproduce") or f"dry-run --seed {f['seed']}"
+            lines.append(f"    trial {f['trial']}: {f['result']}, {f['cause']}; reproduce: {printable(how)}")
+        if len(failing) > MAX_LISTED_FAILURES:
+            lines.append(f"    ... and {len(failing) - MAX_LISTED_FAILURES} more (--json lists every one)")
     return "\n".join(lines)
 
 
@@ -51,7 +90,7 @@ def format_sweep_table(doc: Mapping[str, Any]) -> str:
     sweep = doc["sweep"]
     lines = [f"sweep over {sweep['name']} ({sweep['kind']})"]
     for m in sweep["missions"]:
-        lines.append(f"  {m['name']}")
+        lines.append(f"  {printable(m['name'])}")
         lines.append(f"    {sweep['name'][:28]:>28} {'1st attempt':>11} {'95% CI':>14} {'mission':>7} {'attempts':>8}")
         for p in m["points"]:
             mean_att = "-" if p["mean_attempts"] is None else f"{p['mean_attempts']:.2f}"
@@ -114,9 +153,7 @@ def plot_campaign(
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.28), ncol=2, fontsize=8, frameon=False)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, bbox_inches="tight")
-    return out
+    return save_figure_atomic(fig, path, bbox_inches="tight")
 
 
 def plot_sweep(doc: Mapping[str, Any], path: str | Path) -> Path:
@@ -142,9 +179,7 @@ def plot_sweep(doc: Mapping[str, Any], path: str | Path) -> Path:
     ax.legend(fontsize=8)
     ax.set_title(f"sweep, {doc['campaign']['trials']} trials per point")
     fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, bbox_inches="tight")
-    return out
+    return save_figure_atomic(fig, path, bbox_inches="tight")
 
 
 def plot_document(doc: Mapping[str, Any], path: str | Path) -> Path:

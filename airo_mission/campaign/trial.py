@@ -9,13 +9,30 @@ detector never saw and traverses that failed.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from airo_mission.mission.loader import LoadedMission
 
-__all__ = ["TBranchOutcome", "TrialRecord", "TrialTask", "record_from_run", "run_task", "tee_order"]
+__all__ = [
+    "TBranchOutcome",
+    "TrialRecord",
+    "TrialTask",
+    "FAILURE_CAUSES",
+    "failure_cause",
+    "record_from_run",
+    "run_task",
+    "tee_order",
+]
+
+#: Why a trial did not complete, in the order tables list them (docs/campaigns.md, "Failures by cause").
+FAILURE_CAUSES = (
+    "late_trigger", "false_trigger", "missed_junction", "traction", "timeout", "stall", "fault", "interrupted", "other",
+)
+_TRAVERSE_CAUSE = {"late": "late_trigger", "false_trigger": "false_trigger", "traction": "traction"}
+_LAST_EVENT = re.compile(r"(?:last: |\): )([a-z_]+):")
 
 #: A detection this far before the true contact-loss point still counts as at
 #: the junction (odometry and the loss point are both rounded to this).
@@ -52,6 +69,8 @@ class TrialRecord:
     traverse_failures: int
     sim_time_s: float
     wall_time_s: float
+    #: one of :data:`FAILURE_CAUSES` when the mission did not complete, else None
+    failure_cause: str | None = None
 
     @property
     def completed(self) -> bool:
@@ -141,6 +160,39 @@ def _classify_attempts(
     return latencies, false_triggers, missed
 
 
+def failure_cause(summary: Mapping[str, Any], ground_truth: Mapping[str, Any]) -> str | None:
+    """Why a trial did not complete, from its summary and the simulator's judgement of its traverses.
+
+    A fault or an interruption is that. Otherwise the event that ended the
+    last attempt decides (the mission reason ends in ``last: EVENT: ...`` or
+    ``step N (kind): EVENT: ...``): ``missed_junction`` is a missed junction;
+    when the last traverse the simulator decided failed, its physical reason
+    (``late`` → late_trigger, ``false_trigger``, ``traction``) is the cause,
+    whatever the engine then saw (a stall, an overload, a tracking error);
+    a ``*timeout`` event is a timeout; a ``*stalled`` one a stall.
+    """
+    result = str(summary.get("result"))
+    if result == "completed":
+        return None
+    if result in ("faulted", "interrupted"):
+        return "fault" if result == "faulted" else "interrupted"
+    reason = str(summary.get("reason") or "")
+    match = _LAST_EVENT.search(reason)
+    event = match.group(1) if match else ""
+    if event == "missed_junction":
+        return "missed_junction"
+    traverses = list(ground_truth.get("traverses") or [])
+    if traverses and not traverses[-1].get("passed"):
+        cause = _TRAVERSE_CAUSE.get(str(traverses[-1].get("reason")))
+        if cause:
+            return cause
+    if "timeout" in event or "timeout" in reason:
+        return "timeout"
+    if "stalled" in event:
+        return "stall"
+    return "other"
+
+
 def record_from_run(
     summary: Mapping[str, Any],
     ground_truth: Mapping[str, Any],
@@ -185,6 +237,7 @@ def record_from_run(
         traverse_failures=traverse_failures,
         sim_time_s=float(summary.get("sim_time_s") or 0.0),
         wall_time_s=float(summary.get("wall_time_s") or 0.0),
+        failure_cause=failure_cause(summary, ground_truth),
     )
 
 

@@ -1,22 +1,37 @@
-"""``airo-mission campaign FILE... --trials N``: Monte Carlo dry-runs and success rates."""
+"""``airo-mission campaign FILE... --trials N``: Monte Carlo dry-runs and success rates.
+
+``--out DIR`` follows the rule of every command that writes a directory: a
+new or empty directory, claimed and locked for the campaign
+(:mod:`airo_mission.telemetry.run_lock`). SIGINT/SIGTERM stop the workers,
+keep the finished trials (``campaign.json`` with ``"partial": true``, the
+table or JSON on stdout) and exit 130/143. ``--jobs`` above the CPU count is
+capped with a note unless ``--jobs-force``. docs/campaigns.md has the rest.
+"""
 
 from __future__ import annotations
 
 import argparse
-import json
+import shlex
+import signal
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 from airo_mission.commands.dry_run import add_detector_argument
+from airo_mission.engine.signals import StopRequest
 from airo_mission.errors import ConfigError, MissionFileError
-from airo_mission.values import parse_detector
+from airo_mission.output_files import check_figure_path, json_text, write_text_atomic
+from airo_mission.printable import printable
+from airo_mission.telemetry.run_lock import claim_run_dir
+from airo_mission.values import check_parameter_ranges, check_seed, parse_detector
 
 __all__ = ["register", "run"]
 
 EXIT_OK = 0
 EXIT_INVALID = 2
-EXIT_INTERRUPTED = 130
 
 
 def register(subparsers: Any) -> None:
@@ -32,8 +47,11 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("files", nargs="+", metavar="FILE", help="mission files")
     p.add_argument("--trials", type=int, required=True, help="trials per mission (and sweep point)")
-    p.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
-    p.add_argument("--jobs", type=int, default=None, help="local worker processes (default: CPU count)")
+    p.add_argument("--seed", type=int, default=0, help="campaign seed in [0, 2**63) (default 0)")
+    p.add_argument("--jobs", type=int, default=None, help="local worker processes (default and cap: CPU count)")
+    p.add_argument(
+        "--jobs-force", action="store_true", help="run more --jobs than CPUs (otherwise capped, with a note)"
+    )
     where = p.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler, e.g. tcp://HOST:PORT")
     where.add_argument(
@@ -41,7 +59,9 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     p.add_argument("--plot", metavar="FILE", help="write a PNG plot (the sweep if there is one)")
-    p.add_argument("--out", metavar="DIR", help="write campaign.json and the plots into DIR")
+    p.add_argument(
+        "--out", metavar="DIR", help="write campaign.json and the plots into DIR (new or empty, as for dry-run)"
+    )
     p.add_argument(
         "--sweep",
         metavar="NAME=V1,V2,...",
@@ -66,54 +86,87 @@ def _load(files: list[str]) -> list[Any] | None:
         try:
             loaded.append(load_mission(file))
         except MissionFileError as exc:
-            print(str(exc), file=sys.stderr)
+            for item in exc.errors:
+                print(printable(item.format()), file=sys.stderr)
+            if not exc.errors:
+                print(printable(str(exc)), file=sys.stderr)
             bad = True
     return None if bad else loaded
 
 
-def _write_outputs(doc: dict[str, Any], args: argparse.Namespace) -> None:
+def _write_outputs(doc: dict[str, Any], args: argparse.Namespace, out: Path | None) -> None:
+    """``--out`` (campaign.json and plots, in the claimed directory) and ``--plot``, each file atomically."""
     from airo_mission.campaign.report import plot_campaign, plot_document, plot_sweep
 
-    if args.out:
-        out = Path(args.out)
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-            (out / "campaign.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-        except OSError as exc:
-            raise ConfigError(f"--out {args.out}: {exc.strerror or exc}") from None
+    if out is not None:
+        write_text_atomic(out / "campaign.json", json_text(doc) + "\n")
         plot_campaign(doc, out / "campaign.png")
         if "sweep" in doc:
             plot_sweep(doc, out / "sweep.png")
     if args.plot:
-        try:
-            plot_document(doc, args.plot)
-        except OSError as exc:
-            raise ConfigError(f"--plot {args.plot}: {exc.strerror or exc}") from None
+        plot_document(doc, args.plot)
+
+
+def _add_reproduce(doc: dict[str, Any], detector: str | None) -> None:
+    """Each failing trial of a mission as written gets the dry-run command line that reproduces it."""
+    extra = f" --detector {shlex.quote(detector)}" if detector is not None else ""
+    for m in doc["missions"]:
+        for f in m.get("failing_trials") or []:
+            f["reproduce"] = f"airo-mission dry-run {shlex.quote(str(m['mission']))} --seed {f['seed']}{extra}"
+
+
+@contextmanager
+def _interrupt_on_signals(stop: StopRequest) -> Iterator[StopRequest]:
+    """SIGINT and SIGTERM stop the campaign: the flag is set and a KeyboardInterrupt unwinds the executor.
+
+    The executor then stops its workers (no orphan) and run_campaign keeps
+    the finished batches. Only the first signal raises, so cleanup runs.
+    """
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        if stop.requested:
+            return
+        stop.request(signum)
+        raise KeyboardInterrupt
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield stop
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
 def run(args: argparse.Namespace) -> int:
     from airo_mission.campaign.campaign import run_campaign
-    from airo_mission.campaign.executors import make_executor
+    from airo_mission.campaign.executors import cap_jobs, make_executor
     from airo_mission.campaign.report import format_sweep_table, format_table
-    from airo_mission.campaign.seeds import check_campaign_seed
     from airo_mission.campaign.sweep import apply_parameter, parse_sweep, with_detector
     from airo_mission.robot.params import parse_set_options
 
+    check_seed(args.seed)
     sweep = parse_sweep(args.sweep) if args.sweep else None
-    check_campaign_seed(args.seed)
     if args.trials < 1:
         raise ConfigError(f"--trials must be at least 1, got {args.trials}")
+    if args.plot:
+        check_figure_path(args.plot)
+    jobs, note = cap_jobs(args.jobs, args.jobs_force)
+    sets = check_parameter_ranges(parse_set_options(args.set))
     missions = _load(args.files)
     if missions is None:
         return EXIT_INVALID
-    if args.detector:
+    if args.detector is not None:
         spec = parse_detector(args.detector)
         missions = [with_detector(m, spec) for m in missions]
-    for name, value in parse_set_options(args.set).items():
+    for name, value in sets.items():
         missions = [apply_parameter(m, name, value) for m in missions]
-    progress = not args.json and sys.stderr.isatty()
+    if note:
+        print(f"airo-mission: note: {note}", file=sys.stderr)
+    claim = claim_run_dir(Path(args.out), "campaign") if args.out else None
     try:
-        with make_executor(args.jobs, args.scheduler, args.dask_local) as executor:
+        progress = not args.json and sys.stderr.isatty()
+        stop = StopRequest()
+        with _interrupt_on_signals(stop), make_executor(jobs, args.scheduler, args.dask_local) as executor:
             doc = run_campaign(
                 missions,
                 trials=args.trials,
@@ -121,15 +174,23 @@ def run(args: argparse.Namespace) -> int:
                 executor=executor,
                 sweep=sweep,
                 progress=progress,
+                keep_partial=True,
+                stop=stop,
             )
-    except KeyboardInterrupt:
-        print("airo-mission: campaign interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    _write_outputs(doc, args)
+        _add_reproduce(doc, args.detector)
+        _write_outputs(doc, args, claim.path if claim is not None else None)
+    finally:
+        if claim is not None:
+            claim.release()
     if args.json:
-        print(json.dumps(doc, indent=2))
+        print(json_text(doc))
     else:
         print(format_table(doc))
         if sweep is not None:
             print(format_sweep_table(doc))
+    if doc["partial"]:
+        where = f", written to {args.out}" if args.out else ""
+        print(f"airo-mission: campaign interrupted: {doc['campaign']['trials_run']} finished trials kept{where}",
+              file=sys.stderr)
+        return stop.exit_code
     return EXIT_OK

@@ -22,8 +22,8 @@ from airo_mission.engine.runner import RunResult, execute
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import MissionFileError
 from airo_mission.mission.loader import LoadedMission, load_mission
-from airo_mission.telemetry.run_dir import make_run_dir
-from airo_mission.values import parse_detector
+from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
+from airo_mission.values import check_seed, parse_detector
 
 __all__ = ["register", "run", "run_mission_command", "print_result", "add_common_arguments", "add_detector_argument"]
 
@@ -55,7 +55,7 @@ def register(subparsers: Any) -> None:
         ),
     )
     add_common_arguments(p)
-    p.add_argument("--seed", type=int, metavar="N", help="simulator seed (default: the mission's)")
+    p.add_argument("--seed", type=int, metavar="N", help="simulator seed in [0, 2**63) (default: the mission's)")
     add_detector_argument(p)
     p.set_defaults(func=run)
 
@@ -111,21 +111,26 @@ def run_mission_command(
     if loaded is None:
         return EXIT_INVALID
     backend: Backend | None = None
-    out = args.out
+    claim: RunDirClaim | None = None
     if make_backend is not None:
-        run_dir = Path(resume) if resume is not None else make_run_dir(out, loaded.mission.name)
-        backend = make_backend(loaded, run_dir)
-        out = run_dir
-    stop = StopRequest()
-    with stop_on_signals(stop):
-        result = execute(
-            loaded, backend_name=backend_name, backend=backend, out_dir=out, seed=seed, stop=stop, resume=resume,
-            detector_override=detector_override,
-        )
+        claim = claim_existing(resume) if resume is not None else claim_run_dir(args.out, loaded.mission.name)
+    try:
+        if claim is not None and make_backend is not None:
+            backend = make_backend(loaded, claim.path)
+        stop = StopRequest()
+        with stop_on_signals(stop):
+            result = execute(
+                loaded, backend_name=backend_name, backend=backend, out_dir=args.out, seed=seed, stop=stop,
+                resume=resume, detector_override=detector_override, run_dir_claim=claim,
+            )
+    finally:
+        if claim is not None:
+            claim.release()
     print_result(result, args.json)
     return result.exit_code
 
 
 def run(args: argparse.Namespace) -> int:
-    detector = parse_detector(args.detector) if args.detector else None
+    check_seed(args.seed)
+    detector = parse_detector(args.detector) if args.detector is not None else None
     return run_mission_command(args, backend_name="sim", seed=args.seed, detector_override=detector)

@@ -22,6 +22,7 @@ from airo_mission.backends.can.sil import build_sim, sim_for_mission
 from airo_mission.errors import BackendError, ConfigError
 from airo_mission.mission.loader import load_mission, load_pipe
 from airo_mission.robot.params import robot_profile
+from airo_mission.values import check_seed
 
 __all__ = ["register", "run"]
 
@@ -45,7 +46,7 @@ def register(subparsers: Any) -> None:
         metavar="FILE",
         help="build the simulator as dry-run does for this mission (its pipe, robot, torque); overrides --pipe",
     )
-    p.add_argument("--seed", type=int, default=0, help="simulator seed (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="simulator seed in [0, 2**63) (default 0)")
     p.add_argument("--torque-nm", type=float, default=-1.0, help="the firmware's control torque (default -1.0)")
     p.add_argument("--duration-s", type=float, help="stop after this many seconds")
     p.add_argument("--inject", metavar="SPEC", help="fault drill, e.g. drop_rate=0.1,delay_s=0.02")
@@ -56,8 +57,7 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.duration_s is not None and args.duration_s <= 0:
         raise ConfigError("--duration-s must be positive")
-    if args.seed < 0:
-        raise ConfigError("--seed must not be negative")
+    check_seed(args.seed)
     plan = parse_fault_plan(args.inject) if args.inject else None
     if args.mission:
         loaded = load_mission(args.mission)
@@ -114,18 +114,18 @@ def run_with_emulator(args: argparse.Namespace) -> int:
     from airo_mission.commands.dry_run import load_or_report, print_result
     from airo_mission.engine.runner import execute
     from airo_mission.engine.signals import StopRequest, stop_on_signals
-    from airo_mission.telemetry.run_dir import default_run_dir, make_run_dir
+    from airo_mission.telemetry.run_lock import claim_run_dir
 
     if getattr(args, "backend", None) not in (None, "can"):
         raise ConfigError(f"--emulate runs the can backend against the emulator, not '{args.backend}'")
     loaded = load_or_report(args.file)
     if loaded is None:
         return 2
-    seed = getattr(args, "seed", None)
-    run_dir = make_run_dir(args.out if args.out is not None else default_run_dir(loaded.mission.name), loaded.mission.name)
-    backend = sil_backend(loaded, run_dir=run_dir, seed=seed)
-    stop = StopRequest()
-    with stop_on_signals(stop):
-        result = execute(loaded, backend=backend, out_dir=run_dir, seed=seed, stop=stop)
+    seed = check_seed(getattr(args, "seed", None))
+    with claim_run_dir(args.out, loaded.mission.name) as claim:
+        backend = sil_backend(loaded, run_dir=claim.path, seed=seed)
+        stop = StopRequest()
+        with stop_on_signals(stop):
+            result = execute(loaded, backend=backend, seed=seed, stop=stop, run_dir_claim=claim)
     print_result(result, args.json)
     return result.exit_code

@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     loaded = load_or_report(args.mission)
     if loaded is None:
         return EXIT_INVALID
-    detector = parse_detector(args.detector) if args.detector else None
+    detector = parse_detector(args.detector) if args.detector is not None else None
     backend = ReplayBackend(args.log, sensor_timeout_s=loaded.mission.safety.sensor_timeout_s)
     stop = StopRequest()
     with stop_on_signals(stop):

@@ -4,7 +4,8 @@ For a run directory whose process was killed before it wrote its summary
 (SIGKILL, power loss), or whose summary was lost: the summary is rebuilt
 from ``telemetry.csv`` and ``events.jsonl`` (:mod:`airo_mission.telemetry.rebuild`)
 and written to ``RUN_DIR/summary.json``. Exit 0; 2 when RUN_DIR is not a run
-directory.
+directory or a run is still writing it (its process holds the directory's
+lock, :mod:`airo_mission.telemetry.run_lock`).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.telemetry.rebuild import write_rebuilt_summary
+from airo_mission.telemetry.run_lock import claim_existing
 
 __all__ = ["register", "run"]
 
@@ -35,7 +37,9 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    doc = write_rebuilt_summary(args.run_dir)
+    # Held while rebuilding: a live run is refused, and no resume can start meanwhile.
+    with claim_existing(args.run_dir, option="summarize"):
+        doc = write_rebuilt_summary(args.run_dir)
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0

@@ -22,7 +22,7 @@ from airo_mission.engine.signals import StopRequest
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.registry import BACKENDS, Registry
 from airo_mission.telemetry.recorder import Recorder
-from airo_mission.telemetry.run_dir import make_run_dir
+from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
 
 if TYPE_CHECKING:
     from airo_mission.engine.runner import RunResult
@@ -54,6 +54,7 @@ def execute(
     stop: StopRequest | None = None,
     runs_root: Path = Path("runs"),
     resume: Path | None = None,
+    run_dir_claim: RunDirClaim | None = None,
 ) -> RunResult:
     """Run a loaded mission to the end and return its result (see module docstring).
 
@@ -63,16 +64,52 @@ def execute(
     names a run directory to continue from its checkpoint (``out_dir`` is then
     not used; the seed defaults to the checkpoint's); a ResumeError (exit 2)
     when it cannot be resumed with this mission file and backend.
+
+    The run directory is claimed and locked for the run
+    (:mod:`airo_mission.telemetry.run_lock`) and released when it ends;
+    ``run_dir_claim`` passes a directory the caller has claimed already (a
+    backend that writes into it, e.g. the CAN frame log) — execute then uses
+    its path for ``out_dir``/``resume`` and leaves the release to the caller.
     """
     plan = make_plan(loaded, detector_override=detector_override)
+    claim = run_dir_claim
+    if claim is None and (resume is not None or record):
+        claim = claim_existing(Path(resume)) if resume is not None else claim_run_dir(
+            out_dir, loaded.mission.name, runs_root
+        )
+    try:
+        return _execute_claimed(
+            loaded, plan, claim.path if claim is not None else None, backend_name=backend_name, backend=backend,
+            seed=seed, detector_override=detector_override, clock=clock, stop=stop, resume=resume is not None,
+        )
+    finally:
+        if claim is not None and claim is not run_dir_claim:
+            claim.release()
+
+
+def _execute_claimed(
+    loaded: LoadedMission,
+    plan: Any,
+    claimed: Path | None,
+    *,
+    backend_name: str | None,
+    backend: Backend | None,
+    seed: int | None,
+    detector_override: dict[str, dict[str, Any]] | None,
+    clock: Clock | None,
+    stop: StopRequest | None,
+    resume: bool,
+) -> RunResult:
+    """:func:`execute` once the run directory (``claimed``, None when not recording) is held."""
     point: ResumePoint | None = None
-    if resume is not None:
-        point = prepare_resume(Path(resume), loaded)
+    if resume:
+        assert claimed is not None
+        point = prepare_resume(claimed, loaded)
         run_dir: Path | None = point.run_dir
         if seed is None:
             seed = point.checkpoint.seed
     else:
-        run_dir = make_run_dir(out_dir, loaded.mission.name, runs_root) if record else None
+        run_dir = claimed
     summary_seed = seed
     if backend is None:
         name = backend_name or loaded.mission.backend.name
