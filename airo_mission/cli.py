@@ -10,19 +10,25 @@ never shows a traceback.
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 
 from airo_mission import __version__
-from airo_mission.errors import AiroMissionError
+from airo_mission.errors import AiroMissionError, MissionFileError
+from airo_mission.printable import printable
 
-__all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILED", "EXIT_INVALID", "EXIT_FAULT"]
+__all__ = ["main", "build_parser", "describe_os_error", "EXIT_OK", "EXIT_FAILED", "EXIT_INVALID", "EXIT_FAULT",
+           "EXIT_BROKEN_PIPE"]
 
 EXIT_OK = 0
 EXIT_FAILED = 1  # mission failed or aborted
 EXIT_INVALID = 2  # invalid input (files, arguments)
 EXIT_FAULT = 3  # the robot faulted
+EXIT_INTERRUPTED = 130  # a second Ctrl-C while stopping
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE: what a shell reports for a writer whose reader went away
 
 #: Sub-command modules in the order ``--help`` lists them.
 COMMAND_MODULES = (
@@ -68,7 +74,100 @@ def build_parser() -> _Parser:
     return parser
 
 
+def describe_os_error(exc: OSError) -> str:
+    """``PATH: cause`` (or ``SRC -> DST: cause``) of an OS error, as the one line the user sees."""
+    cause = exc.strerror or str(exc) or type(exc).__name__
+    if exc.filename is not None and exc.filename2 is not None:
+        return f"{exc.filename} -> {exc.filename2}: {cause}"
+    if exc.filename is not None:
+        return f"{os.fsdecode(exc.filename)}: {cause}"
+    return cause
+
+
+#: Options that name what a command writes, for an OS error that names no file (``write()`` on a full disk).
+_OUTPUT_OPTIONS = ("out", "output", "plot", "run_dir", "resume")
+_STDOUT = "standard output"
+
+
+class _GuardedStdout:
+    """stdout for the length of a command: a failed write names ``standard output``; a closed pipe is noted.
+
+    A ``write()`` that fails (``> /dev/full``) raises an OSError without a
+    file name, like any other failed write, so the boundary could not tell
+    it from a full run directory. A reader that went away (``| head -c1``)
+    is not an error of the command: the rest of its output is dropped, the
+    command finishes (its files are written) and keeps its exit code, or 141
+    instead of 0. Everything else passes through unchanged.
+    """
+
+    def __init__(self, stream: object) -> None:
+        self.stream = stream
+        self.broken = False
+
+    def _guard(self, name: str, *a: object) -> object:
+        if self.broken:
+            return None
+        try:
+            return getattr(self.stream, name)(*a)
+        except BrokenPipeError:
+            self.broken = True
+            _silence_stdout()
+            return None
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror, _STDOUT) from None
+
+    def write(self, text: str) -> int:
+        self._guard("write", text)
+        return len(text)
+
+    def flush(self) -> None:
+        self._guard("flush")
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self.stream, name)
+
+
+def _os_error_line(exc: OSError, args: argparse.Namespace) -> str:
+    """The one line for an OS error: its own path (or standard output), else the command's output."""
+    if exc.filename == _STDOUT:
+        return f"cannot write standard output: {exc.strerror or exc}"
+    if exc.filename is not None:
+        return describe_os_error(exc)
+    cause = exc.strerror or str(exc) or type(exc).__name__
+    for name in _OUTPUT_OPTIONS:
+        target = getattr(args, name, None)
+        if target:
+            return f"cannot write {target}: {cause}"
+    return cause
+
+
+def _error(message: str) -> None:
+    """One line on stderr, whatever the message holds (names are escaped, newlines too)."""
+    try:
+        print(f"airo-mission: error: {printable(message)}", file=sys.stderr)
+    except OSError:
+        pass  # stderr is gone too: the exit code is all that is left
+
+
+def _silence_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null so the interpreter's final flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; every error the user can cause is one line on stderr and an exit code.
+
+    The boundary: the project's errors and every OSError (disk full, read-only,
+    permission denied, name too long: ``PATH: cause``) exit 2; a broken pipe on
+    stdout lets the command finish and keeps its exit code, 141 instead of 0
+    (its output was lost); stdout is flushed here, so output that cannot be
+    written (``> /dev/full``) is one line and a non-zero exit too.
+    """
     parser = build_parser()
     args, unknown = parser.parse_known_args(argv)
     if unknown:
@@ -78,13 +177,48 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return EXIT_INVALID
+    guarded = _GuardedStdout(sys.stdout)
+    sys.stdout = guarded  # type: ignore[assignment]
     try:
-        return int(args.func(args))
+        code = _run_command(args)
+        try:
+            guarded.flush()  # inside the boundary: output that cannot be written is an error too
+        except OSError as exc:
+            _silence_stdout()
+            _error(_os_error_line(exc, args))
+            return code if code != EXIT_OK else EXIT_INVALID
+        if guarded.broken and code == EXIT_OK:
+            return EXIT_BROKEN_PIPE  # the output was lost: not a success
+        return code
+    finally:
+        if sys.stdout is guarded:
+            sys.stdout = guarded.stream  # type: ignore[assignment]
+
+
+def _run_command(args: argparse.Namespace) -> int:
+    """The command inside the error boundary (see :func:`main`)."""
+    try:
+        code = int(args.func(args))
+    except MissionFileError as exc:
+        for item in exc.errors or ():
+            _error(item.format())
+        if not exc.errors:
+            _error(str(exc))
+        return EXIT_INVALID
     except AiroMissionError as exc:
-        print(f"airo-mission: error: {exc}", file=sys.stderr)
+        _error(str(exc))
         return EXIT_INVALID
     except BrokenPipeError:
-        return EXIT_OK
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+    except OSError as exc:
+        if exc.errno == errno.EPIPE:  # pragma: no cover - BrokenPipeError above
+            return EXIT_BROKEN_PIPE
+        _error(_os_error_line(exc, args))
+        return EXIT_INVALID
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED  # a second Ctrl-C while the command was already stopping
+    return code
 
 
 if __name__ == "__main__":  # pragma: no cover

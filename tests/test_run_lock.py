@@ -49,7 +49,7 @@ def test_a_claim_that_made_its_directory_and_wrote_nothing_leaves_nothing(tmp_pa
     out = tmp_path / "deep" / "run"
     with claim_run_dir(out, "m"):
         assert out.is_dir()
-    assert not out.exists()  # a refused run leaves no empty run directory
+    assert not (tmp_path / "deep").exists()  # a refused run leaves no empty run directory, nor its parents
     existing = tmp_path / "mine"
     existing.mkdir()
     with claim_run_dir(existing, "m"):

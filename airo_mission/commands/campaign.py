@@ -178,16 +178,18 @@ def run(args: argparse.Namespace) -> int:
                 stop=stop,
             )
         _add_reproduce(doc, args.detector)
+        # Printed before the files are written: a full or read-only --out loses nothing that was computed.
+        if args.json:
+            print(json_text(doc))
+        else:
+            print(format_table(doc))
+            if sweep is not None:
+                print(format_sweep_table(doc))
+        sys.stdout.flush()
         _write_outputs(doc, args, claim.path if claim is not None else None)
     finally:
         if claim is not None:
             claim.release()
-    if args.json:
-        print(json_text(doc))
-    else:
-        print(format_table(doc))
-        if sweep is not None:
-            print(format_sweep_table(doc))
     if doc["partial"]:
         where = f", written to {args.out}" if args.out else ""
         print(f"airo-mission: campaign interrupted: {doc['campaign']['trials_run']} finished trials kept{where}",

@@ -20,7 +20,7 @@ from typing import Any
 from airo_mission.backends.base import Backend
 from airo_mission.engine.runner import RunResult, execute
 from airo_mission.engine.signals import StopRequest, stop_on_signals
-from airo_mission.errors import MissionFileError
+from airo_mission.errors import ConfigError, MissionFileError
 from airo_mission.mission.loader import LoadedMission, load_mission
 from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
 from airo_mission.values import check_seed, parse_detector
@@ -101,21 +101,24 @@ def run_mission_command(
     make_backend: Callable[[LoadedMission, Path], Backend] | None = None,
     detector_override: dict[str, dict[str, Any]] | None = None,
 ) -> int:
-    """Load, run under the signal handlers, print; ``make_backend(loaded, run_dir)`` builds the backend.
+    """Load, claim the run directory, run under the signal handlers, print.
 
-    With ``make_backend`` the run directory is made here (the backend needs
-    it for its own files, e.g. the CAN frame log) or, with ``resume``, is the
-    resumed one.
+    The run directory (``--out``, the default ``runs/<name>-<UTC>``, or with
+    ``resume`` the resumed one) is claimed here and held until the run ends
+    (:mod:`airo_mission.telemetry.run_lock`); ``make_backend(loaded, run_dir)``
+    builds a backend that writes its own files there (the CAN frame log). An
+    OS error that names no file (a full disk on ``write()``) is reported
+    against the run directory.
     """
     loaded = load_or_report(args.file)
     if loaded is None:
         return EXIT_INVALID
     backend: Backend | None = None
-    claim: RunDirClaim | None = None
-    if make_backend is not None:
-        claim = claim_existing(resume) if resume is not None else claim_run_dir(args.out, loaded.mission.name)
+    claim: RunDirClaim = (
+        claim_existing(resume) if resume is not None else claim_run_dir(args.out, loaded.mission.name)
+    )
     try:
-        if claim is not None and make_backend is not None:
+        if make_backend is not None:
             backend = make_backend(loaded, claim.path)
         stop = StopRequest()
         with stop_on_signals(stop):
@@ -123,9 +126,12 @@ def run_mission_command(
                 loaded, backend_name=backend_name, backend=backend, out_dir=args.out, seed=seed, stop=stop,
                 resume=resume, detector_override=detector_override, run_dir_claim=claim,
             )
+    except OSError as exc:
+        if exc.filename is None and not isinstance(exc, BrokenPipeError):
+            raise ConfigError(f"cannot write the run directory {claim.path}: {exc.strerror or exc}") from None
+        raise
     finally:
-        if claim is not None:
-            claim.release()
+        claim.release()
     print_result(result, args.json)
     return result.exit_code
 

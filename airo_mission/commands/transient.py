@@ -1,21 +1,23 @@
 """``airo-mission transient``: the T-branch contact-loss response (n3(t), Δθ3, Δψ2).
 
 Robot engineers ask "what does this spring or this rubber do to T-branch
-detection?": ``--set`` changes parameters by name, ``--sweep`` runs one
-parameter over several values, ``--plot`` draws n3(t) like the paper's
-Figs 7-9, ``--json`` prints one JSON document.
+detection?": ``--set`` changes parameters by name (each within its physical
+range, :func:`airo_mission.values.parameter_range`), ``--sweep`` runs one
+parameter over several values, ``--plot FILE.png|.pdf|.svg`` draws n3(t), Δθ3
+and Δψ2 like the paper's Figs 7-9, ``--json`` prints one JSON document
+(strict JSON: a non-finite number would be null, never NaN).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from typing import Any
 
 from airo_mission.errors import ConfigError
-from airo_mission.values import parse_number_list
+from airo_mission.output_files import check_figure_path, json_text
+from airo_mission.values import check_parameter_range, check_parameter_ranges, parse_number_list
 
 __all__ = ["register", "run"]
 
@@ -35,7 +37,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--sweep", metavar="NAME=V1,V2,...", help="run once per value of one parameter (or gamma_deg)")
     p.add_argument("--reading", choices=("held", "swinging"), default="held", help="reading of eqs 9-11 (docs/simulator.md)")
     p.add_argument("--t-end-s", type=float, default=1.0, help="length of the simulated response [s]")
-    p.add_argument("--plot", metavar="FILE", help="write an n3(t) plot (PNG/PDF/SVG by extension)")
+    p.add_argument("--plot", metavar="FILE", help="write n3(t), Δθ3 and Δψ2 plots to FILE.png, .pdf or .svg")
     p.add_argument("--json", action="store_true", help="print one JSON document on stdout")
     p.set_defaults(func=run)
 
@@ -47,7 +49,11 @@ def run(args: argparse.Namespace) -> int:
 
     if not (0.0 < args.t_end_s <= 30.0) or not math.isfinite(args.gamma_deg) or not math.isfinite(args.torque_nm):
         raise ConfigError("--t-end-s must be in (0, 30] and --gamma-deg/--torque-nm finite")
-    sets = parse_set_options(args.sets)
+    check_parameter_range("gamma_deg", args.gamma_deg, "--gamma-deg")
+    check_parameter_range("torque_nm", args.torque_nm, "--torque-nm")
+    if args.plot:
+        check_figure_path(args.plot)
+    sets = check_parameter_ranges(parse_set_options(args.sets))
     inputs = {"gamma_deg": args.gamma_deg, "torque_nm": args.torque_nm, "gravity_scale": 1.0}
     for name in _INPUT_NAMES:
         if name in sets:
@@ -56,10 +62,13 @@ def run(args: argparse.Namespace) -> int:
     sweep: list[tuple[str, float]] = []
     if args.sweep:
         name, values = parse_number_list(args.sweep)
+        for value in values:
+            check_parameter_range(name, value, "--sweep")
         if name not in _INPUT_NAMES:
             apply_overrides(base, {name: values[0]})  # unknown names fail here, with a suggestion
         sweep = [(name, v) for v in values]
     runs: list[dict[str, Any]] = []
+    robots = []
     for name, value in sweep or [("", 0.0)]:
         inp = dict(inputs)
         robot = base
@@ -75,12 +84,14 @@ def run(args: argparse.Namespace) -> int:
         if name:
             rep["params"]["sweep"] = {"name": name, "value": value}
         runs.append(rep)
+        robots.append(robot)
     if args.plot:
-        _plot(runs, args.plot, sweep[0][0] if sweep else "")
+        from airo_mission.commands.transient_plot import plot_transient
+
+        plot_transient(list(zip(runs, robots, strict=True)), args.plot, sweep[0][0] if sweep else "")
     doc: dict[str, Any] = {"runs": runs} if sweep else runs[0]
     if args.json:
-        json.dump(doc, sys.stdout)
-        sys.stdout.write("\n")
+        sys.stdout.write(json_text(doc, indent=None) + "\n")
     else:
         for rep in runs:
             label = f"{rep['params']['sweep']['name']}={rep['params']['sweep']['value']:g}: " if sweep else ""
@@ -91,28 +102,3 @@ def run(args: argparse.Namespace) -> int:
         if args.plot:
             print(f"plot written to {args.plot}")
     return 0
-
-
-def _plot(runs: list[dict[str, Any]], path: str, sweep_name: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.0, 4.0))
-    for rep in runs:
-        label = f"{sweep_name} = {rep['params']['sweep']['value']:g}" if sweep_name else f"γ = {rep['params']['gamma_deg']:g}°"
-        ax.plot(rep["t_s"], rep["n3_N"], label=label)
-    ax.axvline(0.2, color="0.6", linestyle="--", linewidth=0.8)
-    ax.set_xlabel("time after contact loss [s]")
-    ax.set_ylabel("normal force $n_3$ [N]")
-    ax.set_title("Head wheel contact loss: $n_3$(t) (eqs 9-11)")
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    try:
-        fig.savefig(path)
-    except (OSError, ValueError) as exc:
-        raise ConfigError(f"--plot {path}: cannot write: {exc}") from None
-    finally:
-        plt.close(fig)

@@ -15,9 +15,9 @@ lock, check that the path still names the directory that was locked (a
 loser may have removed an empty one meanwhile), then check emptiness under
 the lock. Of N processes racing for one path exactly one wins; the others
 get a :class:`ConfigError` (exit 2) and write nothing. A claim that created
-its directory and leaves it empty (the run was refused before its first
-file) removes it on release, so a configuration error leaves no run
-directory behind.
+its directory (and its parents, ``runs/``) and leaves them empty (the run
+was refused before its first file) removes them on release, so a
+configuration error leaves no run directory behind.
 
 API (the engine's session ports these three calls):
 
@@ -57,27 +57,31 @@ _RETRIES = 16  # a path removed and re-created under us this often is being foug
 class RunDirClaim:
     """A run directory held by this process until :meth:`release` (or the end of a ``with``)."""
 
-    def __init__(self, path: Path, fd: int, *, created: bool) -> None:
+    def __init__(self, path: Path, fd: int, *, made: tuple[Path, ...] = ()) -> None:
         self.path = path
         self._fd: int | None = fd
-        self._created = created
+        self._made = made  # directories this claim created, the run directory first
 
     @property
     def held(self) -> bool:
         return self._fd is not None
 
     def release(self) -> None:
-        """Drop the lock (idempotent); remove the directory if this claim made it and it is still empty."""
+        """Drop the lock (idempotent); remove the directories this claim made while they are still empty."""
         fd, self._fd = self._fd, None
         if fd is None:
             return
         try:
-            if self._created:
+            for made in self._made:
                 try:
-                    self.path.rmdir()  # only succeeds when empty: never removes a run's files
+                    made.rmdir()  # only succeeds when empty: never removes a run's (or another run's) files
                 except OSError:
-                    pass
+                    break
         finally:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_UN)  # also for a forked child still holding the descriptor
+            except OSError:
+                pass
             os.close(fd)  # closing the last descriptor drops the flock
 
     def __enter__(self) -> RunDirClaim:
@@ -120,11 +124,15 @@ def _same_dir(fd: int, path: Path) -> bool:
 
 def _claim(path: Path, option: str, *, must_exist: bool) -> RunDirClaim:
     for _ in range(_RETRIES):
-        created = False
+        made: list[Path] = []
         if not must_exist:
+            missing, p = [], path
+            while not p.exists() and p != p.parent:
+                missing.append(p)
+                p = p.parent
             try:
                 path.mkdir(parents=True)
-                created = True
+                made = missing
             except FileExistsError:
                 pass
             except OSError as exc:
@@ -145,7 +153,7 @@ def _claim(path: Path, option: str, *, must_exist: bool) -> RunDirClaim:
             if not _same_dir(fd, path):
                 os.close(fd)
                 continue  # we locked a directory that is gone: claim the new one
-            claim = RunDirClaim(path, fd, created=created)
+            claim = RunDirClaim(path, fd, made=tuple(made))
         except BaseException:
             os.close(fd)
             raise
