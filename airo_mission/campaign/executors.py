@@ -10,9 +10,9 @@ progress bar). Dask is an optional extra (``pip install
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import ctypes
 import ctypes.util
+import multiprocessing as mp
 import os
 import signal
 from abc import ABC, abstractmethod
@@ -124,58 +124,56 @@ class InlineExecutor(Executor):
         return "local:1"
 
 
+def _call_indexed(job: tuple[Callable[[Any], Any], int, Any]) -> tuple[int, Any]:
+    """In a worker: ``(i, fn(task))``, so results can be put back in task order."""
+    fn, i, task = job
+    return i, fn(task)
+
+
 class ProcessExecutor(Executor):
-    """``jobs`` local worker processes (``concurrent.futures.ProcessPoolExecutor``)."""
+    """``jobs`` local worker processes (``multiprocessing.Pool``, whose ``terminate()`` stops them at once).
+
+    An interruption (Ctrl-C, the command's SIGTERM handler) or an error
+    terminates the workers before it propagates: no worker outlives the
+    campaign, and none keeps running trials nobody will read.
+    """
 
     def __init__(self, jobs: int) -> None:
         if jobs < 1:
             raise ConfigError(f"--jobs must be at least 1, got {jobs}")
         self.workers = jobs
-        self._pool: cf.ProcessPoolExecutor | None = None
+        self._pool: Any = None
 
     def map(self, fn: Callable[[T], R], tasks: Sequence[T], on_done: OnDone | None = None) -> list[R]:
         if self._pool is None:
-            self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, initializer=_worker_init)
-        futures = {self._pool.submit(fn, task): i for i, task in enumerate(tasks)}
+            self._pool = mp.get_context().Pool(self.workers, initializer=_worker_init)
         out: list[Any] = [None] * len(tasks)
         try:
-            for fut in cf.as_completed(futures):
-                i = futures[fut]
-                out[i] = fut.result()
+            jobs = [(fn, i, task) for i, task in enumerate(tasks)]
+            for i, result in self._pool.imap_unordered(_call_indexed, jobs):
+                out[i] = result
                 if on_done:
-                    on_done(tasks[i], out[i])
+                    on_done(tasks[i], result)
         except BaseException:
-            for fut in futures:
-                fut.cancel()
             self.terminate()
             raise
         return out
 
     def terminate(self) -> None:
-        """Stop every worker now (SIGTERM, then SIGKILL after 2 s): no orphan outlives an interrupted campaign."""
+        """Stop every worker now (SIGTERM) and wait for them: idempotent."""
         pool, self._pool = self._pool, None
-        if pool is None:
-            return
-        # ProcessPoolExecutor has no public way to stop running tasks before Python 3.14
-        # (terminate_workers); its _processes map is the worker list.
-        procs = list(getattr(pool, "_processes", {}).values())
-        for proc in procs:
-            if proc.is_alive():
-                proc.terminate()
-        for proc in procs:
-            proc.join(timeout=2.0)
-            if proc.is_alive():
-                proc.kill()
-                proc.join(timeout=2.0)
-        pool.shutdown(wait=False, cancel_futures=True)
+        if pool is not None:
+            pool.terminate()
+            pool.join()
 
     def describe(self) -> str:
         return f"local:{self.workers}"
 
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+        pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.close()
+            pool.join()
 
 
 def _import_distributed() -> Any:

@@ -14,16 +14,23 @@ from airo_mission.output_files import save_figure_atomic
 from airo_mission.printable import printable
 
 __all__ = ["format_table", "format_failures", "format_sweep_table", "plot_campaign", "plot_sweep", "plot_document",
-           "LEGEND", "MAX_LISTED_FAILURES"]
+           "LEGEND", "COLUMNS", "MAX_LISTED_FAILURES"]
 
 #: What each short column of the table means (printed under it; docs/campaigns.md has the same list).
-LEGEND = (
-    "columns: 1st attempt = T-branch steps passed on their first attempt (of steps attempted); "
-    "95% CI = its Wilson 95% interval; per att. = passes out of all attempts, retries included (Table III); "
-    "mission = trials whose mission completed; attempts = mean attempts per T-branch step; "
-    "lat. ms / p95 = median / 95th-percentile time from the true contact loss to the trigger [ms]; "
-    "false = false triggers (before the junction); missed = junctions never detected; "
-    "trav.f = traverses the simulator judged failed (counts are totals over all trials)"
+COLUMNS = (
+    ("1st attempt", "T-branch steps passed on their first attempt, of steps attempted"),
+    ("95% CI", "the Wilson 95% interval of the first-attempt rate"),
+    ("per att.", "passes out of all attempts, retries included (how Table III counts)"),
+    ("mission", "trials whose mission completed (with the retries it allows)"),
+    ("attempts", "mean attempts per T-branch step"),
+    ("lat. ms", "median time from the true contact loss to the trigger [ms]"),
+    ("p95", "95th percentile of that latency [ms]"),
+    ("false", "false triggers: fired before the head reached the junction"),
+    ("missed", "junctions the detector never saw"),
+    ("trav.f", "traverses the simulator judged failed (late, false trigger or traction)"),
+)
+LEGEND = "columns (counts are totals over all trials):\n" + "\n".join(
+    f"  {short:<11} = {meaning}" for short, meaning in COLUMNS
 )
 
 #: Failing trials listed per mission in the text table (``--json`` lists them all).
