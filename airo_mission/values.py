@@ -168,7 +168,7 @@ RANGE_FACTOR = 100.0
 def parameter_range(name: str) -> tuple[float, float] | None:
     """The accepted ``[low, high]`` of a robot parameter or transient input, None for other names.
 
-    Angles (``*_deg``) lie in [-180, 180]; a positive quantity within a
+    Angles (``*_deg``, not ``*_per_deg``) lie in [-180, 180]; a positive quantity within a
     factor :data:`RANGE_FACTOR` of the AIRo-5.2 value (a damping or a
     resistance that may be 0 from 0); a few by hand (:data:`_EXPLICIT_RANGES`).
     Noise, trajectory and detector fields are bounded by their own models.
@@ -182,7 +182,7 @@ def parameter_range(name: str) -> tuple[float, float] | None:
     field = RobotParams.model_fields.get(name)
     if field is None or name == "name":
         return None
-    if name.endswith("_deg"):
+    if name.endswith("_deg") and "_per_" not in name:  # an angle, not a stiffness per degree
         return (-180.0, 180.0)
     default = float(field.default)
     may_be_zero = any(getattr(m, "ge", None) == 0 for m in field.metadata)

@@ -30,7 +30,7 @@ from airo_mission.mission.loader import LoadedMission
 from airo_mission.mission.model import THRESHOLD_FIELDS, Mission, NoiseOptions, Trajectory
 from airo_mission.names import unknown_name
 from airo_mission.robot.params import RobotParams, apply_overrides
-from airo_mission.values import parse_number_list, split_assignment
+from airo_mission.values import check_parameter_range, parse_number_list, split_assignment
 
 __all__ = ["Sweep", "SweepKind", "sweep_names", "parse_sweep", "apply_parameter", "check_sweep", "with_detector"]
 
@@ -76,6 +76,8 @@ def parse_sweep(text: str) -> Sweep:
     if name not in names:
         raise unknown_name("sweep parameter", name, names)
     name, values = parse_number_list(text)
+    for value in values:
+        check_parameter_range(name, value, "--sweep")  # robot parameters: their physical range
     if len(set(values)) != len(values):
         raise ConfigError(f"--sweep {name}: values repeat in '{text.partition('=')[2]}'")
     return Sweep(name, names[name], tuple(values))
