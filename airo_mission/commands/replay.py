@@ -49,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_INVALID
     detector = parse_detector(args.detector) if args.detector is not None else None
     backend = ReplayBackend(args.log, sensor_timeout_s=loaded.mission.safety.sensor_timeout_s)
+    backend.load()  # a log that cannot be replayed: one line, exit 2, before any run (or run directory)
     stop = StopRequest()
     with stop_on_signals(stop):
         result = execute(

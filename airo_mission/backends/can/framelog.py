@@ -115,11 +115,36 @@ def read_frames(path: str | Path) -> Iterator[can.Message]:
     except Exception as exc:  # struct.error, BLFParseError, ValueError ... on a damaged file
         raise BackendError(f"not a readable frame log {p}: {type(exc).__name__}: {exc}") from None
     try:
-        yield from reader
+        expected = _check_blf_size(reader, p)
+        n = 0
+        for msg in reader:
+            n += 1
+            yield msg
+        if expected is not None and n < expected:
+            raise BackendError(f"truncated frame log {p}: {n} of the {expected} frames its header records")
+    except BackendError:
+        raise
     except Exception as exc:  # python-can raises assorted errors on a damaged file
         raise BackendError(f"damaged frame log {p}: {type(exc).__name__}: {exc}") from None
     finally:
         reader.stop()
+
+
+def _check_blf_size(reader: object, path: Path) -> int | None:
+    """For a BLF log, the frame count its header records; BackendError if the file is shorter than the header says.
+
+    :class:`FrameLog` rewrites the header at every flush, so a log cut short
+    by a crash still matches its header; one that is shorter was truncated
+    afterwards, and python-can's reader would silently stop at the cut.
+    """
+    if not isinstance(reader, can.BLFReader):
+        return None
+    actual = path.stat().st_size
+    if actual < reader.file_size:
+        raise BackendError(
+            f"truncated frame log {path}: {actual} bytes of the {reader.file_size} its header records"
+        )
+    return int(reader.object_count)
 
 
 def export_candump(path: str | Path, out: TextIO, channel: str = "can0") -> int:

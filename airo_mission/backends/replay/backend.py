@@ -76,6 +76,7 @@ class ReplayBackend(Backend):
         self.commands: list[Command] = []
         self._index = 0
         self._opened = False
+        self._loaded = False
 
     @classmethod
     def from_context(cls, ctx: BackendContext) -> ReplayBackend:
@@ -83,11 +84,25 @@ class ReplayBackend(Backend):
         if not isinstance(options, ReplayOptions):
             raise BackendError("the replay backend needs backend: {replay: {log_path: ...}}")
         # A relative log_path is taken from the working directory.
-        return cls(options.log_path, sensor_timeout_s=ctx.mission.safety.sensor_timeout_s)
+        backend = cls(options.log_path, sensor_timeout_s=ctx.mission.safety.sensor_timeout_s)
+        backend.load()  # a log that cannot be replayed is refused before any run starts (exit 2)
+        return backend
 
     def open(self) -> None:
-        if self._opened:
+        self.load()
+        self._opened = True
+
+    def load(self) -> None:
+        """Read and check the whole log now (idempotent); BackendError when it holds no replayable tick.
+
+        Called before a run is started (by ``from_context`` and the ``replay``
+        command), so an empty, truncated, random or header-only log, or
+        candump text with no valid HostCommand frame, is one line and exit 2
+        (the command line's rule for bad input), not a faulted run.
+        """
+        if self._loaded:
             return
+        self.ticks, self.logged_commands = [], []
         try:
             size_bytes = self.log_path.stat().st_size
         except OSError as exc:
@@ -115,7 +130,7 @@ class ReplayBackend(Backend):
             bad = self.command_checker.stats.rejected
             detail = f" ({bad} damaged HostCommand frame(s) skipped)" if bad else ""
             raise BackendError(f"{self.log_path}: no host ticks in the log (no valid HostCommand frames){detail}")
-        self._opened = True
+        self._loaded = True
 
     def read(self) -> SensorFrame:
         if not self._opened:

@@ -1,0 +1,80 @@
+"""Replay logs that cannot be replayed: one line and exit 2 before any run starts (issue 19)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from can_helpers import run_sil, straight_mission, write_mission
+
+from airo_mission.backends.can.framelog import FrameLog
+from airo_mission.cli import main
+
+
+@pytest.fixture(scope="module")
+def can_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """A real CAN run (engine + emulator on python-can's virtual bus): (its run directory, its mission file)."""
+    base = tmp_path_factory.mktemp("canrun")
+    loaded = write_mission(base, straight_mission(0.04))
+    result, _ = run_sil(loaded, base / "run")
+    assert result.exit_code == 0
+    return base / "run", base / "mission.yaml"
+
+
+def _bad_logs(run_dir: Path, where: Path) -> dict[str, Path]:
+    good = (run_dir / "frames.blf").read_bytes()
+    logs = {
+        "truncated.blf": good[: len(good) // 2],
+        "random.blf": os.urandom(4096),
+        "empty.blf": b"",
+        "garbage.log": b"(1700000000.000000) can0 12G#zz\nhello world\n\x00\xff\xfe\n",
+        "rx-only.log": b"(1700000000.000000) can0 181#0011223344556677\n" * 50,
+    }
+    out = {}
+    for name, data in logs.items():
+        (where / name).write_bytes(data)
+        out[name] = where / name
+    header_only = FrameLog(where / "header-only.blf")
+    header_only.close()
+    out["header-only.blf"] = where / "header-only.blf"
+    return out
+
+
+def test_a_good_log_replays(can_run: tuple[Path, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    run_dir, mission = can_run
+    assert main(["replay", str(run_dir), "--mission", str(mission), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["result"] == "completed"
+
+
+def test_bad_logs_are_one_line_and_exit_2_before_any_run(
+    can_run: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run_dir, mission = can_run
+    for name, log in _bad_logs(run_dir, tmp_path).items():
+        code = main(["replay", str(log), "--mission", str(mission), "--json", "--out", str(tmp_path / f"o-{name}")])
+        captured = capsys.readouterr()
+        lines = captured.err.strip().splitlines()
+        assert code == 2, (name, captured.err)
+        assert captured.out == "", name  # no faulted-run summary
+        assert len(lines) == 1 and lines[0].startswith("airo-mission: error: "), (name, captured.err)
+        assert "frame log" in lines[0] or "no host ticks" in lines[0], (name, lines[0])
+        assert not (tmp_path / f"o-{name}").exists(), name  # no run directory either
+
+
+def test_a_mission_whose_replay_log_is_bad_is_refused_by_run(can_run: tuple[Path, Path], tmp_path: Path) -> None:
+    run_dir, _ = can_run
+    logs = _bad_logs(run_dir, tmp_path)
+    mission = tmp_path / "m.yaml"
+    mission.write_text(f"version: 1\nname: r\nbackend:\n  replay: {{log_path: {logs['truncated.blf']}}}\nsteps:\n"
+                       "  - straight: {distance_m: 0.1}\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "airo_mission.cli", "run", str(mission), "--out", str(tmp_path / "out")],
+        cwd=tmp_path, capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL,
+    )
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and "frame log" in proc.stderr
+    assert not (tmp_path / "out").exists()
