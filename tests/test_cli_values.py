@@ -9,7 +9,13 @@ import pytest
 
 from airo_mission.cli import main
 from airo_mission.errors import ConfigError
-from airo_mission.values import check_parameter_range, parameter_range, parse_detector, parse_finite, parse_seed
+from airo_mission.values import (
+    check_parameter_range,
+    parameter_range,
+    parse_detector,
+    parse_finite,
+    parse_seed,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 COURSE_B = ROOT / "missions" / "course-B.yaml"
