@@ -19,6 +19,8 @@ TARGETS = {
     "pipe": "fuzz_pipe",
     "can_frame": "fuzz_can_frame",
     "replay_log": "fuzz_replay_log",
+    "cli_values": "fuzz_cli_values",
+    "run_dir": "fuzz_run_dir",
 }
 
 

@@ -11,17 +11,19 @@ completed, 1 aborted, 2 invalid input, 3 fault, 130/143 interrupted. With
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from airo_mission.backends.base import Backend
+from airo_mission.bounded_io import check_run_files
 from airo_mission.engine.runner import RunResult, execute
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import ConfigError, MissionFileError
 from airo_mission.mission.loader import LoadedMission, load_mission
+from airo_mission.output_files import json_text
+from airo_mission.printable import printable
 from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
 from airo_mission.values import check_seed, parse_detector
 
@@ -61,35 +63,36 @@ def register(subparsers: Any) -> None:
 
 
 def load_or_report(path: str) -> LoadedMission | None:
-    """The loaded mission, or None after printing the loader's error lines on stderr."""
+    """The loaded mission, or None after printing the loader's error lines on stderr (escaped, one each)."""
     try:
         return load_mission(path)
     except MissionFileError as exc:
         for item in exc.errors:
-            print(item.format(), file=sys.stderr)
+            print(printable(item.format()), file=sys.stderr)
         if not exc.errors:
-            print(str(exc), file=sys.stderr)
+            print(printable(str(exc)), file=sys.stderr)
         return None
 
 
 def print_result(result: RunResult, as_json: bool) -> None:
     s = result.summary
     if as_json:
-        print(json.dumps(s, indent=2))
+        print(json_text(s))
         out = sys.stderr
     else:
         out = sys.stdout
-    print(f"{s['mission']}: {s['result']} ({s['reason']})", file=out)
+    print(f"{printable(s['mission'])}: {s['result']} ({printable(s['reason'])})", file=out)
     for step in s["steps"]:
         extra = f", {len(step['detections'])} detection(s)" if step["detections"] else ""
         print(
             f"  step {step['index']} {step['kind']}: {step['result']}, attempts {step['attempts']}, "
-            f"{step['duration_s']:.2f} s{extra}" + (f" - {step['reason']}" if step["result"] != "completed" else ""),
+            f"{step['duration_s']:.2f} s{extra}"
+            + (f" - {printable(step['reason'])}" if step["result"] != "completed" else ""),
             file=out,
         )
     print(f"  sim time {s['sim_time_s']:.2f} s, wall time {s['wall_time_s']:.2f} s, seed {s['seed']}", file=out)
     if result.run_dir is not None:
-        print(f"  run directory: {result.run_dir}", file=out)
+        print(f"  run directory: {printable(result.run_dir)}", file=out)
 
 
 def run_mission_command(
@@ -118,6 +121,8 @@ def run_mission_command(
         claim_existing(resume) if resume is not None else claim_run_dir(args.out, loaded.mission.name)
     )
     try:
+        if resume is not None:
+            check_run_files(claim.path)  # what the resume will read: bounded, one line if hostile
         if make_backend is not None:
             backend = make_backend(loaded, claim.path)
         stop = StopRequest()

@@ -11,11 +11,13 @@ lock, :mod:`airo_mission.telemetry.run_lock`).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
+from airo_mission.bounded_io import check_run_files
+from airo_mission.output_files import json_text
+from airo_mission.printable import printable
 from airo_mission.telemetry.rebuild import write_rebuilt_summary
 from airo_mission.telemetry.run_lock import claim_existing
 
@@ -39,11 +41,12 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     # Held while rebuilding: a live run is refused, and no resume can start meanwhile.
     with claim_existing(args.run_dir, option="summarize"):
+        check_run_files(args.run_dir)  # deep, huge or binary content: one line naming file and line
         doc = write_rebuilt_summary(args.run_dir)
     if args.json:
-        print(json.dumps(doc, indent=2))
+        print(json_text(doc))
         return 0
-    print(f"{doc['mission']}: {doc['result']} ({doc['reason']})")
+    print(f"{printable(doc['mission'])}: {doc['result']} ({printable(doc['reason'])})")
     for step in doc["steps"]:
         print(f"  step {step['index']} {step['kind']}: {step['result']}, attempts {step['attempts']}")
     print(f"  {doc['ticks']} ticks, sim time {doc['sim_time_s']:.2f} s; wrote {args.run_dir / 'summary.json'}",
