@@ -81,7 +81,7 @@ def test_sweep_out_dir_and_plot(capsys, tmp_path: Path) -> None:
     [
         (["--sweep", "treshold_deg=1,2"], "did you mean 'threshold_deg'"),
         (["--sweep", "threshold_deg=1,x"], "'x' is not a number"),
-        (["--sweep", "spring_stiffness_nm_per_deg=-0.1"], "greater than 0"),
+        (["--sweep", "spring_stiffness_nm_per_deg=-0.1"], "outside the physical range"),
         (["--sweep", "threshold_deg=1,0"], "threshold_deg=0: mission 'course-D'"),
         (["--set", "spring_stifness_nm_per_deg=0.03"], "did you mean 'spring_stiffness_nm_per_deg'"),
         (["--set", "threshold_deg"], "NAME=VALUE"),
