@@ -19,12 +19,14 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from airo_mission.errors import ConfigError
 
-__all__ = ["json_text", "finite_or_none", "write_text_atomic", "save_figure_atomic", "check_figure_path",
+__all__ = ["json_text", "finite_or_none", "write_text_atomic", "atomic_output", "save_figure_atomic", "check_figure_path",
            "FIGURE_FORMATS"]
 
 #: Plot formats by file extension (what matplotlib's Agg canvas writes).
@@ -57,20 +59,50 @@ def _cannot_write(path: Path, exc: OSError) -> ConfigError:
     return ConfigError(f"cannot write {path}: {exc.strerror or exc}")
 
 
-def write_text_atomic(path: str | Path, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically; ConfigError naming the path and the cause."""
+@contextmanager
+def _direct_output(target: Path, encoding: str) -> Iterator[TextIO]:
+    try:
+        with open(target, "w", encoding=encoding) as fh:
+            yield fh
+    except OSError as exc:
+        raise _cannot_write(target, exc) from None
+
+
+@contextmanager
+def atomic_output(path: str | Path, encoding: str = "utf-8") -> Iterator[TextIO]:
+    """A text file to write into; it replaces ``path`` only when the block ends without an error.
+
+    A device or FIFO (``-o /dev/stdout``, a pipe to another tool) is written
+    directly: there is nothing to replace half-way, and renaming over it
+    would replace the device node itself.
+    """
     target = Path(path)
+    if target.is_dir():
+        raise ConfigError(f"cannot write {target}: is a directory")
+    if target.exists() and not target.is_file():
+        with _direct_output(target, encoding) as fh:
+            yield fh
+        return
     tmp = _temp_path(target)
     try:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        with open(tmp, "w", encoding=encoding) as fh:
+            yield fh
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
         raise _cannot_write(target, exc) from None
-    return target
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_text_atomic(path: str | Path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically; ConfigError naming the path and the cause."""
+    with atomic_output(path) as fh:
+        fh.write(text)
+    return Path(path)
 
 
 def check_figure_path(path: str | Path, option: str = "--plot") -> Path:

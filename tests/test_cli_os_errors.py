@@ -180,3 +180,22 @@ def test_describe_os_error_names_the_path_and_the_cause() -> None:
     )
     assert describe_os_error(OSError(errno.EXDEV, os.strerror(errno.EXDEV), "a", None, "b")).startswith("a -> b: ")
     assert describe_os_error(OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))) == "No space left on device"
+
+
+def test_schema_and_export_log_outputs_are_atomic_and_never_replace_a_device(tmp_path: Path) -> None:
+    target = tmp_path / "schema.json"
+    target.write_text("old\n")
+    assert _cli("schema", "-o", str(target), cwd=tmp_path).returncode == 0
+    assert json.loads(target.read_text())["$schema"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["schema.json"]  # no temporary file left
+    done = _cli("schema", "-o", str(tmp_path), cwd=tmp_path)
+    assert done.returncode == 2
+    _one_error_line(done.stderr, "is a directory")
+    if Path("/dev/full").exists():
+        done = _cli("schema", "-o", "/dev/full", cwd=tmp_path)
+        assert done.returncode == 2
+        _one_error_line(done.stderr, "/dev/full", "No space left on device")
+        assert Path("/dev/full").is_char_device()  # written into, never renamed over
+    done = _cli("export-log", str(tmp_path / "nope"), "-o", str(tmp_path / "x.log"), cwd=tmp_path)
+    assert done.returncode == 2 and not (tmp_path / "x.log").exists()
+    _one_error_line(done.stderr, "frame log")

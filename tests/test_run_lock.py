@@ -98,12 +98,14 @@ def test_summarize_and_resume_refuse_a_live_run(tmp_path: Path, capsys: pytest.C
 
 
 _RACER = """
-import os, sys, time
+import sys, time
 from pathlib import Path
-go = Path(sys.argv[1])
-while not go.exists():
-    time.sleep(0.005)
 from airo_mission.cli import main
+import airo_mission.commands.dry_run, airo_mission.engine.runner  # everything imported before the start
+ready, go = Path(sys.argv[1] + ".ready-" + str(__import__("os").getpid())), Path(sys.argv[1])
+ready.write_text("")
+while not go.exists():
+    time.sleep(0.002)
 sys.exit(main(sys.argv[2:]))
 """
 
@@ -120,7 +122,9 @@ def test_processes_racing_for_one_out_directory_give_exactly_one_winner(tmp_path
         )
         for m in missions
     ]
-    time.sleep(1.0)  # every racer has imported and is polling for the start signal
+    deadline = time.monotonic() + 120
+    while len(list(tmp_path.glob("go.ready-*"))) < len(procs) and time.monotonic() < deadline:
+        time.sleep(0.01)  # every racer has imported everything and polls for the start signal
     go.write_text("")
     results = [(m, p, *p.communicate(timeout=300)) for m, p in zip(missions, procs, strict=True)]
     winners = [(m, out_text) for m, p, out_text, _ in results if p.returncode != 2]

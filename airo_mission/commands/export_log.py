@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.backends.can.framelog import export_candump
-from airo_mission.errors import ConfigError
+from airo_mission.output_files import atomic_output
 
 __all__ = ["register", "run"]
 
@@ -34,10 +34,7 @@ def run(args: argparse.Namespace) -> int:
     if args.output is None:
         n = export_candump(args.run_dir, sys.stdout, channel=args.channel)
     else:
-        try:
-            with open(args.output, "w", encoding="ascii") as out:
-                n = export_candump(args.run_dir, out, channel=args.channel)
-        except OSError as exc:
-            raise ConfigError(f"cannot write {args.output}: {exc.strerror}") from None
+        with atomic_output(args.output, encoding="ascii") as out:  # all frames or the old file, never half
+            n = export_candump(args.run_dir, out, channel=args.channel)
         print(f"{n} frames written to {args.output}", file=sys.stderr)
     return 0

@@ -12,6 +12,7 @@ from typing import Any
 from airo_mission.commands.dry_run import load_or_report
 from airo_mission.engine.machine import mermaid
 from airo_mission.engine.plan import make_plan
+from airo_mission.printable import printable
 
 __all__ = ["register", "run"]
 
@@ -33,5 +34,5 @@ def run(args: argparse.Namespace) -> int:
         return 2
     plan = make_plan(loaded)
     labels = {f"step{i}": f"step{i} {kind}" for i, kind in enumerate(plan.kinds)}
-    print(mermaid(plan.spec, title=loaded.mission.name, labels=labels), end="")
+    print(mermaid(plan.spec, title=printable(loaded.mission.name), labels=labels), end="")
     return 0

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 from typing import Any
 
 from airo_mission.mission.schema import schema_text
+from airo_mission.output_files import write_text_atomic
 
 __all__ = ["register", "run"]
 
@@ -31,10 +31,5 @@ def run(args: argparse.Namespace) -> int:
     if not args.output:
         sys.stdout.write(text)
         return 0
-    try:
-        Path(args.output).write_text(text, encoding="utf-8")
-    except OSError as exc:
-        print(f"airo-mission schema: cannot write {args.output}: {exc.strerror or exc}",
-              file=sys.stderr)
-        return 2
+    write_text_atomic(args.output, text)  # a ConfigError names the file and the cause (exit 2)
     return 0
