@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from airo_mission.cli import main
+from airo_mission.engine.signals import StopRequest
 from airo_mission.errors import ConfigError
 from airo_mission.telemetry.run_lock import (
     claim_existing,
@@ -158,3 +159,50 @@ def test_campaign_out_follows_the_same_refusal_rule(tmp_path: Path, capsys: pyte
     with claim_run_dir(tmp_path / "live", "x"):
         assert main(["campaign", str(SURVEY), "--trials", "1", "--jobs", "1", "--out", str(tmp_path / "live")]) == 2
         assert "locked" in capsys.readouterr().err
+
+
+class _StopAfterStep(StopRequest):
+    """A Ctrl-C once the checkpoint says step ``step`` is under way (a run to resume)."""
+
+    def __init__(self, run_dir: Path, step: int) -> None:
+        super().__init__()
+        self.run_dir, self.step = run_dir, step
+
+    @property
+    def requested(self) -> bool:
+        path = self.run_dir / "checkpoint.json"
+        if self.signum is None and path.is_file() and json.loads(path.read_text())["resume_step"] >= self.step:
+            self.signum = 2
+        return self.signum is not None
+
+
+def test_processes_racing_to_resume_one_run_give_exactly_one_resume(tmp_path: Path) -> None:
+    from airo_mission.engine.runner import execute
+    from airo_mission.mission.loader import load_mission
+
+    run_dir = tmp_path / "run"
+    first = execute(load_mission(SURVEY), out_dir=run_dir, stop=_StopAfterStep(run_dir, 3))
+    assert first.result == "interrupted"
+    go = tmp_path / "go"
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _RACER, str(go), "run", str(SURVEY), "--resume", str(run_dir), "--json"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+        )
+        for _ in range(4)
+    ]
+    deadline = time.monotonic() + 120
+    while len(list(tmp_path.glob("go.ready-*"))) < len(procs) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    go.write_text("")
+    results = [(p, *p.communicate(timeout=300)) for p in procs]
+    winners = [out for p, out, _ in results if p.returncode == 0]
+    assert len(winners) == 1, [(p.returncode, err) for p, _, err in results]
+    for p, _, err in results:
+        if p.returncode != 0:
+            assert p.returncode == 2 and len(err.strip().splitlines()) == 1 and "--resume" in err, err
+    assert json.loads(winners[0])["result"] == "completed"
+    events = [json.loads(line) for line in (run_dir / "events.jsonl").read_text().splitlines()]
+    assert sum(1 for e in events if e["event"] == "resumed") == 1
+    times = [float(line.split(",")[0]) for line in (run_dir / "telemetry.csv").read_text().splitlines()[1:]]
+    assert all(b > a for a, b in zip(times, times[1:], strict=False))  # one writer: time never runs back
