@@ -206,3 +206,20 @@ def test_processes_racing_to_resume_one_run_give_exactly_one_resume(tmp_path: Pa
     assert sum(1 for e in events if e["event"] == "resumed") == 1
     times = [float(line.split(",")[0]) for line in (run_dir / "telemetry.csv").read_text().splitlines()[1:]]
     assert all(b > a for a, b in zip(times, times[1:], strict=False))  # one writer: time never runs back
+
+
+def test_resume_with_other_backend_flags_prints_the_exact_command(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from airo_mission.commands.run import _backend_flags
+    from airo_mission.engine.runner import execute
+    from airo_mission.mission.loader import load_mission
+
+    run_dir = tmp_path / "run"
+    execute(load_mission(SURVEY), out_dir=run_dir, stop=_StopAfterStep(run_dir, 3))
+    assert main(["run", str(SURVEY), "--resume", str(run_dir), "--backend", "can"]) == 2
+    line = capsys.readouterr().err.strip()
+    assert line.endswith(f"resume it with: airo-mission run {SURVEY} --resume {run_dir} --backend sim")
+    assert _backend_flags("SilCanBackend") == ["--backend", "can", "--emulate"]
+    assert _backend_flags("CanBackend") == ["--backend", "can"]
+    assert main(["run", str(SURVEY), "--resume", str(run_dir), "--backend", "sim"]) == 0  # the printed command works

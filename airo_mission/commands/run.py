@@ -13,12 +13,14 @@ the same directory (docs/engine.md, "Checkpoint and resume"). Exit codes as
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from pathlib import Path
 from typing import Any
 
 from airo_mission.backends.base import Backend
 from airo_mission.commands.dry_run import EXIT_INVALID, add_common_arguments, run_mission_command
+from airo_mission.errors import ConfigError
 from airo_mission.mission.loader import LoadedMission
 
 __all__ = ["register", "run", "emulated_can_backend"]
@@ -75,6 +77,46 @@ def emulated_can_backend(loaded: LoadedMission, run_dir: Path, resume: Path | No
     )
 
 
+def _backend_flags(class_name: str) -> list[str] | None:
+    """The ``run`` flags that build a backend of this class (None when no registered backend does)."""
+    if class_name == "SilCanBackend":
+        return ["--backend", "can", "--emulate"]
+    from airo_mission.errors import AiroMissionError
+    from airo_mission.registry import BACKENDS, Registry
+
+    registry = Registry(BACKENDS, "backend")
+    for name in registry.names():
+        try:
+            if registry.get(name).__name__ == class_name:
+                return ["--backend", name]
+        except AiroMissionError:
+            continue  # a plugin that does not load cannot have made the run
+    return None
+
+
+def check_resume_backend(args: argparse.Namespace, loaded: LoadedMission, resume: Path, emulate: bool) -> None:
+    """ConfigError with the exact command line when ``--resume`` would use another backend than the run's."""
+    from airo_mission.bounded_io import read_json
+    from airo_mission.registry import BACKENDS, Registry
+
+    path = Path(resume) / "checkpoint.json"
+    if not path.is_file():
+        return  # the engine's resume check says what is missing
+    doc = read_json(path)
+    made_with = doc.get("backend") if isinstance(doc, dict) else None
+    if not isinstance(made_with, str):
+        return
+    wanted = "SilCanBackend" if emulate else Registry(BACKENDS, "backend").get(
+        args.backend or loaded.mission.backend.name
+    ).__name__
+    flags = _backend_flags(made_with)
+    if made_with != wanted and flags is not None:
+        command = shlex.join(["airo-mission", "run", str(args.file), "--resume", str(resume), *flags])
+        raise ConfigError(
+            f"--resume {resume}: the run was made with the {made_with} backend, not {wanted}; resume it with: {command}"
+        )
+
+
 def _error(message: str) -> int:
     print(f"airo-mission run: error: {message}", file=sys.stderr)
     return EXIT_INVALID
@@ -87,13 +129,20 @@ def run(args: argparse.Namespace) -> int:
         return _error("--resume RUN_DIR continues in RUN_DIR; --out cannot be given with it")
     if emulate and args.backend != "can":
         return _error("--emulate runs the robot emulator for the can backend; give --backend can with it")
+    from airo_mission.commands.dry_run import load_or_report
+
+    loaded: LoadedMission | None = None
+    if resume is not None:
+        loaded = load_or_report(args.file)
+        if loaded is None:
+            return EXIT_INVALID
+        check_resume_backend(args, loaded, resume, emulate)
     if not emulate:
         return run_mission_command(args, backend_name=args.backend, seed=None, resume=resume)
     # the summary's seed is the simulator's, as in the dry-run of the same mission
-    from airo_mission.commands.dry_run import load_or_report
     from airo_mission.engine.runner import backend_options
 
-    loaded = load_or_report(args.file)
+    loaded = loaded or load_or_report(args.file)
     if loaded is None:
         return EXIT_INVALID
     seed = int(backend_options(loaded, "sim").seed)
