@@ -75,6 +75,11 @@ def load_or_report(path: str) -> LoadedMission | None:
 
 
 def print_result(result: RunResult, as_json: bool) -> None:
+    """The summary (``--json``: the document on stdout, the text on stderr); names and reasons escaped.
+
+    Under each step, why every failed attempt failed (the ``retry`` events),
+    so ``attempts 3`` comes with its two reasons; a resumed run says so.
+    """
     s = result.summary
     if as_json:
         print(json_text(s))
@@ -82,12 +87,24 @@ def print_result(result: RunResult, as_json: bool) -> None:
     else:
         out = sys.stdout
     print(f"{printable(s['mission'])}: {s['result']} ({printable(s['reason'])})", file=out)
+    failed: dict[int, list[dict[str, Any]]] = {}
+    for event in result.events or ():
+        if event.get("event") == "retry" and isinstance(event.get("step"), int):
+            failed.setdefault(event["step"], []).append(event)
     for step in s["steps"]:
         extra = f", {len(step['detections'])} detection(s)" if step["detections"] else ""
         print(
             f"  step {step['index']} {step['kind']}: {step['result']}, attempts {step['attempts']}, "
             f"{step['duration_s']:.2f} s{extra}"
             + (f" - {printable(step['reason'])}" if step["result"] != "completed" else ""),
+            file=out,
+        )
+        for retry in failed.get(step["index"], []):
+            print(f"    attempt {retry.get('failed_attempt')} failed: {printable(retry.get('reason'))}", file=out)
+    for resume in s.get("resumes") or ():
+        print(
+            f"  resumed from checkpoint {resume.get('checkpoint')} at step {resume.get('step')}, "
+            f"attempt {resume.get('attempt')} (t {resume.get('checkpoint_t_s')} s)",
             file=out,
         )
     print(f"  sim time {s['sim_time_s']:.2f} s, wall time {s['wall_time_s']:.2f} s, seed {s['seed']}", file=out)
