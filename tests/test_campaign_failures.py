@@ -85,3 +85,16 @@ def test_the_table_lists_causes_failing_seeds_and_explains_its_columns(capsys: p
 )
 def test_failure_cause_rules(summary: dict, truth: dict, cause: str | None) -> None:
     assert failure_cause(summary, truth) == cause
+
+
+def test_reproduce_carries_the_campaigns_detector_and_set(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    extra = ["--detector", "sea_torque", "--set", "wheel_wall_friction_coefficient=0.45"]
+    assert main(["campaign", str(COURSE_H), "--trials", "8", "--seed", "1", "--jobs", "1", "--json", *extra]) == 0
+    failing = json.loads(capsys.readouterr().out)["missions"][0]["failing_trials"]
+    assert failing, "expected a failing trial with low wall friction; pick another seed if the simulator changed"
+    f = failing[0]
+    argv = shlex.split(f["reproduce"])
+    assert argv[-4:] == extra
+    assert main([*argv[1:], "--out", str(tmp_path / "r"), "--json"]) == 1
+    summary = json.loads(capsys.readouterr().out)
+    assert (summary["result"], summary["reason"]) == (f["result"], f["reason"])

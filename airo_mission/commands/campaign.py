@@ -107,9 +107,10 @@ def _write_outputs(doc: dict[str, Any], args: argparse.Namespace, out: Path | No
         plot_document(doc, args.plot)
 
 
-def _add_reproduce(doc: dict[str, Any], detector: str | None) -> None:
+def _add_reproduce(doc: dict[str, Any], detector: str | None, sets: list[str] | None) -> None:
     """Each failing trial of a mission as written gets the dry-run command line that reproduces it."""
     extra = f" --detector {shlex.quote(detector)}" if detector is not None else ""
+    extra += "".join(f" --set {shlex.quote(item)}" for item in sets or [])
     for m in doc["missions"]:
         for f in m.get("failing_trials") or []:
             f["reproduce"] = f"airo-mission dry-run {shlex.quote(str(m['mission']))} --seed {f['seed']}{extra}"
@@ -177,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
                 keep_partial=True,
                 stop=stop,
             )
-        _add_reproduce(doc, args.detector)
+        _add_reproduce(doc, args.detector, args.set)
         # Printed before the files are written: a full or read-only --out loses nothing that was computed.
         if args.json:
             print(json_text(doc))

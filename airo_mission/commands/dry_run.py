@@ -24,8 +24,9 @@ from airo_mission.errors import ConfigError, MissionFileError
 from airo_mission.mission.loader import LoadedMission, load_mission
 from airo_mission.output_files import json_text
 from airo_mission.printable import printable
+from airo_mission.robot.params import parse_set_options
 from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
-from airo_mission.values import check_seed, parse_detector
+from airo_mission.values import check_parameter_ranges, check_seed, parse_detector
 
 __all__ = ["register", "run", "run_mission_command", "print_result", "add_common_arguments", "add_detector_argument"]
 
@@ -59,6 +60,10 @@ def register(subparsers: Any) -> None:
     add_common_arguments(p)
     p.add_argument("--seed", type=int, metavar="N", help="simulator seed in [0, 2**63) (default: the mission's)")
     add_detector_argument(p)
+    p.add_argument(
+        "--set", dest="sets", action="append", metavar="NAME=VALUE",
+        help="a robot, noise, trajectory or threshold parameter for this run, as campaign --set (repeatable)",
+    )
     p.set_defaults(func=run)
 
 
@@ -120,8 +125,9 @@ def run_mission_command(
     resume: Path | None = None,
     make_backend: Callable[[LoadedMission, Path], Backend] | None = None,
     detector_override: dict[str, dict[str, Any]] | None = None,
+    prepare: Callable[[LoadedMission], LoadedMission] | None = None,
 ) -> int:
-    """Load, claim the run directory, run under the signal handlers, print.
+    """Load (then ``prepare`` the mission: ``--set``), claim the run directory, run under the signal handlers, print.
 
     The run directory (``--out``, the default ``runs/<name>-<UTC>``, or with
     ``resume`` the resumed one) is claimed here and held until the run ends
@@ -133,6 +139,8 @@ def run_mission_command(
     loaded = load_or_report(args.file)
     if loaded is None:
         return EXIT_INVALID
+    if prepare is not None:
+        loaded = prepare(loaded)
     backend: Backend | None = None
     claim: RunDirClaim = (
         claim_existing(resume) if resume is not None else claim_run_dir(args.out, loaded.mission.name)
@@ -158,7 +166,22 @@ def run_mission_command(
     return result.exit_code
 
 
+def _with_sets(sets: dict[str, float]) -> Callable[[LoadedMission], LoadedMission]:
+    """``--set NAME=VALUE`` applied as ``campaign --set`` applies it (robot, noise, trajectory, threshold)."""
+    from airo_mission.campaign.sweep import apply_parameter
+
+    def prepare(loaded: LoadedMission) -> LoadedMission:
+        for name, value in sets.items():
+            loaded = apply_parameter(loaded, name, value)
+        return loaded
+
+    return prepare
+
+
 def run(args: argparse.Namespace) -> int:
     check_seed(args.seed)
     detector = parse_detector(args.detector) if args.detector is not None else None
-    return run_mission_command(args, backend_name="sim", seed=args.seed, detector_override=detector)
+    sets = check_parameter_ranges(parse_set_options(args.sets))
+    return run_mission_command(
+        args, backend_name="sim", seed=args.seed, detector_override=detector, prepare=_with_sets(sets) if sets else None
+    )
