@@ -192,3 +192,13 @@ def test_number_parsers_refuse_what_would_break_later() -> None:
     for bad in ("-1", "4.5", "0x10", "٣", "9" * 100):
         with pytest.raises(ConfigError):
             parse_seed(bad)
+
+
+def test_campaign_plot_path_is_checked_before_any_trial(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["campaign", str(SURVEY), "--trials", "1", "--jobs", "1", "--plot", str(tmp_path / "noext")]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and "must end in one of" in _one_line(captured.err)
+    assert list(tmp_path.iterdir()) == []
+    target = tmp_path / "rates.svg"
+    assert main(["campaign", str(SURVEY), "--trials", "1", "--jobs", "1", "--plot", str(target)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rates.svg"]

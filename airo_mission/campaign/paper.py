@@ -11,7 +11,6 @@ Run it to regenerate the figures of ``docs/validation.md``:
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from collections.abc import Mapping, Sequence
@@ -19,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.campaign.stats import wilson_interval
+from airo_mission.output_files import json_text, write_text_atomic
 
 __all__ = ["TABLE_III", "table_iii_rate", "spearman", "compare_with_table_iii", "main"]
 
@@ -161,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
             doc, args.png, reference=reference, reference_label="paper, Table III, per attempt (95% Wilson)"
         )
     if args.json:
-        Path(args.json).write_text(json.dumps({"campaign": doc, "comparison": cmp}, indent=2) + "\n")
+        write_text_atomic(args.json, json_text({"campaign": doc, "comparison": cmp}) + "\n")
     print(_markdown(cmp))
     rho = "undefined" if cmp["spearman"] is None else f"{cmp['spearman']:.2f}"
     print(

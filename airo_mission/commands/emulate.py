@@ -10,7 +10,6 @@ drill (:mod:`airo_mission.backends.can.faults`).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
@@ -21,6 +20,7 @@ from airo_mission.backends.can.faults import FaultyBus, parse_fault_plan
 from airo_mission.backends.can.sil import build_sim, sim_for_mission
 from airo_mission.errors import BackendError, ConfigError
 from airo_mission.mission.loader import load_mission, load_pipe
+from airo_mission.output_files import json_text
 from airo_mission.robot.params import robot_profile
 from airo_mission.values import check_seed
 
@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         "rejected_frames": stats.rejected,
     }
     if args.json:
-        print(json.dumps(report, indent=2))
+        print(json_text(report))
     else:
         print(
             f"emulator stopped ({stats.stopped_by}): {stats.steps} periods, {stats.frames_sent} frames sent, "
