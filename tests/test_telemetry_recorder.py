@@ -11,7 +11,8 @@ import pytest
 
 from airo_mission.errors import ConfigError
 from airo_mission.telemetry.recorder import COLUMNS, Recorder, json_safe
-from airo_mission.telemetry.run_dir import default_run_dir, make_run_dir
+from airo_mission.telemetry.run_dir import default_run_dir
+from airo_mission.telemetry.run_lock import claim_run_dir
 from airo_mission.telemetry.summary import build_summary, step_entry
 
 
@@ -56,11 +57,13 @@ def test_in_memory_without_a_run_directory() -> None:
 
 def test_run_dir_refuses_a_non_empty_directory(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    assert make_run_dir(out, "m") == out and out.is_dir()
-    assert make_run_dir(out, "m") == out  # empty: fine
+    claim = claim_run_dir(out, "m")
+    assert claim.path == out and out.is_dir()
+    claim.release()
+    claim_run_dir(out, "m").release()  # empty: fine
     (out / "telemetry.csv").write_text("x")
     with pytest.raises(ConfigError, match="not empty"):
-        make_run_dir(out, "m")
+        claim_run_dir(out, "m")
 
 
 def test_default_run_dir_name(tmp_path: Path) -> None:

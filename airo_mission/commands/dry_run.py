@@ -11,23 +11,26 @@ completed, 1 aborted, 2 invalid input, 3 fault, 130/143 interrupted. With
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from airo_mission.backends.base import Backend
+from airo_mission.bounded_io import check_run_files
 from airo_mission.engine.clock import WallClock
 from airo_mission.engine.operator_script import load_operator_script
 from airo_mission.engine.session import RunResult, Session
 from airo_mission.engine.signals import StopRequest, stop_on_signals
-from airo_mission.errors import MissionFileError
+from airo_mission.errors import ConfigError, MissionFileError
 from airo_mission.mission.loader import LoadedMission, load_mission
 from airo_mission.operator.monitor import monitor_for
+from airo_mission.output_files import json_text
+from airo_mission.printable import printable
 from airo_mission.report.record import check_operator, record_job
-from airo_mission.telemetry.run_dir import make_run_dir
-from airo_mission.values import parse_detector
+from airo_mission.robot.params import parse_set_options
+from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
+from airo_mission.values import check_parameter_ranges, check_seed, parse_detector
 
 __all__ = ["register", "run", "run_mission_command", "print_result", "add_common_arguments", "add_detector_argument"]
 
@@ -69,44 +72,66 @@ def register(subparsers: Any) -> None:
         ),
     )
     add_common_arguments(p)
-    p.add_argument("--seed", type=int, metavar="N", help="simulator seed (default: the mission's)")
+    p.add_argument("--seed", type=int, metavar="N", help="simulator seed in [0, 2**63) (default: the mission's)")
     p.add_argument(
         "--realtime", action="store_true", help="run the simulator on the wall clock (50 ms ticks), to train on the live view"
     )
     add_detector_argument(p)
+    p.add_argument(
+        "--set", dest="sets", action="append", metavar="NAME=VALUE",
+        help="a robot, noise, trajectory or threshold parameter for this run, as campaign --set (repeatable)",
+    )
     p.set_defaults(func=run)
 
 
 def load_or_report(path: str) -> LoadedMission | None:
-    """The loaded mission, or None after printing the loader's error lines on stderr."""
+    """The loaded mission, or None after printing the loader's error lines on stderr (escaped, one each)."""
     try:
         return load_mission(path)
     except MissionFileError as exc:
         for item in exc.errors:
-            print(item.format(), file=sys.stderr)
+            print(printable(item.format()), file=sys.stderr)
         if not exc.errors:
-            print(str(exc), file=sys.stderr)
+            print(printable(str(exc)), file=sys.stderr)
         return None
 
 
 def print_result(result: RunResult, as_json: bool) -> None:
+    """The summary (``--json``: the document on stdout, the text on stderr); names and reasons escaped.
+
+    Under each step, why every failed attempt failed (the ``retry`` events),
+    so ``attempts 3`` comes with its two reasons; a resumed run says so.
+    """
     s = result.summary
     if as_json:
-        print(json.dumps(s, indent=2))
+        print(json_text(s))
         out = sys.stderr
     else:
         out = sys.stdout
-    print(f"{s['mission']}: {s['result']} ({s['reason']})", file=out)
+    print(f"{printable(s['mission'])}: {s['result']} ({printable(s['reason'])})", file=out)
+    failed: dict[int, list[dict[str, Any]]] = {}
+    for event in result.events or ():
+        if event.get("event") == "retry" and isinstance(event.get("step"), int):
+            failed.setdefault(event["step"], []).append(event)
     for step in s["steps"]:
         extra = f", {len(step['detections'])} detection(s)" if step["detections"] else ""
         print(
             f"  step {step['index']} {step['kind']}: {step['result']}, attempts {step['attempts']}, "
-            f"{step['duration_s']:.2f} s{extra}" + (f" - {step['reason']}" if step["result"] != "completed" else ""),
+            f"{step['duration_s']:.2f} s{extra}"
+            + (f" - {printable(step['reason'])}" if step["result"] != "completed" else ""),
+            file=out,
+        )
+        for retry in failed.get(step["index"], []):
+            print(f"    attempt {retry.get('failed_attempt')} failed: {printable(retry.get('reason'))}", file=out)
+    for resume in s.get("resumes") or ():
+        print(
+            f"  resumed from checkpoint {resume.get('checkpoint')} at step {resume.get('step')}, "
+            f"attempt {resume.get('attempt')} (t {resume.get('checkpoint_t_s')} s)",
             file=out,
         )
     print(f"  sim time {s['sim_time_s']:.2f} s, wall time {s['wall_time_s']:.2f} s, seed {s['seed']}", file=out)
     if result.run_dir is not None:
-        print(f"  run directory: {result.run_dir}", file=out)
+        print(f"  run directory: {printable(result.run_dir)}", file=out)
 
 
 def run_mission_command(
@@ -117,12 +142,16 @@ def run_mission_command(
     resume: Path | None = None,
     make_backend: Callable[[LoadedMission, Path], Backend] | None = None,
     detector_override: dict[str, dict[str, Any]] | None = None,
+    prepare: Callable[[LoadedMission], LoadedMission] | None = None,
 ) -> int:
-    """Load, run under the signal handlers, print; ``make_backend(loaded, run_dir)`` builds the backend.
+    """Load (then ``prepare`` the mission: ``--set``), claim the run directory, run under the signal handlers, print.
 
-    With ``make_backend`` the run directory is made here (the backend needs
-    it for its own files, e.g. the CAN frame log) or, with ``resume``, is the
-    resumed one.
+    The run directory (``--out``, the default ``runs/<name>-<UTC>``, or with
+    ``resume`` the resumed one) is claimed here and held until the run ends
+    (:mod:`airo_mission.telemetry.run_lock`); ``make_backend(loaded, run_dir)``
+    builds a backend that writes its own files there (the CAN frame log). An
+    OS error that names no file (a full disk on ``write()``) is reported
+    against the run directory.
     """
     operator = check_operator(getattr(args, "operator", None))  # before anything runs
     script = None
@@ -136,26 +165,54 @@ def run_mission_command(
     loaded = load_or_report(args.file)
     if loaded is None:
         return EXIT_INVALID
+    if prepare is not None:
+        loaded = prepare(loaded)
     backend: Backend | None = None
-    out = args.out
-    if make_backend is not None:
-        run_dir = Path(resume) if resume is not None else make_run_dir(out, loaded.mission.name)
-        backend = make_backend(loaded, run_dir)
-        out = run_dir
-    stop = StopRequest()
-    session = Session(
-        loaded, backend_name=backend_name, backend=backend, out_dir=out, seed=seed, stop=stop, resume=resume,
-        detector_override=detector_override, operator_script=script,
-        clock=WallClock() if getattr(args, "realtime", False) else None,
+    claim: RunDirClaim = (
+        claim_existing(resume) if resume is not None else claim_run_dir(args.out, loaded.mission.name)
     )
-    with stop_on_signals(stop), monitor_for(session, live=not (args.json or getattr(args, "quiet", False))) as monitor:
-        result = session.run(idle=monitor.idle)
-    if result.run_dir is not None:
-        record_job(result.run_dir, loaded.pipe, operator)
+    try:
+        if resume is not None:
+            check_run_files(claim.path)  # what the resume will read: bounded, one line if hostile
+        if make_backend is not None:
+            backend = make_backend(loaded, claim.path)
+        stop = StopRequest()
+        session = Session(
+            loaded, backend_name=backend_name, backend=backend, out_dir=args.out, seed=seed, stop=stop,
+            resume=resume, detector_override=detector_override, operator_script=script, run_dir_claim=claim,
+            clock=WallClock() if getattr(args, "realtime", False) else None,
+        )
+        live = not (args.json or getattr(args, "quiet", False))
+        with stop_on_signals(stop), monitor_for(session, live=live) as monitor:
+            result = session.run(idle=monitor.idle)
+        if result.run_dir is not None:
+            record_job(result.run_dir, loaded.pipe, operator)
+    except OSError as exc:
+        if exc.filename is None and not isinstance(exc, BrokenPipeError):
+            raise ConfigError(f"cannot write the run directory {claim.path}: {exc.strerror or exc}") from None
+        raise
+    finally:
+        claim.release()
     print_result(result, args.json)
     return result.exit_code
 
 
+def _with_sets(sets: dict[str, float]) -> Callable[[LoadedMission], LoadedMission]:
+    """``--set NAME=VALUE`` applied as ``campaign --set`` applies it (robot, noise, trajectory, threshold)."""
+    from airo_mission.campaign.sweep import apply_parameter
+
+    def prepare(loaded: LoadedMission) -> LoadedMission:
+        for name, value in sets.items():
+            loaded = apply_parameter(loaded, name, value)
+        return loaded
+
+    return prepare
+
+
 def run(args: argparse.Namespace) -> int:
-    detector = parse_detector(args.detector) if args.detector else None
-    return run_mission_command(args, backend_name="sim", seed=args.seed, detector_override=detector)
+    check_seed(args.seed)
+    detector = parse_detector(args.detector) if args.detector is not None else None
+    sets = check_parameter_ranges(parse_set_options(args.sets))
+    return run_mission_command(
+        args, backend_name="sim", seed=args.seed, detector_override=detector, prepare=_with_sets(sets) if sets else None
+    )

@@ -52,7 +52,8 @@ from airo_mission.engine.signals import StopRequest
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.registry import BACKENDS, Registry
 from airo_mission.telemetry.recorder import Recorder
-from airo_mission.telemetry.run_dir import EVENTS_FILE, make_run_dir
+from airo_mission.telemetry.run_dir import EVENTS_FILE
+from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
 
 __all__ = ["execute", "backend_options", "catch_up", "Session", "RunResult", "RESUME"]
 
@@ -183,6 +184,7 @@ class Session:
         detectors: Registry | None = None,
         observers: list[Any] | None = None,
         operator_script: OperatorScript | None = None,
+        run_dir_claim: RunDirClaim | None = None,
     ) -> None:
         self.loaded = loaded
         self.detector_override = detector_override
@@ -190,9 +192,42 @@ class Session:
         self.plan = make_plan(
             loaded, detector_override=detector_override, steps_registry=steps, detectors_registry=detectors
         )
+        # the run directory is claimed and locked for the run (telemetry/run_lock.py); a caller that
+        # claimed it already (its backend writes there) passes the claim and releases it itself
+        self._own_claim = run_dir_claim is None
+        self.claim = run_dir_claim
+        if self.claim is None and resume is not None:
+            self.claim = claim_existing(Path(resume))
+        elif self.claim is None and record:
+            self.claim = claim_run_dir(out_dir, loaded.mission.name, runs_root)
+        try:
+            self._setup(loaded, backend_name, backend, seed, resume)
+        except BaseException:
+            self.release()
+            raise
+        self.clock = clock
+        self.stop = stop
+        self.reducer = SummaryReducer()
+        self.subscribers: list[Any] = list(observers or [])
+        self.recorder: Recorder | None = None
+        self.runner: Runner | None = None
+        self.commands = CommandQueue()
+        self.operator_script = operator_script
+
+    def release(self) -> None:
+        """Let go of the run directory (idempotent; only a claim the session made itself)."""
+        if self.claim is not None and self._own_claim:
+            self.claim.release()
+
+    def _setup(
+        self, loaded: LoadedMission, backend_name: str | None, backend: Backend | None, seed: int | None,
+        resume: Path | None,
+    ) -> None:
+        """Resume point, backend name and seed, run directory, backend: checked before anything is written."""
         self.point: ResumePoint | None = None
         if resume is not None:
-            self.point = prepare_resume(Path(resume), loaded)
+            assert self.claim is not None
+            self.point = prepare_resume(self.claim.path, loaded)
             seed = self.point.checkpoint.seed if seed is None else seed
         self.backend_name = backend_name or loaded.mission.backend.name
         self.seed = seed
@@ -207,23 +242,12 @@ class Session:
                 f"backend, not {self.backend_name}; resume it with: airo-mission run {loaded.path} "
                 f"--backend {self.point.checkpoint.backend} --resume {self.point.run_dir}"
             )
-        if self.point is not None:
-            self.run_dir: Path | None = self.point.run_dir
-        else:
-            self.run_dir = make_run_dir(out_dir, loaded.mission.name, runs_root) if record else None
+        self.run_dir: Path | None = self.claim.path if self.claim is not None else None
         if backend is None:
             backend = cls.from_context(
                 BackendContext(loaded.mission, loaded.pipe, loaded.robot, options, run_dir=self.run_dir, seed=seed)
             )
         self.backend = backend
-        self.clock = clock
-        self.stop = stop
-        self.reducer = SummaryReducer()
-        self.subscribers: list[Any] = list(observers or [])
-        self.recorder: Recorder | None = None
-        self.runner: Runner | None = None
-        self.commands = CommandQueue()
-        self.operator_script = operator_script
 
     def subscribe(self, observer: Any) -> None:
         """Add an observer (``event(record)`` and/or ``row(row)``) before the run starts."""
@@ -365,6 +389,8 @@ class Session:
                     self.recorder.close()
                 except OSError as exc:
                     error = error or f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
+                finally:
+                    self.release()
         exit_code = int(summary["exit_code"]) if error is None else 3
         return RunResult(
             summary=summary,

@@ -1,7 +1,6 @@
 """Where a run's files go: ``--out DIR`` names the directory itself, else ``runs/<name>-<UTC>``.
 
-An existing non-empty directory is refused (a run never mixes its files with
-another's); an existing empty one is used.
+Claiming one (atomically, locked for the run) is :mod:`airo_mission.telemetry.run_lock`'s job.
 """
 
 from __future__ import annotations
@@ -10,9 +9,7 @@ import re
 from datetime import UTC, datetime
 from pathlib import Path
 
-from airo_mission.errors import ConfigError
-
-__all__ = ["make_run_dir", "default_run_dir", "MISSION_FILE", "TELEMETRY_FILE", "EVENTS_FILE", "SUMMARY_FILE"]
+__all__ = ["default_run_dir", "MISSION_FILE", "TELEMETRY_FILE", "EVENTS_FILE", "SUMMARY_FILE"]
 
 MISSION_FILE = "mission.yaml"
 TELEMETRY_FILE = "telemetry.csv"
@@ -32,19 +29,4 @@ def default_run_dir(mission_name: str, root: Path = Path("runs"), now: datetime 
     while path.exists():
         n += 1
         path = base.with_name(f"{base.name}-{n}")
-    return path
-
-
-def make_run_dir(out: Path | None, mission_name: str, root: Path = Path("runs")) -> Path:
-    """Create the run directory; ConfigError if ``out`` exists and is not an empty directory."""
-    path = Path(out) if out is not None else default_run_dir(mission_name, root)
-    if path.exists():
-        if not path.is_dir():
-            raise ConfigError(f"--out {path}: exists and is not a directory")
-        if any(path.iterdir()):
-            raise ConfigError(f"--out {path}: directory exists and is not empty; choose a new one")
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ConfigError(f"cannot create run directory {path}: {exc.strerror}") from None
     return path
