@@ -134,7 +134,7 @@ def test_attempts_carry_over_into_the_resumed_run(tmp_path: Path) -> None:
     assert first.result == "interrupted" and first.summary["steps"][1]["attempts"] == 2
     cp = json.loads((run_dir / CHECKPOINT_FILE).read_text())
     assert (cp["resume_step"], cp["resume_attempt"]) == (1, 2)
-    assert cp["steps"][1]["attempts"] == 2
+    assert cp["resume_started_s"] == first.summary["steps"][1]["started_s"]  # the step keeps its start
 
     second = execute(load_mission(mission), resume=run_dir)
     tb = second.summary["steps"][1]
@@ -213,7 +213,7 @@ def test_resume_refusals_are_clear_errors(tmp_path: Path, capsys: pytest.Capture
     damaged = [
         "{not json",
         json.dumps({**good, "version": 99}),
-        json.dumps({**good, "resume_step": 1, "steps": [{"index": 0}] * len(good["steps"])}),
+        json.dumps({**good, "resume_step": 1, "n_steps": "many"}),
         json.dumps({**good, "resume_step": 1, "seq": "x"}),
         json.dumps([1, 2]),
     ]
@@ -319,7 +319,7 @@ def _nan_time(doc: dict) -> None:
     ("change", "rechecksum", "message"),
     [
         (_skip_a_step, False, "checksum mismatch"),  # edited by hand
-        (_skip_a_step, True, "did not complete"),  # edited with the checksum recomputed
+        (_skip_a_step, True, "does not match the run's events"),  # edited with the checksum recomputed
         (_nan_time, True, "out of range|unreadable|damaged"),
     ],
 )
@@ -342,7 +342,24 @@ def test_a_checkpoint_that_is_not_the_runs_last_is_refused(tmp_path: Path) -> No
     def older(doc: dict) -> None:
         doc["seq"] -= 2
         doc["resume_step"] -= 1
-        doc["steps"][doc["resume_step"]]["result"] = "running"
     _tamper(run_dir, older, rechecksum=True)
     with pytest.raises(ResumeError, match="does not match the run's events"):
+        execute(load_mission(SURVEY), resume=run_dir)
+
+
+def test_a_checkpoint_and_events_edited_together_still_cannot_skip_a_step(tmp_path: Path) -> None:
+    from airo_mission.engine.checkpoint import checksum
+
+    run_dir = tmp_path / "run"
+    _interrupted_survey(run_dir)
+    _tamper(run_dir, _skip_a_step, rechecksum=True)
+    cp = json.loads((run_dir / CHECKPOINT_FILE).read_text())
+    lines = (run_dir / "events.jsonl").read_text().splitlines()
+    last = max(i for i, x in enumerate(lines) if '"checkpoint"' in x)
+    doc = json.loads(lines[last])
+    doc["resume_step"] = cp["resume_step"]
+    lines[last] = json.dumps(doc)
+    (run_dir / "events.jsonl").write_text("\n".join(lines) + "\n")
+    assert cp["sha256"] == checksum(cp)
+    with pytest.raises(ResumeError, match=r"resumes at step 4 but step 3 did not complete \(interrupted\)"):
         execute(load_mission(SURVEY), resume=run_dir)

@@ -29,8 +29,9 @@ from airo_mission.errors import AiroMissionError, ConfigError
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.mission.model import THRESHOLD_FIELDS, Mission, NoiseOptions, Trajectory
 from airo_mission.names import unknown_name
+from airo_mission.parameter_ranges import check_parameter_range
 from airo_mission.robot.params import RobotParams, apply_overrides
-from airo_mission.values import check_parameter_range, parse_number_list, split_assignment
+from airo_mission.values import parse_number_list, split_assignment
 
 __all__ = ["Sweep", "SweepKind", "sweep_names", "parse_sweep", "apply_parameter", "check_sweep", "with_detector"]
 

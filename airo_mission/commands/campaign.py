@@ -24,9 +24,10 @@ from airo_mission.commands.dry_run import add_detector_argument
 from airo_mission.engine.signals import StopRequest
 from airo_mission.errors import ConfigError, MissionFileError
 from airo_mission.output_files import check_figure_path, json_text, write_text_atomic
+from airo_mission.parameter_ranges import check_parameter_ranges
 from airo_mission.printable import printable
 from airo_mission.telemetry.run_lock import claim_run_dir
-from airo_mission.values import check_parameter_ranges, check_seed, parse_detector
+from airo_mission.values import check_seed, parse_detector
 
 __all__ = ["register", "run"]
 

@@ -26,11 +26,12 @@ from airo_mission.errors import ConfigError, MissionFileError
 from airo_mission.mission.loader import LoadedMission, load_mission
 from airo_mission.operator.monitor import monitor_for
 from airo_mission.output_files import json_text
+from airo_mission.parameter_ranges import check_parameter_ranges
 from airo_mission.printable import printable
 from airo_mission.report.record import check_operator, record_job
 from airo_mission.robot.params import parse_set_options
 from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
-from airo_mission.values import check_parameter_ranges, check_seed, parse_detector
+from airo_mission.values import check_seed, parse_detector
 
 __all__ = ["register", "run", "run_mission_command", "print_result", "add_common_arguments", "add_detector_argument"]
 

@@ -2,7 +2,7 @@
 
 Robot engineers ask "what does this spring or this rubber do to T-branch
 detection?": ``--set`` changes parameters by name (each within its physical
-range, :func:`airo_mission.values.parameter_range`), ``--sweep`` runs one
+range, :func:`airo_mission.parameter_ranges.parameter_range`), ``--sweep`` runs one
 parameter over several values, ``--plot FILE.png|.pdf|.svg`` draws n3(t), Δθ3
 and Δψ2 like the paper's Figs 7-9, ``--json`` prints one JSON document
 (strict JSON: a non-finite number would be null, never NaN).
@@ -17,7 +17,8 @@ from typing import Any
 
 from airo_mission.errors import ConfigError
 from airo_mission.output_files import check_figure_path, json_text
-from airo_mission.values import check_parameter_range, check_parameter_ranges, parse_number_list
+from airo_mission.parameter_ranges import check_parameter_range, check_parameter_ranges
+from airo_mission.values import parse_number_list
 
 __all__ = ["register", "run"]
 

@@ -27,7 +27,6 @@ from typing import Any
 from airo_mission.engine.reducer import SummaryReducer
 from airo_mission.errors import ConfigError
 from airo_mission.mission.loader import LoadedMission
-from airo_mission.telemetry.recorder import json_safe
 from airo_mission.telemetry.rows import COLUMNS
 from airo_mission.telemetry.run_dir import EVENTS_FILE, SUMMARY_FILE, TELEMETRY_FILE
 
@@ -48,7 +47,6 @@ CHECKPOINT_FILE = "checkpoint.json"
 CHECKPOINT_VERSION = 2
 #: A checkpoint holds a few hundred bytes per step; anything this large is not ours.
 MAX_CHECKPOINT_BYTES = 4 * 1024 * 1024
-_STEP_KEYS = frozenset({"index", "kind", "result", "reason", "attempts", "started_s", "ended_s", "detections"})
 _T_COL = COLUMNS.index("t_s")
 _ODO_COL = COLUMNS.index("odometry_m")
 
@@ -80,7 +78,10 @@ class Checkpoint:
     t0_s: float
     entry_odometry_m: float
     ticks: int
-    steps: list[dict[str, Any]]
+    #: the mission's number of steps (the step records themselves are the run's events)
+    n_steps: int
+    #: when the resume step began (a retry checkpoint resumes mid-step: its start stays)
+    resume_started_s: float | None = None
     resumes: list[dict[str, Any]] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
@@ -115,35 +116,20 @@ class Checkpoint:
                 t0_s=float(doc["t0_s"]),
                 entry_odometry_m=float(doc["entry_odometry_m"]),
                 ticks=int(doc["ticks"]),
-                steps=[dict(s) for s in doc["steps"]],
+                n_steps=int(doc["n_steps"]),
+                resume_started_s=None if doc.get("resume_started_s") is None else float(doc["resume_started_s"]),
                 resumes=[dict(r) for r in doc.get("resumes", [])],
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ResumeError(f"{where}: damaged checkpoint ({type(exc).__name__}: {exc})") from None
-        if cp.resume_step < 0 or cp.resume_attempt < 1 or len(cp.steps) < cp.resume_step:
+        if cp.resume_step < 0 or cp.resume_attempt < 1 or cp.n_steps < cp.resume_step:
             raise ResumeError(f"{where}: damaged checkpoint (step {cp.resume_step}, attempt {cp.resume_attempt})")
         numbers = {"t_s": cp.t_s, "distance_m": cp.distance_m, "t0_s": cp.t0_s, "entry_odometry_m": cp.entry_odometry_m}
         bad = [k for k, v in numbers.items() if not math.isfinite(v)]
         if bad or cp.t_s < cp.t0_s or cp.ticks < 0 or cp.seq < 1:
             raise ResumeError(f"{where}: damaged checkpoint (values {', '.join(bad) or 't_s/ticks/seq'} out of range)")
-        skipped = [i for i, st in enumerate(cp.steps[: cp.resume_step]) if st.get("result") != "completed"]
-        if skipped:
-            raise ResumeError(
-                f"{where}: damaged checkpoint: it resumes at step {cp.resume_step} but step {skipped[0]} "
-                f"did not complete ({cp.steps[skipped[0]].get('result')})"
-            )
-        for i, step in enumerate(cp.steps):
-            if not _STEP_KEYS <= step.keys() or not isinstance(step["detections"], list):
-                raise ResumeError(f"{where}: damaged checkpoint (step entry {i})")
-            try:
-                int(step["attempts"])
-                for key in ("started_s", "ended_s"):
-                    if step[key] is not None:
-                        float(step[key])
-            except (TypeError, ValueError):
-                raise ResumeError(f"{where}: damaged checkpoint (step entry {i})") from None
-            if not all(isinstance(d, dict) for d in step["detections"]):
-                raise ResumeError(f"{where}: damaged checkpoint (step entry {i} detections)")
+        if cp.resume_started_s is not None and not math.isfinite(cp.resume_started_s):
+            raise ResumeError(f"{where}: damaged checkpoint (resume_started_s out of range)")
         return cp
 
 
@@ -173,9 +159,14 @@ def capture(
         t0_s=reducer.t0_s if reducer.t0_s is not None else t_s,
         entry_odometry_m=reducer.entry_odometry_m,
         ticks=int(event.get("tick", 0)),
-        steps=json_safe([rec.to_json(i) for i, rec in enumerate(reducer.steps)]),
+        n_steps=len(reducer.steps),
+        resume_started_s=_started(reducer, int(event["resume_step"])),
         resumes=[dict(r) for r in reducer.resumes],
     )
+
+
+def _started(reducer: SummaryReducer, step: int) -> float | None:
+    return reducer.steps[step].started_s if 0 <= step < len(reducer.steps) else None
 
 
 class Checkpointer:
@@ -232,11 +223,11 @@ def load_checkpoint(run_dir: Path, loaded: LoadedMission) -> Checkpoint:
             f"--resume {run_dir}: mission file {loaded.path} (sha256 {loaded.sha256[:12]}…) is not the one this "
             f"run was made with (sha256 {cp.mission_sha256[:12]}…, mission '{cp.mission}')"
         )
-    if len(cp.steps) != len(loaded.mission.steps):
-        raise ResumeError(f"{path}: {len(cp.steps)} steps recorded, the mission has {len(loaded.mission.steps)}")
+    if cp.n_steps != len(loaded.mission.steps):
+        raise ResumeError(f"{path}: {cp.n_steps} steps recorded, the mission has {len(loaded.mission.steps)}")
     _check_against_events(run_dir, cp, path)
-    if cp.resume_step >= len(cp.steps):
-        raise ResumeError(f"--resume {run_dir}: nothing to resume, all {len(cp.steps)} steps completed")
+    if cp.resume_step >= cp.n_steps:
+        raise ResumeError(f"--resume {run_dir}: nothing to resume, all {cp.n_steps} steps completed")
     summary = run_dir / SUMMARY_FILE
     if summary.is_file():
         try:

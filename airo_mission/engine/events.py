@@ -46,7 +46,7 @@ EVENT_FIELDS: dict[str, dict[str, Any]] = {
     "mission_started": {"entry_odometry_m": _NUM},
     "resumed": {
         "mission": _STR, "seed": _OPT_INT, "checkpoint": _INT, "step": _INT, "attempt": _INT,
-        "t0_s": _NUM, "entry_odometry_m": _NUM, "rows": _INT, "steps": _ARR, "reason": _STR,
+        "t0_s": _NUM, "entry_odometry_m": _NUM, "rows": _INT, "reason": _STR,
     },
     "run_ended": {
         "result": _STR, "reason": _STR, "exit_code": _INT, "final_state": _STR, "ticks": _INT,

@@ -44,31 +44,6 @@ class StepRecord:
     ended_s: float | None = None
     detections: list[dict[str, Any]] = field(default_factory=list)
 
-    def to_json(self, index: int) -> dict[str, Any]:
-        """The checkpoint's form of this record."""
-        return {
-            "index": index,
-            "kind": self.kind,
-            "result": self.result,
-            "reason": self.reason,
-            "attempts": self.attempts,
-            "started_s": self.started_s,
-            "ended_s": self.ended_s,
-            "detections": [dict(d) for d in self.detections],
-        }
-
-    @classmethod
-    def from_json(cls, doc: dict[str, Any]) -> StepRecord:
-        return cls(
-            kind=str(doc.get("kind", "?")),
-            result=str(doc.get("result", "not_reached")),
-            reason=str(doc.get("reason", "")),
-            attempts=int(doc.get("attempts", 0)),
-            started_s=doc.get("started_s"),
-            ended_s=doc.get("ended_s"),
-            detections=[dict(d) for d in doc.get("detections", [])],
-        )
-
 
 def _num(value: Any) -> float | None:
     return float(value) if isinstance(value, int | float) and not isinstance(value, bool) else None
@@ -148,12 +123,15 @@ class SummaryReducer:
         # the earlier ending no longer holds; the checkpoint's records replace what came after it
         self.result, self.reason, self.first_failure, self.exit_code, self.ticks = None, "", "", None, None
         self.ended_utc = None
-        docs = e.get("steps")
-        if isinstance(docs, list) and len(docs) == len(self.steps):
-            self.steps = [StepRecord.from_json(d) if isinstance(d, dict) else StepRecord("?") for d in docs]
-        for rec in self.steps:
-            if rec.result.startswith("step ") or rec.result == "aborted":
-                break
+        k, attempt = e.get("step"), e.get("attempt")
+        if isinstance(k, int) and not isinstance(k, bool) and 0 <= k < len(self.steps):
+            for i in range(k + 1, len(self.steps)):  # steps after the checkpoint's start again
+                self.steps[i] = StepRecord(self.steps[i].kind)
+            rec = self.steps[k]
+            kept = rec.detections if e.get("reason") == "retry" and isinstance(attempt, int) else []
+            fresh = StepRecord(rec.kind, started_s=rec.started_s if kept or e.get("reason") == "retry" else None)
+            fresh.detections = [d for d in kept if isinstance(d.get("attempt"), int) and d["attempt"] < attempt]
+            self.steps[k] = fresh
         self.first_failure = next(
             (f"step {i} ({r.kind}): {r.reason}" for i, r in enumerate(self.steps) if r.result == "aborted"), ""
         )

@@ -162,6 +162,20 @@ def catch_up(
     return silent.tau_filter.value
 
 
+def _check_steps_before(reducer: SummaryReducer, point: ResumePoint) -> None:
+    """Every step before the checkpoint's completed in the run's own events (a checkpoint skips none)."""
+    k = point.step
+    steps = reducer.steps
+    if len(steps) != point.checkpoint.n_steps:
+        raise ResumeError(f"--resume {point.run_dir}: its events.jsonl does not describe this mission's steps")
+    bad = next((i for i in range(k) if steps[i].result not in ("completed", "skipped")), None)
+    if bad is not None:
+        raise ResumeError(
+            f"--resume {point.run_dir}: the checkpoint resumes at step {k} but step {bad} did not complete "
+            f"({steps[bad].result}) in the run's events; it cannot be trusted to resume from"
+        )
+
+
 class Session:
     """One run of one mission: backend, observers and runner, built and checked before the first tick."""
 
@@ -287,7 +301,7 @@ class Session:
         plan.spec = copy.deepcopy(self.plan.spec)
         plan.spec.transitions.append({"trigger": RESUME, "source": "idle", "dest": step_state(cp.resume_step)})
         self.plan.steps[cp.resume_step].resume_at(cp.resume_attempt)
-        started = cp.steps[cp.resume_step]["started_s"]
+        started = cp.resume_started_s
         shift = FrameShift(point.last_t_s, float(getattr(self.backend, "period_s", 0.05)))
         self.backend = ShiftedBackend(self.backend, shift)
 
@@ -300,7 +314,6 @@ class Session:
                 "entry_odometry_m": cp.entry_odometry_m,
                 "rows": point.rows,
                 "reason": cp.reason,
-                "steps": cp.steps,
                 "time_offset_s": shift.time_offset_s if shift.time_offset_s is not None else 0.0,
                 "caught_up": self.backend.simulated_time,
                 "set_aside": [list(p) for p in point.set_aside],
@@ -326,6 +339,7 @@ class Session:
         if point is not None:
             for record in _earlier_events(point.run_dir):
                 self.reducer.event(record)
+            _check_steps_before(self.reducer, point)
             set_aside_backend_files(point)  # before the backend opens and writes its own files
             tau3f = catch_up(self.loaded, self.backend, point, detector_override=self.detector_override)
         entry, plan = self._entry()
