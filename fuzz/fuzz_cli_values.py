@@ -21,11 +21,10 @@ import _harness  # noqa: E402
 with _harness.instrumented(__name__):
     from airo_mission.campaign.sweep import parse_sweep
     from airo_mission.errors import AiroMissionError
+    from airo_mission.parameter_ranges import check_parameter_ranges, parameter_range
     from airo_mission.robot.params import parse_set_options
     from airo_mission.values import (
         MAX_SEED,
-        check_parameter_ranges,
-        parameter_range,
         parse_detector,
         parse_seed,
     )

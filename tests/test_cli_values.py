@@ -9,9 +9,8 @@ import pytest
 
 from airo_mission.cli import main
 from airo_mission.errors import ConfigError
+from airo_mission.parameter_ranges import check_parameter_range, parameter_range
 from airo_mission.values import (
-    check_parameter_range,
-    parameter_range,
     parse_detector,
     parse_finite,
     parse_seed,
