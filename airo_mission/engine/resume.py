@@ -20,6 +20,7 @@ means per backend.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -32,11 +33,13 @@ from airo_mission.engine.checkpoint import (
     last_row,
     load_checkpoint,
 )
+from airo_mission.engine.reducer import SummaryReducer
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.telemetry.rows import COLUMNS
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
 
-__all__ = ["FrameShift", "ShiftedBackend", "ResumePoint", "prepare_resume", "set_aside_backend_files", "ENGINE_FILES"]
+__all__ = ["FrameShift", "ShiftedBackend", "ResumePoint", "prepare_resume", "set_aside_backend_files", "ENGINE_FILES",
+           "earlier_events", "check_steps_before"]
 
 #: The engine's own files in a run directory (appended to or rewritten by a resume).
 ENGINE_FILES = frozenset({MISSION_FILE, TELEMETRY_FILE, EVENTS_FILE, SUMMARY_FILE, CHECKPOINT_FILE})
@@ -172,3 +175,36 @@ def set_aside_backend_files(point: ResumePoint) -> list[tuple[str, str]]:
         moved.append((path.name, target.name))
     point.set_aside = moved
     return moved
+
+
+def earlier_events(run_dir: Path) -> list[dict[str, Any]]:
+    """The complete lines of a run directory's ``events.jsonl`` (a torn last line is skipped)."""
+    path = run_dir / EVENTS_FILE
+    if not path.is_file():
+        return []
+    out = []
+    with open(path, "rb") as f:
+        for raw in f:
+            if not raw.endswith(b"\n"):
+                continue
+            try:
+                doc = json.loads(raw)
+            except (ValueError, RecursionError):
+                continue
+            if isinstance(doc, dict) and isinstance(doc.get("event"), str):
+                out.append(doc)
+    return out
+
+
+def check_steps_before(reducer: SummaryReducer, point: ResumePoint) -> None:
+    """Every step before the checkpoint's completed in the run's own events (a checkpoint skips none)."""
+    k = point.step
+    steps = reducer.steps
+    if len(steps) != point.checkpoint.n_steps:
+        raise ResumeError(f"--resume {point.run_dir}: its events.jsonl does not describe this mission's steps")
+    bad = next((i for i in range(k) if steps[i].result not in ("completed", "skipped")), None)
+    if bad is not None:
+        raise ResumeError(
+            f"--resume {point.run_dir}: the checkpoint resumes at step {k} but step {bad} did not complete "
+            f"({steps[bad].result}) in the run's events; it cannot be trusted to resume from"
+        )

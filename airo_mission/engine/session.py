@@ -22,7 +22,6 @@ watch (``subscribe``) or steer a run. A session
 from __future__ import annotations
 
 import copy
-import json
 import time
 from collections.abc import Callable
 from concurrent.futures import Future
@@ -44,6 +43,8 @@ from airo_mission.engine.resume import (
     FrameShift,
     ResumePoint,
     ShiftedBackend,
+    check_steps_before,
+    earlier_events,
     prepare_resume,
     set_aside_backend_files,
 )
@@ -52,7 +53,6 @@ from airo_mission.engine.signals import StopRequest
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.registry import BACKENDS, Registry
 from airo_mission.telemetry.recorder import Recorder
-from airo_mission.telemetry.run_dir import EVENTS_FILE
 from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
 
 __all__ = ["execute", "backend_options", "catch_up", "Session", "RunResult", "RESUME"]
@@ -101,25 +101,6 @@ class _Reached:
             self.reached = True
 
 
-def _earlier_events(run_dir: Path) -> list[dict[str, Any]]:
-    """The complete lines of a run directory's ``events.jsonl`` (a torn last line is skipped)."""
-    path = run_dir / EVENTS_FILE
-    if not path.is_file():
-        return []
-    out = []
-    with open(path, "rb") as f:
-        for raw in f:
-            if not raw.endswith(b"\n"):
-                continue
-            try:
-                doc = json.loads(raw)
-            except (ValueError, RecursionError):
-                continue
-            if isinstance(doc, dict) and isinstance(doc.get("event"), str):
-                out.append(doc)
-    return out
-
-
 def catch_up(
     loaded: LoadedMission,
     backend: Backend,
@@ -160,20 +141,6 @@ def catch_up(
             f"ended first at t = {silent.ctx.t_s:.2f} s: {silent.state.result}: {silent.state.reason}"
         )
     return silent.tau_filter.value
-
-
-def _check_steps_before(reducer: SummaryReducer, point: ResumePoint) -> None:
-    """Every step before the checkpoint's completed in the run's own events (a checkpoint skips none)."""
-    k = point.step
-    steps = reducer.steps
-    if len(steps) != point.checkpoint.n_steps:
-        raise ResumeError(f"--resume {point.run_dir}: its events.jsonl does not describe this mission's steps")
-    bad = next((i for i in range(k) if steps[i].result not in ("completed", "skipped")), None)
-    if bad is not None:
-        raise ResumeError(
-            f"--resume {point.run_dir}: the checkpoint resumes at step {k} but step {bad} did not complete "
-            f"({steps[bad].result}) in the run's events; it cannot be trusted to resume from"
-        )
 
 
 class Session:
@@ -337,9 +304,9 @@ class Session:
         """The runner, with every observer registered (a resume is prepared and caught up here)."""
         point = self.point
         if point is not None:
-            for record in _earlier_events(point.run_dir):
+            for record in earlier_events(point.run_dir):
                 self.reducer.event(record)
-            _check_steps_before(self.reducer, point)
+            check_steps_before(self.reducer, point)
             set_aside_backend_files(point)  # before the backend opens and writes its own files
             tau3f = catch_up(self.loaded, self.backend, point, detector_override=self.detector_override)
         entry, plan = self._entry()
