@@ -10,6 +10,10 @@ Prints one JSON document:
   course-D dry-run (engine, recorder writing a run directory, simulator).
   Target ≥ 300.
 - ``trigger_ms``: mean cost of one state-machine trigger, for scale.
+- ``steps_scaling``: wall time per tick of a dry-run (run directory written)
+  of a mission of N straight steps, N = 10, 1,000, 10,000 (``--steps``), and
+  the ratio of the largest to the smallest. Target: flat (ratio ≈ 1): the
+  cost of a tick must not grow with the number of steps or events.
 
 Usage: ``python bench/bench_engine.py [--repeats N]``.
 """
@@ -133,9 +137,29 @@ def trigger_ms(loaded: Any) -> float:
     return (time.perf_counter() - t) / n * 1e3
 
 
+def steps_scaling(counts: list[int], root: Path) -> dict[str, Any]:
+    """Per-tick wall time of a recorded dry-run of N short straight steps, for each N."""
+    from airo_mission.mission.loader import load_mission_text
+
+    out: dict[str, Any] = {}
+    for n in counts:
+        text = ("version: 1\nname: scale\nsafety: {mission_timeout_s: 86400}\nsteps:\n"
+                + "  - straight: {distance_m: 0.02}\n" * n)
+        loaded = load_mission_text(text, f"<{n} steps>")
+        t = time.perf_counter()
+        result = execute(loaded, backend_name="sim", seed=1, out_dir=root / f"steps{n}")
+        wall = time.perf_counter() - t
+        assert result.summary["result"] == "completed", result.summary["reason"]
+        out[str(n)] = {"ticks": result.summary["ticks"], "ms_per_tick": round(wall / result.summary["ticks"] * 1e3, 4)}
+    first, last = out[str(counts[0])]["ms_per_tick"], out[str(counts[-1])]["ms_per_tick"]
+    out["ratio_largest_to_smallest"] = round(last / first, 3)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--steps", type=int, nargs="+", default=[10, 1000, 10000], help="mission sizes to scale over")
     args = ap.parse_args()
     loaded = load_mission(MISSION)
     seed = 4
@@ -150,6 +174,7 @@ def main() -> None:
             result = execute(loaded, backend_name="sim", seed=seed, out_dir=Path(tmp) / f"run{r}")
             wall = time.perf_counter() - t
             speeds.append(result.summary["sim_time_s"] / wall)
+        scaling = steps_scaling(sorted(args.steps), Path(tmp))
     overheads.sort()
     doc = {
         "mission": "course-D",
@@ -163,6 +188,7 @@ def main() -> None:
         "dry_run_sim_s_per_wall_s": round(statistics.median(speeds), 1),
         "dry_run_sim_time_s": result.summary["sim_time_s"],
         "trigger_ms": round(trigger_ms(loaded), 4),
+        "steps_scaling": scaling,
         "targets": {"tick_overhead_ms_median": 0.1, "dry_run_sim_s_per_wall_s": 300},
     }
     print(json.dumps(doc, indent=2))

@@ -150,6 +150,10 @@ class Backend(abc.ABC):
         """What really happened, for evaluation only (campaigns, tests); None on hardware."""
         return None
 
+    def identity(self) -> dict[str, Any]:
+        """What the backend can say about the robot it drives (protocol, firmware, serial), for the record."""
+        return {}
+
     def __enter__(self) -> Self:
         self.open()
         return self

@@ -181,6 +181,7 @@ def run_mission_command(
         session = Session(
             loaded, backend_name=backend_name, backend=backend, out_dir=args.out, seed=seed, stop=stop,
             resume=resume, detector_override=detector_override, operator_script=script, run_dir_claim=claim,
+            operator=operator,
             clock=WallClock() if getattr(args, "realtime", False) else None,
         )
         live = not (args.json or getattr(args, "quiet", False))

@@ -64,8 +64,9 @@ def emulated_can_backend(loaded: LoadedMission, run_dir: Path, resume: Path | No
         return sil_backend(loaded, run_dir=run_dir)
     from airo_mission.backends.base import BackendContext
     from airo_mission.backends.sim.backend import SimBackend
+    from airo_mission.engine.catch_up import catch_up
     from airo_mission.engine.resume import prepare_resume
-    from airo_mission.engine.session import backend_options, catch_up
+    from airo_mission.engine.session import backend_options
 
     point = prepare_resume(resume, loaded)
     options = backend_options(loaded, "sim")

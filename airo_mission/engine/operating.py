@@ -96,7 +96,7 @@ class Operated:
         due: list[tuple[OperatorCommand, Any]] = []
         if self.script is not None:
             due = [(c, None) for c in self.script.poll(frame.t_s - (st.t0_s or 0.0), frame.odometry_m)]
-        if self.commands:
+        if self.commands.pending:
             due.extend(self.commands.drain())
         for command, future in due:
             reason = refusal(command, self.view()) if st.result is None else "the run has ended"

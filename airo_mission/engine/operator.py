@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import math
 import queue
-import threading
 from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import Any
@@ -115,23 +114,23 @@ class CommandQueue:
 
     def __init__(self) -> None:
         self._q: queue.SimpleQueue[tuple[OperatorCommand, Future[CommandResult]]] = queue.SimpleQueue()
-        self._lock = threading.Lock()
+        #: set after a put, cleared by drain: the tick reads a plain attribute, no call
+        self.pending = False
 
     def put(self, command: OperatorCommand) -> Future[CommandResult]:
         future: Future[CommandResult] = Future()
         self._q.put((command, future))
+        self.pending = True
         return future
 
     def drain(self) -> list[tuple[OperatorCommand, Future[CommandResult]]]:
+        self.pending = False  # before taking: a put racing with this drain sets it again
         out = []
         while True:
             try:
                 out.append(self._q.get_nowait())
             except queue.Empty:
                 return out
-
-    def __bool__(self) -> bool:
-        return not self._q.empty()
 
 
 @dataclass(frozen=True)

@@ -60,6 +60,8 @@ class SummaryReducer:
         self.started_utc: str | None = None
         self.ended_utc: str | None = None
         self.software_version: str | None = None
+        self.job: dict[str, Any] | None = None
+        self.robot: dict[str, Any] | None = None
         self.steps: list[StepRecord] = []
         self.resumes: list[dict[str, Any]] = []
         self.t0_s: float | None = None
@@ -71,18 +73,25 @@ class SummaryReducer:
         self.exit_code: int | None = None
         self.ticks: int | None = None
         self.rows = 0
-        self.last_row_t_s: float | None = None
-        self.last_row_distance_m: float | None = None
+        self._last_row: Any = None
         self.last_event_t_s: float | None = None
         self.last_event_distance_m: float | None = None
         self.events = 0
 
     # ------------------------------------------------------------- observer
     def row(self, row: Any) -> None:
-        """A telemetry row (anything with ``t_s`` and ``odometry_m``), rounded as the CSV records it."""
+        """A telemetry row (anything with ``t_s`` and ``odometry_m``); only the newest is kept, per tick."""
         self.rows += 1
-        self.last_row_t_s = round(row.t_s, T_DIGITS)
-        self.last_row_distance_m = round(row.odometry_m, ODOMETRY_DIGITS)
+        self._last_row = row
+
+    @property
+    def last_row_t_s(self) -> float | None:
+        """The newest row's time, rounded as the CSV records it."""
+        return None if self._last_row is None else round(self._last_row.t_s, T_DIGITS)
+
+    @property
+    def last_row_distance_m(self) -> float | None:
+        return None if self._last_row is None else round(self._last_row.odometry_m, ODOMETRY_DIGITS)
 
     def event(self, e: dict[str, Any]) -> None:
         self.events += 1
@@ -111,6 +120,8 @@ class SummaryReducer:
         self.mission_sha256 = e.get("mission_sha256") if isinstance(e.get("mission_sha256"), str) else None
         self.started_utc = e.get("started_utc") if isinstance(e.get("started_utc"), str) else None
         self.software_version = e.get("software_version") if isinstance(e.get("software_version"), str) else None
+        self.job = e.get("job") if isinstance(e.get("job"), dict) else None
+        self.robot = e.get("robot") if isinstance(e.get("robot"), dict) else None
         kinds = e.get("steps")
         self.steps = [StepRecord(str(k)) for k in kinds] if isinstance(kinds, list) else []
         self.final_state = str(e.get("state", "idle"))
@@ -248,6 +259,8 @@ class SummaryReducer:
                 "started_utc": self.started_utc,
                 "ended_utc": self.ended_utc,
                 "software_version": self.software_version,
+                "job": self.job,
+                "robot": self.robot,
                 **({"resumes": self.resumes} if self.resumes else {}),
                 **live,
             },

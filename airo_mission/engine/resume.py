@@ -42,7 +42,11 @@ __all__ = ["FrameShift", "ShiftedBackend", "ResumePoint", "prepare_resume", "set
            "earlier_events", "check_steps_before"]
 
 #: The engine's own files in a run directory (appended to or rewritten by a resume).
-ENGINE_FILES = frozenset({MISSION_FILE, TELEMETRY_FILE, EVENTS_FILE, SUMMARY_FILE, CHECKPOINT_FILE})
+ENGINE_FILES = frozenset({
+    MISSION_FILE, TELEMETRY_FILE, EVENTS_FILE, SUMMARY_FILE, CHECKPOINT_FILE,
+    # rewritten at the end of every segment from the whole run (observations), or kept as they are
+    "observations.csv", "observations.json", "pipe.yaml", "job.json", "summary.previous.json",
+})
 
 
 class FrameShift:

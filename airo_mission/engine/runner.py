@@ -206,7 +206,7 @@ class Runner(Operated, Stopping):
         ctx.tau3_filtered_nm = tau3f
         if not self._begun:
             self._begin(frame)
-        if self.script is not None or self.commands:
+        if self.commands.pending or self.script is not None:
             self._take_commands(frame)  # operating.py; a brake ends the run here
             if st.result is not None:
                 return False

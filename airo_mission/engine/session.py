@@ -31,8 +31,9 @@ from typing import Any
 
 from airo_mission import __version__
 from airo_mission.backends.base import Backend, BackendContext
+from airo_mission.engine.catch_up import catch_up
 from airo_mission.engine.checkpoint import Checkpointer, ResumeError
-from airo_mission.engine.clock import Clock, SimClock, utc_now
+from airo_mission.engine.clock import Clock, utc_now
 from airo_mission.engine.compiler import step_state
 from airo_mission.engine.entry import Entry
 from airo_mission.engine.operator import CommandQueue, CommandResult, parse_command
@@ -50,12 +51,14 @@ from airo_mission.engine.resume import (
 )
 from airo_mission.engine.runner import Runner
 from airo_mission.engine.signals import StopRequest
+from airo_mission.errors import AiroMissionError
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.registry import BACKENDS, Registry
+from airo_mission.telemetry.observations import observation_rows, save_observations
 from airo_mission.telemetry.recorder import Recorder
 from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
 
-__all__ = ["execute", "backend_options", "catch_up", "Session", "RunResult", "RESUME"]
+__all__ = ["execute", "backend_options", "Session", "RunResult", "RESUME"]
 
 #: The trigger that takes a resumed run from ``idle`` to the checkpoint's step.
 RESUME = "resume"
@@ -89,60 +92,6 @@ def backend_options(loaded: LoadedMission, name: str, registry: Registry | None 
     return model() if model is not None else {}
 
 
-class _Reached:
-    """Observer of a silent catch-up run: has the checkpoint (step, attempt) been reached?"""
-
-    def __init__(self, target: tuple[int, int]) -> None:
-        self.target = target
-        self.reached = False
-
-    def event(self, record: dict[str, Any]) -> None:
-        if record.get("event") == "checkpoint" and (record["resume_step"], record["resume_attempt"]) == self.target:
-            self.reached = True
-
-
-def catch_up(
-    loaded: LoadedMission,
-    backend: Backend,
-    point: ResumePoint,
-    *,
-    detector_override: dict[str, dict[str, Any]] | None = None,
-) -> float | None:
-    """Re-drive a fresh simulation silently to the checkpoint; its τ3 filter output (None: no re-drive).
-
-    A simulation cannot be placed mid-pipe: its state (where the head is,
-    which tees were passed and how) comes from driving there. The simulator
-    is deterministic for a mission and seed, so a silent run of the same
-    mission on the same backend (opened here, left open) reaches the
-    checkpoint's step and attempt with the physical state an uninterrupted
-    run has there; the resumed run then takes over the backend, and its τ3
-    filter starts from the silent run's. A ResumeError when the silent run
-    ends or faults before it gets there.
-    """
-    if not backend.simulated_time:
-        return None
-    target = (point.step, point.attempt)
-    reached = _Reached(target)
-    silent = Runner(
-        make_plan(loaded, detector_override=detector_override),
-        backend,
-        clock=SimClock(),
-        observers=[reached],
-        entry=Entry(run_started={}),
-    )
-    silent.start()
-    if target == (0, 1):
-        return None  # resuming at the very start: nothing to re-drive
-    silent.run(until=lambda: reached.reached)
-    if not reached.reached:
-        cp = point.checkpoint
-        raise ResumeError(
-            f"re-driving the simulation to checkpoint {cp.seq} (step {point.step}, attempt {point.attempt}) "
-            f"ended first at t = {silent.ctx.t_s:.2f} s: {silent.state.result}: {silent.state.reason}"
-        )
-    return silent.tau_filter.value
-
-
 class Session:
     """One run of one mission: backend, observers and runner, built and checked before the first tick."""
 
@@ -166,6 +115,7 @@ class Session:
         observers: list[Any] | None = None,
         operator_script: OperatorScript | None = None,
         run_dir_claim: RunDirClaim | None = None,
+        operator: str | None = None,
     ) -> None:
         self.loaded = loaded
         self.detector_override = detector_override
@@ -194,6 +144,9 @@ class Session:
         self.runner: Runner | None = None
         self.commands = CommandQueue()
         self.operator_script = operator_script
+        self.operator = operator
+        #: a resumed run's events before this segment (the observations cover the whole run)
+        self.earlier_events: list[dict[str, Any]] = []
 
     def release(self) -> None:
         """Let go of the run directory (idempotent; only a claim the session made itself)."""
@@ -257,6 +210,9 @@ class Session:
             "steps": list(self.plan.kinds),
             "started_utc": utc_now(),
             "software_version": __version__,
+            "job": {**(mission.job.model_dump() if mission.job is not None else {}),
+                    **({"operator": self.operator} if self.operator else {})},
+            "robot": {"profile": mission.robot, **self.backend.identity()},
         }
 
     def _entry(self) -> tuple[Entry, Plan]:
@@ -304,7 +260,8 @@ class Session:
         """The runner, with every observer registered (a resume is prepared and caught up here)."""
         point = self.point
         if point is not None:
-            for record in earlier_events(point.run_dir):
+            self.earlier_events = earlier_events(point.run_dir)
+            for record in self.earlier_events:
                 self.reducer.event(record)
             check_steps_before(self.reducer, point)
             set_aside_backend_files(point)  # before the backend opens and writes its own files
@@ -345,6 +302,17 @@ class Session:
             ticks = runner.state.tick
         return self.reducer.summary(extra=extra, ticks=ticks)
 
+    def _write_observations(self) -> str | None:
+        """``observations.csv``/``.json`` of the run from its events (None, or one line why not)."""
+        if self.run_dir is None or self.recorder is None:
+            return None
+        try:
+            rows = observation_rows(self.loaded, [*self.earlier_events, *self.recorder.events])
+            save_observations(self.run_dir, self.loaded.mission.name, rows)
+        except (AiroMissionError, OSError) as exc:
+            return f"observations not written: {exc}"
+        return None
+
     def run(self, idle: Callable[[float], None] | None = None) -> RunResult:
         """Run to the end (faults included) and write the summary; the backend is closed after.
 
@@ -360,6 +328,9 @@ class Session:
                 runner.close()
             finally:
                 summary = self.summary()
+                problem = self._write_observations()  # the report's table; never fails the run
+                if problem is not None:
+                    summary["observations_error"] = problem
                 error = None
                 assert self.recorder is not None
                 try:

@@ -214,6 +214,10 @@ class CanBackend(Backend):
             if self.framelog is not None:
                 self.framelog.write(msg)
 
+    def identity(self) -> dict[str, Any]:
+        """The protocol version of the DBC (the protocol carries no firmware version or serial number)."""
+        return {"protocol": str(self.protocol.database.version or "")}
+
     def send(self, command: Command) -> None:
         if not self._opened or self._closed:
             raise BackendError("CAN backend is not open")
