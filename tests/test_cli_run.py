@@ -156,7 +156,7 @@ def test_run_over_can_with_the_emulator_matches_the_dry_run(
     assert main(["run", str(mission), "--backend", "can", "--emulate", "--out", str(tmp_path / "can"), "--json"]) == 0
     can = json.loads(capsys.readouterr().out)
     assert can["result"] == dry["result"] == "completed"
-    assert can["backend"] == "can" and dry["backend"] == "sim" and can["seed"] == dry["seed"]
+    assert can["backend"] == "can-emulated" and dry["backend"] == "sim" and can["seed"] == dry["seed"]
     assert [(s["kind"], s["result"], s["attempts"]) for s in can["steps"]] == [
         (s["kind"], s["result"], s["attempts"]) for s in dry["steps"]
     ]

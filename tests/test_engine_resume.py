@@ -246,7 +246,7 @@ def test_resume_with_another_backend_is_refused(tmp_path: Path) -> None:
     with pytest.raises(ResumeError, match="made with the sim backend, not can") as err:
         execute(load_mission(SURVEY), backend_name="can", resume=run_dir)
     # the message gives the exact command line that resumes it
-    assert f"airo-mission run {SURVEY} --backend sim --resume {run_dir}" in str(err.value)
+    assert f"airo-mission run {SURVEY} --resume {run_dir} --backend sim" in str(err.value)
 
 
 def test_cli_resume_prints_the_whole_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -139,6 +139,7 @@ def test_processes_racing_for_one_out_directory_give_exactly_one_winner(tmp_path
     mission, stdout = winners[0]
     summary = json.loads(stdout)
     assert sorted(p.name for p in out.iterdir()) == ["checkpoint.json", "events.jsonl", "mission.yaml",
+                                                      "observations.csv", "observations.json", "pipe.yaml",
                                                       "summary.json", "telemetry.csv"]
     assert (out / "mission.yaml").read_text() == mission.read_text()
     assert json.loads((out / "summary.json").read_text()) == summary
@@ -220,6 +221,6 @@ def test_resume_with_other_backend_flags_prints_the_exact_command(
     assert main(["run", str(SURVEY), "--resume", str(run_dir), "--backend", "can"]) == 2
     line = capsys.readouterr().err.strip()
     assert line.endswith(f"resume it with: airo-mission run {SURVEY} --resume {run_dir} --backend sim")
-    assert _backend_flags("SilCanBackend") == ["--backend", "can", "--emulate"]
-    assert _backend_flags("CanBackend") == ["--backend", "can"]
+    assert _backend_flags("can-emulated") == ["--backend", "can", "--emulate"]
+    assert _backend_flags("can") == ["--backend", "can"] and _backend_flags("SimBackend") is None
     assert main(["run", str(SURVEY), "--resume", str(run_dir), "--backend", "sim"]) == 0  # the printed command works

@@ -57,6 +57,7 @@ def test_in_memory_without_a_run_directory() -> None:
 
 def test_run_dir_refuses_a_non_empty_directory(tmp_path: Path) -> None:
     out = tmp_path / "run"
+    out.mkdir()  # an existing empty directory (a claim removes one it made itself if it stays empty)
     claim = claim_run_dir(out, "m")
     assert claim.path == out and out.is_dir()
     claim.release()

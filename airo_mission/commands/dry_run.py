@@ -144,6 +144,7 @@ def run_mission_command(
     make_backend: Callable[[LoadedMission, Path], Backend] | None = None,
     detector_override: dict[str, dict[str, Any]] | None = None,
     prepare: Callable[[LoadedMission], LoadedMission] | None = None,
+    backend_label: str | None = None,
 ) -> int:
     """Load (then ``prepare`` the mission: ``--set``), claim the run directory, run under the signal handlers, print.
 
@@ -181,7 +182,7 @@ def run_mission_command(
         session = Session(
             loaded, backend_name=backend_name, backend=backend, out_dir=args.out, seed=seed, stop=stop,
             resume=resume, detector_override=detector_override, operator_script=script, run_dir_claim=claim,
-            operator=operator,
+            operator=operator, backend_label=backend_label,
             clock=WallClock() if getattr(args, "realtime", False) else None,
         )
         live = not (args.json or getattr(args, "quiet", False))

@@ -77,27 +77,22 @@ def emulated_can_backend(loaded: LoadedMission, run_dir: Path, resume: Path | No
     )
 
 
-def _backend_flags(class_name: str) -> list[str] | None:
-    """The ``run`` flags that build a backend of this class (None when no registered backend does)."""
-    if class_name == "SilCanBackend":
+#: What the run record calls a CAN run against the in-process emulator (``--backend can --emulate``).
+EMULATED_CAN = "can-emulated"
+
+
+def _backend_flags(recorded: str) -> list[str] | None:
+    """The ``run`` flags that build the backend a run record names (None when no registered backend does)."""
+    if recorded == EMULATED_CAN:
         return ["--backend", "can", "--emulate"]
-    from airo_mission.errors import AiroMissionError
     from airo_mission.registry import BACKENDS, Registry
 
-    registry = Registry(BACKENDS, "backend")
-    for name in registry.names():
-        try:
-            if registry.get(name).__name__ == class_name:
-                return ["--backend", name]
-        except AiroMissionError:
-            continue  # a plugin that does not load cannot have made the run
-    return None
+    return ["--backend", recorded] if recorded in Registry(BACKENDS, "backend") else None
 
 
 def check_resume_backend(args: argparse.Namespace, loaded: LoadedMission, resume: Path, emulate: bool) -> None:
     """ConfigError with the exact command line when ``--resume`` would use another backend than the run's."""
     from airo_mission.bounded_io import read_json
-    from airo_mission.registry import BACKENDS, Registry
 
     path = Path(resume) / "checkpoint.json"
     if not path.is_file():
@@ -106,9 +101,7 @@ def check_resume_backend(args: argparse.Namespace, loaded: LoadedMission, resume
     made_with = doc.get("backend") if isinstance(doc, dict) else None
     if not isinstance(made_with, str):
         return
-    wanted = "SilCanBackend" if emulate else Registry(BACKENDS, "backend").get(
-        args.backend or loaded.mission.backend.name
-    ).__name__
+    wanted = EMULATED_CAN if emulate else (args.backend or loaded.mission.backend.name)
     flags = _backend_flags(made_with)
     if made_with != wanted and flags is not None:
         command = shlex.join(["airo-mission", "run", str(args.file), "--resume", str(resume), *flags])
@@ -149,6 +142,7 @@ def run(args: argparse.Namespace) -> int:
     return run_mission_command(
         args,
         backend_name="can",
+        backend_label=EMULATED_CAN,
         seed=seed,
         resume=resume,
         make_backend=lambda loaded, run_dir: emulated_can_backend(loaded, run_dir, resume),

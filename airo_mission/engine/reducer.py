@@ -84,6 +84,10 @@ class SummaryReducer:
         self.rows += 1
         self._last_row = row
 
+    def newest_row(self, row: Any) -> None:
+        """The newest row, handed over at summary time (the live path does not feed every row)."""
+        self._last_row = row
+
     @property
     def last_row_t_s(self) -> float | None:
         """The newest row's time, rounded as the CSV records it."""

@@ -92,6 +92,15 @@ def backend_options(loaded: LoadedMission, name: str, registry: Registry | None 
     return model() if model is not None else {}
 
 
+class _EventsOnly:
+    """An observer's event side only (the live summary needs no row per tick)."""
+
+    __slots__ = ("event",)
+
+    def __init__(self, observer: Any) -> None:
+        self.event = observer.event
+
+
 class Session:
     """One run of one mission: backend, observers and runner, built and checked before the first tick."""
 
@@ -116,6 +125,7 @@ class Session:
         operator_script: OperatorScript | None = None,
         run_dir_claim: RunDirClaim | None = None,
         operator: str | None = None,
+        backend_label: str | None = None,
     ) -> None:
         self.loaded = loaded
         self.detector_override = detector_override
@@ -132,7 +142,7 @@ class Session:
         elif self.claim is None and record:
             self.claim = claim_run_dir(out_dir, loaded.mission.name, runs_root)
         try:
-            self._setup(loaded, backend_name, backend, seed, resume)
+            self._setup(loaded, backend_name, backend, seed, resume, backend_label)
         except BaseException:
             self.release()
             raise
@@ -156,6 +166,7 @@ class Session:
     def _setup(
         self, loaded: LoadedMission, backend_name: str | None, backend: Backend | None, seed: int | None,
         resume: Path | None,
+        backend_label: str | None,
     ) -> None:
         """Resume point, backend name and seed, run directory, backend: checked before anything is written."""
         self.point: ResumePoint | None = None
@@ -164,17 +175,21 @@ class Session:
             self.point = prepare_resume(self.claim.path, loaded)
             seed = self.point.checkpoint.seed if seed is None else seed
         self.backend_name = backend_name or loaded.mission.backend.name
+        #: what the run record calls the backend (its registry name, or e.g. ``can-emulated``)
+        self.backend_label = backend_label or self.backend_name
         self.seed = seed
         if backend is None:
             cls = self.backends.get(self.backend_name)
             options = backend_options(loaded, self.backend_name, self.backends)
             if self.seed is None:
                 self.seed = getattr(options, "seed", None)
-        if self.point is not None and self.point.checkpoint.backend != self.backend_name:
+        if self.point is not None and self.point.checkpoint.backend != self.backend_label:
+            made = self.point.checkpoint.backend
+            flags = "--backend can --emulate" if made == "can-emulated" else f"--backend {made}"
             raise ResumeError(
-                f"--resume {self.point.run_dir}: the run was made with the {self.point.checkpoint.backend} "
-                f"backend, not {self.backend_name}; resume it with: airo-mission run {loaded.path} "
-                f"--backend {self.point.checkpoint.backend} --resume {self.point.run_dir}"
+                f"--resume {self.point.run_dir}: the run was made with the {made} backend, not "
+                f"{self.backend_label}; resume it with: airo-mission run {loaded.path} --resume "
+                f"{self.point.run_dir} {flags}"
             )
         self.run_dir: Path | None = self.claim.path if self.claim is not None else None
         if backend is None:
@@ -205,7 +220,7 @@ class Session:
             "mission": mission.name,
             "seed": self.seed,
             "state": "idle",
-            "backend": self.backend_name,
+            "backend": self.backend_label,
             "mission_sha256": self.loaded.sha256,
             "steps": list(self.plan.kinds),
             "started_utc": utc_now(),
@@ -269,7 +284,8 @@ class Session:
         entry, plan = self._entry()
         if point is not None:
             entry.tau3_filtered_nm = tau3f
-        observers: list[Any] = [self.reducer]
+        # the reducer folds the events; the rows it needs (the newest one) are taken at summary time
+        observers: list[Any] = [_EventsOnly(self.reducer)]
         if self.run_dir is not None:
             observers.append(
                 Checkpointer(
@@ -277,7 +293,7 @@ class Session:
                     self.reducer,
                     mission=self.loaded.mission.name,
                     mission_sha256=self.loaded.sha256,
-                    backend=self.backend_name,
+                    backend=self.backend_label,
                     seed=self.seed,
                 )
             )
@@ -297,6 +313,8 @@ class Session:
         extra: dict[str, Any] = {}
         ticks = None
         if runner is not None:
+            if runner.last_row is not None:
+                self.reducer.newest_row(runner.last_row)
             wall = time.perf_counter() - runner.wall_start_s if runner.wall_start_s else 0.0
             extra = {"wall_time_s": wall, "overruns": runner.clock.overruns}
             ticks = runner.state.tick
