@@ -313,6 +313,8 @@ def test_run_with_hostile_can_options_imports_nothing_and_is_a_clear_error(tmp_p
         [sys.executable, "-m", "airo_mission.cli", "run", str(mission), "--out", str(tmp_path / "out")],
         cwd=tmp_path, capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL,
     )
-    assert proc.returncode in (2, 3) and "Traceback" not in proc.stderr + proc.stdout
-    assert "cannot open CAN bus" in proc.stderr + proc.stdout
+    # refused as a configuration error before anything runs: exit 2, no run directory
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr + proc.stdout
+    assert "configuration is not usable (Unknown interface type" in proc.stderr
+    assert not (tmp_path / "out").exists()
     assert not list(tmp_path.rglob(f"{MARKER}*"))

@@ -122,6 +122,10 @@ class Backend(abc.ABC):
     noisy_sensors: bool = False
 
     @classmethod
+    def check_options(cls, options: Any) -> None:
+        """Raise ConfigError when these options cannot work (called before any run directory exists)."""
+
+    @classmethod
     def from_context(cls, ctx: BackendContext) -> Backend:
         """Build the backend for a mission (the registry's factory)."""
         raise NotImplementedError(f"{cls.__name__} cannot be built from a mission")

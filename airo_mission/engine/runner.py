@@ -174,10 +174,10 @@ class Runner(Operated, Stopping):
         if self._opened:
             return
         self.wall_start_s = time.perf_counter()
-        self.backend.open()
-        self._opened = True
-        if self.entry.run_started is not None:
+        if self.entry.run_started is not None:  # recorded even when the backend then fails to open
             self._emit("run_started", self.entry.run_started)
+        self._opened = True
+        self.backend.open()
 
     def tick(self) -> bool:
         """One control period. Returns True while the mission is still running.

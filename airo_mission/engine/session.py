@@ -135,6 +135,9 @@ class Session:
         )
         # the run directory is claimed and locked for the run (telemetry/run_lock.py); a caller that
         # claimed it already (its backend writes there) passes the claim and releases it itself
+        if backend is None:  # a backend that cannot work is a configuration error: before any run directory
+            name = backend_name or loaded.mission.backend.name
+            self.backends.get(name).check_options(backend_options(loaded, name, self.backends))
         self._own_claim = run_dir_claim is None
         self.claim = run_dir_claim
         if self.claim is None and resume is not None:

@@ -41,7 +41,7 @@ from airo_mission.backends.can.protocol import (
     command_signals,
 )
 from airo_mission.backends.can.state import StateAssembler
-from airo_mission.errors import BackendError
+from airo_mission.errors import BackendError, ConfigError
 from airo_mission.mission.model import CanOptions
 from airo_mission.robot.params import RobotParams
 
@@ -69,6 +69,24 @@ def open_bus(options: CanOptions | None) -> can.BusABC:
             f"cannot open CAN bus ({where}): {exc}; set backend.can.interface/channel in the "
             "mission, or CAN_INTERFACE/CAN_CHANNEL, or a can.conf file"
         ) from None
+
+
+def check_bus_config(options: CanOptions | None) -> None:
+    """ConfigError (exit 2, before any run directory) when no usable interface is configured anywhere."""
+    kwargs = {k: getattr(options, k) for k in ("interface", "channel", "bitrate")} if options is not None else {}
+    hint = "set backend.can.interface/channel in the mission, or CAN_INTERFACE/CAN_CHANNEL, or a can.conf file"
+    try:
+        config = can.util.load_config(config={k: v for k, v in kwargs.items() if v is not None})
+    except (can.CanError, ValueError) as exc:
+        if "None" in str(exc):
+            raise ConfigError(f"the can backend has no CAN interface configured: {hint}") from None
+        raise ConfigError(f"the can backend's configuration is not usable ({exc}): {hint}") from None
+    interface = config.get("interface")
+    if not interface:
+        raise ConfigError(f"the can backend has no CAN interface configured: {hint}")
+    if interface not in can.interfaces.VALID_INTERFACES:
+        known = ", ".join(sorted(can.interfaces.VALID_INTERFACES))
+        raise ConfigError(f"unknown CAN interface '{interface}' (python-can knows {known}): {hint}")
 
 
 class _Inbox(can.Listener):
@@ -128,6 +146,10 @@ class CanBackend(Backend):
         self.last_command: Command | None = None
         self._opened = False
         self._closed = False
+
+    @classmethod
+    def check_options(cls, options: Any) -> None:
+        check_bus_config(options if isinstance(options, CanOptions) else None)
 
     @classmethod
     def from_context(cls, ctx: BackendContext) -> CanBackend:
