@@ -64,13 +64,7 @@ def build_parser() -> _Parser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(f"airo_mission.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"airo_mission.commands.{name}":
-                continue  # command not built yet
-            raise
-        module.register(sub)
+        importlib.import_module(f"airo_mission.commands.{name}").register(sub)
     parser.commands = dict(sub.choices)
     return parser
 

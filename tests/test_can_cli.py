@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import threading
 import time
@@ -18,7 +17,6 @@ from airo_mission.backends.can.framelog import FrameLog
 from airo_mission.backends.can.protocol import COMMAND_ID, JOINT_ID, Protocol
 from airo_mission.backends.can.sil import unique_channel
 from airo_mission.cli import main
-from airo_mission.commands.emulate import run_with_emulator
 from airo_mission.commands.replay import parse_detector
 from airo_mission.errors import ConfigError
 from airo_mission.robot.params import RobotParams
@@ -108,15 +106,15 @@ def test_run_with_emulator_writes_a_can_run_directory(tmp_path: Path, capsys: py
     mission = tmp_path / "m.yaml"
     mission.write_text(straight_mission(0.12), encoding="utf-8")
     out = tmp_path / "run"
-    args = argparse.Namespace(file=str(mission), out=out, json=True, seed=None)
-    assert run_with_emulator(args) == 0
+    assert main(["run", str(mission), "--backend", "can", "--emulate", "--out", str(out), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["result"] == "completed"
     assert (out / "frames.blf").is_file() and (out / "summary.json").is_file()
     assert log_facts(out).commands[-1][1] is Mode.BRAKE
 
 
-def test_run_with_emulator_is_only_for_the_can_backend(tmp_path: Path) -> None:
-    args = argparse.Namespace(file=str(tmp_path / "m.yaml"), out=None, json=False, seed=None, backend="sim")
-    with pytest.raises(ConfigError, match="--emulate"):
-        run_with_emulator(args)
+def test_run_with_emulator_is_only_for_the_can_backend(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    mission = tmp_path / "m.yaml"
+    mission.write_text(straight_mission(0.12), encoding="utf-8")
+    assert main(["run", str(mission), "--backend", "sim", "--emulate"]) == 2
+    assert "--emulate" in capsys.readouterr().err

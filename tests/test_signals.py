@@ -47,26 +47,9 @@ steps:
   - inspect: {label: "a long look", dwell_s: 3000}
 """
 
-#: Runs ``airo-mission run FILE --emulate`` when the command has it, else the same function directly.
-CAN_DRIVER = """\
-import argparse, sys
-from pathlib import Path
-from airo_mission.commands.emulate import run_with_emulator
-sys.exit(run_with_emulator(argparse.Namespace(file=sys.argv[1], out=Path(sys.argv[2]), json=True, seed=1)))
-"""
-
-
-def _has_emulate_flag() -> bool:
-    out = subprocess.run([sys.executable, "-m", "airo_mission.cli", "run", "--help"],
-                         capture_output=True, text=True, timeout=60).stdout
-    return "--emulate" in out
-
-
 def _can_command(mission: Path, out: Path) -> list[str]:
-    if _has_emulate_flag():
-        return [sys.executable, "-m", "airo_mission.cli", "run", str(mission), "--backend", "can", "--emulate",
-                "--out", str(out), "--json"]
-    return [sys.executable, "-c", CAN_DRIVER, str(mission), str(out)]
+    return [sys.executable, "-m", "airo_mission.cli", "run", str(mission), "--backend", "can", "--emulate",
+            "--out", str(out), "--json"]
 
 
 def _wait_for(predicate: object, timeout_s: float = 40.0, proc: subprocess.Popen | None = None) -> None:

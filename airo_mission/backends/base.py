@@ -124,6 +124,7 @@ class Backend(abc.ABC):
     @classmethod
     def check_options(cls, options: Any) -> None:
         """Raise ConfigError when these options cannot work (called before any run directory exists)."""
+        return None  # most backends need no check
 
     @classmethod
     def from_context(cls, ctx: BackendContext) -> Backend:

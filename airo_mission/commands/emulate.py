@@ -103,29 +103,3 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_with_emulator(args: argparse.Namespace) -> int:
-    """``airo-mission run FILE --emulate``: the mission over CAN against an in-process emulator.
-
-    The emulator wraps the simulator exactly as ``dry-run`` builds it (same
-    seed), on a python-can ``virtual`` bus with a unique channel; the frame
-    log lands in the run directory. Exit codes as ``run``.
-    """
-    from airo_mission.backends.can.sil import sil_backend
-    from airo_mission.commands.dry_run import load_or_report, print_result
-    from airo_mission.engine.session import execute
-    from airo_mission.engine.signals import StopRequest, stop_on_signals
-    from airo_mission.telemetry.run_lock import claim_run_dir
-
-    if getattr(args, "backend", None) not in (None, "can"):
-        raise ConfigError(f"--emulate runs the can backend against the emulator, not '{args.backend}'")
-    loaded = load_or_report(args.file)
-    if loaded is None:
-        return 2
-    seed = check_seed(getattr(args, "seed", None))
-    with claim_run_dir(args.out, loaded.mission.name) as claim:
-        backend = sil_backend(loaded, run_dir=claim.path, seed=seed)
-        stop = StopRequest()
-        with stop_on_signals(stop):
-            result = execute(loaded, backend=backend, seed=seed, stop=stop, run_dir_claim=claim)
-    print_result(result, args.json)
-    return result.exit_code
