@@ -12,15 +12,15 @@ from airo_mission.backends.sim.step_model import predicted_step_deg
 from airo_mission.backends.sim.transient import transient_report
 from airo_mission.errors import ConfigError
 from airo_mission.mission.loader import load_pipe
-from airo_mission.mission.pipe import PipeNetwork, TeeParams
+from airo_mission.mission.pipe import PipeNetwork, PipeTee
 from airo_mission.robot.params import RobotParams
 
 COURSES = "ABCDEFGHIJ"
 WALL_IN_FRONT = set("ACFGI")
 
 
-def _tee(course: str) -> TeeParams:
-    return next(f for _, f in load_pipe(f"courses/{course}").features if isinstance(f, TeeParams))
+def _tee(course: str) -> PipeTee:
+    return next(f for _, f in load_pipe(f"courses/{course}").features if isinstance(f, PipeTee))
 
 
 @pytest.mark.parametrize(

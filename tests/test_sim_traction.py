@@ -16,7 +16,7 @@ from airo_mission.backends.sim.traction import (
 )
 from airo_mission.mission.loader import load_pipe
 from airo_mission.mission.model import NoiseOptions
-from airo_mission.mission.pipe import TeeParams
+from airo_mission.mission.pipe import PipeTee
 from airo_mission.robot.params import RobotParams
 
 R = RobotParams()
@@ -25,13 +25,13 @@ N_PAIR = pressing_normal_force_n(R, -1.0)
 
 def _margin_n(course: str, mu: float = R.wheel_wall_friction_coefficient) -> float:
     pipe = load_pipe(f"courses/{course}")
-    tee = next(f for _, f in pipe.features if isinstance(f, TeeParams))
+    tee = next(f for _, f in pipe.features if isinstance(f, PipeTee))
     return traction_budget(tee_conditions(tee, R, pipe.inner_diameter_m), R, mu, N_PAIR).margin_n
 
 
 def _cond(course: str):  # type: ignore[no-untyped-def]
     pipe = load_pipe(f"courses/{course}")
-    tee = next(f for _, f in pipe.features if isinstance(f, TeeParams))
+    tee = next(f for _, f in pipe.features if isinstance(f, PipeTee))
     return tee_conditions(tee, R, pipe.inner_diameter_m)
 
 

@@ -39,9 +39,7 @@ from airo_mission.mission.model import (
     step_kind,
     step_params,
 )
-from airo_mission.mission.pipe import BendParams as PipeBend
-from airo_mission.mission.pipe import PipeNetwork, TeeParams
-from airo_mission.mission.pipe import StraightParams as PipeStraight
+from airo_mission.mission.pipe import PipeBend, PipeNetwork, PipeStraight, PipeTee
 from airo_mission.mission.positions import PathT, PositionMap, dotted
 
 __all__ = [
@@ -93,7 +91,7 @@ def pipe_features(pipe: PipeNetwork) -> list[Feature]:
 def describe_feature(f: Feature) -> str:
     """``segment 2 (tee, entry main → exit branch)``: how errors name a pipe feature."""
     p = f.params
-    if isinstance(p, TeeParams):
+    if isinstance(p, PipeTee):
         what = f"tee, entry {p.entry} → exit {p.exit}"
     elif isinstance(p, PipeBend):
         what = f"bend, {p.angle_deg:g}° in plane {p.plane_deg:g}°"
@@ -206,7 +204,7 @@ def _tbranch(w: _Walk, p: TBranchParams, path: PathT) -> bool:
         w.error(path, f"a tbranch step needs a tee ahead, but the next feature (the head is "
                 f"{_where(w.s)}) is {ahead}")
         return False
-    tee: TeeParams = f.params
+    tee: PipeTee = f.params
     gap = max(f.start_m - w.s, 0.0)
     if gap > p.search_m + _EPS:
         w.error(path, f"{describe_feature(f)} is {gap:.2f} m ahead (the head is {_where(w.s)}),"
@@ -238,7 +236,7 @@ def _search_reach(w: _Walk, p: TBranchParams, tee: Feature, path: PathT) -> None
     branch, a robot that misses drives on along the main line, which the
     pipe file does not map, so nothing is judged there.
     """
-    params: TeeParams = tee.params
+    params: PipeTee = tee.params
     if params.turns:
         return
     nxt = next((g for g in w.features[tee.index + 1:] if g.kind != "straight"), None)

@@ -64,18 +64,18 @@ class StrictModel(BaseModel):
 
 
 
-class StraightParams(StrictModel):
+class PipeStraight(StrictModel):
     length_m: float = Field(gt=0, le=1000, description="length along the axis")
     inclination_deg: float = Field(0.0, ge=-90, le=90, description="+90 = travel straight up")
 
 
-class BendParams(StrictModel):
+class PipeBend(StrictModel):
     angle_deg: float = Field(gt=0, le=180, description="how far the axis turns")
     radius_m: float = Field(gt=0, le=10, description="centre-line radius of curvature")
     plane_deg: float = Field(0.0, ge=-180, le=180, description="bend plane, around the pipe axis")
 
 
-class TeeParams(StrictModel):
+class PipeTee(StrictModel):
     entry: Literal["main", "branch"] = Field(description="leg the robot comes from")
     exit: Literal["main", "branch"] = Field(description="leg the robot leaves by")
     entry_inclination_deg: float = Field(0.0, ge=-90, le=90)
@@ -83,7 +83,7 @@ class TeeParams(StrictModel):
     corner: Literal["sharp", "fillet"] = "sharp"
 
     @model_validator(mode="after")
-    def _legs(self) -> TeeParams:
+    def _legs(self) -> PipeTee:
         if self.entry == "branch" and self.exit == "branch":
             raise ValueError("a tee has one branch leg: entry and exit cannot both be 'branch'")
         return self
@@ -100,15 +100,15 @@ class TeeParams(StrictModel):
 
 
 class StraightSegment(StrictModel):
-    straight: StraightParams
+    straight: PipeStraight
 
 
 class BendSegment(StrictModel):
-    bend: BendParams
+    bend: PipeBend
 
 
 class TeeSegment(StrictModel):
-    tee: TeeParams
+    tee: PipeTee
 
 
 def single_key(value: Any) -> str | None:
@@ -154,9 +154,9 @@ class PipeNetwork(StrictModel):
         return value
 
     @property
-    def features(self) -> list[tuple[int, StraightParams | BendParams | TeeParams]]:
+    def features(self) -> list[tuple[int, PipeStraight | PipeBend | PipeTee]]:
         """(segment index, parameters) in travel order."""
-        out: list[tuple[int, StraightParams | BendParams | TeeParams]] = []
+        out: list[tuple[int, PipeStraight | PipeBend | PipeTee]] = []
         for i, seg in enumerate(self.segments):
             out.append((i, next(iter(seg.__dict__.values()))))
         return out

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from airo_mission.mission.pipe import BendParams, PipeNetwork, StraightParams, TeeParams
+from airo_mission.mission.pipe import PipeBend, PipeNetwork, PipeStraight, PipeTee
 from airo_mission.telemetry.causes import lay_out
 from airo_mission.telemetry.observations import Observation
 
@@ -39,7 +39,7 @@ def centre_line(pipe: PipeNetwork, step_m: float = 0.01) -> tuple[np.ndarray, np
     for span in lay_out(pipe):
         p = span.params
         s0 = span.start_m
-        if isinstance(p, BendParams):
+        if isinstance(p, PipeBend):
             turn = math.radians(p.angle_deg) * (1.0 if abs(p.plane_deg) <= 90.0 else -1.0)
             n = max(2, int(span.length_m / step_m))
             for k in range(1, n + 1):
@@ -52,7 +52,7 @@ def centre_line(pipe: PipeNetwork, step_m: float = 0.01) -> tuple[np.ndarray, np
                 x_list.append(x)
                 y_list.append(y)
             heading += turn
-        elif isinstance(p, TeeParams):
+        elif isinstance(p, PipeTee):
             half = span.length_m / 2.0
             xm, ym = x + half * math.cos(heading), y + half * math.sin(heading)
             s_list.append(s0 + half)
@@ -80,11 +80,11 @@ def _feature_labels(pipe: PipeNetwork) -> list[tuple[float, str]]:
     out = []
     for span in lay_out(pipe):
         p = span.params
-        if isinstance(p, BendParams):
+        if isinstance(p, PipeBend):
             out.append((span.start_m + span.length_m / 2, f"bend {p.angle_deg:g}° (plane {p.plane_deg:g}°)"))
-        elif isinstance(p, TeeParams):
+        elif isinstance(p, PipeTee):
             out.append((span.start_m + span.length_m / 2, f"tee {p.entry}→{p.exit}"))
-        elif isinstance(p, StraightParams) and p.inclination_deg:
+        elif isinstance(p, PipeStraight) and p.inclination_deg:
             out.append((span.start_m + span.length_m / 2, f"{p.inclination_deg:+g}° incline"))
     return out
 

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from airo_mission.mission.pipe import BendParams, PipeNetwork, TeeParams
+from airo_mission.mission.pipe import PipeBend, PipeNetwork, PipeTee
 
 __all__ = ["FeatureSpan", "lay_out", "failure_cause", "CAUSES", "AT_JUNCTION", "DRIFT_FIXED_M", "DRIFT_FRACTION"]
 
@@ -65,9 +65,9 @@ def lay_out(pipe: PipeNetwork) -> list[FeatureSpan]:
     """Chainage of each segment: straights by length, bends by arc, tees by the opening (the diameter)."""
     spans, s = [], 0.0
     for i, seg in pipe.features:
-        if isinstance(seg, BendParams):
+        if isinstance(seg, PipeBend):
             kind, length = "bend", math.radians(seg.angle_deg) * seg.radius_m
-        elif isinstance(seg, TeeParams):
+        elif isinstance(seg, PipeTee):
             kind, length = "tee", pipe.inner_diameter_m
         else:
             kind, length = "straight", seg.length_m

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.mission.model import Mission, TBranchParams, step_kind, step_params
-from airo_mission.mission.pipe import BendParams, PipeNetwork
+from airo_mission.mission.pipe import PipeBend, PipeNetwork
 from airo_mission.telemetry.causes import AT_JUNCTION, CAUSES, FeatureSpan, failure_cause, lay_out
 
 __all__ = [
@@ -276,7 +276,7 @@ class _Fold:
             if hit is None:
                 continue
             p = span.params
-            if isinstance(p, BendParams):
+            if isinstance(p, PipeBend):
                 label = f"bend {p.angle_deg:g}° in plane {p.plane_deg:g}°"
                 detail = f"radius {p.radius_m:g} m, {span.length_m:.2f} m of arc, pipe segment {span.index}"
             else:

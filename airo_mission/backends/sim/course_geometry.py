@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from airo_mission.mission.pipe import TeeParams
+from airo_mission.mission.pipe import PipeTee
 from airo_mission.robot.geometry import DEFAULT_PIPE_DIAMETER_M
 from airo_mission.robot.params import RobotParams
 
@@ -68,7 +68,7 @@ class TeeConditions:
     """sin of the exit leg's inclination along the travel (+ climbing, − descending)."""
 
 
-def tee_conditions(tee: TeeParams, robot: RobotParams, pipe_diameter_m: float = DEFAULT_PIPE_DIAMETER_M) -> TeeConditions:
+def tee_conditions(tee: PipeTee, robot: RobotParams, pipe_diameter_m: float = DEFAULT_PIPE_DIAMETER_M) -> TeeConditions:
     """The contact-loss and traverse conditions of ``tee`` for ``robot`` in a pipe of ``pipe_diameter_m``."""
     d_in = _leg(tee.entry_inclination_deg, (1.0, 0.0, 0.0))
     if tee.turns:

@@ -30,7 +30,7 @@ from airo_mission.backends.sim.rubber import joint_angle_change_deg, rubber_defl
 from airo_mission.backends.sim.step_model import StepCurve, build_step_curve
 from airo_mission.backends.sim.traction import SurfaceFriction, pressing_normal_force_n
 from airo_mission.backends.sim.traverse import allowed_travel_m, decide_traverse
-from airo_mission.mission.pipe import BendParams, PipeNetwork, StraightParams, TeeParams
+from airo_mission.mission.pipe import PipeBend, PipeNetwork, PipeStraight, PipeTee
 from airo_mission.robot.geometry import straight_posture
 from airo_mission.robot.params import RobotParams
 
@@ -89,13 +89,13 @@ class Plant:
         self.torque_ref_nm = torque_ref_nm
         self.spans: list[Span] = []
         s = 0.0
-        for i, seg in (pipe.features if pipe is not None else [(0, StraightParams.model_construct(length_m=ENDLESS_PIPE_M, inclination_deg=0.0))]):
-            if isinstance(seg, StraightParams):
+        for i, seg in (pipe.features if pipe is not None else [(0, PipeStraight.model_construct(length_m=ENDLESS_PIPE_M, inclination_deg=0.0))]):
+            if isinstance(seg, PipeStraight):
                 span = Span(i, "straight", s, seg.length_m, seg)
-            elif isinstance(seg, BendParams):
+            elif isinstance(seg, PipeBend):
                 span = Span(i, "bend", s, math.radians(seg.angle_deg) * seg.radius_m, seg)
             else:
-                assert isinstance(seg, TeeParams)
+                assert isinstance(seg, PipeTee)
                 cond = tee_conditions(seg, robot, self.diameter_m)
                 span = Span(i, "tee", s, cond.opening_m, seg, cond)
             self.spans.append(span)

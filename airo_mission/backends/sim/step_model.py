@@ -139,12 +139,12 @@ def predicted_step_deg(
     """
     from airo_mission.backends.sim.course_geometry import tee_conditions
     from airo_mission.errors import ConfigError
-    from airo_mission.mission.pipe import TeeParams
+    from airo_mission.mission.pipe import PipeTee
 
     feats = dict(pipe.features)
     tee = feats.get(tee_index)
-    if not isinstance(tee, TeeParams):
-        tees = [i for i, f in pipe.features if isinstance(f, TeeParams)]
+    if not isinstance(tee, PipeTee):
+        tees = [i for i, f in pipe.features if isinstance(f, PipeTee)]
         raise ConfigError(f"segment {tee_index} of pipe '{pipe.name}' is not a tee; tees are at {tees}")
     cond = tee_conditions(tee, robot, pipe.inner_diameter_m)
     curve = build_step_curve(cond, robot, torque_nm, speed_mps, pipe_diameter_m=pipe.inner_diameter_m)

@@ -17,7 +17,7 @@ from airo_mission.engine.context import MissionContext, TickContext
 from airo_mission.engine.status import Status
 from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.mission.model import BendParams, step_kind
-from airo_mission.mission.pipe import BendParams as PipeBend
+from airo_mission.mission.pipe import PipeBend
 
 __all__ = ["BendBehaviour", "DEFAULT_BEND_LENGTH_M", "ROLL_RATE_DEG_S"]
 

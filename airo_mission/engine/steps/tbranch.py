@@ -46,7 +46,7 @@ from airo_mission.engine.status import Outcome, Status
 from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.errors import ConfigError
 from airo_mission.mission.model import THRESHOLD_FIELDS, TBranchParams, step_kind
-from airo_mission.mission.pipe import TeeParams
+from airo_mission.mission.pipe import PipeTee
 
 __all__ = ["TBranchBehaviour", "TRACKING_GRACE_S", "TRAVERSE_TORQUE_FRACTION", "RETRYABLE"]
 
@@ -124,7 +124,7 @@ class TBranchBehaviour(StepBehaviour):
         if pipe is None:
             return True
         k = sum(1 for s in mission_ctx.mission.steps[: self.index] if step_kind(s) == "tbranch")
-        tees = [p for _, p in pipe.features if isinstance(p, TeeParams)]
+        tees = [p for _, p in pipe.features if isinstance(p, PipeTee)]
         if k >= len(tees):
             return True
         return tees[k].turns
