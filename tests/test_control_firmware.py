@@ -64,6 +64,52 @@ def test_watchdog_and_modes() -> None:
     assert fw.theta3in_deg == before  # braked: the motor holds
 
 
+def _reference(fw: JointFirmware, mode: Mode, n: int, joint) -> list[float]:  # type: ignore[no-untyped-def]
+    """The firmware loop written with control/pid.py's methods and setpoint laws, step by step."""
+    from airo_mission.control.pid import PIController, PIDController, psi1_error_deg, psi2_target_deg
+
+    g, r = fw.gains, R
+    r1, r2 = r.pot1_gear_ratio, r.pot2_gear_ratio
+    rmax = math.degrees(r.joint_speed_rad_s)
+    twist = r.peak_torque_nm / r.sea_stiffness_nm_per_deg
+    pi = PIController(g.torque_kp, g.torque_ki, rmax * r1 / g.torque_ki)
+    pid = PIDController(g.angle_kp, g.angle_ki, g.angle_kd, rmax * r2 / g.angle_ki)
+    th_in = fw.theta3in_deg
+    theta3 = joint(th_in, 0)
+    out = []
+    for k in range(1, n + 1):
+        if mode is Mode.TORQUE:
+            rate = pi.update(psi1_error_deg(theta3, th_in, fw.command.torque_nm / r.sea_stiffness_nm_per_deg, r1),
+                             DT) / r1
+        else:
+            psi2 = r2 * theta3
+            rate = pid.update(psi2_target_deg(fw.command.angle_deg, r2) - psi2, psi2, DT) / r2
+        rate = max(-rmax, min(rmax, rate))
+        th_in = max(theta3 - twist, min(theta3 + twist, th_in + rate * DT))
+        theta3 = joint(th_in, k)
+        out.append(th_in)
+    return out
+
+
+@pytest.mark.parametrize(
+    ("command", "joint"),
+    [
+        (Command(Mode.TORQUE, torque_nm=-1.5), lambda th_in, k: -18.41 + 0.002 * k),  # a joint that drifts
+        (Command(Mode.ANGLE, angle_deg=12.0), lambda th_in, k: 0.8 * th_in),  # a compliant joint
+    ],
+)
+def test_the_unrolled_loop_equals_control_pid_step_for_step(command: Command, joint) -> None:  # type: ignore[no-untyped-def]
+    """The firmware's 1 kHz loop is control/pid.py's PI/PID (eqs 13-16) unrolled: same numbers, exactly."""
+    fw = JointFirmware(R, theta3in_deg=-20.0)
+    fw.receive(command, 0.0)
+    want = _reference(fw, command.mode, 400, joint)
+    got = []
+    for k in range(400):  # one step at a time: the controllers carry the state between calls
+        fw.run(1, DT, lambda th_in, j, k=k: joint(th_in, k + j))
+        got.append(fw.theta3in_deg)
+    assert got == want
+
+
 def test_the_loops_are_control_pid_controllers() -> None:
     """The firmware runs control/pid.py's PI and PID (eqs 14, 16), not a copy of them."""
     from airo_mission.control.pid import PIController, PIDController
@@ -71,7 +117,7 @@ def test_the_loops_are_control_pid_controllers() -> None:
     fw = JointFirmware(R, theta3in_deg=-18.41)
     assert isinstance(fw.torque_pi, PIController) and isinstance(fw.angle_pid, PIDController)
     fw.receive(Command(Mode.TORQUE, torque_nm=-1.5), 0.0)
-    fw.torque_pi = PIController(kp=0.0, ki=0.0)  # a loop with no gain moves nothing
+    fw.torque_pi = PIController(kp=0.0, ki=0.0)  # the controller's gains are the loop's: none, no motion
     fw.run(500, DT, lambda th_in, k: -18.41)
     assert fw.theta3in_deg == -18.41
     # the anti-windup limit lets the integral ask for at most the joint's rate limit (Table I)

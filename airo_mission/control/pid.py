@@ -4,7 +4,11 @@ Both act on potentiometer readings, as the firmware does: the torque loop
 drives ψ1 to ψ1d = R1·(ψ2/R2 + τ3d/Ke); the angle loop drives ψ2 to ψ2d =
 R2·θ3d. The simulator's firmware model
 (:mod:`airo_mission.backends.sim.firmware`, also inside the CAN robot
-emulator) runs these controllers at 1 kHz.
+emulator) runs these controllers at 1 kHz: their gains, limits and state,
+with :meth:`PIController.update`'s and :meth:`PIDController.update`'s
+arithmetic unrolled into its loop (a method call per step would cost a
+quarter of the simulator's speed); ``tests/test_control_firmware.py``
+checks the unrolled loop against these methods step for step.
 """
 
 from __future__ import annotations
@@ -39,18 +43,15 @@ class PIController:
     kp: float
     ki: float
     integral_limit: float = 1e9
-    _integral: float = 0.0
+    #: ∫e dt so far (the state a loop carries from one step to the next)
+    integral: float = 0.0
 
     def reset(self) -> None:
-        self._integral = 0.0
-
-    @property
-    def integral(self) -> float:
-        return self._integral
+        self.integral = 0.0
 
     def update(self, error: float, dt_s: float) -> float:
-        self._integral = max(-self.integral_limit, min(self.integral_limit, self._integral + error * dt_s))
-        return self.kp * error + self.ki * self._integral
+        self.integral = max(-self.integral_limit, min(self.integral_limit, self.integral + error * dt_s))
+        return self.kp * error + self.ki * self.integral
 
 
 @dataclass
@@ -61,19 +62,16 @@ class PIDController:
     ki: float
     kd: float
     integral_limit: float = 1e9
-    _integral: float = 0.0
-    _last_measurement: float | None = None
+    integral: float = 0.0
+    #: the previous measurement (None: the next step has no rate yet)
+    last_measurement: float | None = None
 
     def reset(self) -> None:
-        self._integral = 0.0
-        self._last_measurement = None
-
-    @property
-    def integral(self) -> float:
-        return self._integral
+        self.integral = 0.0
+        self.last_measurement = None
 
     def update(self, error: float, measurement: float, dt_s: float) -> float:
-        rate = 0.0 if self._last_measurement is None else (measurement - self._last_measurement) / dt_s
-        self._last_measurement = measurement
-        self._integral = max(-self.integral_limit, min(self.integral_limit, self._integral + error * dt_s))
-        return self.kp * error + self.ki * self._integral - self.kd * rate
+        rate = 0.0 if self.last_measurement is None else (measurement - self.last_measurement) / dt_s
+        self.last_measurement = measurement
+        self.integral = max(-self.integral_limit, min(self.integral_limit, self.integral + error * dt_s))
+        return self.kp * error + self.ki * self.integral - self.kd * rate

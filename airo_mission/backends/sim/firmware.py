@@ -152,13 +152,24 @@ class JointFirmware:
         rmax, twist = self._rate_max_deg_s, self._twist_max_deg
         offset = self.command.torque_nm / self._ke
         psi2d = psi2_target_deg(self.command.angle_deg, r2)  # eq. (13)
-        pi, pid = self.torque_pi.update, self.angle_pid.update
+        # control/pid.py's update arithmetic, unrolled (see its docstring); gains, limits and state are theirs
+        pi, pid = self.torque_pi, self.angle_pid
+        if mode == Mode.TORQUE:
+            kp, ki, kd, ilim, integ, last = pi.kp, pi.ki, 0.0, pi.integral_limit, pi.integral, None
+        else:
+            kp, ki, kd, ilim, integ, last = pid.kp, pid.ki, pid.kd, pid.integral_limit, pid.integral, pid.last_measurement
         for k in range(1, n_steps + 1):
             if mode == Mode.TORQUE:
-                rate = pi(psi1_error_deg(theta3, th_in, offset, r1), dt_s) / r1  # eqs (15)-(16)
+                e = r1 * (theta3 + offset - th_in)  # eq. (15): psi1_error_deg
+                integ = max(-ilim, min(ilim, integ + e * dt_s))
+                rate = (kp * e + ki * integ) / r1  # eq. (16): PIController.update
             else:
                 psi2 = r2 * theta3  # eq. (2)
-                rate = pid(psi2d - psi2, psi2, dt_s) / r2  # eqs (13)-(14)
+                e = psi2d - psi2  # eq. (13)
+                d = 0.0 if last is None else (psi2 - last) / dt_s
+                last = psi2
+                integ = max(-ilim, min(ilim, integ + e * dt_s))
+                rate = (kp * e + ki * integ - kd * d) / r2  # eq. (14): PIDController.update
             if rate > rmax:
                 rate = rmax
             elif rate < -rmax:
@@ -170,4 +181,8 @@ class JointFirmware:
                 th_in = theta3 - twist
             theta3 = joint_angle(th_in, k)
         self.theta3in_deg = th_in
+        if mode == Mode.TORQUE:
+            pi.integral = integ
+        else:
+            pid.integral, pid.last_measurement = integ, last
         return theta3
