@@ -8,6 +8,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from airo_mission.calibration.settings import (
+    add_robot_arguments,
+    apply_settings,
+    settings_from_args,
+)
 from airo_mission.commands.dry_run import add_detector_argument
 from airo_mission.errors import ConfigError, MissionFileError
 from airo_mission.values import parse_detector
@@ -55,6 +60,7 @@ def register(subparsers: Any) -> None:
         help="fix a parameter for every trial (same names as --sweep); repeatable",
     )
     add_detector_argument(p)
+    add_robot_arguments(p, with_set=False)  # --set above takes robot and noise names too
     p.set_defaults(func=run)
 
 
@@ -106,6 +112,8 @@ def run(args: argparse.Namespace) -> int:
     missions = _load(args.files)
     if missions is None:
         return EXIT_INVALID
+    settings = settings_from_args(args.robot, None)
+    missions = [apply_settings(m, settings) for m in missions]
     if args.detector:
         spec = parse_detector(args.detector)
         missions = [with_detector(m, spec) for m in missions]

@@ -1,9 +1,10 @@
-"""``airo-mission dry-run FILE [--seed N] [--detector SPEC] [--out DIR] [--json]``: the mission on the simulator.
+"""``airo-mission dry-run FILE [--seed N] [--detector SPEC] [--robot FILE] [--set NAME=VALUE] [--out DIR] [--json]``: the mission on the simulator.
 
 Always the sim backend, whatever ``backend:`` says: the mission's sim options
 if it names the simulator, else the default ones; ``--seed`` overrides the
 seed; ``--detector NAME[:k=v,...]`` replaces every T-branch step's detector
-(the ``detector_armed`` events record which one ran). Exit codes: 0
+(the ``detector_armed`` events record which one ran); ``--robot FILE`` and
+``--set NAME=VALUE`` simulate another robot (docs/calibration.md). Exit codes: 0
 completed, 1 aborted, 2 invalid input, 3 fault, 130/143 interrupted. With
 ``--json`` stdout holds exactly the summary document.
 """
@@ -18,6 +19,11 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.backends.base import Backend
+from airo_mission.calibration.settings import (
+    add_robot_arguments,
+    apply_settings,
+    settings_from_args,
+)
 from airo_mission.engine.clock import WallClock
 from airo_mission.engine.operator_script import load_operator_script
 from airo_mission.engine.session import RunResult, Session
@@ -74,6 +80,7 @@ def register(subparsers: Any) -> None:
         "--realtime", action="store_true", help="run the simulator on the wall clock (50 ms ticks), to train on the live view"
     )
     add_detector_argument(p)
+    add_robot_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -117,12 +124,13 @@ def run_mission_command(
     resume: Path | None = None,
     make_backend: Callable[[LoadedMission, Path], Backend] | None = None,
     detector_override: dict[str, dict[str, Any]] | None = None,
+    prepare: Callable[[LoadedMission], LoadedMission] | None = None,
 ) -> int:
     """Load, run under the signal handlers, print; ``make_backend(loaded, run_dir)`` builds the backend.
 
     With ``make_backend`` the run directory is made here (the backend needs
     it for its own files, e.g. the CAN frame log) or, with ``resume``, is the
-    resumed one.
+    resumed one. ``prepare`` changes the loaded mission first (``--robot``/``--set``).
     """
     operator = check_operator(getattr(args, "operator", None))  # before anything runs
     script = None
@@ -136,6 +144,8 @@ def run_mission_command(
     loaded = load_or_report(args.file)
     if loaded is None:
         return EXIT_INVALID
+    if prepare is not None:
+        loaded = prepare(loaded)
     backend: Backend | None = None
     out = args.out
     if make_backend is not None:
@@ -158,4 +168,6 @@ def run_mission_command(
 
 def run(args: argparse.Namespace) -> int:
     detector = parse_detector(args.detector) if args.detector else None
-    return run_mission_command(args, backend_name="sim", seed=args.seed, detector_override=detector)
+    settings = settings_from_args(args.robot, args.robot_sets)
+    return run_mission_command(args, backend_name="sim", seed=args.seed, detector_override=detector,
+                               prepare=lambda loaded: apply_settings(loaded, settings))

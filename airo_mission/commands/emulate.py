@@ -19,9 +19,15 @@ import can
 from airo_mission.backends.can.emulator import Emulator
 from airo_mission.backends.can.faults import FaultyBus, parse_fault_plan
 from airo_mission.backends.can.sil import build_sim, sim_for_mission
+from airo_mission.calibration.settings import (
+    add_robot_arguments,
+    apply_settings,
+    settings_from_args,
+)
 from airo_mission.errors import BackendError, ConfigError
 from airo_mission.mission.loader import load_mission, load_pipe
-from airo_mission.robot.params import robot_profile
+from airo_mission.mission.model import NoiseOptions, SimOptions
+from airo_mission.robot.params import apply_overrides, robot_profile
 
 __all__ = ["register", "run"]
 
@@ -50,6 +56,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--duration-s", type=float, help="stop after this many seconds")
     p.add_argument("--inject", metavar="SPEC", help="fault drill, e.g. drop_rate=0.1,delay_s=0.02")
     p.add_argument("--json", action="store_true", help="print the emulator's statistics as JSON at the end")
+    add_robot_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -59,14 +66,16 @@ def run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise ConfigError("--seed must not be negative")
     plan = parse_fault_plan(args.inject) if args.inject else None
+    settings = settings_from_args(getattr(args, "robot", None), getattr(args, "robot_sets", None))
     if args.mission:
-        loaded = load_mission(args.mission)
+        loaded = apply_settings(load_mission(args.mission), settings)
         robot = loaded.robot
         sim = sim_for_mission(loaded, args.seed)
         where = args.mission
     else:
-        robot = robot_profile("airo-5.2")
-        sim = build_sim(load_pipe(args.pipe), robot, seed=args.seed, torque_nm=args.torque_nm)
+        robot = apply_overrides(robot_profile("airo-5.2"), settings.params if settings else {})
+        options = SimOptions(seed=args.seed, noise=NoiseOptions.model_validate(settings.noise if settings else {}))
+        sim = build_sim(load_pipe(args.pipe), robot, seed=args.seed, torque_nm=args.torque_nm, options=options)
         where = args.pipe
     kwargs: dict[str, Any] = {"interface": args.interface, "channel": args.channel}
     if args.bitrate is not None:

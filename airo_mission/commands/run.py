@@ -18,6 +18,11 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.backends.base import Backend
+from airo_mission.calibration.settings import (
+    add_robot_arguments,
+    apply_settings,
+    settings_from_args,
+)
 from airo_mission.commands.dry_run import EXIT_INVALID, add_common_arguments, run_mission_command
 from airo_mission.mission.loader import LoadedMission
 
@@ -46,6 +51,7 @@ def register(subparsers: Any) -> None:
         metavar="RUN_DIR",
         help="continue the stopped run in RUN_DIR from its last checkpoint (same mission file)",
     )
+    add_robot_arguments(p)  # the emulated robot's parameters and noise (with --emulate)
     p.set_defaults(func=run)
 
 
@@ -86,8 +92,13 @@ def run(args: argparse.Namespace) -> int:
         return _error("--resume RUN_DIR continues in RUN_DIR; --out cannot be given with it")
     if emulate and args.backend != "can":
         return _error("--emulate runs the robot emulator for the can backend; give --backend can with it")
+    robot_file, robot_sets = getattr(args, "robot", None), getattr(args, "robot_sets", None)
+    if not emulate and (robot_file is not None or robot_sets):
+        return _error("--robot and --set configure the emulated robot; give them with --backend can --emulate "
+                      "(or use dry-run)")
     if not emulate:
         return run_mission_command(args, backend_name=args.backend, seed=None, resume=resume)
+    settings = settings_from_args(robot_file, robot_sets)
     # the summary's seed is the simulator's, as in the dry-run of the same mission
     from airo_mission.commands.dry_run import load_or_report
     from airo_mission.engine.session import backend_options
@@ -102,4 +113,5 @@ def run(args: argparse.Namespace) -> int:
         seed=seed,
         resume=resume,
         make_backend=lambda loaded, run_dir: emulated_can_backend(loaded, run_dir, resume),
+        prepare=lambda loaded: apply_settings(loaded, settings),
     )

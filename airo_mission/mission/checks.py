@@ -91,6 +91,9 @@ class MissionParts:
     backend: BackendSpec | None
     steps: list[BaseModel | None] = field(default_factory=list)
     pipe: str | None = None
+    #: ``robot:`` names a robot file: its robot (None when the file is invalid, reported by the loader)
+    robot_file: bool = False
+    base_robot: RobotParams | None = None
 
     @classmethod
     def from_mission(cls, m: Mission) -> MissionParts:
@@ -158,13 +161,13 @@ class _Report:
 
 
 def _robot(parts: MissionParts, rep: _Report) -> RobotParams | None:
-    if parts.robot is None:
+    if parts.robot is None or (parts.robot_file and parts.base_robot is None):
         return None
-    known_profile = parts.robot in PROFILES
+    known_profile = parts.robot in PROFILES or parts.base_robot is not None
     if not known_profile:
         rep.at(("robot",), f"unknown robot profile '{parts.robot}'{suggest(parts.robot, PROFILES)};"
                f" known: {', '.join(sorted(PROFILES))}")
-    base = PROFILES.get(parts.robot, PROFILES["airo-5.2"])
+    base = parts.base_robot or PROFILES.get(parts.robot, PROFILES["airo-5.2"])
     names = set(RobotParams.model_fields) - {"name"}
     good: dict[str, float] = {}
     for key, value in parts.overrides.items():

@@ -9,6 +9,7 @@ column and field path; nothing else escapes for bad input.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 from dataclasses import dataclass
@@ -54,6 +55,8 @@ class LoadedMission:
     robot: RobotParams
     warnings: tuple[ErrorItem, ...] = ()
     """Settings that validate but cannot work as meant (``validate`` prints them; see mission/advice.py)."""
+    robot_noise: tuple[tuple[str, float], ...] = ()
+    """Noise fields of the mission's robot file (``robot: ROBOT.yaml``), for simulators built for it."""
 
 
 def _courses_root() -> Any:
@@ -241,6 +244,48 @@ def _mission_pipe(
     return pipe, [], [], pipe.inner_diameter_m
 
 
+# ---------------------------------------------------------------- robot files
+
+
+def is_robot_file_ref(ref: str | None) -> bool:
+    """A mission's ``robot:`` names a robot file (``unit3.yaml``) rather than a built-in profile."""
+    return isinstance(ref, str) and ref.lower().endswith((".yaml", ".yml"))
+
+
+def _mission_robot_file(ref: str, base_dir: Path | None, parsed: ParsedYaml) -> tuple[Any, list[ErrorItem], list[ErrorItem]]:
+    """(robot settings or None, errors at the mission's ``robot`` key, errors inside the robot file).
+
+    Resolved like ``pipe:``: relative to the mission file and inside its folder.
+    """
+    from airo_mission.robot.files import load_robot_file
+
+    line, col = parsed.positions.of_value(("robot",))
+    target, why = _inside_mission_folder(ref, base_dir, "robot file")
+    if why is not None or target is None:
+        return None, [ErrorItem(parsed.file, line, col, "robot", why or "robot file cannot be resolved")], []
+    shown = os.path.normpath(str(Path(ref) if base_dir is None else base_dir / ref))
+    try:
+        return load_robot_file(target, shown), [], []
+    except MissionFileError as exc:
+        first = exc.errors[0] if exc.errors else None
+        if first is not None and first.line == 0:
+            return None, [ErrorItem(parsed.file, line, col, "robot", f"robot file '{ref}': {first.message}")], []
+        n = len(exc.errors)
+        return None, [ErrorItem(parsed.file, line, col, "robot", f"robot file '{ref}' has {n} error"
+                                f"{'s' if n != 1 else ''} (see {shown})")], list(exc.errors)
+
+
+def _with_robot_noise(mission: Mission, noise: dict[str, float]) -> Mission:
+    """The robot file's noise under the mission's own sim noise settings (the mission's explicit ones win)."""
+    spec = mission.backend
+    if not noise or spec.name != "sim" or spec.sim is None:
+        return mission
+    own = spec.sim.noise
+    merged = {**noise, **{k: getattr(own, k) for k in own.model_fields_set}}
+    sim = spec.sim.model_copy(update={"noise": own.model_validate(merged)})
+    return mission.model_copy(update={"backend": spec.model_copy(update={"sim": sim})})
+
+
 # ---------------------------------------------------------------- missions
 
 
@@ -251,6 +296,7 @@ class _Checked:
     robot: RobotParams | None
     errors: list[ErrorItem]
     warnings: list[ErrorItem]
+    robot_noise: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
 def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Registries | None) -> _Checked:
@@ -265,6 +311,17 @@ def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Regist
         errors += pydantic_errors(exc, data, parsed.positions, parsed.file, root=Mission,
                                   hints=parsed.hints, skip=parsed.flagged)
         parts = MissionParts.from_data(data)
+    robot_file_errors: list[ErrorItem] = []
+    noise: dict[str, float] = {}
+    if is_robot_file_ref(parts.robot):
+        settings, here_errors, robot_file_errors = _mission_robot_file(str(parts.robot), base_dir, parsed)
+        errors += here_errors
+        parts.robot_file = True
+        if settings is not None:
+            parts.base_robot = settings.robot
+            noise = dict(settings.noise)
+            if mission is not None:
+                mission = _with_robot_noise(mission, noise)
     robot, robot_errors = check_robot_and_plugins(
         parts, data, parsed.positions, parsed.file, registries
     )
@@ -304,7 +361,7 @@ def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Regist
         if k not in seen:
             seen.add(k)
             unique.append(e)
-    return _Checked(mission, pipe, robot, _sort(unique) + pipe_errors, _sort(warnings))
+    return _Checked(mission, pipe, robot, _sort(unique) + pipe_errors + robot_file_errors, _sort(warnings), noise)
 
 
 def load_mission_text(
@@ -321,7 +378,8 @@ def load_mission_text(
     if errors or mission is None or robot is None:
         raise MissionFileError(file, errors or [ErrorItem(file, 1, 1, "", "invalid mission")])
     digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
-    return LoadedMission(file, text, digest, mission, checked.pipe, robot, tuple(checked.warnings))
+    return LoadedMission(file, text, digest, mission, checked.pipe, robot, tuple(checked.warnings),
+                         tuple(checked.robot_noise.items()))
 
 
 def load_mission(path: str | Path, *, registries: Registries | None = None) -> LoadedMission:
@@ -333,7 +391,7 @@ def load_mission(path: str | Path, *, registries: Registries | None = None) -> L
     text, raw = read_text(path, file)
     loaded = load_mission_text(text, file, Path(path).parent, registries=registries)
     return LoadedMission(file, text, hashlib.sha256(raw).hexdigest(), loaded.mission,
-                         loaded.pipe, loaded.robot, loaded.warnings)
+                         loaded.pipe, loaded.robot, loaded.warnings, loaded.robot_noise)
 
 
 def is_pipe_data(data: Any) -> bool:
