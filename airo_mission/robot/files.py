@@ -107,7 +107,8 @@ def robot_settings_from_text(text: str, file: str) -> RobotSettings:
         errors += pydantic_errors(exc, parsed.data, parsed.positions, file, root=RobotFile,
                                   hints=parsed.hints, skip=parsed.flagged)
         raise MissionFileError(file, sorted(errors, key=lambda e: (e.line, e.column))) from None
-    params = {k: float(v) for k, v in dict(model.params).items() if v is not None}
+    raw: dict[str, Any] = dict(model.params)
+    params = {k: float(v) for k, v in raw.items() if v is not None}
     noise = {k: float(getattr(model.noise, k)) for k in model.noise.model_fields_set}
     base = PROFILES[model.base]
     try:
