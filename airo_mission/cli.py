@@ -39,6 +39,8 @@ COMMAND_MODULES = (
     "export_log",
     "summarize",
     "report",
+    "calibrate",
+    "compare",
 )
 
 

@@ -1,0 +1,142 @@
+"""A recorded run directory read for calibration: telemetry as arrays, its events, its mission and pipe.
+
+``calibrate`` and ``compare`` need the same few things from a run: the
+telemetry columns as numbers (one row per 50 ms tick), the events, and the
+mission with its pipe (to know the tee the head lost contact at). Anything
+they cannot use is a :class:`~airo_mission.errors.ConfigError` naming the
+directory and what is missing: ``calibrate`` and ``compare`` exit 2 on it.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from airo_mission.errors import ConfigError, MissionFileError
+from airo_mission.mission.loader import LoadedMission, load_mission, load_mission_text
+from airo_mission.mission.pipe import BendParams, PipeNetwork, StraightParams, TeeParams
+from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE
+from airo_mission.telemetry.run_files import read_events
+
+__all__ = ["RunRecord", "read_run", "tee_chainages_m", "NUMERIC_COLUMNS"]
+
+TELEMETRY_FILE = "telemetry.csv"
+NUMERIC_COLUMNS = ("t_s", "psi1_deg", "psi2_deg", "theta3_deg", "tau3_nm", "tau3d_nm", "odometry_m", "speed_mps")
+"""Telemetry columns calibration reads (the recorder writes more)."""
+MAX_ROWS = 2_000_000
+"""About 28 h of 50 ms ticks: a longer file is not a run."""
+MIN_ROWS = 20
+
+
+@dataclass
+class RunRecord:
+    """One run directory's telemetry as arrays, its events, and its mission (None if it cannot be loaded)."""
+
+    path: Path
+    columns: dict[str, NDArray[np.float64]]
+    mode: NDArray[np.str_]
+    state: NDArray[np.str_]
+    events: list[dict[str, Any]] = field(default_factory=list)
+    loaded: LoadedMission | None = None
+    mission_error: str = ""
+
+    @property
+    def t_s(self) -> NDArray[np.float64]:
+        return self.columns["t_s"]
+
+    def __len__(self) -> int:
+        return int(self.t_s.shape[0])
+
+
+def _float(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
+
+
+def _read_telemetry(path: Path) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.str_], NDArray[np.str_]]:
+    file = path / TELEMETRY_FILE
+    if not file.is_file():
+        raise ConfigError(f"{path}: not a run directory (no {TELEMETRY_FILE})")
+    try:
+        with open(file, encoding="utf-8", newline="") as f:
+            reader = csv.DictReader(f)
+            header = reader.fieldnames or []
+            missing = [c for c in (*NUMERIC_COLUMNS, "mode", "state") if c not in header]
+            if missing:
+                raise ConfigError(f"{file}: not the recorder's telemetry (missing columns: {', '.join(missing)})")
+            values: dict[str, list[float]] = {c: [] for c in NUMERIC_COLUMNS}
+            modes: list[str] = []
+            states: list[str] = []
+            for n, row in enumerate(reader):
+                if n >= MAX_ROWS:
+                    raise ConfigError(f"{file}: more than {MAX_ROWS} rows: not one run")
+                if None in row or any(row.get(c) is None for c in NUMERIC_COLUMNS):
+                    continue  # a torn last line after a crash
+                for c in NUMERIC_COLUMNS:
+                    values[c].append(_float(row[c]))
+                modes.append(row["mode"])
+                states.append(row["state"])
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ConfigError(f"{file}: cannot read ({exc})") from None
+    if len(modes) < MIN_ROWS:
+        raise ConfigError(f"{file}: {len(modes)} telemetry rows, too short a run to calibrate from or compare")
+    cols = {c: np.asarray(v, dtype=float) for c, v in values.items()}
+    return cols, np.asarray(modes), np.asarray(states)
+
+
+def _load_mission(path: Path) -> tuple[LoadedMission | None, str]:
+    """The run's own mission; a pipe path that no longer resolves falls back to the run's ``pipe.yaml`` copy."""
+    file = path / MISSION_FILE
+    if not file.is_file():
+        return None, f"{path}: no {MISSION_FILE} in the run directory"
+    try:
+        return load_mission(file), ""
+    except MissionFileError as exc:
+        first = str(exc).splitlines()[0] if str(exc) else "invalid"
+        if (path / "pipe.yaml").is_file():
+            from airo_mission.mission.safe_yaml import parse_yaml
+
+            try:
+                text = file.read_text(encoding="utf-8")
+                data = parse_yaml(text, str(file)).data
+                if isinstance(data, dict) and isinstance(data.get("pipe"), str) and not data["pipe"].startswith("courses/"):
+                    import yaml
+
+                    data["pipe"] = "pipe.yaml"
+                    return load_mission_text(yaml.safe_dump(data, sort_keys=False), str(file), path), ""
+            except (MissionFileError, OSError, UnicodeDecodeError, yaml.YAMLError):
+                pass
+        return None, f"{file}: the run's mission cannot be loaded ({first})"
+
+
+def read_run(path: str | Path) -> RunRecord:
+    """Read one run directory; ConfigError when it is not one (missing or malformed telemetry)."""
+    run_dir = Path(path)
+    if not run_dir.is_dir():
+        raise ConfigError(f"{run_dir}: not a run directory (no such directory)")
+    cols, modes, states = _read_telemetry(run_dir)
+    events = read_events(run_dir) if (run_dir / EVENTS_FILE).exists() else []
+    loaded, why = _load_mission(run_dir)
+    return RunRecord(run_dir, cols, modes, states, events, loaded, why)
+
+
+def tee_chainages_m(pipe: PipeNetwork) -> list[tuple[int, float, TeeParams]]:
+    """(segment index, chainage of the tee's edge [m], tee) along the pipe, bends by their arc length."""
+    out: list[tuple[int, float, TeeParams]] = []
+    at = 0.0
+    for i, feature in pipe.features:
+        if isinstance(feature, TeeParams):
+            out.append((i, at, feature))
+        elif isinstance(feature, StraightParams):
+            at += feature.length_m
+        elif isinstance(feature, BendParams):
+            at += math.radians(feature.angle_deg) * feature.radius_m
+    return out
