@@ -27,6 +27,12 @@ from airo_mission.mission.limits import finite_number
 from airo_mission.mission.model import BackendSpec, Mission, ReplayOptions
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.mission.positions import pydantic_errors
+from airo_mission.mission.references import (
+    _inside_mission_folder,
+    is_robot_file_ref,
+    mission_robot_file,
+    with_robot_noise,
+)
 from airo_mission.mission.safe_yaml import ParsedYaml, decode_text, parse_yaml, read_text
 from airo_mission.names import suggest
 from airo_mission.robot.params import PROFILES, RobotParams
@@ -154,29 +160,6 @@ def _pipe_source(ref: str, base_dir: Path | None) -> tuple[str, str]:
     return file, text
 
 
-def _inside_mission_folder(ref: str, base_dir: Path | None, what: str) -> tuple[Path | None, str | None]:
-    """(resolved path, None) when ``ref`` lies inside the mission's folder, else (None, why not).
-
-    A mission file must not be able to make ``validate`` or a run read (and
-    echo) files elsewhere (``/etc/shadow``, ``../secret``, ``/dev/zero``):
-    the ``pipe:`` path and a replay backend's ``log_path`` must be relative
-    and resolve, symlinks followed, inside the mission file's directory (the
-    working directory for a mission given as text). Built-in ``courses/X``
-    names are not paths and are not affected.
-    """
-    prefix = f"{what} must be inside the mission's folder"
-    if Path(ref).is_absolute():
-        return None, f"{prefix}: '{ref}' is an absolute path; give a path relative to the mission file"
-    try:
-        root = (base_dir if base_dir is not None else Path.cwd()).resolve()
-        target = (root / ref).resolve()
-    except (OSError, RuntimeError, ValueError) as exc:  # a symlink loop, a NUL byte
-        return None, f"{prefix}: '{ref}' cannot be resolved ({exc})"
-    if not target.is_relative_to(root):
-        return None, f"{prefix}: '{ref}' leads outside {root}"
-    return target, None
-
-
 def _outside_mission_folder(ref: str, base_dir: Path | None) -> str | None:
     """Why a mission's ``pipe:`` path may not be read, or None when it is inside the mission's folder."""
     return _inside_mission_folder(ref, base_dir, "pipe file")[1]
@@ -244,48 +227,6 @@ def _mission_pipe(
     return pipe, [], [], pipe.inner_diameter_m
 
 
-# ---------------------------------------------------------------- robot files
-
-
-def is_robot_file_ref(ref: str | None) -> bool:
-    """A mission's ``robot:`` names a robot file (``unit3.yaml``) rather than a built-in profile."""
-    return isinstance(ref, str) and ref.lower().endswith((".yaml", ".yml"))
-
-
-def _mission_robot_file(ref: str, base_dir: Path | None, parsed: ParsedYaml) -> tuple[Any, list[ErrorItem], list[ErrorItem]]:
-    """(robot settings or None, errors at the mission's ``robot`` key, errors inside the robot file).
-
-    Resolved like ``pipe:``: relative to the mission file and inside its folder.
-    """
-    from airo_mission.robot.files import load_robot_file
-
-    line, col = parsed.positions.of_value(("robot",))
-    target, why = _inside_mission_folder(ref, base_dir, "robot file")
-    if why is not None or target is None:
-        return None, [ErrorItem(parsed.file, line, col, "robot", why or "robot file cannot be resolved")], []
-    shown = os.path.normpath(str(Path(ref) if base_dir is None else base_dir / ref))
-    try:
-        return load_robot_file(target, shown), [], []
-    except MissionFileError as exc:
-        first = exc.errors[0] if exc.errors else None
-        if first is not None and first.line == 0:
-            return None, [ErrorItem(parsed.file, line, col, "robot", f"robot file '{ref}': {first.message}")], []
-        n = len(exc.errors)
-        return None, [ErrorItem(parsed.file, line, col, "robot", f"robot file '{ref}' has {n} error"
-                                f"{'s' if n != 1 else ''} (see {shown})")], list(exc.errors)
-
-
-def _with_robot_noise(mission: Mission, noise: dict[str, float]) -> Mission:
-    """The robot file's noise under the mission's own sim noise settings (the mission's explicit ones win)."""
-    spec = mission.backend
-    if not noise or spec.name != "sim" or spec.sim is None:
-        return mission
-    own = spec.sim.noise
-    merged = {**noise, **{k: getattr(own, k) for k in own.model_fields_set}}
-    sim = spec.sim.model_copy(update={"noise": own.model_validate(merged)})
-    return mission.model_copy(update={"backend": spec.model_copy(update={"sim": sim})})
-
-
 # ---------------------------------------------------------------- missions
 
 
@@ -314,14 +255,14 @@ def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Regist
     robot_file_errors: list[ErrorItem] = []
     noise: dict[str, float] = {}
     if is_robot_file_ref(parts.robot):
-        settings, here_errors, robot_file_errors = _mission_robot_file(str(parts.robot), base_dir, parsed)
+        settings, here_errors, robot_file_errors = mission_robot_file(str(parts.robot), base_dir, parsed)
         errors += here_errors
         parts.robot_file = True
         if settings is not None:
             parts.base_robot = settings.robot
             noise = dict(settings.noise)
             if mission is not None:
-                mission = _with_robot_noise(mission, noise)
+                mission = with_robot_noise(mission, noise)
     robot, robot_errors = check_robot_and_plugins(
         parts, data, parsed.positions, parsed.file, registries
     )
