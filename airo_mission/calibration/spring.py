@@ -88,11 +88,19 @@ def find_transients(run: RunRecord, robot: RobotParams) -> list[Transient]:
     period = float(np.median(np.diff(t)))
     before, after_max, after_min = (round(s / period) for s in (BEFORE_S, AFTER_MAX_S, AFTER_MIN_S))
     out: list[Transient] = []
+    dp = loaded.pipe.inner_diameter_m
     jumps = jump_indices(np.nan_to_num(psi2))
     for n, j in enumerate(jumps):
         lo = max(0, j - before)
-        if float(np.median(psi2[j:j + 6]) - np.median(psi2[max(0, j - 6):j])) < RISE_DEG:
-            continue  # a drop (contact restored) or a torque step
+        rise = float(np.median(psi2[j:j + 10]) - np.median(psi2[max(0, j - 10):j]))
+        odo = float(c["odometry_m"][j])
+        idx, chain, tee = min(tees, key=lambda x: abs(x[1] - odo))
+        if rise < RISE_DEG or abs(chain - odo) > TEE_NEAR_M:
+            continue  # a drop (contact restored), a torque step, or away from any tee
+        cond = tee_conditions(tee, robot, dp)
+        expected = build_step_curve(cond, robot, float(c["tau3d_nm"][j]), pipe_diameter_m=dp).at(0.5) * robot.pot2_gear_ratio
+        if rise < 0.5 * expected:
+            continue  # too small for this tee's contact loss: noise, or a second jump on a raised level
         stop = min(len(run), j + after_max, jumps[n + 1] - 6 if n + 1 < len(jumps) else len(run))
         same = (run.mode[lo:stop] == "TORQUE") & (np.abs(c["tau3d_nm"][lo:stop] - c["tau3d_nm"][j]) < 1e-9)
         bad = np.where(~same)[0]
@@ -102,15 +110,10 @@ def find_transients(run: RunRecord, robot: RobotParams) -> list[Transient]:
             stop = lo + int(bad[0])
         if stop - j < after_min:
             continue
-        odo = float(c["odometry_m"][j])
-        idx, chain, tee = min(tees, key=lambda x: abs(x[1] - odo))
-        if abs(chain - odo) > TEE_NEAR_M:
-            continue
-        dp = loaded.pipe.inner_diameter_m
         speed = float(np.median(np.abs(c["speed_mps"][max(0, j - 4):j + 1])))
         sl = slice(lo, stop)
         out.append(Transient(str(run.path), t[sl].copy(), psi2[sl].copy(), float(t[j]), odo, idx,
-                             tee_conditions(tee, robot, dp), float(c["tau3d_nm"][j]), speed, dp))
+                             cond, float(c["tau3d_nm"][j]), speed, dp))
     return out
 
 

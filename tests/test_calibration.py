@@ -1,0 +1,127 @@
+"""calibrate on runs whose truth is known: three dry-runs of a robot with hidden parameters.
+
+The runs are dry-runs of missions/calibration.yaml (the real simulator, not
+CAN: three emulated CAN runs take ~2 minutes of wall time; one is recorded
+in the ``slow`` test below). The hidden robot has σ(ψ2) = 0.35°, σ(ψ1) =
+0.30° and a spring 10% stiffer than the default; the recorded mission.yaml
+is the plain mission, so calibrate does not see the truth. Over 30 seed
+triples (docs/calibration.md) K came within ±4.2% and the intervals covered
+the truth 29 times in 30; seeds 0-2 are one of the covering triples.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from airo_mission.cli import main
+from airo_mission.robot.files import load_robot_file
+
+ROOT = Path(__file__).resolve().parent.parent
+CALIBRATION_MISSION = ROOT / "missions" / "calibration.yaml"
+TRUE_K = 0.0116 * 1.1
+TRUE = {"psi2_sigma_deg": 0.35, "psi1_sigma_deg": 0.30, "spring_stiffness_nm_per_deg": TRUE_K}
+HIDDEN = f"""\
+version: 1
+name: hidden
+params:
+  spring_stiffness_nm_per_deg: {TRUE_K!r}
+noise:
+  psi2_sigma_deg: 0.35
+  psi1_sigma_deg: 0.30
+"""
+
+
+@pytest.fixture(scope="module")
+def hidden_runs(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
+    base = tmp_path_factory.mktemp("hidden")
+    robot = base / "hidden.yaml"
+    robot.write_text(HIDDEN)
+    runs = []
+    for seed in (0, 1, 2):
+        out = base / f"run{seed}"
+        assert main(["dry-run", str(CALIBRATION_MISSION), "--robot", str(robot), "--seed", str(seed),
+                     "--out", str(out), "--quiet"]) in (0, 1)
+        runs.append(out)
+    return runs
+
+
+def _calibrate(runs: list[Path], out: Path, capsys: pytest.CaptureFixture[str]) -> dict:
+    capsys.readouterr()
+    assert main(["calibrate", *map(str, runs), "-o", str(out), "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_recovers_hidden_noise_and_spring(hidden_runs: list[Path], tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    doc = _calibrate(hidden_runs, tmp_path / "robot.yaml", capsys)
+    for name, truth in TRUE.items():
+        est = doc["written"][name]
+        assert est["value"] == pytest.approx(truth, rel=0.10), name
+        low, high = est["ci95"]
+        assert low <= truth <= high, f"{name}: {low}..{high} misses {truth}"
+    # the default is 10% away: the estimate is closer to the truth than to the default
+    k = doc["written"]["spring_stiffness_nm_per_deg"]["value"]
+    assert abs(k - TRUE_K) < abs(k - 0.0116)
+    # white noise, independent pots: no AR(1) written, correlation interval around 0
+    assert doc["written"]["ar1_coefficient"]["value"] == 0.0
+    low, high = doc["reported"]["psi1_psi2_correlation"]["ci95"]
+    assert low < 0 < high
+    missing = {m["name"] for m in doc["not_identified"]}
+    assert "spring_natural_angle_deg" in missing
+    assert abs(doc["reported"]["spring_both_free"]["correlation"]) > 0.9
+
+
+def test_written_robot_file_is_valid_and_commented(hidden_runs: list[Path], tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "unit.yaml"
+    doc = _calibrate(hidden_runs, out, capsys)
+    settings = load_robot_file(out)
+    assert settings.noise["psi2_sigma_deg"] == pytest.approx(doc["written"]["psi2_sigma_deg"]["value"], rel=1e-5)
+    assert settings.params["spring_stiffness_nm_per_deg"] == pytest.approx(
+        doc["written"]["spring_stiffness_nm_per_deg"]["value"], rel=1e-5)
+    text = out.read_text()
+    assert "# Not identified by these runs" in text and "95%" in text
+    # and the file drives a dry-run
+    assert main(["dry-run", str(CALIBRATION_MISSION), "--robot", str(out), "--out", str(tmp_path / "r"), "--quiet"]) in (0, 1)
+
+
+def test_runs_without_a_transient_say_the_spring_is_not_identified(tmp_path: Path,
+                                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    mission = tmp_path / "m.yaml"
+    mission.write_text("version: 1\nname: straight\npipe: courses/A\nbackend:\n  sim: {seed: 2}\nsteps:\n"
+                       "  - straight: {distance_m: 0.3}\n")
+    assert main(["dry-run", str(mission), "--out", str(tmp_path / "r"), "--quiet"]) == 0
+    doc = _calibrate([tmp_path / "r"], tmp_path / "robot.yaml", capsys)
+    assert "spring_stiffness_nm_per_deg" not in doc["written"]
+    assert any("spring_stiffness_nm_per_deg" in m["name"] for m in doc["not_identified"])
+    assert doc["written"]["psi2_sigma_deg"]["value"] == pytest.approx(0.25, rel=0.15)
+
+
+def test_unusable_run_directory_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "empty").mkdir()
+    assert main(["calibrate", str(tmp_path / "empty"), "-o", str(tmp_path / "r.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert "not a run directory (no telemetry.csv)" in err and "Traceback" not in err
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "telemetry.csv").write_text("a,b\n1,2\n")
+    assert main(["calibrate", str(tmp_path / "bad"), "-o", str(tmp_path / "r.yaml")]) == 2
+    assert "missing columns" in capsys.readouterr().err
+    assert main(["calibrate", str(tmp_path / "bad"), "-o", str(tmp_path / "r.txt")]) == 2
+
+
+@pytest.mark.slow
+def test_calibrates_from_an_emulated_can_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """One real-time run over the CAN path (emulator on python-can's virtual bus) with the hidden robot."""
+    robot = tmp_path / "hidden.yaml"
+    robot.write_text(HIDDEN)
+    out = tmp_path / "can-run"
+    assert main(["run", str(CALIBRATION_MISSION), "--backend", "can", "--emulate", "--robot", str(robot),
+                 "--out", str(out), "--quiet"]) in (0, 1)
+    doc = _calibrate([out], tmp_path / "robot.yaml", capsys)
+    est = doc["written"]["psi2_sigma_deg"]
+    assert est["value"] == pytest.approx(0.35, rel=0.10) and est["ci95"][0] <= 0.35 <= est["ci95"][1]
+    k = doc["written"]["spring_stiffness_nm_per_deg"]
+    assert k["value"] == pytest.approx(TRUE_K, rel=0.10)
