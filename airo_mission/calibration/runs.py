@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,7 @@ from airo_mission.mission.pipe import BendParams, PipeNetwork, StraightParams, T
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE
 from airo_mission.telemetry.run_files import read_events
 
-__all__ = ["RunRecord", "read_run", "tee_chainages_m", "NUMERIC_COLUMNS"]
+__all__ = ["RunRecord", "read_run", "tee_chainages_m", "telemetry_arrays", "NUMERIC_COLUMNS"]
 
 TELEMETRY_FILE = "telemetry.csv"
 NUMERIC_COLUMNS = ("t_s", "psi1_deg", "psi2_deg", "theta3_deg", "tau3_nm", "tau3d_nm", "odometry_m", "speed_mps")
@@ -67,24 +68,32 @@ def _read_telemetry(path: Path) -> tuple[dict[str, NDArray[np.float64]], NDArray
         raise ConfigError(f"{path}: not a run directory (no {TELEMETRY_FILE})")
     try:
         with open(file, encoding="utf-8", newline="") as f:
-            reader = csv.DictReader(f)
-            header = reader.fieldnames or []
-            missing = [c for c in (*NUMERIC_COLUMNS, "mode", "state") if c not in header]
-            if missing:
-                raise ConfigError(f"{file}: not the recorder's telemetry (missing columns: {', '.join(missing)})")
-            values: dict[str, list[float]] = {c: [] for c in NUMERIC_COLUMNS}
-            modes: list[str] = []
-            states: list[str] = []
-            for n, row in enumerate(reader):
-                if n >= MAX_ROWS:
-                    raise ConfigError(f"{file}: more than {MAX_ROWS} rows: not one run")
-                if None in row or any(row.get(c) is None for c in NUMERIC_COLUMNS):
-                    continue  # a torn last line after a crash
-                for c in NUMERIC_COLUMNS:
-                    values[c].append(_float(row[c]))
-                modes.append(row["mode"])
-                states.append(row["state"])
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+            return telemetry_arrays(f, str(file))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{file}: cannot read ({exc})") from None
+
+
+def telemetry_arrays(lines: Iterable[str], file: str) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.str_], NDArray[np.str_]]:
+    """The numeric columns, modes and states of telemetry CSV ``lines`` (``file`` names it in errors)."""
+    try:
+        reader = csv.DictReader(lines)
+        header = reader.fieldnames or []
+        missing = [c for c in (*NUMERIC_COLUMNS, "mode", "state") if c not in header]
+        if missing:
+            raise ConfigError(f"{file}: not the recorder's telemetry (missing columns: {', '.join(missing)})")
+        values: dict[str, list[float]] = {c: [] for c in NUMERIC_COLUMNS}
+        modes: list[str] = []
+        states: list[str] = []
+        for n, row in enumerate(reader):
+            if n >= MAX_ROWS:
+                raise ConfigError(f"{file}: more than {MAX_ROWS} rows: not one run")
+            if None in row or any(row.get(c) is None for c in NUMERIC_COLUMNS):
+                continue  # a torn last line after a crash
+            for c in NUMERIC_COLUMNS:
+                values[c].append(_float(row[c]))
+            modes.append(row["mode"])
+            states.append(row["state"])
+    except csv.Error as exc:
         raise ConfigError(f"{file}: cannot read ({exc})") from None
     if len(modes) < MIN_ROWS:
         raise ConfigError(f"{file}: {len(modes)} telemetry rows, too short a run to calibrate from or compare")
