@@ -45,6 +45,8 @@ COMMAND_MODULES = (
     "export_log",
     "summarize",
     "report",
+    "calibrate",
+    "compare",
 )
 
 

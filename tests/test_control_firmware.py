@@ -66,7 +66,12 @@ def test_watchdog_and_modes() -> None:
 
 def _reference(fw: JointFirmware, mode: Mode, n: int, joint) -> list[float]:  # type: ignore[no-untyped-def]
     """The firmware loop written with control/pid.py's methods and setpoint laws, step by step."""
-    from airo_mission.control.pid import PIController, PIDController, psi1_error_deg, psi2_target_deg
+    from airo_mission.control.pid import (
+        PIController,
+        PIDController,
+        psi1_error_deg,
+        psi2_target_deg,
+    )
 
     g, r = fw.gains, R
     r1, r2 = r.pot1_gear_ratio, r.pot2_gear_ratio

@@ -20,6 +20,11 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+from airo_mission.calibration.settings import (
+    add_robot_arguments,
+    apply_settings,
+    settings_from_args,
+)
 from airo_mission.commands.dry_run import add_detector_argument
 from airo_mission.engine.signals import StopRequest
 from airo_mission.errors import ConfigError, MissionFileError
@@ -76,6 +81,7 @@ def register(subparsers: Any) -> None:
         help="fix a parameter for every trial (same names as --sweep); repeatable",
     )
     add_detector_argument(p)
+    add_robot_arguments(p, with_set=False)  # --set above takes robot and noise names too
     p.set_defaults(func=run)
 
 
@@ -157,6 +163,8 @@ def run(args: argparse.Namespace) -> int:
     missions = _load(args.files)
     if missions is None:
         return EXIT_INVALID
+    settings = settings_from_args(args.robot, None)
+    missions = [apply_settings(m, settings) for m in missions]
     if args.detector is not None:
         spec = parse_detector(args.detector)
         missions = [with_detector(m, spec) for m in missions]

@@ -1,9 +1,10 @@
-"""``airo-mission dry-run FILE [--seed N] [--detector SPEC] [--out DIR] [--json]``: the mission on the simulator.
+"""``airo-mission dry-run FILE [--seed N] [--detector SPEC] [--robot FILE] [--set NAME=VALUE] [--out DIR] [--json]``: the mission on the simulator.
 
 Always the sim backend, whatever ``backend:`` says: the mission's sim options
 if it names the simulator, else the default ones; ``--seed`` overrides the
 seed; ``--detector NAME[:k=v,...]`` replaces every T-branch step's detector
-(the ``detector_armed`` events record which one ran). Exit codes: 0
+(the ``detector_armed`` events record which one ran); ``--robot FILE`` and
+``--set NAME=VALUE`` simulate another robot (docs/calibration.md). Exit codes: 0
 completed, 1 aborted, 2 invalid input, 3 fault, 130/143 interrupted. With
 ``--json`` stdout holds exactly the summary document.
 """
@@ -18,6 +19,11 @@ from typing import Any
 
 from airo_mission.backends.base import Backend
 from airo_mission.bounded_io import check_run_files
+from airo_mission.calibration.settings import (
+    add_robot_arguments,
+    apply_settings,
+    settings_from_args,
+)
 from airo_mission.engine.clock import WallClock
 from airo_mission.engine.operator_script import load_operator_script
 from airo_mission.engine.session import RunResult, Session
@@ -82,6 +88,7 @@ def register(subparsers: Any) -> None:
         "--set", dest="sets", action="append", metavar="NAME=VALUE",
         help="a robot, noise, trajectory or threshold parameter for this run, as campaign --set (repeatable)",
     )
+    add_robot_arguments(p, with_set=False)  # --robot FILE; --set above takes robot and noise names too
     p.set_defaults(func=run)
 
 
@@ -153,7 +160,8 @@ def run_mission_command(
     (:mod:`airo_mission.telemetry.run_lock`); ``make_backend(loaded, run_dir)``
     builds a backend that writes its own files there (the CAN frame log). An
     OS error that names no file (a full disk on ``write()``) is reported
-    against the run directory.
+    against the run directory. ``prepare`` changes the loaded mission first
+    (``--robot``/``--set``).
     """
     operator = check_operator(getattr(args, "operator", None))  # before anything runs
     script = None
@@ -216,6 +224,10 @@ def run(args: argparse.Namespace) -> int:
     check_seed(args.seed)
     detector = parse_detector(args.detector) if args.detector is not None else None
     sets = check_parameter_ranges(parse_set_options(args.sets))
-    return run_mission_command(
-        args, backend_name="sim", seed=args.seed, detector_override=detector, prepare=_with_sets(sets) if sets else None
-    )
+    settings = settings_from_args(args.robot, None)
+    with_sets = _with_sets(sets)
+
+    def prepare(loaded: LoadedMission) -> LoadedMission:
+        return with_sets(apply_settings(loaded, settings))
+
+    return run_mission_command(args, backend_name="sim", seed=args.seed, detector_override=detector, prepare=prepare)

@@ -9,6 +9,7 @@ column and field path; nothing else escapes for bad input.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 from dataclasses import dataclass
@@ -26,6 +27,12 @@ from airo_mission.mission.limits import finite_number
 from airo_mission.mission.model import BackendSpec, Mission, ReplayOptions
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.mission.positions import pydantic_errors
+from airo_mission.mission.references import (
+    _inside_mission_folder,
+    is_robot_file_ref,
+    mission_robot_file,
+    with_robot_noise,
+)
 from airo_mission.mission.safe_yaml import ParsedYaml, decode_text, parse_yaml, read_text
 from airo_mission.names import suggest
 from airo_mission.robot.params import PROFILES, RobotParams
@@ -54,6 +61,8 @@ class LoadedMission:
     robot: RobotParams
     warnings: tuple[ErrorItem, ...] = ()
     """Settings that validate but cannot work as meant (``validate`` prints them; see mission/advice.py)."""
+    robot_noise: tuple[tuple[str, float], ...] = ()
+    """Noise fields of the mission's robot file (``robot: ROBOT.yaml``), for simulators built for it."""
 
 
 def _courses_root() -> Any:
@@ -151,29 +160,6 @@ def _pipe_source(ref: str, base_dir: Path | None) -> tuple[str, str]:
     return file, text
 
 
-def _inside_mission_folder(ref: str, base_dir: Path | None, what: str) -> tuple[Path | None, str | None]:
-    """(resolved path, None) when ``ref`` lies inside the mission's folder, else (None, why not).
-
-    A mission file must not be able to make ``validate`` or a run read (and
-    echo) files elsewhere (``/etc/shadow``, ``../secret``, ``/dev/zero``):
-    the ``pipe:`` path and a replay backend's ``log_path`` must be relative
-    and resolve, symlinks followed, inside the mission file's directory (the
-    working directory for a mission given as text). Built-in ``courses/X``
-    names are not paths and are not affected.
-    """
-    prefix = f"{what} must be inside the mission's folder"
-    if Path(ref).is_absolute():
-        return None, f"{prefix}: '{ref}' is an absolute path; give a path relative to the mission file"
-    try:
-        root = (base_dir if base_dir is not None else Path.cwd()).resolve()
-        target = (root / ref).resolve()
-    except (OSError, RuntimeError, ValueError) as exc:  # a symlink loop, a NUL byte
-        return None, f"{prefix}: '{ref}' cannot be resolved ({exc})"
-    if not target.is_relative_to(root):
-        return None, f"{prefix}: '{ref}' leads outside {root}"
-    return target, None
-
-
 def _outside_mission_folder(ref: str, base_dir: Path | None) -> str | None:
     """Why a mission's ``pipe:`` path may not be read, or None when it is inside the mission's folder."""
     return _inside_mission_folder(ref, base_dir, "pipe file")[1]
@@ -251,6 +237,7 @@ class _Checked:
     robot: RobotParams | None
     errors: list[ErrorItem]
     warnings: list[ErrorItem]
+    robot_noise: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
 def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Registries | None) -> _Checked:
@@ -265,6 +252,17 @@ def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Regist
         errors += pydantic_errors(exc, data, parsed.positions, parsed.file, root=Mission,
                                   hints=parsed.hints, skip=parsed.flagged)
         parts = MissionParts.from_data(data)
+    robot_file_errors: list[ErrorItem] = []
+    noise: dict[str, float] = {}
+    if is_robot_file_ref(parts.robot):
+        settings, here_errors, robot_file_errors = mission_robot_file(str(parts.robot), base_dir, parsed)
+        errors += here_errors
+        parts.robot_file = True
+        if settings is not None:
+            parts.base_robot = settings.robot
+            noise = dict(settings.noise)
+            if mission is not None:
+                mission = with_robot_noise(mission, noise)
     robot, robot_errors = check_robot_and_plugins(
         parts, data, parsed.positions, parsed.file, registries
     )
@@ -304,7 +302,7 @@ def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Regist
         if k not in seen:
             seen.add(k)
             unique.append(e)
-    return _Checked(mission, pipe, robot, _sort(unique) + pipe_errors, _sort(warnings))
+    return _Checked(mission, pipe, robot, _sort(unique) + pipe_errors + robot_file_errors, _sort(warnings), noise)
 
 
 def load_mission_text(
@@ -321,7 +319,8 @@ def load_mission_text(
     if errors or mission is None or robot is None:
         raise MissionFileError(file, errors or [ErrorItem(file, 1, 1, "", "invalid mission")])
     digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
-    return LoadedMission(file, text, digest, mission, checked.pipe, robot, tuple(checked.warnings))
+    return LoadedMission(file, text, digest, mission, checked.pipe, robot, tuple(checked.warnings),
+                         tuple(checked.robot_noise.items()))
 
 
 def load_mission(path: str | Path, *, registries: Registries | None = None) -> LoadedMission:
@@ -333,7 +332,7 @@ def load_mission(path: str | Path, *, registries: Registries | None = None) -> L
     text, raw = read_text(path, file)
     loaded = load_mission_text(text, file, Path(path).parent, registries=registries)
     return LoadedMission(file, text, hashlib.sha256(raw).hexdigest(), loaded.mission,
-                         loaded.pipe, loaded.robot, loaded.warnings)
+                         loaded.pipe, loaded.robot, loaded.warnings, loaded.robot_noise)
 
 
 def is_pipe_data(data: Any) -> bool:
