@@ -82,7 +82,8 @@ def test_one_attempt_never_backs_off(tmp_path: Path) -> None:
     assert _warnings(tmp_path, text) == []
 
 
-def test_a_turning_tee_is_not_judged_by_the_search_window(tmp_path: Path) -> None:
+def test_a_mapped_tee_is_not_judged_by_its_search_window_or_back_off(tmp_path: Path) -> None:
+    """With a pipe map the window is anchored at the junction and a tee passed straight is not searched."""
     pipes = tmp_path / "pipes"
     pipes.mkdir()
     (pipes / "p.yaml").write_text(
@@ -94,7 +95,9 @@ def test_a_turning_tee_is_not_judged_by_the_search_window(tmp_path: Path) -> Non
     assert _warnings(tmp_path, text) == []
     straight = text.replace("exit: branch", "exit: main")
     (pipes / "p.yaml").write_text((pipes / "p.yaml").read_text().replace("exit: branch", "exit: main"))
-    assert [p for p, _ in _warnings(tmp_path, straight)] == ["steps.1.tbranch.search_m"]
+    assert _warnings(tmp_path, straight) == []
+    short = straight.replace("backoff_m: 0.8", "backoff_m: 0.2")  # would creep without a map: anchored here
+    assert _warnings(tmp_path, short) == []
 
 
 def test_a_default_timeout_is_never_warned_about(tmp_path: Path) -> None:

@@ -84,12 +84,12 @@ def test_validate_warns_about_the_fixed_timeout_and_exits_0(tmp_path: Path) -> N
     )
     assert proc.returncode == 0 and proc.stdout == ""
     assert f"{mission}:17:18: steps.1.tbranch.timeout_s: warning: timeout_s 10 s cannot be met" in proc.stderr
-    assert proc.stderr.rstrip().endswith(f"{mission}: ok (2 warnings)")  # and the back-off one
+    # the back-off (0.25 m < search_m 0.5 m) is not warned about: course D is mapped, retries are anchored
+    assert proc.stderr.rstrip().endswith(f"{mission}: ok (1 warning)")
     doc = json.loads(subprocess.run(
         [sys.executable, "-m", "airo_mission.cli", "validate", "--json", str(mission)],
         capture_output=True, text=True, timeout=60,
     ).stdout)
     (entry,) = doc["files"]
     assert entry["valid"] is True and entry["errors"] == []
-    assert sorted(w["path"] for w in entry["warnings"]) == ["steps.1.tbranch.retry.backoff_m",
-                                                            "steps.1.tbranch.timeout_s"]
+    assert sorted(w["path"] for w in entry["warnings"]) == ["steps.1.tbranch.timeout_s"]

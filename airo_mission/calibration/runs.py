@@ -20,8 +20,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from airo_mission.errors import ConfigError, MissionFileError
+from airo_mission.mission.chainage import tee_spans
 from airo_mission.mission.loader import LoadedMission, load_mission, load_mission_text
-from airo_mission.mission.pipe import PipeBend, PipeNetwork, PipeStraight, PipeTee
+from airo_mission.mission.pipe import PipeNetwork, PipeTee
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE
 from airo_mission.telemetry.run_files import read_events
 
@@ -138,14 +139,5 @@ def read_run(path: str | Path) -> RunRecord:
 
 
 def tee_chainages_m(pipe: PipeNetwork) -> list[tuple[int, float, PipeTee]]:
-    """(segment index, chainage of the tee's edge [m], tee) along the pipe, bends by their arc length."""
-    out: list[tuple[int, float, PipeTee]] = []
-    at = 0.0
-    for i, feature in pipe.features:
-        if isinstance(feature, PipeTee):
-            out.append((i, at, feature))
-        elif isinstance(feature, PipeStraight):
-            at += feature.length_m
-        elif isinstance(feature, PipeBend):
-            at += math.radians(feature.angle_deg) * feature.radius_m
-    return out
+    """(segment index, chainage of the tee's edge [m], tee) along the pipe (``mission/chainage.py``)."""
+    return [(span.index, span.start_m, span.params) for span in tee_spans(pipe)]

@@ -58,7 +58,11 @@ def _degrees(rep: _Warnings, path: PathT, value_deg: float, what: str, max_rad: 
 
 
 def _backoff(rep: _Warnings, p: TBranchParams, base: PathT) -> None:
-    """Back-off after attempt k (k < attempts) shorter than search_m: retries creep forward."""
+    """Back-off after attempt k (k < attempts) shorter than search_m: retries creep forward.
+
+    Only without a pipe map: with one, the step backs off to before the same
+    junction and anchors its search window at it (engine/steps/tbranch.py).
+    """
     retry = p.retry
     listed = retry.adapt.backoff_m if retry.adapt is not None else None
     for attempt in range(1, retry.attempts):
@@ -96,8 +100,13 @@ def mission_warnings(
     data: Any,
     positions: PositionMap,
     file: str,
+    *,
+    mapped: bool = False,
 ) -> list[ErrorItem]:
-    """Every warning of a mission's valid steps (invalid ones wait for their errors to be fixed)."""
+    """Every warning of a mission's valid steps (invalid ones wait for their errors to be fixed).
+
+    ``mapped``: the mission names a pipe network (its T-branch retries are anchored at the map's junctions).
+    """
     rep = _Warnings(file, positions)
     speed_default = (control or ControlDefaults()).speed_mps
     for i, step in enumerate(steps):
@@ -109,7 +118,8 @@ def mission_warnings(
         base: PathT = ("steps", i, "tbranch")
         _degrees(rep, (*base, "trajectory", "alpha_deg"), params.trajectory.alpha_deg, "a swing",
                  _SWING_MAX_RAD)
-        _backoff(rep, params, base)
+        if not mapped:
+            _backoff(rep, params, base)
         if _written(data, i, "timeout_s"):
             _timeout(rep, params, base, params.speed_mps or speed_default)
     return rep.items

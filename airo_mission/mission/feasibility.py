@@ -222,32 +222,8 @@ def _tbranch(w: _Walk, p: TBranchParams, path: PathT) -> bool:
         w.error((*path, "settle_m"), f"settle_m {p.settle_m:g} m is longer than the exit leg "
                 f"({w.straight_end(after) - after.start_m:.2f} m)")
         return False
-    _search_reach(w, p, f, path)
     w.s = after.start_m + p.settle_m
     return True
-
-
-def _search_reach(w: _Walk, p: TBranchParams, tee: Feature, path: PathT) -> None:
-    """Warn when a missed junction on a straight-through tee would run into the next feature.
-
-    Passing a tee along the main line, the robot that misses the trigger
-    keeps driving along the route in the pipe file; the search window must
-    end before the next bend or tee (or the pipe's end). Turning into a
-    branch, a robot that misses drives on along the main line, which the
-    pipe file does not map, so nothing is judged there.
-    """
-    params: PipeTee = tee.params
-    if params.turns:
-        return
-    nxt = next((g for g in w.features[tee.index + 1:] if g.kind != "straight"), None)
-    limit_m = nxt.start_m if nxt is not None else w.total_m
-    reach_m = w.s + p.search_m
-    if reach_m <= limit_m + _EPS:
-        return
-    what = f"the start of {describe_feature(nxt)}" if nxt is not None else "the end of the pipe"
-    w.warn((*path, "search_m"), f"search_m {p.search_m:g} m from the head at {w.s:.2f} m reaches "
-           f"{reach_m:.2f} m, past {what} at {limit_m:.2f} m: a missed junction would carry the robot "
-           f"into it; make search_m at most {max(limit_m - w.s, 0.0):.2f}")
 
 
 def _return(w: _Walk, p: ReturnParams, path: PathT) -> bool:

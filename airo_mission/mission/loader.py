@@ -267,7 +267,8 @@ def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Regist
         parts, data, parsed.positions, parsed.file, registries
     )
     errors += robot_errors
-    warnings = mission_warnings(parts.steps, parts.control, data, parsed.positions, parsed.file)
+    warnings = mission_warnings(parts.steps, parts.control, data, parsed.positions, parsed.file,
+                                mapped=isinstance(data.get("pipe"), str))
     log_path, log_errors = _replay_log(parts, base_dir, parsed)
     errors += log_errors
     if mission is not None and log_path is not None:

@@ -45,8 +45,8 @@ from airo_mission.engine.retry import attempt_value
 from airo_mission.engine.status import Outcome, Status
 from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.errors import ConfigError
+from airo_mission.mission.chainage import FeatureSpan, odometry_tolerance_m, tee_spans
 from airo_mission.mission.model import THRESHOLD_FIELDS, TBranchParams, step_kind
-from airo_mission.mission.pipe import PipeTee
 
 __all__ = ["TBranchBehaviour", "TRACKING_GRACE_S", "TRAVERSE_TORQUE_FRACTION", "RETRYABLE"]
 
@@ -55,6 +55,10 @@ TRACKING_GRACE_S = 0.5
 #: In angle control, |τ3| above this fraction of safety.max_joint_torque_nm means the
 #: joint is blocked (a passing traverse on the simulator stays near |τ3d|, ~1 Nm).
 TRAVERSE_TORQUE_FRACTION = 0.5
+
+#: A retry backs off to this far before the tee's edge (plus the odometry tolerance) so it meets the same edge.
+REAPPROACH_M = 0.05
+
 
 RETRYABLE: tuple[tuple[str, str], ...] = (
     ("missed_junction", "approach"),
@@ -92,7 +96,11 @@ class TBranchBehaviour(StepBehaviour):
         self.attempt_limit = params.retry.attempts
         self.torque = self.torque_nm(params.torque_nm)
         self.speed = self.speed_mps(params.speed_mps)
-        self.bend = self._turns(mission_ctx)
+        #: the matching tee of the pipe map (the k-th tbranch step meets the k-th tee), None without a map
+        self.tee = self._tee(mission_ctx)
+        self.bend = self.tee is None or bool(self.tee.params.turns)
+        #: a tee passed straight along the main line: no contact loss to detect, the map says where it ends
+        self.pass_straight = self.tee is not None and not self.bend
         self.max_tracking_deg = mission_ctx.mission.safety.max_tracking_error_deg
         self.traverse_torque_nm = TRAVERSE_TORQUE_FRACTION * mission_ctx.mission.safety.max_joint_torque_nm
         self.drive_command = Command(Mode.TORQUE, torque_nm=self.torque, wheel_speed_mps=self.speed)
@@ -118,16 +126,18 @@ class TBranchBehaviour(StepBehaviour):
         self._tracking_bad_since: float | None = None
 
     # -- configuration ------------------------------------------------------------
-    def _turns(self, mission_ctx: MissionContext) -> bool:
-        """False only when the pipe's matching tee goes straight along the main line."""
+    def _tee(self, mission_ctx: MissionContext) -> FeatureSpan | None:
+        """The pipe map's tee for this step (the k-th tbranch step ↔ the k-th tee), with its chainage."""
         pipe = mission_ctx.pipe
         if pipe is None:
-            return True
+            return None
         k = sum(1 for s in mission_ctx.mission.steps[: self.index] if step_kind(s) == "tbranch")
-        tees = [p for _, p in pipe.features if isinstance(p, PipeTee)]
-        if k >= len(tees):
-            return True
-        return tees[k].turns
+        tees = tee_spans(pipe)
+        return tees[k] if k < len(tees) else None
+
+    def _edge_m(self, ctx: TickContext) -> float | None:
+        """Odometry where the head is expected at the tee's edge (odometry starts at the pipe's entry)."""
+        return None if self.tee is None else ctx.entry_odometry_m + self.tee.start_m
 
     def _params_for(self, raw: dict[str, Any], attempt: int) -> BaseModel:
         data = dict(raw)
@@ -193,6 +203,9 @@ class TBranchBehaviour(StepBehaviour):
             backoff_m = attempt_value(self.policy, "backoff_m", self.attempt, self.policy.backoff_m)
             self.end_attempt(ctx, False)
             self.backoff_target_m = odo - backoff_m
+            edge = self._edge_m(ctx)
+            if edge is not None:  # always back to before the same junction, whatever the back-off
+                self.backoff_target_m = min(self.backoff_target_m, edge - REAPPROACH_M - odometry_tolerance_m(edge))
             self.watch.reset(t, odo, -1.0)
             if self.detector is not None:
                 self.detector.reset()
@@ -244,6 +257,15 @@ class TBranchBehaviour(StepBehaviour):
     def _approach(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
         assert self.detector is not None
         odo = frame.odometry_m
+        edge = self._edge_m(ctx)
+        if self.pass_straight and edge is not None and self.tee is not None:
+            if odo >= edge + self.tee.length_m:  # the head is past the side opening, along the main line
+                reason = f"passed the tee along the main line at {odo:.3f} m (pipe map: {edge:.3f} m)"
+                return self.succeed("junction_detected", reason), self.drive_command
+            if self.watch.stalled(ctx.t_s, odo):
+                return (self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m passing the tee"),
+                        self.drive_command)
+            return Status.RUNNING, self.drive_command
         detection = self.detector.update(
             DetectorSample(ctx.t_s, frame.psi1_deg, frame.psi2_deg, ctx.tau3_nm, odo)
         )
@@ -260,9 +282,13 @@ class TBranchBehaviour(StepBehaviour):
             )
             reason = f"{detection.detector}: statistic {detection.statistic:.3f} at {odo:.3f} m"
             return self.succeed("junction_detected", reason), self.drive_command
-        if odo - self.arm_m >= self.params.search_m:
+        # with a pipe map the window is anchored at the junction the map expects (every retry searches the
+        # same one, never more than search_m past its edge); without one it runs search_m from arming
+        window_end = self.arm_m + self.params.search_m if edge is None else edge + self.params.search_m
+        if odo >= window_end - 1e-12:
             return (
-                self.fail("missed_junction", f"no trigger within search_m {self.params.search_m} m of arming"),
+                self.fail("missed_junction", f"no trigger within search_m {self.params.search_m} m (up to "
+                                             f"{window_end:.3f} m)"),
                 self.drive_command,
             )
         if self.watch.stalled(ctx.t_s, odo):
@@ -275,6 +301,8 @@ class TBranchBehaviour(StepBehaviour):
     def _traverse(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
         t = ctx.t_s
         elapsed_s = t - self.trigger_s
+        if self.pass_straight:
+            return self.succeed("traversed", "straight through: no bend"), self.drive_command
         if elapsed_s >= self.duration_s - 1e-9:
             return self.succeed("traversed", f"trajectory done after {elapsed_s:.2f} s"), self.drive_command
         if elapsed_s > self.params.timeout_s:
