@@ -146,13 +146,12 @@ def _traverse_window_s(sim: SimBackend, loss: dict[str, Any]) -> float:
 
 
 def _first_tee_m(pipe: Any) -> float:
-    s = 0.0
-    for _, seg in pipe.features:
-        kind = type(seg).__name__
-        if kind == "TeeParams":
-            return s
-        s += seg.length_m if kind == "StraightParams" else math.radians(seg.angle_deg) * seg.radius_m
-    raise ValueError("course has no tee")
+    from airo_mission.mission.chainage import tee_spans
+
+    tees = tee_spans(pipe)
+    if not tees:
+        raise ValueError("course has no tee")
+    return tees[0].start_m
 
 
 def straight_stream(length_m: float, seed: int, noise: NoiseOptions, robot: RobotParams) -> Stream:

@@ -135,7 +135,7 @@ class Session:
         )
         # the run directory is claimed and locked for the run (telemetry/run_lock.py); a caller that
         # claimed it already (its backend writes there) passes the claim and releases it itself
-        if backend is None:  # a backend that cannot work is a configuration error: before any run directory
+        if backend is None and resume is None:  # a backend that cannot work: an error before any run directory
             name = backend_name or loaded.mission.backend.name
             self.backends.get(name).check_options(backend_options(loaded, name, self.backends))
         self._own_claim = run_dir_claim is None
@@ -195,6 +195,8 @@ class Session:
                 f"{self.point.run_dir} {flags}"
             )
         self.run_dir: Path | None = self.claim.path if self.claim is not None else None
+        if backend is None and resume is not None:
+            cls.check_options(options)  # after the resume's own checks, whose messages say more
         if backend is None:
             backend = cls.from_context(
                 BackendContext(loaded.mission, loaded.pipe, loaded.robot, options, run_dir=self.run_dir, seed=seed)
