@@ -192,12 +192,16 @@ def write_checkpoint(run_dir: Path, checkpoint: Checkpoint) -> Path:
     """Write ``checkpoint.json`` atomically: a reader sees the old or the new one, never half."""
     path = run_dir / CHECKPOINT_FILE
     tmp = path.with_name(CHECKPOINT_FILE + ".tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
-        json.dump(checkpoint.to_json(), f, indent=1, allow_nan=False)
-        f.write("\n")
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            json.dump(checkpoint.to_json(), f, indent=1, allow_nan=False)
+            f.write("\n")
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)  # never a stray .tmp beside the record (a full disk)
+        raise
     return path
 
 
