@@ -108,8 +108,12 @@ def print_result(result: RunResult, as_json: bool) -> None:
     """The summary (``--json``: the document on stdout, the text on stderr); names and reasons escaped.
 
     Under each step, why every failed attempt failed (the ``retry`` events),
-    so ``attempts 3`` comes with its two reasons; a resumed run says so.
+    so ``attempts 3`` comes with its two reasons; a resumed run says so. A
+    summary that could not be written (a full disk) is said on stderr, and
+    the exit code is then 3.
     """
+    if result.recording_error is not None:
+        print(f"airo-mission: error: {printable(result.recording_error)}", file=sys.stderr)
     s = result.summary
     if as_json:
         print(json_text(s))
