@@ -78,3 +78,23 @@ def test_a_mission_whose_replay_log_is_bad_is_refused_by_run(can_run: tuple[Path
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and "frame log" in proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_a_resumed_runs_later_segments_are_refused_and_its_first_replays(tmp_path: Path) -> None:
+    """The first segment starts at step 0; a later one starts at a checkpoint and would abort falsely."""
+    from airo_mission.commands.replay import check_one_segment
+    from airo_mission.errors import ConfigError
+
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    for name in ("frames.part1.blf", "frames.blf"):
+        (run_dir / name).write_bytes(b"x")
+    with pytest.raises(ConfigError, match=r"resumed.*2 segments.*replay .*frames\.part1\.blf"):
+        check_one_segment(run_dir)
+    with pytest.raises(ConfigError, match="only the first starts at step 0"):
+        check_one_segment(run_dir / "frames.blf")
+    check_one_segment(run_dir / "frames.part1.blf")  # the first segment is fine
+    single = tmp_path / "single"
+    single.mkdir()
+    (single / "frames.blf").write_bytes(b"x")
+    check_one_segment(single)  # a run that was never resumed

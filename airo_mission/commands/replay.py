@@ -18,6 +18,7 @@ from airo_mission.backends.replay.backend import ReplayBackend
 from airo_mission.commands.dry_run import add_detector_argument, load_or_report, print_result
 from airo_mission.engine.session import execute
 from airo_mission.engine.signals import StopRequest, stop_on_signals
+from airo_mission.errors import ConfigError
 from airo_mission.values import parse_detector
 
 __all__ = ["register", "run", "parse_detector"]
@@ -43,7 +44,29 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
+def check_one_segment(log: str | Path) -> None:
+    """ConfigError for the later segments of a resumed run: they start at a checkpoint, not at step 0.
+
+    ``run --resume`` keeps each earlier segment's frame log beside the run
+    (``frames.part1.blf``, ...; ``frames.blf`` is the last one). Only the
+    first segment starts where the mission starts, so only it replays from
+    step 0; a later one would be judged from the wrong step and report a
+    false abort.
+    """
+    path = Path(log)
+    run_dir = path if path.is_dir() else path.parent
+    parts = sorted(run_dir.glob("frames.part*.blf"), key=lambda p: (len(p.name), p.name))
+    if not parts or (path.is_file() and path.name == parts[0].name):
+        return
+    raise ConfigError(
+        f"replay {log}: this run was resumed, and its frame log is in {len(parts) + 1} segments "
+        f"({', '.join(p.name for p in parts)}, frames.blf); only the first starts at step 0: replay "
+        f"{run_dir / parts[0].name}"
+    )
+
+
 def run(args: argparse.Namespace) -> int:
+    check_one_segment(args.log)
     loaded = load_or_report(args.mission)
     if loaded is None:
         return EXIT_INVALID
