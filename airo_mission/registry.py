@@ -23,6 +23,7 @@ __all__ = [
     "BACKENDS",
     "STEPS",
     "DETECTORS",
+    "CAPTURES",
     "PluginLoadError",
     "PROJECT_DISTRIBUTION",
     "canonical_distribution",
@@ -32,6 +33,7 @@ __all__ = [
 BACKENDS = "airo_mission.backends"
 STEPS = "airo_mission.steps"
 DETECTORS = "airo_mission.detectors"
+CAPTURES = "airo_mission.captures"
 #: The distribution of this framework: names it provides need no ``plugins:`` entry.
 PROJECT_DISTRIBUTION = "airo-mission"
 _GROUP_PREFIX = "airo_mission."

@@ -10,8 +10,9 @@ step reports things worth remembering through :meth:`TickContext.event`.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from airo_mission.mission.model import Mission
@@ -32,6 +33,12 @@ class MissionContext:
     detectors: Registry
     #: Replaces every tbranch's detector (replay, campaigns): ``{NAME: {params}}``.
     detector_override: dict[str, dict[str, Any]] | None = None
+    #: The run directory (set by the session once it is claimed; None: recorded in memory)
+    run_dir: Path | None = None
+    #: True when the run is on the wall clock (a capture then runs beside the control loop)
+    realtime: bool = False
+    #: The newest telemetry rows, oldest first (set by the session when a step captures)
+    recent_rows: Callable[[], Sequence[Any]] = field(default=lambda: ())
 
     @property
     def torque_nm(self) -> float:

@@ -70,6 +70,7 @@ EVENT_FIELDS: dict[str, dict[str, Any]] = {
     },
     # steps' own
     "inspection_started": {"label": _STR, "dwell_s": _NUM},
+    "capture": {"step": _INT, "label": _STR, "capture": _STR, "ok": _BOOL, "files": _ARR, "message": _STR},
     "abort_return_started": {"target_m": _NUM},
     # faults and stops
     "fault": {"kind": _STR, "state": _STR, "reason": _STR},

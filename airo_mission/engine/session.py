@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import copy
 import time
+from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -33,13 +33,15 @@ from airo_mission import __version__
 from airo_mission.backends.base import Backend, BackendContext
 from airo_mission.engine.catch_up import catch_up
 from airo_mission.engine.checkpoint import Checkpointer, ResumeError
-from airo_mission.engine.clock import Clock, utc_now
+from airo_mission.engine.clock import Clock, WallClock, utc_now
 from airo_mission.engine.compiler import step_state
 from airo_mission.engine.entry import Entry
+from airo_mission.engine.observers import RECENT_ROWS, EventsOnly, RowsInto
 from airo_mission.engine.operator import CommandQueue, CommandResult, parse_command
 from airo_mission.engine.operator_script import OperatorScript
 from airo_mission.engine.plan import Plan, make_plan
 from airo_mission.engine.reducer import SummaryReducer
+from airo_mission.engine.result import RunResult
 from airo_mission.engine.resume import (
     FrameShift,
     ResumePoint,
@@ -64,24 +66,6 @@ __all__ = ["execute", "backend_options", "Session", "RunResult", "RESUME"]
 RESUME = "resume"
 
 
-@dataclass
-class RunResult:
-    """What a run produced; ``summary`` is the summary.json document."""
-
-    summary: dict[str, Any]
-    exit_code: int
-    run_dir: Path | None
-    ground_truth: dict[str, Any] | None
-    events: list[dict[str, Any]] = field(default_factory=list)
-    telemetry_lines: list[str] = field(default_factory=list)
-    #: the summary could not be written (one line naming the path and the cause), exit code 3
-    recording_error: str | None = None
-
-    @property
-    def result(self) -> str:
-        return str(self.summary["result"])
-
-
 def backend_options(loaded: LoadedMission, name: str, registry: Registry | None = None) -> Any:
     """The mission's options when it names this backend, else that backend's ``Options()`` defaults."""
     spec = loaded.mission.backend
@@ -90,15 +74,6 @@ def backend_options(loaded: LoadedMission, name: str, registry: Registry | None 
     cls = (registry or Registry(BACKENDS, "backend")).get(name)
     model = getattr(cls, "Options", None)
     return model() if model is not None else {}
-
-
-class _EventsOnly:
-    """An observer's event side only (the live summary needs no row per tick)."""
-
-    __slots__ = ("event",)
-
-    def __init__(self, observer: Any) -> None:
-        self.event = observer.event
 
 
 class Session:
@@ -290,7 +265,7 @@ class Session:
         if point is not None:
             entry.tau3_filtered_nm = tau3f
         # the reducer folds the events; the rows it needs (the newest one) are taken at summary time
-        observers: list[Any] = [_EventsOnly(self.reducer)]
+        observers: list[Any] = [EventsOnly(self.reducer)]
         if self.run_dir is not None:
             observers.append(
                 Checkpointer(
@@ -306,9 +281,16 @@ class Session:
         if point is None:
             self.recorder.write_mission(self.loaded.text)
         observers.append(self.recorder)
+        ctx = self.plan.mission_ctx
+        ctx.run_dir = self.run_dir
+        if any(getattr(getattr(s, "params", None), "capture", None) for s in self.plan.steps):
+            recent: deque[Any] = deque(maxlen=RECENT_ROWS)  # for captures that show the last seconds
+            observers.append(RowsInto(recent))
+            ctx.recent_rows = lambda: tuple(recent)
         observers.extend(self.subscribers)
         self.runner = Runner(plan, self.backend, clock=self.clock, observers=observers, stop=self.stop, entry=entry,
                              commands=self.commands, script=self.operator_script)
+        ctx.realtime = isinstance(self.runner.clock, WallClock)
         return self.runner
 
     # ------------------------------------------------------------- running

@@ -188,6 +188,17 @@ class TBranchParams(StrictModel):
 class InspectParams(StrictModel):
     label: str = Field(min_length=1, max_length=200)
     dwell_s: float = Field(5.0, ge=0, le=3600)
+    capture: dict[str, dict[str, Any]] | None = Field(
+        None, description="one capture plugin with its parameters, e.g. {snapshot: {}} (docs/report.md)"
+    )
+    code: str | None = Field(None, min_length=1, max_length=50, description="observation code (EN 13508-2, PACP)")
+    note: str | None = Field(None, max_length=2000, description="free text for the report")
+
+    @model_validator(mode="after")
+    def _one_capture(self) -> InspectParams:
+        if self.capture is not None and len(self.capture) != 1:
+            raise ValueError("capture names exactly one capture plugin with its parameters")
+        return self
 
 
 class ReturnParams(StrictModel):

@@ -169,6 +169,8 @@ class _Fold:
                      detail=str(e.get("reason") or e.get("error") or ""))
         elif name == "capture":
             files = ", ".join(str(f) for f in e.get("files") or [])
+            if e.get("ok") is False:  # a failed capture is recorded with its reason (the mission went on)
+                files = f"{e.get('capture', 'capture')} failed: {e.get('message', '')}" + (f"; {files}" if files else "")
             self.add(e, t, d, "capture", str(e.get("label", "capture")), step=step, detail=files)
         elif step is not None and "reason" in e and "state" in e:
             self.failure(e, name, t, d, step)
