@@ -20,10 +20,17 @@ def test_every_mission_dry_runs_to_completed(path: Path) -> None:
     assert s["result"] == "completed", s["reason"]
     assert result.exit_code == 0
     assert all(step["result"] == "completed" for step in s["steps"])
+    passed_straight = {e["step"] for e in result.events
+                       if e["event"] == "transition" and e["trigger"] == "junction_detected"
+                       and e["reason"].startswith("passed the tee along the main line")
+                       for e in [dict(e, step=int(e["from"][4:].split("_")[0]))]}
     for step in s["steps"]:
         if step["kind"] == "tbranch":
             assert 1 <= step["attempts"] <= 100
-            assert step["detections"], "a completed tbranch was triggered by a detection"
+            if step["index"] in passed_straight:  # a tee passed straight has no contact loss to detect
+                assert step["detections"] == []
+            else:
+                assert step["detections"], "a completed tbranch was triggered by a detection"
             last = step["detections"][-1]
             assert last["delta_psi2_deg"] > 1.0 - 1e-9 or last["delta_psi2_deg"] > 0
     # telemetry kept in memory: header + one row per tick
