@@ -21,9 +21,8 @@ def test_every_mission_dry_runs_to_completed(path: Path) -> None:
     assert result.exit_code == 0
     assert all(step["result"] == "completed" for step in s["steps"])
     passed_straight = {e["step"] for e in result.events
-                       if e["event"] == "transition" and e["trigger"] == "junction_detected"
-                       and e["reason"].startswith("passed the tee along the main line")
-                       for e in [dict(e, step=int(e["from"][4:].split("_")[0]))]}
+                       if e["event"] == "phase_ended" and e["trigger"] == "junction_detected"
+                       and e["reason"].startswith("passed the tee along the main line")}
     for step in s["steps"]:
         if step["kind"] == "tbranch":
             assert 1 <= step["attempts"] <= 100
