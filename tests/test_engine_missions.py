@@ -28,8 +28,8 @@ def test_every_mission_dry_runs_to_completed(path: Path) -> None:
             assert 1 <= step["attempts"] <= 100
             if step["index"] in passed_straight:  # a tee passed straight has no contact loss to detect
                 assert step["detections"] == []
-            else:
-                assert step["detections"], "a completed tbranch was triggered by a detection"
+                continue
+            assert step["detections"], "a completed tbranch was triggered by a detection"
             last = step["detections"][-1]
             assert last["delta_psi2_deg"] > 1.0 - 1e-9 or last["delta_psi2_deg"] > 0
     # telemetry kept in memory: header + one row per tick
