@@ -222,22 +222,24 @@ class Runner(Operated, Stopping):
             status, command = active.update(frame, ctx)
         self.backend.send(command)
         self.last_command = command
+        # positional for the tick's cost (keywords cost 0.5 µs more); in TelemetryRow's field order, which
+        # the golden run (tests/test_telemetry_golden.py) checks column by column
         row = TelemetryRow(
-            t_s=frame.t_s,
-            state=self.model.state,
-            mode=command.mode.name,
-            psi1_deg=p1,
-            psi2_deg=p2,
-            theta3in_deg=theta3in,
-            theta3_deg=theta3,
-            tau3_nm=tau3,
-            tau3_filtered_nm=tau3f,
-            delta_psi2_deg=ctx.delta_psi2_deg,
-            tau3d_nm=command.torque_nm,
-            theta3d_deg=command.angle_deg,
-            odometry_m=odo,
-            speed_mps=frame.wheel_speed_mps,
-            detector_statistic=ctx.detector_statistic,
+            frame.t_s,  # t_s
+            self.model.state,  # state
+            command.mode.name,  # mode
+            p1,  # psi1_deg
+            p2,  # psi2_deg
+            theta3in,  # theta3in_deg
+            theta3,  # theta3_deg
+            tau3,  # tau3_nm
+            tau3f,  # tau3_filtered_nm
+            ctx.delta_psi2_deg,  # delta_psi2_deg
+            command.torque_nm,  # tau3d_nm
+            command.angle_deg,  # theta3d_deg
+            odo,  # odometry_m
+            frame.wheel_speed_mps,  # speed_mps
+            ctx.detector_statistic,  # detector_statistic
         )
         for sink in self._row_sinks:
             sink(row)
