@@ -1,7 +1,10 @@
-"""``airo-mission export-log RUN_DIR --format candump [-o FILE]``: a CAN run's frames as text.
+"""``airo-mission export-log RUN_DIR --format candump|mcap [-o FILE]``: a run's record in another format.
 
-The run's lossless BLF log written out in candump ``-L`` format (stdout by
-default), which ``cantools decode`` and the can-utils read.
+``candump``: the run's lossless BLF log written out in candump ``-L`` format
+(stdout by default), which ``cantools decode`` and the can-utils read.
+``mcap``: ``run.mcap`` (or ``-o FILE``) rebuilt from ``telemetry.csv`` and
+``events.jsonl``, for runs recorded before the live MCAP writer (or resumed
+ones, whose live MCAP is split in two files).
 """
 
 from __future__ import annotations
@@ -24,13 +27,21 @@ def register(subparsers: Any) -> None:
         description="Export the frames.blf of a CAN run directory (or a log file) as candump -L text.",
     )
     p.add_argument("run_dir", metavar="RUN_DIR", help="run directory of a CAN run, or a frame log file")
-    p.add_argument("--format", choices=["candump"], default="candump", help="output format (candump)")
+    p.add_argument("--format", choices=["candump", "mcap"], default="candump",
+                   help="candump (the CAN frames) or mcap (telemetry, events, state; default file RUN_DIR/run.mcap)")
     p.add_argument("-o", "--output", type=Path, metavar="FILE", help="file to write (default: stdout)")
     p.add_argument("--channel", default="can0", help="channel name written on each line (default can0)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.format == "mcap":
+        from airo_mission.telemetry.recorded import export_mcap
+
+        out = args.output or Path(args.run_dir) / "run.mcap"
+        n = export_mcap(Path(args.run_dir), out)
+        print(f"{n} messages written to {out}", file=sys.stderr)
+        return 0
     if args.output is None:
         n = export_candump(args.run_dir, sys.stdout, channel=args.channel)
     else:

@@ -1,0 +1,137 @@
+"""run.mcap: the run's channels read back with the mcap library; crash-safe chunks; export-log --format mcap."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from mcap.reader import NonSeekingReader, make_reader
+
+from airo_mission.cli import main
+from airo_mission.engine.session import execute
+from airo_mission.mission.loader import load_mission
+from airo_mission.telemetry.channels import SCHEMAS, TOPICS
+from airo_mission.telemetry.rows import COLUMNS, TelemetryRow, format_row
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _messages(path: Path) -> list[tuple[str, int, dict]]:
+    with open(path, "rb") as f:
+        return [(ch.topic, m.log_time, json.loads(m.data)) for _, ch, m in make_reader(f).iter_messages()]
+
+
+def _csv_rows(run_dir: Path) -> list[list[str]]:
+    return [line.split(",") for line in (run_dir / "telemetry.csv").read_text().splitlines()[1:]]
+
+
+def _events(run_dir: Path) -> list[dict]:
+    return [json.loads(x) for x in (run_dir / "events.jsonl").read_text().splitlines()]
+
+
+def test_a_completed_dry_run_has_its_channels_one_telemetry_message_per_tick_and_events_in_order(
+    tmp_path: Path,
+) -> None:
+    result = execute(load_mission(ROOT / "missions" / "course-A.yaml"), backend_name="sim", out_dir=tmp_path / "r")
+    assert result.result == "completed"
+    run_dir = tmp_path / "r"
+    with open(run_dir / "run.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    topics = {c.topic: c for c in summary.channels.values()}
+    assert set(topics) == set(TOPICS)
+    for topic, channel in topics.items():
+        schema = summary.schemas[channel.schema_id]
+        assert channel.message_encoding == "json" and schema.encoding == "jsonschema"
+        assert (schema.name, json.loads(schema.data)) == SCHEMAS[topic]
+    messages = _messages(run_dir / "run.mcap")
+    rows = [m for topic, _, m in messages if topic == "/telemetry"]
+    csv_rows = _csv_rows(run_dir)
+    assert len(rows) == len(csv_rows) == result.summary["ticks"] > 400
+    assert [f"{r['t_s']:.3f}" for r in rows] == [r[0] for r in csv_rows]
+    assert [r["state"] for r in rows] == [r[COLUMNS.index("state")] for r in csv_rows]
+    assert rows[0]["detector_statistic"] is None  # NaN (no detector armed) is null, as JSON has no NaN
+    events = [(t, m) for topic, t, m in messages if topic == "/events"]
+    assert [m for _, m in events] == _events(run_dir)
+    times = [t for t, _ in events]
+    assert times == sorted(times)
+    assert events[-1][1]["event"] == "run_ended"
+    states = [m for topic, _, m in messages if topic == "/state"]
+    assert any(s["phase"] == "traverse" and s["kind"] == "tbranch" for s in states)
+    assert states[-1]["result"] == "completed"
+
+
+@pytest.mark.slow
+def test_a_run_killed_with_sigkill_leaves_an_mcap_file_readable_up_to_its_last_chunk(tmp_path: Path) -> None:
+    run_dir = tmp_path / "killed"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "airo_mission.cli", "dry-run", str(ROOT / "missions" / "course-A.yaml"),
+         "--realtime", "--quiet", "--out", str(run_dir)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp_path,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:  # ~3 s of rows on disk, however loaded the machine is
+            csv = run_dir / "telemetry.csv"
+            if csv.exists() and csv.read_text().count("\n") > 61:
+                break
+            assert proc.poll() is None, "the run ended before it could be killed"
+            time.sleep(0.1)
+        else:
+            pytest.fail("no telemetry after 120 s")
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    csv_rows = [r for r in _csv_rows(run_dir) if len(r) == len(COLUMNS)]
+    read: list[dict] = []
+    with open(run_dir / "run.mcap", "rb") as f:
+        try:
+            for _, channel, message in NonSeekingReader(f).iter_messages(log_time_order=False):
+                if channel.topic == "/telemetry":
+                    read.append(json.loads(message.data))
+        except Exception:  # noqa: BLE001 - the torn tail of a killed writer ends the file
+            pass
+    assert len(read) >= 40
+    assert len(read) >= len(csv_rows) - 20  # at most one chunk (1 s of ticks) lost
+    assert [f"{r['t_s']:.3f}" for r in read] == [r[0] for r in csv_rows[: len(read)]]
+
+
+def test_export_log_writes_run_mcap_for_a_run_recorded_without_one(tmp_path: Path) -> None:
+    run_dir = tmp_path / "r"
+    execute(load_mission(ROOT / "missions" / "course-A.yaml"), backend_name="sim", out_dir=run_dir)
+    live = _messages(run_dir / "run.mcap")
+    (run_dir / "run.mcap").unlink()  # as a run recorded before the MCAP writer
+    assert main(["export-log", str(run_dir), "--format", "mcap"]) == 0
+    exported = _messages(run_dir / "run.mcap")
+    for topic in ("/events", "/state"):
+        assert [m for t, _, m in exported if t == topic] == [m for t, _, m in live if t == topic], topic
+
+    def as_csv(messages: list) -> list[str]:  # the live file has full precision, the CSV its fixed formats
+        return [format_row(TelemetryRow(**{k: float("nan") if v is None else v for k, v in m.items()}))
+                for t, _, m in messages if t == "/telemetry"]
+
+    assert as_csv(exported) == as_csv(live) and len(as_csv(live)) > 400
+    assert not list(run_dir.glob("*.tmp"))
+
+
+def test_export_log_mcap_of_a_non_run_directory_or_a_bad_row_is_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["export-log", str(tmp_path), "--format", "mcap"]) == 2
+    assert "not a run directory" in capsys.readouterr().err
+    run_dir = tmp_path / "r"
+    execute(load_mission(ROOT / "missions" / "course-A.yaml"), backend_name="sim", out_dir=run_dir)
+    lines = (run_dir / "telemetry.csv").read_text().splitlines(keepends=True)
+    lines[5] = "0.3,step0,TORQUE,oops\n"
+    (run_dir / "telemetry.csv").write_text("".join(lines))
+    before = (run_dir / "run.mcap").read_bytes()
+    assert main(["export-log", str(run_dir), "--format", "mcap"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "telemetry.csv:6: not a telemetry row" in err[0]
+    assert (run_dir / "run.mcap").read_bytes() == before  # nothing lost
