@@ -25,6 +25,7 @@ from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import MissionFileError
 from airo_mission.mission.loader import LoadedMission, load_mission
 from airo_mission.operator.monitor import monitor_for
+from airo_mission.operator.outputs import LiveOutputs, add_live_arguments
 from airo_mission.report.record import check_operator, record_job
 from airo_mission.telemetry.run_dir import make_run_dir
 from airo_mission.values import parse_detector
@@ -48,6 +49,7 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--quiet", action="store_true", help="no live view on a terminal: one status line per second on stderr"
     )
+    add_live_arguments(p)
 
 
 def add_detector_argument(p: argparse.ArgumentParser) -> None:
@@ -136,20 +138,26 @@ def run_mission_command(
     loaded = load_or_report(args.file)
     if loaded is None:
         return EXIT_INVALID
-    backend: Backend | None = None
-    out = args.out
-    if make_backend is not None:
-        run_dir = Path(resume) if resume is not None else make_run_dir(out, loaded.mission.name)
-        backend = make_backend(loaded, run_dir)
-        out = run_dir
-    stop = StopRequest()
-    session = Session(
-        loaded, backend_name=backend_name, backend=backend, out_dir=out, seed=seed, stop=stop, resume=resume,
-        detector_override=detector_override, operator_script=script,
-        clock=WallClock() if getattr(args, "realtime", False) else None,
-    )
-    with stop_on_signals(stop), monitor_for(session, live=not (args.json or getattr(args, "quiet", False))) as monitor:
-        result = session.run(idle=monitor.idle)
+    outputs = LiveOutputs.prepare(args, loaded.mission.name)  # --console/--foxglove bound before any run file
+    try:
+        backend: Backend | None = None
+        out = args.out
+        if make_backend is not None:
+            run_dir = Path(resume) if resume is not None else make_run_dir(out, loaded.mission.name)
+            backend = make_backend(loaded, run_dir)
+            out = run_dir
+        stop = StopRequest()
+        session = Session(
+            loaded, backend_name=backend_name, backend=backend, out_dir=out, seed=seed, stop=stop, resume=resume,
+            detector_override=detector_override, operator_script=script,
+            clock=WallClock() if getattr(args, "realtime", False) else None,
+        )
+        outputs.attach(session)
+        live = not (args.json or getattr(args, "quiet", False))
+        with stop_on_signals(stop), outputs.running(), monitor_for(session, live=live) as monitor:
+            result = session.run(idle=monitor.idle)
+    finally:
+        outputs.close()
     if result.run_dir is not None:
         record_job(result.run_dir, loaded.pipe, operator)
     print_result(result, args.json)

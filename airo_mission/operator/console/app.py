@@ -1,0 +1,164 @@
+"""The console's ASGI app (Starlette): the page, the state, the live stream, and commands with the token.
+
+``create_app(source, token=...)`` builds one app per source (no module
+globals). Viewing needs no token; commanding does:
+
+- ``GET /`` the page (its script and style from ``/static/``, shipped in the package);
+- ``GET /api/state`` (``?t=SECONDS`` for a finished run), ``GET /api/graph``, ``GET /api/history``;
+- ``GET /api/events``: server-sent events, one JSON message per published row (~10 Hz) and per event;
+- ``POST /api/commands`` with ``Authorization: Bearer TOKEN`` and ``{"command": NAME, "args": {...}}``:
+  202 accepted, 409 refused (the body gives the reason), 401 without or with a wrong token, 403 from
+  another origin or for a finished run, 400 malformed, 413 too big, 415 not JSON, 422 unknown
+  command or bad arguments, 503 when the run does not decide within :data:`DECISION_TIMEOUT_S`.
+
+Every response has a strict Content-Security-Policy (only this origin) and
+the Host header must be one the server was bound for (DNS rebinding).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import secrets
+from collections.abc import AsyncIterator, Sequence
+from importlib import resources
+from typing import Any
+from urllib.parse import urlsplit
+
+from starlette.applications import Starlette
+from starlette.middleware import Middleware
+from starlette.middleware.trustedhost import TrustedHostMiddleware
+from starlette.requests import Request
+from starlette.responses import JSONResponse, Response, StreamingResponse
+from starlette.routing import Route
+
+from airo_mission.errors import ConfigError
+
+__all__ = ["create_app", "DECISION_TIMEOUT_S", "MAX_BODY_BYTES", "HEARTBEAT_S", "LOCAL_HOSTS"]
+
+DECISION_TIMEOUT_S = 5.0
+MAX_BODY_BYTES = 4096
+HEARTBEAT_S = 10.0
+LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1", "[::1]")
+_STATIC = {"console.js": "text/javascript; charset=utf-8", "console.css": "text/css; charset=utf-8"}
+_HEADERS = {
+    "Content-Security-Policy": "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
+                               "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'",
+    "X-Content-Type-Options": "nosniff",
+    "Referrer-Policy": "no-referrer",
+    "Cache-Control": "no-store",
+}
+
+
+def _asset(name: str) -> bytes:
+    return resources.files("airo_mission.operator.console").joinpath("static", name).read_bytes()
+
+
+def _error(status: int, message: str, **extra: Any) -> JSONResponse:
+    return JSONResponse({"error": message, **extra}, status_code=status, headers=_HEADERS)
+
+
+def create_app(source: Any, *, token: str | None = None, allowed_hosts: Sequence[str] = LOCAL_HOSTS) -> Starlette:
+    """The console app over ``source`` (live or replay); ``token`` is the run's command token."""
+    page = _asset("index.html")
+
+    async def index(request: Request) -> Response:
+        return Response(page, media_type="text/html; charset=utf-8", headers=_HEADERS)
+
+    async def static(request: Request) -> Response:
+        name = request.path_params["name"]
+        if name not in _STATIC:
+            return _error(404, f"no such file: /static/{name}")
+        return Response(_asset(name), media_type=_STATIC[name], headers=_HEADERS)
+
+    async def state(request: Request) -> Response:
+        t_s = None
+        raw = request.query_params.get("t")
+        if raw is not None:
+            try:
+                t_s = float(raw)
+            except ValueError:
+                t_s = math.nan
+            if not math.isfinite(t_s):
+                return _error(400, f"t must be a number of seconds, got {raw[:40]!r}")
+        return JSONResponse(source.state(t_s), headers=_HEADERS)
+
+    async def graph(request: Request) -> Response:
+        return JSONResponse(source.graph(), headers=_HEADERS)
+
+    async def history(request: Request) -> Response:
+        return JSONResponse(source.history(), headers=_HEADERS)
+
+    async def events(request: Request) -> Response:
+        q = source.subscribe()
+
+        async def stream() -> AsyncIterator[str]:
+            try:
+                yield "retry: 2000\n\n"
+                hello = json.dumps({"type": "state", "state": source.state()}, allow_nan=False)
+                yield f"data: {hello}\n\n"
+                while True:
+                    try:
+                        text = await asyncio.wait_for(q.get(), HEARTBEAT_S)
+                    except TimeoutError:
+                        yield ": heartbeat\n\n"
+                        continue
+                    if text is None:
+                        yield 'data: {"type": "end"}\n\n'
+                        return
+                    yield f"data: {text}\n\n"
+            finally:
+                source.unsubscribe(q)
+
+        headers = {**_HEADERS, "X-Accel-Buffering": "no"}
+        return StreamingResponse(stream(), media_type="text/event-stream", headers=headers)
+
+    async def commands(request: Request) -> Response:
+        origin = request.headers.get("origin")
+        if origin is not None and urlsplit(origin).netloc != request.headers.get("host"):
+            return _error(403, f"cross-origin command refused (Origin {origin[:80]})")
+        if source.read_only:
+            return _error(403, "read-only: this is a finished run (airo-mission view); nothing can be commanded")
+        given = request.headers.get("authorization", "")
+        scheme, _, value = given.partition(" ")
+        if token is None or scheme.lower() != "bearer" or not secrets.compare_digest(value.strip(), token):
+            why = "missing" if not given else "wrong"
+            return JSONResponse({"error": f"{why} token: commands need 'Authorization: Bearer TOKEN' "
+                                 "(the token is printed with the console's URL at start)"},
+                                status_code=401, headers={**_HEADERS, "WWW-Authenticate": "Bearer"})
+        if request.headers.get("content-type", "").split(";")[0].strip().lower() != "application/json":
+            return _error(415, "commands are JSON: Content-Type: application/json")
+        body = await request.body()
+        if len(body) > MAX_BODY_BYTES:
+            return _error(413, f"command body of {len(body)} bytes is over {MAX_BODY_BYTES}")
+        try:
+            doc = json.loads(body)
+        except (ValueError, RecursionError) as exc:
+            return _error(400, f"body is not JSON ({str(exc)[:80]})")
+        if not isinstance(doc, dict) or set(doc) - {"command", "args"} or "command" not in doc:
+            return _error(400, 'body must be {"command": NAME, "args": {...}}')
+        if source.ended:
+            return JSONResponse({"accepted": False, "command": doc["command"], "reason": "the run has ended"},
+                                status_code=409, headers=_HEADERS)
+        try:
+            future = source.command(doc["command"], doc.get("args"))
+        except ConfigError as exc:
+            return _error(422, str(exc))
+        try:
+            result = await asyncio.wait_for(asyncio.wrap_future(future), DECISION_TIMEOUT_S)
+        except TimeoutError:
+            return _error(503, f"no decision within {DECISION_TIMEOUT_S:.0f} s: the run is not ticking")
+        body_out = {"accepted": result.accepted, "command": doc["command"], "reason": result.reason}
+        return JSONResponse(body_out, status_code=202 if result.accepted else 409, headers=_HEADERS)
+
+    routes = [
+        Route("/", index),
+        Route("/static/{name}", static),
+        Route("/api/state", state),
+        Route("/api/graph", graph),
+        Route("/api/history", history),
+        Route("/api/events", events),
+        Route("/api/commands", commands, methods=["POST"]),
+    ]
+    return Starlette(routes=routes, middleware=[Middleware(TrustedHostMiddleware, allowed_hosts=list(allowed_hosts))])
