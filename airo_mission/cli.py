@@ -39,6 +39,7 @@ COMMAND_MODULES = (
     "export_log",
     "summarize",
     "report",
+    "view",
 )
 
 

@@ -121,7 +121,12 @@ def test_hold_and_resume_through_the_api_the_stream_and_the_end(tmp_path: Path) 
     kinds = {m["type"] for m in messages}
     assert {"state", "row", "event", "end"} <= kinds
     rows = [m["row"] for m in messages if m["type"] == "row"]
-    assert all(b["t_s"] - a["t_s"] >= 0.0999 for a, b in zip(rows, rows[1:], strict=False))  # thinned to 10 Hz
+    transitions = sum(1 for m in messages if m["type"] == "event" and m["event"]["event"] == "transition")
+    periods = round((rows[-1]["t_s"] - rows[0]["t_s"]) / 0.1)  # since the stream was opened
+    assert periods + transitions + 1 >= len(rows) >= periods - 1  # thinned to 10 Hz, plus each state's last row
+    detection = next(m["event"] for m in messages if m["type"] == "event" and m["event"]["event"] == "detection")
+    assert any(r["t_s"] == pytest.approx(detection["t_s"]) and r["detector_statistic"] == pytest.approx(detection["statistic"])
+               for r in rows)  # the detection's peak is not thinned away
     assert any(m["event"]["event"] == "run_ended" for m in messages if m["type"] == "event")
     late = client.post("/api/commands", json={"command": "hold"}, headers=AUTH)
     assert late.status_code == 409 and late.json()["reason"] == "the run has ended"
@@ -190,3 +195,34 @@ def test_a_taken_port_or_a_missing_extra_is_one_line_exit_2_before_any_run_file(
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["airo-mission: error: --console needs the 'console' extra: pip install "
                    "'airo-mission[console]' (missing: uvicorn)"] and not out.exists()
+
+
+def test_view_serves_a_finished_run_until_sigterm_and_refuses_a_non_run_directory(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+    import urllib.request
+
+    assert main(["view", str(tmp_path)]) == 2
+    run_dir = tmp_path / "r"
+    assert main(["dry-run", str(ROOT / "missions" / "course-A.yaml"), "--out", str(run_dir), "--quiet"]) == 0
+    proc = subprocess.Popen([sys.executable, "-m", "airo_mission.cli", "view", str(run_dir), "--console", "0"],
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stderr.readline() if proc.stderr else ""  # blocks until the server listens
+        assert "read-only" in line and "token" not in line, line
+        url = line.split()[2]
+        with urllib.request.urlopen(url + "api/state", timeout=30) as r:
+            assert json.loads(r.read())["result"] == "completed"
+        req = urllib.request.Request(url + "api/commands", data=b'{"command": "hold"}', method="POST",
+                                     headers={"Content-Type": "application/json", "Authorization": "Bearer x"})
+        with pytest.raises(urllib.error.HTTPError) as refused:
+            urllib.request.urlopen(req, timeout=30)
+        assert refused.value.code == 403
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + 60
+        while proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+    assert proc.returncode == 0

@@ -4,7 +4,8 @@
 always (one reference), but published to the page at most every
 :data:`ROW_PERIOD_S` of run time (10 Hz is what a person can follow); each
 message is encoded once and handed to every subscriber's asyncio queue with
-``loop.call_soon_threadsafe`` (never blocking the tick; a client that falls
+``loop.call_soon_threadsafe`` (the last row before each transition is
+published too, so a detection's peak is on the page; never blocking the tick; a client that falls
 :data:`QUEUE_MAX` messages behind loses the oldest ones, not the run).
 The run's availability of every command is computed in the tick thread when
 a row is published, so the page never reads the runner mid-tick.
@@ -55,14 +56,19 @@ class LiveSource:
         self._subscribers: tuple[tuple[asyncio.AbstractEventLoop, asyncio.Queue[str | None]], ...] = ()
         self._lock = threading.Lock()
         self._next_row_t = float("-inf")
+        self._published: TelemetryRow | None = None
         self.ended = False
 
     # ------------------------------------------------------------- tick thread
     def row(self, row: TelemetryRow) -> None:
         self.fold.row = row
-        if row.t_s < self._next_row_t:
+        if row.t_s < self._next_row_t - 1e-6:  # frame times carry float error (0.7500000000000001)
             return
         self._next_row_t = row.t_s + ROW_PERIOD_S
+        self._publish_row(row)
+
+    def _publish_row(self, row: TelemetryRow) -> None:
+        self._published = row
         runner = self.session.runner
         if runner is not None:
             self._availability = runner.availability()
@@ -73,6 +79,9 @@ class LiveSource:
         self._publish(text)
 
     def event(self, record: dict[str, Any]) -> None:
+        row = self.fold.row
+        if record.get("event") == "transition" and row is not None and row is not self._published:
+            self._publish_row(row)  # the last row of a state (a detection's peak) is never thinned away
         self.fold.event(record)
         if record.get("event") == "run_ended":
             self.ended = True

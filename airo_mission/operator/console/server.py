@@ -79,7 +79,7 @@ class ConsoleServer:
         host = f"[{host}]" if ":" in host else host
         return f"http://{host}:{self.port}/?token={self.token}"
 
-    def start(self, app: Any, out: TextIO | None = None) -> None:
+    def start(self, app: Any, out: TextIO | None = None, *, announce: bool = True) -> None:
         """Serve ``app`` in a background thread; the URL with the token goes to ``out`` (stderr)."""
         import uvicorn
 
@@ -100,7 +100,8 @@ class ConsoleServer:
             ready.wait(0.01)
         if not server.started:
             raise ConfigError(f"the console did not start on {self.host}:{self.port}")
-        print(f"airo-mission console: {self.url}", file=out or sys.stderr, flush=True)
+        if announce:
+            print(f"airo-mission console: {self.url}", file=out or sys.stderr, flush=True)
 
     def stop(self) -> None:
         """Stop serving (idempotent): open streams get a second to end."""

@@ -110,14 +110,14 @@
     const ctx = canvas.getContext("2d"), W = canvas.width, H = canvas.height, L = 44, R = 8, T = 8, B = 22;
     ctx.clearRect(0, 0, W, H);
     if (!data.length) return;
-    const t1 = data[data.length - 1].t_s, t0 = t1 - WINDOW_S;
+    const t1 = data[data.length - 1].t_s, t0 = Math.max(t1 - WINDOW_S, Math.min(data[0].t_s, t1 - 5)), span = t1 - t0;
     let lo = Infinity, hi = -Infinity;
     for (const r of data) for (const s of series) { const v = r[s.key]; if (v !== null) { lo = Math.min(lo, v); hi = Math.max(hi, v); } }
     for (const h of hlines) { lo = Math.min(lo, h.value); hi = Math.max(hi, h.value); }
     if (!isFinite(lo)) { lo = -1; hi = 1; }
     if (hi - lo < 1e-6) { lo -= 0.5; hi += 0.5; }
     const pad = (hi - lo) * 0.08; lo -= pad; hi += pad;
-    const x = (t) => L + (t - t0) / WINDOW_S * (W - L - R), y = (v) => T + (hi - v) / (hi - lo) * (H - T - B);
+    const x = (t) => L + (t - t0) / span * (W - L - R), y = (v) => T + (hi - v) / (hi - lo) * (H - T - B);
     ctx.strokeStyle = "#e4e7ec"; ctx.fillStyle = "#5c6670"; ctx.font = "11px sans-serif"; ctx.lineWidth = 1;
     for (let i = 0; i <= 4; i++) {
       const v = lo + (hi - lo) * i / 4; ctx.beginPath(); ctx.moveTo(L, y(v)); ctx.lineTo(W - R, y(v)); ctx.stroke();
