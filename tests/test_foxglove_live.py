@@ -1,0 +1,95 @@
+"""Foxglove live: a client speaking Foxglove's WebSocket protocol receives the run's channels."""
+
+from __future__ import annotations
+
+import json
+import re
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from airo_mission.telemetry.channels import SCHEMAS, TOPICS
+
+ROOT = Path(__file__).resolve().parent.parent
+PROTOCOLS = ("foxglove.websocket.v1", "foxglove.sdk.v1")
+URL = re.compile(r"airo-mission foxglove: (ws://127\.0\.0\.1:\d+)")
+MISSION = """\
+version: 1
+name: fox-straight
+pipe: courses/A
+control: {torque_nm: -1.0, speed_mps: 0.03}
+steps:
+  - straight: {distance_m: 0.45}  # 15 s at 0.03 m/s
+"""
+
+
+@pytest.mark.slow
+def test_a_foxglove_client_gets_the_advertisements_and_a_message_on_every_channel(tmp_path: Path) -> None:
+    from websockets.sync.client import connect
+
+    mission = tmp_path / "m.yaml"
+    mission.write_text(MISSION)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "airo_mission.cli", "dry-run", str(mission), "--realtime", "--quiet",
+         "--foxglove", "0", "--out", str(tmp_path / "run")],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+    )
+    try:
+        assert proc.stderr is not None
+        match = None
+        deadline = time.monotonic() + 120
+        while match is None and time.monotonic() < deadline:
+            match = URL.search(proc.stderr.readline())
+        assert match, "no foxglove URL on stderr"
+        got: dict[int, list[bytes]] = {}
+        # foxglove-sdk 0.30 accepts the protocol under its new name only; the Foxglove app offers both
+        with connect(match.group(1), subprotocols=[*PROTOCOLS], open_timeout=60) as ws:  # type: ignore[list-item]
+            assert ws.subprotocol in PROTOCOLS
+            channels: dict[str, dict] = {}
+            while len(channels) < len(TOPICS):
+                msg = ws.recv(timeout=60)
+                if isinstance(msg, str):
+                    doc = json.loads(msg)
+                    if doc["op"] == "advertise":
+                        channels.update({c["topic"]: c for c in doc["channels"]})
+            for topic in TOPICS:
+                c = channels[topic]
+                assert (c["encoding"], c["schemaEncoding"], c["schemaName"]) == ("json", "jsonschema", SCHEMAS[topic][0])
+                assert json.loads(c["schema"]) == SCHEMAS[topic][1]
+            subs = {i: channels[t]["id"] for i, t in enumerate(TOPICS, 1)}
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": i, "channelId": c}
+                                                                      for i, c in subs.items()]}))
+            deadline = time.monotonic() + 120  # the run ends with a step, a transition and run_ended
+            while len(got) < len(TOPICS) and time.monotonic() < deadline:
+                msg = ws.recv(timeout=120)
+                if isinstance(msg, bytes) and msg[0] == 0x01:  # MessageData
+                    sub_id, _log_time_ns = struct.unpack_from("<IQ", msg, 1)
+                    got.setdefault(sub_id, []).append(msg[13:])
+        assert set(got) == set(subs), f"messages on {[TOPICS[i - 1] for i in got]} only"
+        row = json.loads(got[1][0])
+        assert set(row) == set(SCHEMAS["/telemetry"][1]["properties"]) and row["state"] == "step0"
+        assert "event" in json.loads(got[2][0]) and "state" in json.loads(got[3][0])
+        proc.wait(timeout=120)
+        assert proc.returncode == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def test_the_shipped_layout_is_the_generated_one_and_names_only_fields_the_channels_have() -> None:
+    from airo_mission.operator.foxglove_layout import layout_json
+
+    text = (ROOT / "docs" / "foxglove-layout.json").read_text(encoding="utf-8")
+    assert text == layout_json()
+    paths = re.findall(r'"(?:value|topicPath)": "(/[a-z]+)(?:\.([a-z0-9_]+))?"', text)
+    assert {topic for topic, _ in paths} == set(TOPICS)
+    for topic, field in paths:
+        if field:
+            assert field in SCHEMAS[topic][1]["properties"], (topic, field)
+    for field in ("psi1_deg", "psi2_deg", "theta3_deg", "theta3d_deg", "tau3_nm"):
+        assert ("/telemetry", field) in paths
