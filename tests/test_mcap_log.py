@@ -135,3 +135,36 @@ def test_export_log_mcap_of_a_non_run_directory_or_a_bad_row_is_one_line_exit_2(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "telemetry.csv:6: not a telemetry row" in err[0]
     assert (run_dir / "run.mcap").read_bytes() == before  # nothing lost
+
+
+def test_a_resumed_run_sets_the_first_part_aside_and_export_joins_them(tmp_path: Path) -> None:
+    from airo_mission.engine.signals import StopRequest
+
+    class StopAfter(StopRequest):
+        """A Ctrl-C at the 250th tick (course A's T-branch is done by then: a checkpoint to resume from)."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.polls = 0
+
+        @property
+        def requested(self) -> bool:
+            self.polls += 1
+            if self.polls >= 250 and self.signum is None:
+                self.signum = 2
+            return self.signum is not None
+
+    run_dir = tmp_path / "r"
+    mission = load_mission(ROOT / "missions" / "course-A.yaml")
+    assert execute(mission, backend_name="sim", out_dir=run_dir, stop=StopAfter()).result == "interrupted"
+    first = _messages(run_dir / "run.mcap")  # finished: the seeking reader reads it
+    last = [m for t, _, m in first if t == "/events"][-1]
+    assert last["event"] == "run_ended" and last["result"] == "interrupted"
+    assert execute(mission, backend_name="sim", resume=run_dir).result == "completed"
+    assert _messages(run_dir / "run.part1.mcap") == first  # the first part, set aside as it was
+    second = _messages(run_dir / "run.mcap")
+    telemetry = [m for part in (first, second) for t, _, m in part if t == "/telemetry"]
+    assert len(telemetry) == len(_csv_rows(run_dir))
+    assert main(["export-log", str(run_dir), "--format", "mcap", "-o", str(tmp_path / "whole.mcap")]) == 0
+    whole = _messages(tmp_path / "whole.mcap")
+    assert [m for t, _, m in whole if t == "/events"] == _events(run_dir)

@@ -326,7 +326,7 @@ class Session:
         if self.run_dir is not None:  # run.mcap beside the CSV, in crash-safe chunks (telemetry/mcap_log.py)
             from airo_mission.telemetry.mcap_log import McapLog
 
-            observers.append(McapLog(self.run_dir, resume=point is not None))
+            observers.append(McapLog(self.run_dir))
         observers.extend(self.subscribers)
         self.runner = Runner(plan, self.backend, clock=self.clock, observers=observers, stop=self.stop, entry=entry,
                              commands=self.commands, script=self.operator_script)

@@ -9,9 +9,11 @@ what is on disk reads with ``NonSeekingReader`` up to the last whole chunk
 would lose the whole run). The summary section is written when the run ends
 (the ``run_ended`` event), after which the seeking ``make_reader`` reads it too.
 
-A resumed run cannot append to a finished MCAP file: it writes its own
-``run-resumed-N.mcap`` beside the first; ``export-log RUN_DIR --format mcap``
-rebuilds one whole file from ``telemetry.csv`` and ``events.jsonl``.
+A resumed run cannot append to a finished MCAP file: the session sets the
+first part aside as ``run.part1.mcap`` (as it does ``frames.blf``; the
+``resumed`` event lists it) and the resumed run writes a new ``run.mcap``;
+``export-log RUN_DIR --format mcap`` rebuilds one whole file from
+``telemetry.csv`` and ``events.jsonl``.
 """
 
 from __future__ import annotations
@@ -36,21 +38,13 @@ from airo_mission.telemetry.channels import (
 )
 from airo_mission.telemetry.rows import TelemetryRow
 
-__all__ = ["McapLog", "MCAP_FILE", "FLUSH_EVERY_ROWS", "write_mcap", "resumed_mcap_path"]
+__all__ = ["McapLog", "MCAP_FILE", "FLUSH_EVERY_ROWS", "write_mcap"]
 
 MCAP_FILE = "run.mcap"
 #: rows per chunk: 20 ticks = 1 s of telemetry at risk after a SIGKILL
 FLUSH_EVERY_ROWS = 20
 #: never reached by a second of rows (~8 kB): chunks are closed by the row count
 _CHUNK_BYTES = 1 << 20
-
-
-def resumed_mcap_path(run_dir: Path) -> Path:
-    """The first free ``run-resumed-N.mcap`` of a run directory."""
-    n = 1
-    while (run_dir / f"run-resumed-{n}.mcap").exists():
-        n += 1
-    return run_dir / f"run-resumed-{n}.mcap"
 
 
 class _Channels:
@@ -74,10 +68,10 @@ class _Channels:
 
 
 class McapLog:
-    """An observer writing ``run.mcap`` (or a resumed run's own file) in a run directory."""
+    """An observer writing ``run.mcap`` in a run directory."""
 
-    def __init__(self, run_dir: Path, *, resume: bool = False, flush_every: int = FLUSH_EVERY_ROWS) -> None:
-        self.path = resumed_mcap_path(run_dir) if resume and (run_dir / MCAP_FILE).exists() else run_dir / MCAP_FILE
+    def __init__(self, run_dir: Path, *, flush_every: int = FLUSH_EVERY_ROWS) -> None:
+        self.path = run_dir / MCAP_FILE
         self.flush_every = flush_every
         self._file: IO[bytes] | None = open(self.path, "wb")  # noqa: SIM115 - closed at run_ended / close()
         self._out = _Channels(self._file)
