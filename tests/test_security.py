@@ -33,7 +33,7 @@ VALID = {
 }
 # replay-log-dev-zero.yaml and replay-log-traversal.yaml: a replay log_path is confined to the
 # mission's folder as pipe: is (issue 19), so both are refused at their log_path.
-RUN_FILES = {"mission.yaml", "telemetry.csv", "events.jsonl", "summary.json", "checkpoint.json", "frames.blf"}
+RUN_FILES = {"mission.yaml", "telemetry.csv", "events.jsonl", "summary.json", "checkpoint.json", "frames.blf", "run.mcap"}
 MARKER = "PWNED"  # every code-execution attempt in the corpus would create a file named PWNED-*
 
 DRIVER = """\

@@ -1,4 +1,5 @@
-"""Channels an operator watches and steers a run through: the terminal live view, status lines.
+"""Channels an operator watches and steers a run through: the terminal live view, status lines,
+the web console (``console/``) and the Foxglove bridge.
 
 They read the run's rows and events (never simulator ground truth: what the
 engine decided from sensor frames) and put commands on the session's queue;
