@@ -152,7 +152,10 @@ def test_a_finished_run_is_served_read_only_at_any_moment(tmp_path: Path) -> Non
     assert client.get("/api/state?t=nan").status_code == 400
     assert client.get("/api/state?t=soon").status_code == 400
     history = client.get("/api/history").json()
-    assert history["events"] == events and 200 < len(history["rows"]) < 230  # 22 s at 10 Hz
+    assert history["events"] == events and 200 < len(history["rows"]) < 240  # 22 s at 10 Hz, each state's last
+    detection = next(e for e in events if e["event"] == "detection")
+    assert any(r["t_s"] == pytest.approx(detection["t_s"]) and r["detector_statistic"] == pytest.approx(
+        detection["statistic"], abs=1e-4) for r in history["rows"])  # the CSV's 4 decimals
     assert "step1_traverse" in [c for s in client.get("/api/graph").json()["states"] for c in s["children"]]
     r = client.post("/api/commands", json={"command": "hold"}, headers=AUTH)
     assert r.status_code == 403 and "read-only" in r.json()["error"]

@@ -66,6 +66,9 @@ def create_app(source: Any, *, token: str | None = None, allowed_hosts: Sequence
     async def index(request: Request) -> Response:
         return Response(page, media_type="text/html; charset=utf-8", headers=_HEADERS)
 
+    async def favicon(request: Request) -> Response:
+        return Response(status_code=204, headers=_HEADERS)  # no icon; a 404 would be a console error
+
     async def static(request: Request) -> Response:
         name = request.path_params["name"]
         if name not in _STATIC:
@@ -154,6 +157,7 @@ def create_app(source: Any, *, token: str | None = None, allowed_hosts: Sequence
 
     routes = [
         Route("/", index),
+        Route("/favicon.ico", favicon),
         Route("/static/{name}", static),
         Route("/api/state", state),
         Route("/api/graph", graph),

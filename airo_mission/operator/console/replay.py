@@ -72,8 +72,10 @@ class ReplaySource:
 
     def history(self) -> dict[str, Any]:
         rows, next_t = [], float("-inf")
-        for r in self.rows:
-            if r.t_s >= next_t:
+        last = len(self.rows) - 1
+        for i, r in enumerate(self.rows):
+            # 10 Hz, and every state's last row (a detection's peak), as a live console publishes them
+            if r.t_s >= next_t - 1e-6 or i == last or self.rows[i + 1].state != r.state:
                 rows.append(row_message(r))
                 next_t = r.t_s + HISTORY_PERIOD_S
         return {"live": False, "rows": rows, "events": self.events,
