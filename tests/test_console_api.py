@@ -198,6 +198,29 @@ def test_a_taken_port_or_a_missing_extra_is_one_line_exit_2_before_any_run_file(
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["airo-mission: error: --console needs the 'console' extra: pip install "
                    "'airo-mission[console]' (missing: uvicorn)"] and not out.exists()
+    monkeypatch.setitem(__import__("sys").modules, "foxglove", None)
+    assert main(["dry-run", mission, "--out", str(out), "--foxglove"]) == 2
+    assert "--foxglove needs the 'foxglove' extra" in capsys.readouterr().err and not out.exists()
+
+
+def test_non_finite_sensor_values_reach_the_page_as_null_and_never_break_the_tick() -> None:
+    import asyncio
+    import math
+
+    from airo_mission.telemetry.rows import COLUMNS, TelemetryRow
+
+    run = PacedRun()
+
+    async def one_message() -> str | None:
+        q = run.source.subscribe()
+        values = {c: math.nan for c in COLUMNS} | {"t_s": 1.0, "state": "step0", "mode": "BRAKE"}
+        run.source.row(TelemetryRow(**values))  # as a faulting sensor gives them, from the tick thread
+        return await asyncio.wait_for(q.get(), 5)
+
+    text = asyncio.run(one_message())
+    assert text is not None
+    doc = json.loads(text)  # strict JSON: NaN would not parse in a browser
+    assert doc["row"]["odometry_m"] is None and doc["state"]["distance_m"] is None and doc["state"]["mode"] == "BRAKE"
 
 
 def test_view_serves_a_finished_run_until_sigterm_and_refuses_a_non_run_directory(tmp_path: Path) -> None:
