@@ -47,6 +47,7 @@ COMMAND_MODULES = (
     "report",
     "calibrate",
     "compare",
+    "view",
 )
 
 

@@ -140,7 +140,7 @@ def test_processes_racing_for_one_out_directory_give_exactly_one_winner(tmp_path
     summary = json.loads(stdout)
     assert sorted(p.name for p in out.iterdir()) == ["checkpoint.json", "events.jsonl", "mission.yaml",
                                                       "observations.csv", "observations.json", "pipe.yaml",
-                                                      "summary.json", "telemetry.csv"]
+                                                      "run.mcap", "summary.json", "telemetry.csv"]
     assert (out / "mission.yaml").read_text() == mission.read_text()
     assert json.loads((out / "summary.json").read_text()) == summary
     events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]

@@ -31,6 +31,7 @@ from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import ConfigError, MissionFileError
 from airo_mission.mission.loader import LoadedMission, load_mission
 from airo_mission.operator.monitor import monitor_for
+from airo_mission.operator.outputs import LiveOutputs, add_live_arguments
 from airo_mission.output_files import json_text
 from airo_mission.parameter_ranges import check_parameter_ranges
 from airo_mission.printable import printable
@@ -58,6 +59,7 @@ def add_common_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--quiet", action="store_true", help="no live view on a terminal: one status line per second on stderr"
     )
+    add_live_arguments(p)
 
 
 def add_detector_argument(p: argparse.ArgumentParser) -> None:
@@ -182,10 +184,10 @@ def run_mission_command(
     if prepare is not None:
         loaded = prepare(loaded)
     backend: Backend | None = None
-    claim: RunDirClaim = (
-        claim_existing(resume) if resume is not None else claim_run_dir(args.out, loaded.mission.name)
-    )
+    outputs = LiveOutputs.prepare(args, loaded.mission.name)  # --console/--foxglove bound before any run file
+    claim: RunDirClaim | None = None
     try:
+        claim = claim_existing(resume) if resume is not None else claim_run_dir(args.out, loaded.mission.name)
         if resume is not None:
             check_run_files(claim.path)  # what the resume will read: bounded, one line if hostile
         if make_backend is not None:
@@ -197,17 +199,20 @@ def run_mission_command(
             operator=operator, backend_label=backend_label,
             clock=WallClock() if getattr(args, "realtime", False) else None,
         )
+        outputs.attach(session)
         live = not (args.json or getattr(args, "quiet", False))
-        with stop_on_signals(stop), monitor_for(session, live=live) as monitor:
+        with stop_on_signals(stop), outputs.running(), monitor_for(session, live=live) as monitor:
             result = session.run(idle=monitor.idle)
         if result.run_dir is not None:
             record_job(result.run_dir, loaded.pipe, operator)
     except OSError as exc:
-        if exc.filename is None and not isinstance(exc, BrokenPipeError):
+        if exc.filename is None and not isinstance(exc, BrokenPipeError) and claim is not None:
             raise ConfigError(f"cannot write the run directory {claim.path}: {exc.strerror or exc}") from None
         raise
     finally:
-        claim.release()
+        outputs.close()
+        if claim is not None:
+            claim.release()
     print_result(result, args.json)
     return result.exit_code
 

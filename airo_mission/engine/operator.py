@@ -123,6 +123,10 @@ class CommandQueue:
         self.pending = True
         return future
 
+    def __bool__(self) -> bool:
+        """True while a command waits (for callers; the tick reads :attr:`pending`)."""
+        return not self._q.empty()
+
     def drain(self) -> list[tuple[OperatorCommand, Future[CommandResult]]]:
         self.pending = False  # before taking: a put racing with this drain sets it again
         out = []

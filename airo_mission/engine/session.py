@@ -56,6 +56,7 @@ from airo_mission.engine.signals import StopRequest
 from airo_mission.errors import AiroMissionError
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.registry import BACKENDS, Registry
+from airo_mission.telemetry.mcap_log import McapLog
 from airo_mission.telemetry.observations import observation_rows, save_observations
 from airo_mission.telemetry.recorder import Recorder
 from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
@@ -281,6 +282,8 @@ class Session:
         if point is None:
             self.recorder.write_mission(self.loaded.text)
         observers.append(self.recorder)
+        if self.run_dir is not None:  # run.mcap beside the CSV, in crash-safe chunks (telemetry/mcap_log.py)
+            observers.append(McapLog(self.run_dir))
         ctx = self.plan.mission_ctx
         ctx.run_dir = self.run_dir
         if any(getattr(getattr(s, "params", None), "capture", None) for s in self.plan.steps):
