@@ -93,3 +93,46 @@ def test_the_shipped_layout_is_the_generated_one_and_names_only_fields_the_chann
             assert field in SCHEMAS[topic][1]["properties"], (topic, field)
     for field in ("psi1_deg", "psi2_deg", "theta3_deg", "theta3d_deg", "tau3_nm"):
         assert ("/telemetry", field) in paths
+
+
+@pytest.mark.slow
+def test_over_can_the_raw_frames_go_to_can_frames(tmp_path: Path) -> None:
+    """``run --backend can --emulate --foxglove``: the robot's frames and the host's commands, as they pass."""
+    from websockets.sync.client import connect
+
+    from airo_mission.backends.can.protocol import COMMAND_ID
+
+    mission = tmp_path / "m.yaml"
+    mission.write_text(MISSION)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "airo_mission.cli", "run", str(mission), "--backend", "can", "--emulate", "--quiet",
+         "--foxglove", "0", "--out", str(tmp_path / "run")],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+    )
+    try:
+        assert proc.stderr is not None
+        match = None
+        deadline = time.monotonic() + 120
+        while match is None and time.monotonic() < deadline:
+            match = URL.search(proc.stderr.readline())
+        assert match, "no foxglove URL on stderr"
+        frames: list[dict] = []
+        with connect(match.group(1), subprotocols=[*PROTOCOLS], open_timeout=60) as ws:  # type: ignore[list-item]
+            channel = None
+            while channel is None:
+                msg = ws.recv(timeout=60)
+                if isinstance(msg, str) and json.loads(msg)["op"] == "advertise":
+                    channel = next((c for c in json.loads(msg)["channels"] if c["topic"] == "/can/frames"), None)
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 7, "channelId": channel["id"]}]}))
+            deadline = time.monotonic() + 60
+            while len({f["dir"] for f in frames}) < 2 and time.monotonic() < deadline:
+                msg = ws.recv(timeout=60)
+                if isinstance(msg, bytes) and msg[0] == 0x01:
+                    frames.append(json.loads(msg[13:]))
+        assert {f["dir"] for f in frames} == {"rx", "tx"}
+        sent = [f for f in frames if f["dir"] == "tx"]
+        assert all(f["id"] == COMMAND_ID and len(bytes.fromhex(f["data"])) == 8 for f in sent)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()

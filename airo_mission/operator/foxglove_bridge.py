@@ -7,9 +7,9 @@ channels are the ones of ``run.mcap`` (``/telemetry``, ``/events``,
 ``/state``, JSON with JSON schemas), so one Foxglove layout
 (docs/foxglove-layout.json) serves the live run and its file. Live messages
 carry the wall-clock time (Foxglove's live timeline is "now"); the file
-carries the run's frame times. The raw CAN frames are not published: the CAN
-backend keeps them in its own thread and log (``frames.blf``), and
-``export-log`` gives them as candump text. The server binds 127.0.0.1 only:
+carries the run's frame times. Over CAN the raw frames, received and sent,
+go to ``/can/frames`` (id, data as hex, direction), published from the CAN
+backend's receive thread as they pass. The server binds 127.0.0.1 only:
 the Foxglove protocol has no authentication (it is viewing only; no
 service or parameter capability is offered, so nothing can be commanded).
 """
@@ -32,9 +32,20 @@ from airo_mission.telemetry.channels import (
 )
 from airo_mission.telemetry.rows import TelemetryRow
 
-__all__ = ["FoxgloveBridge", "DEFAULT_FOXGLOVE_PORT"]
+__all__ = ["FoxgloveBridge", "DEFAULT_FOXGLOVE_PORT", "CAN_FRAMES_TOPIC"]
 
 DEFAULT_FOXGLOVE_PORT = 8765
+CAN_FRAMES_TOPIC = "/can/frames"
+CAN_FRAME_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "title": "a raw CAN frame of the AIRo-5.2 protocol (docs/can-protocol.md)",
+    "properties": {
+        "t_s": {"type": "number", "description": "bus time stamp [s]"},
+        "id": {"type": "integer", "description": "arbitration id"},
+        "data": {"type": "string", "description": "payload, hex"},
+        "dir": {"type": "string", "enum": ["rx", "tx"], "description": "robot to host (rx) or host to robot"},
+    },
+}
 
 
 class FoxgloveBridge:
@@ -78,6 +89,23 @@ class FoxgloveBridge:
         state = self._state.event(record)
         if state is not None:
             self.channels[STATE_TOPIC].log(encode(state))
+
+    def attach_backend(self, backend: Any) -> None:
+        """Publish a CAN backend's raw frames on ``/can/frames`` (other backends have none)."""
+        add = getattr(backend, "add_frame_listener", None)
+        if add is None or self._closed:
+            return
+        import foxglove
+
+        channel = foxglove.Channel(CAN_FRAMES_TOPIC, schema=CAN_FRAME_SCHEMA, context=self.context)
+        self.channels[CAN_FRAMES_TOPIC] = channel
+
+        def publish(msg: Any) -> None:
+            if not self._closed and channel.has_sinks():
+                channel.log(encode({"t_s": float(msg.timestamp), "id": int(msg.arbitration_id),
+                                    "data": bytes(msg.data).hex(), "dir": "rx" if msg.is_rx else "tx"}))
+
+        add(publish)
 
     def _close_channels(self) -> None:
         for channel in self.channels.values():

@@ -90,6 +90,7 @@ class LiveOutputs:
             session.subscribe(self.source)
         if self.foxglove is not None:
             session.subscribe(self.foxglove)
+            self.foxglove.attach_backend(session.backend)
 
     @contextmanager
     def running(self) -> Iterator[None]:

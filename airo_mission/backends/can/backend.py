@@ -24,6 +24,7 @@ import json
 import logging
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -89,6 +90,14 @@ def check_bus_config(options: CanOptions | None) -> None:
         raise ConfigError(f"unknown CAN interface '{interface}' (python-can knows {known}): {hint}")
 
 
+def _tell(listener: Callable[[can.Message], None], msg: can.Message) -> None:
+    """A raw-frame observer that fails is logged, never lets the robot's link down."""
+    try:
+        listener(msg)
+    except Exception as exc:  # noqa: BLE001 - an observer (a viewer) must not break the control link
+        log.warning("raw-frame observer failed: %s", exc)
+
+
 class _Inbox(can.Listener):
     """Runs in the Notifier thread: checks each frame and queues it for the next tick."""
 
@@ -97,10 +106,14 @@ class _Inbox(can.Listener):
         self.queue: collections.deque[tuple[can.Message, float, CheckResult]] = collections.deque()
         self.error: Exception | None = None
         self.received = 0
+        #: raw-frame observers (a Foxglove bridge); called in the Notifier thread, must not block
+        self.listeners: list[Callable[[can.Message], None]] = []
 
     def on_message_received(self, msg: can.Message) -> None:
         self.received += 1
         self.queue.append((msg, time.monotonic(), self.checker.check(msg)))
+        for listener in self.listeners:
+            _tell(listener, msg)
 
     def on_error(self, exc: Exception) -> None:
         self.error = exc
@@ -232,6 +245,8 @@ class CanBackend(Backend):
                 return
             self._send_failures = 0
             self.commands_sent += 1
+        for listener in self._inbox.listeners:
+            _tell(listener, msg)
             self.last_command = command
             if self.framelog is not None:
                 self.framelog.write(msg)
@@ -239,6 +254,10 @@ class CanBackend(Backend):
     def identity(self) -> dict[str, Any]:
         """The protocol version of the DBC (the protocol carries no firmware version or serial number)."""
         return {"protocol": str(self.protocol.database.version or "")}
+
+    def add_frame_listener(self, listener: Callable[[can.Message], None]) -> None:
+        """Also give ``listener`` every raw frame received and sent (Foxglove's ``/can/frames``)."""
+        self._inbox.listeners.append(listener)
 
     def send(self, command: Command) -> None:
         if not self._opened or self._closed:
