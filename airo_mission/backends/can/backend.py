@@ -245,11 +245,11 @@ class CanBackend(Backend):
                 return
             self._send_failures = 0
             self.commands_sent += 1
-        for listener in self._inbox.listeners:
-            _tell(listener, msg)
             self.last_command = command
             if self.framelog is not None:
                 self.framelog.write(msg)
+        for listener in self._inbox.listeners:
+            _tell(listener, msg)
 
     def identity(self) -> dict[str, Any]:
         """The protocol version of the DBC (the protocol carries no firmware version or serial number)."""
