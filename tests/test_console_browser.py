@@ -3,12 +3,16 @@
 Loads the page of ``run --backend can --emulate --console``, sees the step
 and the distance change, clicks Hold and sees the robot stop (``/api/state``
 and, afterwards, ``telemetry.csv``), clicks Resume and sees the mission
-complete; a command without the token is refused. Saves docs/console.png.
+complete; a command without the token is refused. Saves a screenshot of the
+held console: into docs/console.png when ``AIRO_DOCS_SCREENSHOT=1`` (how the
+docs' picture is made), else beside the test's run, so a test run leaves the
+work tree as it was.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import re
 import subprocess
 import sys
@@ -114,7 +118,9 @@ def test_hold_and_resume_from_the_browser_over_an_emulated_can_run(tmp_path: Pat
             assert held["held"] and abs(held["distance_m"] - d0) < 0.002  # stopped in the pipe
             expect(page.locator("button[data-command=resume]")).to_be_enabled(timeout=WAIT_MS)
             assert page.locator("button[data-command=hold]").get_attribute("title") == "already held"
-            page.screenshot(path=str(ROOT / "docs" / "console.png"))
+            shot = ROOT / "docs" / "console.png" if os.environ.get("AIRO_DOCS_SCREENSHOT") == "1" else tmp_path / "c.png"
+            page.screenshot(path=str(shot))
+            assert shot.stat().st_size > 10_000  # a page, not a blank
             page.locator("button[data-command=resume]").click()
             expect(page.locator("#result")).to_contain_text("completed", timeout=WAIT_MS)
             proc.wait(timeout=120)
