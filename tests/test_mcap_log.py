@@ -168,3 +168,26 @@ def test_a_resumed_run_sets_the_first_part_aside_and_export_joins_them(tmp_path:
     assert main(["export-log", str(run_dir), "--format", "mcap", "-o", str(tmp_path / "whole.mcap")]) == 0
     whole = _messages(tmp_path / "whole.mcap")
     assert [m for t, _, m in whole if t == "/events"] == _events(run_dir)
+
+
+def test_the_fast_row_encoding_is_the_json_one_byte_for_byte() -> None:
+    """row_json (a format string, once per tick) writes exactly what encode(row_message(row)) writes."""
+    import math
+
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from airo_mission.telemetry.channels import encode, row_json, row_message
+    from airo_mission.telemetry.rows import TelemetryRow
+
+    floats = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from([math.nan, math.inf, -math.inf, 0.0])
+    names = st.sampled_from(["step1_approach", "step0", "step12_maintenance", "aborting", "idle"])
+    modes = st.sampled_from(["TORQUE", "ANGLE", "BRAKE", "IDLE"])
+
+    @settings(max_examples=300, deadline=None)
+    @given(st.tuples(floats, names, modes, *[floats] * 12))
+    def check(values: tuple) -> None:  # type: ignore[type-arg]
+        row = TelemetryRow(*values)
+        assert row_json(row) == encode(row_message(row))
+
+    check()

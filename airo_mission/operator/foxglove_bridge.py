@@ -28,7 +28,7 @@ from airo_mission.telemetry.channels import (
     TOPICS,
     StateTracker,
     encode,
-    row_message,
+    row_json,
 )
 from airo_mission.telemetry.rows import TelemetryRow
 
@@ -80,7 +80,7 @@ class FoxgloveBridge:
 
     def row(self, row: TelemetryRow) -> None:
         if not self._closed and self._telemetry.has_sinks():
-            self._telemetry.log(encode(row_message(row)))
+            self._telemetry.log(row_json(row))
 
     def event(self, record: dict[str, Any]) -> None:
         if self._closed:

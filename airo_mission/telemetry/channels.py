@@ -28,6 +28,7 @@ __all__ = [
     "StateTracker",
     "time_ns",
     "encode",
+    "row_json",
     "split_state",
 ]
 
@@ -93,6 +94,19 @@ def _finite(v: Any) -> Any:
 def row_message(row: TelemetryRow) -> dict[str, Any]:
     """The ``/telemetry`` message of one row (NaN/inf as null)."""
     return {k: _finite(v) for k, v in zip(COLUMNS, row, strict=True)}
+
+
+#: The ``/telemetry`` JSON of a row as one format string: ``encode(row_message(row))`` at a quarter of the
+#: cost (a float's ``%r`` is what ``json`` writes; NaN/inf become null after formatting).
+_ROW_JSON = "{" + ",".join(f'"{c}":%s' if c in ("state", "mode") else f'"{c}":%r' for c in COLUMNS) + "}"
+
+
+def row_json(row: TelemetryRow) -> bytes:
+    """``encode(row_message(row))``, byte for byte, without building the dict (once per tick)."""
+    text = _ROW_JSON % (row[0], json.dumps(row[1]), json.dumps(row[2]), *row[3:])
+    if "nan" in text or "inf" in text:
+        text = text.replace(":nan", ":null").replace(":inf", ":null").replace(":-inf", ":null")
+    return text.encode("utf-8")
 
 
 def time_ns(t_s: Any, default_ns: int = 0) -> int:

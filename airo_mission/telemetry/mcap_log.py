@@ -33,6 +33,7 @@ from airo_mission.telemetry.channels import (
     TOPICS,
     StateTracker,
     encode,
+    row_json,
     row_message,
     time_ns,
 )
@@ -62,9 +63,11 @@ class _Channels:
         self.seq = dict.fromkeys(TOPICS, 0)
 
     def add(self, topic: str, t_ns: int, message: dict[str, Any]) -> None:
+        self.add_encoded(topic, t_ns, encode(message))
+
+    def add_encoded(self, topic: str, t_ns: int, data: bytes) -> None:
         seq = self.seq[topic] = self.seq[topic] + 1
-        self.writer.add_message(self.ids[topic], log_time=t_ns, data=encode(message), publish_time=t_ns,
-                                sequence=seq)
+        self.writer.add_message(self.ids[topic], log_time=t_ns, data=data, publish_time=t_ns, sequence=seq)
 
 
 class McapLog:
@@ -84,7 +87,7 @@ class McapLog:
         if self._file is None:
             return
         t_ns = self._last_ns = time_ns(row.t_s, self._last_ns)
-        self._out.add(TELEMETRY_TOPIC, t_ns, row_message(row))
+        self._out.add_encoded(TELEMETRY_TOPIC, t_ns, row_json(row))
         self.rows += 1
         self._since_flush += 1
         if self._since_flush >= self.flush_every:
