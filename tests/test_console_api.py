@@ -252,3 +252,21 @@ def test_view_serves_a_finished_run_until_sigterm_and_refuses_a_non_run_director
         while proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.05)
     assert proc.returncode == 0
+
+
+def test_a_note_from_the_console_is_recorded_at_its_distance_and_in_the_observations(tmp_path: Path) -> None:
+    run = PacedRun(out_dir=tmp_path / "r")
+    client = _client(run)
+    run.start()
+    run.wait_until(lambda: run.source.state()["step"] == 0 and run.source.state()["availability"]["note"] is None)
+    r = client.post("/api/commands", json={"command": "note", "args": {"text": "crack at the weld"}}, headers=AUTH)
+    assert (r.status_code, r.json()["accepted"]) == (202, True)
+    empty = client.post("/api/commands", json={"command": "note", "args": {"text": ""}}, headers=AUTH)
+    assert empty.status_code == 422  # malformed: refused before it is queued
+    assert run.join().result == "completed"
+    events = [json.loads(x) for x in (tmp_path / "r" / "events.jsonl").read_text().splitlines()]
+    (note,) = [e for e in events if e["event"] == "operator_command" and e["command"] == "note"]
+    assert note["args"] == {"text": "crack at the weld"} and note["source"] == "console" and note["distance_m"] > 0
+    assert "crack at the weld" in (tmp_path / "r" / "observations.csv").read_text()
+    page = client.get("/").text
+    assert 'data-command="note"' in page and 'id="note-text"' in page

@@ -19,7 +19,7 @@ __all__ = ["ConsoleFold", "FAULT_EVENTS", "COMMAND_NAMES"]
 FAULT_EVENTS = frozenset({"fault", "interrupted", "operator_brake", "hold_timeout", "frames_lost",
                           "brake_send_failed", "safe_stop_failed", "recording_failed"})
 #: the buttons of the page, in its order (``note`` has no button)
-COMMAND_NAMES = ("hold", "resume", "switch", "retry", "skip", "abort", "brake", "jog")
+COMMAND_NAMES = ("hold", "resume", "switch", "retry", "skip", "abort", "brake", "jog", "note")
 
 
 class ConsoleFold:

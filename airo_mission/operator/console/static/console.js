@@ -161,7 +161,8 @@
   // ---------------------------------------------------------------- commands
   async function send(button) {
     const command = button.dataset.command;
-    const args = command === "jog" ? { distance_m: Number(button.dataset.distance) } : {};
+    const args = command === "jog" ? { distance_m: Number(button.dataset.distance) } :
+      command === "note" ? { text: $("note-text").value } : {};
     const msg = $("command-message");
     msg.textContent = `${button.textContent}: sent…`;
     try {
@@ -170,6 +171,7 @@
         body: JSON.stringify({ command, args }),
       });
       const body = await r.json();
+      if (command === "note" && r.status === 202) $("note-text").value = "";
       msg.textContent = r.status === 202 ? `${button.textContent}: accepted` :
         `${button.textContent}: ${r.status === 409 ? "refused: " + body.reason : body.error}`;
     } catch (err) {
