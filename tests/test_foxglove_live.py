@@ -27,27 +27,35 @@ steps:
 """
 
 
+def _start(tmp_path: Path, *command: str) -> tuple[subprocess.Popen[str], str]:
+    """The short mission under ``command`` with ``--foxglove 0``; the process and the URL it printed."""
+    mission = tmp_path / "m.yaml"
+    mission.write_text(MISSION)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "airo_mission.cli", command[0], str(mission), *command[1:], "--quiet",
+         "--foxglove", "0", "--out", str(tmp_path / "run")],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+    )
+    assert proc.stderr is not None
+    match = None
+    deadline = time.monotonic() + 120
+    while match is None and time.monotonic() < deadline and proc.poll() is None:
+        match = URL.search(proc.stderr.readline())
+    if match is None:
+        proc.kill()
+        raise AssertionError("no foxglove URL on stderr")
+    return proc, match.group(1)
+
+
 @pytest.mark.slow
 def test_a_foxglove_client_gets_the_advertisements_and_a_message_on_every_channel(tmp_path: Path) -> None:
     from websockets.sync.client import connect
 
-    mission = tmp_path / "m.yaml"
-    mission.write_text(MISSION)
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "airo_mission.cli", "dry-run", str(mission), "--realtime", "--quiet",
-         "--foxglove", "0", "--out", str(tmp_path / "run")],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
-    )
+    proc, url = _start(tmp_path, "dry-run", "--realtime")
     try:
-        assert proc.stderr is not None
-        match = None
-        deadline = time.monotonic() + 120
-        while match is None and time.monotonic() < deadline:
-            match = URL.search(proc.stderr.readline())
-        assert match, "no foxglove URL on stderr"
         got: dict[int, list[bytes]] = {}
         # foxglove-sdk 0.30 accepts the protocol under its new name only; the Foxglove app offers both
-        with connect(match.group(1), subprotocols=[*PROTOCOLS], open_timeout=60) as ws:  # type: ignore[list-item]
+        with connect(url, subprotocols=[*PROTOCOLS], open_timeout=60) as ws:  # type: ignore[list-item]
             assert ws.subprotocol in PROTOCOLS
             channels: dict[str, dict] = {}
             while len(channels) < len(TOPICS):
@@ -102,22 +110,10 @@ def test_over_can_the_raw_frames_go_to_can_frames(tmp_path: Path) -> None:
 
     from airo_mission.backends.can.protocol import COMMAND_ID
 
-    mission = tmp_path / "m.yaml"
-    mission.write_text(MISSION)
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "airo_mission.cli", "run", str(mission), "--backend", "can", "--emulate", "--quiet",
-         "--foxglove", "0", "--out", str(tmp_path / "run")],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
-    )
+    proc, url = _start(tmp_path, "run", "--backend", "can", "--emulate")
     try:
-        assert proc.stderr is not None
-        match = None
-        deadline = time.monotonic() + 120
-        while match is None and time.monotonic() < deadline:
-            match = URL.search(proc.stderr.readline())
-        assert match, "no foxglove URL on stderr"
         frames: list[dict] = []
-        with connect(match.group(1), subprotocols=[*PROTOCOLS], open_timeout=60) as ws:  # type: ignore[list-item]
+        with connect(url, subprotocols=[*PROTOCOLS], open_timeout=60) as ws:  # type: ignore[list-item]
             channel = None
             while channel is None:
                 msg = ws.recv(timeout=60)
