@@ -69,7 +69,6 @@ class SummaryReducer:
         self.final_state = "idle"
         self.result: str | None = None
         self.reason = ""
-        self.first_failure = ""
         self.exit_code: int | None = None
         self.ticks: int | None = None
         self.rows = 0
@@ -136,7 +135,7 @@ class SummaryReducer:
 
     def _resumed(self, e: dict[str, Any], t: float | None) -> None:
         # the earlier ending no longer holds; the checkpoint's records replace what came after it
-        self.result, self.reason, self.first_failure, self.exit_code, self.ticks = None, "", "", None, None
+        self.result, self.reason, self.exit_code, self.ticks = None, "", None, None
         self.ended_utc = None
         k, attempt = e.get("step"), e.get("attempt")
         if isinstance(k, int) and not isinstance(k, bool) and 0 <= k < len(self.steps):
@@ -147,9 +146,6 @@ class SummaryReducer:
             fresh = StepRecord(rec.kind, started_s=rec.started_s if kept or e.get("reason") == "retry" else None)
             fresh.detections = [d for d in kept if isinstance(d.get("attempt"), int) and d["attempt"] < attempt]
             self.steps[k] = fresh
-        self.first_failure = next(
-            (f"step {i} ({r.kind}): {r.reason}" for i, r in enumerate(self.steps) if r.result == "aborted"), ""
-        )
         self.t0_s = _num(e.get("t0_s"))
         self.entry_odometry_m = _num(e.get("entry_odometry_m")) or 0.0
         if isinstance(e.get("seed"), int):
@@ -178,14 +174,12 @@ class SummaryReducer:
             rec.detections.append({k: e[k] for k in DETECTION_KEYS if k in e})
 
     def _step_ended(self, e: dict[str, Any], t: float | None) -> None:
-        i, rec = e.get("step"), self._step(e)
+        rec = self._step(e)
         if rec is None:
             return
         rec.result, rec.reason, rec.ended_s = str(e.get("result", "")), str(e.get("reason", "")), t
         if isinstance(e.get("attempts"), int):
             rec.attempts = e["attempts"]
-        if rec.result == "aborted" and not self.first_failure:
-            self.first_failure = f"step {i} ({rec.kind}): {rec.reason}"
 
     def _transition(self, e: dict[str, Any], t: float | None) -> None:
         self.final_state = str(e.get("to", self.final_state))
