@@ -47,7 +47,12 @@ def test_html_renders_in_headless_chromium(route_run: Path, tmp_path: Path) -> N
 
 
 def test_pdf_has_pages_with_the_report_in_them(route_run: Path, tmp_path: Path) -> None:
-    pytest.importorskip("weasyprint", reason="the report extra is not installed: pip install -e '.[report]'")
+    try:
+        import weasyprint  # noqa: F401
+    except ImportError:
+        pytest.skip("the report extra is not installed: pip install -e '.[report]'")
+    except OSError as exc:  # installed, but the system's pango is missing
+        pytest.skip(f"WeasyPrint cannot load its system libraries ({exc}); .ci/run apt-installs them")
     from pypdf import PdfReader
 
     pdf = tmp_path / "report.pdf"
