@@ -38,10 +38,11 @@ def run_validate(argv: list[str]) -> int:
     return int(args.func(args))
 
 
-def _validate(name: str) -> tuple[int, str, str]:
+def validate_in(folder: Path, name: str) -> tuple[int, str, str]:
+    """(exit code, stdout, stderr) of ``validate NAME.yaml`` run in ``folder`` (paths print as in the goldens)."""
     out, err = io.StringIO(), io.StringIO()
     old = os.getcwd()
-    os.chdir(INVALID)
+    os.chdir(folder)
     try:
         with redirect_stdout(out), redirect_stderr(err):
             code = run_validate([f"{name}.yaml"])
@@ -57,7 +58,7 @@ def test_corpus_is_large_enough() -> None:
 
 @pytest.mark.parametrize("name", CASES)
 def test_golden_errors(name: str) -> None:
-    code, out, err = _validate(name)
+    code, out, err = validate_in(INVALID, name)
     assert code == 2
     assert "Traceback" not in out + err
     expected = (INVALID / f"{name}.expected").read_text(encoding="utf-8")

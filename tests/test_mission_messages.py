@@ -10,14 +10,11 @@ the last test keeps it in step with the golden files.
 
 from __future__ import annotations
 
-import io
-import os
 import re
-from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
 import pytest
-from test_mission_corpus import run_validate
+from test_mission_corpus import validate_in
 
 GOLDEN = Path(__file__).parent / "golden"
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "mission-files.md"
@@ -26,15 +23,7 @@ _DIAGNOSTIC = re.compile(r"^(?P<file>[^:]+\.yaml):(?P<line>\d+):(?P<col>\d+): (?
 
 
 def _validate(name: str) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    old = os.getcwd()
-    os.chdir(GOLDEN)
-    try:
-        with redirect_stdout(out), redirect_stderr(err):
-            code = run_validate([f"{name}.yaml"])
-    finally:
-        os.chdir(old)
-    return code, out.getvalue(), err.getvalue()
+    return validate_in(GOLDEN, name)
 
 
 def test_there_is_a_golden_file_per_message() -> None:

@@ -12,12 +12,8 @@ from __future__ import annotations
 
 import argparse
 import shlex
-import signal
 import sys
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
 from airo_mission.calibration.settings import (
@@ -26,7 +22,7 @@ from airo_mission.calibration.settings import (
     settings_from_args,
 )
 from airo_mission.commands.dry_run import add_detector_argument
-from airo_mission.engine.signals import StopRequest
+from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import ConfigError, MissionFileError
 from airo_mission.output_files import check_figure_path, json_text, write_text_atomic
 from airo_mission.parameter_ranges import check_parameter_ranges
@@ -123,28 +119,6 @@ def _add_reproduce(doc: dict[str, Any], detector: str | None, sets: list[str] | 
             f["reproduce"] = f"airo-mission dry-run {shlex.quote(str(m['mission']))} --seed {f['seed']}{extra}"
 
 
-@contextmanager
-def _interrupt_on_signals(stop: StopRequest) -> Iterator[StopRequest]:
-    """SIGINT and SIGTERM stop the campaign: the flag is set and a KeyboardInterrupt unwinds the executor.
-
-    The executor then stops its workers (no orphan) and run_campaign keeps
-    the finished batches. Only the first signal raises, so cleanup runs.
-    """
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        if stop.requested:
-            return
-        stop.request(signum)
-        raise KeyboardInterrupt
-
-    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield stop
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
-
-
 def run(args: argparse.Namespace) -> int:
     from airo_mission.campaign.campaign import run_campaign
     from airo_mission.campaign.executors import cap_jobs, make_executor
@@ -176,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         progress = not args.json and sys.stderr.isatty()
         stop = StopRequest()
-        with _interrupt_on_signals(stop), make_executor(jobs, args.scheduler, args.dask_local) as executor:
+        with stop_on_signals(stop, raise_at_once=True), make_executor(jobs, args.scheduler, args.dask_local) as executor:
             doc = run_campaign(
                 missions,
                 trials=args.trials,

@@ -41,13 +41,24 @@ class StopRequest:
 
 
 @contextmanager
-def stop_on_signals(stop: StopRequest) -> Iterator[StopRequest]:
-    """Route SIGINT/SIGTERM to ``stop`` for the duration of the block (main thread only)."""
+def stop_on_signals(stop: StopRequest, *, raise_at_once: bool = False) -> Iterator[StopRequest]:
+    """Route SIGINT/SIGTERM to ``stop`` for the duration of the block (main thread only).
+
+    A run polls the flag once per tick (a second Ctrl-C raises KeyboardInterrupt
+    in case a backend call hangs). ``raise_at_once`` (a campaign, which waits on
+    its workers rather than ticking) raises KeyboardInterrupt at the first
+    signal to unwind the wait, and ignores later ones so the cleanup runs.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield stop
         return
 
     def handler(signum: int, frame: FrameType | None) -> None:
+        if raise_at_once:
+            if not stop.requested:
+                stop.request(signum)
+                raise KeyboardInterrupt
+            return
         if signum == signal.SIGINT and stop.requested:
             raise KeyboardInterrupt  # second Ctrl-C: the user insists
         stop.request(signum)
