@@ -127,3 +127,56 @@ def test_default_detector_is_checked_against_the_real_registry() -> None:
     except MissionFileError as exc:
         got: list[Any] = [(e.path, e.message) for e in exc.errors]
     assert got[0][0] == "steps.0.tbranch.detector.moving_average.min_samples"
+
+
+class StrictSim:
+    """Registered under the built-in name ``sim``: its own Options decide what ``backend: {sim:}`` takes."""
+
+    class Options(BaseModel):
+        model_config = ConfigDict(extra="forbid")
+        lane: int = Field(1, ge=1, le=4)
+
+
+def test_built_in_backend_options_come_from_the_registry_class() -> None:
+    # A registry whose 'sim' is another class validates 'sim' options with that class's model:
+    # nothing in the mission model knows the built-in backends by name.
+    regs = _registries()
+    regs.backends.register("sim", StrictSim)
+    text = HEAD + "backend: {sim: {lane: 2}}\nsteps:\n  - straight: {distance_m: 0.1}\n"
+    loaded = load_mission_text(text, "m.yaml", registries=regs)
+    assert isinstance(loaded.mission.backend.options, StrictSim.Options)
+    assert loaded.mission.backend.options.lane == 2
+    with pytest.raises(MissionFileError) as exc:
+        load_mission_text(HEAD + "backend: {sim: {seed: 1}}\nsteps:\n  - straight: {distance_m: 0.1}\n",
+                          "m.yaml", registries=regs)
+    assert [(e.line, e.path) for e in exc.value.errors] == [(3, "backend.sim.seed")]
+
+
+def test_built_in_and_plugin_options_are_validated_alike() -> None:
+    from airo_mission.mission.backend_options import CanOptions, SimOptions
+
+    sim = load_mission_text(HEAD + "backend: {sim: {seed: 7}}\nsteps:\n  - straight: {distance_m: 0.1}\n",
+                            "m.yaml", registries=_registries())
+    assert isinstance(sim.mission.backend.options, SimOptions) and sim.mission.backend.options.seed == 7
+    can = load_mission_text(HEAD + "backend: {can: }\nsteps:\n  - straight: {distance_m: 0.1}\n",
+                            "m.yaml", registries=_registries())
+    assert isinstance(can.mission.backend.options, CanOptions)
+    plugin = load_mission_text(HEAD + "backend: {loopback: {port: 9000}}\nsteps:\n  - straight: {distance_m: 0.1}\n",
+                               "m.yaml", registries=_registries())
+    assert isinstance(plugin.mission.backend.options, LoopbackBackend.Options)
+    got = _errors(HEAD + "backend:\n  sim: {noise: {psi2_sigma_deg: -1}}\nsteps:\n  - straight: {distance_m: 0.1}\n")
+    assert [(line, col, path) for line, col, path, _m in got] == [(4, 33, "backend.sim.noise.psi2_sigma_deg")]
+    assert "greater than or equal to 0" in got[0][3]
+
+
+def test_the_schema_lists_the_registry_backends_with_their_options_models() -> None:
+    from airo_mission.mission.schema import mission_schema
+
+    regs = Registry(BACKENDS, "backend")
+    schema = mission_schema(regs)
+    props = schema["$defs"]["BackendSpec"]["properties"]
+    assert sorted(props) == ["can", "replay", "sim"]
+    assert schema["$defs"]["SimOptions"]["properties"]["noise"]["$ref"] == "#/$defs/NoiseOptions"
+    # A backend registered in code (not from this distribution) is not in the checked-in schema.
+    regs.register("loopback", LoopbackBackend)
+    assert "loopback" not in mission_schema(regs)["$defs"]["BackendSpec"]["properties"]

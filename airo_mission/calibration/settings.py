@@ -17,11 +17,11 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from airo_mission.errors import ConfigError
 from airo_mission.mission.loader import LoadedMission
-from airo_mission.mission.model import Mission, NoiseOptions
+from airo_mission.mission.model import Mission, NoiseOptions, SimOptions
 from airo_mission.names import unknown_name
 from airo_mission.robot.files import RobotSettings, load_robot_file
 from airo_mission.robot.params import RobotParams, apply_overrides, parse_set_options
@@ -98,8 +98,7 @@ def apply_settings(loaded: LoadedMission, settings: RobotSettings | None) -> Loa
 
 def _with_noise(mission: Mission, noise: dict[str, float]) -> Mission:
     spec = mission.backend
-    sim: dict[str, Any] = spec.sim.model_dump() if spec.name == "sim" and spec.sim is not None else {}
+    options = spec.options if spec.name == "sim" else {}
+    sim: dict[str, Any] = dict(options.model_dump() if isinstance(options, BaseModel) else options)
     sim["noise"] = {**sim.get("noise", {}), **noise}
-    data = mission.model_dump(by_alias=True)
-    data["backend"] = {"sim": sim}
-    return Mission.model_validate(data)
+    return mission.model_copy(update={"backend": spec.model_validate({"sim": SimOptions.model_validate(sim)})})

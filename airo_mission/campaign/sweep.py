@@ -26,10 +26,12 @@ from typing import Any, Literal
 from pydantic import ValidationError
 
 from airo_mission.errors import AiroMissionError, ConfigError
+from airo_mission.mission.backend_options import validated_options
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.mission.model import THRESHOLD_FIELDS, Mission, NoiseOptions, Trajectory
 from airo_mission.names import unknown_name
 from airo_mission.parameter_ranges import check_parameter_range
+from airo_mission.registry import BACKENDS, Registry
 from airo_mission.robot.params import RobotParams, apply_overrides
 from airo_mission.values import parse_number_list, split_assignment
 
@@ -85,8 +87,12 @@ def parse_sweep(text: str) -> Sweep:
 
 
 def _rebuild(mission: Mission, data: dict[str, Any]) -> Mission:
+    """The changed mission, validated as the loader does: its backend's options by the registry's ``Options``."""
     try:
-        return Mission.model_validate(data)
+        rebuilt = Mission.model_validate(data)
+        spec = rebuilt.backend
+        options = validated_options(Registry(BACKENDS, "backend").get(spec.name), spec.options)
+        return rebuilt.model_copy(update={"backend": spec.with_options(options)})
     except ValidationError as exc:
         msgs = "; ".join(
             f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in exc.errors()
@@ -159,13 +165,7 @@ def with_detector(loaded: LoadedMission, spec: dict[str, dict[str, Any]]) -> Loa
 
 def _dump(mission: Mission) -> dict[str, Any]:
     """The mission as data, ready for :func:`_rebuild`."""
-    data = mission.model_dump(by_alias=True)
-    # BackendSpec dumps every slot (None for the unused ones); keep only the chosen one.
-    options = mission.backend.options
-    data["backend"] = {
-        mission.backend.name: options.model_dump() if hasattr(options, "model_dump") else options
-    }
-    return data
+    return mission.model_dump(by_alias=True)
 
 
 def _check_detectors(loaded: LoadedMission) -> None:

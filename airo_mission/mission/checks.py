@@ -1,9 +1,10 @@
 """Checks that need the robot profile or the plugin registries, each error at its line.
 
 The robot profile is built here (with its ``robot_overrides``), then its
-limits are checked by :mod:`.limits`. Detector, plugin step
-and plugin backend parameters are checked by the plugin's own pydantic model
-(its ``Params`` / ``Options`` class attribute), found through the registries.
+limits are checked by :mod:`.limits`. Detector and plugin step parameters,
+and every backend's options (built-in or plugin), are checked by the class's
+own pydantic model (its ``Params`` / ``Options`` class attribute), found
+through the registries.
 These checks also run on the parts of a mission that did validate when other
 parts did not, so one pass reports every error of the file.
 """
@@ -17,6 +18,7 @@ from typing import Any
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
 from airo_mission.errors import ErrorItem, UnknownNameError
+from airo_mission.mission.backend_options import options_model, validated_options
 from airo_mission.mission.limits import check_limits, finite_number
 from airo_mission.mission.limits import fmt_number as _num
 from airo_mission.mission.model import (
@@ -50,7 +52,6 @@ from airo_mission.robot.params import PROFILES, RobotParams
 __all__ = ["Registries", "MissionParts", "check_robot_and_plugins", "STEP_ADAPTER"]
 
 STEP_ADAPTER: TypeAdapter[Any] = TypeAdapter(Step)
-BUILTIN_BACKENDS = ("sim", "can", "replay")
 
 
 @dataclass
@@ -94,6 +95,8 @@ class MissionParts:
     #: ``robot:`` names a robot file: its robot (None when the file is invalid, reported by the loader)
     robot_file: bool = False
     base_robot: RobotParams | None = None
+    #: the backend's options validated by its registry class's ``Options`` (set by the checks)
+    backend_options: Any = None
 
     @classmethod
     def from_mission(cls, m: Mission) -> MissionParts:
@@ -146,8 +149,11 @@ def _get(data: Any, path: PathT) -> Any:
 
 
 class _Report:
-    def __init__(self, file: str, data: Any, positions: PositionMap) -> None:
+    def __init__(self, file: str, data: Any, positions: PositionMap,
+                 hints: dict[PathT, tuple[str, str]] | None = None, skip: set[PathT] | None = None) -> None:
         self.file, self.data, self.positions = file, data, positions
+        #: the YAML reader's hints (a YAML 1.1 number, ...) and the paths it already reported
+        self.hints, self.skip = hints, skip
         self.items: list[ErrorItem] = []
         #: (what, name, registry, path) of every backend, step kind and detector found in a registry
         self.used: list[tuple[str, str, Registry, PathT]] = []
@@ -239,7 +245,8 @@ def _validate_plugin(model: Any, raw: Any, path: PathT, rep: _Report) -> list[st
     try:
         model.model_validate({} if raw is None else raw)
     except ValidationError as exc:
-        rep.items.extend(pydantic_errors(exc, raw, rep.positions, rep.file, prefix=path, root=model))
+        rep.items.extend(pydantic_errors(exc, raw, rep.positions, rep.file, prefix=path, root=model,
+                                         hints=rep.hints, skip=rep.skip))
     return list(model.model_fields)
 
 
@@ -262,21 +269,30 @@ def _plugin_steps(data: dict[str, Any], parts: MissionParts, regs: Registries, r
             _validate_plugin(getattr(cls, "Params", None), step_params(step), path, rep)
 
 
-def _plugin_backend(parts: MissionParts, regs: Registries, rep: _Report) -> None:
+def _backend(parts: MissionParts, regs: Registries, rep: _Report) -> None:
+    """The backend by its registry name, its options by the class's ``Options`` model (built-in or plugin)."""
     backend = parts.backend
-    if backend is None or backend.name in BUILTIN_BACKENDS:
+    if backend is None:
         return
     name = backend.name
     path: PathT = ("backend", name)
     if name not in regs.backends:
-        known = sorted(set(regs.backends.names()) | set(BUILTIN_BACKENDS))
+        known = regs.backends.names()
         rep.at(path, f"unknown backend '{name}'{suggest(name, known)}; known: {', '.join(known)}",
                key=True)
         return
     rep.used.append(("backend", name, regs.backends, path))
     cls = _lookup(regs.backends, name, path, rep)
-    if cls is not None:
-        _validate_plugin(getattr(cls, "Options", None), backend.options, path, rep)
+    if cls is None:
+        return
+    raw = backend.options
+    if isinstance(raw, BaseModel):
+        raw = raw.model_dump()
+    try:
+        parts.backend_options = validated_options(cls, raw)
+    except ValidationError as exc:
+        rep.items.extend(pydantic_errors(exc, raw, rep.positions, rep.file, prefix=path,
+                                         root=options_model(cls), hints=rep.hints, skip=rep.skip))
 
 
 def _plugins(data: dict[str, Any], rep: _Report) -> None:
@@ -322,15 +338,21 @@ def check_robot_and_plugins(
     positions: PositionMap,
     file: str,
     registries: Registries | None = None,
+    *,
+    hints: dict[PathT, tuple[str, str]] | None = None,
+    skip: set[PathT] | None = None,
 ) -> tuple[RobotParams | None, list[ErrorItem]]:
-    """The robot the mission runs (None if it cannot be built) and every robot/plugin error."""
+    """The robot the mission runs (None if it cannot be built) and every robot/plugin error.
+
+    Sets ``parts.backend_options`` to the backend's validated options when they are valid.
+    """
     regs = registries or default_registries()
-    rep = _Report(file, data, positions)
+    rep = _Report(file, data, positions, hints, skip)
     robot = _robot(parts, rep)
     if robot is not None:
         check_limits(parts.control, parts.safety, parts.steps, data, robot, rep)
     _detectors(parts, data, regs, rep)
     _plugin_steps(data, parts, regs, rep)
-    _plugin_backend(parts, regs, rep)
+    _backend(parts, regs, rep)
     _plugins(data, rep)
     return robot, rep.items

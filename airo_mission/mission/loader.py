@@ -21,10 +21,11 @@ from pydantic import ValidationError
 
 from airo_mission.errors import ErrorItem, MissionFileError
 from airo_mission.mission.advice import mission_warnings
+from airo_mission.mission.backend_options import mission_paths
 from airo_mission.mission.checks import MissionParts, Registries, check_robot_and_plugins
 from airo_mission.mission.feasibility import feasibility_report
 from airo_mission.mission.limits import finite_number
-from airo_mission.mission.model import BackendSpec, Mission, ReplayOptions
+from airo_mission.mission.model import Mission
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.mission.positions import pydantic_errors
 from airo_mission.mission.references import (
@@ -165,17 +166,28 @@ def _outside_mission_folder(ref: str, base_dir: Path | None) -> str | None:
     return _inside_mission_folder(ref, base_dir, "pipe file")[1]
 
 
-def _replay_log(parts: MissionParts, base_dir: Path | None, parsed: ParsedYaml) -> tuple[Path | None, list[ErrorItem]]:
-    """A replay backend's ``log_path`` resolved inside the mission's folder, as ``pipe:`` is."""
+def _backend_files(
+    parts: MissionParts, base_dir: Path | None, parsed: ParsedYaml
+) -> tuple[dict[str, str], list[ErrorItem]]:
+    """Every backend option that names a file (``x-mission-file``), resolved inside the mission's folder.
+
+    As ``pipe:`` is: the replay backend's ``log_path`` today, any backend's
+    marked field tomorrow (mission/backend_options.py, ``mission_paths``).
+    """
     backend = parts.backend
-    if backend is None or backend.name != "replay" or not isinstance(backend.replay, ReplayOptions):
-        return None, []
-    target, why = _inside_mission_folder(backend.replay.log_path, base_dir, "replay frame log")
-    if why is None:
-        return target, []
-    path = ("backend", "replay", "log_path")
-    line, col = parsed.positions.of_value(path)
-    return None, [ErrorItem(parsed.file, line, col, ".".join(path), why)]
+    if backend is None:
+        return {}, []
+    resolved: dict[str, str] = {}
+    errors: list[ErrorItem] = []
+    for field_name, value, what in mission_paths(parts.backend_options):
+        target, why = _inside_mission_folder(value, base_dir, what)
+        if why is None and target is not None:
+            resolved[field_name] = str(target)
+            continue
+        path = ("backend", backend.name, field_name)
+        line, col = parsed.positions.of_value(path)
+        errors.append(ErrorItem(parsed.file, line, col, ".".join(path), why or f"{what} cannot be resolved"))
+    return resolved, errors
 
 
 def load_pipe(ref: str, base_dir: Path | None = None) -> PipeNetwork:
@@ -261,20 +273,21 @@ def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Regist
         if settings is not None:
             parts.base_robot = settings.robot
             noise = dict(settings.noise)
-            if mission is not None:
-                mission = with_robot_noise(mission, noise)
     robot, robot_errors = check_robot_and_plugins(
-        parts, data, parsed.positions, parsed.file, registries
+        parts, data, parsed.positions, parsed.file, registries, hints=parsed.hints, skip=parsed.flagged
     )
     errors += robot_errors
     warnings = mission_warnings(parts.steps, parts.control, data, parsed.positions, parsed.file,
                                 mapped=isinstance(data.get("pipe"), str))
-    log_path, log_errors = _replay_log(parts, base_dir, parsed)
-    errors += log_errors
-    if mission is not None and log_path is not None:
-        # The backend opens exactly the file checked here, wherever the command runs from.
-        mission = mission.model_copy(update={"backend": BackendSpec.model_validate(
-            {"replay": {"log_path": str(log_path)}})})
+    files, file_errors = _backend_files(parts, base_dir, parsed)
+    errors += file_errors
+    if mission is not None and parts.backend_options is not None:
+        options = parts.backend_options
+        if files:  # the backend opens exactly the file checked here, wherever the command runs from
+            options = options.model_copy(update=files)
+        mission = mission.model_copy(update={"backend": mission.backend.with_options(options)})
+        if noise:
+            mission = with_robot_noise(mission, noise)
     pipe: PipeNetwork | None = None
     pipe_errors: list[ErrorItem] = []
     if parts.pipe is not None:

@@ -351,7 +351,10 @@ class Mission(StrictModel):
     robot_overrides: dict[str, float] = Field(default_factory=dict)
     plugins: list[str] = Field(default_factory=list, description="plugin packages it needs")
     pipe: str | None = Field(None, min_length=1, max_length=4096)
-    backend: BackendSpec = Field(default_factory=lambda: BackendSpec(sim=SimOptions()))
+    backend: BackendSpec = Field(
+        default_factory=lambda: BackendSpec.model_validate({"sim": {}}),
+        description="one backend by its registry name with its options, e.g. sim: {seed: 1}",
+    )
     control: ControlDefaults = ControlDefaults()
     safety: Safety = Safety()
     on_abort: Literal["stop", "return"] = Field("stop", description="'return' drives to the entry")

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.errors import ErrorItem, MissionFileError
+from airo_mission.mission.backend_options import SimOptions
 from airo_mission.mission.model import Mission
 from airo_mission.mission.safe_yaml import ParsedYaml
 
@@ -76,9 +77,10 @@ def mission_robot_file(ref: str, base_dir: Path | None, parsed: ParsedYaml) -> t
 def with_robot_noise(mission: Mission, noise: dict[str, float]) -> Mission:
     """The robot file's noise under the mission's own sim noise settings (the mission's explicit ones win)."""
     spec = mission.backend
-    if not noise or spec.name != "sim" or spec.sim is None:
-        return mission
-    own = spec.sim.noise
+    options = spec.options
+    if not noise or not isinstance(options, SimOptions):
+        return mission  # the noise is the simulator's; another backend's options have none
+    own = options.noise
     merged = {**noise, **{k: getattr(own, k) for k in own.model_fields_set}}
-    sim = spec.sim.model_copy(update={"noise": own.model_validate(merged)})
-    return mission.model_copy(update={"backend": spec.model_copy(update={"sim": sim})})
+    sim = options.model_copy(update={"noise": own.model_validate(merged)})
+    return mission.model_copy(update={"backend": spec.with_options(sim)})

@@ -13,8 +13,11 @@ from __future__ import annotations
 import json
 from typing import Any
 
+from airo_mission.errors import UnknownNameError
+from airo_mission.mission.backend_options import options_model
 from airo_mission.mission.model import BUILTIN_STEP_KINDS, Mission
 from airo_mission.mission.pipe import PipeNetwork
+from airo_mission.registry import BACKENDS, PROJECT_DISTRIBUTION, Registry
 from airo_mission.robot.params import RobotParams
 
 __all__ = ["DIALECT", "mission_schema", "pipe_schema", "schema_text"]
@@ -23,8 +26,44 @@ DIALECT = "https://json-schema.org/draft/2020-12/schema"
 _OPTIONS = {"type": ["object", "null"]}
 
 
-def mission_schema() -> dict[str, Any]:
-    """The JSON Schema (draft 2020-12) of mission files, version 1."""
+def _backend_spec(defs: dict[str, Any], registry: Registry) -> dict[str, Any]:
+    """``backend:`` from the registry: one property per backend this distribution provides.
+
+    Each backend's ``Options`` model gives its property's schema (the same
+    model the loader validates with), so an editor completes ``sim``'s noise
+    fields. Plugin backends depend on what is installed, so the checked-in
+    schema does not list them: any other name takes a mapping, and
+    ``airo-mission validate`` checks it against the plugin's own model.
+    """
+    properties: dict[str, Any] = {}
+    for name in registry.names():
+        if registry.provider(name) != PROJECT_DISTRIBUTION:
+            continue
+        try:
+            model = options_model(registry.get(name))
+        except UnknownNameError:  # a built-in that fails to import: left to additionalProperties
+            continue
+        if model is None:
+            properties[name] = _OPTIONS
+            continue
+        sub = model.model_json_schema(ref_template="#/$defs/{model}")
+        defs.update(sub.pop("$defs", {}))
+        defs[model.__name__] = sub
+        properties[name] = {"anyOf": [{"$ref": f"#/$defs/{model.__name__}"}, {"type": "null"}]}
+    return {
+        "title": "BackendSpec",
+        "description": "One backend by its registry name with its options; the options are checked by "
+                       "that backend's own model (built-in or plugin).",
+        "type": "object",
+        "minProperties": 1,
+        "maxProperties": 1,
+        "properties": properties,
+        "additionalProperties": _OPTIONS,
+    }
+
+
+def mission_schema(backends: Registry | None = None) -> dict[str, Any]:
+    """The JSON Schema (draft 2020-12) of mission files, version 1 (backends from ``backends``)."""
     schema = Mission.model_json_schema()
     defs = schema.get("$defs", {})
     defs["PluginStep"] = {
@@ -36,8 +75,7 @@ def mission_schema() -> dict[str, Any]:
         "additionalProperties": _OPTIONS,
         "title": "PluginStep",
     }
-    backend = defs.get("BackendSpec", {})
-    backend.update(minProperties=1, maxProperties=1, additionalProperties=_OPTIONS)
+    defs["BackendSpec"] = _backend_spec(defs, backends or Registry(BACKENDS, "backend"))
     tbranch = defs.get("TBranchParams", {}).get("properties", {})
     if "detector" in tbranch:
         tbranch["detector"].update(minProperties=1, maxProperties=1)

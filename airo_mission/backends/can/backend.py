@@ -122,6 +122,9 @@ class _Inbox(can.Listener):
 class CanBackend(Backend):
     """Host side of the AIRo-5.2 CAN protocol (see ``docs/can-protocol.md``)."""
 
+    #: the mission's ``backend: {can: ...}`` options (validated through the registry)
+    Options = CanOptions
+
     simulated_time = False
     #: AIRo-5.2's potentiometers are analog: their noise (~0.25°) is far above the DBC's 0.01° step.
     noisy_sensors = True

@@ -23,9 +23,11 @@ from airo_mission.backends.base import Backend, BackendContext
 from airo_mission.backends.can.backend import CanBackend
 from airo_mission.backends.can.emulator import Emulator, EmulatorStats
 from airo_mission.backends.can.faults import FaultPlan, FaultyBus
+from airo_mission.mission.backend_options import options_for
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.mission.model import SimOptions
 from airo_mission.mission.pipe import PipeNetwork
+from airo_mission.registry import BACKENDS, Registry
 from airo_mission.robot.params import RobotParams
 
 __all__ = ["SilCanBackend", "build_sim", "sim_for_mission", "sil_backend", "unique_channel"]
@@ -61,7 +63,7 @@ def sim_for_mission(loaded: LoadedMission, seed: int | None) -> Backend:
     from airo_mission.backends.sim.backend import SimBackend
 
     spec = loaded.mission.backend
-    options = spec.options if spec.name == "sim" else SimOptions()
+    options = options_for(spec, "sim", Registry(BACKENDS, "backend"))
     ctx = BackendContext(loaded.mission, loaded.pipe, loaded.robot, options, seed=seed)
     return SimBackend.from_context(ctx)
 

@@ -50,6 +50,9 @@ ReplayTick = SensorFrame | SensorFault
 class ReplayBackend(Backend):
     """Yields the logged robot→host state once per logged host tick, as fast as the CPU allows."""
 
+    #: the mission's ``backend: {replay: ...}`` options (validated through the registry)
+    Options = ReplayOptions
+
     simulated_time = True
     #: The frames were recorded from the robot's analog potentiometers (as for CanBackend).
     noisy_sensors = True
