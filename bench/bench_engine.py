@@ -10,6 +10,12 @@ Prints one JSON document:
   course-D dry-run (engine, recorder writing a run directory, simulator).
   Target ≥ 300.
 - ``trigger_ms``: mean cost of one state-machine trigger, for scale.
+- ``realtime_tick_overhead_ms``: the same tick overhead in a real-time run
+  (wall clock, 50 ms period, course A, ``--realtime-ticks`` ticks per round)
+  with ``run.mcap`` written as the session does it in real time (from its
+  writer thread), written inline on the tick thread, and not written at all;
+  the variants alternate in one run, and ``ratio_*`` divide by "none". This is
+  the figure that matters on the robot: a dry-run has no deadline.
 - ``steps_scaling``: wall time per tick of a dry-run (run directory written)
   of a mission of N straight steps, N = 10, 1,000, 10,000 (``--steps``), and
   the ratio of the largest to the smallest. Target: flat (ratio ≈ 1): the
@@ -110,6 +116,61 @@ def tick_overheads_ms(loaded: Any, seed: int, run_dir: Path, totals: list[float]
     return out
 
 
+class _NoMcap:
+    """Stands in for the session's McapLog in the "none" variant (bench only)."""
+
+    def __init__(self, *_a: Any, **_k: Any) -> None: ...
+
+    def close(self) -> None: ...
+
+
+def realtime_tick_overheads_ms(loaded: Any, ticks: int, variant: str, run_dir: Path) -> list[float]:
+    """Tick overhead of a wall-clock run for ``ticks`` ticks, run.mcap written per ``variant``."""
+    import airo_mission.engine.session as session_module
+    from airo_mission.engine.clock import WallClock
+    from airo_mission.telemetry.mcap_log import McapLog
+
+    factories: dict[str, Any] = {
+        "thread": McapLog,
+        "inline": lambda d, **_k: McapLog(d, threaded=False),
+        "none": _NoMcap,
+    }
+    saved = session_module.McapLog
+    session_module.McapLog = factories[variant]  # type: ignore[misc]
+    try:
+        backend = TimedBackend(_sim(loaded, 3))
+        session = Session(loaded, backend=backend, backend_name="sim", out_dir=run_dir, seed=3, clock=WallClock())
+        runner = session.build()
+    finally:
+        session_module.McapLog = saved  # type: ignore[misc]
+    runner.start()
+    out: list[float] = []
+    start = time.monotonic()
+    try:
+        for k in range(1, ticks + 1):
+            before = backend.spent_s
+            t = time.perf_counter()
+            running = runner.tick()
+            out.append((time.perf_counter() - t - (backend.spent_s - before)) * 1e3)
+            if not running:
+                break
+            time.sleep(max(0.0, start + k * runner.period_s - time.monotonic()))
+    finally:
+        runner.close()
+        if session.mcap_log is not None:
+            session.mcap_log.close()
+        assert session.recorder is not None
+        session.recorder.close()
+        session.release()
+    return out
+
+
+def _stats(values: list[float]) -> dict[str, float]:
+    values = sorted(values)
+    return {"median": round(statistics.median(values), 5),
+            "p99": round(values[min(len(values) - 1, int(0.99 * len(values)))], 5)}
+
+
 def trigger_ms(loaded: Any) -> float:
     from airo_mission.engine.compiler import compile_spec
     from airo_mission.engine.machine import build_machine
@@ -160,6 +221,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--steps", type=int, nargs="+", default=[10, 1000, 10000], help="mission sizes to scale over")
+    ap.add_argument("--realtime-ticks", type=int, default=100, help="ticks per real-time round (0: skip)")
     args = ap.parse_args()
     loaded = load_mission(MISSION)
     seed = 4
@@ -175,6 +237,13 @@ def main() -> None:
             wall = time.perf_counter() - t
             speeds.append(result.summary["sim_time_s"] / wall)
         scaling = steps_scaling(sorted(args.steps), Path(tmp))
+        realtime: dict[str, list[float]] = {"thread": [], "inline": [], "none": []}
+        if args.realtime_ticks > 0:
+            a_mission = load_mission(ROOT / "missions" / "course-A.yaml")
+            for r in range(args.repeats):
+                for variant, got in realtime.items():
+                    got += realtime_tick_overheads_ms(a_mission, args.realtime_ticks, variant,
+                                                      Path(tmp) / f"rt-{variant}-{r}")
     overheads.sort()
     doc = {
         "mission": "course-D",
@@ -189,6 +258,12 @@ def main() -> None:
         "dry_run_sim_time_s": result.summary["sim_time_s"],
         "trigger_ms": round(trigger_ms(loaded), 4),
         "steps_scaling": scaling,
+        "realtime_tick_overhead_ms": {
+            "mcap_" + v if v != "none" else "no_mcap": _stats(got) for v, got in realtime.items() if got
+        } | ({
+            "ratio_thread_median": round(statistics.median(realtime["thread"]) / statistics.median(realtime["none"]), 3),
+            "ratio_inline_median": round(statistics.median(realtime["inline"]) / statistics.median(realtime["none"]), 3),
+        } if realtime["none"] else {}),
         "targets": {"tick_overhead_ms_median": 0.1, "dry_run_sim_s_per_wall_s": 300},
     }
     print(json.dumps(doc, indent=2))

@@ -191,3 +191,62 @@ def test_the_fast_row_encoding_is_the_json_one_byte_for_byte() -> None:
         assert row_json(row) == encode(row_message(row))
 
     check()
+
+
+def _row(t_s: float) -> TelemetryRow:
+    values: list = [t_s, "straight", "torque"] + [0.5] * (len(COLUMNS) - 3)
+    return TelemetryRow(*values)
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+@pytest.mark.parametrize("threaded", [True, False])
+def test_a_write_error_on_the_writer_thread_is_raised_on_the_tick_thread(tmp_path: Path, threaded: bool) -> None:
+    from airo_mission.telemetry.mcap_log import FLUSH_EVERY_ROWS, McapLog
+
+    (tmp_path / "run.mcap").symlink_to("/dev/full")  # every write to the OS fails: ENOSPC
+    log = McapLog(tmp_path, threaded=threaded)
+    deadline = time.monotonic() + 60
+    with pytest.raises(OSError) as exc:
+        for i in range(FLUSH_EVERY_ROWS):  # the 20th row closes a chunk: the first write to the OS
+            log.row(_row(i * 0.05))
+        while time.monotonic() < deadline:  # the writer thread runs when it gets the GIL
+            log.row(_row(99.0))
+            time.sleep(0.01)
+    assert exc.value.errno == 28
+    log.close()  # does not hang on the stopped writer, and has nothing more to raise
+
+
+@pytest.mark.parametrize("threaded", [True, False])
+def test_rows_and_events_keep_their_order_through_the_writer_thread(tmp_path: Path, threaded: bool) -> None:
+    from airo_mission.telemetry.mcap_log import McapLog
+
+    log = McapLog(tmp_path, flush_every=3, threaded=threaded)
+    for i in range(50):
+        log.row(_row(i * 0.05))
+        if i % 7 == 0:
+            log.event({"t_s": i * 0.05, "event": "note", "text": str(i)})
+    log.event({"t_s": 2.5, "event": "run_ended", "result": "completed"})
+    got = [(topic, m) for topic, _t, m in _messages(tmp_path / "run.mcap") if topic != "/state"]
+    expected: list = []
+    for i in range(50):
+        expected.append(("/telemetry", i * 0.05))
+        if i % 7 == 0:
+            expected.append(("/events", str(i)))
+    expected.append(("/events", None))
+    assert [(topic, m["t_s"] if topic == "/telemetry" else m.get("text")) for topic, m in got] == expected
+
+
+@pytest.mark.parametrize("realtime", [True, False])
+def test_a_real_time_run_writes_mcap_from_a_thread_and_a_dry_run_inline(tmp_path: Path, realtime: bool) -> None:
+    from airo_mission.engine.clock import SimClock, WallClock
+    from airo_mission.engine.session import Session
+
+    loaded = load_mission(ROOT / "missions" / "course-A.yaml")
+    session = Session(loaded, backend_name="sim", out_dir=tmp_path / "r", clock=WallClock() if realtime else SimClock())
+    session.build()
+    try:
+        assert session.mcap_log is not None
+        assert (session.mcap_log._thread is not None) is realtime  # the tick only queues when it has a deadline
+    finally:
+        session.mcap_log.close()
+        session.release()

@@ -54,6 +54,7 @@ from airo_mission.engine.resume import (
 from airo_mission.engine.runner import Runner
 from airo_mission.engine.signals import StopRequest
 from airo_mission.errors import AiroMissionError
+from airo_mission.mission.backend_options import options_for
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.registry import BACKENDS, Registry
 from airo_mission.telemetry.mcap_log import McapLog
@@ -68,13 +69,8 @@ RESUME = "resume"
 
 
 def backend_options(loaded: LoadedMission, name: str, registry: Registry | None = None) -> Any:
-    """The mission's options when it names this backend, else that backend's ``Options()`` defaults."""
-    spec = loaded.mission.backend
-    if spec.name == name:
-        return spec.options
-    cls = (registry or Registry(BACKENDS, "backend")).get(name)
-    model = getattr(cls, "Options", None)
-    return model() if model is not None else {}
+    """This backend's validated options for the mission (mission/backend_options.py, ``options_for``)."""
+    return options_for(loaded.mission.backend, name, registry or Registry(BACKENDS, "backend"))
 
 
 class Session:
@@ -130,6 +126,7 @@ class Session:
         self.reducer = SummaryReducer()
         self.subscribers: list[Any] = list(observers or [])
         self.recorder: Recorder | None = None
+        self.mcap_log: McapLog | None = None
         self.runner: Runner | None = None
         self.commands = CommandQueue()
         self.operator_script = operator_script
@@ -283,7 +280,9 @@ class Session:
             self.recorder.write_mission(self.loaded.text)
         observers.append(self.recorder)
         if self.run_dir is not None:  # run.mcap beside the CSV, in crash-safe chunks (telemetry/mcap_log.py)
-            observers.append(McapLog(self.run_dir))
+            realtime = isinstance(self.clock, WallClock) if self.clock is not None else not self.backend.simulated_time
+            self.mcap_log = McapLog(self.run_dir, threaded=realtime)  # a deadline to protect: off the tick thread
+            observers.append(self.mcap_log)
         ctx = self.plan.mission_ctx
         ctx.run_dir = self.run_dir
         if any(getattr(getattr(s, "params", None), "capture", None) for s in self.plan.steps):
@@ -345,6 +344,11 @@ class Session:
                     self.recorder.write_summary(summary)
                 except OSError as exc:
                     error = f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
+                try:
+                    if self.mcap_log is not None:  # its thread writes what is queued (run_ended closed it already)
+                        self.mcap_log.close()
+                except OSError as exc:
+                    error = error or f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
                 try:
                     self.recorder.close()
                 except OSError as exc:

@@ -8,6 +8,7 @@ what is on disk reads with ``NonSeekingReader`` up to the last whole chunk
 (LIBRARY-NOTES.md, "MCAP after a crash": the writers' default 1 MiB chunk
 would lose the whole run). The summary section is written when the run ends
 (the ``run_ended`` event), after which the seeking ``make_reader`` reads it too.
+All of this happens on a writer thread: the tick only queues (``McapLog``).
 
 A resumed run cannot append to a finished MCAP file: the session sets the
 first part aside as ``run.part1.mcap`` (as it does ``frames.blf``; the
@@ -19,6 +20,9 @@ first part aside as ``run.part1.mcap`` (as it does ``frames.blf``; the
 from __future__ import annotations
 
 import os
+import threading
+import time
+from collections import deque
 from collections.abc import Iterable
 from pathlib import Path
 from typing import IO, Any
@@ -71,9 +75,27 @@ class _Channels:
 
 
 class McapLog:
-    """An observer writing ``run.mcap`` in a run directory."""
+    """An observer writing ``run.mcap`` in a run directory, from a writer thread in real time.
 
-    def __init__(self, run_dir: Path, *, flush_every: int = FLUSH_EVERY_ROWS) -> None:
+    The tick only hands the row (or event) to a queue: encoding a row as JSON,
+    adding it to the chunk and compressing the chunk cost ~20 µs, three times
+    the engine's own tick (bench/bench_engine.py), and a real run's tick has a
+    50 ms deadline while the thread has the rest of the period. A
+    simulated-time run (``threaded=False``: dry-runs) has no deadline and no
+    idle time for a thread to use: there the thread would only add its hand-
+    offs and hold the GIL in bursts, so it writes inline. Order is kept
+    (one queue, one writer). The queue is bounded, so a writer that falls
+    behind slows the run rather than losing rows or growing without limit. A
+    write error (disk full) is kept and raised on the tick thread at the next
+    row, event or :meth:`close`, where a recorder failure has always surfaced.
+    """
+
+    #: rows and events the writer may lag behind by (500 s of ticks) before the tick waits
+    QUEUE_LIMIT = 10_000
+    #: how often the writer looks at the queue: 2 ticks' rows per look, a SIGKILL loses ≤ 0.1 s more
+    POLL_S = 0.1
+
+    def __init__(self, run_dir: Path, *, flush_every: int = FLUSH_EVERY_ROWS, threaded: bool = True) -> None:
         self.path = run_dir / MCAP_FILE
         self.flush_every = flush_every
         self._file: IO[bytes] | None = open(self.path, "wb")  # noqa: SIM115 - closed at run_ended / close()
@@ -82,42 +104,149 @@ class McapLog:
         self._since_flush = 0
         self._last_ns = 0
         self.rows = 0
+        self._error: BaseException | None = None
+        self._failed = False
+        self._queue: deque[tuple[int, Any] | None] = deque()
+        self._wake = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._open = True
+        if threaded:
+            self._thread = threading.Thread(target=self._write_all, name="run.mcap writer", daemon=True)
+            self._thread.start()
 
+    # ------------------------------------------------------------ tick thread
     def row(self, row: TelemetryRow) -> None:
-        if self._file is None:
+        if not self._open:
             return
-        t_ns = self._last_ns = time_ns(row.t_s, self._last_ns)
-        self._out.add_encoded(TELEMETRY_TOPIC, t_ns, row_json(row))
+        self._raise_error()
         self.rows += 1
-        self._since_flush += 1
-        if self._since_flush >= self.flush_every:
-            self.flush()
+        if self._thread is not None:
+            self._put((_ROW, row))
+        else:
+            self._inline(self._write_row, row)
 
     def event(self, record: dict[str, Any]) -> None:
-        if self._file is None:
+        if not self._open:
             return
+        self._raise_error()
+        if self._thread is not None:
+            self._put((_EVENT, record))
+        else:
+            self._inline(self._write_event, record)
+        if record.get("event") == "run_ended":
+            self.close()
+
+    def flush(self) -> None:
+        """Close the open chunk and hand it to the OS (after the queued messages, when threaded)."""
+        if not self._open:
+            return
+        if self._thread is not None:
+            self._put((_FLUSH, None))
+        else:
+            self._inline(lambda _: self._flush_chunk(), None)
+
+    def close(self) -> None:
+        """Write what is queued, the summary section, and close the file (idempotent)."""
+        was_open, self._open = self._open, False
+        thread, self._thread = self._thread, None
+        if thread is not None:
+            self._queue.append(None)
+            self._wake.set()
+            thread.join()
+        elif was_open:
+            self._finish()
+        self._raise_error()
+
+    def _put(self, item: tuple[int, Any]) -> None:
+        """Queue for the writer: a deque append (no lock, no wake-up: the writer polls)."""
+        while len(self._queue) >= self.QUEUE_LIMIT and self._thread is not None and self._thread.is_alive():
+            self._wake.set()
+            time.sleep(0.001)  # the writer is behind by QUEUE_LIMIT messages: wait rather than lose one
+        self._queue.append(item)
+
+    def _inline(self, write: Any, payload: Any) -> None:
+        """Without the thread (a simulated-time run has no deadline to protect): write now."""
+        try:
+            write(payload)
+        except BaseException:
+            self._failed = True
+            self._open = False
+            self._finish()
+            raise
+
+    def _raise_error(self) -> None:
+        error, self._error = self._error, None
+        if error is not None:
+            raise error
+
+    # ------------------------------------------------------------ writer thread
+    def _write_all(self) -> None:
+        """Every POLL_S, write what the ticks queued (waking the writer per row would cost each tick)."""
+        try:
+            while True:
+                self._wake.wait(self.POLL_S)
+                self._wake.clear()
+                while self._queue:
+                    item = self._queue.popleft()
+                    if item is None:
+                        return
+                    kind, payload = item
+                    if kind == _ROW:
+                        self._write_row(payload)
+                    elif kind == _EVENT:
+                        self._write_event(payload)
+                    else:
+                        self._flush_chunk()
+        except BaseException as exc:  # noqa: BLE001 - handed to the tick thread, which stops the run
+            self._error, self._failed = exc, True
+            self._drain()
+        finally:
+            self._finish()
+
+    def _write_row(self, row: TelemetryRow) -> None:
+        t_ns = self._last_ns = time_ns(row.t_s, self._last_ns)
+        self._out.add_encoded(TELEMETRY_TOPIC, t_ns, row_json(row))
+        self._since_flush += 1
+        if self._since_flush >= self.flush_every:
+            self._flush_chunk()
+
+    def _write_event(self, record: dict[str, Any]) -> None:
         t_ns = self._last_ns = time_ns(record.get("t_s"), self._last_ns)
         self._out.add(EVENTS_TOPIC, t_ns, record)
         state = self._state.event(record)
         if state is not None:
             self._out.add(STATE_TOPIC, t_ns, state)
-        if record.get("event") == "run_ended":
-            self.close()
 
-    def flush(self) -> None:
+    def _flush_chunk(self) -> None:
         """Close the open chunk and hand it to the OS (what a SIGKILL cannot take back)."""
-        if self._file is not None:
-            self._out.writer.flush()
-            self._since_flush = 0
+        self._out.writer.flush()
+        self._since_flush = 0
 
-    def close(self) -> None:
-        """Write the summary section and close the file (idempotent)."""
+    def _drain(self) -> None:
+        """After a write error: take what is queued until close, so the tick never waits on a full queue."""
+        while True:
+            while self._queue:
+                if self._queue.popleft() is None:
+                    return
+            self._wake.wait(self.POLL_S)
+            self._wake.clear()
+
+    def _finish(self) -> None:
         f, self._file = self._file, None
-        if f is not None:
+        if f is None:
+            return
+        try:
             try:
-                self._out.writer.finish()
+                if not self._failed:
+                    self._out.writer.finish()
             finally:
                 f.close()
+        except BaseException as exc:  # noqa: BLE001 - raised on the tick thread by close()
+            if not self._failed:  # after a write error, closing fails the same way: reported once
+                self._error, self._failed = exc, True
+
+
+_ROW, _EVENT, _FLUSH = 0, 1, 2
 
 
 def write_mcap(path: Path, rows: Iterable[TelemetryRow], events: Iterable[dict[str, Any]],
