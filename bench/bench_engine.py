@@ -222,7 +222,13 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--steps", type=int, nargs="+", default=[10, 1000, 10000], help="mission sizes to scale over")
     ap.add_argument("--realtime-ticks", type=int, default=100, help="ticks per real-time round (0: skip)")
+    ap.add_argument("--mcap", choices=["session", "none"], default="session",
+                    help="none: the dry-run figures without run.mcap (the engine core's own cost)")
     args = ap.parse_args()
+    if args.mcap == "none":
+        import airo_mission.engine.session as session_module
+
+        session_module.McapLog = _NoMcap  # type: ignore[misc,assignment]
     loaded = load_mission(MISSION)
     seed = 4
     overheads: list[float] = []
@@ -247,6 +253,7 @@ def main() -> None:
     overheads.sort()
     doc = {
         "mission": "course-D",
+        "mcap": args.mcap,
         "ticks": len(overheads),
         "tick_overhead_ms": {
             "median": round(statistics.median(overheads), 5),

@@ -3,7 +3,9 @@
 Runs ``bench/bench_engine.py`` of a base checkout (its own interpreter, e.g.
 a venv where that checkout is installed with ``pip install -e``) and of this
 checkout, alternately, ``--rounds`` times each, and prints one JSON document
-with both medians and the ratios this/base (below 1: faster now). Alternating
+with both medians and the ratios this/base (below 1: faster now). This
+checkout also runs with ``--mcap none`` (run.mcap not written: the engine
+core alone, as the base had no MCAP file) so that the two costs are apart. Alternating
 in one run is what makes the ratio honest on a shared, noisy machine.
 
 Usage::
@@ -27,10 +29,10 @@ ROOT = Path(__file__).resolve().parent.parent
 FIGURES = ("tick_overhead_ms.median", "tick_overhead_ms.p99", "tick_total_with_sim_ms_median", "dry_run_sim_s_per_wall_s")
 
 
-def _one(python: str, checkout: Path, repeats: int) -> dict[str, Any]:
+def _one(python: str, checkout: Path, repeats: int, *extra: str) -> dict[str, Any]:
     cmd = [python, str(checkout / "bench" / "bench_engine.py"), "--repeats", str(repeats)]
     if checkout == ROOT:
-        cmd += ["--steps", "10"]  # the scaling figure is not compared here
+        cmd += ["--steps", "10", "--realtime-ticks", "0", *extra]  # neither figure exists in the base
     out = subprocess.run(cmd, cwd=checkout, capture_output=True, text=True, check=True).stdout
     return json.loads(out)  # type: ignore[no-any-return]
 
@@ -49,15 +51,18 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--repeats", type=int, default=3, help="bench_engine.py --repeats per round")
     args = ap.parse_args()
-    base_runs, this_runs = [], []
+    base_runs, this_runs, bare_runs = [], [], []
     for _ in range(args.rounds):
         base_runs.append(_one(args.base_python, args.base_dir.resolve(), args.repeats))
         this_runs.append(_one(sys.executable, ROOT, args.repeats))
+        bare_runs.append(_one(sys.executable, ROOT, args.repeats, "--mcap", "none"))
     doc: dict[str, Any] = {"rounds": args.rounds, "base": str(args.base_dir), "figures": {}}
     for name in FIGURES:
         base = statistics.median(_get(d, name) for d in base_runs)
         this = statistics.median(_get(d, name) for d in this_runs)
-        doc["figures"][name] = {"base": round(base, 5), "this": round(this, 5), "ratio": round(this / base, 3)}
+        bare = statistics.median(_get(d, name) for d in bare_runs)
+        doc["figures"][name] = {"base": round(base, 5), "this": round(this, 5), "ratio": round(this / base, 3),
+                                "this_without_mcap": round(bare, 5), "ratio_without_mcap": round(bare / base, 3)}
     print(json.dumps(doc, indent=2))
 
 
