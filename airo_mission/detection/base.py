@@ -16,7 +16,9 @@ from typing import ClassVar
 
 from pydantic import BaseModel, ConfigDict
 
-__all__ = ["DetectorSample", "Detection", "Detector", "DetectorParams"]
+from airo_mission.detection.budget import BudgetError
+
+__all__ = ["DetectorSample", "Detection", "Detector", "DetectorParams", "supports_budget"]
 
 
 class DetectorParams(BaseModel):
@@ -99,6 +101,19 @@ class Detector(abc.ABC):
     def delta_psi2_deg(self, value: float) -> None:
         self._delta_psi2_deg = value
 
+    @classmethod
+    def threshold_for_budget(cls, params: BaseModel, budget: float, samples: int, sigma_deg: float) -> BaseModel:
+        """``params`` with the threshold whose probability of any false trigger over ``samples`` is ≤ ``budget``.
+
+        ``samples``: what the detector sees on one approach (the arming
+        window / speed / 0.05 s); ``sigma_deg``: the potentiometers' white
+        noise. A detector that cannot price its false triggers this way keeps
+        this default, which raises :class:`BudgetError` (a mission with
+        ``false_trigger_budget`` and such a detector fails validation).
+        """
+        raise BudgetError(f"detector '{cls.name}' cannot set its threshold from a false-trigger budget; "
+                          "give its threshold instead of false_trigger_budget")
+
     @abc.abstractmethod
     def reset(self) -> None:
         """Forget every sample: a new approach starts."""
@@ -106,3 +121,8 @@ class Detector(abc.ABC):
     @abc.abstractmethod
     def update(self, sample: DetectorSample) -> Detection | None:
         """Feed one sample; a Detection when the junction is detected, else None."""
+
+
+def supports_budget(cls: type[Detector]) -> bool:
+    """Whether ``cls`` overrides :meth:`Detector.threshold_for_budget`."""
+    return cls.threshold_for_budget.__func__ is not Detector.threshold_for_budget.__func__  # type: ignore[attr-defined]

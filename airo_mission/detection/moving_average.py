@@ -12,9 +12,10 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
-from pydantic import Field
+from pydantic import BaseModel, Field
 
 from airo_mission.detection.base import Detection, Detector, DetectorParams, DetectorSample
+from airo_mission.detection.budget import independent_threshold, moving_average_sigmas
 
 __all__ = ["MovingAverageDetector", "MovingAverageParams"]
 
@@ -36,6 +37,15 @@ class MovingAverageDetector(Detector):
         self._min_samples = int(params.min_samples)
         self._sum_deg = 0.0
         self._count = 0
+
+    @classmethod
+    def threshold_for_budget(cls, params: BaseModel, budget: float, samples: int, sigma_deg: float) -> BaseModel:
+        """``threshold_deg`` from the budget: the tests Δψ2,j, j = min_samples..samples, are independent
+        N(0, σ²(1 − 1/j)) under white noise (:func:`.budget.moving_average_sigmas`), so P(any) is exact."""
+        p = MovingAverageParams.model_validate(params.model_dump())
+        threshold = independent_threshold(budget, moving_average_sigmas(sigma_deg, samples, p.min_samples))
+        # a noise-free channel (σ = 0) cannot false-trigger: keep the configured threshold
+        return p if threshold <= 0 else p.model_copy(update={"threshold_deg": threshold})
 
     @property
     def samples(self) -> int:

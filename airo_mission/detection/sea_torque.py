@@ -52,9 +52,10 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
-from pydantic import Field
+from pydantic import BaseModel, Field
 
 from airo_mission.detection.base import Detection, Detector, DetectorParams, DetectorSample
+from airo_mission.detection.budget import union_threshold_sigma
 from airo_mission.detection.robust import ChannelNoise, student_threshold
 
 __all__ = ["SeaTorqueDetector", "SeaTorqueParams"]
@@ -77,6 +78,21 @@ class SeaTorqueDetector(Detector):
 
     Params: ClassVar[type[SeaTorqueParams]] = SeaTorqueParams
     name: ClassVar[str] = "sea_torque"
+
+    @classmethod
+    def threshold_for_budget(cls, params: BaseModel, budget: float, samples: int, sigma_deg: float) -> BaseModel:
+        """``threshold_sigma`` from the budget by the union bound over every matched filter it tests.
+
+        From the ``min_samples``-th sample on, each sample tests m = 1..``window_samples``
+        overlapping filters (max_m S_m/sd(S_m), each N(0, 1) under the noise), so
+        tests = (samples − min_samples + 1)·window_samples and z = Q⁻¹(budget/tests):
+        conservative, as overlapping filters cross together; the Student-t widening
+        for the estimated σ is applied on top by the detector. σ itself is not
+        needed: the statistic is in σ units.
+        """
+        p = SeaTorqueParams.model_validate(params.model_dump())
+        tests = max(1, samples - p.min_samples + 1) * p.window_samples
+        return p.model_copy(update={"threshold_sigma": union_threshold_sigma(budget, tests)})
 
     def __init__(self, params: SeaTorqueParams) -> None:
         super().__init__(params)

@@ -65,6 +65,8 @@ EVENT_FIELDS: dict[str, dict[str, Any]] = {
     "checkpoint": {"seq": _INT, "reason": _STR, "resume_step": _INT, "resume_attempt": _INT},
     # detection
     "detector_armed": {"step": _INT, "attempt": _INT, "detector": _STR, "params": _OBJ},
+    # a map-aware approach (arm_window_m) left its arming window without a trigger
+    "detector_disarmed": {"step": _INT, "attempt": _INT, "reason": _STR},
     "detection": {
         "step": _INT, "attempt": _INT, "detector": _STR, "statistic": _OPT_NUM, "delta_psi2_deg": _OPT_NUM,
     },

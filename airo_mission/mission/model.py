@@ -29,6 +29,7 @@ from airo_mission.mission.backend_options import (
     ReplayOptions,
     SimOptions,
 )
+from airo_mission.mission.job import JobInfo
 from airo_mission.mission.pipe import StrictModel, check_version, single_key
 from airo_mission.mission.timing import default_timeout_s, traverse_s
 
@@ -159,6 +160,13 @@ class TBranchParams(StrictModel):
     retry: RetryPolicy = RetryPolicy()
     speed_mps: float | None = Field(None, gt=0)
     torque_nm: float | None = None
+    # map-aware strategy (docs/detection.md, "Map-aware T-branch"); None keeps the detector armed all approach
+    arm_window_m: float | None = Field(None, gt=0, le=10, description="arm the detector only within ± this of "
+                                       "the junction the pipe map expects (widened by the odometry tolerance)")
+    approach_speed_mps: float | None = Field(None, ge=0.01, description="wheel speed inside the arming window, "
+                                             "at least twice the stall check's 5 mm/s")
+    false_trigger_budget: float | None = Field(None, gt=0, lt=1, description="probability of a false trigger "
+                                               "per approach the detector's threshold is set for (needs arm_window_m)")
 
     @model_validator(mode="after")
     def _backoff_default(self) -> TBranchParams:
@@ -327,20 +335,6 @@ class OperatorPolicy(StrictModel):
 # ---------------------------------------------------------------- mission
 
 
-class JobInfo(StrictModel):
-    """Who the run is for and where: the header of the inspection report (``airo-mission report``).
-
-    Every field is optional free text; ``--operator NAME`` on run/dry-run
-    names the operator when the mission file does not.
-    """
-
-    site: str = Field("", max_length=200, description="site or street of the inspection")
-    pipe_id: str = Field("", max_length=200, description="the client's identifier of the pipe run")
-    client: str = Field("", max_length=200)
-    operator: str = Field("", max_length=200, description="who drove the robot")
-    notes: str = Field("", max_length=10_000)
-
-
 class Mission(StrictModel):
     """A whole mission file, version 1."""
 
@@ -386,7 +380,10 @@ class Mission(StrictModel):
                 adapt = p.retry.adapt
                 travel_s = traverse_s(p.trajectory.omega_rad_s, p.trajectory.periods,
                                       adapt.omega_rad_s if adapt is not None else None)
-                timeout = default_timeout_s(travel_s, p.settle_m, p.speed_mps or self.control.speed_mps)
+                speed = p.speed_mps or self.control.speed_mps
+                if p.arm_window_m is not None and p.approach_speed_mps is not None:  # traverse and settle go slow
+                    speed = min(speed, p.approach_speed_mps)
+                timeout = default_timeout_s(travel_s, p.settle_m, speed)
                 step = step.model_copy(update={"tbranch": p.model_copy(update={"timeout_s": timeout})})
             steps.append(step)
         self.__dict__["steps"] = steps  # frozen model: set once, during validation

@@ -43,6 +43,7 @@ from airo_mission.detection.base import Detector, DetectorSample
 from airo_mission.engine.context import MissionContext, TickContext
 from airo_mission.engine.retry import attempt_value
 from airo_mission.engine.status import Outcome, Status
+from airo_mission.engine.steps.arming import ArmWindow, arm_window, budget_params, noise_sigma_deg
 from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.errors import ConfigError
 from airo_mission.mission.chainage import FeatureSpan, odometry_tolerance_m, tee_spans
@@ -104,6 +105,15 @@ class TBranchBehaviour(StepBehaviour):
         self.max_tracking_deg = mission_ctx.mission.safety.max_tracking_error_deg
         self.traverse_torque_nm = TRAVERSE_TORQUE_FRACTION * mission_ctx.mission.safety.max_joint_torque_nm
         self.drive_command = Command(Mode.TORQUE, torque_nm=self.torque, wheel_speed_mps=self.speed)
+        # map-aware (docs/detection.md): armed only in a window around the mapped edge, slower inside it
+        self.map_aware = params.arm_window_m is not None and self.tee is not None and not self.pass_straight
+        slow = params.approach_speed_mps if self.map_aware else None
+        self.window_speed = self.speed if slow is None else min(self.speed, self.speed_mps(slow))
+        self.window_command = Command(Mode.TORQUE, torque_nm=self.torque, wheel_speed_mps=self.window_speed)
+        self.window: ArmWindow | None = None
+        self.armed = False
+        self._reversed_m = 0.0
+        self._backoff_from_m = 0.0
         self.backoff_command = Command(Mode.TORQUE, torque_nm=self.torque, wheel_speed_mps=-self.speed)
         spec = mission_ctx.detector_override or params.detector
         # an override (replay, campaign sweeps) is taken as given: no per-attempt threshold
@@ -176,7 +186,16 @@ class TBranchBehaviour(StepBehaviour):
         if phase == "approach":
             if previous == "backoff":
                 self.start_attempt(self.attempt + 1, ctx)
+                self._reversed_m += max(0.0, self._backoff_from_m - odo)
             params = self.detector_params(self.attempt)
+            self.window = None
+            if self.map_aware and self.tee is not None:
+                self.window = arm_window(self.params.arm_window_m or 0.0, ctx.entry_odometry_m + self.tee.start_m,
+                                         self.tee.start_m, 2.0 * self._reversed_m)
+                if self.params.false_trigger_budget is not None:
+                    params = budget_params(self._detector_cls, params, self.params.false_trigger_budget, self.window,
+                                           self.window_speed, noise_sigma_deg(self.mission_ctx.mission),
+                                           f"step {self.index} (tbranch): false_trigger_budget")
             self.detector = self._detector_cls(params)
             self.detector.reset()
             self.omega_rad_s = attempt_value(
@@ -184,13 +203,9 @@ class TBranchBehaviour(StepBehaviour):
             )
             self.arm_m = odo
             self.watch.reset(t, odo, 1.0)
-            ctx.event(
-                "detector_armed",
-                step=self.index,
-                attempt=self.attempt,
-                detector=self.detector_name,
-                params=params.model_dump(),
-            )
+            self.armed = False
+            if self.window is None or odo >= self.window.start_m:
+                self._arm(ctx, params)
         elif phase == "traverse":
             self.trigger_s = t
             self.duration_s = trajectory_duration_s(self.omega_rad_s, self.params.trajectory.periods)
@@ -202,6 +217,7 @@ class TBranchBehaviour(StepBehaviour):
         elif phase == "backoff":
             backoff_m = attempt_value(self.policy, "backoff_m", self.attempt, self.policy.backoff_m)
             self.end_attempt(ctx, False)
+            self._backoff_from_m = odo
             self.backoff_target_m = odo - backoff_m
             edge = self._edge_m(ctx)
             if edge is not None:  # always back to before the same junction, whatever the back-off
@@ -219,6 +235,15 @@ class TBranchBehaviour(StepBehaviour):
             )
         if phase != "approach":
             ctx.delta_psi2_deg = ctx.detector_statistic = math.nan
+
+    def _arm(self, ctx: TickContext, params: BaseModel) -> None:
+        """Arm the detector now (on entering the approach, or the window): the ``detector_armed`` event."""
+        assert self.detector is not None
+        self.detector.reset()
+        self.armed = True
+        extra = {} if self.window is None else self.window.as_event()
+        ctx.event("detector_armed", step=self.index, attempt=self.attempt, detector=self.detector_name,
+                  params=params.model_dump(), **extra)
 
     def exit(self, ctx: TickContext, status: Status) -> None:
         super().exit(ctx, status)
@@ -266,6 +291,17 @@ class TBranchBehaviour(StepBehaviour):
                 return (self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m passing the tee"),
                         self.drive_command)
             return Status.RUNNING, self.drive_command
+        window = self.window
+        command = self.drive_command
+        if window is not None:
+            if not self.armed:
+                if odo < window.start_m:  # before the window: drive on, the detector sees nothing
+                    if self.watch.stalled(ctx.t_s, odo):
+                        return (self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m before "
+                                          "the arming window"), command)
+                    return Status.RUNNING, command
+                self._arm(ctx, self.detector.params)
+            command = self.window_command
         detection = self.detector.update(
             DetectorSample(ctx.t_s, frame.psi1_deg, frame.psi2_deg, ctx.tau3_nm, odo)
         )
@@ -281,22 +317,23 @@ class TBranchBehaviour(StepBehaviour):
                 delta_psi2_deg=detection.delta_psi2_deg,
             )
             reason = f"{detection.detector}: statistic {detection.statistic:.3f} at {odo:.3f} m"
-            return self.succeed("junction_detected", reason), self.drive_command
+            return self.succeed("junction_detected", reason), command
         # with a pipe map the window is anchored at the junction the map expects (every retry searches the
         # same one, never more than search_m past its edge); without one it runs search_m from arming
         window_end = self.arm_m + self.params.search_m if edge is None else edge + self.params.search_m
+        if window is not None and window.end_m < window_end:
+            window_end = window.end_m
         if odo >= window_end - 1e-12:
-            return (
-                self.fail("missed_junction", f"no trigger within search_m {self.params.search_m} m (up to "
-                                             f"{window_end:.3f} m)"),
-                self.drive_command,
-            )
+            if window is not None:
+                ctx.event("detector_disarmed", step=self.index, attempt=self.attempt, reason="window_left")
+            what = f"search_m {self.params.search_m} m" if window is None else "the arming window"
+            return self.fail("missed_junction", f"no trigger within {what} (up to {window_end:.3f} m)"), command
         if self.watch.stalled(ctx.t_s, odo):
             return (
                 self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m during the approach"),
-                self.drive_command,
+                command,
             )
-        return Status.RUNNING, self.drive_command
+        return Status.RUNNING, command
 
     def _traverse(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
         t = ctx.t_s
@@ -312,7 +349,7 @@ class TBranchBehaviour(StepBehaviour):
         else:
             tr = self.params.trajectory
             theta3d = cosine_angle_deg(elapsed_s, tr.alpha_deg, tr.beta_deg, self.omega_rad_s)  # eq. (17)
-            command = Command(Mode.ANGLE, torque_nm=self.torque, angle_deg=theta3d, wheel_speed_mps=self.speed)
+            command = Command(Mode.ANGLE, torque_nm=self.torque, angle_deg=theta3d, wheel_speed_mps=self.window_speed)
             if abs(ctx.tau3_nm) > self.traverse_torque_nm:
                 return (
                     self.fail(
