@@ -45,7 +45,8 @@ def test_course_streams_carry_the_true_contact_loss(streams: tuple[dict, list]) 
             assert 0.2 <= st.distance_m <= 0.3
             t = [s.t_s for s in st.samples]
             assert t[0] < st.loss_t_s < t[-1] and t == sorted(t)
-            assert math.isfinite(st.window_s) and st.window_s > 0.2
+            # the simulator's deadline: allowed travel / true speed − one tick − the bend lag
+            assert math.isfinite(st.deadline_s) and 0.1 < st.deadline_s < 1.5
     assert sum(s.distance_m for s in straight) == pytest.approx(10.0, rel=0.01)
 
 
@@ -67,11 +68,13 @@ def test_evaluate_reports_every_course_and_the_false_trigger_rate(streams: tuple
     for row in rows.values():
         assert set(row["courses"]) == set("ABCDEFGHIJ")
         for c in row["courses"].values():
-            assert 0.0 <= c["detect_rate"] <= c["detect_rate_in_traverse_window"] + 1e-12 <= 1.0 + 1e-12
+            assert 0.0 <= c["detect_rate"] <= 1.0
             assert 0.0 <= c["early_rate"] <= 1.0
+        assert 0.0 <= row["false_triggers_per_approach"] <= 1.0
     # 0.6° is below what σ = 0.25° noise allows (PHYSICS.md): it triggers on the straight
     assert rows[0.6]["false_triggers_per_100m"] > rows[1.0]["false_triggers_per_100m"]
     assert rows[0.6]["false_triggers_per_100m"] > 20
+    assert rows[0.6]["false_triggers_per_approach"] > rows[1.0]["false_triggers_per_approach"]
 
 
 def test_sea_torque_beats_the_paper_on_course_d(streams: tuple[dict, list]) -> None:
@@ -91,10 +94,11 @@ def test_the_command_prints_one_json_document_and_a_plot(tmp_path: Path, capsys:
     names = {d["name"] for d in doc["detectors"]}
     assert {"moving_average", "cusum", "sea_torque"} <= names
     for d in doc["detectors"]:
-        assert set(d) >= {"name", "params", "courses", "false_triggers_per_100m"}
+        assert set(d) >= {"name", "params", "courses", "false_triggers_per_100m", "false_triggers_per_approach"}
         assert set(d["courses"]) == set("ABCDEFGHIJ")
         assert set(d["courses"]["A"]) >= {"detect_rate", "latency_s_median"}
     paper = [d for d in doc["detectors"] if d["name"] == "moving_average"]
     assert {d["params"]["threshold_deg"] for d in paper} == {0.8, 1.0}
     assert set(doc["oracle_bound"]["courses"]) == set("ABCDEFGHIJ")
+    assert doc["bend_lag_s"]["D"] == pytest.approx(0.25) and doc["bend_lag_s"]["H"] == pytest.approx(0.30)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

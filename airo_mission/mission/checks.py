@@ -16,6 +16,7 @@ from typing import Any
 
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
+from airo_mission.detection.base import supports_budget
 from airo_mission.errors import ErrorItem, UnknownNameError
 from airo_mission.mission.limits import check_limits, finite_number
 from airo_mission.mission.limits import fmt_number as _num
@@ -222,6 +223,31 @@ def _detectors(parts: MissionParts, data: dict[str, Any], regs: Registries, rep:
                        f"detector '{name}' has no {field_name} parameter to adapt")
 
 
+def _map_aware(parts: MissionParts, regs: Registries, rep: _Report) -> None:
+    """``arm_window_m`` needs the pipe map; the approach speed and the budget need the window."""
+    for i, step in enumerate(parts.steps):
+        if not isinstance(step, TBranchStep):
+            continue
+        p, base = step.tbranch, ("steps", i, "tbranch")
+        if p.arm_window_m is not None and parts.pipe is None:
+            rep.at((*base, "arm_window_m"), "arm_window_m needs a pipe map (pipe:): the window is placed "
+                   "around the junction the map expects")
+        for name in ("approach_speed_mps", "false_trigger_budget"):
+            if getattr(p, name) is not None and p.arm_window_m is None:
+                rep.at((*base, name), f"{name} needs arm_window_m: it applies inside the arming window")
+        if p.false_trigger_budget is None:
+            continue
+        adapted = [f for f in THRESHOLD_FIELDS if p.retry.adapt is not None and getattr(p.retry.adapt, f)]
+        if adapted:
+            rep.at((*base, "false_trigger_budget"), f"false_trigger_budget and retry.adapt.{adapted[0]} both "
+                   "set the detector's threshold; give one of them")
+        (name, _), = p.detector.items()
+        cls = regs.detectors.get(name) if name in regs.detectors else None
+        if cls is not None and not supports_budget(cls):
+            rep.at((*base, "false_trigger_budget"), f"detector '{name}' cannot set its threshold from a "
+                   "false-trigger budget; give its threshold instead")
+
+
 def _lookup(reg: Registry, name: str, path: PathT, rep: _Report) -> Any:
     try:
         return reg.get(name)
@@ -330,6 +356,7 @@ def check_robot_and_plugins(
     if robot is not None:
         check_limits(parts.control, parts.safety, parts.steps, data, robot, rep)
     _detectors(parts, data, regs, rep)
+    _map_aware(parts, regs, rep)
     _plugin_steps(data, parts, regs, rep)
     _plugin_backend(parts, regs, rep)
     _plugins(data, rep)

@@ -139,6 +139,7 @@ def check_limits(
         if isinstance(params, StraightParams | BendParams | TBranchParams):
             torque((*base, "torque_nm"), params.torque_nm)
         if isinstance(params, TBranchParams):
+            _speed((*base, "approach_speed_mps"), params.approach_speed_mps, max_speed, rep)
             _trajectory(params, base, robot, rep)
         elif isinstance(params, ReturnParams):
             pass

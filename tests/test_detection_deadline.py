@@ -1,0 +1,117 @@
+"""Scoring a detection by what really fails an attempt: the deadline, the oracle's level, the lag probe."""
+
+from __future__ import annotations
+
+import importlib.util
+import statistics
+import sys
+from pathlib import Path
+
+import pytest
+
+from airo_mission.backends.base import Command, Mode
+from airo_mission.backends.sim.backend import SimBackend
+from airo_mission.backends.sim.course_geometry import tee_conditions
+from airo_mission.backends.sim.traverse import allowed_travel_m
+from airo_mission.control.trajectory import cosine_angle_deg
+from airo_mission.detection.deadline import (
+    TICK_S,
+    deadline_s,
+    in_time,
+    per_sample_level,
+    rate,
+    window_level,
+)
+from airo_mission.mission.loader import load_pipe
+from airo_mission.mission.model import NoiseOptions, SimOptions
+from airo_mission.mission.pipe import PipeTee
+from airo_mission.robot.params import robot_profile
+
+BENCH = Path(__file__).resolve().parent.parent / "bench" / "bench_detection.py"
+ROBOT = robot_profile("airo-5.2")
+QUIET = NoiseOptions(psi1_sigma_deg=0.0, psi2_sigma_deg=0.0, odometry_sigma_m_per_m=0.0, wheel_slip_sigma=0.0,
+                     wall_friction_sigma_ln=0.0)
+
+
+def _bench():  # type: ignore[no-untyped-def]
+    spec = importlib.util.spec_from_file_location("bench_detection", BENCH)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["bench_detection"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+bench = _bench()
+
+
+def test_the_deadline_is_the_distance_budget_less_one_tick_and_the_bend_lag() -> None:
+    assert deadline_s(0.026, 0.05, 0.25) == pytest.approx(0.52 - 0.05 - 0.25)
+    assert deadline_s(0.026, 0.025, 0.30) == pytest.approx(1.04 - 0.05 - 0.30)
+    assert deadline_s(0.026, 0.05, 0.25, command_delay_s=0.0) == pytest.approx(0.27)
+    with pytest.raises(ValueError):
+        deadline_s(0.026, 0.0, 0.25)
+
+
+def test_in_time_is_inclusive_and_one_tick_late_is_late() -> None:
+    d = deadline_s(0.026, 0.05, 0.25)
+    assert in_time(d, d) and in_time(0.0, d)
+    assert not in_time(d + TICK_S, d)
+    assert not in_time(d + 1e-5, d)
+    assert not in_time(-0.01, d)  # before the contact loss: a false trigger, not a detection
+
+
+def test_the_oracle_spends_the_window_level_not_the_per_sample_level() -> None:
+    alpha = 2.5e-5
+    assert window_level(alpha, 1) == pytest.approx(alpha)
+    assert window_level(alpha, 4) == pytest.approx(1 - (1 - alpha) ** 4)
+    assert window_level(alpha, 4) == pytest.approx(4 * alpha, rel=1e-4)
+    assert per_sample_level(window_level(alpha, 4), 4) == pytest.approx(alpha)
+    nd = statistics.NormalDist()
+    snr = 4.5
+    four = bench.oracle_detect_probability(snr, alpha, 4)
+    assert four == pytest.approx(nd.cdf(snr - nd.inv_cdf(1 - window_level(alpha, 4))))
+    assert four > bench.oracle_detect_probability(snr, alpha, 1) == pytest.approx(nd.cdf(snr - nd.inv_cdf(1 - alpha)))
+    assert bench.oracle_detect_probability(snr, alpha, 0) == 0.0
+    assert rate(1, 4) == 0.25 and rate(0, 0) is None
+
+
+def _outcome(course: str, ticks_after_loss: int, omega: float) -> tuple[str, float]:
+    """(traverse reason, trigger latency) with the trigger ``ticks_after_loss`` ticks after contact loss."""
+    sim = SimBackend(load_pipe(f"courses/{course}"), ROBOT, SimOptions(seed=1, noise=QUIET), control_torque_nm=-1.0)
+    drive = Command(Mode.TORQUE, torque_nm=-1.0, wheel_speed_mps=0.05)
+    trigger, latency = None, 0.0
+    with sim:
+        for i in range(2000):
+            if trigger is not None and i > trigger + 1:  # as the tbranch step: angle control one tick later
+                theta3d = cosine_angle_deg((i - trigger - 1) * TICK_S, 35.0, 15.0, omega)
+                sim.send(Command(Mode.ANGLE, torque_nm=-1.0, angle_deg=theta3d, wheel_speed_mps=0.05))
+            else:
+                sim.send(drive)
+            frame = sim.read()
+            truth = sim.ground_truth()
+            if trigger is None and truth["contact_losses"]:
+                trigger = i + ticks_after_loss
+            if trigger is not None and i == trigger:
+                latency = frame.t_s - truth["contact_losses"][0]["t_s"]
+            if truth["traverses"]:
+                return truth["traverses"][0]["reason"], latency
+    raise AssertionError("no traverse")
+
+
+@pytest.mark.parametrize(("course", "omega"), [("D", 1.6), ("H", 1.2)])
+def test_the_deadline_separates_the_simulators_passed_and_late_attempts(course: str, omega: float) -> None:
+    lag = bench.bend_lag_s(course, ROBOT, omega)
+    assert lag == pytest.approx({"D": 0.25, "H": 0.30}[course])
+    pipe = load_pipe(f"courses/{course}")
+    tee = next(seg for _, seg in pipe.features if isinstance(seg, PipeTee))
+    allowed = allowed_travel_m(tee_conditions(tee, ROBOT, pipe.inner_diameter_m))
+    assert allowed == pytest.approx(0.026)
+    d = deadline_s(allowed, 0.05, lag)
+    seen = set()
+    for k in range(0, 9):
+        reason, latency = _outcome(course, k, omega)
+        assert reason in ("passed", "late", "traction")
+        assert (reason != "late") == in_time(latency, d), (k, latency, d, reason)
+        seen.add(reason == "late")
+    assert seen == {True, False}  # both sides of the deadline were tried
