@@ -380,10 +380,7 @@ class Mission(StrictModel):
                 adapt = p.retry.adapt
                 travel_s = traverse_s(p.trajectory.omega_rad_s, p.trajectory.periods,
                                       adapt.omega_rad_s if adapt is not None else None)
-                speed = p.speed_mps or self.control.speed_mps
-                if p.arm_window_m is not None and p.approach_speed_mps is not None:  # traverse and settle go slow
-                    speed = min(speed, p.approach_speed_mps)
-                timeout = default_timeout_s(travel_s, p.settle_m, speed)
+                timeout = default_timeout_s(travel_s, p.settle_m, p.speed_mps or self.control.speed_mps)
                 step = step.model_copy(update={"tbranch": p.model_copy(update={"timeout_s": timeout})})
             steps.append(step)
         self.__dict__["steps"] = steps  # frozen model: set once, during validation
