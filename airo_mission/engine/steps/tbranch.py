@@ -6,7 +6,8 @@ Phases (sub-states of the step's state):
   entering (reset, then fed one sample per tick). A detection fires
   ``junction_detected``. Failures: ``missed_junction`` (odometry advanced
   ``search_m`` since arming with no trigger), ``approach_stalled`` (less than
-  5 mm of progress in 1 s, e.g. pushing on the far wall).
+  5 mm of progress in 1 s, e.g. pushing on the far wall). With ``arm_window_m``
+  it is armed only in a window around the mapped edge, slower there (arming.py).
 - ``traverse``: ANGLE mode, θ3d along eq. (17) timed from the trigger, wheels
   driving, for ``trajectory_duration_s(ω, periods)``; then ``traversed``.
   Failures: ``traverse_stalled`` (no progress in 1 s), ``tracking_error``
