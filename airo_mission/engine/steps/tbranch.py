@@ -109,8 +109,8 @@ class TBranchBehaviour(StepBehaviour):
         # map-aware (docs/detection.md): armed only in a window around the mapped edge, slower inside it
         self.map_aware = params.arm_window_m is not None and self.tee is not None and not self.pass_straight
         slow = params.approach_speed_mps if self.map_aware else None
-        self.window_speed = self.speed if slow is None else min(self.speed, self.speed_mps(slow))
-        self.window_command = Command(Mode.TORQUE, torque_nm=self.torque, wheel_speed_mps=self.window_speed)
+        self.window_speed_mps = self.speed if slow is None else min(self.speed, self.speed_mps(slow))
+        self.window_command = Command(Mode.TORQUE, torque_nm=self.torque, wheel_speed_mps=self.window_speed_mps)
         self.window: ArmWindow | None = None
         self.armed = False
         self._reversed_m = 0.0
@@ -195,7 +195,7 @@ class TBranchBehaviour(StepBehaviour):
                                          self.tee.start_m, 2.0 * self._reversed_m)
                 if self.params.false_trigger_budget is not None:
                     params = budget_params(self._detector_cls, params, self.params.false_trigger_budget, self.window,
-                                           self.window_speed, noise_sigma_deg(self.mission_ctx.mission),
+                                           self.window_speed_mps, noise_sigma_deg(self.mission_ctx.mission),
                                            f"step {self.index} (tbranch): false_trigger_budget")
             self.detector = self._detector_cls(params)
             self.detector.reset()
@@ -350,7 +350,7 @@ class TBranchBehaviour(StepBehaviour):
         else:
             tr = self.params.trajectory
             theta3d = cosine_angle_deg(elapsed_s, tr.alpha_deg, tr.beta_deg, self.omega_rad_s)  # eq. (17)
-            command = Command(Mode.ANGLE, torque_nm=self.torque, angle_deg=theta3d, wheel_speed_mps=self.window_speed)
+            command = Command(Mode.ANGLE, torque_nm=self.torque, angle_deg=theta3d, wheel_speed_mps=self.window_speed_mps)
             if abs(ctx.tau3_nm) > self.traverse_torque_nm:
                 return (
                     self.fail(
