@@ -24,7 +24,7 @@ from airo_mission.detection.base import Detector
 from airo_mission.detection.budget import BudgetError, armed_samples
 from airo_mission.errors import ConfigError
 from airo_mission.mission.chainage import odometry_tolerance_m
-from airo_mission.mission.model import Mission, NoiseOptions
+from airo_mission.mission.model import Mission, NoiseOptions, SimOptions
 
 __all__ = ["ArmWindow", "arm_window", "noise_sigma_deg", "budget_params"]
 
@@ -57,8 +57,8 @@ def arm_window(half_width_m: float, edge_m: float, chainage_m: float, extra_driv
 
 def noise_sigma_deg(mission: Mission) -> float:
     """σ of ψ2 the budget is priced with: the sim backend's noise, else the default (0.25°, PHYSICS.md)."""
-    sim = mission.backend.sim
-    noise = sim.noise if sim is not None else NoiseOptions()
+    options = mission.backend.options  # the simulator's options carry its noise; another backend's do not
+    noise = options.noise if isinstance(options, SimOptions) else NoiseOptions()
     return float(noise.psi2_sigma_deg)
 
 
