@@ -138,15 +138,20 @@ def calibrate_runs(run_dirs: list[str | Path], base: RobotParams | None = None) 
                                                      f"{robot.spring_natural_angle_deg:g}")}
         reported["spring_torque_at_contact_loss_nm"] = spring.spring_torque_nm.as_dict()
         reported["transient_fit_residual_sigma_deg"] = spring.residual_sigma_deg
+        if spring.both_free_correlation is not None:
+            reported["spring_k_natural_angle_correlation"] = spring.both_free_correlation
         if spring.natural_angle is not None:
-            written["spring_natural_angle_deg"] = {**spring.natural_angle.as_dict(), "from": "both spring parameters free"}
+            written["spring_natural_angle_deg"] = {**spring.natural_angle.as_dict(), "from": f"{n_tr} contact-loss "
+                                                   "transients, both spring parameters free"}
         else:
             both = {k: v.as_dict() for k, v in spring.both_free.items()}
-            reported["spring_both_free"] = {**both, "correlation": spring.both_free_correlation}
-            missing.append({"name": "spring_natural_angle_deg", "why": "K and the natural angle act together through "
-                            "the spring torque at contact loss; fitted both free they correlate "
-                            f"{spring.both_free_correlation if spring.both_free_correlation is not None else 1.0:.3f}: "
-                            "held at the base value, K fitted with it"})
+            if both:
+                reported["spring_both_free"] = {**both, "correlation": spring.both_free_correlation}
+            corr = f"{spring.both_free_correlation:.3f}" if spring.both_free_correlation is not None else "(one transient)"
+            missing.append({"name": "spring_natural_angle_deg", "why": "the runs' transients fix only the spring torque "
+                            f"at contact loss (K and the natural angle fitted both free: correlation {corr}, 95% "
+                            "intervals wider than ±10%): held at the base value, K fitted with it. Record contact "
+                            "losses at a tee whose bending plane is vertical (missions/calibration.yaml)"})
     slip = _slip(runs, spring)
     if slip is not None:
         (written if slip["drives"] >= MIN_SLIP_DRIVES else reported)["wheel_slip_sigma"] = {

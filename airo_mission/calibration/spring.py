@@ -11,12 +11,20 @@ spring parameters. Only transients recorded under torque control for at
 least 0.5 s after the jump are used: at a T-branch detection the engine
 switches to angle control one tick later and the rest of the step is gone.
 
-What the step identifies: K and Θnat act almost only through the spring's
-torque at contact loss, K·(Θnat − θ4(0)); their separate effects on the
-shape of a step sampled at 50 ms are below the noise (docs/calibration.md
-has the numbers). So K is fitted with Θnat held at the base robot's value
-unless asked otherwise, the two-parameter fit is reported with its
-correlation, and the spring torque is reported as what the runs identify.
+What a step identifies: at a tee whose bending plane is horizontal (course
+A) K and Θnat act almost only through the spring's torque at contact loss,
+K·(Θnat − θ4(0)); their separate effects on the shape of a step sampled at
+50 ms are below the noise (correlation ≈ −0.99 fitted both free). At a tee
+whose bending plane is vertical (course C: horizontal branch into a
+vertical main) the head's weight puts a known torque on the spring (eq. 9's
+M4·g·Lg4·sin(φ4 + γ)); the spring settles Gravity/K away from Θnat, the
+wheel at p3 lifts off (n3 reaches 0) at a time set by K's own time scale,
+and the two separate (correlation ≈ −0.9, docs/calibration.md has the
+numbers). So both are fitted free, and Θnat is written only when its and
+K's 95% intervals are within ±:data:`IDENTIFIED_HALF_WIDTH` of the values
+and |correlation| < :data:`MAX_CORRELATION`; otherwise K is fitted with Θnat
+held at the base robot's value and the spring torque is reported as what
+the runs identify.
 Uncertainties come from the fit's Jacobian (covariance (JᵀJ)⁻¹·s²).
 """
 
@@ -25,10 +33,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
+from scipy.optimize import minimize, minimize_scalar
 
 from airo_mission.backends.sim.course_geometry import TeeConditions, tee_conditions
 from airo_mission.backends.sim.step_model import build_step_curve
@@ -44,6 +53,19 @@ AFTER_MAX_S = 3.0
 AFTER_MIN_S = 0.5
 TEE_NEAR_M = 0.1
 RISE_DEG = 0.8
+T0_BEFORE_S = 0.4
+T0_AFTER_S = 0.1
+"""The contact-loss time is searched this far before and after the tick of ψ2's largest change [s]."""
+T0_STEP_S = 1e-3
+T0_COARSE_S = 5e-3
+U_BOUNDS = (-1.5, 1.5)
+"""ln(K/K_base): a spring 4.5 times softer or stiffer than the base robot's."""
+NAT_BOUNDS = (-40.0, 40.0)
+"""Θnat − Θnat_base [deg]."""
+IDENTIFIED_HALF_WIDTH = 0.10
+"""Relative half-width of the 95% interval up to which both spring parameters count as identified."""
+MAX_CORRELATION = 0.98
+"""Beyond this |correlation| of K and Θnat the linearised interval is not trusted: Θnat is held."""
 
 
 @dataclass(frozen=True)
@@ -118,53 +140,128 @@ def find_transients(run: RunRecord, robot: RobotParams) -> list[Transient]:
 
 
 def _curve_fn(robot: RobotParams, tr: list[Transient]):  # type: ignore[no-untyped-def]
-    @lru_cache(maxsize=64)
-    def curve(k: float, nat: float, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Δψ2(t) of transient ``i`` for a spring (K, Θnat); transients with the same conditions share one curve."""
+
+    @lru_cache(maxsize=256)
+    def by_inputs(k: float, nat: float, cond: TeeConditions, torque: float, speed: float,
+                  dp: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         r = apply_overrides(robot, {"spring_stiffness_nm_per_deg": k, "spring_natural_angle_deg": nat})
-        x = tr[i]
-        sc = build_step_curve(x.cond, r, x.torque_nm, x.speed_mps, pipe_diameter_m=x.pipe_diameter_m)
+        sc = build_step_curve(cond, r, torque, speed, pipe_diameter_m=dp)
         grid = np.arange(sc.theta3_change_deg.shape[0], dtype=float) * sc.dt_s
         return grid, sc.theta3_change_deg * r.pot2_gear_ratio
+
+    def curve(k: float, nat: float, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        x = tr[i]
+        return by_inputs(k, nat, x.cond, x.torque_nm, round(x.speed_mps, 6), x.pipe_diameter_m)
 
     return curve
 
 
-def _fit(robot: RobotParams, tr: list[Transient], free_nat: bool) -> tuple[NDArray[np.float64], NDArray[np.float64], float, int]:
+def _concentrated(robot: RobotParams, tr: list[Transient]):  # type: ignore[no-untyped-def]
+    """SSR(u, Θnat offset) with every transient's baseline and contact-loss time fitted *globally*.
+
+    u = ln(K/K_base). The step starts with a kink between two ticks, so the
+    sum of squares has a local minimum wherever the contact-loss time
+    crosses a tick; a local optimiser over all parameters at once ends in
+    one of them depending on where it starts (over hidden-truth runs that
+    made the estimates scatter 1.5 times their intervals). So for each
+    spring the time is scanned on the step model's own 1 ms grid (the
+    baseline is then linear: the mean) and the best kept; the spring
+    parameters are optimised over this concentrated SSR.
+    """
     k0, nat0 = robot.spring_stiffness_nm_per_deg, robot.spring_natural_angle_deg
     curve = _curve_fn(robot, tr)
-    ns = 2 if free_nat else 1
+    offsets = np.arange(-T0_BEFORE_S, T0_AFTER_S + 1e-9, T0_COARSE_S)
+    fine_offsets = np.arange(-T0_COARSE_S, T0_COARSE_S + 1e-9, T0_STEP_S)
 
-    def unpack(p: NDArray[np.float64]) -> tuple[float, float]:
-        k = k0 * math.exp(float(p[0]))
-        nat = nat0 + (float(p[1]) if free_nat else 0.0)
-        return k, nat
-
-    def residuals(p: NDArray[np.float64]) -> NDArray[np.float64]:
-        k, nat = unpack(p)
-        out = []
+    def evaluate(u: float, n: float) -> tuple[float, list[tuple[float, float]]]:
+        k, nat = k0 * math.exp(u), nat0 + n
+        total = 0.0
+        nuisance: list[tuple[float, float]] = []
         for i, x in enumerate(tr):
-            base, t0 = p[ns + 2 * i], p[ns + 2 * i + 1]
             grid, step = curve(round(k, 12), round(nat, 9), i)
-            out.append(x.psi2_deg - (base + np.interp(x.t_s - t0, grid, step, left=0.0)))
-        return np.concatenate(out)
+            t0s = x.jump_t_s + offsets
+            ssr, base = _scan(x, grid, step, t0s)
+            j = int(np.argmin(ssr))
+            fine = t0s[j] + fine_offsets
+            ssr, base = _scan(x, grid, step, fine)
+            j = int(np.argmin(ssr))
+            total += float(ssr[j])
+            nuisance.append((float(base[j]), float(fine[j])))
+        return total, nuisance
 
-    p0 = [0.0] + ([0.0] if free_nat else [])
-    lb = [-1.5] + ([-40.0] if free_nat else [])
-    ub = [1.5] + ([40.0] if free_nat else [])
-    for x in tr:
-        pre = x.t_s < x.jump_t_s - 0.05
-        p0 += [float(np.mean(x.psi2_deg[pre])) if pre.any() else float(x.psi2_deg[0]), x.jump_t_s - 0.025]
-        lb += [-180.0, x.jump_t_s - 0.15]
-        ub += [180.0, x.jump_t_s + 0.01]
-    res = least_squares(residuals, np.asarray(p0), bounds=(lb, ub), x_scale="jac", method="trf")
-    m, npar = res.fun.shape[0], res.x.shape[0]
-    s2 = float(np.dot(res.fun, res.fun)) / max(m - npar, 1)
-    cov = np.linalg.pinv(res.jac.T @ res.jac) * s2
-    return res.x, cov, math.sqrt(s2), ns
+    return evaluate
 
 
-def _est(value: float, std: float) -> Estimate:
-    return Estimate(value, std, value - 1.96 * std, value + 1.96 * std)
+def _scan(x: Transient, grid: NDArray[np.float64], step: NDArray[np.float64],
+          t0s: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """SSR and best baseline of one transient for each contact-loss time in ``t0s``."""
+    model = np.interp((x.t_s[None, :] - t0s[:, None]).ravel(), grid, step, left=0.0).reshape(t0s.shape[0], -1)
+    resid = x.psi2_deg[None, :] - model
+    base = resid.mean(axis=1)
+    return np.sum((resid - base[:, None]) ** 2, axis=1), base
+
+
+@dataclass(frozen=True)
+class _Fit:
+    u: float
+    n: float
+    ssr: float
+    s2: float
+    nuisance: list[tuple[float, float]]
+
+
+def _fit(robot: RobotParams, tr: list[Transient], free_nat: bool) -> tuple[_Fit, Any]:
+    """Least squares of the step model over every transient (Θnat held unless ``free_nat``), and its SSR function."""
+    ssr_of = _concentrated(robot, tr)
+    m = sum(x.t_s.shape[0] for x in tr)
+    if free_nat:
+        simplex = np.array([[0.0, 0.0], [0.1, 0.0], [0.0, 8.0]])  # 10% in K, 8° in Θnat: the fit's scales
+        res = minimize(lambda p: ssr_of(float(p[0]), float(p[1]))[0], np.zeros(2), method="Nelder-Mead",
+                       bounds=[U_BOUNDS, NAT_BOUNDS],
+                       options={"xatol": 1e-4, "fatol": 1e-6, "maxiter": 400, "initial_simplex": simplex})
+        u, n = float(res.x[0]), float(res.x[1])
+    else:
+        one = minimize_scalar(lambda v: ssr_of(float(v), 0.0)[0], bounds=U_BOUNDS, method="bounded",
+                              options={"xatol": 1e-5})
+        u, n = float(one.x), 0.0
+    ssr, nuisance = ssr_of(u, n)
+    npar = 2 * len(tr) + (2 if free_nat else 1)
+    return _Fit(u, n, ssr, ssr / max(m - npar, 1), nuisance), ssr_of
+
+
+def _curvature_cov(ssr_of: Any, fit: _Fit, free_nat: bool) -> NDArray[np.float64]:
+    """Covariance of (u, Θnat offset) as 2·s²·H⁻¹, H the concentrated SSR's Hessian by central differences.
+
+    The nuisances are refitted globally at every point (:func:`_concentrated`),
+    so the surface is smooth on the scale of the parameters' errors; the
+    steps start at 2% in K and 1.5° in Θnat and are redone at one std.
+    """
+    steps = np.array([0.02, 1.5])
+    cov = np.full((2, 2), np.nan)
+    for _ in range(2):
+        hu, hn = float(steps[0]), float(steps[1])
+
+        def f(du: float, dn: float) -> float:
+            return float(ssr_of(fit.u + du, fit.n + dn)[0])
+
+        huu = (f(hu, 0) - 2 * fit.ssr + f(-hu, 0)) / hu**2
+        if not free_nat:
+            cov = np.array([[2 * fit.s2 / huu if huu > 0 else np.inf, 0.0], [0.0, 0.0]])
+        else:
+            hnn = (f(0, hn) - 2 * fit.ssr + f(0, -hn)) / hn**2
+            hun = (f(hu, hn) - f(hu, -hn) - f(-hu, hn) + f(-hu, -hn)) / (4 * hu * hn)
+            hess = np.array([[huu, hun], [hun, hnn]])
+            det = huu * hnn - hun * hun
+            cov = 2 * fit.s2 * np.linalg.inv(hess) if huu > 0 and det > 0 else np.full((2, 2), np.inf)
+        if not np.all(np.isfinite(cov)):
+            break
+        steps = np.clip(np.sqrt(np.abs(np.diag(cov))), [2e-3, 0.2], [0.3, 20.0])
+    return cov
+
+
+def _est(value: float, std: float, z: float = 1.96) -> Estimate:
+    return Estimate(value, std, value - z * std, value + z * std)
 
 
 def fit_spring(runs: list[RunRecord], robot: RobotParams) -> tuple[SpringFit | None, int]:
@@ -174,30 +271,46 @@ def fit_spring(runs: list[RunRecord], robot: RobotParams) -> tuple[SpringFit | N
         return None, 0
     k0, nat0 = robot.spring_stiffness_nm_per_deg, robot.spring_natural_angle_deg
     theta4 = straight_posture(robot, tr[0].torque_nm, tr[0].pipe_diameter_m).theta4_deg
-    x, cov, s, _ = _fit(robot, tr, free_nat=False)
-    k = k0 * math.exp(float(x[0]))
-    k_sd = k * math.sqrt(max(float(cov[0, 0]), 0.0))
+    held, ssr_held = _fit(robot, tr, free_nat=False)
+    sd_u = math.sqrt(float(_curvature_cov(ssr_held, held, False)[0, 0]))
+    stiffness = _k_estimate(k0, held.u, sd_u)
     fit = SpringFit(
-        stiffness=_est(k, k_sd),
+        stiffness=stiffness,
         natural_angle=None,
-        spring_torque_nm=_est(k * (nat0 - theta4), k_sd * (nat0 - theta4)),
+        spring_torque_nm=Estimate(*(v * (nat0 - theta4) for v in (stiffness.value, stiffness.std, stiffness.low, stiffness.high))),
         both_free_correlation=None,
-        residual_sigma_deg=s,
+        residual_sigma_deg=math.sqrt(held.s2),
         transients=len(tr),
     )
-    for i, t in enumerate(tr):
-        t0 = float(x[1 + 2 * i + 1])
-        fit.contact_loss_odometry_m.append((t.run, t0, t.odometry_m))
-    if len(tr) >= 2:
-        x2, cov2, _, _ = _fit(robot, tr, free_nat=True)
-        k2 = k0 * math.exp(float(x2[0]))
-        nat2 = nat0 + float(x2[1])
-        sd_u, sd_n = math.sqrt(max(float(cov2[0, 0]), 0.0)), math.sqrt(max(float(cov2[1, 1]), 0.0))
-        corr = float(cov2[0, 1]) / (sd_u * sd_n) if sd_u > 0 and sd_n > 0 else 1.0
-        fit.both_free = {"spring_stiffness_nm_per_deg": _est(k2, k2 * sd_u),
-                         "spring_natural_angle_deg": _est(nat2, sd_n)}
-        fit.both_free_correlation = corr
-        if abs(corr) < 0.95 and sd_n < 0.05 * abs(nat2 - theta4) and k2 * sd_u < 0.05 * k2:
-            fit.stiffness = fit.both_free["spring_stiffness_nm_per_deg"]
-            fit.natural_angle = fit.both_free["spring_natural_angle_deg"]
+    fit.contact_loss_odometry_m = [(x.run, t0, x.odometry_m) for x, (_, t0) in zip(tr, held.nuisance, strict=True)]
+    if len(tr) < 2:
+        return fit, len(tr)
+    free, ssr_free = _fit(robot, tr, free_nat=True)
+    cov = _curvature_cov(ssr_free, free, True)
+    if not np.all(np.isfinite(cov)):
+        fit.both_free_correlation = 1.0  # flat along a direction: not identified at all
+        return fit, len(tr)
+    sd_u, sd_n = math.sqrt(float(cov[0, 0])), math.sqrt(float(cov[1, 1]))
+    corr = float(cov[0, 1]) / (sd_u * sd_n)
+    z = 1.96
+    k2 = _k_estimate(k0, free.u, sd_u, z)
+    nat = _est(nat0 + free.n, sd_n, z)
+    fit.both_free = {"spring_stiffness_nm_per_deg": k2, "spring_natural_angle_deg": nat}
+    fit.both_free_correlation = corr
+    at_bound = not (U_BOUNDS[0] < free.u < U_BOUNDS[1] and NAT_BOUNDS[0] < free.n < NAT_BOUNDS[1])
+    half = max(z * sd_u, z * sd_n / abs(nat.value))
+    if not at_bound and abs(corr) < MAX_CORRELATION and half <= IDENTIFIED_HALF_WIDTH:
+        fit.stiffness, fit.natural_angle = k2, nat
+        # the spring torque K·(Θnat − θ4(0)) and its std by the delta method (gradient in u and Θnat)
+        torque = k2.value * (nat.value - theta4)
+        grad = np.array([torque, k2.value])
+        fit.spring_torque_nm = _est(torque, math.sqrt(max(float(grad @ cov @ grad), 0.0)))
+        fit.contact_loss_odometry_m = [(x.run, t0, x.odometry_m) for x, (_, t0) in zip(tr, free.nuisance, strict=True)]
     return fit, len(tr)
+
+
+def _k_estimate(k0: float, u: float, sd_u: float, z: float = 1.96) -> Estimate:
+    """K from u = ln(K/K_base): the interval symmetric in ln K (``z`` std's each side)."""
+    k = k0 * math.exp(u)
+    return Estimate(k, k * sd_u, k * math.exp(-z * sd_u), k * math.exp(z * sd_u))
+
