@@ -15,11 +15,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
 from airo_mission.calibration.noise import Estimate, estimate_noise, stretches
 from airo_mission.calibration.runs import RunRecord, read_run
 from airo_mission.calibration.spring import SpringFit, fit_spring
+from airo_mission.calibration.traction import estimate_friction, friction_sample_size
 from airo_mission.errors import ConfigError
+from airo_mission.mission.model import NoiseOptions
 from airo_mission.robot.files import robot_file_text
 from airo_mission.robot.geometry import straight_posture
 from airo_mission.robot.params import RobotParams
@@ -163,15 +166,45 @@ def calibrate_runs(run_dirs: list[str | Path], base: RobotParams | None = None) 
     else:
         missing.append({"name": "wheel_slip_sigma", "why": "no first drive ending at a recorded contact loss"})
     reported.update(_offsets(runs, robot))
+    _traction(runs, robot, written, reported, missing)
     missing += [
-        {"name": "wheel_wall_friction_coefficient, wall_friction_sigma_ln, traverse_corner_resistance_n",
-         "why": "traction shows only in failed traverses at tees with no wall in front; these runs cannot tell "
-         "a traction failure from a late switch without many attempts"},
         {"name": "firmware loop gains", "why": "not simulator parameters of a robot file (fixed in the firmware model)"},
         {"name": "pot offsets", "why": "measured (reported) but the simulator has no offset parameter"},
     ]
     return {"runs": [str(r.path) for r in runs], "base": robot.name, "written": written,
             "reported": reported, "not_identified": missing}
+
+
+def _traction(runs: list[RunRecord], robot: RobotParams, written: dict[str, dict[str, Any]],
+              reported: dict[str, Any], missing: list[dict[str, str]]) -> None:
+    """μ from the recorded traverses (``calibration/traction.py``): written only if pinned to ±10%."""
+    loaded = next((r.loaded for r in runs if r.loaded is not None), None)
+    sim = loaded.mission.backend.sim if loaded is not None and loaded.mission.backend.name == "sim" else None
+    sigma_ln = sim.noise.wall_friction_sigma_ln if sim is not None else NoiseOptions().wall_friction_sigma_ln
+    fr = estimate_friction(runs, robot, sigma_ln)
+    held = ("wall_friction_sigma_ln, traverse_corner_resistance_n", "they act with μ through the same pass/jam "
+            "outcomes (the critical μ is the corner's resistance plus the front body's weight over the wheels' "
+            "pressing force): held at the base values")
+    missing.append({"name": held[0], "why": held[1]})
+    if fr is None:
+        missing.append({"name": "wheel_wall_friction_coefficient", "why": "no traverse in these runs that says "
+                        "something about traction (a pass, or a jam well inside the tee's allowed travel)"})
+        return
+    doc = fr.as_dict()
+    if fr.relative_half_width() <= 0.10 and fr.value is not None:
+        written["wheel_wall_friction_coefficient"] = {"value": fr.value, "std": (fr.high - fr.low) / 3.92,
+                                                      "ci95": [fr.low, fr.high], "from": f"{fr.passes} passed and "
+                                                      f"{fr.jams} jammed traverses (likelihood ratio)"}
+        reported["wheel_wall_friction"] = doc
+        return
+    p_pass = float(stats.norm.sf((math.log(fr.critical_mu) - math.log(robot.wheel_wall_friction_coefficient)) / sigma_ln))
+    need = friction_sample_size(min(max(p_pass, 0.05), 0.95), sigma_ln)
+    reported["wheel_wall_friction"] = {**doc, "traverses_needed_for_10pct": need}
+    bound = (f"95% interval {fr.low:.3g} .. {fr.high:.3g}" if fr.two_sided else
+             f"only a bound: μ ≥ {fr.low:.3g}" if fr.jams == 0 else f"only a bound: μ ≤ {fr.high:.3g}")
+    missing.append({"name": "wheel_wall_friction_coefficient", "why": f"{fr.passes} passed and {fr.jams} jammed "
+                    f"traverse(s) give {bound} (σ(ln μ) {sigma_ln:g} per traverse); about {need} traverses at this "
+                    "tee would pin it to ±10%: reported, not written"})
 
 
 _NOISE = ("psi1_sigma_deg", "psi2_sigma_deg", "ar1_coefficient", "wheel_slip_sigma")
