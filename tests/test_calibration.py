@@ -81,6 +81,63 @@ def test_recovers_hidden_noise_and_spring(hidden_runs: list[Path], tmp_path: Pat
     assert "spring_natural_angle_deg" not in missing
     # the vertical tee separates them: correlated, but not the −0.99 of a horizontal one
     assert abs(doc["reported"]["spring_k_natural_angle_correlation"]) < 0.95
+    # three runs hold a few traverses: μ is bounded and reported, not written
+    assert "wheel_wall_friction_coefficient" not in doc["written"]
+    assert "wheel_wall_friction_coefficient" in missing
+    assert doc["reported"]["wheel_wall_friction"]["traverses_needed_for_10pct"] > 20
+
+
+def test_a_horizontal_tee_leaves_the_natural_angle_unidentified(tmp_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    """Course A's tee (bending plane horizontal): the steps fix only K·(Θnat − θ4(0)); Θnat is held, K fitted."""
+    mission = tmp_path / "cal-a.yaml"
+    mission.write_text(CALIBRATION_MISSION.read_text().replace("pipe: courses/C", "pipe: courses/A")
+                       .replace("../schema/", str(ROOT / "schema") + "/"))
+    robot = tmp_path / "hidden.yaml"
+    robot.write_text(HIDDEN)
+    runs = []
+    for seed in SEEDS:
+        out = tmp_path / f"run{seed}"
+        assert main(["dry-run", str(mission), "--robot", str(robot), "--seed", str(seed), "--out", str(out),
+                     "--quiet"]) in (0, 1)
+        runs.append(out)
+    doc = _calibrate(runs, tmp_path / "robot.yaml", capsys)
+    assert "spring_natural_angle_deg" not in doc["written"]
+    why = next(m["why"] for m in doc["not_identified"] if m["name"] == "spring_natural_angle_deg")
+    assert "vertical" in why and "correlation" in why
+    assert abs(doc["reported"]["spring_both_free"]["correlation"]) > 0.95
+    # what the steps do fix: the spring torque at contact loss, K·(Θnat − θ4(0)) = 0.01276·(104 − 21.9) Nm
+    torque = doc["reported"]["spring_torque_at_contact_loss_nm"]
+    assert torque["value"] == pytest.approx(TRUE_K * (TRUE_NAT - 21.916), rel=0.05)
+
+
+@pytest.fixture(scope="module")
+def slippery_runs(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
+    """40 dry-runs of course C (a traverse that needs μ ≥ 0.475) by a robot whose hidden μ is 0.5, not 0.6."""
+    base = tmp_path_factory.mktemp("slippery")
+    runs = []
+    for seed in range(40):
+        out = base / f"run{seed}"
+        assert main(["dry-run", str(ROOT / "missions" / "course-C.yaml"), "--set", f"wheel_wall_friction_coefficient={TRUE_MU}",
+                     "--seed", str(seed), "--out", str(out), "--quiet"]) in (0, 1)
+        runs.append(out)
+    return runs
+
+
+TRUE_MU = 0.5
+
+
+def test_recovers_hidden_friction_from_many_traverses(slippery_runs: list[Path], tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    doc = _calibrate(slippery_runs, tmp_path / "robot.yaml", capsys)
+    est = doc["written"]["wheel_wall_friction_coefficient"]
+    assert est["value"] == pytest.approx(TRUE_MU, rel=0.10)
+    low, high = est["ci95"]
+    assert low <= TRUE_MU <= high < 0.6  # and the default 0.6 is excluded
+    rep = doc["reported"]["wheel_wall_friction"]
+    assert rep["traverses_passed"] > 10 and rep["traverses_jammed"] > 10
+    assert load_robot_file(tmp_path / "robot.yaml").params["wheel_wall_friction_coefficient"] == pytest.approx(
+        est["value"], rel=1e-5)
 
 
 def test_written_robot_file_is_valid_and_commented(hidden_runs: list[Path], tmp_path: Path,
