@@ -2,7 +2,8 @@
 
 The runs are dry-runs of missions/calibration.yaml with its inspection stop
 lengthened so each lasts about 60 s of robot time, for a hidden robot
-(σ(ψ2) 0.35°, σ(ψ1) 0.30°, spring 10% stiffer). Prints one JSON document:
+(σ(ψ2) 0.35°, σ(ψ1) 0.30°, spring 10% stiffer, natural angle 104° instead
+of 112°). Prints one JSON document:
 the wall time of the whole calibration (reading the runs, the noise
 estimate, the spring fit with one and with both spring parameters free, the robot file) against the
 60 s target, the calibration alone without reading, and the recovered
@@ -25,15 +26,17 @@ from airo_mission.cli import main
 REPO = Path(__file__).resolve().parent.parent
 MISSION = REPO / "missions" / "calibration.yaml"
 TARGET_S = 60.0
-TRUTH = {"psi2_sigma_deg": 0.35, "psi1_sigma_deg": 0.30, "spring_stiffness_nm_per_deg": 0.0116 * 1.1}
+TRUTH = {"psi2_sigma_deg": 0.35, "psi1_sigma_deg": 0.30, "spring_stiffness_nm_per_deg": 0.0116 * 1.1,
+         "spring_natural_angle_deg": 104.0}
 
 
 def _record(base: Path) -> tuple[list[Path], list[float]]:
     mission = base / "calibration-1min.yaml"
-    mission.write_text(MISSION.read_text().replace("dwell_s: 2}", "dwell_s: 26}"))
+    mission.write_text(MISSION.read_text().replace("dwell_s: 2}", "dwell_s: 12}", 1))  # ~60 s of robot time
     robot = base / "hidden.yaml"
     robot.write_text("version: 1\nparams:\n  spring_stiffness_nm_per_deg: "
-                     f"{TRUTH['spring_stiffness_nm_per_deg']!r}\nnoise:\n  psi2_sigma_deg: 0.35\n  psi1_sigma_deg: 0.3\n")
+                     f"{TRUTH['spring_stiffness_nm_per_deg']!r}\n  spring_natural_angle_deg: "
+                     f"{TRUTH['spring_natural_angle_deg']!r}\nnoise:\n  psi2_sigma_deg: 0.35\n  psi1_sigma_deg: 0.3\n")
     runs, lengths = [], []
     for seed in (0, 1, 2):
         out = base / f"run{seed}"
@@ -54,6 +57,7 @@ def main_bench() -> dict[str, object]:
     recovered = {name: {"truth": truth, "value": doc["written"][name]["value"],
                         "ci95": doc["written"][name]["ci95"],
                         "error_pct": round(100.0 * (doc["written"][name]["value"] / truth - 1.0), 2)}
+                 if name in doc["written"] else {"truth": truth, "written": False}
                  for name, truth in TRUTH.items()}
     return {
         "benchmark": "calibrate",
