@@ -191,3 +191,7 @@ def test_calibrates_from_an_emulated_can_run(tmp_path: Path, capsys: pytest.Capt
     assert est["value"] == pytest.approx(0.35, rel=0.10) and est["ci95"][0] <= 0.35 <= est["ci95"][1]
     k = doc["written"]["spring_stiffness_nm_per_deg"]
     assert k["value"] == pytest.approx(TRUE_K, rel=0.10)
+    # two transients at the vertical tee: Θnat too (101.3°, 94.1-108.5 when measured); held if the run was unlucky
+    nat = doc["written"].get("spring_natural_angle_deg")
+    if nat is not None:
+        assert nat["value"] == pytest.approx(TRUE_NAT, rel=0.10)
