@@ -14,12 +14,17 @@ intervals where the default robot file does not." Steps:
    other's 95% interval only ~83% of the time, and the courses share their
    approach's noise draws, so one lucky truth seed moves several courses at
    once) and with the truth's seed 1 (common random numbers: the same
-   placement, noise and friction draws, so what differs is the robot file);
+   placement, noise and friction draws, so what differs is the robot file),
+   and the hidden robot itself with seed 0 (what a perfect file would score);
 3. one JSON document: per course the truth's first-attempt rate with its
    Wilson 95% interval, each prediction and whether it lies inside, and the
    false-trigger and traction-failure counts that explain the rates.
 
-    nice python bench/bench_calibration_campaign.py [--trials 200] [--jobs 2] [--hidden FILE]
+``--traction-runs N`` adds N dry-runs of missions/course-C.yaml by the
+hidden robot to the calibration (the friction μ needs many traverses,
+docs/calibration.md); with ``--hidden`` a robot whose μ differs.
+
+    nice python bench/bench_calibration_campaign.py [--trials 200] [--jobs 2] [--hidden FILE] [--traction-runs 40]
 """
 
 from __future__ import annotations
@@ -71,7 +76,7 @@ def _campaign(course: str, robot: Path | None, seed: int, trials: int, jobs: int
             "traction": m["failures"]["traction"], "late": m["failures"]["late_trigger"]}
 
 
-def run(trials: int, jobs: int, hidden_text: str) -> dict[str, Any]:
+def run(trials: int, jobs: int, hidden_text: str, traction_runs: int = 0) -> dict[str, Any]:
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)
@@ -81,6 +86,11 @@ def run(trials: int, jobs: int, hidden_text: str) -> dict[str, Any]:
         for seed in (0, 1, 2):
             out = base / f"run{seed}"
             _quiet(["dry-run", str(MISSION), "--robot", str(hidden), "--seed", str(seed), "--out", str(out), "--quiet"])
+            runs.append(str(out))
+        for seed in range(traction_runs):
+            out = base / f"traction{seed}"
+            _quiet(["dry-run", str(REPO / "missions" / "course-C.yaml"), "--robot", str(hidden), "--seed", str(seed),
+                    "--out", str(out), "--quiet"])
             runs.append(str(out))
         calibrated = base / "calibrated.yaml"
         code, text = _quiet(["calibrate", *runs, "-o", str(calibrated), "--json"])
@@ -92,6 +102,9 @@ def run(trials: int, jobs: int, hidden_text: str) -> dict[str, Any]:
             truth = _campaign(course, hidden, 1, trials, jobs)
             low, high = truth["ci95"]
             row: dict[str, Any] = {"course": course, "truth": truth}
+            # the truth itself with the predictions' seed: what a perfect robot file would score
+            same = _campaign(course, hidden, 0, trials, jobs)
+            row["hidden_seed0"] = {**same, "inside": low <= same["rate"] <= high}
             for key, robot in (("calibrated", calibrated), ("defaults", None)):
                 for seed, suffix in ((0, ""), (1, "_common_seed")):
                     got = _campaign(course, robot, seed, trials, jobs)
@@ -100,10 +113,13 @@ def run(trials: int, jobs: int, hidden_text: str) -> dict[str, Any]:
     return {
         "benchmark": "calibration_campaign",
         "trials": trials,
+        "hidden_file": hidden_text,
+        "traction_runs": traction_runs,
         "calibrated_file": written,
         "courses": rows,
         "calibrated_inside": sum(r["calibrated"]["inside"] for r in rows),
         "defaults_inside": sum(r["defaults"]["inside"] for r in rows),
+        "hidden_seed0_inside": sum(r["hidden_seed0"]["inside"] for r in rows),
         "calibrated_common_seed_inside": sum(r["calibrated_common_seed"]["inside"] for r in rows),
         "defaults_common_seed_inside": sum(r["defaults_common_seed"]["inside"] for r in rows),
         "wall_s": round(time.perf_counter() - started, 1),
@@ -116,8 +132,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--trials", type=int, default=200)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--hidden", type=Path, help="the hidden robot's file (default: the one above)")
+    parser.add_argument("--traction-runs", type=int, default=0, help="course-C dry-runs added for the friction")
     args = parser.parse_args(argv)
-    print(json.dumps(run(args.trials, args.jobs, args.hidden.read_text() if args.hidden else HIDDEN), indent=2))
+    hidden = args.hidden.read_text() if args.hidden else HIDDEN
+    print(json.dumps(run(args.trials, args.jobs, hidden, args.traction_runs), indent=2))
     return 0
 
 

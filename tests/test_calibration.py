@@ -13,6 +13,8 @@ of the covering triples (seeds 0-2 are not: σ(ψ1) +3.8%, just outside).
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 from pathlib import Path
 
@@ -60,9 +62,18 @@ def _calibrate(runs: list[Path], out: Path, capsys: pytest.CaptureFixture[str]) 
     return json.loads(capsys.readouterr().out)
 
 
-def test_recovers_hidden_noise_and_spring(hidden_runs: list[Path], tmp_path: Path,
-                                          capsys: pytest.CaptureFixture[str]) -> None:
-    doc = _calibrate(hidden_runs, tmp_path / "robot.yaml", capsys)
+@pytest.fixture(scope="module")
+def hidden_calibration(hidden_runs: list[Path]) -> tuple[dict, Path]:
+    """``calibrate --json`` on the hidden runs once (the profile-likelihood intervals take a few seconds)."""
+    out = hidden_runs[0].parent / "unit.yaml"
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main(["calibrate", *map(str, hidden_runs), "-o", str(out), "--json"]) == 0
+    return json.loads(buf.getvalue()), out
+
+
+def test_recovers_hidden_noise_and_spring(hidden_calibration: tuple[dict, Path]) -> None:
+    doc, _ = hidden_calibration
     for name, truth in TRUE.items():
         est = doc["written"][name]
         assert est["value"] == pytest.approx(truth, rel=0.10), name
@@ -140,14 +151,14 @@ def test_recovers_hidden_friction_from_many_traverses(slippery_runs: list[Path],
         est["value"], rel=1e-5)
 
 
-def test_written_robot_file_is_valid_and_commented(hidden_runs: list[Path], tmp_path: Path,
-                                                   capsys: pytest.CaptureFixture[str]) -> None:
-    out = tmp_path / "unit.yaml"
-    doc = _calibrate(hidden_runs, out, capsys)
+def test_written_robot_file_is_valid_and_commented(hidden_calibration: tuple[dict, Path], tmp_path: Path) -> None:
+    doc, out = hidden_calibration
     settings = load_robot_file(out)
     assert settings.noise["psi2_sigma_deg"] == pytest.approx(doc["written"]["psi2_sigma_deg"]["value"], rel=1e-5)
     assert settings.params["spring_stiffness_nm_per_deg"] == pytest.approx(
         doc["written"]["spring_stiffness_nm_per_deg"]["value"], rel=1e-5)
+    assert settings.params["spring_natural_angle_deg"] == pytest.approx(
+        doc["written"]["spring_natural_angle_deg"]["value"], rel=1e-5)
     text = out.read_text()
     assert "# Not identified by these runs" in text and "95%" in text
     # and the file drives a dry-run

@@ -5,9 +5,11 @@ and the middle joint angle steps up (ψ2 rises ~1.5-2.7° within ~0.2 s). The
 simulator's own chain gives that step for any K and Θnat
 (:func:`airo_mission.backends.sim.step_model.build_step_curve`: eqs 9-11,
 rubber, eq. 12, with the tee's gravity and rim), so calibration fits *that*
-model to the recorded ψ2 with :func:`scipy.optimize.least_squares`: per
-transient a baseline and the contact-loss time (between ticks), shared
-spring parameters. Only transients recorded under torque control for at
+model to the recorded ψ2 by least squares: per transient a baseline and
+the contact-loss time (between ticks, fitted globally for every spring:
+:func:`_concentrated`), shared spring parameters
+(:func:`scipy.optimize.minimize`, Nelder-Mead, or ``minimize_scalar`` for K
+alone). Only transients recorded under torque control for at
 least 0.5 s after the jump are used: at a T-branch detection the engine
 switches to angle control one tick later and the rest of the step is gone.
 
@@ -19,13 +21,17 @@ whose bending plane is vertical (course C: horizontal branch into a
 vertical main) the head's weight puts a known torque on the spring (eq. 9's
 M4·g·Lg4·sin(φ4 + γ)); the spring settles Gravity/K away from Θnat, the
 wheel at p3 lifts off (n3 reaches 0) at a time set by K's own time scale,
-and the two separate (correlation ≈ −0.9, docs/calibration.md has the
+and the two separate (correlation ≈ −0.8, docs/calibration.md has the
 numbers). So both are fitted free, and Θnat is written only when its and
 K's 95% intervals are within ±:data:`IDENTIFIED_HALF_WIDTH` of the values
 and |correlation| < :data:`MAX_CORRELATION`; otherwise K is fitted with Θnat
 held at the base robot's value and the spring torque is reported as what
-the runs identify.
-Uncertainties come from the fit's Jacobian (covariance (JᵀJ)⁻¹·s²).
+the runs identify. Uncertainties: stds from the curvature of the
+concentrated sum of squares (covariance 2·s²·H⁻¹); the 95% intervals of K
+and Θnat fitted both free from the profile likelihood (the curvature's
+intervals covered the truth in only 22-24 of 30 hidden-truth triples: the
+sum of squares has neighbouring valleys, another contact-loss tick for
+another spring; the profile's in 28 of 30, docs/calibration.md).
 """
 
 from __future__ import annotations
@@ -37,7 +43,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import minimize, minimize_scalar
+from scipy import stats
+from scipy.optimize import brentq, minimize, minimize_scalar
 
 from airo_mission.backends.sim.course_geometry import TeeConditions, tee_conditions
 from airo_mission.backends.sim.step_model import build_step_curve
@@ -62,6 +69,7 @@ U_BOUNDS = (-1.5, 1.5)
 """ln(K/K_base): a spring 4.5 times softer or stiffer than the base robot's."""
 NAT_BOUNDS = (-40.0, 40.0)
 """Θnat − Θnat_base [deg]."""
+CHI2_1_95 = float(stats.chi2.ppf(0.95, 1))
 IDENTIFIED_HALF_WIDTH = 0.10
 """Relative half-width of the 95% interval up to which both spring parameters count as identified."""
 MAX_CORRELATION = 0.98
@@ -260,6 +268,39 @@ def _curvature_cov(ssr_of: Any, fit: _Fit, free_nat: bool) -> NDArray[np.float64
     return cov
 
 
+def _profile_bounds(ssr_of: Any, fit: _Fit, which: int, sd: float, bounds: tuple[float, float]) -> tuple[float, float]:
+    """95% profile-likelihood bounds of u (``which`` 0) or the Θnat offset (1): SSR(refitted) − SSR_min = χ²₁·s².
+
+    Unlike the curvature, this follows the sum of squares into neighbouring
+    valleys (another contact-loss tick for another spring) when the data
+    allow them.
+    """
+    target = CHI2_1_95 * fit.s2
+    other = (NAT_BOUNDS, fit.n, 25.0) if which == 0 else (U_BOUNDS, fit.u, 0.5)
+
+    def prof(v: float) -> float:
+        lo, hi = max(other[0][0], other[1] - other[2]), min(other[0][1], other[1] + other[2])
+        f = (lambda w: ssr_of(v, w)[0]) if which == 0 else (lambda w: ssr_of(w, v)[0])
+        return float(minimize_scalar(f, bounds=(lo, hi), method="bounded",
+                                     options={"xatol": 1e-2 if which == 0 else 1e-4}).fun)
+
+    best = fit.u if which == 0 else fit.n
+    ends = []
+    for sign in (-1.0, 1.0):
+        step = 2.0 * sd
+        far = best + sign * step
+        while bounds[0] < far < bounds[1] and prof(far) - fit.ssr < target:
+            step *= 1.6
+            far = best + sign * step
+        far = min(max(far, bounds[0]), bounds[1])
+        if prof(far) - fit.ssr < target:
+            ends.append(far)
+            continue
+        a, b = sorted((best, far))
+        ends.append(float(brentq(lambda v: prof(v) - fit.ssr - target, a, b, xtol=0.05 * sd)))
+    return ends[0], ends[1]
+
+
 def _est(value: float, std: float, z: float = 1.96) -> Estimate:
     return Estimate(value, std, value - z * std, value + z * std)
 
@@ -300,6 +341,14 @@ def fit_spring(runs: list[RunRecord], robot: RobotParams) -> tuple[SpringFit | N
     at_bound = not (U_BOUNDS[0] < free.u < U_BOUNDS[1] and NAT_BOUNDS[0] < free.n < NAT_BOUNDS[1])
     half = max(z * sd_u, z * sd_n / abs(nat.value))
     if not at_bound and abs(corr) < MAX_CORRELATION and half <= IDENTIFIED_HALF_WIDTH:
+        lo_u, hi_u = _profile_bounds(ssr_free, free, 0, sd_u, U_BOUNDS)
+        lo_n, hi_n = _profile_bounds(ssr_free, free, 1, sd_n, NAT_BOUNDS)
+        k2 = Estimate(k2.value, k2.std, k0 * math.exp(min(lo_u, free.u - z * sd_u)), k0 * math.exp(max(hi_u, free.u + z * sd_u)))
+        nat = Estimate(nat.value, nat.std, nat0 + min(lo_n, free.n - z * sd_n), nat0 + max(hi_n, free.n + z * sd_n))
+        fit.both_free = {"spring_stiffness_nm_per_deg": k2, "spring_natural_angle_deg": nat}
+        half = max((k2.high - k2.low) / 2 / k2.value, (nat.high - nat.low) / 2 / abs(nat.value))
+        if half > IDENTIFIED_HALF_WIDTH:
+            return fit, len(tr)  # the profile reaches further than the curvature said: Θnat held after all
         fit.stiffness, fit.natural_angle = k2, nat
         # the spring torque K·(Θnat − θ4(0)) and its std by the delta method (gradient in u and Θnat)
         torque = k2.value * (nat.value - theta4)
