@@ -1,14 +1,15 @@
 """calibrate on runs whose truth is known: three dry-runs of a robot with hidden parameters.
 
 The runs are dry-runs of missions/calibration.yaml (the real simulator, not
-CAN: three emulated CAN runs take ~2 minutes of wall time; one is recorded
+CAN: three emulated CAN runs take ~3 minutes of wall time; one is recorded
 in the ``slow`` test below). The hidden robot has σ(ψ2) = 0.35°, σ(ψ1) =
 0.30°, a spring 10% stiffer than the default and a natural angle of 104°
 instead of 112°; the recorded mission.yaml is the plain mission, so
 calibrate does not see the truth. Over 30 seed triples (docs/calibration.md)
-K and Θnat came within ±6% every time; their intervals covered the truth 22
-and 24 times in 30 (narrower than 95%: the doc says why); seeds 9-11 are one
-of the covering triples (seeds 0-2 are not: σ(ψ1) +3.8%, just outside).
+(bench/bench_calibration_coverage.py) K and Θnat came within ±6% every
+time and their profile-likelihood intervals covered the truth 28 times in
+30 each (σ(ψ2) 27, σ(ψ1) 28); seeds 9-11 are one of the covering triples
+(seeds 0-2 are not: σ(ψ1) +3.8%, its interval just misses 0.30).
 """
 
 from __future__ import annotations
