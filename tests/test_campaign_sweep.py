@@ -78,8 +78,8 @@ def test_apply_threshold_noise_robot_trajectory(loaded) -> None:
     assert _tbranch(loaded).detector["moving_average"]["threshold_deg"] == 1.0  # original untouched
 
     noisy = apply_parameter(loaded, "psi2_sigma_deg", 0.4)
-    assert noisy.mission.backend.sim.noise.psi2_sigma_deg == 0.4
-    assert noisy.mission.backend.sim.seed == 7
+    assert noisy.mission.backend.options.noise.psi2_sigma_deg == 0.4
+    assert noisy.mission.backend.options.seed == 7
 
     stiff = apply_parameter(loaded, "spring_stiffness_nm_per_deg", 0.02)
     assert stiff.robot.spring_stiffness_nm_per_deg == 0.02

@@ -113,7 +113,7 @@ def test_mission_robot_file_is_resolved_and_confined(tmp_path: Path, capsys: pyt
                                                                         "sim: {seed: 3, noise: {psi1_sigma_deg: 0.2}}"))
     loaded = load_mission(mission)
     assert loaded.robot.spring_stiffness_nm_per_deg == 0.0128 and loaded.robot.name == "unit3"
-    noise = loaded.mission.backend.sim.noise  # type: ignore[union-attr]
+    noise = loaded.mission.backend.options.noise
     assert noise.psi2_sigma_deg == 0.35 and noise.psi1_sigma_deg == 0.2  # the mission's own value wins
     assert main(["dry-run", str(mission), "--out", str(tmp_path / "r"), "--quiet"]) == 0
     assert _psi2_sigma(tmp_path / "r") == pytest.approx(0.35, rel=0.15)

@@ -22,7 +22,7 @@ from airo_mission.calibration.runs import RunRecord, read_run
 from airo_mission.calibration.spring import SpringFit, fit_spring
 from airo_mission.calibration.traction import estimate_friction, friction_sample_size
 from airo_mission.errors import ConfigError
-from airo_mission.mission.model import NoiseOptions
+from airo_mission.mission.model import NoiseOptions, SimOptions
 from airo_mission.robot.files import robot_file_text
 from airo_mission.robot.geometry import straight_posture
 from airo_mission.robot.params import RobotParams
@@ -179,8 +179,9 @@ def _traction(runs: list[RunRecord], robot: RobotParams, written: dict[str, dict
               reported: dict[str, Any], missing: list[dict[str, str]]) -> None:
     """μ from the recorded traverses (``calibration/traction.py``): written only if pinned to ±10%."""
     loaded = next((r.loaded for r in runs if r.loaded is not None), None)
-    sim = loaded.mission.backend.sim if loaded is not None and loaded.mission.backend.name == "sim" else None
-    sigma_ln = sim.noise.wall_friction_sigma_ln if sim is not None else NoiseOptions().wall_friction_sigma_ln
+    options = loaded.mission.backend.options if loaded is not None else None
+    noise = options.noise if isinstance(options, SimOptions) else NoiseOptions()  # the simulator's options carry it
+    sigma_ln = noise.wall_friction_sigma_ln
     fr = estimate_friction(runs, robot, sigma_ln)
     held = ("wall_friction_sigma_ln, traverse_corner_resistance_n", "they act with μ through the same pass/jam "
             "outcomes (the critical μ is the corner's resistance plus the front body's weight over the wheels' "
