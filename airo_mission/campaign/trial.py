@@ -46,6 +46,8 @@ class TBranchOutcome:
     step_index: int
     attempts: int
     passed: bool
+    #: how long the step took, retries included (the summary's ``duration_s``): the time the junction cost
+    duration_s: float = 0.0
 
     @property
     def first_attempt(self) -> bool:
@@ -217,7 +219,11 @@ def record_from_run(
         attempts = int(step.get("attempts") or 0)
         if attempts <= 0 or step.get("result") == "not_reached":
             continue
-        outcomes.append(TBranchOutcome(int(step["index"]), attempts, step.get("result") == "completed"))
+        outcomes.append(
+            TBranchOutcome(
+                int(step["index"]), attempts, step.get("result") == "completed", float(step.get("duration_s") or 0.0)
+            )
+        )
         windows = _attempt_windows(events, int(step["index"]))
         lat, false_n, missed_n = _classify_attempts(step, windows, losses.get(ordinal, []))
         latencies += lat

@@ -1,0 +1,237 @@
+"""The tuned mission: the original file with the searched keys changed, and comments saying so.
+
+The file is edited with ruamel.yaml's round trip, so everything the tuner
+did not search (comments, key order, flow style, the other steps) stays as
+written; a changed mapping turns to block style so each changed key can
+carry its own comment (``# tune: was 1.6``). The same function produces the
+text every candidate is evaluated from (without comments), so the mission
+the tuner measured is exactly the mission it writes.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from airo_mission.errors import ConfigError
+from airo_mission.mission.loader import LoadedMission
+from airo_mission.mission.model import THRESHOLD_FIELDS, TBranchParams
+from airo_mission.tune.space import Dimension
+
+__all__ = ["Change", "apply_setting", "tuned_text", "effective_value", "tbranch_steps"]
+
+#: retry.adapt lists that would override a tuned value on some attempt (element k is attempt k+1).
+_ADAPTED = {"omega_rad_s": "omega_rad_s", "backoff_m": "backoff_m"}
+
+
+def _yaml() -> Any:
+    try:
+        from ruamel.yaml import YAML
+    except ImportError:
+        raise ConfigError(
+            "tune needs its extra: install it with \"pip install 'airo-mission[tune]'\""
+        ) from None
+    y = YAML(typ="rt")
+    y.preserve_quotes = True
+    y.width = 4096
+    y.indent(mapping=2, sequence=4, offset=2)  # the style of missions/*.yaml (a round trip keeps them byte for byte)
+    return y
+
+
+@dataclass(frozen=True)
+class Change:
+    """One key the tuner changed in one T-branch step: ``old`` is what the step used before."""
+
+    step_index: int
+    key: str  # dotted path inside the tbranch mapping: "trajectory.omega_rad_s"
+    old: Any
+    new: Any
+    added: bool  # the key was not in the file (the step used a default)
+
+    def comment(self) -> str:
+        if self.old is None:
+            return "tune: added"
+        return f"tune: was {_show(self.old)}" + (" (inherited)" if self.added else "")
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, Mapping):
+        return "{" + ", ".join(f"{k}: {_show(v)}" for k, v in value.items()) + "}"
+    return str(value)
+
+
+def tbranch_steps(loaded: LoadedMission) -> list[tuple[int, TBranchParams]]:
+    """``(step index, params)`` of every T-branch step of the mission."""
+    return [
+        (i, step.tbranch)
+        for i, step in enumerate(loaded.mission.steps)
+        if isinstance(getattr(step, "tbranch", None), TBranchParams)
+    ]
+
+
+def _detector_default(detector: str, field: str) -> Any:
+    from airo_mission.registry import DETECTORS, Registry
+
+    try:
+        model = Registry(DETECTORS, "detector").get(detector).Params
+        return model.model_fields[field].default
+    except (KeyError, AttributeError, LookupError):
+        return None
+
+
+def effective_value(loaded: LoadedMission, params: TBranchParams, name: str) -> Any:
+    """The value a T-branch step uses for dimension ``name`` (its own, the mission's or the default)."""
+    control = loaded.mission.control
+    detector = next(iter(params.detector))
+    if name == "detector":
+        return detector
+    if "." in name:  # a detector's threshold: "cusum.threshold_sigma"
+        det, field = name.split(".", 1)
+        if det != detector:
+            return None
+        value = params.detector[detector].get(field)
+        return value if value is not None else _detector_default(det, field)
+    if name == "torque_nm":
+        return params.torque_nm if params.torque_nm is not None else control.torque_nm
+    if name == "speed_mps":
+        return params.speed_mps if params.speed_mps is not None else control.speed_mps
+    if name in ("alpha_deg", "beta_deg", "omega_rad_s"):
+        return getattr(params.trajectory, name)
+    if name == "backoff_m":
+        return params.retry.backoff_m
+    return getattr(params, name, None)
+
+
+def _block(node: Any) -> None:
+    fa = getattr(node, "fa", None)
+    if fa is not None:
+        fa.set_block_style()
+
+
+def _mapping(parent: Any, key: str) -> Any:
+    """``parent[key]`` as a round-trip mapping, created (block style) when absent."""
+    from ruamel.yaml.comments import CommentedMap
+
+    node = parent.get(key)
+    if not isinstance(node, CommentedMap):
+        node = CommentedMap()
+        parent[key] = node
+    return node
+
+
+def _set(tb: Any, path: Sequence[str], value: Any, comment: str | None) -> None:
+    node = tb
+    _block(node)
+    for key in path[:-1]:
+        node = _mapping(node, key)
+        _block(node)
+    node[path[-1]] = value
+    if comment:
+        node.yaml_add_eol_comment(comment, path[-1])
+
+
+def _drop_adaptations(tb: Any, names: Sequence[str], notes: list[str]) -> None:
+    adapt = (tb.get("retry") or {}).get("adapt") if isinstance(tb.get("retry"), Mapping) else None
+    if not isinstance(adapt, Mapping):
+        return
+    for name in names:
+        if name in adapt:
+            del adapt[name]  # type: ignore[attr-defined]
+            notes.append(f"retry.adapt.{name} removed (it would override the tuned value)")
+
+
+def apply_setting(
+    doc: Any,
+    loaded: LoadedMission,
+    setting: Mapping[str, Any],
+    dims: Sequence[Dimension],
+    *,
+    comments: bool = False,
+) -> tuple[list[Change], list[str]]:
+    """Write ``setting`` into every T-branch step of the round-trip ``doc``; the changes and notes.
+
+    A key whose value the step already uses is left alone, so the file
+    changes only where the setting differs. A new detector replaces the
+    step's detector (its other parameters at their defaults); the same
+    detector keeps its other parameters. Per-attempt adaptations of a tuned
+    value are removed, or they would override it on the first attempt.
+    """
+    by_name = {d.name: d for d in dims}
+    changes: list[Change] = []
+    notes: list[str] = []
+    steps = doc["steps"]
+    for index, params in tbranch_steps(loaded):
+        tb = steps[index]["tbranch"]
+        detector = str(setting.get("detector", next(iter(params.detector))))
+        adapted: list[str] = []
+        for name, new in setting.items():
+            dim = by_name[name]
+            old = effective_value(loaded, params, name)
+            if name == "detector":
+                if new != old:
+                    from ruamel.yaml.comments import CommentedMap
+
+                    change = Change(index, "detector", {old: dict(params.detector[old])}, new, False)
+                    _block(tb)
+                    tb["detector"] = CommentedMap({new: CommentedMap()})
+                    if comments:
+                        tb.yaml_add_eol_comment(change.comment(), "detector")
+                    changes.append(change)
+                    adapted += list(THRESHOLD_FIELDS)
+                continue
+            if dim.detector is not None and dim.detector != detector:
+                continue
+            if old is not None and _same(old, new):
+                continue
+            path = ("detector", *dim.path) if dim.detector is not None else dim.path
+            change = Change(index, ".".join(path), old, new, not _has(tb, path))
+            _set(tb, path, new, change.comment() if comments else None)
+            changes.append(change)
+            if dim.detector is not None:
+                adapted.append(dim.path[-1])
+            elif name in _ADAPTED:
+                adapted.append(_ADAPTED[name])
+        _drop_adaptations(tb, sorted(set(adapted)), notes)
+    return changes, notes
+
+
+def _same(old: Any, new: Any) -> bool:
+    if isinstance(old, int | float) and isinstance(new, int | float):
+        return abs(float(old) - float(new)) <= 1e-12 * max(1.0, abs(float(old)))
+    return bool(old == new)
+
+
+def _has(tb: Any, path: Sequence[str]) -> bool:
+    node = tb
+    for key in path:
+        if not isinstance(node, Mapping) or key not in node:
+            return False
+        node = node[key]
+    return True
+
+
+def tuned_text(
+    loaded: LoadedMission,
+    setting: Mapping[str, Any],
+    dims: Sequence[Dimension],
+    header: Sequence[str] = (),
+) -> tuple[str, list[Change], list[str]]:
+    """The mission's text with ``setting`` applied; with ``header`` lines, commented for a reader.
+
+    The header goes in a comment block just before the first T-branch step;
+    each changed key gets ``# tune: was OLD``.
+    """
+    y = _yaml()
+    doc = y.load(loaded.text)
+    changes, notes = apply_setting(doc, loaded, setting, dims, comments=bool(header))
+    if header:
+        first = tbranch_steps(loaded)[0][0]
+        lines = [*header, *notes]
+        doc["steps"].yaml_set_comment_before_after_key(first, before="\n".join(lines), indent=2)
+    buf = io.StringIO()
+    y.dump(doc, buf)
+    return buf.getvalue(), changes, notes
