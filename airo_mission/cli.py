@@ -40,6 +40,7 @@ COMMAND_MODULES = (
     "plot",
     "transient",
     "campaign",
+    "tune",
     "emulate",
     "replay",
     "export_log",

@@ -28,7 +28,14 @@ from airo_mission.engine.signals import StopRequest
 from airo_mission.errors import ConfigError, MissionFileError
 from airo_mission.mission.loader import LoadedMission, load_mission_text
 from airo_mission.tune.objective import DEFAULT_MIN_SUCCESS, Score, evaluate, rank_key
-from airo_mission.tune.space import Dimension, Limits, Suggest, active_dimensions, limits_of, suggest_setting
+from airo_mission.tune.space import (
+    Dimension,
+    Limits,
+    Suggest,
+    active_dimensions,
+    limits_of,
+    suggest_setting,
+)
 from airo_mission.tune.writer import Change, effective_value, tbranch_steps, tuned_text
 
 __all__ = ["Candidate", "TuneResult", "run_tuning", "baseline_setting", "candidate_mission"]

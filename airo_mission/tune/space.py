@@ -31,6 +31,8 @@ __all__ = [
     "limits_of",
     "suggest_setting",
     "Suggest",
+    "omega_max_rad_s",
+    "describe",
 ]
 
 #: The detectors the tuner chooses from (airo_mission/detection, the package's entry points).
@@ -43,6 +45,7 @@ class Limits:
 
     max_speed_mps: float  # RobotParams.max_speed_mps (Table I)
     max_torque_nm: float  # safety.max_joint_torque_nm, itself at most Table I's continuous torque
+    traverse_torque_nm: float  # the engine's overload guard in angle control (a fraction of max_torque_nm)
     joint_speed_rad_s: float  # RobotParams.joint_speed_rad_s: bounds α·ω of eq. (17)
     joint_max_deg: float  # the middle joint's range: β + α of eq. (17) must stay inside
     joint_min_deg: float
@@ -51,7 +54,10 @@ class Limits:
 
 def limits_of(loaded: LoadedMission) -> Limits:
     """The :class:`Limits` of a loaded mission (robot profile with its overrides, safety section)."""
+    from airo_mission.engine.steps.tbranch import TRAVERSE_TORQUE_FRACTION
+
     robot, mission = loaded.robot, loaded.mission
+    max_torque_nm = min(mission.safety.max_joint_torque_nm, robot.max_continuous_torque_nm)
     torque = mission.control.torque_nm
     for step in mission.steps:
         params = getattr(step, "tbranch", None)
@@ -60,7 +66,8 @@ def limits_of(loaded: LoadedMission) -> Limits:
             break
     return Limits(
         max_speed_mps=robot.max_speed_mps,
-        max_torque_nm=min(mission.safety.max_joint_torque_nm, robot.max_continuous_torque_nm),
+        max_torque_nm=max_torque_nm,
+        traverse_torque_nm=TRAVERSE_TORQUE_FRACTION * mission.safety.max_joint_torque_nm,
         joint_speed_rad_s=robot.joint_speed_rad_s,
         joint_max_deg=robot.middle_joint_max_deg,
         joint_min_deg=robot.middle_joint_min_deg,
@@ -107,7 +114,9 @@ def _max_speed(limits: Limits) -> float:
 
 
 def _max_torque(limits: Limits) -> float:
-    return limits.max_torque_nm
+    """τ3d is held when the joint switches to angle control, where |τ3| over the engine's overload guard
+    (``TRAVERSE_TORQUE_FRACTION`` of the safety limit) aborts the attempt: stay 10% under it."""
+    return min(limits.max_torque_nm, 0.9 * limits.traverse_torque_nm)
 
 
 #: The search space. Order matters: it is the order of Optuna's suggestions (and so of determinism).
@@ -127,7 +136,7 @@ SPACE: tuple[Dimension, ...] = (
               requires_field="false_trigger_budget",
               replaces=("moving_average.threshold_deg", "cusum.threshold_sigma", "sea_torque.threshold_sigma")),
     Dimension("torque_nm", ("torque_nm",), "float",
-              "|τ3d|, the middle joint's torque while approaching (sign kept); at most the safety limit",
+              "|τ3d|, the middle joint's torque while approaching (sign kept); under the traverse overload guard",
               0.2, _max_torque, 0.05),
     Dimension("alpha_deg", ("trajectory", "alpha_deg"), "float", "α of eq. (17): the bend's amplitude",
               20.0, 55.0, 0.5),

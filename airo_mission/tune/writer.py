@@ -17,7 +17,7 @@ from typing import Any
 
 from airo_mission.errors import ConfigError
 from airo_mission.mission.loader import LoadedMission
-from airo_mission.mission.model import THRESHOLD_FIELDS, TBranchParams
+from airo_mission.mission.model import THRESHOLD_FIELDS, TBranchParams, TBranchStep
 from airo_mission.tune.space import Dimension
 
 __all__ = ["Change", "apply_setting", "tuned_text", "effective_value", "tbranch_steps"]
@@ -66,11 +66,7 @@ def _show(value: Any) -> str:
 
 def tbranch_steps(loaded: LoadedMission) -> list[tuple[int, TBranchParams]]:
     """``(step index, params)`` of every T-branch step of the mission."""
-    return [
-        (i, step.tbranch)
-        for i, step in enumerate(loaded.mission.steps)
-        if isinstance(getattr(step, "tbranch", None), TBranchParams)
-    ]
+    return [(i, step.tbranch) for i, step in enumerate(loaded.mission.steps) if isinstance(step, TBranchStep)]
 
 
 def _detector_default(detector: str, field: str) -> Any:
