@@ -11,6 +11,7 @@ the tuner measured is exactly the mission it writes.
 from __future__ import annotations
 
 import io
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -21,6 +22,8 @@ from airo_mission.mission.model import THRESHOLD_FIELDS, TBranchParams, TBranchS
 from airo_mission.tune.space import Dimension
 
 __all__ = ["Change", "apply_setting", "tuned_text", "effective_value", "tbranch_steps"]
+
+_COMMENT_GAP = re.compile(r"(\S) # tune:")
 
 #: retry.adapt lists that would override a tuned value on some attempt (element k is attempt k+1).
 _ADAPTED = {"omega_rad_s": "omega_rad_s", "backoff_m": "backoff_m"}
@@ -230,4 +233,6 @@ def tuned_text(
         doc["steps"].yaml_set_comment_before_after_key(first, before="\n".join(lines), indent=2)
     buf = io.StringIO()
     y.dump(doc, buf)
-    return buf.getvalue(), changes, notes
+    # ruamel puts later comments of a mapping in the first one's column, one space after a longer value
+    text = _COMMENT_GAP.sub(r"\1  # tune:", buf.getvalue())
+    return text, changes, notes
