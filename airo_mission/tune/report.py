@@ -9,12 +9,13 @@ what that choice costs in time.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
 from airo_mission.output_files import save_figure_atomic
 from airo_mission.tune.search import Candidate, TuneResult
-from airo_mission.tune.space import describe
+from airo_mission.tune.space import Dimension, describe
 
 __all__ = ["result_document", "markdown_report", "plot_tradeoff", "header_lines"]
 
@@ -35,6 +36,15 @@ def _candidate_entry(c: Candidate, result: TuneResult) -> dict[str, Any]:
     }
 
 
+def _dimension_entry(dim: Dimension, result: TuneResult) -> dict[str, Any]:
+    """One searched setting with its bounds for this mission (ω: a fraction of joint speed / α)."""
+    if dim.kind == "choice":
+        return {"name": dim.name, "choices": list(dim.choices)}
+    low, high = dim.bounds(result.limits)
+    return {"name": dim.name, "low": low, "high": high, "step": dim.step, "log": dim.kind == "log",
+            "detector": dim.detector}
+
+
 def result_document(result: TuneResult, outputs: dict[str, str] | None = None) -> dict[str, Any]:
     """The machine-readable summary (``tune --json``, ``--report FILE.json``)."""
     best = result.best
@@ -47,11 +57,8 @@ def result_document(result: TuneResult, outputs: dict[str, str] | None = None) -
         "min_mission_success": result.min_success,
         "objective": "max first_attempt_rate subject to mission_success_rate >= min_mission_success",
         "searched": [d.name for d in result.dims],
-        "limits": {
-            "max_speed_mps": result.limits.max_speed_mps,
-            "max_torque_nm": result.limits.max_torque_nm,
-            "joint_speed_rad_s": result.limits.joint_speed_rad_s,
-        },
+        "space": [_dimension_entry(d, result) for d in result.dims],
+        "limits": dataclasses.asdict(result.limits),
         "candidates_run": len(result.candidates),
         "stopped_by": result.stopped_by,
         "partial": result.stopped_by == "interrupted",

@@ -119,6 +119,11 @@ def _max_torque(limits: Limits) -> float:
     return min(limits.max_torque_nm, 0.9 * limits.traverse_torque_nm)
 
 
+def _max_alpha(limits: Limits) -> float:
+    """θ3 of eq. (17) spans [β − α, β + α]: with β up to 30° and down to 0°, both ends inside the joint's range."""
+    return min(55.0, limits.joint_max_deg - 30.0, -limits.joint_min_deg)
+
+
 #: The search space. Order matters: it is the order of Optuna's suggestions (and so of determinism).
 SPACE: tuple[Dimension, ...] = (
     Dimension("detector", ("detector",), "choice", "which built-in detector watches ψ2 (and ψ1)",
@@ -139,7 +144,7 @@ SPACE: tuple[Dimension, ...] = (
               "|τ3d|, the middle joint's torque while approaching (sign kept); under the traverse overload guard",
               0.2, _max_torque, 0.05),
     Dimension("alpha_deg", ("trajectory", "alpha_deg"), "float", "α of eq. (17): the bend's amplitude",
-              20.0, 55.0, 0.5),
+              20.0, _max_alpha, 0.5),
     Dimension("beta_deg", ("trajectory", "beta_deg"), "float", "β of eq. (17): the bend's offset",
               0.0, 30.0, 0.5),
     # ω is searched as a fraction of the fastest ω the joint can follow at this α (α·ω ≤ joint speed).
