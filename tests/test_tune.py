@@ -95,20 +95,34 @@ def test_the_tuned_mission_validates_and_differs_only_in_searched_keys(tmp_path:
     assert main(["validate", str(out)]) == 0
     before, after = yaml.safe_load(COURSE_D.read_text()), yaml.safe_load(text)
     tb_before, tb_after = before["steps"][1].pop("tbranch"), after["steps"][1].pop("tbranch")
-    assert before == after  # nothing outside the T-branch step changed
+    # τ3d is the mission's control torque (the simulator's pressing force follows it)
+    assert after.pop("control") == {"torque_nm": -1.25, "speed_mps": 0.05}
+    assert before.pop("control") == {"torque_nm": -1.0, "speed_mps": 0.05}
+    assert before == after  # nothing else outside the T-branch step changed
     assert tb_after["detector"] == {"cusum": {"threshold_sigma": 4.2}}
     assert tb_after["trajectory"] == {"alpha_deg": 40.0, "beta_deg": 15, "omega_rad_s": 1.9}
-    assert (tb_after["torque_nm"], tb_after["speed_mps"], tb_after["retry"]) == (
-        -1.25, 0.035, {"attempts": 5, "backoff_m": 0.3})
-    assert set(tb_after) - set(tb_before) == {"torque_nm", "speed_mps"}
+    assert (tb_after["speed_mps"], tb_after["retry"]) == (0.035, {"attempts": 5, "backoff_m": 0.3})
+    assert set(tb_after) - set(tb_before) == {"speed_mps"}
     # beta_deg was already 15: not a change, not commented
-    assert {c.key for c in changes} == {"detector", "detector.cusum.threshold_sigma", "torque_nm",
-                                        "trajectory.alpha_deg", "trajectory.omega_rad_s", "speed_mps",
-                                        "retry.backoff_m"}
+    assert {(c.step_index, c.key) for c in changes} == {
+        (None, "control.torque_nm"), (1, "detector"), (1, "detector.cusum.threshold_sigma"),
+        (1, "trajectory.alpha_deg"), (1, "trajectory.omega_rad_s"), (1, "speed_mps"), (1, "retry.backoff_m")}
     assert re.search(r"omega_rad_s: 1\.9 +# tune: was 1\.6\n", text)
-    assert "torque_nm: -1.25  # tune: was -1 (inherited)" in text
+    assert "torque_nm: -1.25  # tune: was -1\n" in text
+    assert "speed_mps: 0.035  # tune: was 0.05 (inherited)" in text
     assert "# airo-mission tune: a test header" in text
-    assert text.startswith(COURSE_D.read_text().split("steps:")[0])  # the header comments and the rest kept
+    assert text.startswith(COURSE_D.read_text().split("control:")[0])  # the header comments and the rest kept
+    assert "safety: {max_joint_torque_nm: 3.76, sensor_timeout_s: 0.2}\n" in text
+
+
+def test_a_step_that_sets_its_own_torque_follows_the_tuned_one(tmp_path: Path) -> None:
+    own = tmp_path / "own.yaml"
+    own.write_text(COURSE_D.read_text().replace("      exit: branch\n", "      exit: branch\n      torque_nm: -0.8\n"))
+    loaded = load_mission(own)
+    text, changes, _ = tuned_text(loaded, {"torque_nm": -1.5}, active_dimensions())
+    tb = yaml.safe_load(text)["steps"][1]["tbranch"]
+    assert tb["torque_nm"] == -1.5 and yaml.safe_load(text)["control"]["torque_nm"] == -1.5
+    assert [(c.step_index, c.old) for c in changes] == [(None, -1.0), (1, -0.8)]
 
 
 @pytest.mark.parametrize("path", sorted(MISSIONS.glob("*.yaml")), ids=lambda p: p.name)

@@ -144,7 +144,8 @@ def _summary_lines(result: Any, outputs: dict[str, str] | None) -> list[str]:
         return ["tune: no candidate finished; nothing written"]
     lines = [f"tune: {line}" for line in header_lines(result)]
     for ch in result.best.changes:
-        lines.append(f"tune:   step {ch.step_index} {ch.key}: {ch.old} -> {ch.new}")
+        where = "mission" if ch.step_index is None else f"step {ch.step_index}"
+        lines.append(f"tune:   {where} {ch.key}: {ch.old} -> {ch.new}")
     if outputs:
         lines.append(f"tune: wrote {outputs['mission']}, {outputs['report']} and {outputs['plot']}")
     return lines

@@ -59,11 +59,6 @@ def limits_of(loaded: LoadedMission) -> Limits:
     robot, mission = loaded.robot, loaded.mission
     max_torque_nm = min(mission.safety.max_joint_torque_nm, robot.max_continuous_torque_nm)
     torque = mission.control.torque_nm
-    for step in mission.steps:
-        params = getattr(step, "tbranch", None)
-        if isinstance(params, TBranchParams) and params.torque_nm is not None:
-            torque = params.torque_nm
-            break
     return Limits(
         max_speed_mps=robot.max_speed_mps,
         max_torque_nm=max_torque_nm,
@@ -102,6 +97,7 @@ class Dimension:
     detector: str | None = None
     requires_field: str | None = None
     replaces: tuple[str, ...] = ()
+    scope: Literal["step", "mission"] = "step"
 
     def bounds(self, limits: Limits) -> tuple[float, float]:
         low = self.low(limits) if callable(self.low) else self.low
@@ -140,9 +136,12 @@ SPACE: tuple[Dimension, ...] = (
               "false triggers allowed per approach; the step sets the threshold from it", 0.001, 0.1,
               requires_field="false_trigger_budget",
               replaces=("moving_average.threshold_deg", "cusum.threshold_sigma", "sea_torque.threshold_sigma")),
-    Dimension("torque_nm", ("torque_nm",), "float",
-              "|τ3d|, the middle joint's torque while approaching (sign kept); under the traverse overload guard",
-              0.2, _max_torque, 0.05),
+    # τ3d is the mission's control.torque_nm: the simulator computes the straight-pipe posture and the
+    # wheels' pressing force (eq. 10, hence the traverse's traction) from it; a tbranch step that sets
+    # its own torque_nm gets the same value, so the engine commands what the plant assumes.
+    Dimension("torque_nm", ("control", "torque_nm"), "float",
+              "|τ3d| (sign kept): presses the wheels on the wall; under the traverse overload guard",
+              0.2, _max_torque, 0.05, scope="mission"),
     Dimension("alpha_deg", ("trajectory", "alpha_deg"), "float", "α of eq. (17): the bend's amplitude",
               20.0, _max_alpha, 0.5),
     Dimension("beta_deg", ("trajectory", "beta_deg"), "float", "β of eq. (17): the bend's offset",

@@ -47,8 +47,8 @@ def _yaml() -> Any:
 class Change:
     """One key the tuner changed in one T-branch step: ``old`` is what the step used before."""
 
-    step_index: int
-    key: str  # dotted path inside the tbranch mapping: "trajectory.omega_rad_s"
+    step_index: int | None  # None: a mission-wide key ("control.torque_nm")
+    key: str  # dotted path inside the tbranch mapping ("trajectory.omega_rad_s") or from the file's top
     old: Any
     new: Any
     added: bool  # the key was not in the file (the step used a default)
@@ -94,7 +94,7 @@ def effective_value(loaded: LoadedMission, params: TBranchParams, name: str) -> 
             return None
         value = params.detector[detector].get(field)
         return value if value is not None else _detector_default(det, field)
-    if name == "torque_nm":
+    if name == "torque_nm":  # the step's own value, else the mission's τ3d
         return params.torque_nm if params.torque_nm is not None else control.torque_nm
     if name == "speed_mps":
         return params.speed_mps if params.speed_mps is not None else control.speed_mps
@@ -103,6 +103,14 @@ def effective_value(loaded: LoadedMission, params: TBranchParams, name: str) -> 
     if name == "backoff_m":
         return params.retry.backoff_m
     return getattr(params, name, None)
+
+
+def _mission_value(loaded: LoadedMission, path: Sequence[str]) -> Any:
+    """A mission-wide value (``control.torque_nm``) as the validated model has it."""
+    node: Any = loaded.mission
+    for key in path:
+        node = getattr(node, key, None)
+    return node
 
 
 def _block(node: Any) -> None:
@@ -162,6 +170,16 @@ def apply_setting(
     by_name = {d.name: d for d in dims}
     changes: list[Change] = []
     notes: list[str] = []
+    for name, new in setting.items():
+        dim = by_name[name]
+        if dim.scope != "mission":
+            continue
+        old = _mission_value(loaded, dim.path)
+        if old is not None and _same(old, new):
+            continue
+        change = Change(None, ".".join(dim.path), old, new, not _has(doc, dim.path))
+        _set(doc, dim.path, new, change.comment() if comments else None)
+        changes.append(change)
     steps = doc["steps"]
     for index, params in tbranch_steps(loaded):
         tb = steps[index]["tbranch"]
@@ -186,7 +204,12 @@ def apply_setting(
                 continue
             if old is not None and _same(old, new):
                 continue
-            path = ("detector", *dim.path) if dim.detector is not None else dim.path
+            if dim.scope == "mission":  # the step follows only where it sets the key itself
+                if not _has(tb, dim.path[-1:]):
+                    continue
+                path: tuple[str, ...] = dim.path[-1:]
+            else:
+                path = ("detector", *dim.path) if dim.detector is not None else dim.path
             change = Change(index, ".".join(path), old, new, not _has(tb, path))
             _set(tb, path, new, change.comment() if comments else None)
             changes.append(change)
