@@ -23,6 +23,7 @@ from airo_mission.tune.objective import Score, rank_key
 from airo_mission.tune.search import candidate_mission, run_tuning
 from airo_mission.tune.space import (
     SPACE,
+    Dimension,
     active_dimensions,
     limits_of,
     omega_max_rad_s,
@@ -176,6 +177,15 @@ def test_the_best_candidate_meets_the_floor_when_any_does() -> None:
     best = result.best
     assert best in feasible
     assert best.score.first_attempt_rate == max(c.score.first_attempt_rate for c in feasible)
+
+
+def test_a_setting_the_mission_model_refuses_is_scored_as_a_failure_and_the_search_goes_on() -> None:
+    too_far = Dimension("search_m", ("search_m",), "float", "a bound the model refuses", 200.0, 300.0, 1.0)
+    result = _tiny(load_mission(COURSE_D), n_candidates=2, trials=2, dims=(too_far,), confirm=False)
+    assert [c.number for c in result.candidates] == [0, 1, 2]
+    for c in result.candidates[1:]:
+        assert c.error is not None and "search_m" in c.error and c.score.trials_n == 0
+    assert result.best is not None and result.best.number == 0
 
 
 def test_the_budget_stops_the_search() -> None:

@@ -32,6 +32,7 @@ def _candidate_entry(c: Candidate, result: TuneResult) -> dict[str, Any]:
             {"step": ch.step_index, "key": ch.key, "old": ch.old, "new": ch.new} for ch in c.changes
         ],
         "wall_time_s": c.wall_s,
+        "error": c.error,
         **c.score.as_dict(result.min_success),
     }
 
@@ -135,7 +136,8 @@ def markdown_report(result: TuneResult) -> str:
         out.append(
             f"| {name} | {s.first_attempt_rate:.3f} | {_fmt_ci(s.first_attempt_ci)} | "
             f"{s.mission_success_rate:.3f} | {_fmt_ci(s.mission_success_ci)} | {t} | "
-            f"{_fmt_ci(s.junction_time_ci, 1)} | {mark} | {describe(c.setting)} |"
+            f"{_fmt_ci(s.junction_time_ci, 1)} | {mark} | {describe(c.setting)}"
+            + (f" (invalid: {c.error})" if c.error else "") + " |"
         )
     out += [
         "",

@@ -38,7 +38,7 @@ from airo_mission.tune.space import (
 )
 from airo_mission.tune.writer import Change, effective_value, tbranch_steps, tuned_text
 
-__all__ = ["Candidate", "TuneResult", "run_tuning", "baseline_setting", "candidate_mission"]
+__all__ = ["Candidate", "TuneResult", "run_tuning", "baseline_setting", "candidate_mission", "InvalidCandidate"]
 
 
 @dataclass(frozen=True)
@@ -50,6 +50,7 @@ class Candidate:
     score: Score
     changes: tuple[Change, ...]
     wall_s: float
+    error: str | None = None  # why the setting was not a valid mission (then the score is empty)
 
 
 @dataclass
@@ -70,9 +71,10 @@ class TuneResult:
 
     @property
     def best(self) -> Candidate | None:
-        if not self.candidates:
+        valid = [c for c in self.candidates if c.error is None]
+        if not valid:
             return None
-        return min(self.candidates, key=lambda c: rank_key(c.score, self.min_success, c.number))
+        return min(valid, key=lambda c: rank_key(c.score, self.min_success, c.number))
 
     @property
     def baseline(self) -> Candidate | None:
@@ -100,9 +102,13 @@ def candidate_mission(
     text, changes, _ = tuned_text(loaded, setting, dims)
     try:
         return load_mission_text(text, loaded.path, Path(loaded.path).parent), changes
-    except MissionFileError as exc:  # a bound of the space the loader disagrees with: a bug of the space
+    except MissionFileError as exc:
         first = exc.errors[0].format() if exc.errors else str(exc)
-        raise ConfigError(f"tune: candidate {dict(setting)} is not a valid mission: {first}") from None
+        raise InvalidCandidate(f"not a valid mission: {first}") from None
+
+
+class InvalidCandidate(ConfigError):
+    """A candidate setting the mission model rejects."""
 
 
 def _sampler_seed(seed: int) -> int:
@@ -170,10 +176,16 @@ def run_tuning(
     def run(number: int, setting: dict[str, Any]) -> Score:
         nonlocal last_s
         t0 = clock()
-        mission, changes = candidate_mission(loaded, setting, dims) if number else (loaded, [])
-        score = evaluate(mission, trials=trials, seed=seed, executor=executor, stop=stop)
+        error = None
+        try:
+            mission, changes = candidate_mission(loaded, setting, dims) if number else (loaded, [])
+            score = evaluate(mission, trials=trials, seed=seed, executor=executor, stop=stop)
+        except InvalidCandidate as exc:
+            # a combination the mission model refuses (a rule between two searched fields that the
+            # space does not know): scored as a failure, so the sampler moves away from it
+            error, changes, score = str(exc), [], Score(0, 0, 0, 0, None, None, None)
         last_s = clock() - t0
-        candidate = Candidate(number, dict(setting), score, tuple(changes), last_s)
+        candidate = Candidate(number, dict(setting), score, tuple(changes), last_s, error)
         result.candidates.append(candidate)
         if on_candidate is not None:
             on_candidate(candidate, result)
