@@ -53,10 +53,25 @@ def test_optional_fields_are_searched_only_when_the_model_has_them() -> None:
     assert {"detector", "torque_nm", "alpha_deg", "beta_deg", "omega_rad_s", "speed_mps", "backoff_m"} <= names
     with_window = {d.name for d in active_dimensions(today | {"arm_window_m", "approach_speed_mps"})}
     assert {"arm_window_m", "approach_speed_mps"} <= with_window and THRESHOLDS <= with_window
-    # a false-trigger budget is searched instead of the thresholds
-    with_budget = {d.name for d in active_dimensions(today | {"false_trigger_budget"})}
-    assert "false_trigger_budget" in with_budget and with_budget.isdisjoint(THRESHOLDS)
-    assert (THRESHOLDS <= names) == ("false_trigger_budget" not in today)
+    # a false-trigger budget is searched instead of the thresholds of the detectors that can price it
+    fields = today | {"false_trigger_budget", "arm_window_m"}
+    dims = active_dimensions(fields, budget_capable=("moving_average", "sea_torque"))
+    with_budget = {d.name for d in dims}
+    assert "false_trigger_budget" in with_budget and with_budget & THRESHOLDS == {"cusum.threshold_sigma"}
+    budget = next(d for d in dims if d.name == "false_trigger_budget")
+    assert budget.only_detectors == ("moving_average", "sea_torque")
+    limits = limits_of(load_mission(COURSE_D))
+    for detector, has_budget in (("moving_average", True), ("cusum", False), ("sea_torque", True)):
+        def pick(name, kind, low, high, step, choices, detector=detector):
+            return detector if kind == "choice" else low
+
+        setting = suggest_setting(pick, limits, dims)
+        assert ("false_trigger_budget" in setting) == has_budget, setting
+        assert ("cusum.threshold_sigma" in setting) == (detector == "cusum")
+        assert "arm_window_m" in setting  # the budget and the approach speed need the window: always searched
+    # no detector can price a budget: the budget is not searched and every threshold is
+    none = {d.name for d in active_dimensions(fields, budget_capable=())}
+    assert "false_trigger_budget" not in none and THRESHOLDS <= none
 
 
 @pytest.mark.parametrize("end", ["low", "high"])

@@ -89,6 +89,8 @@ def baseline_setting(loaded: LoadedMission, dims: tuple[Dimension, ...]) -> dict
     for dim in dims:
         if dim.detector is not None and dim.detector != detector:
             continue
+        if dim.only_detectors is not None and detector not in dim.only_detectors:
+            continue
         value = effective_value(loaded, params, dim.name)
         if value is not None:
             setting[dim.name] = value

@@ -14,6 +14,7 @@ threshold from it).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass
@@ -32,6 +33,7 @@ __all__ = [
     "suggest_setting",
     "Suggest",
     "omega_max_rad_s",
+    "budget_detectors",
     "describe",
 ]
 
@@ -97,6 +99,7 @@ class Dimension:
     detector: str | None = None
     requires_field: str | None = None
     replaces: tuple[str, ...] = ()
+    only_detectors: tuple[str, ...] | None = None  # only when one of these detectors is chosen
     scope: Literal["step", "mission"] = "step"
 
     def bounds(self, limits: Limits) -> tuple[float, float]:
@@ -132,6 +135,8 @@ SPACE: tuple[Dimension, ...] = (
     Dimension("sea_torque.threshold_sigma", ("sea_torque", "threshold_sigma"), "float",
               "matched-filter level of the fused ψ1/ψ2 statistic in σ", 2.0, 12.0, 0.1,
               detector="sea_torque"),
+    # needs arm_window_m (searched whenever the model has it) and a detector that can price a budget:
+    # for those detectors it stands in for their threshold, the others keep theirs
     Dimension("false_trigger_budget", ("false_trigger_budget",), "log",
               "false triggers allowed per approach; the step sets the threshold from it", 0.001, 0.1,
               requires_field="false_trigger_budget",
@@ -163,18 +168,49 @@ SPACE: tuple[Dimension, ...] = (
 
 
 def active_dimensions(
-    fields: Collection[str] | None = None, space: tuple[Dimension, ...] = SPACE
+    fields: Collection[str] | None = None,
+    space: tuple[Dimension, ...] = SPACE,
+    budget_capable: Collection[str] | None = None,
 ) -> tuple[Dimension, ...]:
     """The dimensions usable with a mission model whose ``TBranchParams`` has ``fields``.
 
     ``fields`` defaults to today's ``TBranchParams.model_fields``. An entry
     whose field is missing is dropped; an active entry drops the ones it
-    ``replaces``.
+    ``replaces`` among the detectors it applies to (``budget_capable``,
+    default :func:`budget_detectors`); with none, it is dropped itself.
     """
     have = set(TBranchParams.model_fields if fields is None else fields)
-    kept = [d for d in space if d.requires_field is None or d.requires_field in have]
-    replaced = {name for d in kept for name in d.replaces}
-    return tuple(d for d in kept if d.name not in replaced)
+    pricing = budget_detectors() if budget_capable is None else tuple(budget_capable)
+    kept = []
+    for d in space:
+        if d.requires_field is not None and d.requires_field not in have:
+            continue
+        if d.replaces:  # the budget: only for the detectors that can set their threshold from it
+            d = dataclasses.replace(d, only_detectors=pricing)
+        kept.append(d)
+    by_name = {d.name: d for d in kept}
+    replaced: set[str] = set()
+    for d in kept:
+        for name in d.replaces:
+            target = by_name.get(name)
+            if target is not None and (d.only_detectors is None or target.detector in d.only_detectors):
+                replaced.add(name)
+    return tuple(d for d in kept if d.name not in replaced and d.only_detectors != ())
+
+
+def budget_detectors() -> tuple[str, ...]:
+    """The built-in detectors that can set their threshold from a false-trigger budget (none before that lands)."""
+    try:
+        from airo_mission.detection import base
+    except ImportError:  # pragma: no cover
+        return ()
+    supports = getattr(base, "supports_budget", None)
+    if supports is None:
+        return ()
+    from airo_mission.registry import DETECTORS, Registry
+
+    registry = Registry(DETECTORS, "detector")
+    return tuple(name for name in BUILTIN_DETECTORS if name in registry and supports(registry.get(name)))
 
 
 def omega_max_rad_s(alpha_deg: float, limits: Limits) -> float:
@@ -204,6 +240,8 @@ def suggest_setting(suggest: Suggest, limits: Limits, dims: tuple[Dimension, ...
     detector = None
     for dim in dims:
         if dim.detector is not None and dim.detector != detector:
+            continue
+        if dim.only_detectors is not None and detector not in dim.only_detectors:
             continue
         low, high = dim.bounds(limits)
         if dim.kind == "choice":

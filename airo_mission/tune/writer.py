@@ -215,6 +215,8 @@ def apply_setting(
             changes.append(change)
             if dim.detector is not None:
                 adapted.append(dim.path[-1])
+            elif name == "false_trigger_budget":  # it sets the threshold: no per-attempt threshold beside it
+                adapted += list(THRESHOLD_FIELDS)
             elif name in _ADAPTED:
                 adapted.append(_ADAPTED[name])
         _drop_adaptations(tb, sorted(set(adapted)), notes)
