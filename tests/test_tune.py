@@ -49,10 +49,14 @@ def test_optional_fields_are_searched_only_when_the_model_has_them() -> None:
     assert {d.requires_field for d in SPACE if d.requires_field} == NEW_FIELDS
     today = set(TBranchParams.model_fields)
     names = {d.name for d in active_dimensions(today)}
-    assert names.isdisjoint(NEW_FIELDS - today)  # absent fields are filtered out
+    assert names.isdisjoint(NEW_FIELDS - today)  # absent fields are filtered out, present ones searched
     assert {"detector", "torque_nm", "alpha_deg", "beta_deg", "omega_rad_s", "speed_mps", "backoff_m"} <= names
-    with_window = {d.name for d in active_dimensions(today | {"arm_window_m", "approach_speed_mps"})}
+    assert {"arm_window_m", "approach_speed_mps"} & today <= names
+    before = today - NEW_FIELDS  # the model before the map-aware fields
+    assert {d.name for d in active_dimensions(before)}.isdisjoint(NEW_FIELDS)
+    with_window = {d.name for d in active_dimensions(before | {"arm_window_m", "approach_speed_mps"})}
     assert {"arm_window_m", "approach_speed_mps"} <= with_window and THRESHOLDS <= with_window
+    today = before
     # a false-trigger budget is searched instead of the thresholds of the detectors that can price it
     fields = today | {"false_trigger_budget", "arm_window_m"}
     dims = active_dimensions(fields, budget_capable=("moving_average", "sea_torque"))
@@ -85,7 +89,10 @@ def test_every_corner_of_the_space_is_a_mission_within_the_robots_limits(end: st
 
         setting = suggest_setting(pick, limits, dims)
         assert setting["detector"] == detector
-        assert [k for k in setting if k in THRESHOLDS] == [f"{detector}.threshold_{'deg' if detector == 'moving_average' else 'sigma'}"]
+        priced = next((d.only_detectors for d in dims if d.name == "false_trigger_budget"), ())
+        own = f"{detector}.threshold_{'deg' if detector == 'moving_average' else 'sigma'}"
+        assert [k for k in setting if k in THRESHOLDS] == ([] if detector in priced else [own])
+        assert ("false_trigger_budget" in setting) == (detector in priced)
         assert 0 < setting["speed_mps"] <= loaded.robot.max_speed_mps
         assert setting["torque_nm"] < 0 and abs(setting["torque_nm"]) < limits.traverse_torque_nm
         assert math.radians(setting["alpha_deg"]) * setting["omega_rad_s"] <= loaded.robot.joint_speed_rad_s
@@ -139,6 +146,21 @@ def test_a_step_that_sets_its_own_torque_follows_the_tuned_one(tmp_path: Path) -
     tb = yaml.safe_load(text)["steps"][1]["tbranch"]
     assert tb["torque_nm"] == -1.5 and yaml.safe_load(text)["control"]["torque_nm"] == -1.5
     assert [(c.step_index, c.old) for c in changes] == [(None, -1.0), (1, -0.8)]
+
+
+def test_a_key_only_some_detectors_take_is_removed_when_the_tuner_picks_another_detector(tmp_path: Path) -> None:
+    # as a false-trigger budget is for a detector that cannot price one (here on a stand-in key, search_m)
+    own = tmp_path / "own.yaml"
+    own.write_text(COURSE_D.read_text().replace("      exit: branch\n", "      exit: branch\n      search_m: 0.6\n"))
+    loaded = load_mission(own)
+    dims = (*active_dimensions(), Dimension("search_m", ("search_m",), "float", "stand-in", 0.1, 1.0, 0.1,
+                                            only_detectors=("moving_average",)))
+    text, changes, notes = tuned_text(loaded, {"detector": "cusum", "cusum.threshold_sigma": 4.0}, dims)
+    assert "search_m" not in yaml.safe_load(text)["steps"][1]["tbranch"]
+    assert (1, "search_m", 0.6, None) in [(c.step_index, c.key, c.old, c.new) for c in changes]
+    assert any("search_m removed" in n for n in notes)
+    kept, _, _ = tuned_text(loaded, {"detector": "moving_average"}, dims)
+    assert yaml.safe_load(kept)["steps"][1]["tbranch"]["search_m"] == 0.6
 
 
 @pytest.mark.parametrize("path", sorted(MISSIONS.glob("*.yaml")), ids=lambda p: p.name)

@@ -219,6 +219,13 @@ def apply_setting(
                 adapted += list(THRESHOLD_FIELDS)
             elif name in _ADAPTED:
                 adapted.append(_ADAPTED[name])
+        for dim in dims:  # a budget the new detector cannot price would make the step invalid
+            priced = dim.only_detectors
+            if priced is not None and detector not in priced and dim.path[0] in tb and "detector" in setting:
+                old = tb[dim.path[0]]
+                del tb[dim.path[0]]
+                changes.append(Change(index, dim.path[0], old, None, False))
+                notes.append(f"step {index}: {dim.path[0]} removed ({detector} sets its own threshold)")
         _drop_adaptations(tb, sorted(set(adapted)), notes)
     return changes, notes
 
