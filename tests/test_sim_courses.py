@@ -34,13 +34,13 @@ def test_in_plane_gravity_of_each_course(course: str, gamma: float, scale: float
         assert abs(((c.gamma_deg - gamma) + 180) % 360 - 180) < 1e-6
     assert c.wall_in_front == (course in WALL_IN_FRONT)
     assert c.head_into_opposite_leg == (course == "C")
-    assert (c.rim_release_m > 0) == (course not in WALL_IN_FRONT)
+    assert c.release_travel_m == pytest.approx(RobotParams().sphere_wheel_radius_m)  # one release, every route
 
 
 def test_windows_come_from_geometry() -> None:
     r = RobotParams()
     c = tee_conditions(_tee("D"), r, 0.104)
-    assert c.window_m == pytest.approx(0.104 / 4)
+    assert c.window_m == pytest.approx(0.104 / 2)  # the head's centre before the exit leg's axis
     assert c.stall_m == pytest.approx(0.104 - r.sphere_wheel_radius_m)
     wider = tee_conditions(_tee("D"), r, 0.127)
     assert wider.window_m > c.window_m
@@ -50,8 +50,13 @@ def test_predicted_steps_order_like_table_iii() -> None:
     r = RobotParams()
     steps = {c: predicted_step_deg(load_pipe(f"courses/{c}"), 1, r) for c in COURSES}
     assert min(steps, key=steps.__getitem__) == "D"
-    # course effects lower D below the bare partial model at gamma = 0
-    assert steps["D"] < transient_report(r)["delta_psi2_deg"] - 0.2
+    # the gravity preload lowers D below the bare partial model at gamma = 0
+    assert steps["D"] < transient_report(r)["delta_psi2_deg"] - 0.05
+    # one release for every route: the wall in front changes nothing in the step (A and B: both s = 0)
+    assert steps["A"] == pytest.approx(steps["B"], abs=1e-12)
+    for t in (0.3, 0.6, 0.7, 1.0):
+        a = predicted_step_deg(load_pipe("courses/A"), 1, r, at_s=t)
+        assert a == pytest.approx(predicted_step_deg(load_pipe("courses/B"), 1, r, at_s=t), abs=1e-12)
     assert steps["D"] < steps["H"] and steps["D"] < steps["B"]
     assert all(steps[c] >= 1.4 for c in WALL_IN_FRONT), steps
     assert all(s > 0.8 for s in steps.values())
@@ -66,7 +71,7 @@ def test_contact_loss_shows_as_a_positive_step_in_psi2() -> None:
     b = backend("D")
     n = ticks_to_contact_loss(b)
     before = drive(b, FORWARD, n - 1)[-1].psi2_deg
-    after = drive(b, FORWARD, 6)
+    after = drive(b, FORWARD, 19)  # the sphere leaves the edge 0.65 s after it, then 0.3 s of transient
     gt = b.ground_truth()
     assert len(gt["contact_losses"]) == 1 and gt["contact_losses"][0]["tee_index"] == 1
     assert after[-1].psi2_deg - before > 0.8
@@ -86,7 +91,7 @@ def test_early_switch_passes_into_the_exit_leg() -> None:
 
 def test_late_switch_fails_in_the_sensors() -> None:
     b = backend("D")
-    drive(b, FORWARD, ticks_to_contact_loss(b) + 12)  # 0.6 s after contact loss
+    drive(b, FORWARD, ticks_to_contact_loss(b) + 24)  # 1.2 s after contact loss: 60 mm, past Dp/2
     frames = angle_trajectory(b, 30)
     tr = b.ground_truth()["traverses"][-1]
     assert tr["passed"] is False and tr["reason"] == "late"
@@ -167,7 +172,7 @@ def test_torque_loop_restores_tau3_while_psi2_stays_raised() -> None:
     r = RobotParams()
     b = backend("D")
     before = drive(b, FORWARD, ticks_to_contact_loss(b) - 1)[-1]
-    first = drive(b, FORWARD, 1)[-1]
+    first = drive(b, FORWARD, 14)[-1]  # the sphere leaves the edge (0.65 s)
     later = drive(b, FORWARD, 20)[-1]
     assert later.psi2_deg - before.psi2_deg > 1.0
     # the PI loop moves the motor: ψ1 follows ψ2 so that τ3 returns to τ3d

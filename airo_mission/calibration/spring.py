@@ -4,7 +4,7 @@ When the head sphere leaves the wall at a tee, link 4 swings on its spring
 and the middle joint angle steps up (ψ2 rises ~1.5-2.7° within ~0.2 s). The
 simulator's own chain gives that step for any K and Θnat
 (:func:`airo_mission.backends.sim.step_model.build_step_curve`: eqs 9-11,
-rubber, eq. 12, with the tee's gravity and rim), so calibration fits *that*
+rubber, eq. 12, with the tee's gravity and the sphere rolling off the edge), so calibration fits *that*
 model to the recorded ψ2 with :func:`scipy.optimize.least_squares`: per
 transient a baseline and the contact-loss time (between ticks), shared
 spring parameters. Only transients recorded under torque control for at
@@ -98,7 +98,8 @@ def find_transients(run: RunRecord, robot: RobotParams) -> list[Transient]:
         if rise < RISE_DEG or abs(chain - odo) > TEE_NEAR_M:
             continue  # a drop (contact restored), a torque step, or away from any tee
         cond = tee_conditions(tee, robot, dp)
-        expected = build_step_curve(cond, robot, float(c["tau3d_nm"][j]), pipe_diameter_m=dp).at(0.5) * robot.pot2_gear_ratio
+        full = build_step_curve(cond, robot, float(c["tau3d_nm"][j]), pipe_diameter_m=dp)
+        expected = full.at(full.release_s + 0.5) * robot.pot2_gear_ratio  # 0.5 s after the sphere left the edge
         if rise < 0.5 * expected:
             continue  # too small for this tee's contact loss: noise, or a second jump on a raised level
         stop = min(len(run), j + after_max, jumps[n + 1] - 6 if n + 1 < len(jumps) else len(run))

@@ -58,8 +58,8 @@ class TeeConditions:
     """Head travel past the opening's edge at which the head meets the far wall."""
     window_m: float
     """Head travel past the edge by which the head must start turning to take the exit leg."""
-    rim_release_m: float
-    """Head travel over which the opening's rim releases the head (no wall in front), 0 = at once."""
+    release_travel_m: float
+    """Head travel past the edge over which the sphere rolls off the edge (:mod:`.edge_release`), every route."""
     climb_fraction: float
     """sin of the exit leg's climb: the share of the robot's weight the traverse must lift."""
     entry_climb_sin: float = 0.0
@@ -95,15 +95,16 @@ def tee_conditions(tee: PipeTee, robot: RobotParams, pipe_diameter_m: float = DE
     gamma = math.degrees(math.atan2(-gy, gx)) if scale > 1e-9 else 0.0
     rr = robot.sphere_wheel_radius_m
     dp = pipe_diameter_m
-    # The turn must start (the middle joint bending past its straight angle)
-    # while the head's centre is still in the near half of the way to the exit
-    # leg's axis: a quarter of the opening past the edge.
-    window = dp / 4.0
-    # With no wall in front the opening is a side hole of an equal tee: its rim
-    # curves towards the head, so the sphere's contact is released over the
-    # rim's sag across the sphere's width instead of at once.
-    half = min(rr, dp / 2.0)
-    rim = 0.0 if tee.wall_in_front else dp / 2.0 - math.sqrt((dp / 2.0) ** 2 - half * half)
+    # The head sphere has left the near edge once its centre is Rr past it
+    # (edge_release). The turn must start before the head's centre passes
+    # the exit leg's axis, half the opening (Dp/2) past the near edge: turned
+    # later, the sphere swings onto the far half of the mouth, whose edge is
+    # the far side of the same intersection curve, and is deflected along
+    # the main line instead of into the exit. With a wall in front that far
+    # side is a wall: the head pushes on it and the robot stalls with the
+    # sphere at the wall (stall_m = Dp − Rr), so a later turn still passes.
+    window = dp / 2.0
+    release = rr
     climb = max(0.0, d_out[2]) if tee.turns else max(0.0, d_in[2])
     return TeeConditions(
         gamma_deg=gamma,
@@ -114,7 +115,7 @@ def tee_conditions(tee: PipeTee, robot: RobotParams, pipe_diameter_m: float = DE
         opening_m=dp,
         stall_m=dp - rr,
         window_m=window,
-        rim_release_m=rim,
+        release_travel_m=release,
         climb_fraction=climb,
         entry_climb_sin=d_in[2],
         exit_climb_sin=d_out[2],

@@ -4,10 +4,13 @@ Chain (section III of the paper, PHYSICS.md):
 
 1. n3(t) from the partial dynamic model (eqs 9-11) with the tee's in-plane
    gravity (:mod:`.contact_loss`).
-2. With no wall in front the head leaves a side hole whose rim curves towards
-   it, so the head's support is released over the rim length as the robot
-   drives on (:class:`.course_geometry.TeeConditions.rim_release_m`): the
-   n3 drop reached at time t is scaled by min(1, v·t / rim).
+2. On every route the head sphere rolls over the edge of the tee's
+   intersection curve, so its support is released over the travel the
+   geometry gives (:mod:`.edge_release`: ρ(y), 0 at the edge, 1 when the
+   centre is Rr past it). Eq. (9) under the "held" reading is linear, so the
+   n3 drop is the superposition of the partial model's response to a sudden
+   loss, each share dρ starting when the robot's advance releases it:
+   Δn3(t) = Σ dρ(t') · Δn3_sudden(t − t') (a convolution on the grid).
 3. Rubber restoration on the stiffening law F = a·d^p, with the gravity
    preload of the wheel at p3 (the weight of the links the eq.-(10) balance
    does not hold, pressing link 3's wheel on its wall) — :mod:`.rubber`.
@@ -24,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.signal import fftconvolve
 
 from airo_mission.backends.sim.contact_loss import (
     GRAVITY_MPS2,
@@ -32,14 +36,19 @@ from airo_mission.backends.sim.contact_loss import (
     Reading,
 )
 from airo_mission.backends.sim.course_geometry import TeeConditions
+from airo_mission.backends.sim.edge_release import released_share
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.robot.geometry import shaft_space_m
 from airo_mission.robot.params import RobotParams
 
-__all__ = ["StepCurve", "build_step_curve", "gravity_preload_n", "predicted_step_deg"]
+__all__ = ["StepCurve", "build_step_curve", "gravity_preload_n", "predicted_step_deg", "DETECTION_HORIZON_S"]
 
 GRID_DT_S = 1e-3
 GRID_END_S = 3.0
+"""The grid runs this long after the support is fully released (the partial model settles within ~1 s)."""
+GRID_MAX_S = 30.0
+DETECTION_HORIZON_S = 0.2
+"""The paper's detection horizon, counted from the sphere leaving the edge."""
 
 
 def gravity_preload_n(cond: TeeConditions, robot: RobotParams) -> float:
@@ -60,6 +69,8 @@ class StepCurve:
     dt_s: float
     theta3_change_deg: NDArray[np.float64]
     n3_n: NDArray[np.float64]
+    release_s: float = 0.0
+    """When the sphere leaves the edge (its centre Rr past it), after contact loss [s]; inf when standing still."""
 
     def at(self, t_s: float) -> float:
         """Δθ3 at ``t_s`` after contact loss (linear interpolation, held past the end)."""
@@ -98,15 +109,22 @@ def build_step_curve(
             pipe_diameter_m=pipe_diameter_m,
         ),
     )
-    ts = np.arange(0.0, GRID_END_S + GRID_DT_S / 2, GRID_DT_S)
-    n3 = np.maximum(model.n3(ts), 0.0)
-    n0 = float(n3[0])
-    if cond.rim_release_m > 0.0:
-        release = np.minimum(1.0, abs(speed_mps) * ts / cond.rim_release_m) if speed_mps else np.zeros_like(ts)
-        n3 = n0 - (n0 - n3) * release
+    v = abs(speed_mps)
+    release_s = cond.release_travel_m / v if v > 0.0 else math.inf
+    end_s = min(GRID_MAX_S, GRID_END_S + (release_s if math.isfinite(release_s) else 0.0))
+    ts = np.arange(0.0, end_s + GRID_DT_S / 2, GRID_DT_S)
+    n3_sudden = np.maximum(model.n3(ts), 0.0)
+    n0 = float(n3_sudden[0])
+    if v > 0.0:
+        share = released_share(v * ts, robot, pipe_diameter_m)
+        d_share = np.diff(share, prepend=0.0)
+        drop = fftconvolve(d_share, n0 - n3_sudden)[: ts.shape[0]]
+        n3 = n0 - drop
+    else:
+        n3 = np.full_like(ts, n0)  # a robot standing at the edge keeps its head on it
     preload = gravity_preload_n(cond, robot)
     dth = _eq12_adding_deg(n0, n3, robot, preload)
-    return StepCurve(GRID_DT_S, dth, n3)
+    return StepCurve(GRID_DT_S, dth, n3, release_s)
 
 
 def _eq12_adding_deg(n0: float, n3: NDArray[np.float64], robot: RobotParams, preload_n: float) -> NDArray[np.float64]:
@@ -130,12 +148,14 @@ def predicted_step_deg(
     torque_nm: float = -1.0,
     *,
     speed_mps: float = 0.05,
-    at_s: float = 0.2,
+    at_s: float | None = None,
 ) -> float:
-    """Δψ2 [deg] the simulator predicts ``at_s`` after the head loses contact at tee ``tee_index``.
+    """Δψ2 [deg] the simulator predicts ``at_s`` after the head reaches the edge of tee ``tee_index``.
 
-    ``tee_index`` is the segment index of the tee in ``pipe.segments``. This
-    is the step the detector has to see within the paper's 0.2 s horizon.
+    ``tee_index`` is the segment index of the tee in ``pipe.segments``.
+    ``at_s`` None: 0.2 s (the paper's detection horizon) after the sphere
+    has left the edge (its centre Rr past it, :mod:`.edge_release`), which at
+    0.05 m/s is 0.65 s + 0.2 s after the head's centre reached the edge.
     """
     from airo_mission.backends.sim.course_geometry import tee_conditions
     from airo_mission.errors import ConfigError
@@ -148,4 +168,5 @@ def predicted_step_deg(
         raise ConfigError(f"segment {tee_index} of pipe '{pipe.name}' is not a tee; tees are at {tees}")
     cond = tee_conditions(tee, robot, pipe.inner_diameter_m)
     curve = build_step_curve(cond, robot, torque_nm, speed_mps, pipe_diameter_m=pipe.inner_diameter_m)
-    return curve.at(at_s) * robot.pot2_gear_ratio
+    t = curve.release_s + DETECTION_HORIZON_S if at_s is None else at_s
+    return curve.at(t) * robot.pot2_gear_ratio
