@@ -111,15 +111,15 @@ def test_without_slip_a_retry_repeats_the_failed_attempt() -> None:
     """The reason for the slip model: backing off by odometry returns to the same true spot.
 
     Every retry then meets the edge at the same phase of the 50 ms ticks: the
-    switch distances differ by whole ticks at most, and some runs fail all
-    five attempts at the identical distance.
+    switch distances differ by whole ticks at most, and some runs repeat the
+    failed attempt ('late' again on the retry).
     """
     retried = [t for t in _retried(_course_d_with_freeze(0.0), range(6)) if len(t) >= 2]
     assert retried
     for traverses in retried:
         phases = _tick_phases_m(traverses)
         assert max(phases) - min(phases) < 1e-5
-    assert any(len(t) == 5 and not any(x["passed"] for x in t) for t in retried)
+    assert any(len(t) >= 3 and t[0]["reason"] == t[1]["reason"] == "late" for t in retried)
 
 
 def test_with_slip_retries_differ_and_sometimes_succeed() -> None:

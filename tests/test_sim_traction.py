@@ -9,9 +9,13 @@ from sim_helpers import FORWARD, QUIET, angle_trajectory, backend, drive, ticks_
 from airo_mission.backends.sim.course_geometry import tee_conditions
 from airo_mission.backends.sim.traction import (
     FRICTION_CLIP_SIGMAS,
+    WHEEL_PAIRS,
     SurfaceFriction,
-    pairs_in_contact,
+    bend_reaction_n,
+    head_presses_a_wall,
     pressing_normal_force_n,
+    sphere_normal_force_n,
+    tee_normal_force_n,
     traction_budget,
 )
 from airo_mission.mission.loader import load_pipe
@@ -23,26 +27,34 @@ R = RobotParams()
 N_PAIR = pressing_normal_force_n(R, -1.0)
 
 
-def _margin_n(course: str, mu: float = R.wheel_wall_friction_coefficient) -> float:
-    pipe = load_pipe(f"courses/{course}")
-    tee = next(f for _, f in pipe.features if isinstance(f, PipeTee))
-    return traction_budget(tee_conditions(tee, R, pipe.inner_diameter_m), R, mu, N_PAIR).margin_n
-
-
 def _cond(course: str):  # type: ignore[no-untyped-def]
     pipe = load_pipe(f"courses/{course}")
     tee = next(f for _, f in pipe.features if isinstance(f, PipeTee))
     return tee_conditions(tee, R, pipe.inner_diameter_m)
 
 
-def test_pressing_normal_force_follows_the_torque() -> None:
-    assert N_PAIR == pytest.approx(29.6, abs=0.3)  # eq. (10) at γ-free, τ3d = −1 Nm
+def _margin_n(course: str, mu: float = R.wheel_wall_friction_coefficient, robot: RobotParams = R) -> float:
+    c = _cond(course)
+    return traction_budget(c, robot, mu, tee_normal_force_n(c, robot, -1.0)).margin_n
+
+
+def test_normal_forces_are_those_of_eq10() -> None:
+    assert N_PAIR == pytest.approx(29.6, abs=0.3)  # eq. (10) just as the head lets go, τ3d = −1 Nm
     assert pressing_normal_force_n(R, -2.0) > N_PAIR
+    # nothing in front: the head spring presses nothing, the pairs carry τ3d alone: −τ3d/(L3·sin φ3)
+    arm = (R.link3_length_m**2 - 0.016**2) ** 0.5
+    assert tee_normal_force_n(_cond("B"), R, -1.0) == pytest.approx(1.0 / arm, rel=0.02)
+    assert tee_normal_force_n(_cond("A"), R, -1.0) == pytest.approx(N_PAIR)
+    # the spheres: K·(Θnat − θ4)/(L4·sin φ4), 0.6646 Nm/rad · 1.572 rad / 0.1219 m
+    assert sphere_normal_force_n(R) == pytest.approx(8.57, abs=0.05)
+    # the front body on the tee: ½·|τ3d| over link 3's arm (corner) or link 3 + the head's (far wall)
+    assert bend_reaction_n(_cond("B"), R, -1.0) == pytest.approx(0.5 / arm, rel=1e-6)
+    assert bend_reaction_n(_cond("A"), R, -1.0) == pytest.approx(0.5 / (arm + 0.1219), rel=1e-3)
 
 
 def test_no_wall_in_front_leaves_less_margin() -> None:
-    assert pairs_in_contact(_cond("A")) == 3 and pairs_in_contact(_cond("B")) == 2
-    assert pairs_in_contact(_cond("C")) == 2  # the head hangs in the opposite leg: nothing to push on
+    assert head_presses_a_wall(_cond("A")) and not head_presses_a_wall(_cond("B"))
+    assert not head_presses_a_wall(_cond("C"))  # the head hangs in the opposite leg: nothing to push on
     assert _margin_n("B") < _margin_n("A")
     assert _margin_n("H") < _margin_n("F")  # same climb, with and without a wall in front
 
@@ -53,11 +65,32 @@ def test_climbing_is_harder_than_descending() -> None:
     assert _margin_n("F") < _margin_n("A") < _margin_n("G")
 
 
-def test_every_course_passes_at_the_nominal_friction_and_fails_on_a_slippery_wall() -> None:
+def test_a_level_route_cannot_fail_on_coulomb_friction_alone() -> None:
+    """Every force of a level route scales with μ: its margin is μ·(3N − sliding normal forces), > 0 for any μ."""
+    for mu in (0.05, 0.3, 0.6, 1.2):
+        assert _margin_n("B", mu) == pytest.approx(mu * _margin_n("B", 1.0), rel=1e-9)
+        assert _margin_n("B", mu) > 0.0
+    c = _cond("B")
+    expected = WHEEL_PAIRS * tee_normal_force_n(c, R, -1.0) - sphere_normal_force_n(R) - bend_reaction_n(c, R, -1.0)
+    assert _margin_n("B", 1.0) == pytest.approx(expected)
+
+
+def test_the_climb_sets_the_critical_friction() -> None:
+    """μcrit = weight / (3N − sliding normal forces): H lifts link 3 (8.0 N), D lifts the head (4.2 N)."""
+    c = _cond("H")
+    n = tee_normal_force_n(c, R, -1.0)
+    net = WHEEL_PAIRS * n - sphere_normal_force_n(R) - bend_reaction_n(c, R, -1.0)
+    mu_crit = R.link3_mass_kg * 9.81 / net
+    assert _margin_n("H", mu_crit * 1.001) > 0.0 > _margin_n("H", mu_crit * 0.999)
+    assert mu_crit == pytest.approx(0.48, abs=0.01)
     for course in "ABCDEFGHIJ":
-        assert _margin_n(course) > 0.0, course
-    for course in "BCDEH":  # nothing in front to push on, not helped enough by gravity
-        assert _margin_n(course, mu=0.3) < 0.0, course
+        assert _margin_n(course) > 0.0, course  # every course passes at the nominal μ
+    for course in "DH":
+        assert _margin_n(course, mu=0.2) < 0.0, course  # and a climb fails on a slippery wall
+    # the fitted corner drag adds only where nothing is in front
+    drag = RobotParams(traverse_corner_resistance_n=5.0)
+    assert _margin_n("B", robot=drag) == pytest.approx(_margin_n("B") - 5.0)
+    assert _margin_n("A", robot=drag) == pytest.approx(_margin_n("A"))
 
 
 def test_friction_draws_are_lognormal_around_the_nominal() -> None:
@@ -91,7 +124,7 @@ def test_friction_per_traverse_is_deterministic_per_seed() -> None:
 
 def test_traction_failure_stalls_odometry_while_the_wheels_turn() -> None:
     slippery = RobotParams(wheel_wall_friction_coefficient=0.25)
-    b = backend("B", robot=slippery, noise=QUIET)
+    b = backend("H", robot=slippery, noise=QUIET)
     drive(b, FORWARD, ticks_to_contact_loss(b) + 1)  # an early switch: geometrically fine
     frames = angle_trajectory(b, 40)
     tr = b.ground_truth()["traverses"][-1]
@@ -102,7 +135,7 @@ def test_traction_failure_stalls_odometry_while_the_wheels_turn() -> None:
     psi2d = slippery.pot2_gear_ratio * 30.0
     assert psi2d - frames[-1].psi2_deg > 40.0  # the joint cannot follow
     # the same switch on a normal wall passes
-    ok = backend("B", noise=QUIET)
+    ok = backend("H", noise=QUIET)
     drive(ok, FORWARD, ticks_to_contact_loss(ok) + 1)
     angle_trajectory(ok, 40)
     assert ok.ground_truth()["traverses"][-1]["passed"] is True

@@ -73,7 +73,12 @@ def test_columns_hold_what_their_names_say(run_rows: list[dict[str, str]]) -> No
             assert math.isnan(f["delta_psi2_deg"]) and math.isnan(f["detector_statistic"])
     assert {"TORQUE", "ANGLE"} <= modes
     approach = sum(1 for r in run_rows if r["state"].endswith("_approach"))
-    assert armed >= approach - 10  # all but the moving average's warm-up (min_samples 10)
+    # each attempt's approach re-arms the detector: all but its moving average's warm-up (min_samples 10)
+    approaches = sum(
+        1 for a, b in zip([{"state": ""}, *run_rows], run_rows, strict=False)
+        if b["state"].endswith("_approach") and not a["state"].endswith("_approach")
+    )
+    assert armed >= approach - 10 * approaches
     times = [float(r["t_s"]) for r in run_rows]
     assert times == sorted(times) and all(abs(b - a - 0.05) < 1e-6 for a, b in zip(times, times[1:], strict=False))
     odo = [float(r["odometry_m"]) for r in run_rows]

@@ -83,11 +83,14 @@ class RobotParams(BaseModel):
     # Traction through a tee (docs/simulator.md, "Traction model"); not in the paper
     wheel_wall_friction_coefficient: float = Field(
         0.6, gt=0, le=2.0,
-        description="nominal friction coefficient mu of the wheel rubber on the pipe wall (dimensionless)",
+        description="nominal Coulomb friction coefficient mu of the rubber on the pipe wall (dimensionless)",
     )
     traverse_corner_resistance_n: float = Field(
-        24.0, ge=0,
-        description="force to push the front body round a sharp corner with nothing in front to push on [N]",
+        0.0, ge=0,
+        description=(
+            "fitted (docs/simulator.md, 'Fitted parameters'): drag beyond the derived contact forces when the"
+            " front body turns with nothing in front [N]; 0 = the derived forces alone"
+        ),
     )
 
     @model_validator(mode="after")

@@ -202,6 +202,8 @@ class SimBackend(Backend):
         self._t = t0 + self.period_s
         if plant.pending is not None:
             plant.update_pending(self._theta3)
+        elif plant.traversing is not None and fw.mode == Mode.ANGLE:
+            plant.update_traversing(fw.command.angle_deg, self._theta3)
 
     def _frame(self, active: Any) -> SensorFrame:
         fw, r = self.firmware, self.robot

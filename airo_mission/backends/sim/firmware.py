@@ -10,8 +10,12 @@ Modes follow :class:`~airo_mission.backends.base.Mode`:
   the joint holds like BRAKE; the wheels stop).
 
 The motor is velocity-driven: the controller's output is the motor-side
-angular rate, limited to the joint speed of Table I (1.43 rad/s); the SEA
-twist is limited to the peak torque (the motor stalls there). A watchdog
+angular rate, limited by the DC motor's torque-speed line
+(:func:`.bend_load.motor_rate_limit_rad_s`): Table I's joint speed
+(1.43 rad/s) with no load, falling linearly to zero at the peak torque
+(15 Nm) while the motor drives against the SEA's torque (moving with the
+torque it delivers); the SEA twist is limited to the peak torque (the motor
+stalls there). A watchdog
 brakes when no command came for 0.2 s. The loops act on noise-free readings
 (the firmware filters its own ADC); the host sees the noisy ones.
 
@@ -150,6 +154,7 @@ class JointFirmware:
             return theta3
         r1, r2 = self._r1, self._r2
         rmax, twist = self._rate_max_deg_s, self._twist_max_deg
+        inv_twist = 1.0 / twist  # SEA twist / twist at the peak torque = |τ3| / τ_peak
         offset = self.command.torque_nm / self._ke
         psi2d = psi2_target_deg(self.command.angle_deg, r2)  # eq. (13)
         # control/pid.py's update arithmetic, unrolled (see its docstring); gains, limits and state are theirs
@@ -170,10 +175,16 @@ class JointFirmware:
                 last = psi2
                 integ = max(-ilim, min(ilim, integ + e * dt_s))
                 rate = (kp * e + ki * integ - kd * d) / r2  # eq. (14): PIDController.update
-            if rate > rmax:
-                rate = rmax
-            elif rate < -rmax:
-                rate = -rmax
+            # torque-speed line: driving with the SEA torque it delivers, the motor slows as the torque rises
+            frac = (th_in - theta3) * inv_twist
+            if rate > 0.0:
+                lim = rmax if frac <= 0.0 else rmax * (1.0 - frac) if frac < 1.0 else 0.0
+                if rate > lim:
+                    rate = lim
+            else:
+                lim = rmax if frac >= 0.0 else rmax * (1.0 + frac) if frac > -1.0 else 0.0
+                if rate < -lim:
+                    rate = -lim
             th_in += rate * dt_s
             if th_in - theta3 > twist:  # motor stalls at the peak torque
                 th_in = theta3 + twist

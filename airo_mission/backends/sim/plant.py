@@ -24,11 +24,16 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from airo_mission.backends.sim.contact_loss import GRAVITY_MPS2, Reading
+from airo_mission.backends.sim.bend_load import clearance_lag_deg, static_bend_load_nm
+from airo_mission.backends.sim.contact_loss import Reading
 from airo_mission.backends.sim.course_geometry import TeeConditions, tee_conditions
 from airo_mission.backends.sim.rubber import joint_angle_change_deg, rubber_deflection_m
 from airo_mission.backends.sim.step_model import StepCurve, build_step_curve
-from airo_mission.backends.sim.traction import SurfaceFriction, pressing_normal_force_n
+from airo_mission.backends.sim.traction import (
+    SurfaceFriction,
+    pressing_normal_force_n,
+    tee_normal_force_n,
+)
 from airo_mission.backends.sim.traverse import allowed_travel_m, decide_traverse
 from airo_mission.mission.pipe import PipeBend, PipeNetwork, PipeStraight, PipeTee
 from airo_mission.robot.geometry import straight_posture
@@ -41,7 +46,7 @@ BEND_ROLL_TOLERANCE_DEG = 20.0
 ROLL_RATE_MAX_DEG_S = 30.0
 ENDLESS_PIPE_M = 1.0e6
 DETECTION_TIME_S = 0.2
-"""Ground truth reports the Δψ2 step reached this long after contact loss (the paper's horizon)."""
+"""Ground truth reports the Δψ2 step reached this long after the sphere left the edge (the paper's horizon)."""
 BEND_START_DEG = 0.0
 """How far past its straight-pipe angle the middle joint must bend for the head to start turning."""
 
@@ -61,6 +66,8 @@ class Span:
     lost_at_t_s: float | None = None
     done: bool = False
     through: bool = False
+    normal_force_n: float = 0.0
+    """A wheel pair's normal force at this tee once the head's support is gone (traction)."""
     curves: dict[float, StepCurve] = field(default_factory=dict)
 
     @property
@@ -98,6 +105,7 @@ class Plant:
                 assert isinstance(seg, PipeTee)
                 cond = tee_conditions(seg, robot, self.diameter_m)
                 span = Span(i, "tee", s, cond.opening_m, seg, cond)
+                span.normal_force_n = tee_normal_force_n(cond, robot, torque_ref_nm, self.diameter_m)
             self.spans.append(span)
             s += span.length_m
         self.length_m = s
@@ -110,6 +118,8 @@ class Plant:
         self.pending: Span | None = None
         self._pending_switch: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.active: Span | None = None  # tee whose opening the head is over
+        self.clearance_lag_deg = clearance_lag_deg(robot, self.diameter_m)
+        self._last_angle_cmd_deg: float | None = None
         self.contact_losses: list[dict[str, Any]] = []
         self.traverses: list[dict[str, Any]] = []
         self._compliance()
@@ -150,26 +160,18 @@ class Plant:
         return self.traversing is not None or self.pending is not None
 
     def free_load_nm(self, torque_nm: float) -> float:
-        """Torque the joint carries while it bends through a tee [Nm].
+        """Torque the joint carries while it bends through a tee [Nm] (:func:`.bend_load.static_bend_load_nm`).
 
         A share of the pressing torque (the wheels stay pressed on the walls)
         plus the gravity moment of links 3 and 4 about the middle joint in the
         bending plane, the term (M3·Lg3 + M4·L3)·g·sin(φ3 + γ) of eq. (10):
         bending the front up against gravity (course D) makes the joint lag
-        its trajectory, bending it down (course E) helps.
+        its trajectory, bending it down (course E) helps. The inertial part
+        (I34·θ̈3 ≤ 0.03 Nm at ω = 1.6 rad/s) is left out here; the motor's
+        torque-speed line in the firmware is what limits a fast bend.
         """
-        from airo_mission.backends.sim.traverse import TRAVERSE_LOAD_FRACTION
-
         tee = self.pending or self.traversing
-        load = TRAVERSE_LOAD_FRACTION * torque_nm
-        if tee is not None and tee.cond is not None:
-            r, c = self.robot, tee.cond
-            moment = (r.link3_mass_kg * r.link3_cog_m + r.link4_mass_kg * r.link3_length_m) * GRAVITY_MPS2
-            # the head bends towards the exit leg: away from the head's wall when it hangs in the opposite leg
-            towards = -1.0 if c.head_into_opposite_leg else 1.0
-            gamma = c.gamma_deg if towards > 0 else 180.0 - c.gamma_deg
-            load += moment * c.gravity_scale * math.sin(math.radians(self.posture.phi3_deg + gamma))
-        return load
+        return static_bend_load_nm(tee.cond if tee is not None else None, self.robot, torque_nm)
 
     def step_deg_at(self, t_s: float) -> float:
         """Δθ3 from the contact loss in progress at time ``t_s`` (0 with the head in contact)."""
@@ -218,14 +220,33 @@ class Plant:
         if theta3_deg < self.posture.theta3_deg + BEND_START_DEG and past <= allowed_travel_m(tee.cond):
             return
         mu = self.friction.draw() if self.friction is not None else self.robot.wheel_wall_friction_coefficient
-        decision = decide_traverse(tee.cond, past, self.robot, mu, self.pair_normal_force_n)
+        decision = decide_traverse(tee.cond, past, self.robot, mu, tee.normal_force_n, self.torque_ref_nm)
         t_switch, past_switch, odo = self._pending_switch
         self._record(tee.index, t_switch, decision.passed, decision.reason, past_switch, odo, past, mu)
         self.pending = None
         if decision.passed:
             self.traversing = tee
+            self._last_angle_cmd_deg = None
         else:
             self._jam(decision.reason)
+
+    def update_traversing(self, theta3d_deg: float, theta3_deg: float) -> None:
+        """A passing traverse jams when the joint falls too far behind its bend (:mod:`.bend_load`).
+
+        Checked while the commanded angle rises (the head turning through the
+        opening): lagging more than :func:`.bend_load.clearance_lag_deg`, the
+        head meets the opening's wall instead of entering the exit leg.
+        """
+        tee = self.traversing
+        last, self._last_angle_cmd_deg = self._last_angle_cmd_deg, theta3d_deg
+        if tee is None or last is None or theta3d_deg <= last:
+            return
+        if theta3d_deg - theta3_deg > self.clearance_lag_deg:
+            rec = next((t for t in reversed(self.traverses) if t["tee_index"] == tee.index), None)
+            if rec is not None:
+                rec["passed"], rec["reason"] = False, "tracking"
+            self.traversing = None
+            self._jam("tracking")
 
     def on_angle_mode_end(self) -> None:
         """Angle control ended: a passing traverse leaves the robot in the exit leg."""
@@ -330,7 +351,7 @@ class Plant:
                 sp.lost_at_t_s = t_loss
                 self.active = sp
                 sp.curve = self.curve_for(sp, abs(v))
-                step = sp.curve.at(DETECTION_TIME_S)
+                step = sp.curve.at(min(sp.curve.release_s, sp.curve.settle_s) + DETECTION_TIME_S)
                 self.contact_losses.append(
                     {
                         "t_s": t_loss,

@@ -8,9 +8,10 @@ Decided once, at the switch to ANGLE mode, from physical conditions only
 * head past the edge by more than the tee's allowed travel → *late*: the head
   has passed the point where the cosine trajectory can still take the exit
   leg; it jams on the far edge. The allowed travel is the geometric window
-  (``TeeConditions.window_m``) with no wall in front or when the head hangs
-  in the opposite leg (course C); with a wall in front the head can push on
-  the far wall and bend into the exit leg from anywhere up to the stall;
+  (``TeeConditions.window_m``: the head's centre before the exit leg's axis,
+  Dp/2 past the edge) with no wall in front or when the head hangs in the
+  opposite leg (course C); with a wall in front the head can push on the far
+  wall and bend into the exit leg from anywhere up to the stall;
 * traction (:mod:`.traction`): the wheel pairs in contact (two of three with
   nothing in front to push on) must deliver μ·N enough to push the front body
   round the corner and lift it up a climbing leg; μ is drawn per traverse;
@@ -24,15 +25,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from airo_mission.backends.sim.bend_load import TRAVERSE_LOAD_FRACTION
 from airo_mission.backends.sim.course_geometry import TeeConditions
-from airo_mission.backends.sim.traction import pressing_normal_force_n, traction_budget
+from airo_mission.backends.sim.traction import tee_normal_force_n, traction_budget
 from airo_mission.robot.params import RobotParams
 
 __all__ = ["TraverseDecision", "decide_traverse", "allowed_travel_m", "TRAVERSE_LOAD_FRACTION"]
-
-TRAVERSE_LOAD_FRACTION = 0.5
-"""Share of τ3d the joint still carries while it bends through a tee (wheels kept pressed)."""
-
 
 @dataclass(frozen=True, slots=True)
 class TraverseDecision:
@@ -54,19 +52,20 @@ def decide_traverse(
     robot: RobotParams,
     friction: float | None = None,
     normal_force_n: float | None = None,
+    torque_nm: float = -1.0,
 ) -> TraverseDecision:
     """The traverse outcome when angle control starts with the head ``head_past_edge_m`` past the edge.
 
     ``friction`` is this traverse's wall friction coefficient (the robot's
-    nominal one if None); ``normal_force_n`` the wheel pair's pressing force
-    (computed at τ3d = −1 Nm if None).
+    nominal one if None); ``normal_force_n`` the wheel pair's normal force
+    at this tee (:func:`.traction.tee_normal_force_n` at ``torque_nm`` if None).
     """
     if head_past_edge_m < 0.0:
         return TraverseDecision(False, "false_trigger")
     if head_past_edge_m > allowed_travel_m(cond) + 1e-9:
         return TraverseDecision(False, "late")
     mu = robot.wheel_wall_friction_coefficient if friction is None else friction
-    n_pair = pressing_normal_force_n(robot, -1.0) if normal_force_n is None else normal_force_n
-    if not traction_budget(cond, robot, mu, n_pair).sufficient:
+    n_pair = tee_normal_force_n(cond, robot, torque_nm) if normal_force_n is None else normal_force_n
+    if not traction_budget(cond, robot, mu, n_pair, torque_nm).sufficient:
         return TraverseDecision(False, "traction")
     return TraverseDecision(True, "passed")

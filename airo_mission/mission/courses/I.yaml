@@ -6,4 +6,4 @@ inner_diameter_m: 0.104
 segments:
   - straight: {length_m: 0.5, inclination_deg: 0}
   - tee: {entry: branch, exit: main, entry_inclination_deg: 0, exit_inclination_deg: -90}
-  - straight: {length_m: 0.6, inclination_deg: -90}
+  - straight: {length_m: 1.0, inclination_deg: -90}

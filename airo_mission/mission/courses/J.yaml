@@ -6,4 +6,4 @@ inner_diameter_m: 0.104
 segments:
   - straight: {length_m: 0.5, inclination_deg: -90}
   - tee: {entry: main, exit: branch, entry_inclination_deg: -90, exit_inclination_deg: 0}
-  - straight: {length_m: 0.6, inclination_deg: 0}
+  - straight: {length_m: 1.0, inclination_deg: 0}
