@@ -19,6 +19,8 @@ __all__ = ["parameter_range", "check_parameter_range", "check_parameter_ranges",
 _EXPLICIT_RANGES: dict[str, tuple[float, float]] = {
     "rubber_exponent": (1.0, 10.0),
     "wheel_wall_friction_coefficient": (0.01, 2.0),
+    # fitted drag, 0 by default (docs/simulator.md, "Fitted parameters"): up to the drive's peak traction
+    "traverse_corner_resistance_n": (0.0, 808.0),
     "middle_joint_min_deg": (-180.0, 180.0),
     "middle_joint_max_deg": (-180.0, 180.0),
 }

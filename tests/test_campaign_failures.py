@@ -13,7 +13,7 @@ from airo_mission.campaign.trial import FAILURE_CAUSES, failure_cause
 from airo_mission.cli import main
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
-COURSE_H = MISSIONS / "course-H.yaml"  # about a third of its trials fail with the default retries
+COURSE_H = MISSIONS / "course-H.yaml"  # a few % of its missions fail all five attempts (late or traction)
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +23,7 @@ def campaign_doc() -> dict:
 
     out = io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
-        code = main(["campaign", str(COURSE_H), "--trials", "12", "--seed", "3", "--jobs", "1", "--json"])
+        code = main(["campaign", str(COURSE_H), "--trials", "12", "--seed", "0", "--jobs", "1", "--json"])
     assert code == 0
     return json.loads(out.getvalue())
 
@@ -53,7 +53,7 @@ def test_dry_run_with_a_listed_seed_reproduces_that_trial(
 
 
 def test_the_table_lists_causes_failing_seeds_and_explains_its_columns(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["campaign", str(COURSE_H), "--trials", "12", "--seed", "3", "--jobs", "1"]) == 0
+    assert main(["campaign", str(COURSE_H), "--trials", "12", "--seed", "0", "--jobs", "1"]) == 0
     table = capsys.readouterr().out
     assert "failures by cause:" in table and "reproduce: airo-mission dry-run" in table
     assert LEGEND in table
@@ -89,7 +89,7 @@ def test_failure_cause_rules(summary: dict, truth: dict, cause: str | None) -> N
 
 def test_reproduce_carries_the_campaigns_detector_and_set(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     extra = ["--detector", "sea_torque", "--set", "wheel_wall_friction_coefficient=0.45"]
-    assert main(["campaign", str(COURSE_H), "--trials", "8", "--seed", "1", "--jobs", "1", "--json", *extra]) == 0
+    assert main(["campaign", str(COURSE_H), "--trials", "8", "--seed", "2", "--jobs", "1", "--json", *extra]) == 0
     failing = json.loads(capsys.readouterr().out)["missions"][0]["failing_trials"]
     assert failing, "expected a failing trial with low wall friction; pick another seed if the simulator changed"
     f = failing[0]

@@ -46,8 +46,11 @@ def test_motor_rate_is_limited_to_the_joint_speed() -> None:
 def test_blocked_joint_stalls_the_motor_at_peak_torque() -> None:
     fw = JointFirmware(R, theta3in_deg=-18.41)
     fw.receive(Command(Mode.ANGLE, angle_deg=50.0), 0.0)
-    theta3 = fw.run(3000, DT, lambda th_in, k: -18.41)
+    # on the motor's torque-speed line the rate falls as the torque rises: the stall is approached with
+    # time constant (τpeak/Ke)/ω_nl = 46.9°/81.9°/s = 0.57 s; 10 s is 17 of them
+    theta3 = fw.run(10000, DT, lambda th_in, k: -18.41)
     assert fw.tau3_nm(theta3) == pytest.approx(R.peak_torque_nm, rel=1e-6)
+    assert fw.tau3_nm(theta3) <= R.peak_torque_nm
     assert fw.faults(theta3) & 1  # OVER_TORQUE
 
 
@@ -89,7 +92,11 @@ def _reference(fw: JointFirmware, mode: Mode, n: int, joint) -> list[float]:  # 
         else:
             psi2 = r2 * theta3
             rate = pid.update(psi2_target_deg(fw.command.angle_deg, r2) - psi2, psi2, DT) / r2
-        rate = max(-rmax, min(rmax, rate))
+        # the motor's torque-speed line (sim/bend_load.py): driving with the SEA torque it delivers, it slows
+        frac = (th_in - theta3) * (1.0 / twist)
+        up = rmax if frac <= 0.0 else rmax * (1.0 - frac) if frac < 1.0 else 0.0
+        down = rmax if frac >= 0.0 else rmax * (1.0 + frac) if frac > -1.0 else 0.0
+        rate = max(-down, min(up, rate))
         th_in = max(theta3 - twist, min(theta3 + twist, th_in + rate * DT))
         theta3 = joint(th_in, k)
         out.append(th_in)

@@ -124,10 +124,16 @@ def _curve_fn(robot: RobotParams, tr: list[Transient]):  # type: ignore[no-untyp
         r = apply_overrides(robot, {"spring_stiffness_nm_per_deg": k, "spring_natural_angle_deg": nat})
         x = tr[i]
         sc = build_step_curve(x.cond, r, x.torque_nm, x.speed_mps, pipe_diameter_m=x.pipe_diameter_m)
-        grid = np.arange(sc.theta3_change_deg.shape[0], dtype=float) * sc.dt_s
+        # time from the sphere leaving the edge (the jump the data shows), not from its centre reaching it
+        grid = np.arange(sc.theta3_change_deg.shape[0], dtype=float) * sc.dt_s - _release_s(x)
         return grid, sc.theta3_change_deg * r.pot2_gear_ratio
 
     return curve
+
+
+def _release_s(x: Transient) -> float:
+    """How long after the head's centre reached the edge the sphere left it (Rr/v, sim/edge_release.py)."""
+    return x.cond.release_travel_m / x.speed_mps if x.speed_mps > 0 else 0.0
 
 
 def _fit(robot: RobotParams, tr: list[Transient], free_nat: bool) -> tuple[NDArray[np.float64], NDArray[np.float64], float, int]:
@@ -187,7 +193,7 @@ def fit_spring(runs: list[RunRecord], robot: RobotParams) -> tuple[SpringFit | N
         transients=len(tr),
     )
     for i, t in enumerate(tr):
-        t0 = float(x[1 + 2 * i + 1])
+        t0 = float(x[1 + 2 * i + 1]) - _release_s(t)  # the head's centre at the edge
         fit.contact_loss_odometry_m.append((t.run, t0, t.odometry_m))
     if len(tr) >= 2:
         x2, cov2, _, _ = _fit(robot, tr, free_nat=True)
