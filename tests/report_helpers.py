@@ -12,8 +12,9 @@ REPO = Path(__file__).resolve().parent.parent
 MISSIONS = REPO / "missions"
 INSPECTION_ROUTE = MISSIONS / "inspection-route.yaml"
 COURSE_D = MISSIONS / "course-D.yaml"
-#: course-D with this seed fails attempts 1 and 2 at the tee (joint overload) and passes on 3
-COURSE_D_FAILING_SEED = 4
+#: course-D with this seed fails attempts 1 and 2 at the tee (joint overload) and passes on 3 (seed 4 before the
+#: release over the edge was derived)
+COURSE_D_FAILING_SEED = 5
 OPERATOR = "Ann O'Hara <crew 2>"
 
 

@@ -16,13 +16,13 @@ SURVEY = ROOT / "missions" / "survey.yaml"
 
 def test_each_failed_attempt_is_listed_with_its_reason(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "run"
-    assert main(["dry-run", str(COURSE_D), "--out", str(out)]) == 0
+    assert main(["dry-run", str(COURSE_D), "--seed", "5", "--out", str(out)]) == 0  # a seed that retries
     text = capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
     retries = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
     retries = [e for e in retries if e["event"] == "retry"]
     tbranch = next(s for s in summary["steps"] if s["kind"] == "tbranch")
-    assert tbranch["attempts"] > 1, "course-D's default seed needs retries; pick another mission if that changed"
+    assert tbranch["attempts"] > 1, "course-D's seed 5 needs retries; pick another seed if that changed"
     listed = [line.strip() for line in text.splitlines() if line.startswith("    attempt ")]
     assert len(listed) == len(retries) == tbranch["attempts"] - 1
     for line, retry in zip(listed, retries, strict=True):

@@ -109,7 +109,11 @@ def test_a_refused_command_is_recorded_and_changes_nothing(tmp_path: Path) -> No
 
 def test_hold_in_a_traverse_is_refused(tmp_path: Path) -> None:
     first = _run(_mission(tmp_path))
-    t_traverse = next(float(r[I_T]) for r in _rows(first) if r[I_STATE] == "step1_traverse")
+    # the last attempt's traverse (the one that passes): earlier ones may end in a jam within 0.5 s
+    rows = _rows(first)
+    starts = [float(b[I_T]) for a, b in zip(rows, rows[1:], strict=False)
+              if b[I_STATE] == "step1_traverse" and a[I_STATE] != "step1_traverse"]
+    t_traverse = starts[-1]
     script = _script(tmp_path, f"- {{at_s: {t_traverse - 0.05 + 0.5:.2f}, command: hold}}\n")
     result = _run(_mission(tmp_path), script)
     (op,) = _ops(result)
