@@ -125,18 +125,23 @@ def test_a_horizontal_tee_leaves_the_natural_angle_unidentified(tmp_path: Path,
 
 @pytest.fixture(scope="module")
 def slippery_runs(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
-    """40 dry-runs of course C (a traverse that needs μ ≥ 0.475) by a robot whose hidden μ is 0.5, not 0.6."""
+    """40 dry-runs of course F (a traverse that needs μ ≥ 0.102) by a robot whose hidden μ is 0.11, not 0.6.
+
+    Course F's tee has a wall in front (allowed travel: the stall, 71.5 mm), so its turns come well inside
+    the allowed travel and every jam there is a traction failure; course H's climb needs μ ≥ 0.477 but its
+    turns come at the Dp/2 window, where a jam may be late (and is dropped).
+    """
     base = tmp_path_factory.mktemp("slippery")
     runs = []
     for seed in range(40):
         out = base / f"run{seed}"
-        assert main(["dry-run", str(ROOT / "missions" / "course-C.yaml"), "--set", f"wheel_wall_friction_coefficient={TRUE_MU}",
+        assert main(["dry-run", str(ROOT / "missions" / "course-F.yaml"), "--set", f"wheel_wall_friction_coefficient={TRUE_MU}",
                      "--seed", str(seed), "--out", str(out), "--quiet"]) in (0, 1)
         runs.append(out)
     return runs
 
 
-TRUE_MU = 0.5
+TRUE_MU = 0.11
 
 
 def test_recovers_hidden_friction_from_many_traverses(slippery_runs: list[Path], tmp_path: Path,

@@ -43,9 +43,10 @@ import numpy as np
 from scipy import optimize, stats
 
 from airo_mission.backends.sim.course_geometry import tee_conditions
-from airo_mission.backends.sim.traction import pressing_normal_force_n, traction_budget
+from airo_mission.backends.sim.traction import tee_normal_force_n, traction_budget
 from airo_mission.backends.sim.traverse import allowed_travel_m
 from airo_mission.calibration.runs import RunRecord, tee_chainages_m
+from airo_mission.robot.geometry import straight_posture
 from airo_mission.robot.params import RobotParams
 
 __all__ = ["TraverseObservation", "TractionEstimate", "traverse_observations", "estimate_friction", "friction_sample_size",
@@ -94,9 +95,13 @@ class TractionEstimate:
         return (self.high - self.low) / 2.0 / self.value if self.value and self.two_sided else math.inf
 
 
-def _critical_mu(cond: Any, robot: RobotParams, normal_n: float) -> float:
+def _critical_mu(cond: Any, robot: RobotParams, torque_nm: float, pipe_diameter_m: float) -> float:
+    # the pair's normal force and the bend reaction at this tee, as the plant computes them
+    # (with nothing in front the head spring presses nothing: the smaller settled n3)
+    normal_n = tee_normal_force_n(cond, robot, torque_nm, pipe_diameter_m)
+
     def margin(mu: float) -> float:
-        return traction_budget(cond, robot, mu, normal_n).margin_n
+        return traction_budget(cond, robot, mu, normal_n, torque_nm).margin_n
 
     lo, hi = 1e-6, 10.0
     if margin(lo) >= 0.0:
@@ -104,6 +109,28 @@ def _critical_mu(cond: Any, robot: RobotParams, normal_n: float) -> float:
     if margin(hi) < 0.0:
         return math.inf
     return float(optimize.brentq(margin, lo, hi, xtol=1e-9))
+
+
+def _turn_odometry_m(run: RunRecord, t0_s: float, t1_s: float, theta3_straight_deg: float) -> float:
+    """Odometry when the joint first bends past its straight-pipe angle in [t0, t1] (NaN if it never does).
+
+    The simulator decides a traverse there, not at the switch (``Plant.update_pending``): the
+    head travels on while angle control brings θ3 back through the straight posture.
+    """
+    t = run.t_s
+    theta3 = run.columns.get("theta3_deg")
+    odo = run.columns.get("odometry_m")
+    if theta3 is None or odo is None:
+        return math.nan
+    rows = np.flatnonzero((t >= t0_s) & (t <= t1_s))
+    above = theta3[rows] >= theta3_straight_deg
+    # angle control first pulls θ3 below the straight angle (the dropped head had raised it); the
+    # decision is the crossing back up: the first row above after one below (the first row if none is below)
+    below = np.flatnonzero(~above)
+    if below.size:
+        after = np.flatnonzero(above[below[0]:])
+        return float(odo[rows[below[0] + after[0]]]) if after.size else math.nan
+    return float(odo[rows[0]]) if rows.size else math.nan
 
 
 def traverse_observations(run: RunRecord, robot: RobotParams) -> tuple[list[TraverseObservation], int]:
@@ -115,7 +142,8 @@ def traverse_observations(run: RunRecord, robot: RobotParams) -> tuple[list[Trav
     if not tees:
         return [], 0
     dp = loaded.pipe.inner_diameter_m
-    normal_n = pressing_normal_force_n(robot, loaded.mission.control.torque_nm, dp)
+    torque_nm = loaded.mission.control.torque_nm
+    theta3_straight_deg = straight_posture(robot, torque_nm, dp).theta3_deg
     out: list[TraverseObservation] = []
     dropped = 0
     start: dict[str, Any] | None = None
@@ -128,11 +156,16 @@ def traverse_observations(run: RunRecord, robot: RobotParams) -> tuple[list[Trav
             cond = tee_conditions(tee, robot, dp)
             past = odo - chain
             passed = ev.get("trigger") == "traversed"
+            # the simulator decides when the joint starts to bend, some travel after the switch: that travel
+            # must be inside the allowed travel too (else a jam may be late, not a traction failure)
+            turn = _turn_odometry_m(run, float(start.get("t_s", math.nan)), float(ev.get("t_s", math.nan)),
+                                    theta3_straight_deg) - chain
             # the same band for passes and jams: selecting on the travel alone keeps the sample unbiased in μ
-            inside = -TRAVEL_MARGIN_M <= past <= allowed_travel_m(cond) - TRAVEL_MARGIN_M
+            inside = (-TRAVEL_MARGIN_M <= past and math.isfinite(turn)
+                      and turn <= allowed_travel_m(cond) - TRAVEL_MARGIN_M)
             if inside:
                 out.append(TraverseObservation(str(run.path), float(start.get("t_s", math.nan)), past, passed,
-                                               _critical_mu(cond, robot, normal_n)))
+                                               _critical_mu(cond, robot, torque_nm, dp)))
             else:
                 dropped += 1
             start = None
