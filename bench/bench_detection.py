@@ -10,8 +10,9 @@ configuration: each is fed the same frames. A trial is *detected* when the
 first trigger comes in time by what really fails an attempt in the simulator
 (:mod:`airo_mission.detection.deadline`): 0 ≤ latency ≤ allowed travel / true
 speed − one tick of command delay − the joint's lag before it bends (measured
-per course on the noise-free firmware model, ``bend_lag_s``), e.g. 0.22 s on
-D and 0.17 s on H; a trigger before the contact loss
+per course on the noise-free firmware model, ``bend_lag_s``), e.g. 0.74 s on
+D and 0.69 s on H (the sphere leaves the edge only 0.65 s after the contact
+loss time, its centre at the edge); a trigger before the contact loss
 (``SimBackend.ground_truth()``) is an early (false) trigger, counted per
 approach (``early_rate``). False triggers per 100 m and per approach come from
 an endless straight pipe (``SimBackend(pipe=None)``) under the same noise:

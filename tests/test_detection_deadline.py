@@ -102,15 +102,17 @@ def _outcome(course: str, ticks_after_loss: int, omega: float) -> tuple[str, flo
 @pytest.mark.parametrize(("course", "omega"), [("D", 1.6), ("H", 1.2)])
 def test_the_deadline_separates_the_simulators_passed_and_late_attempts(course: str, omega: float) -> None:
     lag = bench.bend_lag_s(course, ROBOT, omega)
-    # decided at tick ends: a whole number of ticks (0.25 s on D, 0.30 s on H with main's physics at 42c4cd5)
+    # decided at tick ends: a whole number of ticks (0.25 s on D, 0.30 s on H, as at 42c4cd5)
     assert 0.0 < lag <= 0.5 and abs(lag / TICK_S - round(lag / TICK_S)) < 1e-6
     pipe = load_pipe(f"courses/{course}")
     tee = next(seg for _, seg in pipe.features if isinstance(seg, PipeTee))
     allowed = allowed_travel_m(tee_conditions(tee, ROBOT, pipe.inner_diameter_m))
-    assert allowed == pytest.approx(0.026)
+    # no wall in front: the head's centre before the exit leg's axis, Dp/2 past the edge (52 mm; Dp/4 before
+    # the derived physics of issue 17 item 1), so the deadline is ~0.74 s on D and ~0.69 s on H: 14-15 ticks
+    assert allowed == pytest.approx(pipe.inner_diameter_m / 2)
     d = deadline_s(allowed, 0.05, lag)
     seen = set()
-    for k in range(0, 9):
+    for k in range(0, 21):
         reason, latency = _outcome(course, k, omega)
         assert reason in ("passed", "late", "traction")
         assert (reason != "late") == in_time(latency, d), (k, latency, d, reason)

@@ -83,9 +83,10 @@ def test_sea_torque_beats_the_paper_on_course_d(streams: tuple[dict, list]) -> N
     ours = bench.evaluate(SeaTorqueDetector(SeaTorqueParams()), more, straight)
     paper = bench.evaluate(MovingAverageDetector(MovingAverageParams()), more, straight)
     # the sphere leaves the edge Rr/v = 0.65 s after its centre reached it (docs/simulator.md, "Contact
-    # release"), so nothing is detected within the bench's 0.2 s of the edge; compare within the traverse window
+    # release"); the merged bench's detect_rate is already in time by the simulator's deadline (allowed
+    # travel, command delay and bend lag: detection/deadline.py), the traverse window physics compared in
     d_ours, d_paper = ours["courses"]["D"], paper["courses"]["D"]
-    assert d_ours["detect_rate_in_traverse_window"] >= d_paper["detect_rate_in_traverse_window"]
+    assert d_ours["detect_rate"] >= d_paper["detect_rate"]
     assert d_ours["latency_s_median"] < d_paper["latency_s_median"]
     assert ours["false_triggers_per_100m"] == 0.0
 

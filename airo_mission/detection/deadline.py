@@ -4,9 +4,9 @@ What fails an attempt in the simulator is distance, not time
 (docs/simulator.md, "Traverse model"): the outcome is decided at the end of
 the first 50 ms tick in which the joint has started to bend (θ3 past its
 straight-pipe angle), and the attempt is *late* when the head is then more
-than the allowed travel past the opening's edge — a quarter of the opening,
-Dp/4 = 26 mm, with no wall in front or with the head hanging in the opposite
-leg; up to the stall (Dp − Rr = 71.5 mm) with a wall in front. Counted from
+than the allowed travel past the opening's edge — half the opening,
+Dp/2 = 52 mm (the head's centre before the exit leg's axis), with no wall in
+front or with the head hanging in the opposite leg; up to the stall (Dp − Rr = 71.5 mm) with a wall in front. Counted from
 the sample that triggers:
 
 1. the step answers the trigger tick with the approach's torque command and
@@ -20,8 +20,10 @@ the sample that triggers:
 
 So a trigger with latency L after the contact loss (the head at the edge) is
 in time when (L + delay + lag)·v ≤ allowed travel, i.e.
-L ≤ allowed / v − delay − lag: 0.52 − 0.05 − 0.25 = 0.22 s on D, 0.17 s on H
-at 0.05 m/s; at half the speed 0.74 s and 0.69 s.
+L ≤ allowed / v − delay − lag: 1.04 − 0.05 − 0.25 = 0.74 s on D, 0.69 s on H
+at 0.05 m/s; at half the speed 1.78 s and 1.73 s. The head's sphere only
+leaves the edge Rr/v = 0.65 s after its centre reached it
+(``backends/sim/edge_release.py``), so little of that is left for detecting.
 
 The oracle of the benchmark spends its false-trigger budget the same way a
 detector does: a detector is credited when it triggers on any of the n
