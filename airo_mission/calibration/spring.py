@@ -4,7 +4,7 @@ When the head sphere leaves the wall at a tee, link 4 swings on its spring
 and the middle joint angle steps up (ψ2 rises ~1.5-2.7° within ~0.2 s). The
 simulator's own chain gives that step for any K and Θnat
 (:func:`airo_mission.backends.sim.step_model.build_step_curve`: eqs 9-11,
-rubber, eq. 12, with the tee's gravity and rim), so calibration fits *that*
+rubber, eq. 12, with the tee's gravity and the sphere rolling off the edge), so calibration fits *that*
 model to the recorded ψ2 by least squares: per transient a baseline and
 the contact-loss time (between ticks, fitted globally for every spring:
 :func:`_concentrated`), shared spring parameters
@@ -128,7 +128,8 @@ def find_transients(run: RunRecord, robot: RobotParams) -> list[Transient]:
         if rise < RISE_DEG or abs(chain - odo) > TEE_NEAR_M:
             continue  # a drop (contact restored), a torque step, or away from any tee
         cond = tee_conditions(tee, robot, dp)
-        expected = build_step_curve(cond, robot, float(c["tau3d_nm"][j]), pipe_diameter_m=dp).at(0.5) * robot.pot2_gear_ratio
+        full = build_step_curve(cond, robot, float(c["tau3d_nm"][j]), pipe_diameter_m=dp)
+        expected = full.at(full.release_s + 0.5) * robot.pot2_gear_ratio  # 0.5 s after the sphere left the edge
         if rise < 0.5 * expected:
             continue  # too small for this tee's contact loss: noise, or a second jump on a raised level
         stop = min(len(run), j + after_max, jumps[n + 1] - 6 if n + 1 < len(jumps) else len(run))
@@ -155,7 +156,9 @@ def _curve_fn(robot: RobotParams, tr: list[Transient]):  # type: ignore[no-untyp
                   dp: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         r = apply_overrides(robot, {"spring_stiffness_nm_per_deg": k, "spring_natural_angle_deg": nat})
         sc = build_step_curve(cond, r, torque, speed, pipe_diameter_m=dp)
-        grid = np.arange(sc.theta3_change_deg.shape[0], dtype=float) * sc.dt_s
+        # time from the sphere leaving the edge (the jump the data shows), not from its centre reaching it
+        release_s = cond.release_travel_m / speed if speed > 0 else 0.0
+        grid = np.arange(sc.theta3_change_deg.shape[0], dtype=float) * sc.dt_s - release_s
         return grid, sc.theta3_change_deg * r.pot2_gear_ratio
 
     def curve(k: float, nat: float, i: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -163,6 +166,11 @@ def _curve_fn(robot: RobotParams, tr: list[Transient]):  # type: ignore[no-untyp
         return by_inputs(k, nat, x.cond, x.torque_nm, round(x.speed_mps, 6), x.pipe_diameter_m)
 
     return curve
+
+
+def _release_s(x: Transient) -> float:
+    """How long after the head's centre reached the edge the sphere left it (Rr/v, sim/edge_release.py)."""
+    return x.cond.release_travel_m / x.speed_mps if x.speed_mps > 0 else 0.0
 
 
 def _concentrated(robot: RobotParams, tr: list[Transient]):  # type: ignore[no-untyped-def]
@@ -323,7 +331,8 @@ def fit_spring(runs: list[RunRecord], robot: RobotParams) -> tuple[SpringFit | N
         residual_sigma_deg=math.sqrt(held.s2),
         transients=len(tr),
     )
-    fit.contact_loss_odometry_m = [(x.run, t0, x.odometry_m) for x, (_, t0) in zip(tr, held.nuisance, strict=True)]
+    fit.contact_loss_odometry_m = [(x.run, t0 - _release_s(x), x.odometry_m)  # the head's centre at the edge
+                                   for x, (_, t0) in zip(tr, held.nuisance, strict=True)]
     if len(tr) < 2:
         return fit, len(tr)
     free, ssr_free = _fit(robot, tr, free_nat=True)
@@ -354,7 +363,8 @@ def fit_spring(runs: list[RunRecord], robot: RobotParams) -> tuple[SpringFit | N
         torque = k2.value * (nat.value - theta4)
         grad = np.array([torque, k2.value])
         fit.spring_torque_nm = _est(torque, math.sqrt(max(float(grad @ cov @ grad), 0.0)))
-        fit.contact_loss_odometry_m = [(x.run, t0, x.odometry_m) for x, (_, t0) in zip(tr, free.nuisance, strict=True)]
+        fit.contact_loss_odometry_m = [(x.run, t0 - _release_s(x), x.odometry_m)
+                                       for x, (_, t0) in zip(tr, free.nuisance, strict=True)]
     return fit, len(tr)
 
 
