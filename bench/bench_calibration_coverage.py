@@ -22,6 +22,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from bench_calibration_campaign import HIDDEN
+
 from airo_mission.calibration.estimate import calibrate_runs
 from airo_mission.cli import main as cli
 
@@ -29,16 +31,6 @@ REPO = Path(__file__).resolve().parent.parent
 MISSION = REPO / "missions" / "calibration.yaml"
 TRUTH = {"psi2_sigma_deg": 0.35, "psi1_sigma_deg": 0.30, "spring_stiffness_nm_per_deg": 0.01276,
          "spring_natural_angle_deg": 104.0}
-HIDDEN = """\
-version: 1
-name: hidden
-params:
-  spring_stiffness_nm_per_deg: 0.01276
-  spring_natural_angle_deg: 104.0
-noise:
-  psi2_sigma_deg: 0.35
-  psi1_sigma_deg: 0.30
-"""
 
 
 def run(triples: int) -> dict[str, Any]:

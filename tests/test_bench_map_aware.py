@@ -2,25 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
+from bench_helpers import load_bench
 
 from airo_mission.mission.loader import load_mission_text
 
-BENCH = Path(__file__).resolve().parent.parent / "bench" / "bench_map_aware.py"
-
-
-def _bench():  # type: ignore[no-untyped-def]
-    spec = importlib.util.spec_from_file_location("bench_map_aware", BENCH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bench_map_aware"] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-bench = _bench()
+bench = load_bench("bench_map_aware")
 
 
 def test_the_course_missions_get_the_map_aware_fields_and_stay_valid() -> None:

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
 import statistics
-import sys
-from pathlib import Path
 
 import pytest
+from bench_helpers import load_bench
+from sim_helpers import QUIET
 
 from airo_mission.backends.base import Command, Mode
 from airo_mission.backends.sim.backend import SimBackend
@@ -23,26 +22,14 @@ from airo_mission.detection.deadline import (
     window_level,
 )
 from airo_mission.mission.loader import load_pipe
-from airo_mission.mission.model import NoiseOptions, SimOptions
+from airo_mission.mission.model import SimOptions
 from airo_mission.mission.pipe import PipeTee
 from airo_mission.robot.params import robot_profile
 
-BENCH = Path(__file__).resolve().parent.parent / "bench" / "bench_detection.py"
 ROBOT = robot_profile("airo-5.2")
-QUIET = NoiseOptions(psi1_sigma_deg=0.0, psi2_sigma_deg=0.0, odometry_sigma_m_per_m=0.0, wheel_slip_sigma=0.0,
-                     wall_friction_sigma_ln=0.0)
 
 
-def _bench():  # type: ignore[no-untyped-def]
-    spec = importlib.util.spec_from_file_location("bench_detection", BENCH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bench_detection"] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-bench = _bench()
+bench = load_bench("bench_detection")
 
 
 def test_the_deadline_is_the_distance_budget_less_one_tick_and_the_bend_lag() -> None:

@@ -2,32 +2,19 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-import sys
 from pathlib import Path
 
 import pytest
+from bench_helpers import load_bench
 
 from airo_mission.detection.moving_average import MovingAverageDetector, MovingAverageParams
 from airo_mission.detection.sea_torque import SeaTorqueDetector, SeaTorqueParams
 from airo_mission.mission.model import NoiseOptions
 from airo_mission.robot.params import robot_profile
 
-BENCH = Path(__file__).resolve().parent.parent / "bench" / "bench_detection.py"
-
-
-def _bench():  # type: ignore[no-untyped-def]
-    spec = importlib.util.spec_from_file_location("bench_detection", BENCH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bench_detection"] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-bench = _bench()
+bench = load_bench("bench_detection")
 ROBOT = robot_profile("airo-5.2")
 
 

@@ -103,7 +103,6 @@ class McapLog:
         self._state = StateTracker()
         self._since_flush = 0
         self._last_ns = 0
-        self.rows = 0
         self._error: BaseException | None = None
         self._failed = False
         self._queue: deque[tuple[int, Any] | None] = deque()
@@ -119,7 +118,6 @@ class McapLog:
         if not self._open:
             return
         self._raise_error()
-        self.rows += 1
         if self._thread is not None:
             self._put((_ROW, row))
         else:
@@ -135,15 +133,6 @@ class McapLog:
             self._inline(self._write_event, record)
         if record.get("event") == "run_ended":
             self.close()
-
-    def flush(self) -> None:
-        """Close the open chunk and hand it to the OS (after the queued messages, when threaded)."""
-        if not self._open:
-            return
-        if self._thread is not None:
-            self._put((_FLUSH, None))
-        else:
-            self._inline(lambda _: self._flush_chunk(), None)
 
     def close(self) -> None:
         """Write what is queued, the summary section, and close the file (idempotent)."""
@@ -193,10 +182,8 @@ class McapLog:
                     kind, payload = item
                     if kind == _ROW:
                         self._write_row(payload)
-                    elif kind == _EVENT:
-                        self._write_event(payload)
                     else:
-                        self._flush_chunk()
+                        self._write_event(payload)
         except BaseException as exc:  # noqa: BLE001 - handed to the tick thread, which stops the run
             self._error, self._failed = exc, True
             self._drain()
@@ -246,7 +233,7 @@ class McapLog:
                 self._error, self._failed = exc, True
 
 
-_ROW, _EVENT, _FLUSH = 0, 1, 2
+_ROW, _EVENT = 0, 1
 
 
 def write_mcap(path: Path, rows: Iterable[TelemetryRow], events: Iterable[dict[str, Any]],
