@@ -78,6 +78,8 @@ def test_the_table_lists_causes_failing_seeds_and_explains_its_columns(capsys: p
          {"traverses": [{"passed": False, "reason": "traction"}]}, "traction"),
         ({"result": "aborted", "reason": "step 1 (tbranch): tracking_error: x"},
          {"traverses": [{"passed": False, "reason": "false_trigger"}]}, "false_trigger"),
+        ({"result": "aborted", "reason": "step 1 (tbranch): retries exhausted after 5 attempt(s); "
+          "last: traverse_stalled: no odometry"}, {"traverses": [{"passed": False, "reason": "tracking"}]}, "tracking"),
         ({"result": "aborted", "reason": "step 1 (tbranch): attempt_timeout: 10.1 s since the trigger"},
          {"traverses": [{"passed": True, "reason": "passed"}]}, "timeout"),
         ({"result": "aborted", "reason": "step 0 (straight): stalled: no odometry progress"}, {}, "stall"),

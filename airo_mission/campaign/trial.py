@@ -29,9 +29,10 @@ __all__ = [
 
 #: Why a trial did not complete, in the order tables list them (docs/campaigns.md, "Failures by cause").
 FAILURE_CAUSES = (
-    "late_trigger", "false_trigger", "missed_junction", "traction", "timeout", "stall", "fault", "interrupted", "other",
+    "late_trigger", "false_trigger", "missed_junction", "traction", "tracking", "timeout", "stall", "fault",
+    "interrupted", "other",
 )
-_TRAVERSE_CAUSE = {"late": "late_trigger", "false_trigger": "false_trigger", "traction": "traction"}
+_TRAVERSE_CAUSE = {"late": "late_trigger", "false_trigger": "false_trigger", "traction": "traction", "tracking": "tracking"}
 _LAST_EVENT = re.compile(r"(?:last: |\): )([a-z_]+):")
 
 #: A detection this far before the true contact-loss point still counts as at
@@ -169,7 +170,7 @@ def failure_cause(summary: Mapping[str, Any], ground_truth: Mapping[str, Any]) -
     last attempt decides (the mission reason ends in ``last: EVENT: ...`` or
     ``step N (kind): EVENT: ...``): ``missed_junction`` is a missed junction;
     when the last traverse the simulator decided failed, its physical reason
-    (``late`` → late_trigger, ``false_trigger``, ``traction``) is the cause,
+    (``late`` → late_trigger, ``false_trigger``, ``traction``, ``tracking``) is the cause,
     whatever the engine then saw (a stall, an overload, a tracking error);
     a ``*timeout`` event is a timeout; a ``*stalled`` one a stall.
     """
