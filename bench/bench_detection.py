@@ -60,7 +60,9 @@ MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 SPEED_MPS = 0.05
 TORQUE_NM = -1.0
 SEARCH_M = 0.5
-AFTER_LOSS_S = 1.0
+AFTER_LOSS_S = 1.25
+"""How long each course's stream runs past the contact loss [s]: longer than the longest deadline
+(A and F, 1.13 s at 0.05 m/s), so a trigger that is still in time is never cut off."""
 
 #: Threshold ranges (ROC) of each detector; the other parameters stay at their defaults.
 SWEEPS: dict[str, tuple[str, list[float]]] = {
