@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict
 
 from airo_mission.detection.budget import BudgetError
 
-__all__ = ["DetectorSample", "Detection", "Detector", "DetectorParams", "supports_budget"]
+__all__ = ["DetectorSample", "detector_sample", "Detection", "Detector", "DetectorParams", "supports_budget"]
 
 
 class DetectorParams(BaseModel):
@@ -36,6 +36,27 @@ class DetectorSample:
     psi2_deg: float
     tau3_nm: float
     odometry_m: float
+
+
+_new_object = object.__new__
+_set_sample = tuple(DetectorSample.__dict__[f].__set__ for f in ("t_s", "psi1_deg", "psi2_deg", "tau3_nm", "odometry_m"))
+
+
+def detector_sample(t_s: float, psi1_deg: float, psi2_deg: float, tau3_nm: float, odometry_m: float) -> DetectorSample:
+    """``DetectorSample(...)`` at half the cost, for the engine's approach tick.
+
+    A frozen dataclass's ``__init__`` goes through ``object.__setattr__`` per
+    field (~1 µs for five); this fills the slots directly. The object is the
+    same: equal to the one the constructor builds, frozen to everyone after.
+    """
+    sample = _new_object(DetectorSample)
+    t, p1, p2, tau, odo = _set_sample
+    t(sample, t_s)
+    p1(sample, psi1_deg)
+    p2(sample, psi2_deg)
+    tau(sample, tau3_nm)
+    odo(sample, odometry_m)
+    return sample
 
 
 @dataclass(frozen=True, slots=True)

@@ -17,7 +17,7 @@ import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
-from airo_mission.backends.base import BRAKE, Backend, Command, SensorFrame
+from airo_mission.backends.base import BRAKE, Backend, Command, Mode, SensorFrame
 from airo_mission.control.filters import RCFilter
 from airo_mission.engine.abort_return import AbortReturn
 from airo_mission.engine.clock import Clock, SimClock, WallClock, utc_now
@@ -42,6 +42,11 @@ from airo_mission.telemetry.rows import TelemetryRow
 
 __all__ = ["Runner"]
 
+#: ``Mode`` → its name for the row's ``mode`` column (an enum's ``.name`` is a property: 0.3 µs a tick)
+_MODE_NAMES: dict[Mode, str] = {m: m.name for m in Mode}
+#: builds a TelemetryRow from a tuple of its fields in order, without the NamedTuple's Python-level __new__
+_new_row = tuple.__new__
+
 
 class Runner(Operated, Stopping):
     """Drives one mission on one backend. ``tick()`` is one step; ``run()`` loops on the clock."""
@@ -64,6 +69,7 @@ class Runner(Operated, Stopping):
         self.period_s = float(getattr(backend, "period_s", 0.05))
         self.clock = clock or (SimClock() if backend.simulated_time else WallClock())
         self.stop = stop or StopRequest()
+        self._timeout_s = mission.safety.mission_timeout_s  # read every tick: one attribute, not three
         self.entry = entry or Entry()
         self.steps = plan.steps
         self.state = RunState(tick=self.entry.tick, checkpoint_seq=self.entry.checkpoint_seq)
@@ -222,12 +228,12 @@ class Runner(Operated, Stopping):
             status, command = active.update(frame, ctx)
         self.backend.send(command)
         self.last_command = command
-        # positional for the tick's cost (keywords cost 0.5 µs more); in TelemetryRow's field order, which
-        # the golden run (tests/test_telemetry_golden.py) checks column by column
-        row = TelemetryRow(
+        # tuple.__new__ straight into the NamedTuple (its generated __new__ costs 0.5 µs a tick), in
+        # TelemetryRow's field order, which the golden run (tests/test_telemetry_golden.py) checks column by column
+        row = _new_row(TelemetryRow, (
             frame.t_s,  # t_s
             self.model.state,  # state
-            command.mode.name,  # mode
+            _MODE_NAMES[command.mode],  # mode
             p1,  # psi1_deg
             p2,  # psi2_deg
             theta3in,  # theta3in_deg
@@ -240,15 +246,15 @@ class Runner(Operated, Stopping):
             odo,  # odometry_m
             frame.wheel_speed_mps,  # speed_mps
             ctx.detector_statistic,  # detector_statistic
-        )
+        ))
         for sink in self._row_sinks:
             sink(row)
         self.last_row = row
         st.tick += 1
         if status is not Status.RUNNING:
             self._fire(active.outcome)
-        elif frame.t_s - (st.t0_s or 0.0) - st.held_s > self.mission.safety.mission_timeout_s:
-            limit = self.mission.safety.mission_timeout_s
+        elif frame.t_s - (st.t0_s or 0.0) - st.held_s > self._timeout_s:
+            limit = self._timeout_s
             self._fire(Outcome(MISSION_TIMEOUT, f"mission_timeout_s {limit} s exceeded", Status.FAILURE))
         if self._active is None:
             self._finish_from_state()

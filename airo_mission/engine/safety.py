@@ -13,8 +13,9 @@ same tick.
 from __future__ import annotations
 
 import math
+from math import isfinite
 
-from airo_mission.backends.base import FaultFlag, SensorFrame
+from airo_mission.backends.base import SensorFrame
 from airo_mission.errors import BackendError, SensorFault, StaleSensorError
 from airo_mission.mission.model import Safety
 from airo_mission.robot.params import RobotParams
@@ -66,11 +67,15 @@ class SafetyMonitor:
             robot.pot1_gear_ratio * (robot.middle_joint_min_deg - twist_deg) - margin_deg,
             robot.pot1_gear_ratio * (robot.middle_joint_max_deg + twist_deg) + margin_deg,
         )
+        # the ranges' bounds as plain attributes: check() runs every tick, unpacking two tuples costs there
+        (self._lo1, self._hi1), (self._lo2, self._hi2) = self.psi1_range, self.psi2_range
         self._last_seq: int | None = None
         self._last_t_s = -math.inf
         self._fresh_at_s: float | None = None
-        #: per pot: (reading, frame time it was first seen) of the current run of equal readings
-        self._same: list[tuple[float, float]] = [(math.nan, 0.0), (math.nan, 0.0)]
+        # per pot, the current run of equal readings: the reading and the frame time it was first seen
+        # (four floats, not a list of pairs: no tuple is built per tick)
+        self._same1, self._since1 = math.nan, 0.0
+        self._same2, self._since2 = math.nan, 0.0
 
     @property
     def fresh_at_s(self) -> float | None:
@@ -102,42 +107,44 @@ class SafetyMonitor:
                 f"(seq {frame.seq}, t {frame.t_s:.3f} s; limit {self.timeout_s} s)",
             )
         p1, p2, odo = frame.psi1_deg, frame.psi2_deg, frame.odometry_m
-        if not (math.isfinite(p1) and math.isfinite(p2) and math.isfinite(odo)):
+        if not (isfinite(p1) and isfinite(p2) and isfinite(odo)):
             raise SensorCheckFault(
                 FaultKind.NAN, f"non-finite sensor value: psi1={p1} psi2={p2} odometry={odo}"
             )
-        lo1, hi1 = self.psi1_range
-        lo2, hi2 = self.psi2_range
-        if not (lo1 <= p1 <= hi1 and lo2 <= p2 <= hi2):
+        if not (self._lo1 <= p1 <= self._hi1 and self._lo2 <= p2 <= self._hi2):
+            lo1, hi1 = self.psi1_range
+            lo2, hi2 = self.psi2_range
             raise SensorCheckFault(
                 FaultKind.RANGE,
                 f"potentiometer out of range: psi1={p1:.2f} deg (range {lo1:.1f}..{hi1:.1f}), "
                 f"psi2={p2:.2f} deg (range {lo2:.1f}..{hi2:.1f})",
             )
-        if fresh and self.stuck_s is not None:
-            self._check_stuck(frame.t_s, (p1, p2))
+        if fresh and self.stuck_s is not None:  # unrolled for the two pots, ψ1 first (the tick's cost)
+            t_s = frame.t_s
+            if p1 != self._same1:
+                self._same1, self._since1 = p1, t_s
+            elif t_s - self._since1 >= self.stuck_s - 1e-9:
+                self._stuck(1, p1, t_s - self._since1)
+            if p2 != self._same2:
+                self._same2, self._since2 = p2, t_s
+            elif t_s - self._since2 >= self.stuck_s - 1e-9:
+                self._stuck(2, p2, t_s - self._since2)
         if abs(tau3_nm) > self.max_torque_nm:
             raise SensorCheckFault(
                 FaultKind.OVER_TORQUE,
                 f"joint torque {tau3_nm:.2f} Nm over the limit {self.max_torque_nm} Nm",
             )
-        if frame.faults != FaultFlag.NONE:
+        if frame.faults:  # any bit set (FaultFlag.NONE is 0; truth is 10× cheaper than != on an IntFlag)
             raise SensorCheckFault(FaultKind.ROBOT, f"robot reports faults: {frame.faults!r}")
 
-    def _check_stuck(self, t_s: float, readings: tuple[float, float]) -> None:
-        """Raise when a pot has given the same reading in every fresh frame for ``stuck_s``."""
-        assert self.stuck_s is not None
-        for i, value in enumerate(readings):
-            first_value, since_s = self._same[i]
-            if value != first_value:
-                self._same[i] = (value, t_s)
-            elif t_s - since_s >= self.stuck_s - 1e-9:
-                raise SensorCheckFault(
-                    FaultKind.STUCK,
-                    f"psi{i + 1} has read exactly {value:.2f} deg in every frame for {t_s - since_s:.2f} s "
-                    f"while the frames keep coming: a stuck potentiometer (limit safety.stuck_sensor_s "
-                    f"{self.stuck_s} s; set it to null for sensors that can hold a value)",
-                )
+    def _stuck(self, pot: int, value: float, for_s: float) -> None:
+        """A pot has given the same reading in every fresh frame for ``stuck_s``: the fault."""
+        raise SensorCheckFault(
+            FaultKind.STUCK,
+            f"psi{pot} has read exactly {value:.2f} deg in every frame for {for_s:.2f} s "
+            f"while the frames keep coming: a stuck potentiometer (limit safety.stuck_sensor_s "
+            f"{self.stuck_s} s; set it to null for sensors that can hold a value)",
+        )
 
 
 def classify_fault(exc: Exception) -> tuple[str, str]:

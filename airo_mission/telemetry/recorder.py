@@ -2,10 +2,11 @@
 
 Flush policy: the CSV is flushed every ``flush_every`` rows (20 ticks = 1 s at
 50 ms) and both files on every event, so a crash loses at most the last
-second of rows and no event. Floats have fixed formats and no wall-clock
-value goes into ``telemetry.csv``, so the same mission and seed give a
-byte-identical file. Without a run directory everything stays in memory
-(campaigns).
+second of rows and no event. Rows wait as lines in a list until then and go
+to the file in one ``write`` (20 text-layer writes cost more than one).
+Floats have fixed formats and no wall-clock value goes into
+``telemetry.csv``, so the same mission and seed give a byte-identical file.
+Without a run directory everything stays in memory (campaigns).
 """
 
 from __future__ import annotations
@@ -61,7 +62,8 @@ class Recorder:
         self.events: list[dict[str, Any]] = []
         self.lines: list[str] = []
         self.rows = 0
-        self._since_flush = 0
+        #: formatted rows not yet handed to the file (written at the flush they would have waited for anyway)
+        self._pending: list[str] = []
         self._csv: IO[str] | None = None
         self._events: IO[str] | None = None
         header = ",".join(COLUMNS) + "\n"
@@ -85,17 +87,18 @@ class Recorder:
 
     def row(self, row: TelemetryRow) -> None:
         """One tick (an observer of the run: rows arrive in tick order)."""
-        line = ROW_FORMAT % row
-        if self._csv is None:
-            self.lines.append(line)
-            self.rows += 1
-            return
-        self._csv.write(line)
+        pending = self.lines if self._csv is None else self._pending
+        pending.append(ROW_FORMAT % row)
         self.rows += 1
-        self._since_flush += 1
-        if self._since_flush >= self.flush_every:
+        if len(pending) >= self.flush_every and self._csv is not None:
+            self._write_rows()
             self._csv.flush()
-            self._since_flush = 0
+
+    def _write_rows(self) -> None:
+        """Hand the waiting rows to the CSV file, in order, in one write."""
+        if self._pending and self._csv is not None:
+            self._csv.write("".join(self._pending))
+            self._pending.clear()
 
     def event(self, record: dict[str, Any]) -> None:
         """One event (an observer of the run), stored and written JSON-safe (NaN/inf as null)."""
@@ -104,14 +107,15 @@ class Recorder:
         if self._events is not None and self._csv is not None:
             self._events.write(json.dumps(safe, sort_keys=True, allow_nan=False) + "\n")
             self._events.flush()
+            self._write_rows()
             self._csv.flush()
-            self._since_flush = 0
 
     def flush(self) -> None:
+        if self._csv is not None and not self._csv.closed:
+            self._write_rows()
         for f in (self._csv, self._events):
             if f is not None and not f.closed:
                 f.flush()
-        self._since_flush = 0
 
     def write_summary(self, summary: dict[str, Any]) -> None:
         if self.run_dir is None:
@@ -129,6 +133,8 @@ class Recorder:
             raise
 
     def close(self) -> None:
+        if self._csv is not None and not self._csv.closed:
+            self._write_rows()
         for f in (self._csv, self._events):
             if f is not None and not f.closed:
                 f.flush()

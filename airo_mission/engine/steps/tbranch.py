@@ -40,7 +40,7 @@ from pydantic import BaseModel, ValidationError
 
 from airo_mission.backends.base import Command, Mode, SensorFrame
 from airo_mission.control.trajectory import cosine_angle_deg, trajectory_duration_s
-from airo_mission.detection.base import Detector, DetectorSample
+from airo_mission.detection.base import Detector, detector_sample
 from airo_mission.engine.context import MissionContext, TickContext
 from airo_mission.engine.retry import attempt_value
 from airo_mission.engine.status import Outcome, Status
@@ -129,6 +129,9 @@ class TBranchBehaviour(StepBehaviour):
         self.last_failure = ""
         # per-phase state
         self.arm_m = 0.0
+        #: the approach's expected edge (odometry) and where it stops searching, set on entering it
+        self._approach_edge_m: float | None = None
+        self._search_end_m = math.inf
         self.trigger_s = 0.0
         self.start_m = 0.0
         self.backoff_target_m = 0.0
@@ -203,6 +206,11 @@ class TBranchBehaviour(StepBehaviour):
                 self.policy, "omega_rad_s", self.attempt, self.params.trajectory.omega_rad_s
             )
             self.arm_m = odo
+            # where this approach gives up, fixed per attempt: with a pipe map search_m past the edge the map
+            # expects (every retry searches the same junction), without one search_m from arming
+            edge = self._approach_edge_m = self._edge_m(ctx)
+            end = self.arm_m + self.params.search_m if edge is None else edge + self.params.search_m
+            self._search_end_m = end if self.window is None or self.window.end_m >= end else self.window.end_m
             self.watch.reset(t, odo, 1.0)
             self.armed = False
             if self.window is None or odo >= self.window.start_m:
@@ -283,7 +291,7 @@ class TBranchBehaviour(StepBehaviour):
     def _approach(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
         assert self.detector is not None
         odo = frame.odometry_m
-        edge = self._edge_m(ctx)
+        edge = self._approach_edge_m
         if self.pass_straight and edge is not None and self.tee is not None:
             if odo >= edge + self.tee.length_m:  # the head is past the side opening, along the main line
                 reason = f"passed the tee along the main line at {odo:.3f} m (pipe map: {edge:.3f} m)"
@@ -303,9 +311,7 @@ class TBranchBehaviour(StepBehaviour):
                     return Status.RUNNING, command
                 self._arm(ctx, self.detector.params)
             command = self.window_command
-        detection = self.detector.update(
-            DetectorSample(ctx.t_s, frame.psi1_deg, frame.psi2_deg, ctx.tau3_nm, odo)
-        )
+        detection = self.detector.update(detector_sample(ctx.t_s, frame.psi1_deg, frame.psi2_deg, ctx.tau3_nm, odo))
         ctx.delta_psi2_deg = getattr(self.detector, "delta_psi2_deg", math.nan)
         ctx.detector_statistic = getattr(self.detector, "statistic", math.nan)
         if detection is not None:
@@ -319,11 +325,7 @@ class TBranchBehaviour(StepBehaviour):
             )
             reason = f"{detection.detector}: statistic {detection.statistic:.3f} at {odo:.3f} m"
             return self.succeed("junction_detected", reason), command
-        # with a pipe map the window is anchored at the junction the map expects (every retry searches the
-        # same one, never more than search_m past its edge); without one it runs search_m from arming
-        window_end = self.arm_m + self.params.search_m if edge is None else edge + self.params.search_m
-        if window is not None and window.end_m < window_end:
-            window_end = window.end_m
+        window_end = self._search_end_m  # set on entering the approach
         if odo >= window_end - 1e-12:
             if window is not None:
                 ctx.event("detector_disarmed", step=self.index, attempt=self.attempt, reason="window_left")
