@@ -193,6 +193,41 @@ def test_the_fast_row_encoding_is_the_json_one_byte_for_byte() -> None:
     check()
 
 
+def test_the_fast_message_path_writes_the_same_file_as_add_message_byte_for_byte() -> None:
+    """FastMessages (mcap_fast.py, every row) does what Writer.add_message does: same bytes, chunk by chunk."""
+    import io
+    import random
+
+    from mcap.writer import CompressionType, Writer
+
+    from airo_mission.telemetry.mcap_fast import FastMessages
+
+    def write(fast: bool) -> bytes:
+        out = io.BytesIO()
+        w = Writer(out, chunk_size=1 << 20, compression=CompressionType.ZSTD)
+        w.start(profile="", library="airo_mission")
+        sid = w.register_schema(name="s", encoding="jsonschema", data=b"{}")
+        ids = [w.register_channel(topic=f"/t{i}", message_encoding="json", schema_id=sid) for i in range(2)]
+        adder = FastMessages.of(w)
+        assert adder is not None, "mcap's Writer internals changed: FastMessages falls back to add_message"
+        rng = random.Random(5)
+        t_ns = 10**9
+        for k in range(95):
+            t_ns += rng.choice([0, 50_000_000, -1_000])  # repeated and slightly earlier times too
+            data = json.dumps({"k": k, "x": rng.random()}).encode()
+            channel = ids[0] if k % 7 else ids[1]
+            if fast and channel == ids[0]:
+                adder.add(channel, t_ns, data, k + 1)
+            else:
+                w.add_message(channel, log_time=t_ns, data=data, publish_time=t_ns, sequence=k + 1)
+            if k % 20 == 19:
+                w.flush()
+        w.finish()
+        return out.getvalue()
+
+    assert write(True) == write(False)
+
+
 def _row(t_s: float) -> TelemetryRow:
     values: list = [t_s, "straight", "torque"] + [0.5] * (len(COLUMNS) - 3)
     return TelemetryRow(*values)

@@ -101,9 +101,24 @@ def row_message(row: TelemetryRow) -> dict[str, Any]:
 _ROW_JSON = "{" + ",".join(f'"{c}":%s' if c in ("state", "mode") else f'"{c}":%r' for c in COLUMNS) + "}"
 
 
+#: JSON of the state and mode strings seen so far: a run has a few dozen, and ``json.dumps`` of each
+#: costs ~1.5 µs a tick (bounded: cleared past _MAX_STRINGS, so arbitrary strings cannot grow it)
+_STRING_JSON: dict[str, str] = {}
+_MAX_STRINGS = 4096
+
+
+def _json_string(value: str) -> str:
+    text = _STRING_JSON.get(value)
+    if text is None:
+        if len(_STRING_JSON) >= _MAX_STRINGS:
+            _STRING_JSON.clear()
+        text = _STRING_JSON[value] = json.dumps(value)
+    return text
+
+
 def row_json(row: TelemetryRow) -> bytes:
     """``encode(row_message(row))``, byte for byte, without building the dict (once per tick)."""
-    text = _ROW_JSON % (row[0], json.dumps(row[1]), json.dumps(row[2]), *row[3:])
+    text = _ROW_JSON % (row[0], _json_string(row[1]), _json_string(row[2]), *row[3:])
     if "nan" in text or "inf" in text:
         text = text.replace(":nan", ":null").replace(":inf", ":null").replace(":-inf", ":null")
     return text.encode("utf-8")

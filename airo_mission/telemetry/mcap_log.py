@@ -19,6 +19,7 @@ first part aside as ``run.part1.mcap`` (as it does ``frames.blf``; the
 
 from __future__ import annotations
 
+import math
 import os
 import threading
 import time
@@ -41,6 +42,7 @@ from airo_mission.telemetry.channels import (
     row_message,
     time_ns,
 )
+from airo_mission.telemetry.mcap_fast import FastMessages
 from airo_mission.telemetry.rows import TelemetryRow
 
 __all__ = ["McapLog", "MCAP_FILE", "FLUSH_EVERY_ROWS", "write_mcap"]
@@ -65,6 +67,8 @@ class _Channels:
             self.ids[topic] = self.writer.register_channel(
                 topic=topic, message_encoding="json", schema_id=sid, metadata={"mission": mission})
         self.seq = dict.fromkeys(TOPICS, 0)
+        self._row_channel = self.ids[TELEMETRY_TOPIC]
+        self._fast = FastMessages.of(self.writer)
 
     def add(self, topic: str, t_ns: int, message: dict[str, Any]) -> None:
         self.add_encoded(topic, t_ns, encode(message))
@@ -72,6 +76,14 @@ class _Channels:
     def add_encoded(self, topic: str, t_ns: int, data: bytes) -> None:
         seq = self.seq[topic] = self.seq[topic] + 1
         self.writer.add_message(self.ids[topic], log_time=t_ns, data=data, publish_time=t_ns, sequence=seq)
+
+    def add_row(self, t_ns: int, data: bytes) -> None:
+        """One ``/telemetry`` message (every tick): what :meth:`add_encoded` writes, at a fifth of the cost."""
+        seq = self.seq[TELEMETRY_TOPIC] = self.seq[TELEMETRY_TOPIC] + 1
+        if self._fast is None:
+            self.writer.add_message(self._row_channel, log_time=t_ns, data=data, publish_time=t_ns, sequence=seq)
+        else:
+            self._fast.add(self._row_channel, t_ns, data, seq)
 
 
 class McapLog:
@@ -117,11 +129,18 @@ class McapLog:
     def row(self, row: TelemetryRow) -> None:
         if not self._open:
             return
-        self._raise_error()
+        if self._error is not None:
+            self._raise_error()
         if self._thread is not None:
             self._put((_ROW, row))
-        else:
-            self._inline(self._write_row, row)
+            return
+        try:  # inline (a dry-run's every tick): _inline's handling without its call
+            self._write_row(row)
+        except BaseException:
+            self._failed = True
+            self._open = False
+            self._finish()
+            raise
 
     def event(self, record: dict[str, Any]) -> None:
         if not self._open:
@@ -191,8 +210,12 @@ class McapLog:
             self._finish()
 
     def _write_row(self, row: TelemetryRow) -> None:
-        t_ns = self._last_ns = time_ns(row.t_s, self._last_ns)
-        self._out.add_encoded(TELEMETRY_TOPIC, t_ns, row_json(row))
+        t_s = row.t_s
+        if t_s.__class__ is float and 0.0 <= t_s < math.inf:  # time_ns()'s answer for a frame time, inline
+            t_ns = self._last_ns = int(round(t_s * 1e9))
+        else:
+            t_ns = self._last_ns = time_ns(t_s, self._last_ns)
+        self._out.add_row(t_ns, row_json(row))
         self._since_flush += 1
         if self._since_flush >= self.flush_every:
             self._flush_chunk()
