@@ -10,7 +10,9 @@ not process globals, so tests build their own.
 from __future__ import annotations
 
 import importlib
+import os
 import re
+import sys
 from collections.abc import Iterable, Mapping
 from importlib.metadata import distributions, entry_points
 from typing import Any
@@ -61,6 +63,45 @@ def plugin_distributions() -> dict[str, str]:
     return found
 
 
+#: group -> (signature of the installed distributions, [(name, value, providing distribution), ...])
+_SCANNED: dict[str, tuple[tuple[tuple[str, int], ...], list[tuple[str, str, str | None]]]] = {}
+
+
+def _installed_signature() -> tuple[tuple[str, int], ...]:
+    """What the installed distributions depend on: each ``sys.path`` folder and its modification time.
+
+    Installing or removing a distribution adds or removes a ``*.dist-info``
+    folder, which changes its folder's time; a changed ``sys.path`` changes
+    the list. Both make the next registry scan again.
+    """
+    sig = []
+    for entry in sys.path:
+        try:
+            sig.append((entry, os.stat(entry or ".").st_mtime_ns))
+        except OSError:
+            sig.append((entry, -1))
+    return tuple(sig)
+
+
+def _group_entry_points(group: str) -> list[tuple[str, str, str | None]]:
+    """The group's entry points as (name, value, distribution name), from the installed metadata.
+
+    Scanning the metadata reads every installed distribution's files (~2-5 ms
+    a group with a hundred distributions, three groups per run: more than a
+    dry-run's ticks cost), so a scan is kept until the installed
+    distributions change (:func:`_installed_signature`). Registries stay
+    separate instances; only this read of the metadata is shared.
+    """
+    sig = _installed_signature()
+    cached = _SCANNED.get(group)
+    if cached is not None and cached[0] == sig:
+        return cached[1]
+    found = [(ep.name, ep.value, (ep.dist.metadata["Name"] or ep.dist.name) if ep.dist is not None else None)
+             for ep in entry_points(group=group)]
+    _SCANNED[group] = (sig, found)
+    return found
+
+
 class PluginLoadError(UnknownNameError):
     """A registered name whose module failed to import (the plugin is disabled)."""
 
@@ -81,12 +122,12 @@ class Registry:
         self._targets: dict[str, str | Any] = {}
         self._providers: dict[str, str] = {}
         if use_entry_points:
-            for ep in entry_points(group=group):
-                if ep.name in self._targets:
+            for name, value, provider in _group_entry_points(group):
+                if name in self._targets:
                     continue
-                self._targets[ep.name] = ep.value
-                if ep.dist is not None:
-                    self._providers[ep.name] = ep.dist.metadata["Name"] or ep.dist.name
+                self._targets[name] = value
+                if provider is not None:
+                    self._providers[name] = provider
         self._targets.update(extra or {})
         for name in extra or {}:
             self._providers.pop(name, None)
