@@ -68,11 +68,12 @@ _SCANNED: dict[str, tuple[tuple[tuple[str, int], ...], list[tuple[str, str, str 
 
 
 def _installed_signature() -> tuple[tuple[str, int], ...]:
-    """What the installed distributions depend on: each ``sys.path`` folder and its modification time.
+    """What the installed distributions depend on: each ``sys.path`` entry and its modification time.
 
     Installing or removing a distribution adds or removes a ``*.dist-info``
-    folder, which changes its folder's time; a changed ``sys.path`` changes
-    the list. Both make the next registry scan again.
+    folder, which changes its folder's time, and a changed ``sys.path``
+    changes the list; either makes the next registry scan again. This is
+    what ``importlib.metadata`` itself keys its folder listings on.
     """
     sig = []
     for entry in sys.path:
