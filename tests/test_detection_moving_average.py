@@ -107,3 +107,16 @@ def test_found_through_the_detector_registry() -> None:
     cls = Registry(DETECTORS, "detector").get("moving_average")
     assert cls is MovingAverageDetector
     assert cls.Params is MovingAverageParams
+
+
+def test_the_engines_detector_sample_is_the_constructors_frozen_sample() -> None:
+    """detector_sample (the approach tick's fast path) builds what DetectorSample(...) builds, as frozen."""
+    import dataclasses
+
+    from airo_mission.detection.base import DetectorSample, detector_sample
+
+    fast, slow = detector_sample(1.5, -2.0, 3.25, 0.5, 0.125), DetectorSample(1.5, -2.0, 3.25, 0.5, 0.125)
+    assert type(fast) is DetectorSample
+    assert fast == slow and hash(fast) == hash(slow) and dataclasses.asdict(fast) == dataclasses.asdict(slow)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.psi2_deg = 0.0  # type: ignore[misc]
