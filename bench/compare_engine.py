@@ -6,7 +6,9 @@ checkout, alternately, ``--rounds`` times each, and prints one JSON document
 with both medians and the ratios this/base (below 1: faster now). This
 checkout also runs with ``--mcap none`` (run.mcap not written: the engine
 core alone, as the base had no MCAP file) so that the two costs are apart. Alternating
-in one run is what makes the ratio honest on a shared, noisy machine.
+in one run is what makes the ratio honest on a shared, noisy machine. ``dry_run_wall_ms`` is
+one whole dry-run's wall time (simulated time / speed), with both runs' simulated time beside
+it: a simulator change can make the same mission take another simulated time.
 
 Usage::
 
@@ -26,7 +28,8 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
-FIGURES = ("tick_overhead_ms.median", "tick_overhead_ms.p99", "tick_total_with_sim_ms_median", "dry_run_sim_s_per_wall_s")
+FIGURES = ("tick_overhead_ms.median", "tick_overhead_ms.p99", "tick_total_with_sim_ms_median", "dry_run_sim_s_per_wall_s",
+           "dry_run_wall_ms")
 
 
 def _one(python: str, checkout: Path, repeats: int, *extra: str) -> dict[str, Any]:
@@ -38,6 +41,11 @@ def _one(python: str, checkout: Path, repeats: int, *extra: str) -> dict[str, An
 
 
 def _get(doc: dict[str, Any], dotted: str) -> float:
+    if dotted == "dry_run_wall_ms":
+        # derived, so the base's output has it too: the wall time of one whole dry-run. The speed above
+        # divides by the run's simulated time, which is not the same for both when the simulator changed
+        # (the same mission and seed can take a different time), while a run's fixed costs stay
+        return 1e3 * float(doc["dry_run_sim_time_s"]) / float(doc["dry_run_sim_s_per_wall_s"])
     value: Any = doc
     for part in dotted.split("."):
         value = value[part]
@@ -56,7 +64,9 @@ def main() -> None:
         base_runs.append(_one(args.base_python, args.base_dir.resolve(), args.repeats))
         this_runs.append(_one(sys.executable, ROOT, args.repeats))
         bare_runs.append(_one(sys.executable, ROOT, args.repeats, "--mcap", "none"))
-    doc: dict[str, Any] = {"rounds": args.rounds, "base": str(args.base_dir), "figures": {}}
+    doc: dict[str, Any] = {"rounds": args.rounds, "base": str(args.base_dir), "figures": {},
+                           "dry_run_sim_time_s": {"base": base_runs[0]["dry_run_sim_time_s"],
+                                                  "this": this_runs[0]["dry_run_sim_time_s"]}}
     for name in FIGURES:
         base = statistics.median(_get(d, name) for d in base_runs)
         this = statistics.median(_get(d, name) for d in this_runs)
