@@ -9,7 +9,7 @@ from __future__ import annotations
 from airo_mission.backends.base import Command, SensorFrame
 from airo_mission.engine.compiler import RETURN_STALLED, RETURNED
 from airo_mission.engine.context import TickContext
-from airo_mission.engine.status import Outcome, Status
+from airo_mission.engine.status import RUNNING, Outcome, Status
 from airo_mission.engine.steps.return_ import ReturnDrive
 
 __all__ = ["AbortReturn"]
@@ -41,4 +41,4 @@ class AbortReturn:
         if self.drive.stalled(ctx.t_s, odo):
             self.outcome = Outcome(RETURN_STALLED, f"return to the entry stalled at {odo:.3f} m", Status.FAILURE)
             return Status.FAILURE, self.drive.command
-        return Status.RUNNING, self.drive.command
+        return RUNNING, self.drive.command

@@ -32,7 +32,7 @@ from airo_mission.engine.plan import Plan
 from airo_mission.engine.safety import FaultKind, SafetyMonitor, classify_fault
 from airo_mission.engine.signals import StopRequest
 from airo_mission.engine.state import RunState
-from airo_mission.engine.status import Outcome, Status
+from airo_mission.engine.status import RUNNING, Outcome, Status
 from airo_mission.engine.stopping import Stopping
 from airo_mission.errors import BackendError
 from airo_mission.exit_codes import for_result
@@ -221,7 +221,7 @@ class Runner(Operated, Stopping):
             self._finish_from_state()
             return False
         if st.held:
-            status, command = Status.RUNNING, self._held_command(frame)
+            status, command = RUNNING, self._held_command(frame)
             if st.result is not None:
                 return False
         else:
@@ -251,7 +251,7 @@ class Runner(Operated, Stopping):
             sink(row)
         self.last_row = row
         st.tick += 1
-        if status is not Status.RUNNING:
+        if status is not RUNNING:
             self._fire(active.outcome)
         elif frame.t_s - (st.t0_s or 0.0) - st.held_s > self._timeout_s:
             limit = self._timeout_s

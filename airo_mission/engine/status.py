@@ -11,13 +11,18 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-__all__ = ["Status", "Outcome"]
+__all__ = ["Status", "Outcome", "RUNNING"]
 
 
 class Status(enum.Enum):
     RUNNING = "running"
     SUCCESS = "success"
     FAILURE = "failure"
+
+
+#: ``Status.RUNNING`` for the per-tick paths: reading a member off an Enum class costs ~0.1 µs
+#: (the metaclass's lookup), a module constant a tenth of that; every step returns it every tick
+RUNNING = Status.RUNNING
 
 
 @dataclass(frozen=True, slots=True)

@@ -37,6 +37,9 @@ from airo_mission.robot.sensing import psi2_for
 __all__ = ["FirmwareGains", "JointFirmware", "WATCHDOG_S", "FIRMWARE_RATE_HZ"]
 
 WATCHDOG_S = 0.2
+#: the modes in which the wheels and the joint loops run (a module tuple: read every tick and firmware step)
+_DRIVING = (Mode.TORQUE, Mode.ANGLE)
+_NO_FAULTS = FaultFlag.NONE
 FIRMWARE_RATE_HZ = 1000.0
 
 
@@ -104,7 +107,7 @@ class JointFirmware:
     @property
     def wheel_speed_cmd_mps(self) -> float:
         """Drive speed the wheels are asked for (0 unless TORQUE or ANGLE)."""
-        if self.mode in (Mode.TORQUE, Mode.ANGLE):
+        if self.mode in _DRIVING:
             v = self.command.wheel_speed_mps
             vmax = self.robot.max_speed_mps
             return max(-vmax, min(vmax, v))
@@ -112,10 +115,10 @@ class JointFirmware:
 
     @property
     def roll_rate_cmd_deg_s(self) -> float:
-        return self.command.roll_rate_deg_s if self.mode in (Mode.TORQUE, Mode.ANGLE) else 0.0
+        return self.command.roll_rate_deg_s if self.mode in _DRIVING else 0.0
 
     def faults(self, theta3_deg: float) -> FaultFlag:
-        flags = FaultFlag.NONE
+        flags = _NO_FAULTS
         if self.watchdog_tripped:
             flags |= FaultFlag.WATCHDOG
         if abs(self.tau3_nm(theta3_deg)) > self.robot.max_continuous_torque_nm:
@@ -138,7 +141,7 @@ class JointFirmware:
 
     def is_quiescent(self, theta3_deg: float, tol: float = 1e-7) -> bool:
         """True when one more step would change nothing (braked, or settled on target)."""
-        if self.mode not in (Mode.TORQUE, Mode.ANGLE):
+        if self.mode not in _DRIVING:
             return True
         integral = self.torque_pi.integral if self.mode == Mode.TORQUE else self.angle_pid.integral
         return abs(self.error(theta3_deg)) < tol and abs(integral) < tol
@@ -148,7 +151,7 @@ class JointFirmware:
         mode = self.mode
         th_in = self.theta3in_deg
         theta3 = joint_angle(th_in, 0)
-        if mode not in (Mode.TORQUE, Mode.ANGLE):
+        if mode not in _DRIVING:
             for k in range(1, n_steps + 1):
                 theta3 = joint_angle(th_in, k)
             return theta3
@@ -159,12 +162,14 @@ class JointFirmware:
         psi2d = psi2_target_deg(self.command.angle_deg, r2)  # eq. (13)
         # control/pid.py's update arithmetic, unrolled (see its docstring); gains, limits and state are theirs
         pi, pid = self.torque_pi, self.angle_pid
-        if mode == Mode.TORQUE:
+        # the mode once, not per firmware step: an Enum member read off its class costs ~0.1 µs, ×50 a tick
+        torque = mode == Mode.TORQUE
+        if torque:
             kp, ki, kd, ilim, integ, last = pi.kp, pi.ki, 0.0, pi.integral_limit, pi.integral, None
         else:
             kp, ki, kd, ilim, integ, last = pid.kp, pid.ki, pid.kd, pid.integral_limit, pid.integral, pid.last_measurement
         for k in range(1, n_steps + 1):
-            if mode == Mode.TORQUE:
+            if torque:
                 e = r1 * (theta3 + offset - th_in)  # eq. (15): psi1_error_deg
                 integ = max(-ilim, min(ilim, integ + e * dt_s))
                 rate = (kp * e + ki * integ) / r1  # eq. (16): PIController.update
@@ -192,7 +197,7 @@ class JointFirmware:
                 th_in = theta3 - twist
             theta3 = joint_angle(th_in, k)
         self.theta3in_deg = th_in
-        if mode == Mode.TORQUE:
+        if torque:
             pi.integral = integ
         else:
             pid.integral, pid.last_measurement = integ, last

@@ -14,7 +14,7 @@ from typing import ClassVar
 
 from airo_mission.backends.base import Command, Mode, SensorFrame
 from airo_mission.engine.context import MissionContext, TickContext
-from airo_mission.engine.status import Status
+from airo_mission.engine.status import RUNNING, Status
 from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.mission.model import BendParams, step_kind
 from airo_mission.mission.pipe import PipeBend
@@ -91,10 +91,10 @@ class BendBehaviour(StepBehaviour):
                     self.fail("roll_timeout", f"roll {frame.roll_deg:.1f} deg never reached {self.params.plane_deg} deg"),
                     self._roll_commands[0],
                 )
-            return Status.RUNNING, self._roll_commands[0 if error > 0 else 1]
+            return RUNNING, self._roll_commands[0 if error > 0 else 1]
         odo = frame.odometry_m
         if odo - self.start_m >= self.length_m:
             return self.succeed("done", f"drove {odo - self.start_m:.3f} m through the bend"), self.drive_command
         if self.watch.stalled(ctx.t_s, odo):
             return self.fail("stalled", "no odometry progress for 1 s in the bend"), self.drive_command
-        return Status.RUNNING, self.drive_command
+        return RUNNING, self.drive_command

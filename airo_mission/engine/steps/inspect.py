@@ -21,7 +21,7 @@ from pydantic import ValidationError
 from airo_mission.backends.base import Command, Mode, SensorFrame
 from airo_mission.captures import Capture, CaptureRequest, CaptureResult
 from airo_mission.engine.context import MissionContext, TickContext
-from airo_mission.engine.status import Status
+from airo_mission.engine.status import RUNNING, Status
 from airo_mission.engine.steps.base import StepBehaviour, StepSpec
 from airo_mission.errors import AiroMissionError, ConfigError
 from airo_mission.mission.model import InspectParams
@@ -101,13 +101,13 @@ class InspectBehaviour(StepBehaviour):
                 assert self.capturer is not None
                 limit = self.capturer[1].timeout_s
                 if ctx.t_s - self._capture_since_s <= limit:
-                    return Status.RUNNING, self.command
+                    return RUNNING, self.command
                 self._result = CaptureResult(False, (), f"capture overran its {limit:g} s; the stop goes on")
             self._thread = None
             self._report(ctx)
         if ctx.t_s - self.start_s >= self.params.dwell_s - 1e-9:
             return self.succeed("done", f"inspected '{self.params.label}'"), self.command
-        return Status.RUNNING, self.command
+        return RUNNING, self.command
 
 
 def _safely(capture: Capture, request: CaptureRequest) -> CaptureResult:

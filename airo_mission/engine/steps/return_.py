@@ -6,7 +6,7 @@ from typing import ClassVar
 
 from airo_mission.backends.base import Command, Mode, SensorFrame
 from airo_mission.engine.context import MissionContext, TickContext
-from airo_mission.engine.status import Status
+from airo_mission.engine.status import RUNNING, Status
 from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.mission.model import ReturnParams
 
@@ -66,4 +66,4 @@ class ReturnBehaviour(StepBehaviour):
             return self.succeed("done", f"back at {odo:.3f} m"), self.drive.command
         if self.drive.stalled(ctx.t_s, odo):
             return self.fail("stalled", f"no odometry progress for 1 s at {odo:.3f} m"), self.drive.command
-        return Status.RUNNING, self.drive.command
+        return RUNNING, self.drive.command

@@ -6,7 +6,7 @@ from typing import ClassVar
 
 from airo_mission.backends.base import Command, Mode, SensorFrame
 from airo_mission.engine.context import MissionContext, TickContext
-from airo_mission.engine.status import Status
+from airo_mission.engine.status import RUNNING, Status
 from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.mission.model import StraightParams
 
@@ -43,4 +43,4 @@ class StraightBehaviour(StepBehaviour):
                 self.fail("stalled", f"no odometry progress for 1 s after {odo - self.start_m:.3f} m"),
                 self.command,
             )
-        return Status.RUNNING, self.command
+        return RUNNING, self.command

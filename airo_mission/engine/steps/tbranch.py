@@ -43,7 +43,7 @@ from airo_mission.control.trajectory import cosine_angle_deg, trajectory_duratio
 from airo_mission.detection.base import Detector, detector_sample
 from airo_mission.engine.context import MissionContext, TickContext
 from airo_mission.engine.retry import attempt_value
-from airo_mission.engine.status import Outcome, Status
+from airo_mission.engine.status import RUNNING, Outcome, Status
 from airo_mission.engine.steps.arming import ArmWindow, arm_window, budget_params, noise_sigma_deg
 from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.errors import ConfigError
@@ -299,7 +299,7 @@ class TBranchBehaviour(StepBehaviour):
             if self.watch.stalled(ctx.t_s, odo):
                 return (self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m passing the tee"),
                         self.drive_command)
-            return Status.RUNNING, self.drive_command
+            return RUNNING, self.drive_command
         window = self.window
         command = self.drive_command
         if window is not None:
@@ -308,7 +308,7 @@ class TBranchBehaviour(StepBehaviour):
                     if self.watch.stalled(ctx.t_s, odo):
                         return (self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m before "
                                           "the arming window"), command)
-                    return Status.RUNNING, command
+                    return RUNNING, command
                 self._arm(ctx, self.detector.params)
             command = self.window_command
         detection = self.detector.update(detector_sample(ctx.t_s, frame.psi1_deg, frame.psi2_deg, ctx.tau3_nm, odo))
@@ -336,7 +336,7 @@ class TBranchBehaviour(StepBehaviour):
                 self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m during the approach"),
                 command,
             )
-        return Status.RUNNING, command
+        return RUNNING, command
 
     def _traverse(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
         t = ctx.t_s
@@ -378,7 +378,7 @@ class TBranchBehaviour(StepBehaviour):
                 self._tracking_bad_since = None
         if self.watch.stalled(t, frame.odometry_m):
             return self.fail("traverse_stalled", "no odometry progress for 1 s in the traverse"), command
-        return Status.RUNNING, command
+        return RUNNING, command
 
     def _settle(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
         odo = frame.odometry_m
@@ -389,7 +389,7 @@ class TBranchBehaviour(StepBehaviour):
             return self.fail("attempt_timeout", f"{elapsed_s:.1f} s since the trigger"), self.drive_command
         if self.watch.stalled(ctx.t_s, odo):
             return self.fail("settle_stalled", "no odometry progress for 1 s after the traverse"), self.drive_command
-        return Status.RUNNING, self.drive_command
+        return RUNNING, self.drive_command
 
     def _backoff(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
         odo = frame.odometry_m
@@ -397,4 +397,4 @@ class TBranchBehaviour(StepBehaviour):
             return self.succeed("backed_off", f"reversed to {odo:.3f} m"), self.backoff_command
         if self.watch.stalled(ctx.t_s, odo):
             return self.fail("backoff_stalled", "no odometry progress for 1 s while backing off"), self.backoff_command
-        return Status.RUNNING, self.backoff_command
+        return RUNNING, self.backoff_command
