@@ -89,9 +89,10 @@ class _Channels:
 class McapLog:
     """An observer writing ``run.mcap`` in a run directory, from a writer thread in real time.
 
-    The tick only hands the row (or event) to a queue: encoding a row as JSON,
-    adding it to the chunk and compressing the chunk cost ~20 µs, three times
-    the engine's own tick (bench/bench_engine.py), and a real run's tick has a
+    The tick only hands the row (or event) to a queue: encoding a row as JSON
+    (~10 µs: the shortest repr of 13 floats), adding it to the chunk and
+    compressing the chunk cost ~15 µs, more than the engine's own tick
+    (bench/bench_engine.py), and a real run's tick has a
     50 ms deadline while the thread has the rest of the period. A
     simulated-time run (``threaded=False``: dry-runs) has no deadline and no
     idle time for a thread to use: there the thread would only add its hand-

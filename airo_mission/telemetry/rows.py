@@ -1,7 +1,10 @@
 """The typed telemetry row: one per tick, its field names are the CSV columns of ``telemetry.csv``.
 
-A row is built by keyword in the runner, so a value can only land in the
-column of its name; the CSV header is :data:`COLUMNS`, the line format
+The runner builds a row positionally in the fields' order, straight through
+``tuple.__new__`` (the NamedTuple's generated ``__new__`` costs 0.5 µs a
+tick), with each value's column named beside it; the golden run
+(tests/test_telemetry_golden.py) checks every column, so two swapped values
+fail. The CSV header is :data:`COLUMNS`, the line format
 :data:`ROW_FORMAT` (fixed float formats, so the same mission and seed give a
 byte-identical file). :func:`recorded` rounds a row's numbers the way the
 CSV does, so anything folded from live rows (the summary) equals what a
