@@ -183,15 +183,25 @@ def test_stale_sensor_fires_once_frames_stop_for_longer_than_the_timeout(loaded:
     assert k == 15
 
 
-def test_stuck_sensor_fires_after_stuck_sensor_s_of_identical_readings(loaded: LoadedMission) -> None:
+@pytest.mark.parametrize("stuck_pot", [1, 2])
+def test_stuck_sensor_fires_after_stuck_sensor_s_of_identical_readings(loaded: LoadedMission, stuck_pot: int) -> None:
     mon = monitor(loaded)
     stuck_s = loaded.mission.safety.stuck_sensor_s
     assert stuck_s is not None
     n = 60
-    frames = [frame(k, odo=0.0025 * k, psi1=PSI1 + 0.01 * (k % 3), psi2=PSI2) for k in range(n)]
+    moving = [0.01 * (k % 3) for k in range(n)]  # the other pot keeps changing
+    frames = [
+        frame(k, odo=0.0025 * k, psi1=PSI1 + (0.0 if stuck_pot == 1 else moving[k]),
+              psi2=PSI2 + (0.0 if stuck_pot == 2 else moving[k]))
+        for k in range(n)
+    ]
     k, kind = first_fault(mon, frames, [f.t_s for f in frames])
     assert kind == FaultKind.STUCK
     assert frames[k].t_s - frames[0].t_s == pytest.approx(stuck_s)
+    fresh = monitor(loaded)  # the message names the stuck pot
+    with pytest.raises(SensorCheckFault, match=f"^psi{stuck_pot} has read exactly"):
+        for f in frames[: k + 1]:
+            fresh.check(f, f.t_s, -1.0)
     # a noise-free backend may repeat a value: no stuck check there
     assert first_fault(monitor(loaded, noisy=False), frames, [f.t_s for f in frames]) == (-1, "")
 
