@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -285,3 +286,15 @@ def test_a_real_time_run_writes_mcap_from_a_thread_and_a_dry_run_inline(tmp_path
     finally:
         session.mcap_log.close()
         session.release()
+
+
+@pytest.mark.parametrize(
+    ("t_s", "expected"),
+    [(1.25, 1_250_000_000), (0.0, 0), (3, 3_000_000_000), (-0.05, 7), (math.nan, 7), (math.inf, 7), (-math.inf, 7),
+     (True, 7), (None, 7), ("1.0", 7)],
+)
+def test_log_time_of_a_frame_time(t_s: object, expected: int) -> None:
+    """Frame times become non-negative nanoseconds; anything else (negative, NaN, inf, not a number) the default."""
+    from airo_mission.telemetry.channels import time_ns
+
+    assert time_ns(t_s, 7) == expected

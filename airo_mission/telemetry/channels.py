@@ -126,6 +126,8 @@ def row_json(row: TelemetryRow) -> bytes:
 
 def time_ns(t_s: Any, default_ns: int = 0) -> int:
     """A frame time [s] as MCAP/Foxglove log time [ns] (never negative; ``default_ns`` for none)."""
+    if t_s.__class__ is float:  # a frame's time, every tick: the same answer without the isinstance chain
+        return int(round(t_s * 1e9)) if 0.0 <= t_s < math.inf else default_ns
     if isinstance(t_s, int | float) and not isinstance(t_s, bool) and math.isfinite(t_s) and t_s >= 0:
         return int(round(t_s * 1e9))
     return default_ns

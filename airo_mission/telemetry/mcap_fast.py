@@ -55,20 +55,10 @@ class FastMessages:
     def add(self, channel_id: int, t_ns: int, data: bytes, sequence: int) -> None:
         """``writer.add_message(channel_id, log_time=t_ns, data=data, publish_time=t_ns, sequence=sequence)``."""
         stats, chunk = self._stats, self._chunk
-        if stats.message_count == 0:
-            stats.message_start_time = t_ns
-        elif t_ns < stats.message_start_time:
-            stats.message_start_time = t_ns
-        if t_ns > stats.message_end_time:
-            stats.message_end_time = t_ns
+        _widen_time_range(stats, stats.message_count, t_ns)
         stats.channel_message_counts[channel_id] += 1
         stats.message_count += 1
-        if chunk.num_messages == 0:
-            chunk.message_start_time = t_ns
-        elif t_ns < chunk.message_start_time:
-            chunk.message_start_time = t_ns
-        if t_ns > chunk.message_end_time:
-            chunk.message_end_time = t_ns
+        _widen_time_range(chunk, chunk.num_messages, t_ns)
         index = chunk.message_indices.get(channel_id)
         if not index:
             index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id, records=[])
@@ -78,3 +68,11 @@ class FastMessages:
         buffer.write(_HEAD.pack(Opcode.MESSAGE, _HEAD_FIELDS + len(data), channel_id, sequence, t_ns, t_ns))
         buffer.write(data)
         self._maybe_finalize()
+
+
+def _widen_time_range(record: Any, count: int, t_ns: int) -> None:
+    """The file's statistics and the open chunk keep their messages' time range as ``add_message`` does."""
+    if count == 0 or t_ns < record.message_start_time:
+        record.message_start_time = t_ns
+    if t_ns > record.message_end_time:
+        record.message_end_time = t_ns

@@ -19,7 +19,6 @@ first part aside as ``run.part1.mcap`` (as it does ``frames.blf``; the
 
 from __future__ import annotations
 
-import math
 import os
 import threading
 import time
@@ -130,18 +129,11 @@ class McapLog:
     def row(self, row: TelemetryRow) -> None:
         if not self._open:
             return
-        if self._error is not None:
-            self._raise_error()
+        self._raise_error()
         if self._thread is not None:
             self._put((_ROW, row))
-            return
-        try:  # inline (a dry-run's every tick): _inline's handling without its call
-            self._write_row(row)
-        except BaseException:
-            self._failed = True
-            self._open = False
-            self._finish()
-            raise
+        else:
+            self._inline(self._write_row, row)
 
     def event(self, record: dict[str, Any]) -> None:
         if not self._open:
@@ -211,11 +203,7 @@ class McapLog:
             self._finish()
 
     def _write_row(self, row: TelemetryRow) -> None:
-        t_s = row.t_s
-        if t_s.__class__ is float and 0.0 <= t_s < math.inf:  # time_ns()'s answer for a frame time, inline
-            t_ns = self._last_ns = int(round(t_s * 1e9))
-        else:
-            t_ns = self._last_ns = time_ns(t_s, self._last_ns)
+        t_ns = self._last_ns = time_ns(row.t_s, self._last_ns)
         self._out.add_row(t_ns, row_json(row))
         self._since_flush += 1
         if self._since_flush >= self.flush_every:
