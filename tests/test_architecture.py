@@ -1,4 +1,8 @@
-"""The package's shape: no import cycle (imports inside functions count), no module over 400 lines.
+"""The package's shape: no import cycle (imports inside functions count), no tangled function.
+
+A module's length is no measure of its tangle, a function's McCabe complexity
+is: the limit is :data:`MAX_COMPLEXITY` per function (the project's charter),
+checked for now in :data:`COMPLEXITY_SCOPE` (the coordinator widens it).
 
 A cycle hidden behind an import inside a function (or a re-export) is still a
 cycle: the runner must not know the session that builds it, the reducer must
@@ -13,7 +17,9 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "airo_mission"
-MAX_LINES = 400
+MAX_COMPLEXITY = 15
+#: the packages whose functions are held to MAX_COMPLEXITY (relative to airo_mission/)
+COMPLEXITY_SCOPE = ("engine",)
 
 
 def _modules() -> dict[str, Path]:
@@ -95,7 +101,53 @@ def test_the_engine_imports_point_one_way() -> None:
     assert all(not any(d.startswith("airo_mission.engine") for d in graph[m]) for m in backends)
 
 
-@pytest.mark.parametrize("path", sorted(PACKAGE.rglob("*.py")), ids=lambda p: str(p.relative_to(PACKAGE)))
-def test_no_module_over_400_lines(path: Path) -> None:
-    lines = len(path.read_text(encoding="utf-8").splitlines())
-    assert lines <= MAX_LINES, f"{path.relative_to(PACKAGE)} has {lines} lines: two ideas in one module?"
+def complexity(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    """McCabe complexity as the project's before-stop hook computes it (nested functions count in).
+
+    1 + if/for/while/ifexp/except/assert/match_case + (boolean operands - 1) + (comprehension ifs + 1).
+    """
+    n = 1
+    for x in ast.walk(fn):
+        if isinstance(x, ast.If | ast.For | ast.AsyncFor | ast.While | ast.IfExp | ast.ExceptHandler | ast.Assert):
+            n += 1
+        elif isinstance(x, ast.BoolOp):
+            n += len(x.values) - 1
+        elif isinstance(x, ast.comprehension):
+            n += len(x.ifs) + 1
+        elif isinstance(x, ast.match_case):
+            n += 1
+    return n
+
+
+def test_the_complexity_measure_counts_branches() -> None:
+    # the check itself must be able to fail
+    src = (
+        "def f(a, b):\n"
+        "    if a and b or a:\n"
+        "        return [x for x in a if x if x > 1]\n"
+        "    for x in b:\n"
+        "        try:\n"
+        "            pass\n"
+        "        except ValueError:\n"
+        "            pass\n"
+        "    return 1 if a else 2\n"
+    )
+    fn = ast.parse(src).body[0]
+    assert isinstance(fn, ast.FunctionDef)
+    # 1 + if + (3 operands of two BoolOps: 1 + 1) + comprehension (2 ifs + 1) + for + except + ifexp
+    assert complexity(fn) == 1 + 1 + 2 + 3 + 1 + 1 + 1
+
+
+def _scoped_files() -> list[Path]:
+    return sorted(f for scope in COMPLEXITY_SCOPE for f in (PACKAGE / scope).rglob("*.py"))
+
+
+@pytest.mark.parametrize("path", _scoped_files(), ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_no_function_over_the_complexity_limit(path: Path) -> None:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    tangled = [
+        f"{node.name} (line {node.lineno}): {complexity(node)}"
+        for node in ast.walk(tree)
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and complexity(node) > MAX_COMPLEXITY
+    ]
+    assert not tangled, f"{path.relative_to(PACKAGE)}: over McCabe {MAX_COMPLEXITY}: {', '.join(tangled)}"

@@ -4,8 +4,10 @@ Top-level states: ``idle``, one state per step (``step0`` … ``stepN``; a step
 with phases is a compound state, e.g. ``step1_approach``), ``completed``,
 ``aborted``, ``faulted``, ``interrupted``, and ``aborting`` when the mission
 says ``on_abort: return`` (it drives back to the entry, then ``aborted``).
-One trigger per outcome; the data holds no callables, so the same spec builds
-the running machine (which adds callbacks) and the diagram.
+One trigger per outcome, normal and abnormal (a fault, a signal, the mission
+timeout, the operator's abort / retry / skip / brake, a hold timeout); the
+data holds no callables: the executor's table (engine/executor.py) and the
+diagram (engine/machine.py) are built from the same spec.
 """
 
 from __future__ import annotations
@@ -27,6 +29,9 @@ __all__ = [
     "MISSION_TIMEOUT",
     "OPERATOR_ABORT",
     "OPERATOR_RETRY",
+    "OPERATOR_SKIP",
+    "OPERATOR_BRAKE",
+    "HOLD_TIMEOUT",
     "RETURNED",
     "CAN_RETRY",
 ]
@@ -39,6 +44,12 @@ MISSION_TIMEOUT = "mission_timeout"
 OPERATOR_ABORT = "operator_abort"
 #: The operator's ``retry``: from a phase that can fail into the back-off, while attempts remain.
 OPERATOR_RETRY = "operator_retry"
+#: The operator's ``skip``: the step ends as ``skipped`` and the mission goes on.
+OPERATOR_SKIP = "operator_skip"
+#: The operator's ``brake``: BRAKE now, the run ends ``aborted`` where it is.
+OPERATOR_BRAKE = "operator_brake"
+#: A hold nobody resumed within ``operator.max_hold_s``: braked, ``aborted``.
+HOLD_TIMEOUT = "hold_timeout"
 RETURNED = "returned"
 RETURN_STALLED = "return_stalled"
 #: Name of the condition (a model method) guarding retry transitions.
@@ -95,6 +106,7 @@ def compile_spec(specs: Sequence[tuple[str, StepSpec]], *, on_abort: str = "stop
             transitions.append({"trigger": trigger, "source": name, "dest": abort_dest})
         transitions.append({"trigger": MISSION_TIMEOUT, "source": name, "dest": abort_dest})
         transitions.append({"trigger": OPERATOR_ABORT, "source": name, "dest": abort_dest})
+        transitions.append({"trigger": OPERATOR_SKIP, "source": name, "dest": after})
         if spec.retry_phase:
             for src in dict.fromkeys(src for _, src in spec.retryable):
                 transitions.append(
@@ -112,6 +124,8 @@ def compile_spec(specs: Sequence[tuple[str, StepSpec]], *, on_abort: str = "stop
     for source in live:
         transitions.append({"trigger": FAULT, "source": source, "dest": "faulted"})
         transitions.append({"trigger": INTERRUPT, "source": source, "dest": "interrupted"})
+        transitions.append({"trigger": OPERATOR_BRAKE, "source": source, "dest": "aborted"})
+        transitions.append({"trigger": HOLD_TIMEOUT, "source": source, "dest": "aborted"})
     return MachineSpec(
         states=states,
         transitions=transitions,

@@ -85,6 +85,8 @@ EVENT_FIELDS: dict[str, dict[str, Any]] = {
     "recording_failed": {"error": _STR},
     # the operator
     "operator_command": {"command": _STR, "args": _OBJ, "source": _STR, "accepted": _BOOL, "reason": _STR},
+    # an accepted command that waited for its phase's end and could not be carried out then
+    "operator_command_dropped": {"command": _STR, "reason": _STR},
     "operator_brake": {"kind": _STR, "state": _STR, "reason": _STR},
     "hold_timeout": {"kind": _STR, "state": _STR, "reason": _STR},
     "hold_started": {"reason": _STR},

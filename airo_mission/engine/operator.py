@@ -14,13 +14,17 @@ that wants the decision waits on the :class:`~concurrent.futures.Future`
 When each command is refused (the reasons are the strings below):
 
 - nothing is accepted before the mission's first tick or after its end;
-- ``hold`` in a T-branch traverse (the joint is following the cosine
-  trajectory across the junction; stopping the wheels there would leave the
-  head in the side opening: the hold is refused, wait for the settle phase),
-  or while held; ``resume`` only while held (and not mid-jog);
-- ``switch`` only in a step that can switch (a T-branch approach), not held;
-- ``retry`` only in a phase that can back off and with attempts left;
-- ``skip`` only for step kinds the mission lists in ``operator.allow_skip``;
+- ``hold``, ``abort``, ``retry``, ``skip`` and ``switch`` inside a step as
+  the step's phase declares (engine/preemption.py, ``StepSpec.preempt``):
+  refused with the physical reason there (``hold`` in a T-branch traverse:
+  the joint is following the cosine trajectory across the junction; ``switch``
+  outside a T-branch approach, or at a tee passed straight), or accepted to
+  take effect when the phase has finished (``retry``, ``abort``, ``skip`` in
+  the traverse: backing out with the head in the side opening over-torques
+  the joint); one such waiting command at a time;
+- ``hold`` while held; ``resume`` only while held (and not mid-jog);
+- ``retry`` also needs attempts left; ``skip`` a step kind the mission lists
+  in ``operator.allow_skip``; ``switch``, ``retry`` and ``skip`` not while held;
 - ``jog`` only while held, at most :data:`MAX_JOG_M` at a time, never behind
   the pipe's entry;
 - ``abort`` not while already returning to the entry (``brake`` stops now);
@@ -31,10 +35,12 @@ from __future__ import annotations
 
 import math
 import queue
+import threading
 from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import Any
 
+from airo_mission.engine.preemption import Preempt
 from airo_mission.errors import ConfigError
 
 __all__ = [
@@ -110,22 +116,38 @@ def parse_command(name: Any, args: Any = None, source: str = "api") -> OperatorC
 
 
 class CommandQueue:
-    """Commands from any thread, taken by the runner once per tick (in order)."""
+    """Commands from any thread, taken by the runner once per tick (in order).
+
+    At the run's end the runner closes the queue and decides (refuses and
+    records) whatever is still in it, before ``run_ended``; a command put after
+    that gets a future already refused with "the run has ended" (there is no
+    run left to record it in).
+    """
 
     def __init__(self) -> None:
         self._q: queue.SimpleQueue[tuple[OperatorCommand, Future[CommandResult]]] = queue.SimpleQueue()
+        self._lock = threading.Lock()
+        self._closed = False
         #: set after a put, cleared by drain: the tick reads a plain attribute, no call
         self.pending = False
 
     def put(self, command: OperatorCommand) -> Future[CommandResult]:
         future: Future[CommandResult] = Future()
-        self._q.put((command, future))
-        self.pending = True
+        with self._lock:
+            if self._closed:
+                future.set_result(CommandResult(False, "the run has ended"))
+                return future
+            self._q.put((command, future))
+            self.pending = True
         return future
 
     def __bool__(self) -> bool:
         """True while a command waits (for callers; the tick reads :attr:`pending`)."""
         return not self._q.empty()
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> CommandQueue:
+        """A copy of a run (the property tests fork runs) gets its own empty queue."""
+        return CommandQueue()
 
     def drain(self) -> list[tuple[OperatorCommand, Future[CommandResult]]]:
         self.pending = False  # before taking: a put racing with this drain sets it again
@@ -135,6 +157,12 @@ class CommandQueue:
                 out.append(self._q.get_nowait())
             except queue.Empty:
                 return out
+
+    def close(self) -> list[tuple[OperatorCommand, Future[CommandResult]]]:
+        """No more commands: what was still queued (to be decided), every later put refused at once."""
+        with self._lock:
+            self._closed = True
+            return self.drain()
 
 
 @dataclass(frozen=True)
@@ -147,12 +175,14 @@ class OperatorView:
     machine_state: str
     step_kind: str | None
     phase: str | None
-    can_switch: bool
-    retry_phases: frozenset[str]
+    #: hold/abort/retry/skip/switch → what it does in the active node's phase (its declaration)
+    preempt: dict[str, Preempt]
     can_retry: bool
     allow_skip: frozenset[str]
     distance_m: float
     entry_odometry_m: float
+    #: the command waiting for its phase's end (None: none)
+    pending: str | None = None
 
 
 def refusal(command: OperatorCommand, v: OperatorView) -> str | None:
@@ -162,42 +192,44 @@ def refusal(command: OperatorCommand, v: OperatorView) -> str | None:
         return "the run is not going (not started yet, or ended)"
     if name in ("brake", "note"):
         return None
-    if name == "abort":
-        return "already returning to the entry; brake stops now" if v.machine_state == "aborting" else None
-    if name == "hold":
-        if v.held:
-            return "already held"
-        if v.phase == "traverse":
-            return "the joint is following the trajectory across the junction: hold after the traverse (settle)"
-        return None
-    if name == "resume":
-        if not v.held:
-            return "not held"
-        return "a jog is still moving; wait for it to end" if v.jogging else None
-    if name == "jog":
-        if not v.held:
-            return "jog only while held (hold first)"
-        if v.jogging:
-            return "a jog is still moving"
-        if v.distance_m + command.args["distance_m"] < v.entry_odometry_m - 1e-9:
-            return f"that would leave the pipe: the entry is at {v.entry_odometry_m:.3f} m, the robot at {v.distance_m:.3f} m"
+    if name in ("resume", "jog"):
+        return _held_refusal(command, v)
+    if name == "hold" and v.held:
+        return "already held"
+    if name == "abort" and v.machine_state == "aborting":
+        return "already returning to the entry; brake stops now"
+    if name in ("hold", "abort") and v.step_kind is None:
         return None
     if v.step_kind is None:
         return f"{name} works inside a mission step"
-    if v.held:
+    how = v.preempt.get(name)
+    if how is not None and how.refused:
+        return how.why
+    if v.pending is not None and name in ("abort", "retry", "skip", "switch"):
+        return f"a {v.pending} is waiting for the {v.phase or 'step'} to end"
+    if v.held and name != "abort":
         return f"{name} while held: resume first (or abort/brake)"
-    if name == "switch":
-        return None if v.can_switch else "switch works only in a T-branch approach"
-    if name == "retry":
-        if v.phase not in v.retry_phases:
-            return f"no retry from {v.step_kind} {v.phase or ''}".rstrip()
-        return None if v.can_retry else "no attempts left: abort, or let the attempt run"
-    if name == "skip":
-        if v.step_kind not in v.allow_skip:
-            allowed = ", ".join(sorted(v.allow_skip)) or "none"
-            return f"the mission does not allow skipping a {v.step_kind} step (operator.allow_skip: {allowed})"
-        return None
-    return f"unknown command {name}"  # pragma: no cover - parse_command refuses it first
+    if name == "retry" and not v.can_retry:
+        return "no attempts left: abort, or let the attempt run"
+    if name == "skip" and v.step_kind not in v.allow_skip:
+        allowed = ", ".join(sorted(v.allow_skip)) or "none"
+        return f"the mission does not allow skipping a {v.step_kind} step (operator.allow_skip: {allowed})"
+    return None
+
+
+def _held_refusal(command: OperatorCommand, v: OperatorView) -> str | None:
+    """``resume`` and ``jog``: only while held."""
+    if command.name == "resume":
+        if not v.held:
+            return "not held"
+        return "a jog is still moving; wait for it to end" if v.jogging else None
+    if not v.held:
+        return "jog only while held (hold first)"
+    if v.jogging:
+        return "a jog is still moving"
+    if v.distance_m + command.args["distance_m"] < v.entry_odometry_m - 1e-9:
+        return f"that would leave the pipe: the entry is at {v.entry_odometry_m:.3f} m, the robot at {v.distance_m:.3f} m"
+    return None
 
 
 def availability(v: OperatorView) -> dict[str, str | None]:

@@ -1,13 +1,17 @@
-"""The runner: one tick = read frame → safety checks → active step update → send → row → trigger.
+"""The runner: one tick = read frame → safety checks → operator commands → executor.update() → send → row.
 
 The runner only ticks. It owns one :class:`~airo_mission.engine.state.RunState`
 and tells its observers (recorder, summary reducer, checkpointer, live views:
 the session registers them) every telemetry row and every event; nobody else
-touches its internals. Triggers fire only when a state ends (a step's Status
-is not RUNNING), never per tick. Faults are exceptions (sensor checks,
-backend errors, bugs, a recorder that cannot write): BRAKE goes out first,
-then the run ends ``faulted``; a stop request (Ctrl-C / SIGTERM) ends it
-``interrupted``. How the run begins is an :class:`Entry` the session hands in.
+touches its internals. Every change of the run — a step's outcome, an
+operator's command, a fault, a signal — is decided by the
+:class:`~airo_mission.engine.executor.Executor` (one transition table, one
+``transition()``); the operator's commands by the
+:class:`~airo_mission.engine.operating.OperatorDesk`. Faults are exceptions
+(sensor checks, backend errors, bugs, a recorder that cannot write): the
+executor's fault edge brakes first, then records; a stop request (Ctrl-C /
+SIGTERM) takes its interrupt edge. How the run begins is an :class:`Entry`
+the session hands in.
 """
 
 from __future__ import annotations
@@ -17,38 +21,35 @@ import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
-from airo_mission.backends.base import BRAKE, Backend, Command, Mode, SensorFrame
+from airo_mission.backends.base import Backend, Command, Mode, SensorFrame
 from airo_mission.control.filters import RCFilter
 from airo_mission.engine.abort_return import AbortReturn
-from airo_mission.engine.clock import Clock, SimClock, WallClock, utc_now
-from airo_mission.engine.compiler import MISSION_TIMEOUT
+from airo_mission.engine.clock import Clock, SimClock, WallClock
+from airo_mission.engine.compiler import FAULT, INTERRUPT
 from airo_mission.engine.context import TickContext
 from airo_mission.engine.entry import Entry
-from airo_mission.engine.machine import build_machine
-from airo_mission.engine.operating import Operated
-from airo_mission.engine.operator import CommandQueue
+from airo_mission.engine.executor import Executor
+from airo_mission.engine.operating import OperatorDesk
+from airo_mission.engine.operator import CommandQueue, OperatorView
 from airo_mission.engine.operator_script import OperatorScript
 from airo_mission.engine.plan import Plan
 from airo_mission.engine.safety import FaultKind, SafetyMonitor, classify_fault
 from airo_mission.engine.signals import StopRequest
 from airo_mission.engine.state import RunState
-from airo_mission.engine.status import RUNNING, Outcome, Status
-from airo_mission.engine.stopping import Stopping
+from airo_mission.engine.status import RUNNING, Status
 from airo_mission.errors import BackendError
-from airo_mission.exit_codes import for_result
+from airo_mission.exit_codes import ExitCode
 from airo_mission.robot.sensing import SensingChain
 from airo_mission.telemetry.recorder import json_safe
 from airo_mission.telemetry.rows import TelemetryRow
 
 __all__ = ["Runner"]
 
-#: ``Mode`` → its name for the row's ``mode`` column (an enum's ``.name`` is a property: 0.3 µs a tick)
+#: ``Mode`` → its name for the row's ``mode`` column
 _MODE_NAMES: dict[Mode, str] = {m: m.name for m in Mode}
-#: builds a TelemetryRow from a tuple of its fields in order, without the NamedTuple's Python-level __new__
-_new_row = tuple.__new__
 
 
-class Runner(Operated, Stopping):
+class Runner:
     """Drives one mission on one backend. ``tick()`` is one step; ``run()`` loops on the clock."""
 
     def __init__(
@@ -83,18 +84,33 @@ class Runner(Operated, Stopping):
         self.tau_filter = RCFilter(mission.control.torque_filter_cutoff_hz, self.period_s)
         if self.entry.tau3_filtered_nm is not None:
             self.tau_filter.update(self.entry.tau3_filtered_nm)
-        self.abort_return = AbortReturn(mission.control.torque_nm, mission.control.speed_mps)
-        self.machine, self.model = build_machine(plan.spec, self)
-        self._active: Any = None
-        self._outcome: Outcome | None = None
-        self._machine_error: BaseException | None = None
-        self._begun = False
+        abort_return = AbortReturn(mission.control.torque_nm, mission.control.speed_mps)
+        self.executor = Executor(plan.spec, plan.steps, plan.kinds, abort_return, backend, self.state, self.ctx,
+                                 self._emit, send=self._send, started_s=self.entry.started_s)
+        self.desk = OperatorDesk(mission, self.state, self.ctx, self.executor, commands, script,
+                                 lambda: self.last_command)
+        self.commands = self.desk.commands
         self._opened = False
-        self._ending = False
         self.wall_start_s = 0.0
         self.last_command: Command | None = None
         self.last_row: TelemetryRow | None = None
-        self._init_operator(commands, script)
+
+    def _send(self, command: Command) -> None:
+        self.backend.send(command)
+        self.last_command = command
+
+    @property
+    def model(self) -> Executor:
+        """The executor: ``runner.model.state`` is the current state's name (``step1_approach``)."""
+        return self.executor
+
+    def view(self) -> OperatorView:
+        """The run as the operator's decisions see it."""
+        return self.desk.view()
+
+    def availability(self) -> dict[str, str | None]:
+        """Every command's refusal reason now (None: allowed) — what a live view or a console shows."""
+        return self.desk.availability()
 
     def subscribe(self, observer: Any) -> None:
         """Send ``observer`` this run's events (``event(record)``) and rows (``row(row)``) from now on."""
@@ -111,68 +127,8 @@ class Runner(Operated, Stopping):
             try:
                 sink(record)
             except Exception:  # noqa: BLE001 - ending after a fault, a broken observer must not stop the rest
-                if not self._ending:
+                if not self.executor.ending:
                     raise
-
-    def _checkpoint(self, reason: str, resume_step: int, attempt: int) -> None:
-        """A moment a run can be resumed from; the session's checkpointer writes the file."""
-        st = self.state
-        st.checkpoint_seq += 1
-        data = {"seq": st.checkpoint_seq, "reason": reason, "resume_step": resume_step, "resume_attempt": attempt}
-        self._emit("checkpoint", {**data, "tick": st.tick})
-
-    # ------------------------------------------------------------- machine hooks
-    def enter_step(self, index: int, event: Any) -> None:
-        step = self.steps[index]
-        self._active = step
-        st = self.state
-        st.step, st.phase = index, None
-        step.enter(self.ctx)
-        st.attempt = step.attempt
-        self._emit(
-            "step_entered",
-            {"step": index, "kind": self.plan.kinds[index], "attempt": step.attempt,
-             "started_s": self.entry.started_s.pop(index, self.ctx.t_s)},
-        )
-        if step.kind == "return":
-            self._confirm("return")
-
-    def exit_step(self, index: int, event: Any) -> None:
-        step = self.steps[index]
-        outcome = self._outcome or Outcome("", "", Status.FAILURE)
-        step.exit(self.ctx, outcome.status)
-        kind = self.plan.kinds[index]
-        result, reason, exhausted = step.ending(outcome)
-        if exhausted:
-            self._emit("retries_exhausted", {"step": index, "attempts": step.attempt, "reason": reason})
-        if result != "completed" and not self.state.reason:
-            self.state.reason = f"step {index} ({kind}): {reason}"
-        self._emit("step_ended", {"step": index, "kind": kind, "result": result, "reason": reason,
-                                  "attempts": step.attempt})
-        self.state.step = self.state.phase = None
-
-    def enter_phase(self, index: int, phase: str, event: Any) -> None:
-        step = self.steps[index]
-        step.enter_phase(phase, self.ctx)
-        self.state.phase, self.state.attempt = phase, step.attempt
-        self._emit("phase_entered", {"step": index, "phase": phase})
-        if phase == type(step).spec.retry_phase:
-            self._confirm("retry")
-
-    def enter_special(self, name: str, event: Any) -> None:
-        self._active = self.abort_return if name == "aborting" else None
-        if self._active is not None:
-            self._active.enter(self.ctx)
-            self._confirm("return")
-
-    def can_retry(self, event: Any) -> bool:
-        return self._active is not None and bool(self._active.can_retry())
-
-    def machine_exception(self, event: Any) -> None:
-        err = getattr(event, "error", None)
-        if err is not None and not isinstance(err, Exception):
-            raise err  # KeyboardInterrupt / SystemExit are not faults to swallow
-        self._machine_error = err
 
     # ------------------------------------------------------------- lifecycle
     def start(self) -> None:
@@ -210,29 +166,27 @@ class Runner(Operated, Stopping):
             st.frameless_ticks = 0
         tau3f = self.tau_filter.update(tau3) if math.isfinite(tau3) else tau3
         ctx.tau3_filtered_nm = tau3f
-        if not self._begun:
+        desk, ex = self.desk, self.executor
+        if not desk.begun:
             self._begin(frame)
-        if self.commands.pending or self.script is not None:
-            self._take_commands(frame)  # operating.py; a brake ends the run here
+        if self.commands.pending or desk.script is not None:
+            desk.take(frame)  # a brake ends the run here
             if st.result is not None:
                 return False
-        active = self._active
-        if active is None:  # a final state
-            self._finish_from_state()
+        if ex.active is None:  # a final state
             return False
         if st.held:
-            status, command = RUNNING, self._held_command(frame)
+            status, command = RUNNING, desk.held_command(frame)
             if st.result is not None:
                 return False
         else:
-            status, command = active.update(frame, ctx)
+            status, command = ex.update(frame)
         self.backend.send(command)
         self.last_command = command
-        # tuple.__new__ straight into the NamedTuple (its generated __new__ costs 0.5 µs a tick), in
-        # TelemetryRow's field order, which the golden run (tests/test_telemetry_golden.py) checks column by column
-        row = _new_row(TelemetryRow, (
+        # in TelemetryRow's field order, which the golden run (tests/test_telemetry_golden.py) checks column by column
+        row = TelemetryRow(
             frame.t_s,  # t_s
-            self.model.state,  # state
+            ex.state,  # state
             _MODE_NAMES[command.mode],  # mode
             p1,  # psi1_deg
             p2,  # psi2_deg
@@ -246,20 +200,13 @@ class Runner(Operated, Stopping):
             odo,  # odometry_m
             frame.wheel_speed_mps,  # speed_mps
             ctx.detector_statistic,  # detector_statistic
-        ))
+        )
         for sink in self._row_sinks:
             sink(row)
         self.last_row = row
         st.tick += 1
-        if status is not RUNNING:
-            self._fire(active.outcome)
-        elif frame.t_s - (st.t0_s or 0.0) - st.held_s > self._timeout_s:
-            limit = self._timeout_s
-            self._fire(Outcome(MISSION_TIMEOUT, f"mission_timeout_s {limit} s exceeded", Status.FAILURE))
-        if self._active is None:
-            self._finish_from_state()
-            return False
-        return True
+        ex.settle(status, frame.t_s - (st.t0_s or 0.0) - st.held_s, self._timeout_s)
+        return st.result is None
 
     def _frameless_tick(self, error: BackendError) -> bool:
         """A tick whose read() failed: tolerated until ``sensor_timeout_s`` (docs/engine.md, "Faults").
@@ -285,7 +232,7 @@ class Runner(Operated, Stopping):
 
     def _begin(self, frame: SensorFrame) -> None:
         """The first frame: into step 0, or for a resumed run into the checkpoint's step."""
-        self._begun = True
+        self.desk.begun = True
         e, st = self.entry, self.state
         st.t0_s = e.t0_s if e.t0_s is not None else frame.t_s
         st.entry_odometry_m = e.entry_odometry_m if e.entry_odometry_m is not None else frame.odometry_m
@@ -294,64 +241,18 @@ class Runner(Operated, Stopping):
             self._emit(e.event, e.event_data() if e.event_data is not None else {})
         else:
             self._emit("mission_started", {"entry_odometry_m": st.entry_odometry_m})
-        self._fire(Outcome(e.trigger, e.reason))
-        self._checkpoint(*e.checkpoint)
+        self.executor.transition(e.trigger, e.reason, status=Status.SUCCESS)
+        self.executor.checkpoint(*e.checkpoint)
 
-    def _fire(self, outcome: Outcome | None) -> None:
-        if outcome is None:
-            raise RuntimeError(f"state {self.model.state} ended without an outcome")
-        st = self.state
-        source, index = self.model.state, st.step
-        step = self.steps[index] if index is not None else None
-        attempt_before = step.attempt if step is not None else 0
-        if outcome.status is Status.FAILURE:
-            data: dict[str, Any] = {"state": source, "reason": outcome.reason}
-            if index is not None:
-                data.update(step=index, attempt=attempt_before)
-            self._emit(outcome.event, data)
-        if index is not None and st.phase is not None:
-            self._emit("phase_ended", {"step": index, "phase": st.phase, "trigger": outcome.event,
-                                       "reason": outcome.reason})
-        self._outcome = outcome
-        try:
-            self.model.trigger(outcome.event)
-        finally:
-            self._outcome = None
-        if self._machine_error is not None:
-            err, self._machine_error = self._machine_error, None
-            raise err
-        dest = st.machine_state = self.model.state
-        self._emit("transition", {"trigger": outcome.event, "from": source, "to": dest, "reason": outcome.reason})
-        if index is None or step is None:
-            return
-        if st.step != index:  # the step ended
-            if outcome.event == type(step).spec.success:
-                self._checkpoint("step_completed", index + 1, 1)
-        elif step.attempt > attempt_before:
-            self._checkpoint("retry", index, step.attempt)
+    # ------------------------------------------------------------- stops
+    def fault(self, kind: str, reason: str) -> None:
+        """End the run ``faulted`` (the executor's fault edge: BRAKE first, then the record)."""
+        self.executor.stop(FAULT, kind, reason, int(ExitCode.FAULT))
 
-    def _finish_from_state(self) -> None:
-        st = self.state
-        state = self.model.state
-        if state == "completed":
-            st.result, st.reason = "completed", f"all {len(self.steps)} steps completed"
-        else:
-            st.result, st.reason = "aborted", st.reason or "aborted"
-        st.exit_code = int(for_result(st.result))
-        try:
-            self.backend.send(BRAKE)  # rest safely with the joint held and wheels braked
-            self.last_command = BRAKE
-        except BackendError:
-            pass
-        self._emit_run_ended()
-
-    def _emit_run_ended(self) -> None:
-        st = self.state
-        self._emit(
-            "run_ended",
-            {"result": st.result, "reason": st.reason, "exit_code": st.exit_code, "final_state": self.model.state,
-             "ticks": st.tick, "ended_utc": utc_now()},
-        )
+    def interrupt(self) -> None:
+        """End the run ``interrupted`` on a stop request (Ctrl-C: exit 130, SIGTERM: 143)."""
+        name = "SIGTERM" if self.stop.exit_code == ExitCode.SIGTERM else "SIGINT"
+        self.executor.stop(INTERRUPT, name.lower(), f"stopped by {name}", self.stop.exit_code)
 
     # ------------------------------------------------------------- the loop
     def run(self, until: Callable[[], bool] | None = None, idle: Callable[[float], None] | None = None) -> None:

@@ -6,23 +6,30 @@ robot around. ``enter(ctx)`` runs each time the step's state is entered;
 state machine calls both). ``update(frame, ctx)`` is called once per tick,
 never blocks, and returns ``(Status, Command)``: RUNNING keeps the state,
 SUCCESS/FAILURE end it and :attr:`StepBehaviour.outcome` names the trigger and reason.
-``exit(ctx, status)`` runs when the step's state is left.
+``exit(ctx, status)`` runs when the step's state is left, however it is left:
+the executor (engine/executor.py) calls :meth:`StepBehaviour.terminate`, which
+calls it, on every edge out of the step, a fault, a signal or an operator's
+pre-emption included (py_trees' ``terminate``: the record of an end is never
+missing).
 
 A step class declares its shape for the compiler with :class:`StepSpec`:
 sub-states (phases), the triggers between them, which triggers end the step,
-and which failures may be retried through a back-off phase.
+which failures may be retried through a back-off phase, and per phase what
+an operator command does there (:mod:`airo_mission.engine.preemption`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from pydantic import BaseModel
 
 from airo_mission.backends.base import Command, SensorFrame
 from airo_mission.engine.context import MissionContext, TickContext
+from airo_mission.engine.preemption import Preempt, default_preempt
 from airo_mission.engine.status import Outcome, Status
 
 __all__ = ["StepBehaviour", "StepSpec", "ProgressWatch", "PROGRESS_MIN_M", "PROGRESS_WINDOW_S"]
@@ -41,7 +48,10 @@ class StepSpec:
     trigger that ends the step well (to the next step). ``failures``: triggers
     that end the step badly (to ``aborted``). ``retryable``: ``(trigger,
     from_phase)`` failures that go to ``retry_phase`` while attempts remain,
-    else to ``aborted``.
+    else to ``aborted``. ``preempt``: phase (``""`` for a plain step, ``"*"``
+    for every phase) → command → :class:`Preempt` (what ``hold``, ``abort``,
+    ``retry``, ``skip``, ``switch`` do there; the defaults are
+    :func:`~airo_mission.engine.preemption.default_preempt`'s).
     """
 
     phases: tuple[str, ...] = ()
@@ -50,6 +60,12 @@ class StepSpec:
     failures: tuple[str, ...] = ("failed",)
     retryable: tuple[tuple[str, str], ...] = ()
     retry_phase: str | None = None
+    preempt: Mapping[str, Mapping[str, Preempt]] = field(default_factory=dict)
+
+    @property
+    def retry_sources(self) -> frozenset[str]:
+        """The phases whose failures back off (where a ``retry`` may start)."""
+        return frozenset(src for _, src in self.retryable) if self.retry_phase else frozenset()
 
 
 class StepBehaviour:
@@ -75,6 +91,10 @@ class StepBehaviour:
         self.attempt = 0
         #: a resumed run enters the step at this attempt (set before the first tick)
         self._resume_attempt: int | None = None
+        #: what remains of the step for a resumed run (a step kind that resumes by chainage reads it on entry)
+        self._resume_progress: Any = None
+        #: the current attempt has started and not yet ended (its end is recorded exactly once)
+        self._attempt_open = False
 
     # -- lifecycle -------------------------------------------------------------
     def enter(self, ctx: TickContext) -> None:
@@ -96,6 +116,17 @@ class StepBehaviour:
         """The step's state is left (``status``: how it ended); its last attempt ends with it."""
         self.end_attempt(ctx, status is Status.SUCCESS)
 
+    def terminate(self, ctx: TickContext, outcome: Outcome) -> None:
+        """The executor ends the step with ``outcome`` (its own, a fault's, a signal's or the operator's)."""
+        self.outcome = outcome
+        self.exit(ctx, outcome.status)
+        self.phase = None
+
+    def preemption(self, command: str, phase: str | None) -> Preempt:
+        """What ``command`` does in ``phase`` of this step (its kind's declaration, StepSpec.preempt)."""
+        spec = type(self).spec
+        return default_preempt(command, self.kind, phase, spec.retry_sources, spec.preempt)
+
     def can_retry(self) -> bool:
         """True while a failed attempt may be followed by another one."""
         return False
@@ -113,15 +144,18 @@ class StepBehaviour:
             if isinstance(value, ProgressWatch):
                 value.shift(dt_s)
 
-    def resume_at(self, attempt: int) -> None:
-        """A resumed run enters this step at ``attempt`` (called before the first tick)."""
+    def resume_at(self, attempt: int, progress: Any = None) -> None:
+        """A resumed run enters this step at ``attempt``, with ``progress`` of it left (before the first tick)."""
         self._resume_attempt = attempt
+        self._resume_progress = progress
 
     def ending(self, outcome: Outcome) -> tuple[str, str, bool]:
         """How the step ends with ``outcome``: (result, reason, retries exhausted)."""
         spec = type(self).spec
+        if outcome.skipped:
+            return "skipped", outcome.reason, False
         if outcome.event == spec.success:
-            return ("skipped" if outcome.skipped else "completed"), outcome.reason, False
+            return "completed", outcome.reason, False
         if outcome.event in {t for t, _ in spec.retryable}:
             last = f"{outcome.event}: {outcome.reason}"
             return "aborted", f"retries exhausted after {self.attempt} attempt(s); last: {last}", True
@@ -130,10 +164,15 @@ class StepBehaviour:
     # -- attempts ------------------------------------------------------------------
     def start_attempt(self, attempt: int, ctx: TickContext) -> None:
         self.attempt = attempt
+        self._attempt_open = True
         ctx.event("attempt_started", step=self.index, attempt=attempt)
 
-    def end_attempt(self, ctx: TickContext, succeeded: bool) -> None:
-        outcome = self.outcome
+    def end_attempt(self, ctx: TickContext, succeeded: bool, outcome: Outcome | None = None) -> None:
+        """The current attempt ends with ``outcome`` (default: the step's; recorded once per attempt)."""
+        if not self._attempt_open:
+            return
+        self._attempt_open = False
+        outcome = outcome or self.outcome
         ctx.event(
             "attempt_ended",
             step=self.index,

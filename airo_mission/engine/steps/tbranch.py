@@ -42,6 +42,7 @@ from airo_mission.backends.base import Command, Mode, SensorFrame
 from airo_mission.control.trajectory import cosine_angle_deg, trajectory_duration_s
 from airo_mission.detection.base import Detector, detector_sample
 from airo_mission.engine.context import MissionContext, TickContext
+from airo_mission.engine.preemption import NOW, Preempt, after, refuse
 from airo_mission.engine.retry import attempt_value
 from airo_mission.engine.status import RUNNING, Outcome, Status
 from airo_mission.engine.steps.arming import ArmWindow, arm_window, budget_params, noise_sigma_deg
@@ -61,6 +62,28 @@ TRAVERSE_TORQUE_FRACTION = 0.5
 #: A retry backs off to this far before the tee's edge (plus the odometry tolerance) so it meets the same edge.
 REAPPROACH_M = 0.05
 
+
+#: Why a retry, abort or skip waits for the traverse's end (measured on main 9709898: a back-off or an
+#: abort-return started mid-trajectory reached 5.4-14 Nm against the 3.76 Nm limit within one tick).
+IN_THE_OPENING = ("the head is in the side opening under angle control; backing out or driving on now "
+                  "over-torques the joint, so it takes effect when the trajectory has finished")
+#: What an operator command does in each phase (engine/preemption.py; docs/engine.md, "Pre-emption").
+PREEMPT: dict[str, dict[str, Preempt]] = {
+    "approach": {"switch": NOW},
+    "traverse": {
+        "hold": refuse("the joint is following the trajectory across the junction: hold after the traverse (settle)"),
+        "retry": after(IN_THE_OPENING),
+        "abort": after(IN_THE_OPENING),
+        "skip": after(IN_THE_OPENING),
+        "switch": refuse("already switched: the traverse is under way"),
+    },
+    "settle": {"switch": refuse("the junction is behind: the robot is settling after the traverse")},
+    "backoff": {"switch": refuse("backing off for the next attempt: switch in its approach"),
+                "retry": refuse("already backing off for the next attempt")},
+}
+#: ``switch`` at a tee the mission passes straight (``exit: main`` from the main line).
+PASS_STRAIGHT_SWITCH = refuse("this tee is passed straight along the main line (exit: main): there is no turn to "
+                              "switch into, the pipe map ends the approach past the tee")
 
 RETRYABLE: tuple[tuple[str, str], ...] = (
     ("missed_junction", "approach"),
@@ -90,6 +113,7 @@ class TBranchBehaviour(StepBehaviour):
         failures=("backoff_stalled",),
         retryable=RETRYABLE,
         retry_phase="backoff",
+        preempt=PREEMPT,
     )
 
     def __init__(self, params: TBranchParams, step_index: int, mission_ctx: MissionContext) -> None:
@@ -184,7 +208,7 @@ class TBranchBehaviour(StepBehaviour):
         return self.attempt < self.attempt_limit
 
     def enter_phase(self, phase: str, ctx: TickContext) -> None:
-        previous = self.phase
+        previous, ending = self.phase, self.outcome
         super().enter_phase(phase, ctx)
         t, odo = ctx.t_s, ctx.odometry_m
         if phase == "approach":
@@ -225,7 +249,7 @@ class TBranchBehaviour(StepBehaviour):
             self.watch.reset(t, odo, 1.0)
         elif phase == "backoff":
             backoff_m = attempt_value(self.policy, "backoff_m", self.attempt, self.policy.backoff_m)
-            self.end_attempt(ctx, False)
+            self.end_attempt(ctx, False, ending)
             self._backoff_from_m = odo
             self.backoff_target_m = odo - backoff_m
             edge = self._edge_m(ctx)
@@ -258,12 +282,17 @@ class TBranchBehaviour(StepBehaviour):
         super().exit(ctx, status)
         ctx.delta_psi2_deg = ctx.detector_statistic = math.nan
 
+    def preemption(self, command: str, phase: str | None) -> Preempt:
+        if command == "switch" and self.pass_straight:
+            return PASS_STRAIGHT_SWITCH
+        return super().preemption(command, phase)
+
     def can_switch(self) -> bool:
-        return self.phase == "approach"
+        return self.phase == "approach" and not self.pass_straight
 
     def switch(self, ctx: TickContext, source: str) -> Outcome | None:
         """The operator saw the junction: into angle control now, recorded as a detection by ``operator``."""
-        if self.phase != "approach":
+        if not self.can_switch():
             return None
         ctx.event("detection", step=self.index, attempt=self.attempt, detector="operator", statistic=None,
                   delta_psi2_deg=None, source=source)
