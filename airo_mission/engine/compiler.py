@@ -72,6 +72,29 @@ class MachineSpec:
     steps: dict[int, StepSpec] = field(default_factory=dict)
 
 
+def _step_edges(name: str, spec: StepSpec, after: str, abort_dest: str) -> list[dict[str, Any]]:
+    """The edges out of one step's state and its phases (normal, retry, operator, mission timeout)."""
+    transitions: list[dict[str, Any]] = [{"trigger": spec.success, "source": name, "dest": after}]
+    for trigger, src, dst in spec.internal:
+        transitions.append({"trigger": trigger, "source": f"{name}_{src}", "dest": f"{name}_{dst}"})
+    for trigger, src in spec.retryable:
+        source = f"{name}_{src}"
+        if spec.retry_phase:
+            transitions.append({"trigger": trigger, "source": source, "dest": f"{name}_{spec.retry_phase}",
+                                "conditions": [CAN_RETRY]})
+        transitions.append({"trigger": trigger, "source": source, "dest": abort_dest})
+    for trigger in spec.failures:
+        transitions.append({"trigger": trigger, "source": name, "dest": abort_dest})
+    transitions.append({"trigger": MISSION_TIMEOUT, "source": name, "dest": abort_dest})
+    transitions.append({"trigger": OPERATOR_ABORT, "source": name, "dest": abort_dest})
+    transitions.append({"trigger": OPERATOR_SKIP, "source": name, "dest": after})
+    if spec.retry_phase:
+        for src in dict.fromkeys(src for _, src in spec.retryable):
+            transitions.append({"trigger": OPERATOR_RETRY, "source": f"{name}_{src}",
+                                "dest": f"{name}_{spec.retry_phase}", "conditions": [CAN_RETRY]})
+    return transitions
+
+
 def compile_spec(specs: Sequence[tuple[str, StepSpec]], *, on_abort: str = "stop") -> MachineSpec:
     """Build the machine data for steps given as ``(kind, StepSpec)`` in mission order."""
     abort_dest = "aborting" if on_abort == "return" else "aborted"
@@ -87,32 +110,7 @@ def compile_spec(specs: Sequence[tuple[str, StepSpec]], *, on_abort: str = "stop
         else:
             states.append(name)
         after = step_state(i + 1) if i + 1 < n else "completed"
-        transitions.append({"trigger": spec.success, "source": name, "dest": after})
-        for trigger, src, dst in spec.internal:
-            transitions.append({"trigger": trigger, "source": f"{name}_{src}", "dest": f"{name}_{dst}"})
-        for trigger, src in spec.retryable:
-            source = f"{name}_{src}"
-            if spec.retry_phase:
-                transitions.append(
-                    {
-                        "trigger": trigger,
-                        "source": source,
-                        "dest": f"{name}_{spec.retry_phase}",
-                        "conditions": [CAN_RETRY],
-                    }
-                )
-            transitions.append({"trigger": trigger, "source": source, "dest": abort_dest})
-        for trigger in spec.failures:
-            transitions.append({"trigger": trigger, "source": name, "dest": abort_dest})
-        transitions.append({"trigger": MISSION_TIMEOUT, "source": name, "dest": abort_dest})
-        transitions.append({"trigger": OPERATOR_ABORT, "source": name, "dest": abort_dest})
-        transitions.append({"trigger": OPERATOR_SKIP, "source": name, "dest": after})
-        if spec.retry_phase:
-            for src in dict.fromkeys(src for _, src in spec.retryable):
-                transitions.append(
-                    {"trigger": OPERATOR_RETRY, "source": f"{name}_{src}", "dest": f"{name}_{spec.retry_phase}",
-                     "conditions": [CAN_RETRY]}
-                )
+        transitions.extend(_step_edges(name, spec, after, abort_dest))
     transitions.insert(0, {"trigger": BEGIN, "source": "idle", "dest": step_state(0) if n else "completed"})
     if abort_dest == "aborting":
         states.append("aborting")

@@ -97,22 +97,30 @@ def parse_command(name: Any, args: Any = None, source: str = "api") -> OperatorC
             + (f"; it takes {', '.join(sorted(allowed))}" if allowed else "; it takes none")
         )
     if name == "jog":
-        d = args.get("distance_m")
-        if isinstance(d, bool) or not isinstance(d, int | float) or not math.isfinite(d) or d == 0:
-            raise ConfigError(f"jog: distance_m must be a non-zero number of metres (±), got {d!r}")
-        if abs(d) > MAX_JOG_M:
-            raise ConfigError(f"jog: distance_m {d} m is over the {MAX_JOG_M} m a jog may move")
-        args = {"distance_m": float(d)}
+        args = _jog_args(args)
     if name == "note":
-        text = args.get("text")
-        if not isinstance(text, str) or not text.strip():
-            raise ConfigError("note: text must be a non-empty string")
-        if len(text) > MAX_NOTE_CHARS:
-            raise ConfigError(f"note: text is {len(text)} characters, at most {MAX_NOTE_CHARS}")
-        args = {"text": text}
+        args = _note_args(args)
     if not isinstance(source, str) or not source:
         raise ConfigError("an operator command needs a source (keyboard, script, console, api)")
     return OperatorCommand(name, dict(args), source)
+
+
+def _jog_args(args: dict[str, Any]) -> dict[str, Any]:
+    d = args.get("distance_m")
+    if isinstance(d, bool) or not isinstance(d, int | float) or not math.isfinite(d) or d == 0:
+        raise ConfigError(f"jog: distance_m must be a non-zero number of metres (±), got {d!r}")
+    if abs(d) > MAX_JOG_M:
+        raise ConfigError(f"jog: distance_m {d} m is over the {MAX_JOG_M} m a jog may move")
+    return {"distance_m": float(d)}
+
+
+def _note_args(args: dict[str, Any]) -> dict[str, Any]:
+    text = args.get("text")
+    if not isinstance(text, str) or not text.strip():
+        raise ConfigError("note: text must be a non-empty string")
+    if len(text) > MAX_NOTE_CHARS:
+        raise ConfigError(f"note: text is {len(text)} characters, at most {MAX_NOTE_CHARS}")
+    return {"text": text}
 
 
 class CommandQueue:
@@ -198,16 +206,19 @@ def refusal(command: OperatorCommand, v: OperatorView) -> str | None:
         return "already held"
     if name == "abort" and v.machine_state == "aborting":
         return "already returning to the entry; brake stops now"
-    if name in ("hold", "abort") and v.step_kind is None:
-        return None
     if v.step_kind is None:
-        return f"{name} works inside a mission step"
+        return None if name in ("hold", "abort") else f"{name} works inside a mission step"
+    return _step_refusal(name, v)
+
+
+def _step_refusal(name: str, v: OperatorView) -> str | None:
+    """``hold``/``abort``/``retry``/``skip``/``switch`` inside a step: its phase's declaration first."""
     how = v.preempt.get(name)
     if how is not None and how.refused:
         return how.why
     if v.pending is not None and name in ("abort", "retry", "skip", "switch"):
         return f"a {v.pending} is waiting for the {v.phase or 'step'} to end"
-    if v.held and name != "abort":
+    if v.held and name not in ("abort", "hold"):
         return f"{name} while held: resume first (or abort/brake)"
     if name == "retry" and not v.can_retry:
         return "no attempts left: abort, or let the attempt run"

@@ -106,7 +106,20 @@ class SafetyMonitor:
                 f"sensor frames stale for {now_s - self._fresh_at_s:.3f} s "
                 f"(seq {frame.seq}, t {frame.t_s:.3f} s; limit {self.timeout_s} s)",
             )
-        p1, p2, odo = frame.psi1_deg, frame.psi2_deg, frame.odometry_m
+        p1, p2 = frame.psi1_deg, frame.psi2_deg
+        self._check_values(p1, p2, frame.odometry_m)
+        if fresh and self.stuck_s is not None:
+            self._check_stuck(p1, p2, frame.t_s)
+        if abs(tau3_nm) > self.max_torque_nm:
+            raise SensorCheckFault(
+                FaultKind.OVER_TORQUE,
+                f"joint torque {tau3_nm:.2f} Nm over the limit {self.max_torque_nm} Nm",
+            )
+        if frame.faults:  # any bit set (FaultFlag.NONE is 0; truth is 10× cheaper than != on an IntFlag)
+            raise SensorCheckFault(FaultKind.ROBOT, f"robot reports faults: {frame.faults!r}")
+
+    def _check_values(self, p1: float, p2: float, odo: float) -> None:
+        """Finite values, the pots within their mechanical range."""
         if not (isfinite(p1) and isfinite(p2) and isfinite(odo)):
             raise SensorCheckFault(
                 FaultKind.NAN, f"non-finite sensor value: psi1={p1} psi2={p2} odometry={odo}"
@@ -119,23 +132,18 @@ class SafetyMonitor:
                 f"potentiometer out of range: psi1={p1:.2f} deg (range {lo1:.1f}..{hi1:.1f}), "
                 f"psi2={p2:.2f} deg (range {lo2:.1f}..{hi2:.1f})",
             )
-        if fresh and self.stuck_s is not None:  # unrolled for the two pots, ψ1 first (the tick's cost)
-            t_s = frame.t_s
-            if p1 != self._same1:
-                self._same1, self._since1 = p1, t_s
-            elif t_s - self._since1 >= self.stuck_s - 1e-9:
-                self._stuck(1, p1, t_s - self._since1)
-            if p2 != self._same2:
-                self._same2, self._since2 = p2, t_s
-            elif t_s - self._since2 >= self.stuck_s - 1e-9:
-                self._stuck(2, p2, t_s - self._since2)
-        if abs(tau3_nm) > self.max_torque_nm:
-            raise SensorCheckFault(
-                FaultKind.OVER_TORQUE,
-                f"joint torque {tau3_nm:.2f} Nm over the limit {self.max_torque_nm} Nm",
-            )
-        if frame.faults:  # any bit set (FaultFlag.NONE is 0; truth is 10× cheaper than != on an IntFlag)
-            raise SensorCheckFault(FaultKind.ROBOT, f"robot reports faults: {frame.faults!r}")
+
+    def _check_stuck(self, p1: float, p2: float, t_s: float) -> None:
+        """A fresh frame: unrolled for the two pots, ψ1 first (the tick's cost)."""
+        assert self.stuck_s is not None  # the caller checks (noisy sensors only)
+        if p1 != self._same1:
+            self._same1, self._since1 = p1, t_s
+        elif t_s - self._since1 >= self.stuck_s - 1e-9:
+            self._stuck(1, p1, t_s - self._since1)
+        if p2 != self._same2:
+            self._same2, self._since2 = p2, t_s
+        elif t_s - self._since2 >= self.stuck_s - 1e-9:
+            self._stuck(2, p2, t_s - self._since2)
 
     def _stuck(self, pot: int, value: float, for_s: float) -> None:
         """A pot has given the same reading in every fresh frame for ``stuck_s``: the fault."""
