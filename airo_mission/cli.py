@@ -18,17 +18,19 @@ from collections.abc import Sequence
 
 from airo_mission import __version__
 from airo_mission.errors import AiroMissionError, MissionFileError
+from airo_mission.exit_codes import ExitCode
 from airo_mission.printable import printable
 
 __all__ = ["main", "build_parser", "describe_os_error", "EXIT_OK", "EXIT_FAILED", "EXIT_INVALID", "EXIT_FAULT",
            "EXIT_BROKEN_PIPE"]
 
-EXIT_OK = 0
-EXIT_FAILED = 1  # mission failed or aborted
-EXIT_INVALID = 2  # invalid input (files, arguments)
-EXIT_FAULT = 3  # the robot faulted
-EXIT_INTERRUPTED = 130  # a second Ctrl-C while stopping
-EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE: what a shell reports for a writer whose reader went away
+# the one definition is airo_mission/exit_codes.py; these names stay for scripts that import them
+EXIT_OK = ExitCode.OK
+EXIT_FAILED = ExitCode.FAILED  # mission failed or aborted
+EXIT_INVALID = ExitCode.INVALID  # invalid input (files, arguments)
+EXIT_FAULT = ExitCode.FAULT  # the robot faulted
+EXIT_INTERRUPTED = ExitCode.SIGINT  # a second Ctrl-C while stopping
+EXIT_BROKEN_PIPE = ExitCode.BROKEN_PIPE  # 128 + SIGPIPE: a writer whose reader went away
 
 #: Sub-command modules in the order ``--help`` lists them.
 COMMAND_MODULES = (

@@ -19,6 +19,7 @@ from airo_mission.engine.events import EVENT_FIELDS, FAILURE_FIELDS, check_event
 from airo_mission.engine.reducer import SummaryReducer
 from airo_mission.engine.session import execute
 from airo_mission.engine.signals import StopRequest
+from airo_mission.errors import ConfigError
 from airo_mission.exit_codes import ExitCode
 from airo_mission.mission.loader import load_mission
 from airo_mission.telemetry.rebuild import (
@@ -132,14 +133,21 @@ def test_summarize_keeps_a_different_record_beside_the_rebuilt_one(tmp_path: Pat
 
 
 def test_huge_step_indices_and_deep_nesting_do_not_break_the_fold(tmp_path: Path) -> None:
+    """A huge step index is ignored; a line that is not an event (deep nesting, a 5000-digit number) is
+    refused with its file and line (the one reader's policy, telemetry/record.py), never a traceback."""
     out = tmp_path / "run"
     execute(load_mission(MISSIONS / "course-A.yaml"), out_dir=out)
     with open(out / "events.jsonl", "a") as f:
         f.write(json.dumps({"event": "step_entered", "step": 999_999_999, "t_s": 1.0, "attempt": 1}) + "\n")
-        f.write('{"event": "detection", "step": 1, "x": ' + "[" * 100_000 + "]" * 100_000 + "}\n")
-        f.write('{"event": "step_ended", "step": 1, "n": ' + "9" * 5000 + "}\n")
-    doc = rebuild_summary(out)
-    assert len(doc["steps"]) == 3 and doc["dropped_lines"] == 2
+    assert len(rebuild_summary(out)["steps"]) == 3
+    n = len((out / "events.jsonl").read_text().splitlines())
+    for bad in ('{"event": "detection", "step": 1, "x": ' + "[" * 100_000 + "]" * 100_000 + "}\n",
+                '{"event": "step_ended", "step": 1, "n": ' + "9" * 5000 + "}\n"):
+        keep = (out / "events.jsonl").read_text()
+        (out / "events.jsonl").write_text(keep + bad + '{"event": "x", "t_s": 99.0}\n')
+        with pytest.raises(ConfigError, match=rf"events.jsonl:{n + 1}: not an event"):
+            rebuild_summary(out)
+        (out / "events.jsonl").write_text(keep)
 
 
 def test_the_reducer_ignores_steps_outside_the_mission() -> None:

@@ -284,8 +284,12 @@ def test_summarize_caps_what_it_reads(tmp_path: Path, monkeypatch: pytest.Monkey
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     (run_dir / "telemetry.csv").write_text("t_s,state\n" + "0.050,step0\n" * 1000)
-    monkeypatch.setattr(rebuild, "MAX_RUN_FILE_BYTES", 4096)
-    with pytest.raises(ConfigError, match="not a run file"):
+    from airo_mission.telemetry import (
+        record,  # the one run reader: its cap follows the available memory
+    )
+
+    monkeypatch.setattr(record, "_available_bytes", lambda: 4096 * 4 * 2)
+    with pytest.raises(ConfigError, match="over the .* this machine can read"):
         rebuild.rebuild_summary(run_dir)
     assert issubclass(ConfigError, AiroMissionError)
 

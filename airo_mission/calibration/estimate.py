@@ -18,7 +18,7 @@ import numpy as np
 from scipy import stats
 
 from airo_mission.calibration.noise import Estimate, estimate_noise, stretches
-from airo_mission.calibration.runs import RunRecord, read_run
+from airo_mission.calibration.runs import RunRecord, read_runs
 from airo_mission.calibration.spring import SpringFit, fit_spring
 from airo_mission.calibration.traction import estimate_friction, friction_sample_size
 from airo_mission.errors import ConfigError
@@ -106,7 +106,7 @@ def calibrate_runs(run_dirs: list[str | Path], base: RobotParams | None = None) 
     """Every estimate from ``run_dirs`` as one document (see the module docstring)."""
     if not run_dirs:
         raise ConfigError("calibrate needs at least one run directory")
-    runs = [read_run(p) for p in run_dirs]
+    runs, repeated = read_runs(run_dirs)  # each run once: RUN RUN, or a copy, is not twice the data
     robot = base or next((r.loaded.robot for r in runs if r.loaded is not None), RobotParams())
     written: dict[str, dict[str, Any]] = {}
     reported: dict[str, Any] = {}
@@ -171,7 +171,7 @@ def calibrate_runs(run_dirs: list[str | Path], base: RobotParams | None = None) 
         {"name": "firmware loop gains", "why": "not simulator parameters of a robot file (fixed in the firmware model)"},
         {"name": "pot offsets", "why": "measured (reported) but the simulator has no offset parameter"},
     ]
-    return {"runs": [str(r.path) for r in runs], "base": robot.name, "written": written,
+    return {"runs": [str(r.path) for r in runs], "repeated": repeated, "base": robot.name, "written": written,
             "reported": reported, "not_identified": missing}
 
 

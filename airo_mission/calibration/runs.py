@@ -23,12 +23,10 @@ from airo_mission.errors import ConfigError, MissionFileError
 from airo_mission.mission.chainage import tee_spans
 from airo_mission.mission.loader import LoadedMission, load_mission, load_mission_text
 from airo_mission.mission.pipe import PipeNetwork, PipeTee
-from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE
-from airo_mission.telemetry.run_files import read_events
+from airo_mission.telemetry.record import read_run_events, read_telemetry
+from airo_mission.telemetry.run_dir import MISSION_FILE
 
-__all__ = ["RunRecord", "read_run", "tee_chainages_m", "telemetry_arrays", "NUMERIC_COLUMNS"]
-
-TELEMETRY_FILE = "telemetry.csv"
+__all__ = ["RunRecord", "read_run", "read_runs", "tee_chainages_m", "telemetry_arrays", "NUMERIC_COLUMNS"]
 NUMERIC_COLUMNS = ("t_s", "psi1_deg", "psi2_deg", "theta3_deg", "tau3_nm", "tau3d_nm", "odometry_m", "speed_mps")
 """Telemetry columns calibration reads (the recorder writes more)."""
 MAX_ROWS = 2_000_000
@@ -47,6 +45,8 @@ class RunRecord:
     events: list[dict[str, Any]] = field(default_factory=list)
     loaded: LoadedMission | None = None
     mission_error: str = ""
+    #: who the run is (telemetry/record.py ``RunIdentity.key``): equal for a copy of the same run
+    key: str = ""
 
     @property
     def t_s(self) -> NDArray[np.float64]:
@@ -56,22 +56,26 @@ class RunRecord:
         return int(self.t_s.shape[0])
 
 
+def _read_telemetry(path: Path) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.str_], NDArray[np.str_]]:
+    """The run's telemetry by the one run reader: capped, a torn last line dropped, NaN/inf refused by column."""
+    t = read_telemetry(path, columns=(*NUMERIC_COLUMNS, "mode", "state"))
+    missing = [c for c in (*NUMERIC_COLUMNS, "mode", "state") if c not in t.columns]
+    if missing:
+        raise ConfigError(f"{t.path}: not the recorder's telemetry (missing columns: {', '.join(missing)})")
+    if len(t) > MAX_ROWS:
+        raise ConfigError(f"{t.path}: more than {MAX_ROWS} rows: not one run")
+    if len(t) < MIN_ROWS:
+        raise ConfigError(f"{t.path}: {len(t)} telemetry rows, too short a run to calibrate from or compare")
+    t.require_finite(NUMERIC_COLUMNS)
+    cols = {c: np.frombuffer(t.columns[c], dtype=np.float64).copy() for c in NUMERIC_COLUMNS}
+    return cols, np.asarray(t.columns["mode"]), np.asarray(t.columns["state"])
+
+
 def _float(text: str) -> float:
     try:
         return float(text)
     except ValueError:
         return math.nan
-
-
-def _read_telemetry(path: Path) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.str_], NDArray[np.str_]]:
-    file = path / TELEMETRY_FILE
-    if not file.is_file():
-        raise ConfigError(f"{path}: not a run directory (no {TELEMETRY_FILE})")
-    try:
-        with open(file, encoding="utf-8", newline="") as f:
-            return telemetry_arrays(f, str(file))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{file}: cannot read ({exc})") from None
 
 
 def telemetry_arrays(lines: Iterable[str], file: str) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.str_], NDArray[np.str_]]:
@@ -128,14 +132,35 @@ def _load_mission(path: Path) -> tuple[LoadedMission | None, str]:
 
 
 def read_run(path: str | Path) -> RunRecord:
-    """Read one run directory; ConfigError when it is not one (missing or malformed telemetry)."""
+    """Read one run directory; ConfigError when it is not one (missing or malformed telemetry, two runs' events)."""
     run_dir = Path(path)
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir}: not a run directory (no such directory)")
     cols, modes, states = _read_telemetry(run_dir)
-    events = read_events(run_dir) if (run_dir / EVENTS_FILE).exists() else []
+    log, identity = read_run_events(run_dir)
     loaded, why = _load_mission(run_dir)
-    return RunRecord(run_dir, cols, modes, states, events, loaded, why)
+    return RunRecord(run_dir, cols, modes, states, log.events, loaded, why, identity.key)
+
+
+def read_runs(paths: Iterable[str | Path]) -> tuple[list[RunRecord], list[str]]:
+    """Each run once: (the runs, the paths left out as the same run again: the same directory, or a copy).
+
+    A run is known by its ``run_id`` (a legacy record: by its ``run_started``
+    line), so ``calibrate RUN RUN`` or a copy of RUN counts RUN once and its
+    intervals are not narrowed by a repeat of the same data.
+    """
+    runs: list[RunRecord] = []
+    seen: dict[str, Path] = {}
+    repeats: list[str] = []
+    for p in paths:
+        run = read_run(p)
+        if run.key and run.key in seen:
+            repeats.append(f"{p} (the same run as {seen[run.key]})")
+            continue
+        if run.key:
+            seen[run.key] = run.path
+        runs.append(run)
+    return runs, repeats
 
 
 def tee_chainages_m(pipe: PipeNetwork) -> list[tuple[int, float, PipeTee]]:

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.errors import ConfigError
+from airo_mission.telemetry.record import open_run, output_path
 
 __all__ = ["register", "run"]
 
@@ -32,6 +33,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("-o", "--output", required=True, metavar="ROBOT.yaml", help="robot file to write")
     p.add_argument("--name", help="robot name in the file (default: the output file's stem)")
     p.add_argument("--json", action="store_true", help="print the estimates as one JSON document on stdout")
+    p.add_argument("--overwrite-run-file", action="store_true",
+                   help="allow -o to replace a recorded file of one of the runs (refused otherwise)")
     p.set_defaults(func=run)
 
 
@@ -47,6 +50,9 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.suffix.lower() not in (".yaml", ".yml"):
         raise ConfigError(f"-o {out}: a robot file ends in .yaml or .yml")
+    for run_dir in args.run_dirs:  # a finished run, and never its own pipe.yaml or mission.yaml
+        open_run(Path(run_dir), what="calibrate")
+        output_path(out, Path(run_dir), overwrite_run_file=args.overwrite_run_file)
     doc = calibrate_runs(args.run_dirs)
     text = calibration_robot_file(doc, args.name or out.stem)
     robot_settings_from_text(text, str(out))  # the file we write is one the loader accepts
@@ -59,6 +65,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(doc, indent=2))
         return 0
     print(f"calibrated from {len(doc['runs'])} run(s); robot file {out}")
+    for repeat in doc.get("repeated", []):
+        print(f"  counted once: {repeat}")
     print("written:")
     for name, est in doc["written"].items():
         print(_line(name, est))

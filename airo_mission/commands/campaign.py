@@ -24,6 +24,7 @@ from airo_mission.calibration.settings import (
 from airo_mission.commands.dry_run import add_detector_argument
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import ConfigError, MissionFileError
+from airo_mission.exit_codes import ExitCode
 from airo_mission.output_files import check_figure_path, json_text, write_text_atomic
 from airo_mission.parameter_ranges import check_parameter_ranges
 from airo_mission.printable import printable
@@ -32,8 +33,8 @@ from airo_mission.values import check_seed, parse_detector
 
 __all__ = ["register", "run"]
 
-EXIT_OK = 0
-EXIT_INVALID = 2
+EXIT_OK = ExitCode.OK
+EXIT_INVALID = ExitCode.INVALID
 
 
 def register(subparsers: Any) -> None:

@@ -31,6 +31,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("-o", "--output", metavar="FILE", help="plot file (PNG/PDF/SVG; default RUN_DIR/compare.png)")
     p.add_argument("--seed", type=int, help="seed of the prediction (default: the record's seed + 1)")
     p.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    p.add_argument("--overwrite-run-file", action="store_true",
+                   help="allow -o to replace a recorded file of the run (refused otherwise)")
     add_robot_arguments(p)
     p.set_defaults(func=run)
 
@@ -45,11 +47,14 @@ def run(args: argparse.Namespace) -> int:
     from airo_mission.calibration.compare import compare_run
     from airo_mission.calibration.settings import settings_from_args
     from airo_mission.errors import ConfigError
+    from airo_mission.telemetry.record import open_run, output_path
 
     if args.seed is not None and args.seed < 0:
         raise ConfigError("--seed must not be negative")
     settings = settings_from_args(args.robot, args.robot_sets)
     plot = Path(args.output) if args.output else Path(args.run_dir) / "compare.png"
+    open_run(Path(args.run_dir), what="compare")
+    output_path(plot, Path(args.run_dir), overwrite_run_file=args.overwrite_run_file)
     doc = compare_run(args.run_dir, settings, seed=args.seed, plot=plot)
     if args.json:
         print(json.dumps(doc, indent=2))

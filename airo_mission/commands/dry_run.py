@@ -29,6 +29,7 @@ from airo_mission.engine.operator_script import load_operator_script
 from airo_mission.engine.session import RunResult, Session
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import ConfigError, MissionFileError
+from airo_mission.exit_codes import ExitCode
 from airo_mission.mission.loader import LoadedMission, load_mission
 from airo_mission.operator.monitor import monitor_for
 from airo_mission.operator.outputs import LiveOutputs, add_live_arguments
@@ -42,7 +43,7 @@ from airo_mission.values import check_seed, parse_detector
 
 __all__ = ["register", "run", "run_mission_command", "print_result", "add_common_arguments", "add_detector_argument"]
 
-EXIT_INVALID = 2
+EXIT_INVALID = ExitCode.INVALID
 
 
 def add_common_arguments(p: argparse.ArgumentParser) -> None:

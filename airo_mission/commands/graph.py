@@ -12,6 +12,7 @@ from typing import Any
 from airo_mission.commands.dry_run import load_or_report
 from airo_mission.engine.machine import mermaid
 from airo_mission.engine.plan import make_plan
+from airo_mission.exit_codes import ExitCode
 from airo_mission.printable import printable
 
 __all__ = ["register", "run"]
@@ -31,7 +32,7 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     loaded = load_or_report(args.file)
     if loaded is None:
-        return 2
+        return ExitCode.INVALID
     plan = make_plan(loaded)
     labels = {f"step{i}": f"step{i} {kind}" for i, kind in enumerate(plan.kinds)}
     print(mermaid(plan.spec, title=printable(loaded.mission.name), labels=labels), end="")

@@ -19,11 +19,12 @@ from airo_mission.commands.dry_run import add_detector_argument, load_or_report,
 from airo_mission.engine.session import execute
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import ConfigError
+from airo_mission.exit_codes import ExitCode
 from airo_mission.values import parse_detector
 
 __all__ = ["register", "run", "parse_detector"]
 
-EXIT_INVALID = 2
+EXIT_INVALID = ExitCode.INVALID
 
 
 def register(subparsers: Any) -> None:

@@ -41,7 +41,9 @@ def run(args: argparse.Namespace) -> int:
     from airo_mission.mission.loader import load_pipe
     from airo_mission.report.builder import build_report
     from airo_mission.report.files import check_output, write_atomic
+    from airo_mission.telemetry.record import open_run
 
+    open_run(args.run_dir, what="report")  # a run still writing it: exit 2, nothing written
     fmt = args.format
     if fmt is None:
         suffix = args.output.suffix.lower().lstrip(".") if args.output is not None else ""

@@ -20,12 +20,13 @@ import sys
 from typing import Any
 
 from airo_mission.errors import ErrorItem
+from airo_mission.exit_codes import ExitCode
 from airo_mission.mission.loader import check_file_report
 
 __all__ = ["register", "run", "validate_paths", "validate_report", "warning_line"]
 
-EXIT_OK = 0
-EXIT_INVALID = 2
+EXIT_OK = ExitCode.OK
+EXIT_INVALID = ExitCode.INVALID
 
 
 def register(subparsers: Any) -> None:

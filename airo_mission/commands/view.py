@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.operator.outputs import require_extra
+from airo_mission.telemetry.record import open_run
 
 __all__ = ["register", "run"]
 
@@ -39,6 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from airo_mission.operator.console.replay import ReplaySource
     from airo_mission.operator.console.server import ConsoleServer, parse_bind
 
+    open_run(args.run_dir, what="view")  # a run still being written: its live console is the way to follow it
     source = ReplaySource(args.run_dir)  # ConfigError (exit 2) before anything listens
     server = ConsoleServer(*parse_bind(args.console))
     done = threading.Event()

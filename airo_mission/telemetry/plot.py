@@ -11,7 +11,6 @@ curves follow the robot back and forth (back-offs, the return).
 
 from __future__ import annotations
 
-import csv
 import io
 import json
 import math
@@ -19,36 +18,23 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.errors import ConfigError
-from airo_mission.telemetry.run_dir import SUMMARY_FILE, TELEMETRY_FILE
+from airo_mission.telemetry.record import read_telemetry as read_record_telemetry
+from airo_mission.telemetry.run_dir import SUMMARY_FILE
 from airo_mission.telemetry.run_files import read_events as read
 
 __all__ = ["plot_run", "plot_png", "read_telemetry", "read_events", "X_AXES", "state_segments"]
 
 #: The x axes a plot can have: the column each uses and its label.
 X_AXES = {"time": ("t_s", "time [s]"), "distance": ("odometry_m", "distance along the pipe (odometry) [m]")}
-_TEXT_COLUMNS = ("state", "mode")
 
 
-def read_telemetry(run_dir: Path) -> dict[str, list[Any]]:
-    """Columns of ``telemetry.csv``: floats, except ``state`` and ``mode``."""
-    path = Path(run_dir) / TELEMETRY_FILE
-    try:
-        with open(path, encoding="utf-8", newline="") as f:
-            reader = csv.reader(f)
-            header = next(reader)
-            cols: dict[str, list[Any]] = {h: [] for h in header}
-            rows = list(reader)
-    except (OSError, StopIteration, UnicodeDecodeError, csv.Error) as exc:
-        raise ConfigError(f"{path}: cannot read telemetry ({exc})") from None
-    if rows and len(rows[-1]) != len(header):
-        rows.pop()  # a crash can leave a partial last line
-    try:
-        for row in rows:
-            for h, v in zip(header, row, strict=True):
-                cols[h].append(v if h in _TEXT_COLUMNS else float(v))
-    except ValueError as exc:
-        raise ConfigError(f"{path}: malformed telemetry ({str(exc)[:100]})") from None
-    return cols
+def read_telemetry(run_dir: Path) -> dict[str, Any]:
+    """Columns of ``telemetry.csv`` (``array('d')`` of floats, lists for ``state`` and ``mode``).
+
+    Read by the one run reader (:func:`airo_mission.telemetry.record.read_telemetry`):
+    streaming, capped to memory, a torn last line dropped, any other bad line refused.
+    """
+    return read_record_telemetry(Path(run_dir)).columns
 
 
 def read_events(run_dir: Path) -> list[dict[str, Any]]:

@@ -10,17 +10,16 @@ every field but the wall-clock ones, and a killed run is reported as
 ``interrupted`` with exit code 137 and ``rebuilt_after_crash: true``.
 
 Values that only the live process knew (``wall_time_s``, ``overruns``) are
-taken from an existing ``summary.json`` when one is there and readable. A
-partial last line in either file (a crash mid-write) is ignored. Reading is
-capped (:data:`MAX_RUN_FILE_BYTES`, nesting depth, integer size) so a hostile
-or corrupted run directory cannot exhaust memory or raise a traceback.
+taken from an existing ``summary.json`` when one is there and readable. The
+files are read by the one run reader (:mod:`airo_mission.telemetry.record`): a
+partial last line in either file (a crash mid-write) is dropped and counted
+(``dropped_lines``), any other bad line is refused with its file and line,
+and so are two runs' events in one file.
 """
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import json
 import os
 from dataclasses import dataclass, field
@@ -30,8 +29,8 @@ from typing import Any
 
 from airo_mission.engine.reducer import SummaryReducer
 from airo_mission.errors import ConfigError
-from airo_mission.telemetry.rows import COLUMNS
-from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
+from airo_mission.telemetry.record import read_run_events, read_telemetry
+from airo_mission.telemetry.run_dir import MISSION_FILE, SUMMARY_FILE
 
 __all__ = ["rebuild_summary", "write_rebuilt_summary", "RunFiles", "read_run_files", "MAX_RUN_FILE_BYTES",
            "PREVIOUS_SUMMARY_FILE", "WALL_CLOCK_FIELDS"]
@@ -75,62 +74,6 @@ def _read_capped(path: Path) -> bytes:
     return raw
 
 
-def _complete_lines(raw: bytes) -> tuple[list[str], int]:
-    """Lines ended by a newline (a crash can leave a partial last one, which is dropped)."""
-    text = raw.decode("utf-8", errors="replace")
-    parts = text.split("\n")
-    partial = 1 if parts[-1] else 0
-    return parts[:-1], partial
-
-
-def _read_events(path: Path) -> tuple[list[dict[str, Any]], int]:
-    if not path.is_file():
-        return [], 0
-    lines, dropped = _complete_lines(_read_capped(path))
-    events: list[dict[str, Any]] = []
-    for line in lines:
-        if not line.strip():
-            continue
-        try:
-            record = json.loads(line)
-        except (ValueError, RecursionError):  # also a 4,300-digit integer or nesting past the limit
-            dropped += 1
-            continue
-        if isinstance(record, dict) and isinstance(record.get("event"), str):
-            events.append(record)
-        else:
-            dropped += 1
-    return events, dropped
-
-
-def _read_telemetry(path: Path) -> tuple[list[float], list[float], int]:
-    if not path.is_file():
-        raise ConfigError(f"{path.parent}: not a run directory (no {TELEMETRY_FILE})")
-    lines, dropped = _complete_lines(_read_capped(path))
-    if not lines:
-        raise ConfigError(f"{path}: empty telemetry file (no header)")
-    reader = csv.reader(io.StringIO("\n".join(lines)))
-    header = next(reader, None)
-    if header is None or tuple(header[: len(COLUMNS)]) != COLUMNS[: len(header)] or "t_s" not in header:
-        raise ConfigError(f"{path}: not a telemetry file (header {header!r})")
-    i_t, i_odo = header.index("t_s"), header.index("odometry_m") if "odometry_m" in header else -1
-    t_s: list[float] = []
-    odo: list[float] = []
-    for row in reader:
-        try:
-            t = float(row[i_t])
-            d = float(row[i_odo]) if i_odo >= 0 else float("nan")
-        except (ValueError, IndexError):
-            dropped += 1
-            continue
-        if len(row) != len(header):
-            dropped += 1
-            continue
-        t_s.append(t)
-        odo.append(d)
-    return t_s, odo, dropped
-
-
 def _mission_facts(path: Path) -> tuple[str, list[str], str | None]:
     """(name, step kinds, sha256) of the run's mission copy, read with the safe YAML loader."""
     if not path.is_file():
@@ -160,8 +103,9 @@ def read_run_files(run_dir: Path) -> RunFiles:
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir}: not a directory")
-    t_s, odo, dropped_rows = _read_telemetry(run_dir / TELEMETRY_FILE)
-    events, dropped_events = _read_events(run_dir / EVENTS_FILE)
+    telemetry = read_telemetry(run_dir, columns=("t_s", "odometry_m"))
+    log, _ = read_run_events(run_dir)
+    events = log.events
     name, kinds, digest = _mission_facts(run_dir / MISSION_FILE)
     previous = None
     summary_path = run_dir / SUMMARY_FILE
@@ -174,8 +118,9 @@ def read_run_files(run_dir: Path) -> RunFiles:
     if not name:
         started = next((e for e in events if e["event"] == "run_started"), None)
         name = str(started.get("mission", "")) if started else ""
-    files = RunFiles(run_dir, events, t_s, odo, kinds, name or run_dir.name, digest, previous,
-                     dropped_rows + dropped_events)
+    t_s, odo = telemetry.columns["t_s"], telemetry.columns["odometry_m"]
+    files = RunFiles(run_dir, events, list(t_s), list(odo), kinds, name or run_dir.name, digest, previous,
+                     telemetry.dropped_lines + log.dropped_lines)
     return files
 
 

@@ -1,4 +1,8 @@
-"""Bounded readers of a run directory's JSON files, for the plot, the observations and the report."""
+"""Bounded readers of a run directory's JSON files, for the plot, the observations and the report.
+
+``read_events`` is :func:`airo_mission.telemetry.record.read_run_events`'s list: the
+one policy for a bad or torn line, and one run per file (mixed runs refused).
+"""
 
 from __future__ import annotations
 
@@ -7,12 +11,9 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.errors import ConfigError
-from airo_mission.telemetry.run_dir import EVENTS_FILE
+from airo_mission.telemetry.record import MAX_EVENT_LINE, read_run_events
 
 __all__ = ["read_json", "read_events", "MAX_EVENT_LINE"]
-
-#: An event is a few hundred bytes; a line this long is not one.
-MAX_EVENT_LINE = 1 << 20
 
 
 def read_json(path: Path) -> Any:
@@ -28,22 +29,6 @@ def read_json(path: Path) -> Any:
 
 
 def read_events(run_dir: Path) -> list[dict[str, Any]]:
-    """The events of ``events.jsonl`` (a torn last line, as a crash leaves it, is dropped)."""
-    path = run_dir / EVENTS_FILE
-    if not path.exists():
-        return []
-    out: list[dict[str, Any]] = []
-    try:
-        with open(path, encoding="utf-8") as f:
-            for n, line in enumerate(f, 1):
-                if len(line) > MAX_EVENT_LINE:
-                    raise ConfigError(f"{path}:{n}: line of {len(line)} characters is not an event")
-                try:
-                    e = json.loads(line)
-                except (ValueError, RecursionError):
-                    break  # a partial last line (or garbage from there on)
-                if isinstance(e, dict):
-                    out.append(e)
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read events ({exc})") from None
-    return out
+    """The events of ``events.jsonl`` (a torn last line is dropped; any other bad line, or two runs, refused)."""
+    log, _ = read_run_events(Path(run_dir))
+    return log.events
