@@ -20,6 +20,7 @@ from report_helpers import (
 )
 
 from airo_mission.cli import main
+from airo_mission.escaping import markdown
 from airo_mission.report.builder import build_report
 from airo_mission.telemetry.causes import AT_JUNCTION
 
@@ -129,8 +130,8 @@ def test_markdown_has_the_same_table(route_run: Path) -> None:
     for e in events(route_run):
         if e["event"] == "inspection_started":
             assert f"| {e['distance_m']:.2f} |" in md and f"| {e['label']} |" in md
-    assert f"| Operator | {OPERATOR} |" in md
-    assert "| Client | Smith & <Sons> |" in md  # Markdown is not escaped as HTML
+    assert f"| Operator | {markdown(OPERATOR)} |" in md and "| Operator | Ann O'Hara &lt;crew 2&gt; |" in md
+    assert "| Client | Smith &amp; &lt;Sons&gt; |" in md  # no raw HTML in Markdown: entities, which render as the text
 
 
 def test_a_failed_first_attempt_names_its_cause(failing_run: Path) -> None:

@@ -20,6 +20,7 @@ from typing import Any
 
 from airo_mission import __version__
 from airo_mission.errors import ConfigError
+from airo_mission.escaping import markdown
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.report.inputs import JOB_FIELDS, RunData, load_run, read_json
 from airo_mission.report.plan import MARKER_COLOURS, plan_png
@@ -32,8 +33,13 @@ CAMPAIGN_FILE = "campaign.json"
 _JOB_TITLES = {"site": "Site", "pipe_id": "Pipe", "client": "Client", "operator": "Operator", "notes": "Notes"}
 
 
+class _MdTrusted(str):
+    """Text the report itself made (a base64 image, an already escaped cell): passed as it is."""
+
+
 def _b64(png: bytes) -> str:
-    return base64.b64encode(png).decode("ascii")
+    """An embedded image's data: the report's own text, which the Markdown rule leaves as it is."""
+    return _MdTrusted(base64.b64encode(png).decode("ascii"))
 
 
 def _num(v: Any, fmt: str, unit: str = "", missing: str = "not recorded") -> str:
@@ -168,17 +174,26 @@ def campaign_context(path: Path) -> dict[str, Any]:
             "missions": missions, "images": images, "version": __version__}
 
 
-def _md_cell(value: Any) -> str:
-    """A Markdown table cell: no pipes or newlines to break the table."""
-    return str(value).replace("\\", "\\\\").replace("|", "\\|").replace("\n", " ").replace("\r", " ")
+def _md_cell(value: Any) -> _MdTrusted:
+    """A Markdown table cell: inline text (escaping.markdown), no pipe or newline to break the table."""
+    return value if isinstance(value, _MdTrusted) else _MdTrusted(markdown(value))
 
 
-def _environment() -> Any:
+def _md_finalize(value: Any) -> Any:
+    """Every ``{{ }}`` of a Markdown template: text through the Markdown rule, numbers as they are."""
+    if isinstance(value, _MdTrusted) or isinstance(value, int | float):
+        return value
+    return _md_cell(value)
+
+
+def _environment(fmt: str) -> Any:
+    """Jinja2 for one format: HTML with autoescape on, Markdown with every value through its rule."""
     from jinja2 import Environment, PackageLoader, StrictUndefined
 
     env = Environment(
         loader=PackageLoader("airo_mission.report", "templates"),
-        autoescape=lambda name: name is not None and name.endswith(".html.j2"),
+        autoescape=fmt == "html",
+        finalize=_md_finalize if fmt == "md" else None,
         undefined=StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,
@@ -190,8 +205,9 @@ def _environment() -> Any:
 
 def render(context: dict[str, Any], fmt: str, generated_utc: str) -> str:
     """The report text in ``fmt`` (html or md) from a context."""
-    name = f"{context['kind']}.{'md' if fmt == 'md' else 'html'}.j2"
-    return str(_environment().get_template(name).render(**context, generated_utc=generated_utc))
+    fmt = "md" if fmt == "md" else "html"
+    name = f"{context['kind']}.{fmt}.j2"
+    return str(_environment(fmt).get_template(name).render(**context, generated_utc=generated_utc))
 
 
 def to_pdf(html: str) -> bytes:

@@ -19,6 +19,7 @@ from pathlib import Path
 import yaml
 
 from airo_mission.errors import ConfigError
+from airo_mission.escaping import terminal
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.report.files import write_atomic
 from airo_mission.report.inputs import JOB_FILE, PIPE_FILE
@@ -42,7 +43,8 @@ def check_operator(name: str | None) -> str | None:
 def pipe_yaml(pipe: PipeNetwork) -> str:
     """A pipe network as pipe-file text (loads back to an equal PipeNetwork)."""
     data = pipe.model_dump(mode="json")
-    head = f"# the pipe network this run went through ({pipe.name}), written by airo-mission\n"
+    # the name in the comment through the terminal rule: a newline in it would end the comment and add YAML
+    head = f"# the pipe network this run went through ({terminal(pipe.name)}), written by airo-mission\n"
     return head + yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
 
 

@@ -26,6 +26,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from airo_mission.escaping import csv_cell
 from airo_mission.mission.model import Mission, TBranchParams, step_kind, step_params
 from airo_mission.mission.pipe import PipeBend, PipeNetwork
 from airo_mission.telemetry.causes import AT_JUNCTION, CAUSES, FeatureSpan, failure_cause, lay_out
@@ -322,8 +323,8 @@ def rows_to_csv(rows: Sequence[Observation]) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(COLUMNS)
     for r in rows:
-        w.writerow([f"{r.t_s:.2f}", f"{r.distance_m:.3f}", r.kind, r.label,
-                    "" if r.step is None else r.step, "" if r.attempt is None else r.attempt, r.cause, r.detail])
+        w.writerow([csv_cell(c) for c in (f"{r.t_s:.2f}", f"{r.distance_m:.3f}", r.kind, r.label,  # no formulas
+                    "" if r.step is None else r.step, "" if r.attempt is None else r.attempt, r.cause, r.detail)])
     return buf.getvalue()
 
 
