@@ -27,7 +27,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import fftconvolve
 
 from airo_mission.backends.sim.contact_loss import (
     GRAVITY_MPS2,
@@ -41,7 +40,7 @@ from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.robot.geometry import shaft_space_m
 from airo_mission.robot.params import RobotParams
 
-__all__ = ["StepCurve", "build_step_curve", "gravity_preload_n", "predicted_step_deg", "DETECTION_HORIZON_S"]
+__all__ = ["StepCurve", "build_step_curve", "causal_convolution", "gravity_preload_n", "predicted_step_deg", "DETECTION_HORIZON_S"]
 
 GRID_DT_S = 1e-3
 GRID_END_S = 3.0
@@ -118,13 +117,40 @@ def build_step_curve(
     if v > 0.0:
         share = released_share(v * ts, robot, pipe_diameter_m)
         d_share = np.diff(share, prepend=0.0)
-        drop = fftconvolve(d_share, n0 - n3_sudden)[: ts.shape[0]]
+        drop = causal_convolution(d_share, n0 - n3_sudden)
         n3 = n0 - drop
     else:
         n3 = np.full_like(ts, n0)  # a robot standing at the edge keeps its head on it
     preload = gravity_preload_n(cond, robot)
     dth = _eq12_adding_deg(n0, n3, robot, preload)
     return StepCurve(GRID_DT_S, dth, n3, release_s)
+
+
+DIRECT_CONVOLUTION_MAX_OPS = 50_000_000
+"""Above this many multiply-adds the convolution goes through numpy's FFT instead of the direct sum."""
+
+
+def causal_convolution(impulses: NDArray[np.float64], kernel: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The first ``len(kernel)`` samples of the convolution ``impulses * kernel``, in numpy only.
+
+    Why not scipy.signal.fftconvolve: the simulator is on the import path of
+    ``dry-run`` and ``validate``, and scipy costs ~1 s there (issue 25).
+    ``impulses`` (dρ) is zero once the sphere has left the edge, so the
+    direct sum over its support is exact and cheap (0.65 s × 3.65 s of 1 ms
+    samples at 0.05 m/s: 2.4 M multiply-adds); a very slow release falls back
+    to a real FFT padded to the full linear length (no wrap-around), as
+    fftconvolve did.
+    """
+    n = kernel.shape[0]
+    nonzero = np.flatnonzero(impulses[:n])
+    if nonzero.size == 0:
+        return np.zeros(n)
+    support = impulses[: int(nonzero[-1]) + 1]
+    if support.shape[0] * n <= DIRECT_CONVOLUTION_MAX_OPS:
+        return np.asarray(np.convolve(support, kernel)[:n], dtype=float)
+    size = 1 << int(support.shape[0] + n - 2).bit_length()
+    spectrum = np.fft.rfft(support, size) * np.fft.rfft(kernel, size)
+    return np.asarray(np.fft.irfft(spectrum, size)[:n], dtype=float)
 
 
 def _eq12_adding_deg(n0: float, n3: NDArray[np.float64], robot: RobotParams, preload_n: float) -> NDArray[np.float64]:
