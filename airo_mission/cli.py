@@ -30,26 +30,33 @@ EXIT_FAULT = 3  # the robot faulted
 EXIT_INTERRUPTED = 130  # a second Ctrl-C while stopping
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE: what a shell reports for a writer whose reader went away
 
-#: Sub-command modules in the order ``--help`` lists them.
-COMMAND_MODULES = (
-    "validate",
-    "schema",
-    "dry_run",
-    "run",
-    "graph",
-    "plot",
-    "transient",
-    "campaign",
-    "tune",
-    "emulate",
-    "replay",
-    "export_log",
-    "summarize",
-    "report",
-    "calibrate",
-    "compare",
-    "view",
+#: The sub-commands in the order ``--help`` lists them: (name, module, one-line help). Only the
+#: module of the command being run is imported (``validate`` must not pay for the CAN stack,
+#: plotting or the console); the others appear in ``--help`` by this line, which
+#: ``tests/test_cli_imports.py`` checks against each module's own ``add_parser(help=...)``.
+COMMANDS: tuple[tuple[str, str, str], ...] = (
+    ("validate", "validate", "check mission files (and pipe files): every error with file, line and column"),
+    ("schema", "schema", "print the JSON Schema of mission files (draft 2020-12)"),
+    ("dry-run", "dry_run", "run a mission on the simulator and write a run directory"),
+    ("run", "run", "run a mission on its backend (or --backend NAME)"),
+    ("graph", "graph", "print the mission's compiled state machine (Mermaid stateDiagram-v2)"),
+    ("plot", "plot", "plot a run directory like the paper's Fig. 13 (PNG)"),
+    ("transient", "transient", "contact-loss response at a T-branch (n3(t), Δθ3, Δψ2)"),
+    ("campaign", "campaign", "Monte Carlo dry-runs: T-branch success rates with 95%% intervals"),
+    ("tune", "tune", "search the T-branch settings (Optuna over campaigns) and write the tuned mission"),
+    ("emulate", "emulate", "run the robot emulator on a CAN bus (real time)"),
+    ("replay", "replay", "replay a CAN run's frame log through the engine offline"),
+    ("export-log", "export_log", "write a CAN run's frame log as candump text"),
+    ("summarize", "summarize", "rebuild summary.json of a run directory from its telemetry and events"),
+    ("report", "report", "the inspection report of a run or campaign directory (HTML, Markdown or PDF)"),
+    ("calibrate", "calibrate", "estimate robot parameters from recorded runs and write a robot file"),
+    ("compare", "compare", "a recorded run beside the simulator's prediction of it (residuals and a plot)"),
+    ("view", "view", "serve the web console over a finished run (read-only, scrub the timeline)"),
 )
+#: The command modules, in ``--help`` order.
+COMMAND_MODULES = tuple(module for _name, module, _help in COMMANDS)
+#: ``build_parser`` with every command module registered.
+ALL_COMMANDS = "*"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -60,15 +67,34 @@ class _Parser(argparse.ArgumentParser):
     commands: dict[str, argparse.ArgumentParser]
 
 
-def build_parser() -> _Parser:
+def command_name(argv: Sequence[str]) -> str | None:
+    """The sub-command ``argv`` names: its first word that is not an option (None: ``--help`` alone)."""
+    for word in argv:
+        if word == "--":
+            return None
+        if not word.startswith("-"):
+            return word
+    return None
+
+
+def build_parser(command: str | None = ALL_COMMANDS) -> _Parser:
+    """The parser with ``command``'s module registered (:data:`ALL_COMMANDS`: every module; None: none).
+
+    Every other command is a placeholder with its help line, so ``--help``
+    lists them all and a mistyped name gets argparse's "invalid choice"
+    with every choice, without importing one command module.
+    """
     parser = _Parser(
         prog="airo-mission",
         description="Write, check, simulate and run AIRo-5.2 in-pipe robot missions.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name in COMMAND_MODULES:
-        importlib.import_module(f"airo_mission.commands.{name}").register(sub)
+    for name, module, help_text in COMMANDS:
+        if command in (ALL_COMMANDS, name):
+            importlib.import_module(f"airo_mission.commands.{module}").register(sub)
+        else:
+            sub.add_parser(name, help=help_text, add_help=False)
     parser.commands = dict(sub.choices)
     return parser
 
@@ -167,14 +193,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     (its output was lost); stdout is flushed here, so output that cannot be
     written (``> /dev/full``) is one line and a non-zero exit too.
     """
-    parser = build_parser()
-    args, unknown = parser.parse_known_args(argv)
-    if unknown:
-        # "airo-mission dry-run: error: unrecognized arguments: -o", with dry-run's usage
-        where = parser.commands.get(getattr(args, "command", None) or "", parser)
-        where.error(f"unrecognized arguments: {' '.join(unknown)}")
-    if not getattr(args, "func", None):
-        parser.print_help(sys.stderr)
+    try:
+        args = _start(sys.argv[1:] if argv is None else list(argv))
+    except KeyboardInterrupt:
+        # Ctrl-C while the command's modules load (up to a second): a stop, not a traceback
+        _error("interrupted while starting")
+        return EXIT_INTERRUPTED
+    if args is None:
         return EXIT_INVALID
     guarded = _GuardedStdout(sys.stdout)
     sys.stdout = guarded  # type: ignore[assignment]
@@ -192,6 +217,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if sys.stdout is guarded:
             sys.stdout = guarded.stream  # type: ignore[assignment]
+
+
+def _start(argv: list[str]) -> argparse.Namespace | None:
+    """Start-up inside the boundary: the named command's module imported, its arguments parsed.
+
+    None when there is no command to run (its help went to stderr). argparse's
+    own errors exit 2 through SystemExit, as always.
+    """
+    parser = build_parser(command_name(argv))
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        # "airo-mission dry-run: error: unrecognized arguments: -o", with dry-run's usage
+        where = parser.commands.get(getattr(args, "command", None) or "", parser)
+        where.error(f"unrecognized arguments: {' '.join(unknown)}")
+    if not getattr(args, "func", None):
+        parser.print_help(sys.stderr)
+        return None
+    return args
 
 
 def _run_command(args: argparse.Namespace) -> int:

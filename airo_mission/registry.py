@@ -26,6 +26,8 @@ __all__ = [
     "STEPS",
     "DETECTORS",
     "CAPTURES",
+    "BACKEND_OPTIONS",
+    "BUILTIN_BACKEND_OPTIONS",
     "PluginLoadError",
     "PROJECT_DISTRIBUTION",
     "canonical_distribution",
@@ -36,6 +38,17 @@ BACKENDS = "airo_mission.backends"
 STEPS = "airo_mission.steps"
 DETECTORS = "airo_mission.detectors"
 CAPTURES = "airo_mission.captures"
+#: A backend's ``Options`` model under the backend's own name, importable apart from the backend
+#: (``validate`` checks options without importing a simulator or a CAN stack).
+BACKEND_OPTIONS = "airo_mission.backend_options"
+#: This distribution's entries of :data:`BACKEND_OPTIONS` (as in pyproject.toml), for an install
+#: whose metadata predates the group (an editable install made before it): used only for names
+#: the installed entry points do not list.
+BUILTIN_BACKEND_OPTIONS = {
+    "sim": "airo_mission.backends.sim.options:SimOptions",
+    "can": "airo_mission.backends.can.options:CanOptions",
+    "replay": "airo_mission.backends.replay.options:ReplayOptions",
+}
 #: The distribution of this framework: names it provides need no ``plugins:`` entry.
 PROJECT_DISTRIBUTION = "airo-mission"
 _GROUP_PREFIX = "airo_mission."
@@ -117,6 +130,7 @@ class Registry:
         extra: Mapping[str, str | Any] | None = None,
         *,
         use_entry_points: bool = True,
+        defaults: Mapping[str, str] | None = None,
     ) -> None:
         self.group = group
         self.kind = kind
@@ -129,6 +143,10 @@ class Registry:
                 self._targets[name] = value
                 if provider is not None:
                     self._providers[name] = provider
+        for name, value in (defaults or {}).items():
+            if name not in self._targets:
+                self._targets[name] = value
+                self._providers[name] = PROJECT_DISTRIBUTION
         self._targets.update(extra or {})
         for name in extra or {}:
             self._providers.pop(name, None)
@@ -147,6 +165,10 @@ class Registry:
         self._providers.pop(name, None)
         self._loaded.pop(name, None)
         self._broken.pop(name, None)
+
+    def registered_in_code(self, name: str) -> bool:
+        """``name`` was registered as an object (tests, embedding applications), not as an import path."""
+        return name in self._targets and not isinstance(self._targets[name], str)
 
     def provider(self, name: str) -> str | None:
         """The distribution whose entry point registered ``name`` (None: registered in code)."""
@@ -167,8 +189,10 @@ class Registry:
         if isinstance(target, str):
             try:
                 obj = _import(target)
-            except Exception as exc:  # a broken plugin must only disable itself
-                message = f"{self.kind} '{name}' ({target}) failed to load: {type(exc).__name__}: {exc}"
+            except BaseException as exc:  # noqa: BLE001 - a broken plugin must only disable itself
+                # SystemExit (a plugin calling sys.exit on import) and KeyboardInterrupt too:
+                # either would otherwise end the command with no output, or a traceback.
+                message = f"{self.kind} '{name}' ({target}) failed to load: {_describe(exc)}"
                 self._broken[name] = message
                 raise PluginLoadError(message) from exc
         else:
@@ -184,6 +208,16 @@ class Registry:
             except PluginLoadError:
                 continue
             yield name
+
+
+def _describe(exc: BaseException) -> str:
+    """``Type: message`` of a plugin's import error (``SystemExit: 0`` says what the plugin did)."""
+    text = str(exc)
+    if isinstance(exc, SystemExit):
+        text = f"exit({exc.code!r}) on import"
+    elif isinstance(exc, KeyboardInterrupt):
+        text = "interrupted while importing"
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 def _import(target: str) -> Any:

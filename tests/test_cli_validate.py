@@ -65,7 +65,8 @@ def test_mixed_valid_and_invalid_text_output() -> None:
 
 
 def test_schema_command_matches_checked_in_copy(tmp_path: Path) -> None:
-    proc = _cli("schema")
+    # without plugins: exactly the checked-in copy (with them: tests/test_schema_models.py)
+    proc = _cli("schema", "--no-plugins")
     assert proc.returncode == 0
     assert proc.stdout == (REPO / "schema" / "mission.schema.json").read_text(encoding="utf-8")
     out = tmp_path / "s.json"

@@ -12,7 +12,7 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def test_checked_in_copies_are_in_sync() -> None:
-    # Regenerate with: airo-mission schema -o schema/mission.schema.json
+    # Regenerate with: airo-mission schema --no-plugins -o schema/mission.schema.json
     #                  airo-mission schema --pipe -o schema/pipe.schema.json
     assert (REPO / "schema" / "mission.schema.json").read_text(encoding="utf-8") == schema_text()
     assert (REPO / "schema" / "pipe.schema.json").read_text(encoding="utf-8") == schema_text(

@@ -24,12 +24,13 @@ from airo_mission.calibration.settings import (
     apply_settings,
     settings_from_args,
 )
+from airo_mission.commands.mission_file import load_or_report
 from airo_mission.engine.clock import WallClock
 from airo_mission.engine.operator_script import load_operator_script
 from airo_mission.engine.session import RunResult, Session
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import ConfigError, MissionFileError
-from airo_mission.mission.loader import LoadedMission, load_mission
+from airo_mission.mission.loader import LoadedMission
 from airo_mission.operator.monitor import monitor_for
 from airo_mission.operator.outputs import LiveOutputs, add_live_arguments
 from airo_mission.output_files import json_text
@@ -40,7 +41,8 @@ from airo_mission.robot.params import parse_set_options
 from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
 from airo_mission.values import check_seed, parse_detector
 
-__all__ = ["register", "run", "run_mission_command", "print_result", "add_common_arguments", "add_detector_argument"]
+__all__ = ["register", "run", "run_mission_command", "print_result", "add_common_arguments", "add_detector_argument",
+           "load_or_report"]
 
 EXIT_INVALID = 2
 
@@ -92,18 +94,6 @@ def register(subparsers: Any) -> None:
     )
     add_robot_arguments(p, with_set=False)  # --robot FILE; --set above takes robot and noise names too
     p.set_defaults(func=run)
-
-
-def load_or_report(path: str) -> LoadedMission | None:
-    """The loaded mission, or None after printing the loader's error lines on stderr (escaped, one each)."""
-    try:
-        return load_mission(path)
-    except MissionFileError as exc:
-        for item in exc.errors:
-            print(printable(item.format()), file=sys.stderr)
-        if not exc.errors:
-            print(printable(str(exc)), file=sys.stderr)
-        return None
 
 
 def print_result(result: RunResult, as_json: bool) -> None:

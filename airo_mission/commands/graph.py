@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from airo_mission.commands.dry_run import load_or_report
+from airo_mission.commands.mission_file import load_or_report
 from airo_mission.engine.machine import mermaid
 from airo_mission.engine.plan import make_plan
 from airo_mission.printable import printable

@@ -1,4 +1,9 @@
-"""``airo-mission schema [-o FILE] [--pipe]``: the JSON Schema of mission (or pipe) files."""
+"""``airo-mission schema [-o FILE] [--pipe] [--no-plugins]``: the JSON Schema of mission (or pipe) files.
+
+With the installed plugins' backends, detectors and step kinds and their
+parameter models, so an editor checks a plugin's parameters as ``validate``
+does; ``--no-plugins`` gives the checked-in copy (``schema/mission.schema.json``).
+"""
 
 from __future__ import annotations
 
@@ -18,16 +23,19 @@ def register(subparsers: Any) -> None:
         help="print the JSON Schema of mission files (draft 2020-12)",
         description=(
             "Print the JSON Schema of mission files, or of pipe network files with --pipe. "
-            "Editors use it through a '# yaml-language-server: $schema=...' first line."
+            "Editors use it through a '# yaml-language-server: $schema=...' first line. "
+            "Installed plugins' backends, detectors and step kinds are included with their parameters."
         ),
     )
     p.add_argument("-o", "--output", metavar="FILE", help="write the schema to FILE")
     p.add_argument("--pipe", action="store_true", help="the schema of pipe network files")
+    p.add_argument("--no-plugins", dest="plugins", action="store_false",
+                   help="this distribution's backends and detectors only (the checked-in schema/mission.schema.json)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    text = schema_text(pipe=args.pipe)
+    text = schema_text(pipe=args.pipe, plugins=args.plugins)
     if not args.output:
         sys.stdout.write(text)
         return 0

@@ -5,68 +5,22 @@ Split from :mod:`.model` (the mission itself); re-exported there.
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
+# The built-in backends' options live beside their backends in light modules (no physics, no CAN
+# stack), registered under the ``airo_mission.backend_options`` entry-point group; re-exported here.
+from airo_mission.backends.can.options import CanOptions
+from airo_mission.backends.replay.options import ReplayOptions
+from airo_mission.backends.sim.options import FaultInjection, NoiseOptions, SimOptions
 from airo_mission.errors import ConfigError
-from airo_mission.mission.pipe import StrictModel
 from airo_mission.registry import Registry
 
 __all__ = [
     "NoiseOptions", "FaultInjection", "SimOptions", "CanOptions", "ReplayOptions", "BackendSpec",
-    "options_model", "validated_options", "options_for", "mission_paths",
+    "options_model", "options_source", "validated_options", "options_for", "mission_paths",
 ]
-
-
-class NoiseOptions(StrictModel):
-    """Sensor noise of the simulator (PHYSICS.md, "Sensing and noise")."""
-
-    psi2_sigma_deg: float = Field(0.25, ge=0, le=10, description="white noise on ψ2")
-    psi1_sigma_deg: float = Field(0.25, ge=0, le=10, description="white noise on ψ1")
-    ar1_coefficient: float = Field(0.0, ge=0, lt=1, description="correlation per sample")
-    spike_rate_hz: float = Field(0.0, ge=0, le=20, description="rate of impulsive spikes")
-    spike_amplitude_deg: float = Field(0.0, ge=0, le=90)
-    drift_deg_per_s: float = Field(0.0, ge=-10, le=10, description="slow potentiometer drift")
-    adc_step_deg: float = Field(0.0, ge=0, le=5, description="quantisation step, 0 = off")
-    odometry_sigma_m_per_m: float = Field(0.002, ge=0, le=0.5)
-    wheel_slip_sigma: float = Field(
-        0.01, ge=0, le=0.1,
-        description="relative scatter of the true distance vs the wheel encoders per drive (x2 reversing), 0 = off",
-    )
-    wall_friction_sigma_ln: float = Field(
-        0.3, ge=0, le=1.0,
-        description="lognormal spread (sigma of ln mu) of the wheel-wall friction per tee traverse (surface), 0 = off",
-    )
-
-
-class FaultInjection(StrictModel):
-    """A fault the simulator injects into its sensor frames (tests, fault drills)."""
-
-    kind: Literal["freeze", "out_of_range", "nan", "torque_spike", "comm_loss"]
-    at_s: float = Field(ge=0, description="simulated time the fault starts")
-    duration_s: float = Field(1e9, gt=0, description="how long it lasts")
-
-
-class SimOptions(StrictModel):
-    seed: int = Field(0, ge=0, lt=2**63)
-    noise: NoiseOptions = NoiseOptions()
-    faults: list[FaultInjection] = Field(default_factory=list, max_length=100)
-
-
-class CanOptions(StrictModel):
-    """Bus settings; absent ones come from python-can's own configuration."""
-
-    interface: str | None = Field(None, min_length=1, max_length=64)
-    channel: str | None = Field(None, min_length=1, max_length=256)
-    bitrate: int | None = Field(None, gt=0, le=8_000_000)
-
-
-class ReplayOptions(StrictModel):
-    log_path: str = Field(
-        min_length=1, max_length=4096, description="the CAN frame log to replay, inside the mission's folder",
-        json_schema_extra={"x-mission-file": "replay frame log"},
-    )
 
 
 class BackendSpec(BaseModel):
@@ -114,6 +68,29 @@ def options_model(backend_class: Any) -> type[BaseModel] | None:
     """The backend class's ``Options`` model (None: it takes any mapping)."""
     model = getattr(backend_class, "Options", None)
     return model if isinstance(model, type) and issubclass(model, BaseModel) else None
+
+
+class _OptionsOnly:
+    """Stands for a backend class whose ``Options`` model was registered apart from it."""
+
+    def __init__(self, model: Any) -> None:
+        self.Options = model
+
+
+def options_source(name: str, backends: Registry, models: Registry) -> Any:
+    """An object whose ``Options`` validates backend ``name``'s options, importing as little as it can.
+
+    ``models`` is the ``airo_mission.backend_options`` registry: its model when
+    the distribution that registered backend ``name`` registered it there too
+    (``validate`` then imports no simulator and no CAN stack); else the
+    backend class itself (a plugin with only a backend entry point, or a class
+    registered in code, whose own ``Options`` decides). Raises the
+    registries' UnknownNameError / PluginLoadError.
+    """
+    if name in models and models.provider(name) == backends.provider(name) \
+            and not backends.registered_in_code(name):
+        return _OptionsOnly(models.get(name))
+    return backends.get(name)
 
 
 def validated_options(backend_class: Any, options: Any) -> Any:

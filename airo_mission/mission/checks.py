@@ -12,14 +12,13 @@ parts did not, so one pass reports every error of the file.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Any
 
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
 from airo_mission.detection.base import supports_budget
 from airo_mission.errors import ErrorItem, UnknownNameError
-from airo_mission.mission.backend_options import options_model, validated_options
+from airo_mission.mission.backend_options import options_model, options_source, validated_options
 from airo_mission.mission.limits import check_limits, finite_number
 from airo_mission.mission.limits import fmt_number as _num
 from airo_mission.mission.model import (
@@ -37,49 +36,19 @@ from airo_mission.mission.model import (
     step_params,
 )
 from airo_mission.mission.positions import PathT, PositionMap, dotted, pydantic_errors
+from airo_mission.mission.registries import Registries, default_registries, installed_plugins
 from airo_mission.names import suggest
 from airo_mission.registry import (
-    BACKENDS,
-    DETECTORS,
     PROJECT_DISTRIBUTION,
-    STEPS,
     PluginLoadError,
     Registry,
     canonical_distribution,
-    plugin_distributions,
 )
 from airo_mission.robot.params import PROFILES, RobotParams
 
 __all__ = ["Registries", "MissionParts", "check_robot_and_plugins", "STEP_ADAPTER"]
 
 STEP_ADAPTER: TypeAdapter[Any] = TypeAdapter(Step)
-
-
-@dataclass
-class Registries:
-    """The three plugin registries a mission's names are checked against."""
-
-    backends: Registry
-    steps: Registry
-    detectors: Registry
-
-    @classmethod
-    def from_entry_points(cls) -> Registries:
-        return cls(
-            Registry(BACKENDS, "backend"), Registry(STEPS, "step"), Registry(DETECTORS, "detector")
-        )
-
-
-@lru_cache(maxsize=1)
-def installed_plugins() -> dict[str, str]:
-    """Installed plugin distributions, canonical name → name (package metadata, read once)."""
-    return plugin_distributions()
-
-
-@lru_cache(maxsize=1)
-def default_registries() -> Registries:
-    """Registries from the installed entry points (read once: scanning them costs ~2 ms)."""
-    return Registries.from_entry_points()
 
 
 @dataclass
@@ -308,17 +277,28 @@ def _backend(parts: MissionParts, regs: Registries, rep: _Report) -> None:
                key=True)
         return
     rep.used.append(("backend", name, regs.backends, path))
-    cls = _lookup(regs.backends, name, path, rep)
-    if cls is None:
+    holder = _options_holder(name, regs, path, rep)
+    if holder is None:
         return
     raw = backend.options
     if isinstance(raw, BaseModel):
         raw = raw.model_dump()
     try:
-        parts.backend_options = validated_options(cls, raw)
+        parts.backend_options = validated_options(holder, raw)
     except ValidationError as exc:
         rep.items.extend(pydantic_errors(exc, raw, rep.positions, rep.file, prefix=path,
-                                         root=options_model(cls), hints=rep.hints, skip=rep.skip))
+                                         root=options_model(holder), hints=rep.hints, skip=rep.skip))
+
+
+def _options_holder(name: str, regs: Registries, path: PathT, rep: _Report) -> Any:
+    """What validates backend ``name``'s options (mission/backend_options.py, ``options_source``)."""
+    try:
+        return options_source(name, regs.backends, regs.backend_options)
+    except PluginLoadError as exc:
+        rep.at(path, f"{exc}; its parameters cannot be checked", key=True)
+    except UnknownNameError as exc:
+        rep.at(path, str(exc), key=True)
+    return None
 
 
 def _plugins(data: dict[str, Any], rep: _Report) -> None:
