@@ -93,6 +93,33 @@ class RobotParams(BaseModel):
         ),
     )
 
+    # Declared unknowns the paper does not state (airo_mission/robot/provenance.py gives each its range)
+    turn_window_diameter_fraction: float = Field(
+        0.5, gt=0, le=1.0,
+        description=(
+            "unknown, range [0.4, 0.6]: head travel past the edge, as a share of Dp, by which the turn must start"
+            " with nothing in front (rule of thumb: the exit leg's axis, Dp/2 = 52 mm)"
+        ),
+    )
+    release_travel_sphere_fraction: float = Field(
+        1.0, gt=0, le=2.0,
+        description=(
+            "unknown, range [0.8, 1.2]: travel over which the head sphere's support is released, as a share of Rr"
+            " (rule of thumb: the rigid sphere rolling over the edge, Rr = 32.5 mm; the silicone's compliance moves it)"
+        ),
+    )
+    gravity_preload_fraction: float = Field(
+        0.5, ge=0, le=1.0,
+        description=(
+            "unknown, range [0.25, 0.75]: share of links 1-2's weight across the pipe pressing the p3 wheel"
+            " (rule of thumb: half, two supports per wall)"
+        ),
+    )
+    firmware_torque_kp: float = Field(40.0, ge=0, description="unknown, range [20, 80]: Kτp of eq. (16) [1/s]")
+    firmware_torque_ki: float = Field(400.0, ge=0, description="unknown, range [200, 800]: Kτi of eq. (16) [1/s²]")
+    firmware_angle_kp: float = Field(10.0, ge=0, description="unknown, range [5, 20]: Kp of eq. (14) [1/s]")
+    firmware_angle_ki: float = Field(25.0, ge=0, description="unknown, range [12.5, 50]: Ki of eq. (14) [1/s²]")
+
     @model_validator(mode="after")
     def _check_ranges(self) -> RobotParams:
         if self.pipe_diameter_min_m > self.pipe_diameter_max_m:

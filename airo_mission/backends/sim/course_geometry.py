@@ -103,8 +103,8 @@ def tee_conditions(tee: PipeTee, robot: RobotParams, pipe_diameter_m: float = DE
     # the main line instead of into the exit. With a wall in front that far
     # side is a wall: the head pushes on it and the robot stalls with the
     # sphere at the wall (stall_m = Dp − Rr), so a later turn still passes.
-    window = dp / 2.0
-    release = rr
+    window = dp * robot.turn_window_diameter_fraction  # ½: a rule of thumb, a declared unknown
+    release = rr * robot.release_travel_sphere_fraction  # 1: the rigid sphere, a declared unknown
     climb = max(0.0, d_out[2]) if tee.turns else max(0.0, d_in[2])
     return TeeConditions(
         gamma_deg=gamma,

@@ -34,7 +34,7 @@ from airo_mission.control.pid import PIController, PIDController, psi1_error_deg
 from airo_mission.robot.params import RobotParams
 from airo_mission.robot.sensing import psi2_for
 
-__all__ = ["FirmwareGains", "JointFirmware", "WATCHDOG_S", "FIRMWARE_RATE_HZ"]
+__all__ = ["FirmwareGains", "JointFirmware", "firmware_gains", "WATCHDOG_S", "FIRMWARE_RATE_HZ"]
 
 WATCHDOG_S = 0.2
 #: the modes in which the wheels and the joint loops run (a module tuple: read every tick and firmware step)
@@ -54,12 +54,22 @@ class FirmwareGains:
     angle_kd: float = 0.0
 
 
+def firmware_gains(robot: RobotParams) -> FirmwareGains:
+    """The robot's loop gains (declared unknowns of its profile: the paper gives eqs 14 and 16, not the gains)."""
+    return FirmwareGains(
+        torque_kp=robot.firmware_torque_kp,
+        torque_ki=robot.firmware_torque_ki,
+        angle_kp=robot.firmware_angle_kp,
+        angle_ki=robot.firmware_angle_ki,
+    )
+
+
 class JointFirmware:
     """Joint controller state and one-step update; the plant supplies θ3."""
 
     def __init__(self, robot: RobotParams, theta3in_deg: float, gains: FirmwareGains | None = None) -> None:
         self.robot = robot
-        self.gains = gains or FirmwareGains()
+        self.gains = gains or firmware_gains(robot)
         self.theta3in_deg = theta3in_deg
         self.mode = Mode.IDLE
         self.command = Command(Mode.IDLE)

@@ -58,7 +58,8 @@ def gravity_preload_n(cond: TeeConditions, robot: RobotParams) -> float:
     cos γ > 0) half of it (two supports per wall) presses link 3's wheel.
     """
     across = cond.gravity_scale * math.cos(math.radians(cond.gamma_deg))
-    return max(0.0, across) * (robot.link1_mass_kg + robot.link2_mass_kg) * GRAVITY_MPS2 / 2.0
+    share = robot.gravity_preload_fraction  # ½ by default: a rule of thumb, a declared unknown (robot/provenance.py)
+    return max(0.0, across) * (robot.link1_mass_kg + robot.link2_mass_kg) * GRAVITY_MPS2 * share
 
 
 @dataclass(frozen=True)
@@ -115,7 +116,9 @@ def build_step_curve(
     n3_sudden = np.maximum(model.n3(ts), 0.0)
     n0 = float(n3_sudden[0])
     if v > 0.0:
-        share = released_share(v * ts, robot, pipe_diameter_m)
+        # the rigid sphere's release spans Rr; a declared compliance stretches or shrinks it (course_geometry)
+        stretch = robot.sphere_wheel_radius_m / cond.release_travel_m
+        share = released_share(v * ts * stretch, robot, pipe_diameter_m)
         d_share = np.diff(share, prepend=0.0)
         drop = causal_convolution(d_share, n0 - n3_sudden)
         n3 = n0 - drop

@@ -1,0 +1,156 @@
+"""Table III predicted as a band over the profile's declared unknowns; prints one JSON document.
+
+For the derived default profile (robot/provenance.py) this runs the ten
+course missions and reports, per course, the first-attempt rate with its
+Wilson 95 % interval and the first attempts' failure modes, and overall the
+negative-binomial log-likelihood of Table III (campaign/paper.py) against
+the baselines:
+
+* ``centre``: every unknown at its default, ``--trials`` trials a course for
+  each of ``--seeds`` (pooled; each seed's own log-likelihood listed too);
+* ``band``: one unknown at a time moved to default × (1 ± ``--step``)
+  (``--band pm``, default ±10 %) or to the ends of its declared range
+  (``--band range``), ``--trials`` trials a course on the first seed, on
+  ``--band-courses`` (the other courses keep the centre's rates for the
+  log-likelihood, said in the output).
+
+Usage: ``python bench/bench_fidelity.py [--trials 200] [--seeds 0 1 2] [--jobs 1]
+[--band pm|range|none] [--band-courses BCDEH] [--only NAME ...]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from airo_mission.campaign.paper import (
+    TABLE_III,
+    baselines,
+    compare_with_table_iii,
+)
+from airo_mission.campaign.paper_runs import course_results, default_missions
+from airo_mission.campaign.stats import wilson_interval
+from airo_mission.robot.params import RobotParams
+from airo_mission.robot.provenance import COURSE_INPUT_DEFAULTS, unknowns
+
+SWEPT_COURSE_INPUTS = ("approach_speed_mps",)
+"""Course inputs the band sweeps (``j_wall_in_front`` is a property of the route; docs/simulator.md)."""
+
+
+def _default(name: str) -> float:
+    if name in COURSE_INPUT_DEFAULTS:
+        return COURSE_INPUT_DEFAULTS[name]
+    return float(RobotParams.model_fields[name].default)
+
+
+def band_points(kind: str, step: float, only: Sequence[str] = ()) -> list[tuple[str, dict[str, float]]]:
+    names = [n for n in unknowns() if n in RobotParams.model_fields or n in SWEPT_COURSE_INPUTS]
+    names = [n for n in names if not only or n in only]
+    points = []
+    for name in names:
+        prov = unknowns()[name]
+        if kind == "range":
+            ends = [prov.low, prov.high]
+        else:
+            ends = [_default(name) * (1 - step), _default(name) * (1 + step)]
+        for value in ends:
+            assert value is not None
+            points.append((f"{name}={value:g}", {name: float(value)}))
+    return points
+
+
+def _courses(results: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+    out = {}
+    for c, r in results.items():
+        k, n = TABLE_III[c]
+        lo, hi = wilson_interval(k, n)
+        rate = r["passed"] / r["n"]
+        out[c] = {
+            "rate": rate, "ci": list(wilson_interval(r["passed"], r["n"])), "n": r["n"],
+            "inside_paper_ci": lo <= rate <= hi, "modes": {m: v for m, v in r["modes"].items() if v},
+        }
+    return out
+
+
+def _pool(parts: Sequence[Mapping[str, Mapping[str, Any]]]) -> dict[str, dict[str, Any]]:
+    out: dict[str, dict[str, Any]] = {}
+    for part in parts:
+        for c, r in part.items():
+            o = out.setdefault(c, {"passed": 0, "n": 0, "modes": {}})
+            o["passed"] += r["passed"]
+            o["n"] += r["n"]
+            for m, v in r["modes"].items():
+                o["modes"][m] = o["modes"].get(m, 0) + v
+    return out
+
+
+def _commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, timeout=10,
+                             cwd=Path(__file__).resolve().parent)
+        return out.stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return ""
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--trials", type=int, default=200)
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    p.add_argument("--jobs", type=int, default=1)
+    p.add_argument("--band", choices=("pm", "range", "none"), default="pm")
+    p.add_argument("--step", type=float, default=0.10, help="relative step of --band pm")
+    p.add_argument("--band-courses", default="ABCDEFGHIJ", help="courses run at each band point")
+    p.add_argument("--only", nargs="*", default=[], help="sweep only these unknowns")
+    args = p.parse_args(argv)
+    if args.trials <= 0 or args.jobs <= 0:
+        print("error: --trials and --jobs must be positive", file=sys.stderr)
+        return 2
+    files = default_missions()
+    t0 = time.perf_counter()
+    per_seed = [course_results(files, trials=args.trials, seeds=[s], jobs=args.jobs) for s in args.seeds]
+    centre = _pool(per_seed)
+    centre_cmp = compare_with_table_iii(centre)
+    doc: dict[str, Any] = {
+        "commit": _commit(),
+        "trials_per_course_and_seed": args.trials,
+        "seeds": args.seeds,
+        "baselines": baselines(),
+        "centre": {
+            "courses": _courses(centre),
+            "log_likelihood": centre_cmp["log_likelihood"],
+            "log_likelihood_per_seed": [compare_with_table_iii(r)["log_likelihood"] for r in per_seed],
+            "inside_paper_ci": centre_cmp["inside_paper_ci"],
+        },
+        "band": [],
+    }
+    band_files = [f for f in files if Path(f).stem[-1].upper() in args.band_courses.upper()]
+    if args.band != "none":
+        for label, values in band_points(args.band, args.step, args.only):
+            res = course_results(band_files, trials=args.trials, seeds=args.seeds[:1], jobs=args.jobs, values=values)
+            merged = {**centre, **res}
+            cmp = compare_with_table_iii(merged)
+            doc["band"].append({
+                "point": label,
+                "courses": _courses(res),
+                "log_likelihood": cmp["log_likelihood"],
+                "courses_from_centre": sorted(set(centre) - set(res)),
+                "d_inside": _courses(res).get("D", {}).get("inside_paper_ci"),
+                "h_inside": _courses(res).get("H", {}).get("inside_paper_ci"),
+            })
+    lls = [b["log_likelihood"] for b in doc["band"]]
+    doc["band_min_log_likelihood"] = min(lls) if lls else None
+    doc["band_max_log_likelihood"] = max(lls) if lls else None
+    doc["wall_time_s"] = round(time.perf_counter() - t0, 1)
+    print(json.dumps(doc, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
