@@ -44,17 +44,19 @@ FIRST_ATTEMPT_MODES = (
 _MISSION_INPUTS = ("approach_speed_mps",)
 
 
-def course_letter(name: str) -> str | None:
-    from airo_mission.campaign.paper import TABLE_III
+COURSES = "ABCDEFGHIJ"
+"""The courses of Table III (campaign/paper.py imports this module, not the other way round)."""
 
+
+def course_letter(name: str) -> str | None:
     letter = name.rsplit("-", 1)[-1].upper()
-    return letter if letter in TABLE_III else None
+    return letter if len(letter) == 1 and letter in COURSES else None
 
 
 def default_missions() -> list[str]:
     """``missions/course-A.yaml`` … ``course-J.yaml`` of this repository."""
     repo = Path(__file__).resolve().parents[2]
-    return [str(repo / "missions" / f"course-{c}.yaml") for c in "ABCDEFGHIJ"]
+    return [str(repo / "missions" / f"course-{c}.yaml") for c in COURSES]
 
 
 def _first_window(events: Sequence[Mapping[str, Any]]) -> tuple[float, float]:
