@@ -33,10 +33,12 @@ def drive(b: SimBackend, command: Command, ticks: int) -> list[SensorFrame]:
     return out
 
 
-def angle_trajectory(b: SimBackend, ticks: int, omega: float = 1.6, speed: float = 0.05) -> list[SensorFrame]:
+def angle_trajectory(
+    b: SimBackend, ticks: int, omega: float = 1.6, speed: float = 0.05, alpha: float = 35.0, beta: float = 15.0
+) -> list[SensorFrame]:
     out = []
     for k in range(ticks):
-        b.send(Command(Mode.ANGLE, angle_deg=cosine_angle_deg(k * b.period_s, 35.0, 15.0, omega), wheel_speed_mps=speed))
+        b.send(Command(Mode.ANGLE, angle_deg=cosine_angle_deg(k * b.period_s, alpha, beta, omega), wheel_speed_mps=speed))
         out.append(b.read())
     return out
 

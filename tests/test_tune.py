@@ -20,7 +20,7 @@ from airo_mission.cli import main
 from airo_mission.mission.loader import check_file, load_mission
 from airo_mission.mission.model import TBranchParams
 from airo_mission.tune.objective import Score, rank_key
-from airo_mission.tune.search import candidate_mission, run_tuning
+from airo_mission.tune.search import InvalidCandidate, candidate_mission, run_tuning
 from airo_mission.tune.space import (
     SPACE,
     Dimension,
@@ -98,6 +98,10 @@ def test_every_corner_of_the_space_is_a_mission_within_the_robots_limits(end: st
         assert math.radians(setting["alpha_deg"]) * setting["omega_rad_s"] <= loaded.robot.joint_speed_rad_s
         if end == "high":  # the fastest bend the joint can follow, to the 0.01 grid
             assert setting["omega_rad_s"] > omega_max_rad_s(setting["alpha_deg"], limits) - 0.011
+        if end == "low":  # α 20°, β 0°: a bend of 20° cannot take the head through the turn (issue 28 item 5)
+            with pytest.raises(InvalidCandidate, match="front wheel pair needs to enter the exit leg"):
+                candidate_mission(loaded, setting, dims)
+            continue
         mission, _ = candidate_mission(loaded, setting, dims)  # the loader (limits included) accepts it
         tb = mission.mission.steps[1].tbranch
         assert next(iter(tb.detector)) == detector and tb.trajectory.alpha_deg == setting["alpha_deg"]

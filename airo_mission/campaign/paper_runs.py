@@ -77,14 +77,16 @@ def first_attempt_mode(
     if step.get("result") == "completed" and int(step.get("attempts") or 0) == 1:
         return "passed"
     t0, t1 = _first_window(events)
-    traverses = [t for t in ground_truth.get("traverses") or [] if t0 <= float(t["t_s"]) < t1]
+    traverses = _within(ground_truth.get("traverses"), t0, t1)
     if traverses:
         reason = str(traverses[0].get("reason"))
-        if traverses[0].get("passed"):
-            return "other"  # passed the tee, failed later in the step
-        return reason if reason in FIRST_ATTEMPT_MODES else "other"
-    losses = [c for c in ground_truth.get("contact_losses") or [] if t0 <= float(c["t_s"]) < t1]
-    return "sub_threshold" if losses else "other"
+        # a traverse that passed the tee and a step that failed later: "other"
+        return reason if reason in FIRST_ATTEMPT_MODES and not traverses[0].get("passed") else "other"
+    return "sub_threshold" if _within(ground_truth.get("contact_losses"), t0, t1) else "other"
+
+
+def _within(items: Sequence[Mapping[str, Any]] | None, t0: float, t1: float) -> list[Mapping[str, Any]]:
+    return [x for x in items or [] if t0 <= float(x["t_s"]) < t1]
 
 
 def apply_unknowns(loaded: LoadedMission, values: Mapping[str, float] | None) -> LoadedMission:

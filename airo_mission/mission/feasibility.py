@@ -107,6 +107,7 @@ def _angle_diff(a: float, b: float) -> float:
 class _Walk:
     def __init__(self, pipe: PipeNetwork, file: str, data: Any, positions: PositionMap) -> None:
         self.features = pipe_features(pipe)
+        self.diameter_m = pipe.inner_diameter_m
         self.total_m = self.features[-1].end_m if self.features else 0.0
         self.s = 0.0
         self.file, self.data, self.positions = file, data, positions
@@ -213,6 +214,13 @@ def _tbranch(w: _Walk, p: TBranchParams, path: PathT) -> bool:
     if p.exit != tee.exit:
         w.error((*path, "exit"), f"exit '{p.exit}' does not match {describe_feature(f)}, which "
                 f"leaves by the {tee.exit}", key=False)
+    if tee.turns:  # issue 28 item 5: the pure check is robot/turn_path.py (h6), the default robot's geometry
+        from airo_mission.robot.params import RobotParams
+        from airo_mission.robot.turn_path import trajectory_problem
+
+        problem = trajectory_problem(p.trajectory.alpha_deg, p.trajectory.beta_deg, RobotParams(), w.diameter_m)
+        if problem is not None:
+            w.error((*path, "trajectory"), problem)
     after = w.features[f.index + 1] if f.index + 1 < len(w.features) else None
     if after is None or after.kind != "straight":
         w.error(path, f"{describe_feature(f)} has no straight exit leg after it"

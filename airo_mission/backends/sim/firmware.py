@@ -64,6 +64,19 @@ def firmware_gains(robot: RobotParams) -> FirmwareGains:
     )
 
 
+def _motor_rate(rate: float, frac: float, rmax: float) -> float:
+    """The motor's torque-speed line: driving with the SEA torque it delivers (``frac`` = τ3/τpeak), it slows.
+
+    Moving in the direction the SEA torque resists (rate and twist of the
+    same sign), the limit falls linearly from ``rmax`` to 0 at the peak torque.
+    """
+    if rate > 0.0:
+        lim = rmax if frac <= 0.0 else rmax * (1.0 - frac) if frac < 1.0 else 0.0
+        return lim if rate > lim else rate
+    lim = rmax if frac >= 0.0 else rmax * (1.0 + frac) if frac > -1.0 else 0.0
+    return -lim if rate < -lim else rate
+
+
 class JointFirmware:
     """Joint controller state and one-step update; the plant supplies θ3."""
 
@@ -190,17 +203,7 @@ class JointFirmware:
                 last = psi2
                 integ = max(-ilim, min(ilim, integ + e * dt_s))
                 rate = (kp * e + ki * integ - kd * d) / r2  # eq. (14): PIDController.update
-            # torque-speed line: driving with the SEA torque it delivers, the motor slows as the torque rises
-            frac = (th_in - theta3) * inv_twist
-            if rate > 0.0:
-                lim = rmax if frac <= 0.0 else rmax * (1.0 - frac) if frac < 1.0 else 0.0
-                if rate > lim:
-                    rate = lim
-            else:
-                lim = rmax if frac >= 0.0 else rmax * (1.0 + frac) if frac > -1.0 else 0.0
-                if rate < -lim:
-                    rate = -lim
-            th_in += rate * dt_s
+            th_in += _motor_rate(rate, (th_in - theta3) * inv_twist, rmax) * dt_s
             if th_in - theta3 > twist:  # motor stalls at the peak torque
                 th_in = theta3 + twist
             elif theta3 - th_in > twist:

@@ -38,6 +38,7 @@ from airo_mission.backends.sim.traverse import allowed_travel_m, decide_traverse
 from airo_mission.mission.pipe import PipeBend, PipeNetwork, PipeStraight, PipeTee
 from airo_mission.robot.geometry import straight_posture
 from airo_mission.robot.params import RobotParams
+from airo_mission.robot.turn_path import required_bend_deg
 
 __all__ = ["Plant", "Span", "BEND_ROLL_TOLERANCE_DEG", "ROLL_RATE_MAX_DEG_S", "ENDLESS_PIPE_M"]
 
@@ -119,7 +120,10 @@ class Plant:
         self._pending_switch: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.active: Span | None = None  # tee whose opening the head is over
         self.clearance_lag_deg = clearance_lag_deg(robot, self.diameter_m)
+        self.required_bend_deg = required_bend_deg(robot, self.diameter_m)
+        """The middle-joint angle the trajectory must reach for the front pair to enter an exit leg."""
         self._last_angle_cmd_deg: float | None = None
+        self._peak_angle_cmd_deg = -math.inf
         self.contact_losses: list[dict[str, Any]] = []
         self.traverses: list[dict[str, Any]] = []
         self._compliance()
@@ -235,18 +239,30 @@ class Plant:
 
         Checked while the commanded angle rises (the head turning through the
         opening): lagging more than :func:`.bend_load.clearance_lag_deg`, the
-        head meets the opening's wall instead of entering the exit leg.
+        head meets the opening's wall instead of entering the exit leg. When
+        the command turns down below :attr:`required_bend_deg` (its peak
+        α + β too small), the front pair never entered the exit leg: the
+        traverse fails as ``infeasible`` (:mod:`airo_mission.robot.turn_path`).
         """
         tee = self.traversing
         last, self._last_angle_cmd_deg = self._last_angle_cmd_deg, theta3d_deg
-        if tee is None or last is None or theta3d_deg <= last:
+        if tee is None or last is None:
+            self._peak_angle_cmd_deg = theta3d_deg
             return
-        if theta3d_deg - theta3_deg > self.clearance_lag_deg:
-            rec = next((t for t in reversed(self.traverses) if t["tee_index"] == tee.index), None)
-            if rec is not None:
-                rec["passed"], rec["reason"] = False, "tracking"
-            self.traversing = None
-            self._jam("tracking")
+        self._peak_angle_cmd_deg = max(self._peak_angle_cmd_deg, theta3d_deg)
+        if theta3d_deg < last and self._peak_angle_cmd_deg < self.required_bend_deg:
+            # past the trajectory's peak without the bend the front pair needs (robot/turn_path.py)
+            self._fail_traverse(tee, "infeasible")
+        elif theta3d_deg > last and theta3d_deg - theta3_deg > self.clearance_lag_deg:
+            self._fail_traverse(tee, "tracking")
+
+    def _fail_traverse(self, tee: Span, reason: str) -> None:
+        """A traverse judged passed at the switch fails on the way: its record says why, the robot jams."""
+        rec = next((t for t in reversed(self.traverses) if t["tee_index"] == tee.index), None)
+        if rec is not None:
+            rec["passed"], rec["reason"] = False, reason
+        self.traversing = None
+        self._jam(reason)
 
     def on_angle_mode_end(self) -> None:
         """Angle control ended: a passing traverse leaves the robot in the exit leg."""
@@ -267,18 +283,11 @@ class Plant:
         self, tee_index: int, t_s: float, passed: bool, reason: str, past_m: float | None,
         odometry_m: float, turn_past_m: float | None = None, friction: float | None = None,
     ) -> None:
-        self.traverses.append(
-            {
-                "tee_index": tee_index,
-                "t_s": t_s,
-                "passed": passed,
-                "reason": reason,
-                "switch_distance_past_loss_m": past_m,
-                "turn_distance_past_loss_m": turn_past_m,
-                "odometry_m": odometry_m,
-                "friction": friction,
-            }
-        )
+        self.traverses.append({
+            "tee_index": tee_index, "t_s": t_s, "passed": passed, "reason": reason,
+            "switch_distance_past_loss_m": past_m, "turn_distance_past_loss_m": turn_past_m,
+            "odometry_m": odometry_m, "friction": friction,
+        })
 
     def _jam(self, reason: str) -> None:
         self.jammed = True
@@ -325,18 +334,21 @@ class Plant:
                 continue
             if sp.start_m > new:
                 break
-            if sp.kind == "bend" and old <= sp.start_m:
-                plane = sp.params.plane_deg
-                if abs(_wrap_deg(self.roll_deg - plane)) > BEND_ROLL_TOLERANCE_DEG:
-                    limit = min(limit, sp.start_m)
-            elif sp.kind == "tee" and sp.cond is not None and not sp.done and sp.cond.turns:
-                if self.traversing is sp:
-                    continue
-                if sp.cond.wall_in_front:
-                    limit = min(limit, sp.start_m + sp.cond.stall_m)
-                elif sp.through:
-                    limit = ENDLESS_PIPE_M  # on the main line past the tee, off the path
+            span_limit = self._span_limit(sp, old)
+            # a tee the head went straight past puts it on the main line, off the path: no end of pipe there
+            limit = ENDLESS_PIPE_M if span_limit == ENDLESS_PIPE_M else min(limit, span_limit)
         return max(old, min(new, limit))
+
+    def _span_limit(self, sp: Span, old: float) -> float:
+        """How far the head may go because of span ``sp`` (inf: no limit from it; ENDLESS_PIPE_M: off the path)."""
+        if sp.kind == "bend":
+            off_plane = abs(_wrap_deg(self.roll_deg - sp.params.plane_deg)) > BEND_ROLL_TOLERANCE_DEG
+            return sp.start_m if old <= sp.start_m and off_plane else math.inf
+        if sp.kind != "tee" or sp.cond is None or sp.done or not sp.cond.turns or self.traversing is sp:
+            return math.inf
+        if sp.cond.wall_in_front:
+            return sp.start_m + sp.cond.stall_m
+        return ENDLESS_PIPE_M if sp.through else math.inf  # on the main line past the tee, off the path
 
     def _contact_events(
         self, old: float, new: float, t0_s: float, v: float, odometry_m: float, scale: float = 1.0
@@ -347,32 +359,38 @@ class Plant:
                 continue
             edge = sp.start_m
             if old < edge <= new and sp.lost_at_t_s is None:
-                t_loss = t0_s + (edge - old) / v
-                sp.lost_at_t_s = t_loss
-                self.active = sp
-                sp.curve = self.curve_for(sp, abs(v))
-                step = sp.curve.at(min(sp.curve.release_s, sp.curve.settle_s) + DETECTION_TIME_S)
-                self.contact_losses.append(
-                    {
-                        "t_s": t_loss,
-                        "distance_m": odometry_m + (edge - old) / scale,
-                        "tee_index": sp.index,
-                        "delta_psi2_deg": step * self.robot.pot2_gear_ratio,
-                    }
-                )
+                self._contact_lost(sp, t0_s + (edge - old) / v, abs(v), odometry_m + (edge - old) / scale)
             elif new < edge and (sp.lost_at_t_s is not None or sp.through):
-                # head back before the opening: contact restored, a new attempt can start
-                sp.lost_at_t_s = None
-                sp.through = False
-                if self.active is sp:
-                    self.active = None
-                if self.jammed and self.jam_reason != "false_trigger":
-                    self.jammed = False
-            if (not sp.cond.wall_in_front and self.traversing is not sp and self.pending is not sp and sp.lost_at_t_s is not None
-                    and new >= sp.start_m + sp.cond.opening_m and not sp.through):
+                self._contact_restored(sp)
+            if self._missed_branch(sp, new):
                 sp.through = True  # missed the branch: on along the main line, head on the far wall
                 if self.active is sp:
                     self.active = None
+
+    def _contact_lost(self, sp: Span, t_loss_s: float, speed_mps: float, distance_m: float) -> None:
+        """The head's centre reached the opening's edge: the step curve for this speed starts."""
+        sp.lost_at_t_s = t_loss_s
+        self.active = sp
+        sp.curve = self.curve_for(sp, speed_mps)
+        step = sp.curve.at(min(sp.curve.release_s, sp.curve.settle_s) + DETECTION_TIME_S)
+        self.contact_losses.append({"t_s": t_loss_s, "distance_m": distance_m, "tee_index": sp.index,
+                                    "delta_psi2_deg": step * self.robot.pot2_gear_ratio})
+
+    def _contact_restored(self, sp: Span) -> None:
+        """Head back before the opening: contact restored, a new attempt can start."""
+        sp.lost_at_t_s = None
+        sp.through = False
+        if self.active is sp:
+            self.active = None
+        if self.jammed and self.jam_reason != "false_trigger":
+            self.jammed = False
+
+    def _missed_branch(self, sp: Span, new: float) -> bool:
+        """The head passed the whole opening with no traverse under way (nothing in front to stop it)."""
+        assert sp.cond is not None
+        if sp.cond.wall_in_front or sp.through or sp.lost_at_t_s is None:
+            return False
+        return self.traversing is not sp and self.pending is not sp and new >= sp.start_m + sp.cond.opening_m
 
     def segment_index(self) -> int:
         for sp in self.spans:
