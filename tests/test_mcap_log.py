@@ -194,41 +194,6 @@ def test_the_fast_row_encoding_is_the_json_one_byte_for_byte() -> None:
     check()
 
 
-def test_the_fast_message_path_writes_the_same_file_as_add_message_byte_for_byte() -> None:
-    """FastMessages (mcap_fast.py, every row) does what Writer.add_message does: same bytes, chunk by chunk."""
-    import io
-    import random
-
-    from mcap.writer import CompressionType, Writer
-
-    from airo_mission.telemetry.mcap_fast import FastMessages
-
-    def write(fast: bool) -> bytes:
-        out = io.BytesIO()
-        w = Writer(out, chunk_size=1 << 20, compression=CompressionType.ZSTD)
-        w.start(profile="", library="airo_mission")
-        sid = w.register_schema(name="s", encoding="jsonschema", data=b"{}")
-        ids = [w.register_channel(topic=f"/t{i}", message_encoding="json", schema_id=sid) for i in range(2)]
-        adder = FastMessages.of(w)
-        assert adder is not None, "mcap's Writer internals changed: FastMessages falls back to add_message"
-        rng = random.Random(5)
-        t_ns = 10**9
-        for k in range(95):
-            t_ns += rng.choice([0, 50_000_000, -1_000])  # repeated and slightly earlier times too
-            data = json.dumps({"k": k, "x": rng.random()}).encode()
-            channel = ids[0] if k % 7 else ids[1]
-            if fast and channel == ids[0]:
-                adder.add(channel, t_ns, data, k + 1)
-            else:
-                w.add_message(channel, log_time=t_ns, data=data, publish_time=t_ns, sequence=k + 1)
-            if k % 20 == 19:
-                w.flush()
-        w.finish()
-        return out.getvalue()
-
-    assert write(True) == write(False)
-
-
 def _row(t_s: float) -> TelemetryRow:
     values: list = [t_s, "straight", "torque"] + [0.5] * (len(COLUMNS) - 3)
     return TelemetryRow(*values)
@@ -273,7 +238,7 @@ def test_rows_and_events_keep_their_order_through_the_writer_thread(tmp_path: Pa
 
 
 @pytest.mark.parametrize("realtime", [True, False])
-def test_a_real_time_run_writes_mcap_from_a_thread_and_a_dry_run_inline(tmp_path: Path, realtime: bool) -> None:
+def test_a_real_time_run_writes_mcap_from_a_thread_and_a_dry_run_in_blocks(tmp_path: Path, realtime: bool) -> None:
     from airo_mission.engine.clock import SimClock, WallClock
     from airo_mission.engine.session import Session
 
@@ -298,3 +263,52 @@ def test_log_time_of_a_frame_time(t_s: object, expected: int) -> None:
     from airo_mission.telemetry.channels import time_ns
 
     assert time_ns(t_s, 7) == expected
+
+
+def _readable_rows(path: Path) -> int:
+    """``/telemetry`` messages a reader gets from the file as it is on disk now (a crashed writer's view)."""
+    n = 0
+    with open(path, "rb") as f:
+        try:
+            for _, channel, _m in NonSeekingReader(f).iter_messages(log_time_order=False):
+                n += channel.topic == "/telemetry"
+        except Exception:  # noqa: BLE001 - the open chunk's torn tail
+            pass
+    return n
+
+
+def test_a_dry_run_writes_run_mcap_in_blocks_that_reach_the_disk_whole(tmp_path: Path) -> None:
+    """Between blocks nothing new is on disk; at each block's last row its whole chunk is (SIGKILL loses ≤ 1 s)."""
+    from airo_mission.telemetry.mcap_log import FLUSH_EVERY_ROWS, McapLog
+
+    log = McapLog(tmp_path, threaded=False)
+    seen = []
+    for i in range(3 * FLUSH_EVERY_ROWS):
+        log.row(_row(i * 0.05))
+        if i % 5 == 0:
+            log.event({"t_s": i * 0.05, "event": "note", "text": str(i)})
+        seen.append(_readable_rows(tmp_path / "run.mcap"))
+    assert seen[FLUSH_EVERY_ROWS - 2] == 0
+    assert seen[FLUSH_EVERY_ROWS - 1] == FLUSH_EVERY_ROWS
+    assert seen[2 * FLUSH_EVERY_ROWS - 2] == FLUSH_EVERY_ROWS
+    assert seen[-1] == 3 * FLUSH_EVERY_ROWS
+    log.row(_row(99.0))
+    log.close()  # the last, partial block and the summary section
+    assert len([m for t, _, m in _messages(tmp_path / "run.mcap") if t == "/telemetry"]) == 3 * FLUSH_EVERY_ROWS + 1
+
+
+def test_blocks_and_the_writer_thread_write_the_same_file(tmp_path: Path) -> None:
+    from airo_mission.telemetry.mcap_log import McapLog
+
+    files = []
+    for threaded in (True, False):
+        run_dir = tmp_path / str(threaded)
+        run_dir.mkdir()
+        log = McapLog(run_dir, flush_every=7, threaded=threaded)
+        for i in range(45):
+            log.row(_row(i * 0.05))
+            if i % 6 == 0:
+                log.event({"t_s": i * 0.05, "event": "transition", "to": f"step{i}"})
+        log.event({"t_s": 2.5, "event": "run_ended", "result": "completed"})
+        files.append((run_dir / "run.mcap").read_bytes())
+    assert files[0] == files[1]

@@ -30,7 +30,9 @@ def test_rows_have_fixed_formats(tmp_path: Path) -> None:
     assert lines[1] == "0.150,step0,TORQUE,-34.4600,-46.0300,-21.5000,-18.4000,-1.0000,-1.0000,nan,-1.0000,0.0000,0.00750,0.0500,nan"
 
 
-def test_flushed_every_20_rows_and_on_every_event(tmp_path: Path) -> None:
+def test_flushed_every_20_rows_and_with_the_row_of_a_tick_that_had_events(tmp_path: Path) -> None:
+    # A tick's events reach the disk with its row (one flush for a state change's several events);
+    # the events that end or checkpoint a run at once (recorder.FLUSH_AT_ONCE).
     rec = Recorder(tmp_path, flush_every=20)
     path = tmp_path / "telemetry.csv"
     for i in range(19):
@@ -40,9 +42,16 @@ def test_flushed_every_20_rows_and_on_every_event(tmp_path: Path) -> None:
     assert len(path.read_text().splitlines()) == 21
     rec.row(_row(20))
     rec.event({"t_s": 1.05, "distance_m": 0.05, "event": "detection", "delta_psi2_deg": 1.2})
-    assert len(path.read_text().splitlines()) == 22
+    rec.event({"t_s": 1.05, "distance_m": 0.05, "event": "transition", "to": "step1_traverse"})
+    assert (tmp_path / "events.jsonl").read_text() == ""  # the tick is not over
+    rec.row(_row(21))  # its row: the events and the rows so far, flushed
+    assert len(path.read_text().splitlines()) == 23
     events = (tmp_path / "events.jsonl").read_text().splitlines()
-    assert json.loads(events[0])["event"] == "detection"
+    assert [json.loads(e)["event"] for e in events] == ["detection", "transition"]
+    rec.row(_row(22))
+    rec.event({"t_s": 1.15, "distance_m": 0.06, "event": "fault", "kind": "over_torque"})
+    assert len(path.read_text().splitlines()) == 24  # a fault: at once, with the rows before it
+    assert json.loads((tmp_path / "events.jsonl").read_text().splitlines()[-1])["event"] == "fault"
     rec.close()
 
 

@@ -8,7 +8,9 @@ what is on disk reads with ``NonSeekingReader`` up to the last whole chunk
 (LIBRARY-NOTES.md, "MCAP after a crash": the writers' default 1 MiB chunk
 would lose the whole run). The summary section is written when the run ends
 (the ``run_ended`` event), after which the seeking ``make_reader`` reads it too.
-All of this happens on a writer thread: the tick only queues (``McapLog``).
+All of this happens off the tick: on a writer thread in real time, in blocks
+of a chunk's rows in a dry-run; the tick only queues (``McapLog``). Only the
+``mcap`` library's public ``Writer`` is used.
 
 A resumed run cannot append to a finished MCAP file: the session sets the
 first part aside as ``run.part1.mcap`` (as it does ``frames.blf``; the
@@ -41,7 +43,6 @@ from airo_mission.telemetry.channels import (
     row_message,
     time_ns,
 )
-from airo_mission.telemetry.mcap_fast import FastMessages
 from airo_mission.telemetry.rows import TelemetryRow
 
 __all__ = ["McapLog", "MCAP_FILE", "FLUSH_EVERY_ROWS", "write_mcap"]
@@ -67,7 +68,6 @@ class _Channels:
                 topic=topic, message_encoding="json", schema_id=sid, metadata={"mission": mission})
         self.seq = dict.fromkeys(TOPICS, 0)
         self._row_channel = self.ids[TELEMETRY_TOPIC]
-        self._fast = FastMessages.of(self.writer)
 
     def add(self, topic: str, t_ns: int, message: dict[str, Any]) -> None:
         self.add_encoded(topic, t_ns, encode(message))
@@ -77,29 +77,30 @@ class _Channels:
         self.writer.add_message(self.ids[topic], log_time=t_ns, data=data, publish_time=t_ns, sequence=seq)
 
     def add_row(self, t_ns: int, data: bytes) -> None:
-        """One ``/telemetry`` message (every tick): what :meth:`add_encoded` writes, at a fifth of the cost."""
+        """One ``/telemetry`` message (every tick): :meth:`add_encoded` without the topic look-ups."""
         seq = self.seq[TELEMETRY_TOPIC] = self.seq[TELEMETRY_TOPIC] + 1
-        if self._fast is None:
-            self.writer.add_message(self._row_channel, log_time=t_ns, data=data, publish_time=t_ns, sequence=seq)
-        else:
-            self._fast.add(self._row_channel, t_ns, data, seq)
+        self.writer.add_message(self._row_channel, log_time=t_ns, data=data, publish_time=t_ns, sequence=seq)
 
 
 class McapLog:
-    """An observer writing ``run.mcap`` in a run directory, from a writer thread in real time.
+    """An observer writing ``run.mcap`` in a run directory, never message by message on the tick.
 
-    The tick only hands the row (or event) to a queue: encoding a row as JSON
-    (~10 µs: the shortest repr of 13 floats), adding it to the chunk and
-    compressing the chunk cost ~15 µs, more than the engine's own tick
-    (bench/bench_engine.py), and a real run's tick has a
-    50 ms deadline while the thread has the rest of the period. A
-    simulated-time run (``threaded=False``: dry-runs) has no deadline and no
-    idle time for a thread to use: there the thread would only add its hand-
-    offs and hold the GIL in bursts, so it writes inline. Order is kept
-    (one queue, one writer). The queue is bounded, so a writer that falls
-    behind slows the run rather than losing rows or growing without limit. A
-    write error (disk full) is kept and raised on the tick thread at the next
-    row, event or :meth:`close`, where a recorder failure has always surfaced.
+    The tick only hands the row (or event) over: encoding a row as JSON
+    (~10 µs: the shortest repr of 13 floats), adding it to the chunk through
+    the public ``Writer.add_message`` (~6 µs) and compressing the chunk cost
+    more than the engine's own tick (bench/bench_engine.py). In real time
+    (``threaded=True``) a writer thread does that work: the tick has a 50 ms
+    deadline and the thread the rest of the period. A simulated-time run
+    (``threaded=False``: dry-runs) has no deadline and no idle time for a
+    thread to use, where a thread would only add hand-offs and hold the GIL
+    in bursts: there the rows and events wait in a list and are written as
+    one block when a chunk's worth of rows has come (:data:`FLUSH_EVERY_ROWS`),
+    which leaves on disk exactly what writing each at once would have left
+    (a chunk reaches the OS only when it is closed). Order is kept (one
+    queue, one writer). The thread's queue is bounded, so a writer that
+    falls behind slows the run rather than losing rows or growing without
+    limit. A write error (disk full) is kept and raised on the tick thread at
+    the next row, event or :meth:`close`, where a recorder failure has always surfaced.
     """
 
     #: rows and events the writer may lag behind by (500 s of ticks) before the tick waits
@@ -120,6 +121,9 @@ class McapLog:
         self._queue: deque[tuple[int, Any] | None] = deque()
         self._wake = threading.Event()
         self._thread: threading.Thread | None = None
+        #: a dry-run's rows and events waiting for their block (``threaded=False``)
+        self._block: list[tuple[int, Any]] = []
+        self._block_rows = 0
         self._open = True
         if threaded:
             self._thread = threading.Thread(target=self._write_all, name="run.mcap writer", daemon=True)
@@ -132,8 +136,11 @@ class McapLog:
         self._raise_error()
         if self._thread is not None:
             self._put((_ROW, row))
-        else:
-            self._inline(self._write_row, row)
+            return
+        self._block.append((_ROW, row))
+        self._block_rows += 1
+        if self._block_rows >= self.flush_every:
+            self._write_block()
 
     def event(self, record: dict[str, Any]) -> None:
         if not self._open:
@@ -142,7 +149,7 @@ class McapLog:
         if self._thread is not None:
             self._put((_EVENT, record))
         else:
-            self._inline(self._write_event, record)
+            self._block.append((_EVENT, record))
         if record.get("event") == "run_ended":
             self.close()
 
@@ -155,6 +162,8 @@ class McapLog:
             self._wake.set()
             thread.join()
         elif was_open:
+            if self._block:
+                self._write_block()
             self._finish()
         self._raise_error()
 
@@ -165,10 +174,12 @@ class McapLog:
             time.sleep(0.001)  # the writer is behind by QUEUE_LIMIT messages: wait rather than lose one
         self._queue.append(item)
 
-    def _inline(self, write: Any, payload: Any) -> None:
-        """Without the thread (a simulated-time run has no deadline to protect): write now."""
+    def _write_block(self) -> None:
+        """Without the thread (a simulated-time run has no deadline to protect): the waiting block, now."""
+        block, self._block, self._block_rows = self._block, [], 0
         try:
-            write(payload)
+            for kind, payload in block:
+                self._write_item(kind, payload)
         except BaseException:
             self._failed = True
             self._open = False
@@ -191,16 +202,18 @@ class McapLog:
                     item = self._queue.popleft()
                     if item is None:
                         return
-                    kind, payload = item
-                    if kind == _ROW:
-                        self._write_row(payload)
-                    else:
-                        self._write_event(payload)
+                    self._write_item(*item)
         except BaseException as exc:  # noqa: BLE001 - handed to the tick thread, which stops the run
             self._error, self._failed = exc, True
             self._drain()
         finally:
             self._finish()
+
+    def _write_item(self, kind: int, payload: Any) -> None:
+        if kind == _ROW:
+            self._write_row(payload)
+        else:
+            self._write_event(payload)
 
     def _write_row(self, row: TelemetryRow) -> None:
         t_ns = self._last_ns = time_ns(row.t_s, self._last_ns)

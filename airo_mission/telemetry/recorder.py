@@ -1,9 +1,15 @@
 """The recorder: one telemetry row per tick, events as JSON lines, written as the run goes.
 
 Flush policy: the CSV is flushed every ``flush_every`` rows (20 ticks = 1 s at
-50 ms) and both files on every event, so a crash loses at most the last
-second of rows and no event. Rows wait as lines in a list until then and go
-to the file in one ``write`` (20 text-layer writes cost more than one).
+50 ms), and both files at the end of every tick that had events (its row
+comes right after them), so a crash loses at most the last second of rows
+and no event of a finished tick. A state change's several events (step
+ended, transition, step entered, phase entered, attempt started) are one
+flush, not one each. Events a reader or an atomic claim depends on at once
+(:data:`FLUSH_AT_ONCE`: a checkpoint's line follows its ``checkpoint.json``,
+the end of a run) are flushed as they come. Rows wait as lines in a list
+until then and go to the file in one ``write`` (20 text-layer writes cost
+more than one).
 Floats have fixed formats and no wall-clock value goes into
 ``telemetry.csv``, so the same mission and seed give a byte-identical file.
 Without a run directory everything stays in memory (campaigns).
@@ -20,8 +26,10 @@ from typing import IO, Any
 from airo_mission.telemetry.rows import COLUMNS, ROW_FORMAT, TelemetryRow
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
 
-__all__ = ["Recorder", "COLUMNS", "ROW_FORMAT", "json_safe"]
+__all__ = ["Recorder", "COLUMNS", "ROW_FORMAT", "json_safe", "FLUSH_AT_ONCE"]
 
+#: events flushed the moment they are recorded (every other one with its tick's row)
+FLUSH_AT_ONCE = frozenset({"run_started", "resumed", "checkpoint", "fault", "interrupted", "run_ended"})
 
 
 def json_safe(value: Any) -> Any:
@@ -66,6 +74,8 @@ class Recorder:
         self._pending: list[str] = []
         self._csv: IO[str] | None = None
         self._events: IO[str] | None = None
+        #: event lines written but not yet flushed (flushed with the tick's row)
+        self._events_waiting = False
         header = ",".join(COLUMNS) + "\n"
         if run_dir is not None:
             mode = "a" if append else "w"
@@ -90,7 +100,9 @@ class Recorder:
         pending = self.lines if self._csv is None else self._pending
         pending.append(ROW_FORMAT % row)
         self.rows += 1
-        if len(pending) >= self.flush_every and self._csv is not None:
+        if self._events_waiting:
+            self._flush_both()  # the tick's events, with the rows up to its own
+        elif len(pending) >= self.flush_every and self._csv is not None:
             self._write_rows()
             self._csv.flush()
 
@@ -106,11 +118,20 @@ class Recorder:
         self.events.append(safe)
         if self._events is not None and self._csv is not None:
             self._events.write(json.dumps(safe, sort_keys=True, allow_nan=False) + "\n")
+            self._events_waiting = True
+            if safe.get("event") in FLUSH_AT_ONCE:
+                self._flush_both()
+
+    def _flush_both(self) -> None:
+        """The event lines, then the rows so far, to the OS (the order a crash leaves them in)."""
+        self._events_waiting = False
+        if self._events is not None and self._csv is not None:
             self._events.flush()
             self._write_rows()
             self._csv.flush()
 
     def flush(self) -> None:
+        self._events_waiting = False
         if self._csv is not None and not self._csv.closed:
             self._write_rows()
         for f in (self._csv, self._events):
