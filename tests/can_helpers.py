@@ -102,3 +102,36 @@ def transitions(result: RunResult) -> list[tuple[str, str]]:
 def telemetry_rows(run_dir: Path) -> int:
     lines = (run_dir / "telemetry.csv").read_text(encoding="utf-8").splitlines()
     return len(lines) - 1
+
+
+def multicast_works(group: str) -> str | None:
+    """None if two udp_multicast buses on ``group`` hear each other, else why not (a skip reason)."""
+    import time
+
+    import can
+
+    try:
+        tx = can.Bus(interface="udp_multicast", channel=group)
+        rx = can.Bus(interface="udp_multicast", channel=group)
+    except Exception as exc:  # noqa: BLE001 - any failure to open means: not here
+        return f"udp_multicast cannot open {group}: {exc}"
+    try:
+        tx.send(can.Message(arbitration_id=0x7F0, data=b"probe", is_extended_id=False))
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline:
+            msg = rx.recv(0.2)
+            if msg is not None and msg.arbitration_id == 0x7F0:
+                return None
+        return f"no multicast route: a frame sent to {group} did not come back within 2 s"
+    finally:
+        tx.shutdown()
+        rx.shutdown()
+
+
+def first_line(proc: Any, timeout_s: float) -> str:
+    """The first line ``proc`` writes on stderr, waiting at most ``timeout_s`` (slow machines start slowly)."""
+    import select
+
+    assert proc.stderr is not None
+    ready, _, _ = select.select([proc.stderr], [], [], timeout_s)
+    return str(proc.stderr.readline()) if ready else f"(nothing on stderr within {timeout_s} s) "

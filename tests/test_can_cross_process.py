@@ -85,8 +85,8 @@ def test_a_mission_runs_against_the_emulator_in_another_process(tmp_path: Path) 
         time.sleep(0.3)  # a few of its 20 Hz frames are on the wire
         run_dir = tmp_path / "run"
         host = subprocess.run(
-            [*AIRO, "run", str(mission), "--out", str(run_dir), "--json"],
-            capture_output=True, text=True, timeout=60,
+            [*AIRO, "run", str(mission), "--out", str(run_dir), "--json", "--yes"],  # no terminal: --yes starts it
+            capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL,
         )
     finally:
         emulator.send_signal(signal.SIGINT)

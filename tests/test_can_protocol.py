@@ -10,6 +10,8 @@ from airo_mission.backends.base import Command, FaultFlag, Mode
 from airo_mission.backends.can.protocol import (
     COMMAND_ID,
     DRIVE_ID,
+    FAULT_RESET_ID,
+    HOST_TO_ROBOT_IDS,
     IMU_ID,
     JOINT_ID,
     ROBOT_TO_HOST_IDS,
@@ -44,14 +46,17 @@ def test_crc_covers_the_identifier(protocol: Protocol) -> None:
 
 def test_every_message_has_counter_crc_and_cycle_time(protocol: Protocol) -> None:
     db = load_database()
-    assert {m.frame_id for m in db.messages} == set(ROBOT_TO_HOST_IDS) | {COMMAND_ID}
+    assert {m.frame_id for m in db.messages} == set(ROBOT_TO_HOST_IDS) | set(HOST_TO_ROBOT_IDS)
     for m in db.messages:
         names = [s.name for s in m.signals]
         assert "AliveCounter" in names and "Crc" in names
         crc = m.get_signal_by_name("Crc")
         assert (crc.start, crc.length) == (56, 8)
         assert m.length == 8
-        assert m.cycle_time and m.cycle_time > 0
+        if m.frame_id == FAULT_RESET_ID:  # an event message of the session start: no cycle
+            assert m.cycle_time is None and m.send_type == "Event"
+        else:
+            assert m.cycle_time and m.cycle_time > 0
     assert protocol.cycle_time_s(COMMAND_ID) == pytest.approx(0.05)
     assert dbc_path().endswith("airo_robot.dbc")
 

@@ -52,7 +52,8 @@ def test_message_table_matches_dbc(sections: dict[str, list[str]]) -> None:
     assert set(documented) == {m.frame_id for m in db.messages}
     for fid, (_, name, sender, length, cycle, _purpose) in documented.items():
         m = db.get_message_by_frame_id(fid)
-        assert (name, [sender], int(length), int(cycle)) == (m.name, m.senders, m.length, m.cycle_time)
+        cycle_ms = None if cycle == "—" else int(cycle)  # an event message has no cycle
+        assert (name, [sender], int(length), cycle_ms) == (m.name, m.senders, m.length, m.cycle_time)
 
 
 def test_signal_tables_match_dbc(sections: dict[str, list[str]]) -> None:

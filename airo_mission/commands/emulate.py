@@ -98,6 +98,8 @@ def run(args: argparse.Namespace) -> int:
         "frames_sent": stats.frames_sent,
         "commands_received": stats.commands_received,
         "watchdog_trips": stats.watchdog_trips,
+        "fault_resets": stats.fault_resets,
+        "faults_cleared": stats.faults_cleared,
         "overruns": stats.overruns,
         "rejected_frames": stats.rejected,
     }

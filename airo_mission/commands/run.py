@@ -53,6 +53,14 @@ def register(subparsers: Any) -> None:
         metavar="RUN_DIR",
         help="continue the stopped run in RUN_DIR from its last checkpoint (same mission file)",
     )
+    p.add_argument(
+        "--yes", action="store_true",
+        help="on a real robot: start after the pre-run check without waiting for Enter (needed without a terminal)",
+    )
+    p.add_argument(
+        "--clear-faults", action="store_true",
+        help="on a real robot: clear the robot's latched faults whose cause is gone, without asking",
+    )
     add_robot_arguments(p)  # the emulated robot's parameters and noise (with --emulate)
     p.set_defaults(func=run)
 
@@ -121,6 +129,39 @@ def _error(message: str) -> int:
     return EXIT_INVALID
 
 
+def _pre_run(args: argparse.Namespace, loaded: LoadedMission | None, resume: Path | None) -> int | None:
+    """The pre-run check on a backend that drives hardware; None to go on, else the exit code.
+
+    A simulated backend (``sim``, ``replay``, ``--emulate``'s in-process robot)
+    starts as a dry-run does, without a check.
+    """
+    from airo_mission.commands.dry_run import load_or_report
+    from airo_mission.engine.session import backend_options
+    from airo_mission.operator.prerun import PreRun, PreRunRefused, pre_run_check
+    from airo_mission.registry import BACKENDS, Registry
+
+    loaded = loaded or load_or_report(args.file)
+    if loaded is None:
+        return EXIT_INVALID
+    name = args.backend or loaded.mission.backend.name
+    registry = Registry(BACKENDS, "backend")
+    if name not in registry:
+        return None  # the session says which backends there are
+    cls = registry.get(name)
+    if getattr(cls, "simulated_time", True):
+        return None
+    options = backend_options(loaded, name, registry)
+    cls.check_options(options)  # no usable bus: the one-line ConfigError, before the check
+    check = PreRun(loaded, name, cls, options, yes=bool(getattr(args, "yes", False)),
+                   clear_faults=bool(getattr(args, "clear_faults", False)), resume=resume)
+    try:
+        pre_run_check(check)
+    except PreRunRefused as exc:
+        print(exc, file=sys.stderr)
+        return exc.exit_code
+    return None
+
+
 def run(args: argparse.Namespace) -> int:
     resume: Path | None = getattr(args, "resume", None)
     emulate = bool(getattr(args, "emulate", False))
@@ -141,6 +182,9 @@ def run(args: argparse.Namespace) -> int:
             return EXIT_INVALID
         check_resume_backend(args, loaded, resume, emulate)
     if not emulate:
+        refused = _pre_run(args, loaded, resume)
+        if refused is not None:
+            return refused
         return run_mission_command(args, backend_name=args.backend, seed=None, resume=resume)
     settings = settings_from_args(robot_file, robot_sets)
     # the summary's seed is the simulator's, as in the dry-run of the same mission

@@ -16,6 +16,7 @@ import math
 from math import isfinite
 
 from airo_mission.backends.base import SensorFrame
+from airo_mission.backends.fault_text import describe_faults
 from airo_mission.errors import BackendError, SensorFault, StaleSensorError
 from airo_mission.mission.model import Safety
 from airo_mission.robot.params import RobotParams
@@ -135,7 +136,7 @@ class SafetyMonitor:
                 f"joint torque {tau3_nm:.2f} Nm over the limit {self.max_torque_nm} Nm",
             )
         if frame.faults:  # any bit set (FaultFlag.NONE is 0; truth is 10× cheaper than != on an IntFlag)
-            raise SensorCheckFault(FaultKind.ROBOT, f"robot reports faults: {frame.faults!r}")
+            raise SensorCheckFault(FaultKind.ROBOT, f"robot reports faults: {describe_faults(frame.faults)}")
 
     def _stuck(self, pot: int, value: float, for_s: float) -> None:
         """A pot has given the same reading in every fresh frame for ``stuck_s``: the fault."""

@@ -30,18 +30,27 @@ from typing import Any
 
 import can
 
-from airo_mission.backends.base import BRAKE, Backend, BackendContext, Command, SensorFrame
+from airo_mission.backends.base import (
+    BRAKE,
+    Backend,
+    BackendContext,
+    Command,
+    FaultFlag,
+    SensorFrame,
+)
 from airo_mission.backends.can.checks import CheckResult, FrameChecker
 from airo_mission.backends.can.framelog import LOG_NAME, FrameLog
 from airo_mission.backends.can.protocol import (
     COMMAND_ID,
+    FAULT_RESET_ID,
     ROBOT_TO_HOST_IDS,
     STATUS_ID,
     AliveCounter,
     Protocol,
     command_signals,
 )
-from airo_mission.backends.can.state import StateAssembler
+from airo_mission.backends.can.state import STREAM_NAMES, RobotStatus, StateAssembler
+from airo_mission.backends.fault_text import describe_faults
 from airo_mission.errors import BackendError, ConfigError
 from airo_mission.mission.model import CanOptions
 from airo_mission.robot.params import RobotParams
@@ -140,8 +149,11 @@ class CanBackend(Backend):
         period_s: float = 0.05,
         open_timeout_s: float = 2.0,
         protocol: Protocol | None = None,
+        refuse_latched: bool = True,
     ) -> None:
         self.robot = robot
+        #: open() refuses a robot with latched faults (a run's backend); the session start's probe does not
+        self.refuse_latched = refuse_latched
         self.options = options
         self.sensor_timeout_s = sensor_timeout_s
         self.run_dir = Path(run_dir) if run_dir is not None else None
@@ -151,11 +163,12 @@ class CanBackend(Backend):
         self._given_bus = bus
         self.bus: can.BusABC | None = None
         self.framelog: FrameLog | None = None
-        self.checker = FrameChecker(self.protocol, ROBOT_TO_HOST_IDS, ignore_ids={COMMAND_ID})
+        self.checker = FrameChecker(self.protocol, ROBOT_TO_HOST_IDS, ignore_ids={COMMAND_ID, FAULT_RESET_ID})
         self.state = StateAssembler(period_s, sensor_timeout_s, self.protocol.cycle_time_s(STATUS_ID))
         self._inbox = _Inbox(self.checker)
         self._notifier: can.Notifier | None = None
         self._counter = AliveCounter()
+        self._reset_counter = AliveCounter()
         self._send_lock = threading.RLock()  # safe_stop may interrupt a send
         self._send_failures = 0
         self.commands_sent = 0
@@ -192,11 +205,36 @@ class CanBackend(Backend):
             self._take_in()
             if time.monotonic() > deadline:
                 self.close()
-                raise BackendError(
-                    f"no robot answering on {self.bus.channel_info}: not every robot message "
-                    f"arrived within {self.open_timeout_s:g} s ({self.checker.stats.as_dict()})"
-                )
+                raise BackendError(self._not_answering())
             time.sleep(0.005)
+        if self.refuse_latched:
+            self._refuse_latched()
+
+    def _not_answering(self) -> str:
+        """Why open() gave up: which messages never came valid, and the last reason one was rejected."""
+        assert self.bus is not None
+        missing = [
+            name + (f" ({why})" if (why := self.state.last_rejection.get(fid)) else "")
+            for fid, name in STREAM_NAMES.items()
+            if not self.state.valid_frames[fid]
+        ]
+        if self._inbox.received == 0:
+            return f"no robot answering on {self.bus.channel_info}: no frame within {self.open_timeout_s:g} s"
+        return (
+            f"the robot on {self.bus.channel_info} sent no valid {', '.join(missing)} within "
+            f"{self.open_timeout_s:g} s ({self.checker.stats.as_dict()})"
+        )
+
+    def _refuse_latched(self) -> None:
+        """BackendError, in words, when the robot reports latched faults before anything was sent."""
+        status = self.state.status
+        if status is None or not status.faults:
+            return
+        self.close()
+        raise BackendError(
+            f"the robot reports latched faults before the run: {describe_faults(status.faults)}; nothing was "
+            "sent. Clear them at the pre-run check (airo-mission run asks, or give --clear-faults)"
+        )
 
     def close(self) -> None:
         if self._closed or not self._opened:
@@ -253,6 +291,58 @@ class CanBackend(Backend):
                 self.framelog.write(msg)
         for listener in self._inbox.listeners:
             _tell(listener, msg)
+
+    # ------------------------------------------------------------ session start
+
+    @property
+    def status(self) -> RobotStatus | None:
+        """The newest RobotStatus (faults latched and active, firmware state, supply)."""
+        return self.state.status
+
+    def listen(self, duration_s: float) -> None:
+        """Take frames in for ``duration_s`` without sending anything (the session start's stream check)."""
+        deadline = time.monotonic() + duration_s
+        while time.monotonic() < deadline:
+            self._take_in()
+            time.sleep(0.01)
+        self._take_in()
+
+    def reset_faults(self, mask: FaultFlag, timeout_s: float = 1.0) -> FaultFlag:
+        """Send one FaultReset for ``mask``; the faults still latched once a status after it came (or timeout).
+
+        Only at the session start, before any motion command (never while
+        driving): the robot clears a bit only when its cause is gone.
+        """
+        if not self._opened or self._closed or self.bus is None:
+            raise BackendError("CAN backend is not open")
+        signals: dict[str, float] = {
+            "ClearOverTorque": float(bool(mask & FaultFlag.OVER_TORQUE)),
+            "ClearSensorRange": float(bool(mask & FaultFlag.SENSOR_RANGE)),
+            "ClearWatchdog": float(bool(mask & FaultFlag.WATCHDOG)),
+            "ClearSupply": float(bool(mask & FaultFlag.SUPPLY)),
+        }
+        data = self.protocol.encode(FAULT_RESET_ID, signals, self._reset_counter.next())
+        msg = can.Message(arbitration_id=FAULT_RESET_ID, data=data, is_extended_id=False, is_rx=False)
+        with self._send_lock:
+            try:
+                self.bus.send(msg, timeout=0.05)
+            except can.CanError as exc:
+                raise BackendError(f"cannot send the fault reset: {exc}") from None
+            if self.framelog is not None:
+                self.framelog.write(msg)
+        sent_at = time.monotonic()
+        deadline = sent_at + timeout_s
+        # two status periods after the reset: the robot has decided
+        settle_s = 2.0 * self.protocol.cycle_time_s(STATUS_ID)
+        while True:
+            self._take_in()
+            rx = self.state.last_rx_time(STATUS_ID)
+            status = self.state.status
+            if status is not None and rx is not None and rx > sent_at and not status.faults & mask:
+                return status.faults
+            if time.monotonic() > deadline or (rx is not None and rx > sent_at + settle_s):
+                return status.faults if status is not None else mask
+            time.sleep(0.01)
 
     def identity(self) -> dict[str, Any]:
         """The protocol version of the DBC (the protocol carries no firmware version or serial number)."""

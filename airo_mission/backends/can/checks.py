@@ -108,6 +108,10 @@ class FrameChecker:
         """Forget counter history (after a link outage, the next frame starts afresh)."""
         self._last_counter.clear()
 
+    def forget_counter(self, frame_id: int) -> None:
+        """Forget one id's counter (an event message, or a sender that started a new session)."""
+        self._last_counter.pop(frame_id, None)
+
     def check(self, msg: can.Message) -> CheckResult:
         """Check one frame; the verdict is counted (and logged when bad)."""
         result = self._check(msg)

@@ -9,8 +9,16 @@ RobotStatus heartbeat goes out at its own (slower) DBC cycle time.
 Firmware behaviour it adds on top of the simulator:
 
 * **Watchdog.** No valid command for ``watchdog_s`` (0.2 s): the emulator
-  commands BRAKE itself and sets the WATCHDOG fault bit (firmware state
-  BRAKED) until commands come again.
+  commands BRAKE itself and latches the WATCHDOG fault bit (firmware state
+  BRAKED).
+* **Latched faults, cleared like a drive clears them.** Every fault bit
+  (the simulator's over-torque, sensor range and supply, a non-finite
+  reading, the watchdog) latches: the robot brakes and ignores motion
+  commands until a FaultReset frame clears it, which it does only for the
+  bits whose cause is gone (``Active*`` clear in RobotStatus); a WATCHDOG is
+  always cleared (the reset frame is the host talking). A cleared watchdog
+  disarms it and parks the robot again until the next command, which
+  re-locks the phase (docs/can-protocol.md, "Session start").
 * **Parked until the host talks.** Until the first valid command the plant is
   not advanced (the robot is parked and braked) and the first reading is
   repeated, so a software-in-the-loop run starts from the same state and noise
@@ -42,9 +50,11 @@ import can
 
 from airo_mission.backends.base import BRAKE, Backend, Command, FaultFlag, SensorFrame
 from airo_mission.backends.can.checks import FrameChecker
+from airo_mission.backends.can.fault_latch import FaultLatch
 from airo_mission.backends.can.protocol import (
     COMMAND_ID,
     DRIVE_ID,
+    FAULT_RESET_ID,
     IMU_ID,
     JOINT_ID,
     STATUS_ID,
@@ -85,6 +95,9 @@ class EmulatorStats:
     frames_sent: int = 0
     commands_received: int = 0
     watchdog_trips: int = 0
+    #: FaultReset frames received, and the fault bits they cleared (FaultFlag values, OR-ed)
+    fault_resets: int = 0
+    faults_cleared: int = 0
     overruns: int = 0
     stopped_by: str = ""
     rejected: dict[str, object] = field(default_factory=dict)
@@ -122,7 +135,7 @@ class Emulator:
         self.phase_lock = phase_lock
         self.stop_at_odometry_m = stop_at_odometry_m
         self.protocol = protocol or Protocol()
-        self.checker = FrameChecker(self.protocol, {COMMAND_ID})
+        self.checker = FrameChecker(self.protocol, {COMMAND_ID, FAULT_RESET_ID})
         self.stats = EmulatorStats()
         self._counters = {fid: AliveCounter() for fid in (STATUS_ID, JOINT_ID, DRIVE_ID, IMU_ID)}
         self._status_every = max(1, round(self.protocol.cycle_time_s(STATUS_ID) / period_s))
@@ -136,7 +149,7 @@ class Emulator:
         self._last_step_time = 0.0
         self._slew_s = 0.0
         self._prev_roll_deg: float | None = None
-        self._watchdog = False
+        self.faults = FaultLatch()  # latched until a FaultReset clears them, cause gone
         self._t0 = 0.0
         #: Set once the loop runs (frames are on the bus).
         self.ready = threading.Event()
@@ -243,10 +256,16 @@ class Emulator:
             if msg is None:
                 continue
             arrival = time.monotonic()
-            if msg.arbitration_id != COMMAND_ID:
+            if msg.arbitration_id not in (COMMAND_ID, FAULT_RESET_ID):
                 continue  # other robot frames (receive_own_messages) or foreign traffic
+            if msg.arbitration_id == FAULT_RESET_ID:
+                # an event frame from a host session that may be new: a repeat would only be a duplicate
+                self.checker.forget_counter(FAULT_RESET_ID)
             result = self.checker.check(msg)
             if not result.ok or result.signals is None:
+                continue
+            if msg.arbitration_id == FAULT_RESET_ID:
+                self._reset(result.signals)
                 continue
             try:
                 command = command_from_signals(result.signals)
@@ -265,6 +284,18 @@ class Emulator:
                 error = offset - self.period_s / 2
                 self._slew_s = max(-_PLL_MAX_SLEW_S, min(_PLL_MAX_SLEW_S, _PLL_GAIN * error))
 
+    def _reset(self, signals: dict[str, float]) -> None:
+        """A FaultReset: clear the asked-for latched bits whose cause is gone (WATCHDOG always)."""
+        asked, clear = self.faults.reset(signals)
+        self.stats.fault_resets += 1
+        self.stats.faults_cleared |= int(clear)
+        if clear & FaultFlag.WATCHDOG:
+            # disarmed until the next command, which re-locks the phase (parked until then)
+            self._last_cmd_time = None
+            self._host_seen = False
+            self._pending = None
+        log.info("emulator: fault reset asked %s, cleared %s, still latched %s", asked, clear, self.faults.latched)
+
     def _watchdog_tripped(self, now: float) -> bool:
         if self._last_cmd_time is None:
             return False
@@ -274,14 +305,14 @@ class Emulator:
         self.stats.steps += 1
         if self.wait_for_host and not self._host_seen:
             return frame  # parked: the plant does not advance, the reading repeats
-        if self._watchdog_tripped(now):
-            if not self._watchdog:
-                self.stats.watchdog_trips += 1
-                log.warning("emulator: no command for %.2f s, braking", now - (self._last_cmd_time or now))
-            self._watchdog = True
+        if self._watchdog_tripped(now) and self.faults.trip_watchdog():
+            self.stats.watchdog_trips += 1
+            log.warning("emulator: no command for %.2f s, braking", now - (self._last_cmd_time or now))
+            self.checker.reset_counters()  # the host's session ended: its next one counts afresh
+        if self.faults.latched:  # a latched fault brakes until a FaultReset clears it
             self.sim.send(BRAKE)
+            self._pending = None
         elif self._pending is not None:
-            self._watchdog = False
             self.sim.send(self._pending)
             self._pending = None
         try:
@@ -306,15 +337,14 @@ class Emulator:
         return math.copysign(_NO_LOAD_CURRENT_A + _CURRENT_PER_MPS_A * abs(speed), speed)
 
     def _send_frames(self, frame: SensorFrame, step: int) -> None:
-        faults = FaultFlag(frame.faults)
+        active = FaultFlag(frame.faults) & ~FaultFlag.WATCHDOG  # the emulator owns the watchdog
         psi1, psi2 = frame.psi1_deg, frame.psi2_deg
         if not (math.isfinite(psi1) and math.isfinite(psi2)):
-            faults |= FaultFlag.SENSOR_RANGE
+            active |= FaultFlag.SENSOR_RANGE
             tau3 = float("nan")
         else:
             tau3 = tau3_nm(psi1, psi2, self.robot)
-        if self._watchdog:
-            faults |= FaultFlag.WATCHDOG
+        faults = self.faults.observe(active)
         roll = frame.roll_deg
         roll_rate = 0.0
         if self._prev_roll_deg is not None and math.isfinite(roll):
@@ -333,7 +363,7 @@ class Emulator:
         if step % self._status_every == 0:
             if faults & ~FaultFlag.WATCHDOG:
                 state = FirmwareState.FAULT
-            elif self._watchdog:
+            elif faults & FaultFlag.WATCHDOG:
                 state = FirmwareState.BRAKED
             elif self._host_seen:
                 state = FirmwareState.RUNNING
@@ -346,6 +376,9 @@ class Emulator:
                     "FaultSensorRange": int(bool(faults & FaultFlag.SENSOR_RANGE)),
                     "FaultWatchdog": int(bool(faults & FaultFlag.WATCHDOG)),
                     "FaultSupply": int(bool(faults & FaultFlag.SUPPLY)),
+                    "ActiveOverTorque": int(bool(active & FaultFlag.OVER_TORQUE)),
+                    "ActiveSensorRange": int(bool(active & FaultFlag.SENSOR_RANGE)),
+                    "ActiveSupply": int(bool(active & FaultFlag.SUPPLY)),
                     "FirmwareState": state,
                     "SupplyVoltage": LOW_SUPPLY_V if faults & FaultFlag.SUPPLY else NOMINAL_SUPPLY_V,
                     "RobotTime": time.monotonic() - self._t0,

@@ -30,6 +30,8 @@ __all__ = [
     "DBC_RESOURCE",
     "STATUS_ID",
     "COMMAND_ID",
+    "FAULT_RESET_ID",
+    "HOST_TO_ROBOT_IDS",
     "JOINT_ID",
     "DRIVE_ID",
     "IMU_ID",
@@ -49,10 +51,12 @@ DBC_RESOURCE = "airo_robot.dbc"
 
 STATUS_ID = 0x080
 COMMAND_ID = 0x100
+FAULT_RESET_ID = 0x101  # session start only: clear latched faults (docs/can-protocol.md, "Session start")
 JOINT_ID = 0x181
 DRIVE_ID = 0x182
 IMU_ID = 0x183
 ROBOT_TO_HOST_IDS = frozenset({STATUS_ID, JOINT_ID, DRIVE_ID, IMU_ID})
+HOST_TO_ROBOT_IDS = frozenset({COMMAND_ID, FAULT_RESET_ID})
 
 COUNTER_MODULO = 16  # 4-bit alive counters
 CRC_BYTE = 7

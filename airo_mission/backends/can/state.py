@@ -9,6 +9,7 @@ receiver's clock against ``sensor_timeout_s``.
 
 from __future__ import annotations
 
+import collections
 from dataclasses import dataclass
 
 from airo_mission.backends.base import FaultFlag, Mode, SensorFrame
@@ -16,9 +17,11 @@ from airo_mission.backends.can.checks import CheckResult
 from airo_mission.backends.can.protocol import DRIVE_ID, IMU_ID, JOINT_ID, STATUS_ID
 from airo_mission.errors import StaleSensorError
 
-__all__ = ["StateAssembler", "RobotStatus"]
+__all__ = ["StateAssembler", "RobotStatus", "STREAM_NAMES"]
 
 _NAMES = {JOINT_ID: "JointState", DRIVE_ID: "DriveState", IMU_ID: "ImuState", STATUS_ID: "RobotStatus"}
+#: the robot→host messages by id, as the session start names them
+STREAM_NAMES = dict(_NAMES)
 
 
 @dataclass(frozen=True, slots=True)
@@ -29,6 +32,8 @@ class RobotStatus:
     firmware_state: int
     supply_v: float
     robot_time_s: float
+    #: faults whose cause is present now (a fault reset cannot clear these yet); WATCHDOG never
+    active: FaultFlag = FaultFlag.NONE
 
 
 class StateAssembler:
@@ -43,12 +48,19 @@ class StateAssembler:
         self._signals: dict[int, dict[str, float]] = {}
         self._rx_time: dict[int, float] = {}
         self.status: RobotStatus | None = None
+        #: valid frames taken in, per id (the session start's stream check)
+        self.valid_frames: collections.Counter[int] = collections.Counter()
+        #: the last rejection per robot→host id (e.g. ``JointState.Psi2 = 260 outside [-250, 250]``)
+        self.last_rejection: dict[int, str] = {}
 
     def apply(self, result: CheckResult, rx_time_s: float) -> None:
         """Take one checked frame (bad ones are ignored) received at ``rx_time_s``."""
-        if not result.ok or result.signals is None:
-            return
         fid = result.frame_id
+        if not result.ok or result.signals is None:
+            if fid in _NAMES and result.detail:
+                self.last_rejection[fid] = f"{result.verdict.value}: {result.detail}"
+            return
+        self.valid_frames[fid] += 1
         self._signals[fid] = result.signals
         self._rx_time[fid] = rx_time_s
         if fid == JOINT_ID:
@@ -64,7 +76,16 @@ class StateAssembler:
                 flags |= FaultFlag.WATCHDOG
             if s["FaultSupply"]:
                 flags |= FaultFlag.SUPPLY
-            self.status = RobotStatus(flags, int(s["FirmwareState"]), s["SupplyVoltage"], s["RobotTime"])
+            active = FaultFlag.NONE
+            if s.get("ActiveOverTorque"):
+                active |= FaultFlag.OVER_TORQUE
+            if s.get("ActiveSensorRange"):
+                active |= FaultFlag.SENSOR_RANGE
+            if s.get("ActiveSupply"):
+                active |= FaultFlag.SUPPLY
+            self.status = RobotStatus(
+                flags, int(s["FirmwareState"]), s["SupplyVoltage"], s["RobotTime"], active
+            )
 
     def complete(self) -> bool:
         """True once every robot→host message has been seen."""
