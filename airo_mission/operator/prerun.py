@@ -26,14 +26,15 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from airo_mission.backends.base import FaultFlag
+from airo_mission.exit_codes import ExitCode
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.printable import printable
 
 __all__ = ["PreRun", "PreRunRefused", "backend_mark", "pre_run_check", "EXIT_REFUSED", "EXIT_FAULT", "EXIT_CANCELLED"]
 
-EXIT_REFUSED = 2
-EXIT_FAULT = 3
-EXIT_CANCELLED = 130
+EXIT_REFUSED = ExitCode.INVALID
+EXIT_FAULT = ExitCode.FAULT
+EXIT_CANCELLED = ExitCode.SIGINT
 
 
 class PreRunRefused(Exception):
