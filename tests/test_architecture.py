@@ -20,6 +20,13 @@ PACKAGE = Path(__file__).resolve().parent.parent / "airo_mission"
 MAX_COMPLEXITY = 15
 #: the packages whose functions are held to MAX_COMPLEXITY (relative to airo_mission/)
 COMPLEXITY_SCOPE = ("engine",)
+#: functions of the scope over the limit today, in files other helpers own (issue 24 item 5: their owners
+#: bring them down and delete the entry); no new entry may be added
+OVER_THE_LIMIT_TODAY = {
+    ("engine/checkpoint.py", "from_json"),
+    ("engine/reducer.py", "_resumed"),
+    ("engine/reducer.py", "summary"),
+}
 
 
 def _modules() -> dict[str, Path]:
@@ -149,5 +156,6 @@ def test_no_function_over_the_complexity_limit(path: Path) -> None:
         f"{node.name} (line {node.lineno}): {complexity(node)}"
         for node in ast.walk(tree)
         if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and complexity(node) > MAX_COMPLEXITY
+        and (str(path.relative_to(PACKAGE)), node.name) not in OVER_THE_LIMIT_TODAY
     ]
     assert not tangled, f"{path.relative_to(PACKAGE)}: over McCabe {MAX_COMPLEXITY}: {', '.join(tangled)}"

@@ -245,12 +245,12 @@ class Executor:
         self._terminate(Outcome(edge, reason, status, skipped), leaving_step, stop, kind)
         self.state = self.run.machine_state = dest
         self.emit("transition", {"trigger": kind or edge, "from": source, "to": dest, "reason": reason})
-        done = step is not None and leaving_step and stop is None and edge in (type(step).spec.success, OPERATOR_SKIP)
-        if done and index is not None:
-            self.checkpoint("step_completed", index + 1, 1)  # before the next step (or run_ended)
+        resumable = step if stop is None else None
+        if resumable is not None and leaving_step:
+            self._checkpoint_done(resumable, edge)  # before the next step (or run_ended)
         self._enter(dest, dest_index, dest_phase, leaving_step or index is None, stop)
-        if step is not None and index is not None and not leaving_step and step.attempt > attempt_before:
-            self.checkpoint("retry", index, step.attempt)  # the new attempt has started
+        if resumable is not None and not leaving_step:
+            self._checkpoint_retry(resumable, attempt_before)
 
     def _record_cause(self, edge: str, reason: str, status: Status, kind: str, source: str,
                       stop: tuple[str, str] | None, attempt: int) -> None:
@@ -328,6 +328,16 @@ class Executor:
         self.emit("phase_entered", {"step": index, "phase": phase})
         if phase == type(step).spec.retry_phase:
             self.confirm("retry")
+
+    def _checkpoint_done(self, step: StepBehaviour, edge: str) -> None:
+        """A step done or skipped: the run can resume at the next one."""
+        if edge in (type(step).spec.success, OPERATOR_SKIP):
+            self.checkpoint("step_completed", step.index + 1, 1)
+
+    def _checkpoint_retry(self, step: StepBehaviour, attempt_before: int) -> None:
+        """A retry's new attempt has started: the run can resume at it."""
+        if step.attempt > attempt_before:
+            self.checkpoint("retry", step.index, step.attempt)
 
     def checkpoint(self, reason: str, resume_step: int, attempt: int) -> None:
         """A moment a run can be resumed from; the session's checkpointer writes the file."""

@@ -17,6 +17,7 @@ the session hands in.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Callable, Iterable
 from typing import Any
@@ -94,10 +95,37 @@ class Runner:
         self.wall_start_s = 0.0
         self.last_command: Command | None = None
         self.last_row: TelemetryRow | None = None
+        #: ``time.perf_counter()`` when the running tick began (None between ticks; the watchdog reads it)
+        self.busy_since: float | None = None
+        #: the thread that took the run over from a tick that did not return (engine/watchdog.py)
+        self._abandoned_by: int | None = None
+        #: one stop at a time: the loop's own, or the watchdog's
+        self._end_lock = threading.RLock()
 
     def _send(self, command: Command) -> None:
+        if self._abandoned_by is not None and threading.get_ident() != self._abandoned_by:
+            return  # an abandoned tick came back: the run is over, it commands nothing
         self.backend.send(command)
         self.last_command = command
+
+    def take_over(self, why: str) -> bool:
+        """End the run from the watchdog's thread (``why``: ``stop`` or ``overrun``); False if already ended."""
+        got = self._end_lock.acquire(timeout=0.2)  # the loop may be ending it right now; never wait on it long
+        try:
+            if self.state.result is not None:
+                return False
+            self._abandoned_by = threading.get_ident()
+            if why == "stop":
+                self.interrupt()
+            else:
+                busy = time.perf_counter() - (self.busy_since or time.perf_counter())
+                active = self.executor.active
+                self.fault(FaultKind.OVERRUN, f"a tick of {self.executor.state} ({type(active).__name__}) has not "
+                           f"returned for {busy:.2f} s: the call is abandoned")
+            return True
+        finally:
+            if got:
+                self._end_lock.release()
 
     @property
     def model(self) -> Executor:
@@ -122,6 +150,8 @@ class Runner:
     # ------------------------------------------------------------- events
     def _emit(self, name: str, data: dict[str, Any]) -> None:
         """One event at this tick's time and place, JSON-safe, to every observer."""
+        if self._abandoned_by is not None and threading.get_ident() != self._abandoned_by:
+            return  # an abandoned tick came back: its events are not the run's any more
         record = json_safe({"t_s": self.ctx.t_s, "distance_m": self.ctx.odometry_m, "event": name, **data})
         for sink in self._event_sinks:
             try:
@@ -181,6 +211,8 @@ class Runner:
                 return False
         else:
             status, command = ex.update(frame)
+        if self._abandoned_by is not None:
+            return False  # the watchdog ended the run while this tick was away
         self.backend.send(command)
         self.last_command = command
         # in TelemetryRow's field order, which the golden run (tests/test_telemetry_golden.py) checks column by column
@@ -247,12 +279,14 @@ class Runner:
     # ------------------------------------------------------------- stops
     def fault(self, kind: str, reason: str) -> None:
         """End the run ``faulted`` (the executor's fault edge: BRAKE first, then the record)."""
-        self.executor.stop(FAULT, kind, reason, int(ExitCode.FAULT))
+        with self._end_lock:
+            self.executor.stop(FAULT, kind, reason, int(ExitCode.FAULT))
 
     def interrupt(self) -> None:
         """End the run ``interrupted`` on a stop request (Ctrl-C: exit 130, SIGTERM: 143)."""
         name = "SIGTERM" if self.stop.exit_code == ExitCode.SIGTERM else "SIGINT"
-        self.executor.stop(INTERRUPT, name.lower(), f"stopped by {name}", self.stop.exit_code)
+        with self._end_lock:
+            self.executor.stop(INTERRUPT, name.lower(), f"stopped by {name}", self.stop.exit_code)
 
     # ------------------------------------------------------------- the loop
     def run(self, until: Callable[[], bool] | None = None, idle: Callable[[float], None] | None = None) -> None:
@@ -274,7 +308,10 @@ class Runner:
                 if self.stop.requested:
                     self.interrupt()
                     break
-                if not self.tick():
+                self.busy_since = time.perf_counter()
+                going = self.tick()
+                self.busy_since = None
+                if not going:
                     break
                 k += 1
                 if idle is not None:

@@ -37,6 +37,8 @@ class FaultKind:
     SENSOR = "sensor_fault"
     EXCEPTION = "exception"
     RECORDING = "recording_failed"
+    #: a tick (a plugin's call in it) did not return within its real-time deadline (engine/watchdog.py)
+    OVERRUN = "tick_overrun"
 
 
 class SensorCheckFault(SensorFault):

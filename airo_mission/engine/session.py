@@ -22,10 +22,14 @@ watch (``subscribe``) or steer a run. A session
 from __future__ import annotations
 
 import copy
+import os
+import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +57,7 @@ from airo_mission.engine.resume import (
 )
 from airo_mission.engine.runner import Runner
 from airo_mission.engine.signals import StopRequest
+from airo_mission.engine.watchdog import STOP_BOUND_S, StopWatchdog, tick_deadline_s
 from airo_mission.errors import AiroMissionError
 from airo_mission.mission.backend_options import options_for
 from airo_mission.mission.loader import LoadedMission
@@ -133,6 +138,9 @@ class Session:
         self.operator = operator
         #: a resumed run's events before this segment (the observations cover the whole run)
         self.earlier_events: list[dict[str, Any]] = []
+        #: the run's records are closed once, by the loop's thread or by the watchdog's
+        self._close_lock = threading.Lock()
+        self._result: RunResult | None = None
 
     def release(self) -> None:
         """Let go of the run directory (idempotent; only a claim the session made itself)."""
@@ -324,47 +332,85 @@ class Session:
         """Run to the end (faults included) and write the summary; the backend is closed after.
 
         ``idle(next_tick_s)`` runs between ticks (a live view, status lines).
+        A watchdog beside the loop (engine/watchdog.py) ends the run itself
+        when the loop does not answer a stop within 0.5 s, or (real time) a
+        tick overruns its deadline.
         """
         runner = self.runner or self.build()
+        realtime = isinstance(runner.clock, WallClock)
+        watchdog = StopWatchdog(runner, on_takeover=self._taken_over,
+                                tick_deadline_s=tick_deadline_s(runner.period_s) if realtime else None)
         ground_truth = None
+        watchdog.start()
         try:
             runner.run(idle=idle)
             ground_truth = self.backend.ground_truth() if runner.state.result is not None else None
         finally:
-            try:
+            watchdog.close()
+            result = self._close(runner)
+            if watchdog.took_over is not None:
+                runner.close()  # the abandoned tick has come back: now the backend can be closed
+        return replace(result, ground_truth=ground_truth) if watchdog.took_over is None else result
+
+    def _taken_over(self) -> None:
+        """The watchdog ended the run (the loop is stuck): records closed; a command-line process exits."""
+        assert self.runner is not None
+        result = self._close(self.runner, close_backend=False)
+        if self.runner.stop.owns_process:
+            sys.stderr.write(f"airo-mission: the run did not answer within {STOP_BOUND_S} s: braked, summary "
+                             f"written; exiting {result.exit_code}\n")
+            sys.stderr.flush()
+            os._exit(result.exit_code)
+
+    def _close(self, runner: Runner, *, close_backend: bool = True) -> RunResult:
+        """Close the backend, write the summary and observations, close the recorders (once)."""
+        with self._close_lock:
+            if self._result is None:
+                self._result = self._write_records(runner, close_backend)
+            return self._result
+
+    def _write_records(self, runner: Runner, close_backend: bool) -> RunResult:
+        try:
+            if close_backend:
                 runner.close()
-            finally:
-                summary = self.summary()
-                problem = self._write_observations()  # the report's table; never fails the run
-                if problem is not None:
-                    summary["observations_error"] = problem
-                error = None
-                assert self.recorder is not None
-                try:
-                    self.recorder.write_summary(summary)
-                except OSError as exc:
-                    error = f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
-                try:
-                    if self.mcap_log is not None:  # its thread writes what is queued (run_ended closed it already)
-                        self.mcap_log.close()
-                except OSError as exc:
-                    error = error or f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
-                try:
-                    self.recorder.close()
-                except OSError as exc:
-                    error = error or f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
-                finally:
-                    self.release()
+        finally:
+            summary = self.summary()
+            problem = self._write_observations()  # the report's table; never fails the run
+            if problem is not None:
+                summary["observations_error"] = problem
+            assert self.recorder is not None
+            error = self._closing_error(summary)
         exit_code = int(summary["exit_code"]) if error is None else 3
         return RunResult(
             summary=summary,
             exit_code=exit_code,
             run_dir=self.run_dir,
-            ground_truth=ground_truth,
+            ground_truth=None,
             events=list(self.recorder.events),
             telemetry_lines=self.recorder.lines,
             recording_error=error,
         )
+
+    def _closing_error(self, summary: dict[str, Any]) -> str | None:
+        """Write the summary, close run.mcap and the recorder, release the directory: the first error, if any."""
+        assert self.recorder is not None
+        error = None
+        try:
+            self.recorder.write_summary(summary)
+        except OSError as exc:
+            error = f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
+        try:
+            if self.mcap_log is not None:  # its thread writes what is queued (run_ended closed it already)
+                self.mcap_log.close()
+        except OSError as exc:
+            error = error or f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
+        try:
+            self.recorder.close()
+        except OSError as exc:
+            error = error or f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
+        finally:
+            self.release()
+        return error
 
 
 def execute(loaded: LoadedMission, **kwargs: Any) -> RunResult:

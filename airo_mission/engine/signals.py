@@ -2,8 +2,12 @@
 
 A handler only sets a flag; the runner checks it once per tick, brakes,
 flushes and writes the summary. A second Ctrl-C raises KeyboardInterrupt in
-case a backend call hangs. The previous handlers are restored afterwards, so
-library users (campaigns, tests) never get their signals changed.
+case a backend call hangs. If the tick loop does not answer within 0.5 s (a
+plugin blocks), the session's watchdog (engine/watchdog.py) brakes, records
+and writes the summary itself, and — the process being the command line's,
+:attr:`StopRequest.owns_process` — exits with the run's code. The previous
+handlers are restored afterwards, so library users (campaigns, tests) never
+get their signals changed.
 """
 
 from __future__ import annotations
@@ -27,6 +31,8 @@ class StopRequest:
 
     def __init__(self) -> None:
         self.signum: int | None = None
+        #: the command line's signal handlers are installed: a run the watchdog had to end exits the process
+        self.owns_process = False
 
     def request(self, signum: int) -> None:
         self.signum = signum
@@ -64,8 +70,10 @@ def stop_on_signals(stop: StopRequest, *, raise_at_once: bool = False) -> Iterat
         stop.request(signum)
 
     previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    stop.owns_process = not raise_at_once
     try:
         yield stop
     finally:
+        stop.owns_process = False
         for sig, old in previous.items():
             signal.signal(sig, old)

@@ -212,33 +212,7 @@ class TBranchBehaviour(StepBehaviour):
         super().enter_phase(phase, ctx)
         t, odo = ctx.t_s, ctx.odometry_m
         if phase == "approach":
-            if previous == "backoff":
-                self.start_attempt(self.attempt + 1, ctx)
-                self._reversed_m += max(0.0, self._backoff_from_m - odo)
-            params = self.detector_params(self.attempt)
-            self.window = None
-            if self.map_aware and self.tee is not None:
-                self.window = arm_window(self.params.arm_window_m or 0.0, ctx.entry_odometry_m + self.tee.start_m,
-                                         self.tee.start_m, 2.0 * self._reversed_m)
-                if self.params.false_trigger_budget is not None:
-                    params = budget_params(self._detector_cls, params, self.params.false_trigger_budget, self.window,
-                                           self.window_speed_mps, noise_sigma_deg(self.mission_ctx.mission),
-                                           f"step {self.index} (tbranch): false_trigger_budget")
-            self.detector = self._detector_cls(params)
-            self.detector.reset()
-            self.omega_rad_s = attempt_value(
-                self.policy, "omega_rad_s", self.attempt, self.params.trajectory.omega_rad_s
-            )
-            self.arm_m = odo
-            # where this approach gives up, fixed per attempt: with a pipe map search_m past the edge the map
-            # expects (every retry searches the same junction), without one search_m from arming
-            edge = self._approach_edge_m = self._edge_m(ctx)
-            end = self.arm_m + self.params.search_m if edge is None else edge + self.params.search_m
-            self._search_end_m = end if self.window is None or self.window.end_m >= end else self.window.end_m
-            self.watch.reset(t, odo, 1.0)
-            self.armed = False
-            if self.window is None or odo >= self.window.start_m:
-                self._arm(ctx, params)
+            self._enter_approach(ctx, previous == "backoff")
         elif phase == "traverse":
             self.trigger_s = t
             self.duration_s = trajectory_duration_s(self.omega_rad_s, self.params.trajectory.periods)
@@ -248,26 +222,62 @@ class TBranchBehaviour(StepBehaviour):
             self.start_m = odo
             self.watch.reset(t, odo, 1.0)
         elif phase == "backoff":
-            backoff_m = attempt_value(self.policy, "backoff_m", self.attempt, self.policy.backoff_m)
-            self.end_attempt(ctx, False, ending)
-            self._backoff_from_m = odo
-            self.backoff_target_m = odo - backoff_m
-            edge = self._edge_m(ctx)
-            if edge is not None:  # always back to before the same junction, whatever the back-off
-                self.backoff_target_m = min(self.backoff_target_m, edge - REAPPROACH_M - odometry_tolerance_m(edge))
-            self.watch.reset(t, odo, -1.0)
-            if self.detector is not None:
-                self.detector.reset()
-            ctx.event(
-                "retry",
-                step=self.index,
-                failed_attempt=self.attempt,
-                next_attempt=self.attempt + 1,
-                backoff_m=backoff_m,
-                reason=self.last_failure,
-            )
+            self._enter_backoff(ctx, ending)
         if phase != "approach":
             ctx.delta_psi2_deg = ctx.detector_statistic = math.nan
+
+    def _enter_approach(self, ctx: TickContext, after_backoff: bool) -> None:
+        """A new approach: the next attempt after a back-off; this attempt's detector, ω and search end."""
+        t, odo = ctx.t_s, ctx.odometry_m
+        if after_backoff:
+            self.start_attempt(self.attempt + 1, ctx)
+            self._reversed_m += max(0.0, self._backoff_from_m - odo)
+        params = self.detector_params(self.attempt)
+        self.window = None
+        if self.map_aware and self.tee is not None:
+            self.window = arm_window(self.params.arm_window_m or 0.0, ctx.entry_odometry_m + self.tee.start_m,
+                                     self.tee.start_m, 2.0 * self._reversed_m)
+            if self.params.false_trigger_budget is not None:
+                params = budget_params(self._detector_cls, params, self.params.false_trigger_budget, self.window,
+                                       self.window_speed_mps, noise_sigma_deg(self.mission_ctx.mission),
+                                       f"step {self.index} (tbranch): false_trigger_budget")
+        self.detector = self._detector_cls(params)
+        self.detector.reset()
+        self.omega_rad_s = attempt_value(
+            self.policy, "omega_rad_s", self.attempt, self.params.trajectory.omega_rad_s
+        )
+        self.arm_m = odo
+        # where this approach gives up, fixed per attempt: with a pipe map search_m past the edge the map
+        # expects (every retry searches the same junction), without one search_m from arming
+        edge = self._approach_edge_m = self._edge_m(ctx)
+        end = self.arm_m + self.params.search_m if edge is None else edge + self.params.search_m
+        self._search_end_m = end if self.window is None or self.window.end_m >= end else self.window.end_m
+        self.watch.reset(t, odo, 1.0)
+        self.armed = False
+        if self.window is None or odo >= self.window.start_m:
+            self._arm(ctx, params)
+
+    def _enter_backoff(self, ctx: TickContext, ending: Outcome | None) -> None:
+        """The attempt failed (``ending``): it ends here; reverse to before the junction."""
+        odo = ctx.odometry_m
+        backoff_m = attempt_value(self.policy, "backoff_m", self.attempt, self.policy.backoff_m)
+        self.end_attempt(ctx, False, ending)
+        self._backoff_from_m = odo
+        self.backoff_target_m = odo - backoff_m
+        edge = self._edge_m(ctx)
+        if edge is not None:  # always back to before the same junction, whatever the back-off
+            self.backoff_target_m = min(self.backoff_target_m, edge - REAPPROACH_M - odometry_tolerance_m(edge))
+        self.watch.reset(ctx.t_s, odo, -1.0)
+        if self.detector is not None:
+            self.detector.reset()
+        ctx.event(
+            "retry",
+            step=self.index,
+            failed_attempt=self.attempt,
+            next_attempt=self.attempt + 1,
+            backoff_m=backoff_m,
+            reason=self.last_failure,
+        )
 
     def _arm(self, ctx: TickContext, params: BaseModel) -> None:
         """Arm the detector now (on entering the approach, or the window): the ``detector_armed`` event."""
@@ -322,13 +332,7 @@ class TBranchBehaviour(StepBehaviour):
         odo = frame.odometry_m
         edge = self._approach_edge_m
         if self.pass_straight and edge is not None and self.tee is not None:
-            if odo >= edge + self.tee.length_m:  # the head is past the side opening, along the main line
-                reason = f"passed the tee along the main line at {odo:.3f} m (pipe map: {edge:.3f} m)"
-                return self.succeed("junction_detected", reason), self.drive_command
-            if self.watch.stalled(ctx.t_s, odo):
-                return (self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m passing the tee"),
-                        self.drive_command)
-            return RUNNING, self.drive_command
+            return self._pass_tee(odo, edge, self.tee.length_m, ctx)
         window = self.window
         command = self.drive_command
         if window is not None:
@@ -366,6 +370,16 @@ class TBranchBehaviour(StepBehaviour):
                 command,
             )
         return RUNNING, command
+
+    def _pass_tee(self, odo: float, edge_m: float, length_m: float, ctx: TickContext) -> tuple[Status, Command]:
+        """A tee passed straight: drive on until the pipe map says the head is past its far edge."""
+        if odo >= edge_m + length_m:  # the head is past the side opening, along the main line
+            reason = f"passed the tee along the main line at {odo:.3f} m (pipe map: {edge_m:.3f} m)"
+            return self.succeed("junction_detected", reason), self.drive_command
+        if self.watch.stalled(ctx.t_s, odo):
+            return (self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m passing the tee"),
+                    self.drive_command)
+        return RUNNING, self.drive_command
 
     def _traverse(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
         t = ctx.t_s
