@@ -43,11 +43,12 @@ from airo_mission.control.trajectory import cosine_angle_deg, trajectory_duratio
 from airo_mission.detection.base import Detector, detector_sample
 from airo_mission.engine.context import MissionContext, TickContext
 from airo_mission.engine.retry import attempt_value
+from airo_mission.engine.search_window import SearchWindow, first_window, retry_window, run_start_m
 from airo_mission.engine.status import RUNNING, Outcome, Status
 from airo_mission.engine.steps.arming import ArmWindow, arm_window, budget_params, noise_sigma_deg
 from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.errors import ConfigError
-from airo_mission.mission.chainage import FeatureSpan, odometry_tolerance_m, tee_spans
+from airo_mission.mission.chainage import FeatureSpan, lay_out, tee_spans
 from airo_mission.mission.model import THRESHOLD_FIELDS, TBranchParams, step_kind
 
 __all__ = ["TBranchBehaviour", "TRACKING_GRACE_S", "TRAVERSE_TORQUE_FRACTION", "RETRYABLE"]
@@ -58,8 +59,6 @@ TRACKING_GRACE_S = 0.5
 #: joint is blocked (a passing traverse on the simulator stays near |τ3d|, ~1 Nm).
 TRAVERSE_TORQUE_FRACTION = 0.5
 
-#: A retry backs off to this far before the tee's edge (plus the odometry tolerance) so it meets the same edge.
-REAPPROACH_M = 0.05
 
 
 RETRYABLE: tuple[tuple[str, str], ...] = (
@@ -132,6 +131,10 @@ class TBranchBehaviour(StepBehaviour):
         #: the approach's expected edge (odometry) and where it stops searching, set on entering it
         self._approach_edge_m: float | None = None
         self._search_end_m = math.inf
+        #: with a pipe map, the window this approach searches (engine/search_window.py), its trigger, a reversal
+        self._search: SearchWindow | None = None
+        self._trigger_m: float | None = None
+        self._reposition_m: float | None = None
         self.trigger_s = 0.0
         self.start_m = 0.0
         self.backoff_target_m = 0.0
@@ -152,6 +155,13 @@ class TBranchBehaviour(StepBehaviour):
     def _edge_m(self, ctx: TickContext) -> float | None:
         """Odometry where the head is expected at the tee's edge (odometry starts at the pipe's entry)."""
         return None if self.tee is None else ctx.entry_odometry_m + self.tee.start_m
+
+    def _floor_m(self, ctx: TickContext) -> float:
+        """Odometry where the straight run to the tee begins: no search window reaches back past it."""
+        pipe = self.mission_ctx.pipe
+        if self.tee is None or pipe is None:
+            return -math.inf
+        return ctx.entry_odometry_m + run_start_m(lay_out(pipe), self.tee)
 
     def _params_for(self, raw: dict[str, Any], attempt: int) -> BaseModel:
         data = dict(raw)
@@ -209,14 +219,21 @@ class TBranchBehaviour(StepBehaviour):
             # where this approach gives up, fixed per attempt: with a pipe map search_m past the edge the map
             # expects (every retry searches the same junction), without one search_m from arming
             edge = self._approach_edge_m = self._edge_m(ctx)
-            end = self.arm_m + self.params.search_m if edge is None else edge + self.params.search_m
+            if edge is not None and not self.pass_straight and (previous != "backoff" or self._search is None):
+                self._search = first_window(edge, self.tee.start_m if self.tee else 0.0, self.params.search_m,
+                                            self._floor_m(ctx))
+                if odo > self._search.start_m:  # the junction may be behind: back up to the window's start first
+                    self._reposition_m = self._search.backoff_to_m
+            self._trigger_m = None
+            end = self.arm_m + self.params.search_m if edge is None or self._search is None else self._search.end_m
             self._search_end_m = end if self.window is None or self.window.end_m >= end else self.window.end_m
-            self.watch.reset(t, odo, 1.0)
+            self.watch.reset(t, odo, 1.0 if self._reposition_m is None else -1.0)
             self.armed = False
-            if self.window is None or odo >= self.window.start_m:
+            if self._reposition_m is None and (self.window is None or odo >= self.window.start_m):
                 self._arm(ctx, params)
         elif phase == "traverse":
             self.trigger_s = t
+            self._trigger_m = odo
             self.duration_s = trajectory_duration_s(self.omega_rad_s, self.params.trajectory.periods)
             self._tracking_bad_since = None
             self.watch.reset(t, odo, 1.0)
@@ -228,9 +245,12 @@ class TBranchBehaviour(StepBehaviour):
             self.end_attempt(ctx, False)
             self._backoff_from_m = odo
             self.backoff_target_m = odo - backoff_m
-            edge = self._edge_m(ctx)
-            if edge is not None:  # always back to before the same junction, whatever the back-off
-                self.backoff_target_m = min(self.backoff_target_m, edge - REAPPROACH_M - odometry_tolerance_m(edge))
+            if self._search is not None:  # re-anchored on what this attempt saw, then back to before that window
+                stalled = odo if self._trigger_m is None and self.last_failure.startswith("approach_stalled") else None
+                self._search = retry_window(self._search, self.params.search_m, trigger_m=self._trigger_m,
+                                            stalled_m=stalled, extra_driven_m=2.0 * (self._reversed_m + backoff_m),
+                                            floor_m=self._floor_m(ctx))
+                self.backoff_target_m = min(self.backoff_target_m, self._search.backoff_to_m)
             self.watch.reset(t, odo, -1.0)
             if self.detector is not None:
                 self.detector.reset()
@@ -300,6 +320,16 @@ class TBranchBehaviour(StepBehaviour):
                 return (self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m passing the tee"),
                         self.drive_command)
             return RUNNING, self.drive_command
+        if self._reposition_m is not None:  # backing up to the search window's start, the detector not yet armed
+            if odo > self._reposition_m:
+                if self.watch.stalled(ctx.t_s, odo):
+                    return (self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m backing up "
+                                      "to the search window"), self.backoff_command)
+                return RUNNING, self.backoff_command
+            self._reposition_m = None
+            self.watch.reset(ctx.t_s, odo, 1.0)
+            if self.window is None:
+                self._arm(ctx, self.detector.params)
         window = self.window
         command = self.drive_command
         if window is not None:
