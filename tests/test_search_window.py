@@ -13,7 +13,12 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from airo_mission.engine.search_window import (
-    DETECTION_REACH_M, REAPPROACH_M, first_window, retry_window, run_start_m, widen_step_m,
+    DETECTION_REACH_M,
+    REAPPROACH_M,
+    first_window,
+    retry_window,
+    run_start_m,
+    widen_step_m,
 )
 from airo_mission.mission.chainage import lay_out, odometry_tolerance_m
 from airo_mission.mission.loader import load_pipe
