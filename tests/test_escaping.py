@@ -135,9 +135,9 @@ def _run_all_writers(tmp: Path, words: list[str], capsys: pytest.CaptureFixture[
     assert main(["report", str(run), "--format", "md"]) == 0
     captured = capsys.readouterr()
     _assert_terminal_clean(captured.out + captured.err)
-    report_html = (run / "report.html").read_text(encoding="utf-8")
+    report_html = (run / "report.html").read_bytes().decode("utf-8")  # no newline translation of a \r
     _assert_inert_markup(report_html, HTML_TAGS)
-    report_md = (run / "report.md").read_text(encoding="utf-8")
+    report_md = (run / "report.md").read_bytes().decode("utf-8")
     _assert_inert_markup(_render_md(report_md), MD_TAGS)
     _assert_csv_inert((run / "observations.csv").read_text(encoding="utf-8"))
     # the text is still there, as text: the inspection stop's label is readable in both reports

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from airo_mission.engine.search_window import (
     DETECTION_REACH_M,
     REAPPROACH_M,
+    ApproachSearch,
     first_window,
     retry_window,
     run_start_m,
@@ -87,3 +88,17 @@ def test_run_start_is_the_end_of_the_bend_before_the_tee() -> None:
     assert run_start_m(spans, tees[0]) == 0.0
     assert run_start_m(spans, tees[1]) == pytest.approx(tees[0].end_m)
     assert run_start_m(spans, tees[2]) == pytest.approx(bend.end_m)
+
+
+def test_approach_search_backs_up_when_the_step_starts_inside_the_window() -> None:
+    s = ApproachSearch(39.944, 32.47, 0.5)
+    end = s.begin(39.75, 0.0, retry=False)  # the straight before ended 0.2 m short of the mapped edge
+    assert end == pytest.approx(39.944 + odometry_tolerance_m(39.944) + DETECTION_REACH_M)
+    assert s.reposition_m == pytest.approx(39.944 - odometry_tolerance_m(39.944) - REAPPROACH_M)
+    assert s.backing_up(39.5) and not s.backing_up(39.0) and s.reposition_m is None
+    s.trigger_m = 40.2
+    back = s.failed(40.3, False, 1.0, 0.0)  # the traverse failed after a trigger at 40.2
+    assert s.window is not None and s.window.anchor_m == 40.2 and back <= 39.944 - odometry_tolerance_m(39.944)
+    assert s.begin(back, 0.0, retry=True) == s.window.end_m and s.reposition_m is None
+    short = ApproachSearch(0.5, 0.0, 0.5)
+    assert short.begin(0.25, 0.0, retry=False) == pytest.approx(1.0) and short.reposition_m is None

@@ -125,3 +125,45 @@ def run_start_m(spans: list[FeatureSpan], tee: FeatureSpan) -> float:
             start = span.end_m
     return start
 
+
+
+class ApproachSearch:
+    """The windows of one T-branch step at a mapped tee, attempt after attempt (the step's only search state).
+
+    ``chainage_m``: the tee's edge along the pipe; ``floor_chainage_m``: where
+    the straight run to it begins (:func:`run_start_m`). Odometry = the
+    mission's entry odometry + chainage.
+    """
+
+    def __init__(self, chainage_m: float, floor_chainage_m: float, search_m: float) -> None:
+        self.chainage_m, self.floor_chainage_m, self.search_m = chainage_m, floor_chainage_m, search_m
+        self.window: SearchWindow | None = None
+        self.trigger_m: float | None = None
+        #: while set, the approach backs up to this odometry before arming (the junction may be behind)
+        self.reposition_m: float | None = None
+
+    def begin(self, odometry_m: float, entry_m: float, retry: bool) -> float:
+        """Enter an approach at ``odometry_m``: the odometry where it gives up (``missed_junction``)."""
+        if not retry or self.window is None:
+            edge = entry_m + self.chainage_m
+            self.window = first_window(edge, self.chainage_m, self.search_m, entry_m + self.floor_chainage_m)
+            if odometry_m > self.window.start_m:
+                self.reposition_m = self.window.backoff_to_m
+        self.trigger_m = None
+        return self.window.end_m
+
+    def backing_up(self, odometry_m: float) -> bool:
+        """Still reversing to the window's start; False (and done) once there."""
+        if self.reposition_m is not None and odometry_m <= self.reposition_m:
+            self.reposition_m = None
+        return self.reposition_m is not None
+
+    def failed(self, odometry_m: float, stalled: bool, extra_driven_m: float, entry_m: float) -> float:
+        """An attempt failed at ``odometry_m``: the next window, and the odometry to back off to before it."""
+        assert self.window is not None
+        self.window = retry_window(
+            self.window, self.search_m, trigger_m=self.trigger_m,
+            stalled_m=odometry_m if stalled and self.trigger_m is None else None,
+            extra_driven_m=extra_driven_m, floor_m=entry_m + self.floor_chainage_m)
+        self.reposition_m = None
+        return self.window.backoff_to_m

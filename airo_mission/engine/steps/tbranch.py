@@ -43,7 +43,7 @@ from airo_mission.control.trajectory import cosine_angle_deg, trajectory_duratio
 from airo_mission.detection.base import Detector, detector_sample
 from airo_mission.engine.context import MissionContext, TickContext
 from airo_mission.engine.retry import attempt_value
-from airo_mission.engine.search_window import SearchWindow, first_window, retry_window, run_start_m
+from airo_mission.engine.search_window import ApproachSearch, run_start_m
 from airo_mission.engine.status import RUNNING, Outcome, Status
 from airo_mission.engine.steps.arming import ArmWindow, arm_window, budget_params, noise_sigma_deg
 from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
@@ -58,7 +58,6 @@ TRACKING_GRACE_S = 0.5
 #: In angle control, |τ3| above this fraction of safety.max_joint_torque_nm means the
 #: joint is blocked (a passing traverse on the simulator stays near |τ3d|, ~1 Nm).
 TRAVERSE_TORQUE_FRACTION = 0.5
-
 
 
 RETRYABLE: tuple[tuple[str, str], ...] = (
@@ -131,10 +130,8 @@ class TBranchBehaviour(StepBehaviour):
         #: the approach's expected edge (odometry) and where it stops searching, set on entering it
         self._approach_edge_m: float | None = None
         self._search_end_m = math.inf
-        #: with a pipe map, the window this approach searches (engine/search_window.py), its trigger, a reversal
-        self._search: SearchWindow | None = None
-        self._trigger_m: float | None = None
-        self._reposition_m: float | None = None
+        self.search = None if self.tee is None or self.pass_straight or mission_ctx.pipe is None else ApproachSearch(
+            self.tee.start_m, run_start_m(lay_out(mission_ctx.pipe), self.tee), params.search_m)  # search_window.py
         self.trigger_s = 0.0
         self.start_m = 0.0
         self.backoff_target_m = 0.0
@@ -155,13 +152,6 @@ class TBranchBehaviour(StepBehaviour):
     def _edge_m(self, ctx: TickContext) -> float | None:
         """Odometry where the head is expected at the tee's edge (odometry starts at the pipe's entry)."""
         return None if self.tee is None else ctx.entry_odometry_m + self.tee.start_m
-
-    def _floor_m(self, ctx: TickContext) -> float:
-        """Odometry where the straight run to the tee begins: no search window reaches back past it."""
-        pipe = self.mission_ctx.pipe
-        if self.tee is None or pipe is None:
-            return -math.inf
-        return ctx.entry_odometry_m + run_start_m(lay_out(pipe), self.tee)
 
     def _params_for(self, raw: dict[str, Any], attempt: int) -> BaseModel:
         data = dict(raw)
@@ -216,24 +206,21 @@ class TBranchBehaviour(StepBehaviour):
                 self.policy, "omega_rad_s", self.attempt, self.params.trajectory.omega_rad_s
             )
             self.arm_m = odo
-            # where this approach gives up, fixed per attempt: with a pipe map search_m past the edge the map
-            # expects (every retry searches the same junction), without one search_m from arming
-            edge = self._approach_edge_m = self._edge_m(ctx)
-            if edge is not None and not self.pass_straight and (previous != "backoff" or self._search is None):
-                self._search = first_window(edge, self.tee.start_m if self.tee else 0.0, self.params.search_m,
-                                            self._floor_m(ctx))
-                if odo > self._search.start_m:  # the junction may be behind: back up to the window's start first
-                    self._reposition_m = self._search.backoff_to_m
-            self._trigger_m = None
-            end = self.arm_m + self.params.search_m if edge is None or self._search is None else self._search.end_m
+            # where this approach gives up: with a pipe map the end of its search window (engine/search_window.py:
+            # the odometry's uncertainty, re-anchored after each failed attempt), without one search_m from arming
+            self._approach_edge_m = self._edge_m(ctx)
+            end = self.arm_m + self.params.search_m if self.search is None else self.search.begin(
+                odo, ctx.entry_odometry_m, retry=previous == "backoff")
             self._search_end_m = end if self.window is None or self.window.end_m >= end else self.window.end_m
-            self.watch.reset(t, odo, 1.0 if self._reposition_m is None else -1.0)
+            backing = self.search is not None and self.search.backing_up(odo)  # the junction may be behind
+            self.watch.reset(t, odo, -1.0 if backing else 1.0)
             self.armed = False
-            if self._reposition_m is None and (self.window is None or odo >= self.window.start_m):
+            if not backing and (self.window is None or odo >= self.window.start_m):
                 self._arm(ctx, params)
         elif phase == "traverse":
             self.trigger_s = t
-            self._trigger_m = odo
+            if self.search is not None:
+                self.search.trigger_m = odo
             self.duration_s = trajectory_duration_s(self.omega_rad_s, self.params.trajectory.periods)
             self._tracking_bad_since = None
             self.watch.reset(t, odo, 1.0)
@@ -245,23 +232,14 @@ class TBranchBehaviour(StepBehaviour):
             self.end_attempt(ctx, False)
             self._backoff_from_m = odo
             self.backoff_target_m = odo - backoff_m
-            if self._search is not None:  # re-anchored on what this attempt saw, then back to before that window
-                stalled = odo if self._trigger_m is None and self.last_failure.startswith("approach_stalled") else None
-                self._search = retry_window(self._search, self.params.search_m, trigger_m=self._trigger_m,
-                                            stalled_m=stalled, extra_driven_m=2.0 * (self._reversed_m + backoff_m),
-                                            floor_m=self._floor_m(ctx))
-                self.backoff_target_m = min(self.backoff_target_m, self._search.backoff_to_m)
+            if self.search is not None:  # to before the next window, re-anchored on what this attempt saw
+                self.backoff_target_m = min(self.backoff_target_m, self.search.failed(odo, self.last_failure.startswith(
+                    "approach_stalled"), 2.0 * (self._reversed_m + backoff_m), ctx.entry_odometry_m))
             self.watch.reset(t, odo, -1.0)
             if self.detector is not None:
                 self.detector.reset()
-            ctx.event(
-                "retry",
-                step=self.index,
-                failed_attempt=self.attempt,
-                next_attempt=self.attempt + 1,
-                backoff_m=backoff_m,
-                reason=self.last_failure,
-            )
+            ctx.event("retry", step=self.index, failed_attempt=self.attempt, next_attempt=self.attempt + 1,
+                      backoff_m=backoff_m, reason=self.last_failure)
         if phase != "approach":
             ctx.delta_psi2_deg = ctx.detector_statistic = math.nan
 
@@ -320,13 +298,11 @@ class TBranchBehaviour(StepBehaviour):
                 return (self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m passing the tee"),
                         self.drive_command)
             return RUNNING, self.drive_command
-        if self._reposition_m is not None:  # backing up to the search window's start, the detector not yet armed
-            if odo > self._reposition_m:
-                if self.watch.stalled(ctx.t_s, odo):
-                    return (self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m backing up "
-                                      "to the search window"), self.backoff_command)
-                return RUNNING, self.backoff_command
-            self._reposition_m = None
+        if self.search is not None and self.search.reposition_m is not None:  # backing up to the window's start
+            if self.search.backing_up(odo):
+                stalled = self.watch.stalled(ctx.t_s, odo)
+                return (self.fail("approach_stalled", f"no progress for 1 s at {odo:.3f} m backing up to the window")
+                        if stalled else RUNNING), self.backoff_command
             self.watch.reset(ctx.t_s, odo, 1.0)
             if self.window is None:
                 self._arm(ctx, self.detector.params)
@@ -345,14 +321,8 @@ class TBranchBehaviour(StepBehaviour):
         ctx.delta_psi2_deg = getattr(self.detector, "delta_psi2_deg", math.nan)
         ctx.detector_statistic = getattr(self.detector, "statistic", math.nan)
         if detection is not None:
-            ctx.event(
-                "detection",
-                step=self.index,
-                attempt=self.attempt,
-                detector=detection.detector,
-                statistic=detection.statistic,
-                delta_psi2_deg=detection.delta_psi2_deg,
-            )
+            ctx.event("detection", step=self.index, attempt=self.attempt, detector=detection.detector,
+                      statistic=detection.statistic, delta_psi2_deg=detection.delta_psi2_deg)
             reason = f"{detection.detector}: statistic {detection.statistic:.3f} at {odo:.3f} m"
             return self.succeed("junction_detected", reason), command
         window_end = self._search_end_m  # set on entering the approach
