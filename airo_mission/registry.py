@@ -14,7 +14,7 @@ import os
 import re
 import sys
 from collections.abc import Iterable, Mapping
-from importlib.metadata import distributions, entry_points
+from importlib.metadata import distributions
 from typing import Any
 
 from airo_mission.errors import UnknownNameError
@@ -65,19 +65,38 @@ def plugin_distributions() -> dict[str, str]:
     Maps the canonical name to the name as the distribution spells it. Read from
     package metadata only: nothing is imported.
     """
-    found: dict[str, str] = {}
-    for dist in distributions():
-        if not any(ep.group.startswith(_GROUP_PREFIX) for ep in dist.entry_points):
-            continue
-        name = dist.metadata["Name"] or dist.name
-        key = canonical_distribution(name)
-        if key != PROJECT_DISTRIBUTION:
-            found.setdefault(key, name)
-    return found
+    return dict(_scan().plugins)
 
 
-#: group -> (signature of the installed distributions, [(name, value, providing distribution), ...])
-_SCANNED: dict[str, tuple[tuple[tuple[str, int], ...], list[tuple[str, str, str | None]]]] = {}
+class _Scan:
+    """Every ``airo_mission.*`` entry point of the installed distributions, read in one pass."""
+
+    def __init__(self) -> None:
+        #: group -> [(name, value, providing distribution), ...] in the order Python finds them
+        self.groups: dict[str, list[tuple[str, str, str | None]]] = {}
+        #: canonical name -> name, of the distributions other than this one that provide any
+        self.plugins: dict[str, str] = {}
+        seen: set[str] = set()
+        for dist in distributions():
+            # Most installed distributions have nothing for us: their entry_points.txt (if any) is
+            # read as text and skipped without parsing it or their metadata (~1 ms a hundred).
+            text = dist.read_text("entry_points.txt")
+            if not text or f"[{_GROUP_PREFIX}" not in text:
+                continue
+            name = dist.metadata["Name"] or dist.name
+            key = canonical_distribution(name)
+            if key in seen:  # the same distribution twice on sys.path: the first one found wins
+                continue
+            seen.add(key)
+            mine = [ep for ep in dist.entry_points if ep.group.startswith(_GROUP_PREFIX)]
+            for ep in mine:
+                self.groups.setdefault(ep.group, []).append((ep.name, ep.value, name))
+            if mine and key != PROJECT_DISTRIBUTION:
+                self.plugins.setdefault(key, name)
+
+
+#: (signature of the installed distributions, what they provide)
+_SCANNED: list[tuple[tuple[tuple[str, int], ...], _Scan]] = []
 
 
 def _installed_signature() -> tuple[tuple[str, int], ...]:
@@ -97,23 +116,25 @@ def _installed_signature() -> tuple[tuple[str, int], ...]:
     return tuple(sig)
 
 
-def _group_entry_points(group: str) -> list[tuple[str, str, str | None]]:
-    """The group's entry points as (name, value, distribution name), from the installed metadata.
+def _scan() -> _Scan:
+    """The installed distributions' entry points, kept until they change (:func:`_installed_signature`).
 
-    Scanning the metadata reads every installed distribution's files (~2-5 ms
-    a group with a hundred distributions, three groups per run: more than a
-    dry-run's ticks cost), so a scan is kept until the installed
-    distributions change (:func:`_installed_signature`). Registries stay
-    separate instances; only this read of the metadata is shared.
+    One pass over the installed metadata for every group and the plugin list
+    (a pass per group read every distribution's files each time: ~15 ms a
+    group with a hundred distributions, more than validating a mission).
+    Registries stay separate instances; only this read of the metadata is shared.
     """
     sig = _installed_signature()
-    cached = _SCANNED.get(group)
-    if cached is not None and cached[0] == sig:
-        return cached[1]
-    found = [(ep.name, ep.value, (ep.dist.metadata["Name"] or ep.dist.name) if ep.dist is not None else None)
-             for ep in entry_points(group=group)]
-    _SCANNED[group] = (sig, found)
-    return found
+    if _SCANNED and _SCANNED[0][0] == sig:
+        return _SCANNED[0][1]
+    scan = _Scan()
+    _SCANNED[:] = [(sig, scan)]
+    return scan
+
+
+def _group_entry_points(group: str) -> list[tuple[str, str, str | None]]:
+    """The group's entry points as (name, value, distribution name), from the installed metadata."""
+    return list(_scan().groups.get(group, ()))
 
 
 class PluginLoadError(UnknownNameError):

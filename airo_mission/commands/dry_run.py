@@ -208,7 +208,12 @@ def run_mission_command(
 
 
 def _with_sets(sets: dict[str, float]) -> Callable[[LoadedMission], LoadedMission]:
-    """``--set NAME=VALUE`` applied as ``campaign --set`` applies it (robot, noise, trajectory, threshold)."""
+    """``--set NAME=VALUE`` applied as ``campaign --set`` applies it (robot, noise, trajectory, threshold).
+
+    The campaign package (and numpy's statistics with it) is imported only when there is a ``--set``.
+    """
+    if not sets:
+        return lambda loaded: loaded
     from airo_mission.campaign.sweep import apply_parameter
 
     def prepare(loaded: LoadedMission) -> LoadedMission:
