@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -98,10 +99,13 @@ def test_same_mission_and_seed_give_identical_telemetry(tmp_path: Path) -> None:
 
 def test_the_mission_timeout_aborts(tmp_path: Path) -> None:
     path = tmp_path / "slow.yaml"
-    path.write_text(
-        "version: 1\nname: slow\nsafety: {mission_timeout_s: 2.0}\nsteps:\n  - straight: {distance_m: 1.0}\n"
-    )
-    result = execute(load_mission(path), record=False)
+    path.write_text("version: 1\nname: slow\nsteps:\n  - straight: {distance_m: 1.0}\n")
+    loaded = load_mission(path)
+    # validate refuses a written timeout shorter than the route's planned time (20 s here), so the
+    # engine's own timeout is tested on a mission changed after loading, as an application could
+    safety = loaded.mission.safety.model_copy(update={"mission_timeout_s": 2.0})
+    loaded = dataclasses.replace(loaded, mission=loaded.mission.model_copy(update={"safety": safety}))
+    result = execute(loaded, record=False)
     s = result.summary
     assert s["result"] == "aborted" and result.exit_code == 1
     assert "mission_timeout" in s["reason"]

@@ -37,6 +37,7 @@ from airo_mission.mission.model import (
 )
 from airo_mission.mission.positions import PathT, PositionMap, dotted, pydantic_errors
 from airo_mission.mission.registries import Registries, default_registries, installed_plugins
+from airo_mission.mission.timing import default_mission_timeout_s, route_planned_s
 from airo_mission.names import suggest
 from airo_mission.registry import (
     PROJECT_DISTRIBUTION,
@@ -301,6 +302,24 @@ def _options_holder(name: str, regs: Registries, path: PathT, rep: _Report) -> A
     return None
 
 
+def _route_time(parts: MissionParts, rep: _Report) -> None:
+    """A written ``mission_timeout_s`` shorter than the route's planned time aborts every run that goes well."""
+    safety, control = parts.safety, parts.control
+    if safety is None or control is None or "mission_timeout_s" not in safety.model_fields_set:
+        return
+    if not parts.steps or any(step is None for step in parts.steps):
+        return  # the route is not known in full: its steps' own errors come first
+    steps = [(step_kind(step), step_params(step)) for step in parts.steps if step is not None]
+    planned = route_planned_s(steps, control.speed_mps)
+    written = safety.mission_timeout_s
+    if written < planned:
+        rep.at(("safety", "mission_timeout_s"),
+               f"mission_timeout_s {_num(written)} s is shorter than the route's planned time of "
+               f"{planned:.0f} s (its steps at their speeds, first attempts): every run would abort; "
+               f"write at least {default_mission_timeout_s(planned):.0f} (1.5 x the planned time), "
+               "or leave it out to get that")
+
+
 def _plugins(data: dict[str, Any], rep: _Report) -> None:
     """``plugins:`` names installed plugin distributions, and covers every plugin name the mission uses.
 
@@ -361,5 +380,6 @@ def check_robot_and_plugins(
     _map_aware(parts, regs, rep)
     _plugin_steps(data, parts, regs, rep)
     _backend(parts, regs, rep)
+    _route_time(parts, rep)
     _plugins(data, rep)
     return robot, rep.items

@@ -29,6 +29,7 @@ from typing import Any
 from pydantic import BaseModel
 
 from airo_mission.errors import ErrorItem
+from airo_mission.mission.chainage import odometry_tolerance_m
 from airo_mission.mission.model import (
     BendParams,
     InspectParams,
@@ -210,6 +211,7 @@ def _tbranch(w: _Walk, p: TBranchParams, path: PathT) -> bool:
         w.error(path, f"{describe_feature(f)} is {gap:.2f} m ahead (the head is {_where(w.s)}),"
                 f" beyond search_m {p.search_m:g} m: drive closer with a straight step first "
                 "(the paper starts 0.2-0.3 m before the junction)")
+    _search_window(w, p, path, f)
     if p.exit != tee.exit:
         w.error((*path, "exit"), f"exit '{p.exit}' does not match {describe_feature(f)}, which "
                 f"leaves by the {tee.exit}", key=False)
@@ -224,6 +226,26 @@ def _tbranch(w: _Walk, p: TBranchParams, path: PathT) -> bool:
         return False
     w.s = after.start_m + p.settle_m
     return True
+
+
+def _search_window(w: _Walk, p: TBranchParams, path: PathT, tee: Feature) -> None:
+    """A written ``search_m`` smaller than the odometry tolerance at the tee: the window may end before it.
+
+    ``search_m`` is counted from the map's tee by odometry, which is up to
+    2 cm + 2 % of the chainage out (mission/chainage.py): 0.81 m at 39.5 m,
+    so a 0.5 m window ends before the real junction as often as not. The
+    value to write is the tolerance rounded up to the next 5 cm. A warning:
+    the engine widens its window itself; this is for the person.
+    """
+    if "search_m" not in p.model_fields_set:
+        return
+    tolerance = odometry_tolerance_m(tee.start_m)
+    if p.search_m + _EPS >= tolerance:
+        return
+    advice = math.ceil(tolerance * 20 - 1e-9) / 20
+    w.warn((*path, "search_m"), f"search_m {p.search_m:g} m is smaller than the odometry tolerance at "
+           f"{describe_feature(tee)} ({tolerance:.2f} m at {tee.start_m:.2f} m of chainage: 2 cm + 2 %): "
+           f"the window can end before the junction; write search_m: {advice:g}")
 
 
 def _return(w: _Walk, p: ReturnParams, path: PathT) -> bool:

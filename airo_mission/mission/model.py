@@ -31,7 +31,12 @@ from airo_mission.mission.backend_options import (
 )
 from airo_mission.mission.job import JobInfo
 from airo_mission.mission.pipe import StrictModel, check_version, single_key
-from airo_mission.mission.timing import default_timeout_s, traverse_s
+from airo_mission.mission.timing import (
+    default_mission_timeout_s,
+    default_timeout_s,
+    route_planned_s,
+    traverse_s,
+)
 
 __all__ = [
     "Mission",
@@ -387,6 +392,24 @@ class Mission(StrictModel):
                 step = step.model_copy(update={"tbranch": p.model_copy(update={"timeout_s": timeout})})
             steps.append(step)
         self.__dict__["steps"] = steps  # frozen model: set once, during validation
+        return self
+
+    def planned_s(self) -> float:
+        """Seconds the route takes as planned (mission/timing.py, ``route_planned_s``)."""
+        return route_planned_s([(step_kind(s), step_params(s)) for s in self.steps], self.control.speed_mps)
+
+    @model_validator(mode="after")
+    def _mission_timeout(self) -> Mission:
+        """Without ``safety.mission_timeout_s``: 1.5 × the route's planned time, at least 1800 s.
+
+        A fixed 1800 s cut any route over ~90 m at 0.05 m/s (a 100 m survey
+        validated, then aborted at 90 m). A written value shorter than the
+        planned time is reported by the loader (mission/limits.py), at its line.
+        """
+        if "mission_timeout_s" not in self.safety.model_fields_set:
+            timeout = default_mission_timeout_s(self.planned_s())
+            if timeout != self.safety.mission_timeout_s:
+                self.__dict__["safety"] = self.safety.model_copy(update={"mission_timeout_s": timeout})
         return self
     # Robot-dependent checks (speeds, torques, joint range against the profile
     # with its overrides) run in the loader, where each error gets its position.
