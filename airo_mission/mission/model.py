@@ -21,6 +21,7 @@ from pydantic import (
     model_validator,
 )
 
+from airo_mission.mission import timing
 from airo_mission.mission.backend_options import (
     BackendSpec,
     CanOptions,
@@ -31,35 +32,11 @@ from airo_mission.mission.backend_options import (
 )
 from airo_mission.mission.job import JobInfo
 from airo_mission.mission.pipe import StrictModel, check_version, single_key
-from airo_mission.mission.timing import (
-    default_mission_timeout_s,
-    default_timeout_s,
-    route_planned_s,
-    traverse_s,
-)
 
 __all__ = [
-    "Mission",
-    "OperatorPolicy",
-    "JobInfo",
-    "NoiseOptions",
-    "FaultInjection",
-    "SimOptions",
-    "CanOptions",
-    "ReplayOptions",
-    "BackendSpec",
-    "ControlDefaults",
-    "Safety",
-    "Trajectory",
-    "RetryPolicy",
-    "THRESHOLD_FIELDS",
-    "StraightParams",
-    "BendParams",
-    "TBranchParams",
-    "InspectParams",
-    "ReturnParams",
-    "Step",
-    "BUILTIN_STEP_KINDS",
+    "Mission", "OperatorPolicy", "JobInfo", "NoiseOptions", "FaultInjection", "SimOptions", "CanOptions",
+    "ReplayOptions", "BackendSpec", "ControlDefaults", "Safety", "Trajectory", "RetryPolicy", "THRESHOLD_FIELDS",
+    "StraightParams", "BendParams", "TBranchParams", "InspectParams", "ReturnParams", "Step", "BUILTIN_STEP_KINDS",
     "DEFAULT_DETECTOR",
 ]
 
@@ -386,9 +363,9 @@ class Mission(StrictModel):
             if isinstance(step, TBranchStep) and "timeout_s" not in step.tbranch.model_fields_set:
                 p = step.tbranch
                 adapt = p.retry.adapt
-                travel_s = traverse_s(p.trajectory.omega_rad_s, p.trajectory.periods,
+                travel_s = timing.traverse_s(p.trajectory.omega_rad_s, p.trajectory.periods,
                                       adapt.omega_rad_s if adapt is not None else None)
-                timeout = default_timeout_s(travel_s, p.settle_m, p.speed_mps or self.control.speed_mps)
+                timeout = timing.default_timeout_s(travel_s, p.settle_m, p.speed_mps or self.control.speed_mps)
                 step = step.model_copy(update={"tbranch": p.model_copy(update={"timeout_s": timeout})})
             steps.append(step)
         self.__dict__["steps"] = steps  # frozen model: set once, during validation
@@ -396,20 +373,14 @@ class Mission(StrictModel):
 
     def planned_s(self) -> float:
         """Seconds the route takes as planned (mission/timing.py, ``route_planned_s``)."""
-        return route_planned_s([(step_kind(s), step_params(s)) for s in self.steps], self.control.speed_mps)
+        return timing.route_planned_s([(step_kind(s), step_params(s)) for s in self.steps], self.control.speed_mps)
 
     @model_validator(mode="after")
     def _mission_timeout(self) -> Mission:
-        """Without ``safety.mission_timeout_s``: 1.5 × the route's planned time, at least 1800 s.
-
-        A fixed 1800 s cut any route over ~90 m at 0.05 m/s (a 100 m survey
-        validated, then aborted at 90 m). A written value shorter than the
-        planned time is reported by the loader (mission/limits.py), at its line.
-        """
+        """No ``safety.mission_timeout_s``: 1.5 x the planned time, at least 1800 s (mission/timing.py)."""
         if "mission_timeout_s" not in self.safety.model_fields_set:
-            timeout = default_mission_timeout_s(self.planned_s())
-            if timeout != self.safety.mission_timeout_s:
-                self.__dict__["safety"] = self.safety.model_copy(update={"mission_timeout_s": timeout})
+            timeout = timing.default_mission_timeout_s(self.planned_s())
+            self.__dict__["safety"] = self.safety.model_copy(update={"mission_timeout_s": timeout})
         return self
     # Robot-dependent checks (speeds, torques, joint range against the profile
     # with its overrides) run in the loader, where each error gets its position.

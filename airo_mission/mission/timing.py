@@ -75,7 +75,7 @@ def step_planned_s(kind: str, params: object, speed_mps: float, driven_m: float)
     and the settle; an ``inspect`` its dwell; a plugin step nothing (its
     time is the plugin's to know).
     """
-    speed = getattr(params, "speed_mps", None) or speed_mps
+    speed = float(getattr(params, "speed_mps", None) or speed_mps)
     if kind == "straight":
         distance = float(getattr(params, "distance_m", 0.0))
         return distance / speed, distance
@@ -89,8 +89,8 @@ def step_planned_s(kind: str, params: object, speed_mps: float, driven_m: float)
     if kind == "inspect":
         return float(getattr(params, "dwell_s", 0.0)), 0.0
     if kind == "return":
-        distance = getattr(params, "distance_m", None)
-        back = float(distance) if distance is not None else driven_m
+        written = getattr(params, "distance_m", None)
+        back = float(written) if written is not None else driven_m
         return back / speed, -back
     return 0.0, 0.0
 
