@@ -200,6 +200,18 @@ class SummaryReducer:
         self.ended_utc = e.get("ended_utc") if isinstance(e.get("ended_utc"), str) else None
 
     # ------------------------------------------------------------- the document
+    def _step_entries(self, now: float, *, killed: bool) -> list[dict[str, Any]]:
+        """The steps as the summary lists them; a killed run's running step ends ``interrupted`` at ``now``."""
+        entries = []
+        for i, rec in enumerate(self.steps):
+            result, reason, ended = rec.result, rec.reason, rec.ended_s
+            if killed and result == "running":
+                result, reason, ended = "interrupted", "run ended here", now
+            end = ended if ended is not None else (now if rec.started_s is not None else None)
+            entries.append(step_entry(i, rec.kind, result, reason, rec.attempts, rec.started_s, end,
+                                      list(rec.detections)))
+        return entries
+
     @property
     def ended(self) -> bool:
         return self.result is not None and self.exit_code is not None
@@ -219,20 +231,11 @@ class SummaryReducer:
         now = self.now_s()
         result, reason, exit_code = self.result, self.reason, self.exit_code
         killed = result is None
-        steps = [StepRecord(**{**r.__dict__, "detections": list(r.detections)}) for r in self.steps]
         if killed:
             result, exit_code = "interrupted", int(ExitCode.KILLED)
             reason = f"run ended without a final state (process killed?); rebuilt from {self.rows} telemetry rows"
-            for rec in steps:
-                if rec.result == "running":
-                    rec.result, rec.reason, rec.ended_s = "interrupted", "run ended here", now
         assert result is not None
-        entries = []
-        for i, rec in enumerate(steps):
-            end = rec.ended_s if rec.ended_s is not None else (now if rec.started_s is not None else None)
-            entries.append(
-                step_entry(i, rec.kind, rec.result, rec.reason, rec.attempts, rec.started_s, end, rec.detections)
-            )
+        entries = self._step_entries(now, killed=killed)
         distance = self.last_row_distance_m if self.last_row_distance_m is not None else self.last_event_distance_m
         t0 = self.t0_s if self.t0_s is not None else now
         n_ticks = self.ticks if self.ticks is not None else (ticks if ticks is not None else self.rows)
@@ -249,7 +252,7 @@ class SummaryReducer:
             seed=self.seed,
             extra={
                 "backend": self.backend,
-                "final_state": self.final_state if not killed else self.final_state,
+                "final_state": self.final_state,
                 "ticks": n_ticks,
                 "overruns": live.pop("overruns", None),
                 "distance_m": distance if distance is not None else 0.0,

@@ -1,9 +1,10 @@
 """What a live view shows, kept up to date by the run's observers at almost no cost per tick.
 
 :class:`Snapshot` is an observer: ``row`` keeps a reference to the newest
-row (nothing else per tick); ``event`` notes the few events a view needs
-(the armed detector's threshold, the last fault, holds, the last operator
-decision). A view reads it between ticks.
+row (nothing else per tick); ``event`` feeds the run's one fold
+(:class:`~airo_mission.engine.view.RunView`: the armed detector's threshold,
+faults and stops, holds, the last operator decision) and a short log. A view
+reads it between ticks.
 """
 
 from __future__ import annotations
@@ -12,59 +13,67 @@ import math
 from collections import deque
 from typing import Any
 
+from airo_mission.engine.view import RunView
+
 __all__ = ["Snapshot", "status_line"]
 
 
 class Snapshot:
-    """The run as a person would follow it: newest row plus what recent events said."""
+    """The run as a person would follow it: newest row plus the run's view (:class:`~airo_mission.engine.view.RunView`)."""
 
     def __init__(self, mission: str, kinds: list[str]) -> None:
         self.mission = mission
         self.kinds = kinds
         self.last_row: Any = None
-        self.threshold: tuple[str, float] | None = None  # (name, value) of the armed detector's threshold
-        self.detector = ""
-        self.attempt = 0
-        self.step: int | None = None
-        self.fault = ""
-        self.hold_reason = ""
-        self.result = ""
-        self.last_command = ""
+        self.view = RunView(kinds, live=True)
         self.log: deque[str] = deque(maxlen=8)
 
     def row(self, row: Any) -> None:
         self.last_row = row
 
     def event(self, e: dict[str, Any]) -> None:
+        self.view.event(e)
         name = e.get("event")
         if name in ("transition", "checkpoint", "phase_ended", "attempt_ended"):
             return
-        if name == "step_entered":
-            self.step, self.attempt = e.get("step"), int(e.get("attempt") or 1)
-        elif name == "attempt_started":
-            self.attempt = int(e.get("attempt") or self.attempt)
-        elif name == "detector_armed":
-            params = e.get("params") or {}
-            self.detector = str(e.get("detector", ""))
-            for key in ("threshold_deg", "threshold_sigma"):
-                if isinstance(params.get(key), int | float):
-                    self.threshold = (key, float(params[key]))
-                    break
-            else:
-                self.threshold = None
-        elif name in ("fault", "interrupted"):
-            self.fault = f"{e.get('kind')}: {e.get('reason')}"
-        elif name == "hold_started":
-            self.hold_reason = str(e.get("reason", ""))
-        elif name == "hold_ended":
-            self.hold_reason = ""
-        elif name == "operator_command":
-            verdict = "accepted" if e.get("accepted") else f"refused: {e.get('reason')}"
-            self.last_command = f"{e.get('command')} ({e.get('source')}) {verdict}"
-        elif name == "run_ended":
-            self.result = f"{e.get('result')} ({e.get('reason')})"
         t = e.get("t_s")
         self.log.append(f"{t:8.2f} s  {name}" if isinstance(t, int | float) else str(name))
+
+    # ------------------------------------------------------------- what the view folded
+    @property
+    def step(self) -> int | None:
+        step = self.view.current["step"]
+        return step if isinstance(step, int) else None
+
+    @property
+    def attempt(self) -> int:
+        return int(self.view.current["attempt"] or 0)
+
+    @property
+    def detector(self) -> str:
+        return self.view.detector
+
+    @property
+    def threshold(self) -> tuple[str, float] | None:
+        return self.view.threshold
+
+    @property
+    def fault(self) -> str:
+        """The newest fault or stop, in the words every view uses (``engine/view.py`` ``describe``)."""
+        return self.view.incidents[-1].text if self.view.incidents else ""
+
+    @property
+    def hold_reason(self) -> str:
+        return self.view.hold_reason
+
+    @property
+    def last_command(self) -> str:
+        return self.view.last_command
+
+    @property
+    def result(self) -> str:
+        result = self.view.current["result"]
+        return f"{result} ({self.view.end_reason})" if result else ""
 
     # ------------------------------------------------------------- views of it
     def signal(self) -> str:

@@ -26,36 +26,28 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from airo_mission.engine.view import FAULT_EVENTS, STOP_EVENTS, describe
 from airo_mission.escaping import csv_cell
 from airo_mission.mission.model import Mission, TBranchParams, step_kind, step_params
 from airo_mission.mission.pipe import PipeBend, PipeNetwork
 from airo_mission.telemetry.causes import AT_JUNCTION, CAUSES, FeatureSpan, failure_cause, lay_out
 
 __all__ = [
-    "Observation",
-    "FeatureSpan",
-    "CAUSES",
-    "AT_JUNCTION",
-    "COLUMNS",
-    "lay_out",
-    "failure_cause",
-    "observation_rows",
-    "save_observations",
-    "rows_to_csv",
-    "rows_to_json",
-    "OBSERVATIONS_CSV",
+    "Observation", "FeatureSpan", "CAUSES", "AT_JUNCTION", "COLUMNS", "lay_out", "failure_cause",
+    "observation_rows", "save_observations", "rows_to_csv", "rows_to_json", "OBSERVATIONS_CSV",
     "OBSERVATIONS_JSON",
 ]
 
 OBSERVATIONS_CSV = "observations.csv"
 OBSERVATIONS_JSON = "observations.json"
 
-#: The CSV columns, in order (also the keys of each JSON row).
-COLUMNS = ("t_s", "distance_m", "kind", "label", "step", "attempt", "cause", "detail")
+#: The CSV columns, in order (also the keys of each JSON row). ``map_distance_m``: where the pipe
+#: file puts the feature (a tee's edge, a bend's start) beside ``distance_m``, where the robot met it
+#: (a tee: the trigger's chainage); ``code`` and ``note``: an inspection stop's observation code and
+#: note, or an operator's note.
+COLUMNS = ("t_s", "distance_m", "kind", "label", "step", "attempt", "cause", "detail", "map_distance_m", "code",
+           "note")
 
-#: Events that stop or endanger a run (a fault of the robot, the sensors or the link).
-_FAULT_EVENTS = {"fault", "interrupted", "frames_lost", "brake_send_failed", "safe_stop_failed",
-                 "command_resend_failed"}
 _OPERATOR_COMMANDS_THAT_FAIL = {"retry", "skip", "abort"}
 
 
@@ -71,6 +63,9 @@ class Observation:
     attempt: int | None = None
     cause: str = ""
     detail: str = ""
+    map_distance_m: float | None = None
+    code: str = ""
+    note: str = ""
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -82,6 +77,10 @@ def _num(v: Any) -> float:
     except (TypeError, ValueError):
         return math.nan
     return f
+
+
+def _int(v: Any) -> int | None:
+    return v if isinstance(v, int) and not isinstance(v, bool) else None
 
 
 def _crossing(track: Sequence[tuple[float, float]], at_m: float) -> tuple[float, float] | None:
@@ -136,59 +135,80 @@ class _Fold:
     def event(self, e: dict[str, Any]) -> None:
         name = str(e.get("event", ""))
         t, d = _num(e.get("t_s")), _num(e.get("distance_m"))
-        step = e.get("step") if isinstance(e.get("step"), int) else None
-        if name == "run_started":
-            self.add(e, t, d, "start", "run started", detail=f"mission {e.get('mission', '?')}, seed {e.get('seed')}")
-        elif name == "resumed":
-            self.add(e, t, d, "start", "run resumed", step=e.get("step"), attempt=e.get("attempt"))
-        elif name == "inspection_started":
-            label = str(e.get("label", ""))
-            at = next((i for i in self.inspect_steps if self._inspect_label(i) == label), None)
-            if at is not None:
-                self.inspect_steps.remove(at)
-            self.add(e, t, d, "inspection", label, step=at, detail=f"stop of {_num(e.get('dwell_s')):g} s")
-        elif name == "detector_armed" and step is not None:
+        handler = _HANDLERS.get(name)
+        if handler is not None:
+            handler(self, e, t, d, _int(e.get("step")))
+        elif name in FAULT_EVENTS or name in STOP_EVENTS:
+            self.incident(e, name, t, d)
+        elif _int(e.get("step")) is not None and "reason" in e and "state" in e:
+            self.failure(e, name, t, d, e["step"])
+
+    # ------------------------------------------------------------- one handler per event name
+    def run_started(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
+        self.add(e, t, d, "start", "run started", detail=f"mission {e.get('mission', '?')}, seed {e.get('seed')}")
+
+    def resumed(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
+        self.add(e, t, d, "start", "run resumed", step=step, attempt=_int(e.get("attempt")))
+
+    def inspection(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
+        label = str(e.get("label", ""))
+        at = next((i for i in self.inspect_steps if self._inspect_label(i) == label), None)
+        if at is not None:
+            self.inspect_steps.remove(at)
+        self.add(e, t, d, "inspection", label, step=at, detail=f"stop of {_num(e.get('dwell_s')):g} s",
+                 code=str(e.get("code") or ""), note=str(e.get("note") or ""))
+
+    def armed(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
+        if step is not None:
             self.detection.pop(step, None)
+            self.detection_t.pop(step, None)
             self.attempts[step] = int(e.get("attempt") or 1)
-        elif name == "detection" and step is not None:
-            self.detection[step] = d
-            self.detection_t[step] = t
-        elif name == "operator_command":
-            self.operator(e, t, d)
-        elif name == "retry" and step is not None:
-            self.retry(e, step)
-        elif name == "retries_exhausted" and step is not None:
-            row = self.failed.get((step, int(e.get("attempts") or 0)))
-            if row is not None:
-                self.replace(row, detail=f"{row.detail}; retries exhausted, step aborted")
-            self.tee_not_passed(e, step, t, d)
-        elif name == "transition":
-            self.transition(e, t, d)
-        elif name in _FAULT_EVENTS:
-            what = e.get("kind") or e.get("error") or name
-            self.add(e, t, d, "fault", f"{name}: {what}" if what != name else name, step=step,
-                     detail=str(e.get("reason") or e.get("error") or ""))
-        elif name == "capture":
-            files = ", ".join(str(f) for f in e.get("files") or [])
-            if e.get("ok") is False:  # a failed capture is recorded with its reason (the mission went on)
-                files = f"{e.get('capture', 'capture')} failed: {e.get('message', '')}" + (f"; {files}" if files else "")
-            self.add(e, t, d, "capture", str(e.get("label", "capture")), step=step, detail=files)
-        elif step is not None and "reason" in e and "state" in e:
-            self.failure(e, name, t, d, step)
+
+    def detected(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
+        if step is not None:
+            self.detection[step], self.detection_t[step] = d, t
+
+    def phase_ended(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
+        """A tee passed straight has no detection event: its trigger is the approach's end (past the edge)."""
+        if step is not None and e.get("phase") == "approach" and e.get("trigger") == "junction_detected":
+            self.detection.setdefault(step, d)
+            self.detection_t.setdefault(step, t)
+
+    def exhausted(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
+        if step is None:
+            return
+        row = self.failed.get((step, int(e.get("attempts") or 0)))
+        if row is not None:
+            self.replace(row, detail=f"{row.detail}; retries exhausted, step aborted")
+        self.tee_not_passed(e, step, t, d)
+
+    def incident(self, e: dict[str, Any], name: str, t: float, d: float) -> None:
+        """A fault (kind ``fault``) or a stop that is not a normal end (kind ``stop``), in the words of RunView."""
+        kind = "fault" if name in FAULT_EVENTS else "stop"
+        what = e.get("kind") or e.get("error") or ""
+        self.add(e, t, d, kind, f"{name}: {what}" if what else name, step=_int(e.get("step")),
+                 detail=describe(e))
+
+    def capture(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
+        files = ", ".join(str(f) for f in e.get("files") or [])
+        if e.get("ok") is False:  # a failed capture is recorded with its reason (the mission went on)
+            files = f"{e.get('capture', 'capture')} failed: {e.get('message', '')}" + (f"; {files}" if files else "")
+        self.add(e, t, d, "capture", str(e.get("label", "capture")), step=step, detail=files)
 
     def _inspect_label(self, index: int) -> str:
         return str(getattr(self.step_params.get(index), "label", ""))
 
-    def operator(self, e: dict[str, Any], t: float, d: float) -> None:
+    def operator(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
         cmd = str(e.get("command", "?"))
         accepted = bool(e.get("accepted"))
         source = e.get("source") or "operator"
         detail = f"from {source}, " + ("accepted" if accepted else f"refused: {e.get('reason') or 'no reason given'}")
         args = e.get("args")
+        note = ""
         if cmd == "note" and isinstance(args, dict) and args.get("text"):
-            detail = f"{args['text']} ({detail})"
-        step = e.get("step") if isinstance(e.get("step"), int) else None
-        self.add(e, t, d, "operator", cmd, step=step, detail=detail)
+            note = str(args["text"])
+            detail = f"{note} ({detail})"
+        self.add(e, t, d, "operator", cmd, step=step, detail=detail, note=note)
         if accepted and cmd in _OPERATOR_COMMANDS_THAT_FAIL:
             for s in ([step] if step is not None else list(self.attempts)):
                 self.pending_operator[s] = cmd
@@ -213,11 +233,12 @@ class _Fold:
         self.rows.append(row)
         self.failed[(step, attempt)] = row
 
-    def retry(self, e: dict[str, Any], step: int) -> None:
+    def retry(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
+        if step is None:
+            return
         failed = int(e.get("failed_attempt") or 0)
         row = self.failed.get((step, failed))
         if row is None:  # a retry without its failure event (an operator's retry, say)
-            t, d = _num(e.get("t_s")), _num(e.get("distance_m"))
             cause = "operator" if self.pending_operator.pop(step, None) else "unknown"
             row = Observation(t, d, "failed attempt", f"attempt {failed} failed: {cause}", step, failed, cause,
                               str(e.get("reason", "")))
@@ -234,7 +255,7 @@ class _Fold:
             if r is row:
                 self.failed[key] = new
 
-    def transition(self, e: dict[str, Any], t: float, d: float) -> None:
+    def transition(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
         src, dest, trig = str(e.get("from", "")), str(e.get("to", "")), str(e.get("trigger", ""))
         if dest in ("completed", "aborted", "faulted", "interrupted"):
             self.add(e, t, d, "end", f"run {dest}", detail=str(e.get("reason", "")))
@@ -243,19 +264,19 @@ class _Fold:
             return
         step = int(src[4:].split("_", 1)[0])
         tee = self.step_tee.get(step)
-        det = self.detection.get(step, d)
-        t = self.detection_t.get(step, t)
+        det = self.detection.get(step)
+        at, t_at = (det, self.detection_t.get(step, t)) if det is not None else (d, t)
         attempts = self.attempts.get(step, 1)
         exit_leg = self.step_exit.get(step, "?")
-        detail = f"found at {_fmt_m(det)}"
+        detail = (f"detected at {_fmt_m(at)}" if det is not None else "no trigger recorded") + f", settled at {_fmt_m(d)}"
         if tee is not None:
             self.tee_rows.add(tee.index)
             p = tee.params
             detail = (f"entered from the {p.entry} line, left by the {p.exit}; " + detail
                       + f"; at {_fmt_m(tee.start_m)} by the pipe file")
         label = f"tee, exit {exit_leg} taken"
-        self.rows.append(Observation(t, det, "tee", label, step, attempts, "",
-                                     f"{attempts} attempt(s); {detail}"))
+        self.rows.append(Observation(t_at, at, "tee", label, step, attempts, "", f"{attempts} attempt(s); {detail}",
+                                     tee.start_m if tee is not None else None))
 
     def tee_not_passed(self, e: dict[str, Any], step: int, t: float, d: float) -> None:
         """A T-branch step that ran out of attempts: its tee is in the table too, as not passed."""
@@ -268,7 +289,8 @@ class _Fold:
             self.tee_rows.add(tee.index)
             detail += f"; entered from the {tee.params.entry} line; at {_fmt_m(tee.start_m)} by the pipe file"
         label = f"tee, exit {self.step_exit.get(step, '?')} not taken"
-        self.rows.append(Observation(t, d, "tee", label, step, attempts, "", detail))
+        self.rows.append(Observation(t, d, "tee", label, step, attempts, "", detail,
+                                     tee.start_m if tee is not None else None))
 
     def features(self, track: Sequence[tuple[float, float]]) -> None:
         """Bends (and tees no T-branch step went through) where odometry first reaches them."""
@@ -285,7 +307,22 @@ class _Fold:
             else:
                 label = f"tee, {p.exit} line ahead"
                 detail = f"entered from the {p.entry} line; pipe segment {span.index}"
-            self.rows.append(Observation(hit[0], hit[1], span.kind, label, detail=detail))
+            self.rows.append(Observation(hit[0], hit[1], span.kind, label, detail=detail, map_distance_m=span.start_m))
+
+
+_HANDLERS = {
+    "run_started": _Fold.run_started,
+    "resumed": _Fold.resumed,
+    "inspection_started": _Fold.inspection,
+    "detector_armed": _Fold.armed,
+    "detection": _Fold.detected,
+    "phase_ended": _Fold.phase_ended,
+    "operator_command": _Fold.operator,
+    "retry": _Fold.retry,
+    "retries_exhausted": _Fold.exhausted,
+    "transition": _Fold.transition,
+    "capture": _Fold.capture,
+}
 
 
 def observation_rows(
@@ -317,14 +354,25 @@ def observation_rows(
     return sorted(fold.rows, key=lambda r: (order.get(r.kind, 1), r.t_s if math.isfinite(r.t_s) else 0.0))
 
 
+def _m(v: float | None) -> str:
+    return "" if v is None or not math.isfinite(v) else f"{v:.3f}"
+
+
 def rows_to_csv(rows: Sequence[Observation]) -> str:
-    """The table as CSV text (millimetre distances, centisecond times)."""
+    """The table as CSV text (millimetre distances, centisecond times); text cells neutralised for spreadsheets.
+
+    Labels, notes and codes come from mission files and people: a cell that
+    would start a formula (``= + - @``, a tab) is written with a leading
+    ``'`` (:func:`airo_mission.escaping.csv_cell`).
+    """
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(COLUMNS)
     for r in rows:
-        w.writerow([csv_cell(c) for c in (f"{r.t_s:.2f}", f"{r.distance_m:.3f}", r.kind, r.label,  # no formulas
-                    "" if r.step is None else r.step, "" if r.attempt is None else r.attempt, r.cause, r.detail)])
+        w.writerow([f"{r.t_s:.2f}", f"{r.distance_m:.3f}", *(csv_cell(x) for x in (r.kind, r.label)),
+                    "" if r.step is None else r.step, "" if r.attempt is None else r.attempt,
+                    *(csv_cell(x) for x in (r.cause, r.detail)), _m(r.map_distance_m),
+                    *(csv_cell(x) for x in (r.code, r.note))])
     return buf.getvalue()
 
 

@@ -2,7 +2,9 @@
 
 The runner's session writes ``summary.json`` at the end of a run from the
 summary reducer (:mod:`airo_mission.engine.reducer`), a fold over the run's
-events and rows. A run killed with SIGKILL (or a host that lost power) leaves
+events and rows; here the same fold (:func:`airo_mission.engine.view.fold`,
+whose ``RunView`` is that reducer and the rest of what views show) reads them
+back. A run killed with SIGKILL (or a host that lost power) leaves
 ``telemetry.csv`` (flushed every 20 rows, i.e. at most 1 s at risk) and
 ``events.jsonl`` (flushed on every event) behind; this module feeds them to
 the same reducer, so a completed run's rebuilt summary equals its live one in
@@ -27,7 +29,7 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
-from airo_mission.engine.reducer import SummaryReducer
+from airo_mission.engine.view import fold
 from airo_mission.errors import ConfigError
 from airo_mission.telemetry.record import read_run_events, read_telemetry
 from airo_mission.telemetry.run_dir import MISSION_FILE, SUMMARY_FILE
@@ -127,13 +129,8 @@ def read_run_files(run_dir: Path) -> RunFiles:
 def rebuild_summary(run_dir: Path) -> dict[str, Any]:
     """The summary document of the run in ``run_dir``, folded from its events and telemetry rows."""
     files = read_run_files(run_dir)
-    reducer = SummaryReducer()
-    for record in files.events:
-        reducer.event(record)
-    row = SimpleNamespace(t_s=0.0, odometry_m=0.0)
-    for t, d in zip(files.t_s, files.odometry_m, strict=True):
-        row.t_s, row.odometry_m = t, d
-        reducer.row(row)
+    last = SimpleNamespace(t_s=files.t_s[-1], odometry_m=files.odometry_m[-1]) if files.t_s else None
+    reducer = fold(files.events, last, rows=len(files.t_s))  # summary.json is the RunView of the records
     if not reducer.mission:
         reducer.mission = files.mission_name
     prev = files.previous or {}

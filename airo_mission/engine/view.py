@@ -1,0 +1,255 @@
+"""``RunView`` = fold(events, last row): what every reader of a run shows, folded once.
+
+The summary (``summary.json``, :class:`~airo_mission.engine.reducer.SummaryReducer`
+is the summary part of this fold), the console's state document
+(``operator/console/fold.py``), the terminal view (``operator/snapshot.py``),
+the observations (``telemetry/observations.py``), the report and the
+campaign read what a run did from here, so they name the same faults, the
+same stops, the same notes and the same detections.
+
+One set of fault kinds: :data:`FAULT_EVENTS` are faults of the robot, its
+sensors, its link or the record (a run that has one did not go as planned
+for a reason outside the mission); :data:`STOP_EVENTS` are stops that are
+not a normal end (Ctrl-C or SIGTERM, the operator's brake, a hold that timed
+out). A Ctrl-C is a stop, never a fault. :func:`describe` gives the one text
+of either, used everywhere.
+
+Usage::
+
+    view = fold(events, last_row)     # a finished run (the run directory's records)
+    view = RunView(); view.event(e)   # live: an observer of the session
+    view.summary()                    # the summary.json document
+    view.faults, view.stops, view.notes, view.inspections, view.detections, view.current
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from airo_mission.engine.reducer import SummaryReducer
+
+__all__ = ["RunView", "fold", "Incident", "Note", "Inspection", "FAULT_EVENTS", "STOP_EVENTS", "describe",
+           "split_state"]
+
+#: faults of the robot, its sensors, its link or the record
+FAULT_EVENTS = frozenset({"fault", "frames_lost", "brake_send_failed", "safe_stop_failed", "command_resend_failed",
+                          "recording_failed"})
+#: stops that are not a normal end
+STOP_EVENTS = frozenset({"interrupted", "operator_brake", "hold_timeout"})
+#: how many faults and stops a live view keeps (a finished run's fold keeps every one)
+_LIVE_KEEP = 20
+
+
+def _num(v: Any) -> float:
+    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) else math.nan
+
+
+def describe(e: dict[str, Any]) -> str:
+    """The one text of a fault or a stop: ``fault: over_torque 5.36 Nm``, ``interrupted: sigint: ...``."""
+    name = str(e.get("event", ""))
+    what = e.get("kind") or e.get("error") or ""
+    reason = e.get("reason") or ""
+    text = ": ".join(str(p) for p in (name, what, reason) if p)
+    return text
+
+
+@dataclass(frozen=True, slots=True)
+class Incident:
+    """A fault or a stop, where and when it happened."""
+
+    t_s: float
+    distance_m: float
+    event: str
+    kind: str
+    reason: str
+    step: int | None
+    text: str
+
+    @property
+    def is_fault(self) -> bool:
+        return self.event in FAULT_EVENTS
+
+
+@dataclass(frozen=True, slots=True)
+class Note:
+    """An operator's note (``note`` command), at its chainage."""
+
+    t_s: float
+    distance_m: float
+    text: str
+    source: str
+    step: int | None
+
+
+@dataclass(frozen=True, slots=True)
+class Inspection:
+    """An inspection stop with its observation code and note (either may be empty)."""
+
+    t_s: float
+    distance_m: float
+    label: str
+    dwell_s: float
+    code: str
+    note: str
+
+
+def split_state(state: str) -> tuple[int | None, str | None]:
+    """``step1_approach`` -> (1, "approach"); ``completed`` -> (None, None)."""
+    if not state.startswith("step"):
+        return None, None
+    head, _, phase = state[4:].partition("_")
+    if not head.isdigit():
+        return None, None
+    return int(head), phase or None
+
+
+class RunView(SummaryReducer):
+    """The fold of a run's events (and its newest row): the summary and what every view shows.
+
+    ``live=True`` keeps only the newest :data:`_LIVE_KEEP` faults and stops
+    (a live view runs for hours); a finished run's fold keeps all.
+    """
+
+    def __init__(self, kinds: list[str] | None = None, *, live: bool = False) -> None:
+        super().__init__()
+        self.kinds = list(kinds or [])
+        self.live = live
+        self.incidents: list[Incident] = []
+        self.notes: list[Note] = []
+        self.inspections: list[Inspection] = []
+        #: (step, attempt) -> the detection event of that attempt
+        self.detections: dict[tuple[int, int], dict[str, Any]] = {}
+        self.detector = ""
+        self.threshold: tuple[str, float] | None = None  # (name, value) of the armed detector's threshold
+        self.hold_reason = ""
+        self.last_command = ""
+        self.end_reason = ""
+        self.current: dict[str, Any] = {"t_s": None, "distance_m": None, "state": "idle", "step": None,
+                                        "kind": None, "phase": None, "attempt": 0, "held": False, "result": None}
+
+    # ------------------------------------------------------------- derived lists
+    @property
+    def faults(self) -> list[Incident]:
+        return [i for i in self.incidents if i.is_fault]
+
+    @property
+    def stops(self) -> list[Incident]:
+        return [i for i in self.incidents if not i.is_fault]
+
+    # ------------------------------------------------------------- the fold
+    def event(self, e: dict[str, Any]) -> None:
+        super().event(e)
+        name = e.get("event")
+        handler = _VIEW_HANDLERS.get(name) if isinstance(name, str) else None
+        if handler is not None:
+            handler(self, e)
+        elif name in FAULT_EVENTS or name in STOP_EVENTS:
+            self._incident(e)
+
+    def _incident(self, e: dict[str, Any]) -> None:
+        step = e.get("step") if isinstance(e.get("step"), int) else None
+        self.incidents.append(Incident(_num(e.get("t_s")), _num(e.get("distance_m")), str(e.get("event")),
+                                       str(e.get("kind") or e.get("error") or ""), str(e.get("reason") or ""),
+                                       step, describe(e)))
+        if self.live:
+            del self.incidents[:-_LIVE_KEEP]
+
+    def _v_run_started(self, e: dict[str, Any]) -> None:
+        kinds = e.get("steps")
+        if isinstance(kinds, list):
+            self.kinds = [str(k) for k in kinds]
+        self._state(e)
+
+    def _v_transition(self, e: dict[str, Any]) -> None:
+        state = str(e.get("to", self.current["state"]))
+        step, phase = split_state(state)
+        kind = self.kinds[step] if step is not None and 0 <= step < len(self.kinds) else None
+        self._state(e, state=state, step=step, phase=phase, kind=kind)
+
+    def _v_attempt(self, e: dict[str, Any]) -> None:
+        if isinstance(e.get("attempt"), int):
+            self._state(e, attempt=e["attempt"])
+
+    def _v_hold_started(self, e: dict[str, Any]) -> None:
+        self.hold_reason = str(e.get("reason", ""))
+        self._state(e, held=True)
+
+    def _v_hold_ended(self, e: dict[str, Any]) -> None:
+        self.hold_reason = ""
+        self._state(e, held=False)
+
+    def _v_detector_armed(self, e: dict[str, Any]) -> None:
+        self.detector = str(e.get("detector", ""))
+        params = e.get("params")
+        params = params if isinstance(params, dict) else {}
+        self.threshold = None
+        for key in ("threshold_deg", "threshold_sigma"):
+            value = params.get(key)
+            if isinstance(value, int | float) and not isinstance(value, bool):
+                self.threshold = (key, float(value))
+                break
+
+    def _v_detection(self, e: dict[str, Any]) -> None:
+        step, attempt = e.get("step"), e.get("attempt")
+        if isinstance(step, int) and isinstance(attempt, int):
+            self.detections[(step, attempt)] = e
+
+    def _v_operator_command(self, e: dict[str, Any]) -> None:
+        verdict = "accepted" if e.get("accepted") else f"refused: {e.get('reason')}"
+        self.last_command = f"{e.get('command')} ({e.get('source')}) {verdict}"
+        args = e.get("args")
+        if e.get("command") == "note" and e.get("accepted") and isinstance(args, dict) and args.get("text"):
+            step = e.get("step") if isinstance(e.get("step"), int) else self.current["step"]
+            self.notes.append(Note(_num(e.get("t_s")), _num(e.get("distance_m")), str(args["text"]),
+                                   str(e.get("source") or "operator"), step))
+
+    def _v_inspection_started(self, e: dict[str, Any]) -> None:
+        self.inspections.append(Inspection(_num(e.get("t_s")), _num(e.get("distance_m")), str(e.get("label", "")),
+                                           _num(e.get("dwell_s")), str(e.get("code") or ""),
+                                           str(e.get("note") or "")))
+
+    def _v_run_ended(self, e: dict[str, Any]) -> None:
+        self.end_reason = str(e.get("reason", ""))
+        self._state(e, result=e.get("result"), state=str(e.get("final_state", self.current["state"])), held=False)
+
+    def _state(self, e: dict[str, Any], **changes: Any) -> None:
+        cur = {**self.current, **changes}
+        t, d = _num(e.get("t_s")), _num(e.get("distance_m"))
+        cur["t_s"] = t if math.isfinite(t) else None
+        cur["distance_m"] = d if math.isfinite(d) else None
+        self.current = cur
+
+
+_VIEW_HANDLERS = {
+    "run_started": RunView._v_run_started,
+    "transition": RunView._v_transition,
+    "step_entered": RunView._v_attempt,
+    "attempt_started": RunView._v_attempt,
+    "hold_started": RunView._v_hold_started,
+    "hold_ended": RunView._v_hold_ended,
+    "detector_armed": RunView._v_detector_armed,
+    "detection": RunView._v_detection,
+    "operator_command": RunView._v_operator_command,
+    "inspection_started": RunView._v_inspection_started,
+    "run_ended": RunView._v_run_ended,
+}
+assert not (set(_VIEW_HANDLERS) & (FAULT_EVENTS | STOP_EVENTS))  # every fault and stop is an incident
+
+
+def fold(events: Iterable[dict[str, Any]], last_row: Any = None, *, rows: int | None = None) -> RunView:
+    """The view of a finished (or killed) run: its events folded, its newest row (``t_s``, ``odometry_m``) given.
+
+    ``rows``: how many telemetry rows the run has (the summary's ``ticks``
+    when no ``run_ended`` says it).
+    """
+    view = RunView()
+    for e in events:
+        view.event(e)
+    if last_row is not None:
+        view.newest_row(last_row)
+    if rows is not None:
+        view.rows = rows
+    return view
