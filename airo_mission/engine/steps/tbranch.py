@@ -44,11 +44,12 @@ from airo_mission.detection.base import Detector, detector_sample
 from airo_mission.engine.context import MissionContext, TickContext
 from airo_mission.engine.preemption import NOW, Preempt, after, refuse
 from airo_mission.engine.retry import attempt_value
+from airo_mission.engine.search_window import ApproachSearch, run_start_m
 from airo_mission.engine.status import RUNNING, Outcome, Status
 from airo_mission.engine.steps.arming import ArmWindow, arm_window, budget_params, noise_sigma_deg
 from airo_mission.engine.steps.base import ProgressWatch, StepBehaviour, StepSpec
 from airo_mission.errors import ConfigError
-from airo_mission.mission.chainage import FeatureSpan, odometry_tolerance_m, tee_spans
+from airo_mission.mission.chainage import FeatureSpan, lay_out, tee_spans
 from airo_mission.mission.model import THRESHOLD_FIELDS, TBranchParams, step_kind
 
 __all__ = ["TBranchBehaviour", "TRACKING_GRACE_S", "TRAVERSE_TORQUE_FRACTION", "RETRYABLE"]
@@ -58,9 +59,6 @@ TRACKING_GRACE_S = 0.5
 #: In angle control, |τ3| above this fraction of safety.max_joint_torque_nm means the
 #: joint is blocked (a passing traverse on the simulator stays near |τ3d|, ~1 Nm).
 TRAVERSE_TORQUE_FRACTION = 0.5
-
-#: A retry backs off to this far before the tee's edge (plus the odometry tolerance) so it meets the same edge.
-REAPPROACH_M = 0.05
 
 
 #: Why a retry, abort or skip waits for the traverse's end (measured on main 9709898: a back-off or an
@@ -156,6 +154,8 @@ class TBranchBehaviour(StepBehaviour):
         #: the approach's expected edge (odometry) and where it stops searching, set on entering it
         self._approach_edge_m: float | None = None
         self._search_end_m = math.inf
+        self.search = None if self.tee is None or self.pass_straight or mission_ctx.pipe is None else ApproachSearch(
+            self.tee.start_m, run_start_m(lay_out(mission_ctx.pipe), self.tee), params.search_m)  # search_window.py
         self.trigger_s = 0.0
         self.start_m = 0.0
         self.backoff_target_m = 0.0
@@ -215,6 +215,8 @@ class TBranchBehaviour(StepBehaviour):
             self._enter_approach(ctx, previous == "backoff")
         elif phase == "traverse":
             self.trigger_s = t
+            if self.search is not None:
+                self.search.trigger_m = odo
             self.duration_s = trajectory_duration_s(self.omega_rad_s, self.params.trajectory.periods)
             self._tracking_bad_since = None
             self.watch.reset(t, odo, 1.0)
@@ -226,10 +228,10 @@ class TBranchBehaviour(StepBehaviour):
         if phase != "approach":
             ctx.delta_psi2_deg = ctx.detector_statistic = math.nan
 
-    def _enter_approach(self, ctx: TickContext, after_backoff: bool) -> None:
-        """A new approach: the next attempt after a back-off; this attempt's detector, ω and search end."""
+    def _enter_approach(self, ctx: TickContext, retry: bool) -> None:
+        """A new approach (the next attempt after a back-off): this attempt's detector, ω and search window."""
         t, odo = ctx.t_s, ctx.odometry_m
-        if after_backoff:
+        if retry:
             self.start_attempt(self.attempt + 1, ctx)
             self._reversed_m += max(0.0, self._backoff_from_m - odo)
         params = self.detector_params(self.attempt)
@@ -247,37 +249,33 @@ class TBranchBehaviour(StepBehaviour):
             self.policy, "omega_rad_s", self.attempt, self.params.trajectory.omega_rad_s
         )
         self.arm_m = odo
-        # where this approach gives up, fixed per attempt: with a pipe map search_m past the edge the map
-        # expects (every retry searches the same junction), without one search_m from arming
-        edge = self._approach_edge_m = self._edge_m(ctx)
-        end = self.arm_m + self.params.search_m if edge is None else edge + self.params.search_m
+        # where this approach gives up: with a pipe map the end of its search window (engine/search_window.py:
+        # the odometry's uncertainty, re-anchored after each failed attempt), without one search_m from arming
+        self._approach_edge_m = self._edge_m(ctx)
+        end = self.arm_m + self.params.search_m if self.search is None else self.search.begin(
+            odo, ctx.entry_odometry_m, retry=retry)
         self._search_end_m = end if self.window is None or self.window.end_m >= end else self.window.end_m
-        self.watch.reset(t, odo, 1.0)
+        backing = self.search is not None and self.search.backing_up(odo)  # the junction may be behind
+        self.watch.reset(t, odo, -1.0 if backing else 1.0)
         self.armed = False
-        if self.window is None or odo >= self.window.start_m:
+        if not backing and (self.window is None or odo >= self.window.start_m):
             self._arm(ctx, params)
 
     def _enter_backoff(self, ctx: TickContext, ending: Outcome | None) -> None:
-        """The attempt failed (``ending``): it ends here; reverse to before the junction."""
+        """The attempt failed (``ending``, its outcome): it ends here; reverse to before the next window."""
         odo = ctx.odometry_m
         backoff_m = attempt_value(self.policy, "backoff_m", self.attempt, self.policy.backoff_m)
         self.end_attempt(ctx, False, ending)
         self._backoff_from_m = odo
         self.backoff_target_m = odo - backoff_m
-        edge = self._edge_m(ctx)
-        if edge is not None:  # always back to before the same junction, whatever the back-off
-            self.backoff_target_m = min(self.backoff_target_m, edge - REAPPROACH_M - odometry_tolerance_m(edge))
+        if self.search is not None:  # to before the next window, re-anchored on what this attempt saw
+            self.backoff_target_m = min(self.backoff_target_m, self.search.failed(odo, self.last_failure.startswith(
+                "approach_stalled"), 2.0 * (self._reversed_m + backoff_m), ctx.entry_odometry_m))
         self.watch.reset(ctx.t_s, odo, -1.0)
         if self.detector is not None:
             self.detector.reset()
-        ctx.event(
-            "retry",
-            step=self.index,
-            failed_attempt=self.attempt,
-            next_attempt=self.attempt + 1,
-            backoff_m=backoff_m,
-            reason=self.last_failure,
-        )
+        ctx.event("retry", step=self.index, failed_attempt=self.attempt, next_attempt=self.attempt + 1,
+                  backoff_m=backoff_m, reason=self.last_failure)
 
     def _arm(self, ctx: TickContext, params: BaseModel) -> None:
         """Arm the detector now (on entering the approach, or the window): the ``detector_armed`` event."""
@@ -333,6 +331,14 @@ class TBranchBehaviour(StepBehaviour):
         edge = self._approach_edge_m
         if self.pass_straight and edge is not None and self.tee is not None:
             return self._pass_tee(odo, edge, self.tee.length_m, ctx)
+        if self.search is not None and self.search.reposition_m is not None:  # backing up to the window's start
+            if self.search.backing_up(odo):
+                stalled = self.watch.stalled(ctx.t_s, odo)
+                return (self.fail("approach_stalled", f"no progress for 1 s at {odo:.3f} m backing up to the window")
+                        if stalled else RUNNING), self.backoff_command
+            self.watch.reset(ctx.t_s, odo, 1.0)
+            if self.window is None:
+                self._arm(ctx, self.detector.params)
         window = self.window
         command = self.drive_command
         if window is not None:
@@ -348,14 +354,8 @@ class TBranchBehaviour(StepBehaviour):
         ctx.delta_psi2_deg = getattr(self.detector, "delta_psi2_deg", math.nan)
         ctx.detector_statistic = getattr(self.detector, "statistic", math.nan)
         if detection is not None:
-            ctx.event(
-                "detection",
-                step=self.index,
-                attempt=self.attempt,
-                detector=detection.detector,
-                statistic=detection.statistic,
-                delta_psi2_deg=detection.delta_psi2_deg,
-            )
+            ctx.event("detection", step=self.index, attempt=self.attempt, detector=detection.detector,
+                      statistic=detection.statistic, delta_psi2_deg=detection.delta_psi2_deg)
             reason = f"{detection.detector}: statistic {detection.statistic:.3f} at {odo:.3f} m"
             return self.succeed("junction_detected", reason), command
         window_end = self._search_end_m  # set on entering the approach
