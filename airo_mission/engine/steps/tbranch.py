@@ -350,6 +350,12 @@ class TBranchBehaviour(StepBehaviour):
                     return RUNNING, command
                 self._arm(ctx, self.detector.params)
             command = self.window_command
+        return self._search(frame, ctx, command)
+
+    def _search(self, frame: SensorFrame, ctx: TickContext, command: Command) -> tuple[Status, Command]:
+        """The armed detector's sample of this tick: a detection, a missed junction, a stall, or on."""
+        assert self.detector is not None
+        odo, window = frame.odometry_m, self.window
         detection = self.detector.update(detector_sample(ctx.t_s, frame.psi1_deg, frame.psi2_deg, ctx.tau3_nm, odo))
         ctx.delta_psi2_deg = getattr(self.detector, "delta_psi2_deg", math.nan)
         ctx.detector_statistic = getattr(self.detector, "statistic", math.nan)
