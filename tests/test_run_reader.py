@@ -274,3 +274,68 @@ def test_exit_codes_are_defined_once() -> None:
     offenders = [str(p.relative_to(ROOT)) for p in sorted((ROOT / "airo_mission").rglob("*.py"))
                  if p.name != "exit_codes.py" and pattern.search(p.read_text(encoding="utf-8"))]
     assert offenders == []
+
+
+# ------------------------------------------------------------------ segments
+
+
+def _resumed_run(tmp_path: Path) -> Path:
+    from airo_mission.engine.signals import StopRequest
+
+    class StopAt(StopRequest):
+        def __init__(self) -> None:
+            super().__init__()
+            self.polls = 0
+
+        @property
+        def requested(self) -> bool:
+            self.polls += 1
+            if self.polls >= 250 and self.signum is None:
+                self.signum = 2  # course A at 12.45 s: in the T-branch, after the checkpoint at 5.1 s
+            return self.signum is not None
+
+    out = tmp_path / "resumed"
+    mission = load_mission(MISSIONS / "course-A.yaml")
+    assert execute(mission, backend_name="sim", seed=1, out_dir=out, stop=StopAt()).result == "interrupted"
+    assert execute(mission, backend_name="sim", resume=out).result == "completed"
+    return out
+
+
+def test_a_resumed_run_reads_as_one_run_in_time_order_with_distance_as_driven(tmp_path: Path) -> None:
+    from airo_mission.report.inputs import write_observations
+    from airo_mission.telemetry.record import driven_distance_m, segment_starts
+
+    out = _resumed_run(tmp_path)
+    log = read_events(out)
+    ident = run_identity(log)
+    assert ident.segments == 2
+    t = read_telemetry(out, columns=("t_s", "odometry_m"))
+    times, odo = list(t.columns["t_s"]), list(t.columns["odometry_m"])
+    (start,) = segment_starts(log.events, times)
+    jump = odo[start] - odo[start - 1]
+    assert jump < -0.1  # the simulator put the robot back to the checkpoint
+    naive = sum(abs(b - a) for a, b in zip(odo, odo[1:], strict=False))
+    assert driven_distance_m(odo, [start]) == pytest.approx(naive - abs(jump))
+    rows = write_observations(out)
+    assert [r.t_s for r in rows[1:-1]] == sorted(r.t_s for r in rows[1:-1])  # in time order across the resume
+    assert [r.kind for r in rows].count("end") == 1 and rows[-1].label == "run completed"
+    assert "segment end" in [r.kind for r in rows] and "resume" in [r.kind for r in rows]
+    resumed = next(r for r in rows if r.kind == "resume")
+    assert rows.index(resumed) > 1  # not sorted before the first segment's rows
+
+
+def test_the_report_counts_distance_as_driven_not_the_resumes_jump(tmp_path: Path) -> None:
+    from airo_mission.report.builder import run_context
+    from airo_mission.report.inputs import load_run
+
+    out = _resumed_run(tmp_path)
+    ctx = run_context(load_run(out))
+    odo = list(read_telemetry(out, columns=("odometry_m",)).columns["odometry_m"])
+    naive = sum(abs(b - a) for a, b in zip(odo, odo[1:], strict=False))
+    from airo_mission.telemetry.record import driven_distance_m, segment_starts
+
+    times = list(read_telemetry(out, columns=("t_s",)).columns["t_s"])
+    driven = driven_distance_m(odo, segment_starts(read_events(out).events, times))
+    assert abs(naive - driven) > 0.2
+    text = json.dumps(ctx, default=str)
+    assert f'["Distance driven", "{driven:.2f} m"]' in text and f"{naive:.2f} m" not in text

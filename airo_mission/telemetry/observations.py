@@ -1,18 +1,16 @@
 """The observations table of a run: everything that happened, at its distance along the pipe.
 
-In-pipe inspection is reported against chainage (distance from the entry),
-so this module folds a run's events (the dicts of ``events.jsonl``) and the
-mission's pipe network into rows: each pipe feature passed (bend with its
-angle and plane, tee with the exit taken and the attempts it needed), each
-inspection stop, each failed attempt with its cause in words, each fault and
-operator command, the start and the end. ``distance_m`` is the robot's
-odometry as the events record it (the engine never sees the simulator's
-ground truth, and neither does this table).
-
-:func:`observation_rows` is the pure core (the engine may call it at the end
-of a run); :func:`airo_mission.report.inputs.write_observations` writes ``observations.csv`` and
-``observations.json`` into a run directory, each atomically. Causes are
-derived in :func:`failure_cause`; ``docs/report.md`` explains each one.
+In-pipe inspection is reported against chainage, so this module folds a
+run's events and the mission's pipe network into rows: each pipe feature
+passed (a bend; a tee where its trigger fired, beside the pipe file's
+position, with the exit taken and the attempts), each inspection stop with
+its code and note, each failed attempt with its cause in words, each fault
+and stop (engine/view.py's one set), each operator command and note, the
+start, resumes and the end. ``distance_m`` is odometry as the events record
+it (never the simulator's ground truth). :func:`observation_rows` is the pure
+core; :func:`airo_mission.report.inputs.write_observations` writes
+``observations.csv`` and ``.json`` (each atomically). Causes:
+:func:`failure_cause`, ``docs/report.md``.
 """
 
 from __future__ import annotations
@@ -98,6 +96,10 @@ def _fmt_m(v: float) -> str:
     return f"{v:.2f} m"
 
 
+def _m(v: float | None) -> str:
+    return "" if v is None or not math.isfinite(v) else f"{v:.3f}"
+
+
 class _Fold:
     """The state of the fold over the events; rows are appended as events arrive."""
 
@@ -148,7 +150,12 @@ class _Fold:
         self.add(e, t, d, "start", "run started", detail=f"mission {e.get('mission', '?')}, seed {e.get('seed')}")
 
     def resumed(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
-        self.add(e, t, d, "start", "run resumed", step=step, attempt=_int(e.get("attempt")))
+        """A new segment: the earlier segment's end is not the run's end; the resume is in time order."""
+        for i, row in enumerate(self.rows):
+            if row.kind == "end":
+                self.rows[i] = Observation(**{**row.as_dict(), "kind": "segment end"})
+        self.add(e, t, d, "resume", "run resumed", step=step, attempt=_int(e.get("attempt")),
+                 detail=f"from checkpoint {e.get('checkpoint')}; the robot at {_fmt_m(d)}")
 
     def inspection(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
         label = str(e.get("label", ""))
@@ -204,10 +211,8 @@ class _Fold:
         source = e.get("source") or "operator"
         detail = f"from {source}, " + ("accepted" if accepted else f"refused: {e.get('reason') or 'no reason given'}")
         args = e.get("args")
-        note = ""
-        if cmd == "note" and isinstance(args, dict) and args.get("text"):
-            note = str(args["text"])
-            detail = f"{note} ({detail})"
+        note = str(args["text"]) if cmd == "note" and isinstance(args, dict) and args.get("text") else ""
+        detail = f"{note} ({detail})" if note else detail
         self.add(e, t, d, "operator", cmd, step=step, detail=detail, note=note)
         if accepted and cmd in _OPERATOR_COMMANDS_THAT_FAIL:
             for s in ([step] if step is not None else list(self.attempts)):
@@ -215,11 +220,9 @@ class _Fold:
 
     def failure(self, e: dict[str, Any], trigger: str, t: float, d: float, step: int) -> None:
         attempt = int(e.get("attempt") or self.attempts.get(step, 1))
-        if step in self.pending_operator:
-            cause = "operator"
-            self.pending_operator.pop(step)
-        else:
-            cause = failure_cause(trigger, self.detection.get(step), self.step_tee.get(step), self.diameter_m, d)
+        operator = self.pending_operator.pop(step, None) is not None
+        cause = "operator" if operator else failure_cause(trigger, self.detection.get(step), self.step_tee.get(step),
+                                                          self.diameter_m, d)
         det = self.detection.get(step)
         where = f"triggered at {_fmt_m(det)}" if det is not None else "no trigger"
         tee = self.step_tee.get(step)
@@ -352,10 +355,6 @@ def observation_rows(
     fold.features(track if track else points)
     order = {"start": 0, "end": 2}
     return sorted(fold.rows, key=lambda r: (order.get(r.kind, 1), r.t_s if math.isfinite(r.t_s) else 0.0))
-
-
-def _m(v: float | None) -> str:
-    return "" if v is None or not math.isfinite(v) else f"{v:.3f}"
 
 
 def rows_to_csv(rows: Sequence[Observation]) -> str:

@@ -32,7 +32,6 @@ it here, so they share one policy (docs/records.md):
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import os
@@ -48,10 +47,16 @@ from airo_mission.errors import ConfigError
 from airo_mission.printable import printable
 from airo_mission.telemetry.rows import COLUMNS
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
+from airo_mission.telemetry.segments import (
+    RunIdentity,
+    driven_distance_m,
+    run_identity,
+    segment_starts,
+)
 
 __all__ = [
     "EventLog", "Telemetry", "RunIdentity", "read_events", "read_run_events", "read_telemetry", "open_run",
-    "run_identity", "output_path", "telemetry_cap_bytes", "events_cap_bytes", "driven_distance_m",
+    "run_identity", "output_path", "telemetry_cap_bytes", "events_cap_bytes", "driven_distance_m", "segment_starts",
     "RUN_FILES", "TEXT_COLUMNS", "MAX_EVENT_LINE", "EVENTS_FORMAT",
 ]
 
@@ -200,56 +205,6 @@ def _check_format(log: EventLog) -> None:
                                   f"airo-mission (this one reads formats 1 to {EVENTS_FORMAT}); update to read it")
 
 
-# ----------------------------------------------------------------------------- identity
-
-
-@dataclass(frozen=True)
-class RunIdentity:
-    """Who a run is: its ``run_id`` (None: a legacy file), its segments, and a key that is the same for copies."""
-
-    run_id: str | None
-    segments: int
-    key: str
-
-
-def run_identity(log: EventLog) -> RunIdentity:
-    """Check that ``log`` is one run in order (module docstring); its identity. ConfigError otherwise."""
-    run_id: str | None = None
-    segment, last_t, segment_end_t = 0, -math.inf, -math.inf
-    first_started = ""
-    for e, n in zip(log.events, log.lines, strict=True):
-        rid, seg = e.get("run_id"), e.get("segment")
-        if e["event"] == "run_started":
-            if first_started:  # a resume goes on with "resumed"; a second start is another run
-                raise ConfigError(f"{_where(log.path, n)}: a second run_started: two runs' events in one file; "
-                                  "keep each run in its own directory")
-            first_started = json.dumps(e, sort_keys=True)
-        if rid is not None:
-            if not isinstance(rid, str):
-                raise ConfigError(f"{_where(log.path, n)}: run_id {rid!r} is not a string")
-            if run_id is None:
-                run_id = rid
-            elif rid != run_id:
-                raise ConfigError(f"{_where(log.path, n)}: a record of run {printable(rid)} in run {printable(run_id)}: "
-                                  "two runs' events in one file; keep each run in its own directory")
-        if seg is not None:
-            if not isinstance(seg, int) or isinstance(seg, bool) or seg < segment:
-                raise ConfigError(f"{_where(log.path, n)}: segment {seg!r} after segment {segment}: "
-                                  "the segments of this run are out of order")
-            if seg > segment:
-                segment, segment_end_t = seg, last_t
-        elif e["event"] == "resumed":  # a legacy file: the resume is the segment boundary
-            segment, segment_end_t = segment + 1, last_t
-        t = e.get("t_s")
-        if isinstance(t, int | float) and not isinstance(t, bool) and math.isfinite(t):
-            if t < segment_end_t - 1e-9:
-                raise ConfigError(f"{_where(log.path, n)}: time runs back to {t:.3f} s in segment {segment} "
-                                  f"(the previous segment ended at {segment_end_t:.3f} s)")
-            last_t = max(last_t, t)
-    key = run_id or ("sha256:" + hashlib.sha256(first_started.encode()).hexdigest() if first_started else "")
-    return RunIdentity(run_id, segment + 1, key)
-
-
 def read_run_events(run_dir: Path, *, required: bool = False) -> tuple[EventLog, RunIdentity]:
     """:func:`read_events` and :func:`run_identity` together: what every fold of a run reads."""
     log = read_events(run_dir, required=required)
@@ -330,22 +285,6 @@ def read_telemetry(run_dir: Path, columns: Sequence[str] | None = None) -> Telem
     telemetry = Telemetry(path, tuple(h for _, h in wanted), cols, dropped)
     telemetry.require_finite([c for c in ("t_s", "odometry_m") if c in cols])
     return telemetry
-
-
-def driven_distance_m(odometry_m: Sequence[float], jumps_at: Iterable[int] = ()) -> float:
-    """Distance driven: the sum of |Δodometry| between rows, not counting the step into each index of ``jumps_at``.
-
-    A resume may start a segment where the robot was put back (the
-    simulator's checkpoint); that jump is not driving.
-    """
-    skip = set(jumps_at)
-    total = 0.0
-    prev: float | None = None
-    for i, d in enumerate(odometry_m):
-        if prev is not None and i not in skip:
-            total += abs(d - prev)
-        prev = d
-    return total
 
 
 # ----------------------------------------------------------------------------- the directory
