@@ -41,6 +41,8 @@ from airo_mission.robot.provenance import COURSE_INPUT_DEFAULTS, unknowns
 
 SWEPT_COURSE_INPUTS = ("approach_speed_mps",)
 """Course inputs the band sweeps (``j_wall_in_front`` is a property of the route; docs/simulator.md)."""
+NOT_SWEPT = ("middle_joint_min_deg", "middle_joint_max_deg")
+"""Unknowns no course reaches (the joint's mechanical stops, beyond the trajectory's −20°…50°)."""
 
 
 def _default(name: str) -> float:
@@ -50,7 +52,8 @@ def _default(name: str) -> float:
 
 
 def band_points(kind: str, step: float, only: Sequence[str] = ()) -> list[tuple[str, dict[str, float]]]:
-    names = [n for n in unknowns() if n in RobotParams.model_fields or n in SWEPT_COURSE_INPUTS]
+    names = [n for n in unknowns() if (n in RobotParams.model_fields or n in SWEPT_COURSE_INPUTS)
+             and n not in NOT_SWEPT]
     names = [n for n in names if not only or n in only]
     points = []
     for name in names:

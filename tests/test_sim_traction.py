@@ -149,3 +149,38 @@ def test_friction_spread_does_not_shift_the_other_draws() -> None:
         return [(f.psi1_deg, f.psi2_deg, f.odometry_m) for f in drive(b, FORWARD, 60)]
 
     assert frames(0.3) == frames(0.0)
+
+
+def test_a_level_route_fails_when_the_materials_differ() -> None:
+    """Friction per material (issue 28): slippery wheels against a sticky sphere and corner fail a level route."""
+    c = _cond("B")
+    n = tee_normal_force_n(c, R, -1.0)
+    assert traction_budget(c, R, 0.6, n).sufficient
+    assert not traction_budget(c, R, 0.15, n, sphere_friction=1.0, corner_friction=0.8).sufficient
+    same = traction_budget(c, R, 0.3, n, sphere_friction=0.3, corner_friction=0.3)
+    assert same == traction_budget(c, R, 0.3, n)  # one μ on every contact: the old model
+
+
+def test_descending_needs_a_braking_budget() -> None:
+    """Going down, a front body heavier than its sliding resistances must be held by the wheels."""
+    c = _cond("J")  # down the vertical main: link 3's weight pulls along the travel
+    n = tee_normal_force_n(c, R, -1.0)
+    low = traction_budget(c, R, 0.1, n, sphere_friction=0.05, corner_friction=0.05)
+    assert low.required_n < 0.0 and low.available_n < -low.required_n and not low.sufficient
+    assert traction_budget(c, R, 0.6, n, sphere_friction=0.05, corner_friction=0.05).sufficient
+
+
+def test_material_draws_are_independent_and_keep_the_wheels_draw() -> None:
+    a = SurfaceFriction(0.6, 0.3, np.random.default_rng(4))
+    b = SurfaceFriction(0.6, 0.3, np.random.default_rng(4))
+    first = a.draw_materials(R)
+    assert first.wheel == b.draw()  # the wheels' μ is the one-μ model's draw
+    draws = [a.draw_materials(R) for _ in range(400)]
+    wheel = np.log([d.wheel for d in draws])
+    sphere = np.log([d.sphere for d in draws])
+    assert abs(np.corrcoef(wheel, sphere)[0, 1]) < 0.15
+    assert np.std(sphere) == pytest.approx(0.3, rel=0.15)
+    quiet = SurfaceFriction(0.6, 0.0, np.random.default_rng(4)).draw_materials(R)
+    assert (quiet.wheel, quiet.sphere, quiet.corner) == (0.6, 0.6, 0.6)
+    odd = SurfaceFriction(0.6, 0.0, np.random.default_rng(4)).draw_materials(R.model_copy(update={"corner_friction_ratio": 0.5}))
+    assert odd.corner == pytest.approx(0.3)

@@ -85,6 +85,14 @@ class RobotParams(BaseModel):
         0.6, gt=0, le=2.0,
         description="nominal Coulomb friction coefficient mu of the rubber on the pipe wall (dimensionless)",
     )
+    sphere_friction_ratio: float = Field(
+        1.0, gt=0, le=3.0,
+        description="unknown, range [0.67, 1.67]: nominal friction of the silicone spheres sliding on the wall, per the wheels'",
+    )
+    corner_friction_ratio: float = Field(
+        1.0, gt=0, le=3.0,
+        description="unknown, range [0.5, 1.33]: nominal friction of the link body on the tee's corner, per the wheels'",
+    )
     traverse_corner_resistance_n: float = Field(
         0.0, ge=0,
         description=(

@@ -100,6 +100,15 @@ PROVENANCE: dict[str, Provenance] = {
         "NBR rubber on steel/PVC, dry: μ 0.5-0.8 (e.g. Engineering ToolBox, 'Friction coefficients'; "
         "Persson, Sliding Friction, 2000); the paper states none",
     ),
+    "sphere_friction_ratio": Provenance(
+        "unknown", "hand-cast silicone (section II) sliding on the wall, per the NBR wheels' μ: silicone rubber on "
+        "steel/PVC is 0.4-1 against NBR's 0.5-0.8 (e.g. Engineering ToolBox, 'Friction coefficients'); its "
+        "spread is drawn independently of the wheels'", 0.67, 1.67,
+    ),
+    "corner_friction_ratio": Provenance(
+        "unknown", "aluminium/ABS link body (section II) on the tee's corner, per the wheels' μ: 0.3-0.8 dry on "
+        "steel or PVC (Engineering ToolBox); drawn independently of the wheels'", 0.5, 1.33,
+    ),
     "traverse_corner_resistance_n": Provenance("fitted", "0 N: the derived contact forces alone (docs/simulator.md)"),
     "turn_window_diameter_fraction": Provenance(
         "unknown", "rule of thumb: the turn must start before the head's centre passes the exit leg's axis (Dp/2)",

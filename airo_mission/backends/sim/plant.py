@@ -31,6 +31,7 @@ from airo_mission.backends.sim.rubber import joint_angle_change_deg, rubber_defl
 from airo_mission.backends.sim.step_model import StepCurve, build_step_curve
 from airo_mission.backends.sim.traction import (
     SurfaceFriction,
+    nominal_frictions,
     pressing_normal_force_n,
     tee_normal_force_n,
 )
@@ -223,10 +224,10 @@ class Plant:
         past = self.head_m - tee.start_m
         if theta3_deg < self.posture.theta3_deg + BEND_START_DEG and past <= allowed_travel_m(tee.cond):
             return
-        mu = self.friction.draw() if self.friction is not None else self.robot.wheel_wall_friction_coefficient
-        decision = decide_traverse(tee.cond, past, self.robot, mu, tee.normal_force_n, self.torque_ref_nm)
+        mus = self.friction.draw_materials(self.robot) if self.friction is not None else nominal_frictions(self.robot)
+        decision = decide_traverse(tee.cond, past, self.robot, mus, tee.normal_force_n, self.torque_ref_nm)
         t_switch, past_switch, odo = self._pending_switch
-        self._record(tee.index, t_switch, decision.passed, decision.reason, past_switch, odo, past, mu)
+        self._record(tee.index, t_switch, decision.passed, decision.reason, past_switch, odo, past, mus.wheel)
         self.pending = None
         if decision.passed:
             self.traversing = tee

@@ -62,6 +62,8 @@ from airo_mission.robot.params import RobotParams
 __all__ = [
     "TractionBudget",
     "SurfaceFriction",
+    "Frictions",
+    "nominal_frictions",
     "pressing_normal_force_n",
     "tee_normal_force_n",
     "sphere_normal_force_n",
@@ -92,7 +94,8 @@ class TractionBudget:
 
     @property
     def sufficient(self) -> bool:
-        return self.available_n >= self.required_n
+        """The wheels push the front body round (required > 0) or brake it (required < 0: descending)."""
+        return self.available_n >= abs(self.required_n)
 
 
 def pressing_normal_force_n(robot: RobotParams, torque_nm: float, pipe_diameter_m: float = 0.104) -> float:
@@ -145,16 +148,42 @@ def bend_reaction_n(cond: TeeConditions, robot: RobotParams, torque_nm: float) -
 
 
 def traction_budget(
-    cond: TeeConditions, robot: RobotParams, friction: float, normal_force_n: float, torque_nm: float = -1.0
+    cond: TeeConditions, robot: RobotParams, friction: float, normal_force_n: float, torque_nm: float = -1.0,
+    *, sphere_friction: float | None = None, corner_friction: float | None = None,
 ) -> TractionBudget:
-    """Available vs required propulsive force of the bend-through at ``cond`` with friction coefficient ``friction``."""
+    """Available vs required propulsive force of the bend-through at ``cond``.
+
+    ``friction`` is the wheels' coefficient; the sliding sphere and the body on
+    the corner take their own (``sphere_friction``, ``corner_friction``; the
+    wheels' when None, the one-μ model that :mod:`airo_mission.calibration.traction` inverts).
+    """
+    mu_sphere = friction if sphere_friction is None else sphere_friction
+    mu_corner = friction if corner_friction is None else corner_friction
     available = min(friction * WHEEL_PAIRS * normal_force_n, robot.max_continuous_traction_n)
     corner = 0.0 if head_presses_a_wall(cond) else robot.traverse_corner_resistance_n
-    sliding = friction * (sphere_normal_force_n(robot) + bend_reaction_n(cond, robot, torque_nm))
+    sliding = mu_sphere * sphere_normal_force_n(robot) + mu_corner * bend_reaction_n(cond, robot, torque_nm)
     weight = GRAVITY_MPS2 * (
         robot.link4_mass_kg * cond.exit_climb_sin + robot.link3_mass_kg * cond.entry_climb_sin
     )
     return TractionBudget(available, corner + sliding + weight)
+
+
+@dataclass(frozen=True, slots=True)
+class Frictions:
+    """One traverse's friction coefficients, one per material pair (drawn independently)."""
+
+    wheel: float
+    """NBR omni-wheels on the wall: what propels (section II)."""
+    sphere: float
+    """Hand-cast silicone spheres sliding along the wall."""
+    corner: float
+    """The link body bearing on the tee's corner (or the head on the far wall)."""
+
+
+def nominal_frictions(robot: RobotParams) -> Frictions:
+    """The nominal coefficients: the wheels' μ and the other materials' as ratios of it (robot/provenance.py)."""
+    mu = robot.wheel_wall_friction_coefficient
+    return Frictions(mu, mu * robot.sphere_friction_ratio, mu * robot.corner_friction_ratio)
 
 
 class SurfaceFriction:
@@ -167,6 +196,16 @@ class SurfaceFriction:
         self.rng = rng.spawn(1)[0]
         self._normals = self.rng.standard_normal(BLOCK) if self.sigma_ln > 0.0 else np.zeros(0)
         self._i = 0
+
+    def draw_materials(self, robot: RobotParams) -> Frictions:
+        """The wheels', the sphere's and the corner's μ for the next traverse, independent draws.
+
+        The wheels' draw is the one :meth:`draw` would give; the other two take
+        the next normals of the same child stream, each around its own nominal.
+        """
+        wheel = self.draw()
+        sphere = self.draw() * robot.sphere_friction_ratio
+        return Frictions(wheel, sphere, self.draw() * robot.corner_friction_ratio)
 
     def draw(self) -> float:
         """μ for the next traverse."""

@@ -27,7 +27,12 @@ from dataclasses import dataclass
 
 from airo_mission.backends.sim.bend_load import TRAVERSE_LOAD_FRACTION
 from airo_mission.backends.sim.course_geometry import TeeConditions
-from airo_mission.backends.sim.traction import tee_normal_force_n, traction_budget
+from airo_mission.backends.sim.traction import (
+    Frictions,
+    nominal_frictions,
+    tee_normal_force_n,
+    traction_budget,
+)
 from airo_mission.robot.params import RobotParams
 
 __all__ = ["TraverseDecision", "decide_traverse", "allowed_travel_m", "TRAVERSE_LOAD_FRACTION"]
@@ -50,22 +55,27 @@ def decide_traverse(
     cond: TeeConditions,
     head_past_edge_m: float,
     robot: RobotParams,
-    friction: float | None = None,
+    friction: float | Frictions | None = None,
     normal_force_n: float | None = None,
     torque_nm: float = -1.0,
 ) -> TraverseDecision:
     """The traverse outcome when angle control starts with the head ``head_past_edge_m`` past the edge.
 
-    ``friction`` is this traverse's wall friction coefficient (the robot's
-    nominal one if None); ``normal_force_n`` the wheel pair's normal force
+    ``friction`` is this traverse's friction coefficients per material
+    (:class:`.traction.Frictions`; one float: the same μ on every contact; the
+    robot's nominal ones if None); ``normal_force_n`` the wheel pair's normal force
     at this tee (:func:`.traction.tee_normal_force_n` at ``torque_nm`` if None).
     """
     if head_past_edge_m < 0.0:
         return TraverseDecision(False, "false_trigger")
     if head_past_edge_m > allowed_travel_m(cond) + 1e-9:
         return TraverseDecision(False, "late")
-    mu = robot.wheel_wall_friction_coefficient if friction is None else friction
+    mus = nominal_frictions(robot) if friction is None else friction
+    if not isinstance(mus, Frictions):
+        mus = Frictions(mus, mus, mus)  # one μ on every contact
     n_pair = tee_normal_force_n(cond, robot, torque_nm) if normal_force_n is None else normal_force_n
-    if not traction_budget(cond, robot, mu, n_pair, torque_nm).sufficient:
+    budget = traction_budget(cond, robot, mus.wheel, n_pair, torque_nm, sphere_friction=mus.sphere,
+                             corner_friction=mus.corner)
+    if not budget.sufficient:
         return TraverseDecision(False, "traction")
     return TraverseDecision(True, "passed")

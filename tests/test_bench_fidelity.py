@@ -1,0 +1,29 @@
+"""bench/bench_fidelity.py: one JSON document, the centre and the band's points, real trials (tiny)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_band_json_has_the_centre_and_each_point() -> None:
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "bench_fidelity.py"), "--trials", "1", "--seeds", "0",
+         "--band-courses", "D", "--only", "gravity_preload_fraction"],
+        capture_output=True, text=True, timeout=600, cwd=ROOT,
+    )
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert set(doc["centre"]["courses"]) == set("ABCDEFGHIJ")
+    assert doc["baselines"]["constant"] < doc["baselines"]["two_rate_in_sample"]
+    assert [b["point"] for b in doc["band"]] == ["gravity_preload_fraction=0.45", "gravity_preload_fraction=0.55"]
+    for point in doc["band"]:
+        assert set(point["courses"]) == {"D"} and len(point["courses_from_centre"]) == 9
+        assert isinstance(point["log_likelihood"], float)
+    bad = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_fidelity.py"), "--trials", "0"],
+                         capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert bad.returncode == 2 and "must be positive" in bad.stderr
