@@ -2,7 +2,9 @@
 
 The runner's session writes ``summary.json`` at the end of a run from the
 summary reducer (:mod:`airo_mission.engine.reducer`), a fold over the run's
-events and rows. A run killed with SIGKILL (or a host that lost power) leaves
+events and rows; here the same fold (:func:`airo_mission.engine.view.fold`,
+whose ``RunView`` is that reducer and the rest of what views show) reads them
+back. A run killed with SIGKILL (or a host that lost power) leaves
 ``telemetry.csv`` (flushed every 20 rows, i.e. at most 1 s at risk) and
 ``events.jsonl`` (flushed on every event) behind; this module feeds them to
 the same reducer, so a completed run's rebuilt summary equals its live one in
@@ -10,17 +12,16 @@ every field but the wall-clock ones, and a killed run is reported as
 ``interrupted`` with exit code 137 and ``rebuilt_after_crash: true``.
 
 Values that only the live process knew (``wall_time_s``, ``overruns``) are
-taken from an existing ``summary.json`` when one is there and readable. A
-partial last line in either file (a crash mid-write) is ignored. Reading is
-capped (:data:`MAX_RUN_FILE_BYTES`, nesting depth, integer size) so a hostile
-or corrupted run directory cannot exhaust memory or raise a traceback.
+taken from an existing ``summary.json`` when one is there and readable. The
+files are read by the one run reader (:mod:`airo_mission.telemetry.record`): a
+partial last line in either file (a crash mid-write) is dropped and counted
+(``dropped_lines``), any other bad line is refused with its file and line,
+and so are two runs' events in one file.
 """
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import json
 import os
 from dataclasses import dataclass, field
@@ -28,10 +29,10 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
-from airo_mission.engine.reducer import SummaryReducer
+from airo_mission.engine.view import fold
 from airo_mission.errors import ConfigError
-from airo_mission.telemetry.rows import COLUMNS
-from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
+from airo_mission.telemetry.record import read_run_events, read_telemetry
+from airo_mission.telemetry.run_dir import MISSION_FILE, SUMMARY_FILE
 
 __all__ = ["rebuild_summary", "write_rebuilt_summary", "RunFiles", "read_run_files", "MAX_RUN_FILE_BYTES",
            "PREVIOUS_SUMMARY_FILE", "WALL_CLOCK_FIELDS"]
@@ -75,62 +76,6 @@ def _read_capped(path: Path) -> bytes:
     return raw
 
 
-def _complete_lines(raw: bytes) -> tuple[list[str], int]:
-    """Lines ended by a newline (a crash can leave a partial last one, which is dropped)."""
-    text = raw.decode("utf-8", errors="replace")
-    parts = text.split("\n")
-    partial = 1 if parts[-1] else 0
-    return parts[:-1], partial
-
-
-def _read_events(path: Path) -> tuple[list[dict[str, Any]], int]:
-    if not path.is_file():
-        return [], 0
-    lines, dropped = _complete_lines(_read_capped(path))
-    events: list[dict[str, Any]] = []
-    for line in lines:
-        if not line.strip():
-            continue
-        try:
-            record = json.loads(line)
-        except (ValueError, RecursionError):  # also a 4,300-digit integer or nesting past the limit
-            dropped += 1
-            continue
-        if isinstance(record, dict) and isinstance(record.get("event"), str):
-            events.append(record)
-        else:
-            dropped += 1
-    return events, dropped
-
-
-def _read_telemetry(path: Path) -> tuple[list[float], list[float], int]:
-    if not path.is_file():
-        raise ConfigError(f"{path.parent}: not a run directory (no {TELEMETRY_FILE})")
-    lines, dropped = _complete_lines(_read_capped(path))
-    if not lines:
-        raise ConfigError(f"{path}: empty telemetry file (no header)")
-    reader = csv.reader(io.StringIO("\n".join(lines)))
-    header = next(reader, None)
-    if header is None or tuple(header[: len(COLUMNS)]) != COLUMNS[: len(header)] or "t_s" not in header:
-        raise ConfigError(f"{path}: not a telemetry file (header {header!r})")
-    i_t, i_odo = header.index("t_s"), header.index("odometry_m") if "odometry_m" in header else -1
-    t_s: list[float] = []
-    odo: list[float] = []
-    for row in reader:
-        try:
-            t = float(row[i_t])
-            d = float(row[i_odo]) if i_odo >= 0 else float("nan")
-        except (ValueError, IndexError):
-            dropped += 1
-            continue
-        if len(row) != len(header):
-            dropped += 1
-            continue
-        t_s.append(t)
-        odo.append(d)
-    return t_s, odo, dropped
-
-
 def _mission_facts(path: Path) -> tuple[str, list[str], str | None]:
     """(name, step kinds, sha256) of the run's mission copy, read with the safe YAML loader."""
     if not path.is_file():
@@ -160,8 +105,9 @@ def read_run_files(run_dir: Path) -> RunFiles:
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir}: not a directory")
-    t_s, odo, dropped_rows = _read_telemetry(run_dir / TELEMETRY_FILE)
-    events, dropped_events = _read_events(run_dir / EVENTS_FILE)
+    telemetry = read_telemetry(run_dir, columns=("t_s", "odometry_m"))
+    log, _ = read_run_events(run_dir)
+    events = log.events
     name, kinds, digest = _mission_facts(run_dir / MISSION_FILE)
     previous = None
     summary_path = run_dir / SUMMARY_FILE
@@ -174,21 +120,17 @@ def read_run_files(run_dir: Path) -> RunFiles:
     if not name:
         started = next((e for e in events if e["event"] == "run_started"), None)
         name = str(started.get("mission", "")) if started else ""
-    files = RunFiles(run_dir, events, t_s, odo, kinds, name or run_dir.name, digest, previous,
-                     dropped_rows + dropped_events)
+    t_s, odo = telemetry.columns["t_s"], telemetry.columns["odometry_m"]
+    files = RunFiles(run_dir, events, list(t_s), list(odo), kinds, name or run_dir.name, digest, previous,
+                     telemetry.dropped_lines + log.dropped_lines)
     return files
 
 
 def rebuild_summary(run_dir: Path) -> dict[str, Any]:
     """The summary document of the run in ``run_dir``, folded from its events and telemetry rows."""
     files = read_run_files(run_dir)
-    reducer = SummaryReducer()
-    for record in files.events:
-        reducer.event(record)
-    row = SimpleNamespace(t_s=0.0, odometry_m=0.0)
-    for t, d in zip(files.t_s, files.odometry_m, strict=True):
-        row.t_s, row.odometry_m = t, d
-        reducer.row(row)
+    last = SimpleNamespace(t_s=files.t_s[-1], odometry_m=files.odometry_m[-1]) if files.t_s else None
+    reducer = fold(files.events, last, rows=len(files.t_s))  # summary.json is the RunView of the records
     if not reducer.mission:
         reducer.mission = files.mission_name
     prev = files.previous or {}
