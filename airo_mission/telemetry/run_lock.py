@@ -122,50 +122,65 @@ def _same_dir(fd: int, path: Path) -> bool:
     return (now.st_dev, now.st_ino) == (held.st_dev, held.st_ino)
 
 
+def _make_missing(path: Path, option: str) -> list[Path]:
+    """Create ``path`` and its missing parents; return the ones this call made (removed again on release)."""
+    missing, p = [], path
+    while not p.exists() and p != p.parent:
+        missing.append(p)
+        p = p.parent
+    try:
+        path.mkdir(parents=True)
+    except FileExistsError:
+        return []
+    except OSError as exc:
+        raise _os_error(option, path, exc) from None
+    return missing
+
+
+def _lock_once(path: Path, option: str, *, must_exist: bool, made: list[Path]) -> RunDirClaim | None:
+    """One attempt at opening and locking ``path``; None when it vanished or was replaced meanwhile."""
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"{option} {path}: exists and is not a directory")
+    try:
+        fd = _open_dir(path)
+    except FileNotFoundError:
+        if must_exist:
+            raise ConfigError(f"{option} {path}: no such directory") from None
+        return None  # removed between mkdir and open: try again
+    except OSError as exc:
+        raise _os_error(option, path, exc) from None
+    try:
+        if not _try_lock(fd, fcntl.LOCK_EX):
+            raise ConfigError(f"{option} {path}: {LIVE_MESSAGE}")
+        if not _same_dir(fd, path):
+            os.close(fd)
+            return None  # we locked a directory that is gone: claim the new one
+        return RunDirClaim(path, fd, made=tuple(made))
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def _require_empty(claim: RunDirClaim, path: Path, option: str) -> None:
+    """A new run never writes into a directory that already holds files (another run's records)."""
+    try:
+        non_empty = any(path.iterdir())
+    except OSError as exc:
+        claim.release()
+        raise _os_error(option, path, exc) from None
+    if non_empty:
+        claim.release()
+        raise ConfigError(f"{option} {path}: directory exists and is not empty; choose a new one")
+
+
 def _claim(path: Path, option: str, *, must_exist: bool) -> RunDirClaim:
     for _ in range(_RETRIES):
-        made: list[Path] = []
+        made = [] if must_exist else _make_missing(path, option)
+        claim = _lock_once(path, option, must_exist=must_exist, made=made)
+        if claim is None:
+            continue
         if not must_exist:
-            missing, p = [], path
-            while not p.exists() and p != p.parent:
-                missing.append(p)
-                p = p.parent
-            try:
-                path.mkdir(parents=True)
-                made = missing
-            except FileExistsError:
-                pass
-            except OSError as exc:
-                raise _os_error(option, path, exc) from None
-        if path.exists() and not path.is_dir():
-            raise ConfigError(f"{option} {path}: exists and is not a directory")
-        try:
-            fd = _open_dir(path)
-        except FileNotFoundError:
-            if must_exist:
-                raise ConfigError(f"{option} {path}: no such directory") from None
-            continue  # removed between mkdir and open: try again
-        except OSError as exc:
-            raise _os_error(option, path, exc) from None
-        try:
-            if not _try_lock(fd, fcntl.LOCK_EX):
-                raise ConfigError(f"{option} {path}: {LIVE_MESSAGE}")
-            if not _same_dir(fd, path):
-                os.close(fd)
-                continue  # we locked a directory that is gone: claim the new one
-            claim = RunDirClaim(path, fd, made=tuple(made))
-        except BaseException:
-            os.close(fd)
-            raise
-        if not must_exist:
-            try:
-                non_empty = any(path.iterdir())
-            except OSError as exc:
-                claim.release()
-                raise _os_error(option, path, exc) from None
-            if non_empty:
-                claim.release()
-                raise ConfigError(f"{option} {path}: directory exists and is not empty; choose a new one")
+            _require_empty(claim, path, option)
         return claim
     raise ConfigError(f"{option} {path}: the directory keeps being removed and re-created; choose a new one")
 

@@ -168,8 +168,28 @@ def apply_setting(
     value are removed, or they would override it on the first attempt.
     """
     by_name = {d.name: d for d in dims}
-    changes: list[Change] = []
+    changes = _apply_mission_scope(doc, loaded, setting, by_name, comments)
     notes: list[str] = []
+    steps = doc["steps"]
+    for index, params in tbranch_steps(loaded):
+        tb = steps[index]["tbranch"]
+        detector = str(setting.get("detector", next(iter(params.detector))))
+        adapted: list[str] = []
+        for name, new in setting.items():
+            if name == "detector":
+                adapted += _apply_detector(tb, index, params, loaded, new, changes, comments)
+            else:
+                adapted += _apply_step_value(tb, index, params, loaded, by_name[name], new, detector,
+                                             changes, comments)
+        _drop_unpriced(tb, index, dims, setting, detector, changes, notes)
+        _drop_adaptations(tb, sorted(set(adapted)), notes)
+    return changes, notes
+
+
+def _apply_mission_scope(doc: Any, loaded: LoadedMission, setting: Mapping[str, Any],
+                         by_name: Mapping[str, Dimension], comments: bool) -> list[Change]:
+    """The mission-wide keys of ``setting`` (e.g. the robot's speed), written once at their path."""
+    changes: list[Change] = []
     for name, new in setting.items():
         dim = by_name[name]
         if dim.scope != "mission":
@@ -180,54 +200,64 @@ def apply_setting(
         change = Change(None, ".".join(dim.path), old, new, not _has(doc, dim.path))
         _set(doc, dim.path, new, change.comment() if comments else None)
         changes.append(change)
-    steps = doc["steps"]
-    for index, params in tbranch_steps(loaded):
-        tb = steps[index]["tbranch"]
-        detector = str(setting.get("detector", next(iter(params.detector))))
-        adapted: list[str] = []
-        for name, new in setting.items():
-            dim = by_name[name]
-            old = effective_value(loaded, params, name)
-            if name == "detector":
-                if new != old:
-                    from ruamel.yaml.comments import CommentedMap
+    return changes
 
-                    change = Change(index, "detector", {old: dict(params.detector[old])}, new, False)
-                    _block(tb)
-                    tb["detector"] = CommentedMap({new: CommentedMap()})
-                    if comments:
-                        tb.yaml_add_eol_comment(change.comment(), "detector")
-                    changes.append(change)
-                    adapted += list(THRESHOLD_FIELDS)
-                continue
-            if dim.detector is not None and dim.detector != detector:
-                continue
-            if old is not None and _same(old, new):
-                continue
-            if dim.scope == "mission":  # the step follows only where it sets the key itself
-                if not _has(tb, dim.path[-1:]):
-                    continue
-                path: tuple[str, ...] = dim.path[-1:]
-            else:
-                path = ("detector", *dim.path) if dim.detector is not None else dim.path
-            change = Change(index, ".".join(path), old, new, not _has(tb, path))
-            _set(tb, path, new, change.comment() if comments else None)
-            changes.append(change)
-            if dim.detector is not None:
-                adapted.append(dim.path[-1])
-            elif name == "false_trigger_budget":  # it sets the threshold: no per-attempt threshold beside it
-                adapted += list(THRESHOLD_FIELDS)
-            elif name in _ADAPTED:
-                adapted.append(_ADAPTED[name])
-        for dim in dims:  # a budget the new detector cannot price would make the step invalid
-            priced = dim.only_detectors
-            if priced is not None and detector not in priced and dim.path[0] in tb and "detector" in setting:
-                old = tb[dim.path[0]]
-                del tb[dim.path[0]]
-                changes.append(Change(index, dim.path[0], old, None, False))
-                notes.append(f"step {index}: {dim.path[0]} removed ({detector} sets its own threshold)")
-        _drop_adaptations(tb, sorted(set(adapted)), notes)
-    return changes, notes
+
+def _apply_detector(tb: Any, index: int, params: Any, loaded: LoadedMission, new: Any,
+                    changes: list[Change], comments: bool) -> list[str]:
+    """A different detector replaces the step's one (its parameters at their defaults); adapted names."""
+    old = effective_value(loaded, params, "detector")
+    if new == old:
+        return []
+    from ruamel.yaml.comments import CommentedMap
+
+    change = Change(index, "detector", {old: dict(params.detector[old])}, new, False)
+    _block(tb)
+    tb["detector"] = CommentedMap({new: CommentedMap()})
+    if comments:
+        tb.yaml_add_eol_comment(change.comment(), "detector")
+    changes.append(change)
+    return list(THRESHOLD_FIELDS)
+
+
+def _apply_step_value(tb: Any, index: int, params: Any, loaded: LoadedMission, dim: Dimension,
+                      new: Any, detector: str, changes: list[Change], comments: bool) -> list[str]:
+    """One tuned value in one T-branch step; the per-attempt adaptations it makes stale."""
+    if dim.detector is not None and dim.detector != detector:
+        return []
+    old = effective_value(loaded, params, dim.name)
+    if old is not None and _same(old, new):
+        return []
+    if dim.scope == "mission":  # the step follows only where it sets the key itself
+        if not _has(tb, dim.path[-1:]):
+            return []
+        path: tuple[str, ...] = dim.path[-1:]
+    else:
+        path = ("detector", *dim.path) if dim.detector is not None else dim.path
+    change = Change(index, ".".join(path), old, new, not _has(tb, path))
+    _set(tb, path, new, change.comment() if comments else None)
+    changes.append(change)
+    if dim.detector is not None:
+        return [dim.path[-1]]
+    if dim.name == "false_trigger_budget":  # it sets the threshold: no per-attempt threshold beside it
+        return list(THRESHOLD_FIELDS)
+    if dim.name in _ADAPTED:
+        return [_ADAPTED[dim.name]]
+    return []
+
+
+def _drop_unpriced(tb: Any, index: int, dims: Sequence[Dimension], setting: Mapping[str, Any],
+                   detector: str, changes: list[Change], notes: list[str]) -> None:
+    """A budget the new detector cannot price would make the step invalid: removed, with a note."""
+    if "detector" not in setting:
+        return
+    for dim in dims:
+        priced = dim.only_detectors
+        if priced is not None and detector not in priced and dim.path[0] in tb:
+            old = tb[dim.path[0]]
+            del tb[dim.path[0]]
+            changes.append(Change(index, dim.path[0], old, None, False))
+            notes.append(f"step {index}: {dim.path[0]} removed ({detector} sets its own threshold)")
 
 
 def _same(old: Any, new: Any) -> bool:
