@@ -13,9 +13,14 @@ Prints one JSON document:
 - ``realtime_tick_overhead_ms``: the same tick overhead in a real-time run
   (wall clock, 50 ms period, course A, ``--realtime-ticks`` ticks per round)
   with ``run.mcap`` written as the session does it in real time (from its
-  writer thread), written inline on the tick thread, and not written at all;
-  the variants alternate in one run, and ``ratio_*`` divide by "none". This is
-  the figure that matters on the robot: a dry-run has no deadline.
+  writer thread), written in blocks on the tick thread (as a dry-run writes
+  it: a chunk's rows at once, through the public ``mcap`` Writer), and not
+  written at all; the variants alternate in one run, and ``ratio_*`` divide
+  by "none". This is the figure that matters on the robot: a dry-run has no
+  deadline.
+- ``dry_run_mcap_ratio``: wall time of the course-D dry-runs with ``run.mcap``
+  over the same dry-runs without it, alternating in this run (what the file
+  costs a dry-run).
 - ``steps_scaling``: wall time per tick of a dry-run (run directory written)
   of a mission of N straight steps, N = 10, 1,000, 10,000 (``--steps``), and
   the ratio of the largest to the smallest. Target: flat (ratio ≈ 1): the
@@ -28,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import tempfile
 import time
@@ -132,7 +138,7 @@ def realtime_tick_overheads_ms(loaded: Any, ticks: int, variant: str, run_dir: P
 
     factories: dict[str, Any] = {
         "thread": McapLog,
-        "inline": lambda d, **_k: McapLog(d, threaded=False),
+        "blocks": lambda d, **_k: McapLog(d, threaded=False),
         "none": _NoMcap,
     }
     saved = session_module.McapLog
@@ -217,6 +223,19 @@ def steps_scaling(counts: list[int], root: Path) -> dict[str, Any]:
     return out
 
 
+def _dry_run(loaded: Any, seed: int, run_dir: Path, mcap: bool) -> Any:
+    """A recorded course-D dry-run, with or without ``run.mcap`` (the session's McapLog swapped out)."""
+    import airo_mission.engine.session as session_module
+
+    saved = session_module.McapLog
+    if not mcap:
+        session_module.McapLog = _NoMcap  # type: ignore[misc,assignment]
+    try:
+        return execute(loaded, backend_name="sim", seed=seed, out_dir=run_dir)
+    finally:
+        session_module.McapLog = saved  # type: ignore[misc]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
@@ -237,13 +256,17 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(args.repeats):
             overheads += tick_overheads_ms(loaded, seed + r, Path(tmp) / f"ticks{r}", totals)
+        walls: dict[str, list[float]] = {"mcap": [], "none": []}
         for r in range(args.repeats):
-            t = time.perf_counter()
-            result = execute(loaded, backend_name="sim", seed=seed, out_dir=Path(tmp) / f"run{r}")
-            wall = time.perf_counter() - t
-            speeds.append(result.summary["sim_time_s"] / wall)
+            for variant in ("mcap", "none") if args.mcap == "session" else ("none",):
+                t = time.perf_counter()
+                result = _dry_run(loaded, seed, Path(tmp) / f"run{r}-{variant}", variant == "mcap")
+                wall = time.perf_counter() - t
+                walls[variant].append(wall)
+                if variant == "mcap" or args.mcap == "none":
+                    speeds.append(result.summary["sim_time_s"] / wall)
         scaling = steps_scaling(sorted(args.steps), Path(tmp))
-        realtime: dict[str, list[float]] = {"thread": [], "inline": [], "none": []}
+        realtime: dict[str, list[float]] = {"thread": [], "blocks": [], "none": []}
         if args.realtime_ticks > 0:
             a_mission = load_mission(ROOT / "missions" / "course-A.yaml")
             for r in range(args.repeats):
@@ -269,9 +292,13 @@ def main() -> None:
             "mcap_" + v if v != "none" else "no_mcap": _stats(got) for v, got in realtime.items() if got
         } | ({
             "ratio_thread_median": round(statistics.median(realtime["thread"]) / statistics.median(realtime["none"]), 3),
-            "ratio_inline_median": round(statistics.median(realtime["inline"]) / statistics.median(realtime["none"]), 3),
+            "ratio_blocks_median": round(statistics.median(realtime["blocks"]) / statistics.median(realtime["none"]), 3),
         } if realtime["none"] else {}),
-        "targets": {"tick_overhead_ms_median": 0.1, "dry_run_sim_s_per_wall_s": 300},
+        "dry_run_mcap_ratio": round(statistics.median(walls["mcap"]) / statistics.median(walls["none"]), 3)
+        if walls["mcap"] else None,
+        "load_average": os.getloadavg(),
+        "targets": {"tick_overhead_ms_median": 0.1, "tick_overhead_ms_p99": 1.0, "dry_run_sim_s_per_wall_s": 1200,
+                    "ratio_thread_median": 1.1},
     }
     print(json.dumps(doc, indent=2))
 

@@ -161,28 +161,21 @@ def run_mission_command(
     (``--robot``/``--set``).
     """
     operator = check_operator(getattr(args, "operator", None))  # before anything runs
-    script = None
-    if getattr(args, "operator_script", None) is not None:
-        try:
-            script = load_operator_script(args.operator_script)
-        except MissionFileError as exc:
-            for item in exc.errors:
-                print(item.format(), file=sys.stderr)
-            return EXIT_INVALID
+    script = _operator_script(args)
+    if script is _INVALID:
+        return EXIT_INVALID
     loaded = load_or_report(args.file)
     if loaded is None:
         return EXIT_INVALID
     if prepare is not None:
         loaded = prepare(loaded)
-    backend: Backend | None = None
     outputs = LiveOutputs.prepare(args, loaded.mission.name)  # --console/--foxglove bound before any run file
     claim: RunDirClaim | None = None
     try:
         claim = claim_existing(resume) if resume is not None else claim_run_dir(args.out, loaded.mission.name)
         if resume is not None:
             check_run_files(claim.path)  # what the resume will read: bounded, one line if hostile
-        if make_backend is not None:
-            backend = make_backend(loaded, claim.path)
+        backend = make_backend(loaded, claim.path) if make_backend is not None else None
         stop = StopRequest()
         session = Session(
             loaded, backend_name=backend_name, backend=backend, out_dir=args.out, seed=seed, stop=stop,
@@ -190,10 +183,7 @@ def run_mission_command(
             operator=operator, backend_label=backend_label,
             clock=WallClock() if getattr(args, "realtime", False) else None,
         )
-        outputs.attach(session)
-        live = not (args.json or getattr(args, "quiet", False))
-        with stop_on_signals(stop), outputs.running(), monitor_for(session, live=live) as monitor:
-            result = session.run(idle=monitor.idle)
+        result = _run_session(args, session, stop, outputs)
         if result.run_dir is not None:
             record_job(result.run_dir, loaded.pipe, operator)
     except OSError as exc:
@@ -206,6 +196,30 @@ def run_mission_command(
             claim.release()
     print_result(result, args.json)
     return result.exit_code
+
+
+#: :func:`_operator_script`'s answer for a script with errors (they are printed)
+_INVALID: Any = object()
+
+
+def _operator_script(args: argparse.Namespace) -> Any:
+    """``--operator-script FILE`` loaded (None without one; :data:`_INVALID` after printing its errors)."""
+    if getattr(args, "operator_script", None) is None:
+        return None
+    try:
+        return load_operator_script(args.operator_script)
+    except MissionFileError as exc:
+        for item in exc.errors:
+            print(item.format(), file=sys.stderr)
+        return _INVALID
+
+
+def _run_session(args: argparse.Namespace, session: Session, stop: StopRequest, outputs: LiveOutputs) -> RunResult:
+    """The run under the signal handlers, the live outputs and the terminal's monitor."""
+    outputs.attach(session)
+    live = not (args.json or getattr(args, "quiet", False))
+    with stop_on_signals(stop), outputs.running(), monitor_for(session, live=live) as monitor:
+        return session.run(idle=monitor.idle)
 
 
 def _with_sets(sets: dict[str, float]) -> Callable[[LoadedMission], LoadedMission]:

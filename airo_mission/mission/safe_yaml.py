@@ -113,22 +113,32 @@ def parse_yaml(text: str, file: str, *, what: str = "mission file", root: type =
         raise MissionFileError(
             file, [*parsed.errors, ErrorItem(file, exc.line, exc.column, _dotted(exc.path), exc.message)]
         ) from None
-    except yaml.MarkedYAMLError as exc:
+    except (yaml.YAMLError, RecursionError) as exc:
+        raise _yaml_failure(exc, text, file) from None
+    finally:
+        loader.dispose()
+    _check_root(parsed, file, what, root)
+    return parsed
+
+
+def _yaml_failure(exc: BaseException, text: str, file: str) -> MissionFileError:
+    """PyYAML's error (or a recursion too deep) as one positioned line."""
+    if isinstance(exc, yaml.MarkedYAMLError):
         mark = exc.problem_mark or exc.context_mark
         line, col = (mark.line + 1, mark.column + 1) if mark is not None else (0, 0)
-        raise _fail(file, line, col, _syntax_message(exc, _has_tab(text, line, col))) from None
-    except yaml.reader.ReaderError as exc:  # a control character: no mark, an offset
+        return _fail(file, line, col, _syntax_message(exc, _has_tab(text, line, col)))
+    if isinstance(exc, yaml.reader.ReaderError):  # a control character: no mark, an offset
         before = text[: max(exc.position, 0)]
         line, col = before.count("\n") + 1, len(before) - (before.rfind("\n") + 1) + 1
         char = exc.character if isinstance(exc.character, int) else ord(str(exc.character)[:1] or "?")
-        raise _fail(file, line, col, f"control character U+{char:04X} is not allowed in YAML text"
-                    ) from None
-    except yaml.YAMLError as exc:
-        raise _fail(file, 0, 0, f"YAML error: {exc}") from None
-    except RecursionError:  # pragma: no cover - depth cap comes first
-        raise _fail(file, 0, 0, "nested too deeply") from None
-    finally:
-        loader.dispose()
+        return _fail(file, line, col, f"control character U+{char:04X} is not allowed in YAML text")
+    if isinstance(exc, RecursionError):  # pragma: no cover - depth cap comes first
+        return _fail(file, 0, 0, "nested too deeply")
+    return _fail(file, 0, 0, f"YAML error: {exc}")
+
+
+def _check_root(parsed: ParsedYaml, file: str, what: str, root: type) -> None:
+    """The document is not empty and is ``root`` (a mapping for missions and pipes)."""
     shape = "a mapping of fields (name: value)" if root is dict else "a list"
     if parsed.data is None:
         empty = "a mapping of fields" if root is dict else "a list"
@@ -138,7 +148,6 @@ def parse_yaml(text: str, file: str, *, what: str = "mission file", root: type =
         kind = "a mapping" if isinstance(data, dict) else "a list" if isinstance(data, list) else "a single value"
         line, col = parsed.positions.values.get((), (1, 1))
         raise _fail(file, line, col, f"a {what} is {shape}, found {kind}")
-    return parsed
 
 
 def _dotted(path: PathT) -> str:
@@ -186,98 +195,122 @@ def _pos(event: Any) -> tuple[int, int]:
 
 def _build(loader: Any, parsed: ParsedYaml, lines: list[str]) -> Any:
     """Walk the event stream once, building dicts, lists and scalars."""
-    stack: list[_Frame] = []
-    root: Any = None
-    documents = 0
-    nodes = 0
-    positions = parsed.positions
-    while loader.check_event():
-        event = loader.get_event()
-        etype = type(event)
-        if etype is yaml.DocumentStartEvent:
-            documents += 1
-            if documents > 1:
-                raise _Fatal(*_pos(event), "a mission file holds one YAML document; found a second (---)")
-            continue
-        if etype in (yaml.StreamStartEvent, yaml.StreamEndEvent, yaml.DocumentEndEvent):
-            continue
-        if etype in (yaml.MappingEndEvent, yaml.SequenceEndEvent):
-            frame = stack.pop()
-            if not stack:
-                root = frame.obj
-            continue
-        # A node: scalar, alias, mapping start or sequence start.
+    return _Builder(loader, parsed, lines).run()
+
+
+_SKIPPED_EVENTS = (yaml.StreamStartEvent, yaml.StreamEndEvent, yaml.DocumentEndEvent)
+_END_EVENTS = (yaml.MappingEndEvent, yaml.SequenceEndEvent)
+
+
+class _Builder:
+    """One pass over PyYAML's events: the plain data, every node's position, the errors on the way."""
+
+    def __init__(self, loader: Any, parsed: ParsedYaml, lines: list[str]) -> None:
+        self.loader, self.parsed, self.lines = loader, parsed, lines
+        self.stack: list[_Frame] = []
+        self.root: Any = None
+        self.documents = 0
+        self.nodes = 0
+
+    def run(self) -> Any:
+        loader = self.loader
+        while loader.check_event():
+            event = loader.get_event()
+            etype = type(event)
+            if etype is yaml.DocumentStartEvent:
+                self.documents += 1
+                if self.documents > 1:
+                    raise _Fatal(*_pos(event), "a mission file holds one YAML document; found a second (---)")
+            elif etype in _END_EVENTS:
+                frame = self.stack.pop()
+                if not self.stack:
+                    self.root = frame.obj
+            elif etype not in _SKIPPED_EVENTS:
+                self._node(event, etype)
+        return self.root
+
+    def _node(self, event: Any, etype: type) -> None:
+        """A scalar, alias, mapping start or sequence start."""
         line, col = _pos(event)
-        parent = stack[-1] if stack else None
+        parent = self.stack[-1] if self.stack else None
         is_key = parent is not None and isinstance(parent.obj, dict) and parent.key is None
-        if parent is None:
-            path: PathT = ()
-        elif isinstance(parent.obj, list):
-            path = (*parent.path, len(parent.obj))
-        elif is_key:
-            path = parent.path
-        else:
-            path = (*parent.path, parent.key or "")
+        path = _node_path(parent, is_key)
         if etype is yaml.AliasEvent:
             raise _Fatal(line, col, f"aliases (*{event.anchor}) are not allowed in mission files; "
                          "write the value out", path)
         if event.anchor is not None:
             raise _Fatal(line, col, f"anchors (&{event.anchor}) and aliases are not allowed in "
                          "mission files; write the value out", path)
-        nodes += 1
-        if nodes > MAX_NODES:
+        self.nodes += 1
+        if self.nodes > MAX_NODES:
             raise _Fatal(line, col, f"more than {MAX_NODES} values: not a mission file")
         if is_key:
             assert parent is not None
-            if etype is not yaml.ScalarEvent:
-                raise _Fatal(line, col, "a key must be a plain name, not a mapping or a list", path)
-            comma = _decimal_comma(parent, event, lines)
-            if comma is not None:
-                message, vpath, vpos = comma
-                parsed.errors.append(ErrorItem(parsed.file, *vpos, _dotted(vpath), message))
-                parsed.flagged.add(vpath)
-                parent.key, parent.drop = "", True
-                continue
-            key = _key_text(loader, event, line, col, path)
-            if key in parent.obj:
-                first = positions.keys.get((*parent.path, key), (0, 0))
-                parsed.errors.append(ErrorItem(
-                    parsed.file, line, col, _dotted((*parent.path, key)),
-                    f"duplicate key '{key}' (first written at line {first[0]}); "
-                    "each key may appear once",
-                ))
-                parsed.flagged.add((*parent.path, key))
-            parent.key = key
-            parent.key_pos = (line, col)
-            positions.keys[(*parent.path, key)] = (line, col)
-            continue
-        positions.values[path] = (line, col)
+            self._key(parent, event, etype, path, line, col)
+            return
+        self.parsed.positions.values[path] = (line, col)
         if etype is yaml.ScalarEvent:
-            value = _scalar(loader, event, parsed, path, line, col)
-            if parent is None:
-                root = value
-            else:
-                _attach(parent, value)
-                if parent.flow and isinstance(value, int) and _PLAIN_INT.match(event.value):
-                    end = event.end_mark
-                    parent.last_int = (event.value, path, (line, col), end.line, end.column)
-            continue
-        # Mapping or sequence start.
-        if len(stack) >= MAX_DEPTH:
-            raise _Fatal(line, col, f"nested more than {MAX_DEPTH} levels deep: not a mission file")
-        tag = event.tag
-        if etype is yaml.MappingStartEvent:
-            if tag not in (None, "!", _CORE + "map"):
-                raise _Fatal(line, col, tag_message(tag), path)
-            container: dict[str, Any] | list[Any] = {}
+            self._value(parent, event, path, line, col)
         else:
-            if tag not in (None, "!", _CORE + "seq"):
-                raise _Fatal(line, col, tag_message(tag), path)
-            container = []
+            self._container(parent, event, etype, path, line, col)
+
+    def _key(self, parent: _Frame, event: Any, etype: type, path: PathT, line: int, col: int) -> None:
+        parsed = self.parsed
+        if etype is not yaml.ScalarEvent:
+            raise _Fatal(line, col, "a key must be a plain name, not a mapping or a list", path)
+        comma = _decimal_comma(parent, event, self.lines)
+        if comma is not None:
+            message, vpath, vpos = comma
+            parsed.errors.append(ErrorItem(parsed.file, *vpos, _dotted(vpath), message))
+            parsed.flagged.add(vpath)
+            parent.key, parent.drop = "", True
+            return
+        key = _key_text(self.loader, event, line, col, path)
+        if key in parent.obj:
+            first = parsed.positions.keys.get((*parent.path, key), (0, 0))
+            parsed.errors.append(ErrorItem(
+                parsed.file, line, col, _dotted((*parent.path, key)),
+                f"duplicate key '{key}' (first written at line {first[0]}); "
+                "each key may appear once",
+            ))
+            parsed.flagged.add((*parent.path, key))
+        parent.key = key
+        parent.key_pos = (line, col)
+        parsed.positions.keys[(*parent.path, key)] = (line, col)
+
+    def _value(self, parent: _Frame | None, event: Any, path: PathT, line: int, col: int) -> None:
+        value = _scalar(self.loader, event, self.parsed, path, line, col)
+        if parent is None:
+            self.root = value
+            return
+        _attach(parent, value)
+        if parent.flow and isinstance(value, int) and _PLAIN_INT.match(event.value):
+            end = event.end_mark
+            parent.last_int = (event.value, path, (line, col), end.line, end.column)
+
+    def _container(self, parent: _Frame | None, event: Any, etype: type, path: PathT, line: int,
+                   col: int) -> None:
+        """A mapping or a sequence starts."""
+        if len(self.stack) >= MAX_DEPTH:
+            raise _Fatal(line, col, f"nested more than {MAX_DEPTH} levels deep: not a mission file")
+        mapping = etype is yaml.MappingStartEvent
+        if event.tag not in (None, "!", _CORE + ("map" if mapping else "seq")):
+            raise _Fatal(line, col, tag_message(event.tag), path)
+        container: dict[str, Any] | list[Any] = {} if mapping else []
         if parent is not None:
             _attach(parent, container)
-        stack.append(_Frame(container, path, bool(getattr(event, "flow_style", False))))
-    return root
+        self.stack.append(_Frame(container, path, bool(getattr(event, "flow_style", False))))
+
+
+def _node_path(parent: _Frame | None, is_key: bool) -> PathT:
+    """The path of the node an event starts: the parent's, with the list index or the key it is under."""
+    if parent is None:
+        return ()
+    if isinstance(parent.obj, list):
+        return (*parent.path, len(parent.obj))
+    if is_key:
+        return parent.path
+    return (*parent.path, parent.key or "")
 
 
 def _attach(parent: _Frame, value: Any) -> None:

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any
+from collections.abc import Callable
+from typing import Any, ClassVar
 
 from airo_mission.telemetry.rows import COLUMNS, TelemetryRow
 
@@ -148,33 +149,53 @@ class StateTracker:
 
     def event(self, e: dict[str, Any]) -> dict[str, Any] | None:
         name = e.get("event")
-        cur = dict(self.current)
         if name == "run_started":
             self.kinds = [str(k) for k in e.get("steps") or self.kinds]
-        elif name == "transition":
-            cur["state"] = str(e.get("to", cur["state"]))
-            step, phase = split_state(cur["state"])
-            cur["step"], cur["phase"] = step, phase
-            cur["kind"] = self.kinds[step] if step is not None and 0 <= step < len(self.kinds) else None
-        elif name in ("step_entered", "attempt_started"):
-            attempt = e.get("attempt")
-            if isinstance(attempt, int):
-                cur["attempt"] = attempt
-        elif name == "hold_started":
-            cur["held"] = True
-        elif name == "hold_ended":
-            cur["held"] = False
-        elif name == "run_ended":
-            cur["result"] = e.get("result")
-            cur["state"] = str(e.get("final_state", cur["state"]))
-            cur["held"] = False
-        else:
+        change = self._CHANGES.get(name) if isinstance(name, str) else None
+        if change is None:
             return None
+        cur = dict(self.current)
+        change(self, cur, e)
         cur["t_s"], cur["distance_m"] = _finite(e.get("t_s")), _finite(e.get("distance_m"))
-        changed = {k: v for k, v in cur.items() if k not in ("t_s", "distance_m")} != {
-            k: v for k, v in self.current.items() if k not in ("t_s", "distance_m")}
+        changed = any(cur[k] != self.current[k] for k in cur if k not in ("t_s", "distance_m"))
         self.current = cur
         return cur if changed else None
+
+    # What each event changes in the /state message (one handler per event, in place on ``cur``).
+    def _started(self, cur: dict[str, Any], e: dict[str, Any]) -> None:
+        pass  # the step kinds are kept by event(); the state itself does not change
+
+    def _transition(self, cur: dict[str, Any], e: dict[str, Any]) -> None:
+        cur["state"] = str(e.get("to", cur["state"]))
+        step, phase = split_state(cur["state"])
+        cur["step"], cur["phase"] = step, phase
+        cur["kind"] = self.kinds[step] if step is not None and 0 <= step < len(self.kinds) else None
+
+    def _attempt(self, cur: dict[str, Any], e: dict[str, Any]) -> None:
+        attempt = e.get("attempt")
+        if isinstance(attempt, int):
+            cur["attempt"] = attempt
+
+    def _hold_started(self, cur: dict[str, Any], e: dict[str, Any]) -> None:
+        cur["held"] = True
+
+    def _hold_ended(self, cur: dict[str, Any], e: dict[str, Any]) -> None:
+        cur["held"] = False
+
+    def _ended(self, cur: dict[str, Any], e: dict[str, Any]) -> None:
+        cur["result"] = e.get("result")
+        cur["state"] = str(e.get("final_state", cur["state"]))
+        cur["held"] = False
+
+    _CHANGES: ClassVar[dict[str, Callable[[StateTracker, dict[str, Any], dict[str, Any]], None]]] = {
+        "run_started": _started,
+        "transition": _transition,
+        "step_entered": _attempt,
+        "attempt_started": _attempt,
+        "hold_started": _hold_started,
+        "hold_ended": _hold_ended,
+        "run_ended": _ended,
+    }
 
 
 def split_state(state: str) -> tuple[int | None, str | None]:
