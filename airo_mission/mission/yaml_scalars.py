@@ -82,52 +82,74 @@ def read_scalar(loader: Any, event: Any) -> Scalar:
         tag = CORE + "str"
     if tag not in SCALAR_TAGS:
         raise ScalarFatal(tag_message(tag))
-    short = tag[len(CORE):]
     if tag == CORE + "str":
-        if plain and _looks_numeric(raw):
-            return Scalar(raw, hint=("number",
-                f"YAML 1.1 reads {raw} as text, not a number: write it with a decimal point and a "
-                f"signed exponent (e.g. {_float_hint(raw)}) or as a plain number"))
-        return Scalar(raw)
-    if explicit and tag == CORE + "bool" and raw.lower() not in ("true", "false"):
-        return Scalar(raw, error=f"!!bool {raw}: only true and false are booleans in mission "
-                      "files; write true or false without the tag")
-    if explicit and tag == CORE + "null" and raw not in _NULL_WORDS:
-        return Scalar(raw, error=f"!!null {raw}: write nothing, ~ or null for no value")
-    node = yaml.ScalarNode(tag, raw, event.start_mark, event.end_mark, event.style)
-    try:
-        if tag == CORE + "null":
-            value: Any = None
-        elif tag == CORE + "bool":
-            value = loader.construct_yaml_bool(node)
-        elif tag == CORE + "int":
-            value = loader.construct_yaml_int(node)
-        else:
-            value = loader.construct_yaml_float(node)
-    except (ValueError, KeyError, IndexError, OverflowError, yaml.YAMLError):  # "!!float" with no text
-        raise ScalarFatal(f"'{raw}' cannot be read as !!{short}") from None
+        return _text(raw, plain)
+    refused = _explicit_refusal(raw, tag) if explicit else None
+    if refused is not None:
+        return refused
+    value = _construct(loader, event, raw, tag)
     if tag in (CORE + "int", CORE + "float"):
         kind = _non_decimal(raw, tag)
         if kind is not None:
-            if explicit:
-                return Scalar(raw, error=(
-                    f"!!{short} {raw}: YAML 1.1 reads it as the {kind} {value!r}; numbers in "
-                    f"mission files are plain decimals: write {value!r} without the tag if you "
-                    f"mean that number, or '{raw}' in quotes for text"))
-            return Scalar(raw, error=(
-                f"YAML 1.1 reads {raw} as the {kind} {value!r}: write {value!r} if you mean "
-                f"that number, or '{raw}' in quotes for text"))
+            return Scalar(raw, error=_non_decimal_message(raw, tag, kind, value, explicit))
     if not plain:
         return Scalar(value)
+    return Scalar(value, hint=_plain_hint(raw, tag, value))
+
+
+def _text(raw: str, plain: bool) -> Scalar:
+    """A string; a hint when an unquoted one looks like a number YAML 1.1 did not read as one."""
+    if plain and _looks_numeric(raw):
+        return Scalar(raw, hint=("number",
+            f"YAML 1.1 reads {raw} as text, not a number: write it with a decimal point and a "
+            f"signed exponent (e.g. {_float_hint(raw)}) or as a plain number"))
+    return Scalar(raw)
+
+
+def _explicit_refusal(raw: str, tag: str) -> Scalar | None:
+    """An explicit !!bool / !!null whose text YAML 1.1 stretches (``!!bool yes``, ``!!null x``)."""
+    if tag == CORE + "bool" and raw.lower() not in ("true", "false"):
+        return Scalar(raw, error=f"!!bool {raw}: only true and false are booleans in mission "
+                      "files; write true or false without the tag")
+    if tag == CORE + "null" and raw not in _NULL_WORDS:
+        return Scalar(raw, error=f"!!null {raw}: write nothing, ~ or null for no value")
+    return None
+
+
+def _construct(loader: Any, event: Any, raw: str, tag: str) -> Any:
+    """The value PyYAML builds for a null, bool, int or float scalar; ScalarFatal when it cannot."""
+    node = yaml.ScalarNode(tag, raw, event.start_mark, event.end_mark, event.style)
+    try:
+        if tag == CORE + "null":
+            return None
+        if tag == CORE + "bool":
+            return loader.construct_yaml_bool(node)
+        if tag == CORE + "int":
+            return loader.construct_yaml_int(node)
+        return loader.construct_yaml_float(node)
+    except (ValueError, KeyError, IndexError, OverflowError, yaml.YAMLError):  # "!!float" with no text
+        raise ScalarFatal(f"'{raw}' cannot be read as !!{tag[len(CORE):]}") from None
+
+
+def _non_decimal_message(raw: str, tag: str, kind: str, value: Any, explicit: bool) -> str:
+    if explicit:
+        return (f"!!{tag[len(CORE):]} {raw}: YAML 1.1 reads it as the {kind} {value!r}; numbers in "
+                f"mission files are plain decimals: write {value!r} without the tag if you "
+                f"mean that number, or '{raw}' in quotes for text")
+    return (f"YAML 1.1 reads {raw} as the {kind} {value!r}: write {value!r} if you mean "
+            f"that number, or '{raw}' in quotes for text")
+
+
+def _plain_hint(raw: str, tag: str, value: Any) -> tuple[str, str]:
+    """What an unquoted non-text scalar was read as, for a field that wanted text."""
     if tag == CORE + "bool":
-        word = raw.lower()
-        if word in _YAML11_BOOL_WORDS:
-            return Scalar(value, hint=("text", f"YAML 1.1 reads {raw} as the boolean "
-                                       f"{str(value).lower()}; write '{raw}' in quotes if you mean the text"))
-        return Scalar(value, hint=("text", f"{raw} is read as a boolean; write '{raw}' in quotes"))
+        if raw.lower() in _YAML11_BOOL_WORDS:
+            return ("text", f"YAML 1.1 reads {raw} as the boolean "
+                    f"{str(value).lower()}; write '{raw}' in quotes if you mean the text")
+        return ("text", f"{raw} is read as a boolean; write '{raw}' in quotes")
     if tag == CORE + "null":
-        return Scalar(value, hint=("any", "the value is empty: YAML reads nothing, ~ and null as no value"))
-    return Scalar(value, hint=("text", f"{raw} is read as a number; write '{raw}' in quotes for text"))
+        return ("any", "the value is empty: YAML reads nothing, ~ and null as no value")
+    return ("text", f"{raw} is read as a number; write '{raw}' in quotes for text")
 
 
 def _looks_numeric(raw: str) -> bool:
