@@ -112,7 +112,7 @@ def _wait_for(name: str, predicate, timeout_s: float) -> str:  # type: ignore[no
 
 
 def _distance(text: str) -> float:
-    line = next(x for x in text.splitlines() if "along the pipe" in x)
+    line = next(x for x in text.splitlines() if "driven (odometry)" in x)
     return float(line.split("s")[1].split("m")[0].strip().split()[-1])
 
 
@@ -124,9 +124,9 @@ def test_the_live_view_in_a_terminal_updates_and_its_hold_key_stops_the_wheels(t
     cmd = f"{sys.executable} -m airo_mission.cli run {COURSE_A} --backend can --emulate --out {out}; sleep 60"
     subprocess.run(["tmux", "new-session", "-d", "-s", name, "-x", "150", "-y", "45", cmd], check=True, cwd=ROOT)
     try:
-        first = _wait_for(name, lambda t: "along the pipe" in t and "step 0 straight" in t, 60)
+        first = _wait_for(name, lambda t: "driven (odometry)" in t and "step 0 straight" in t, 60)
         d0 = _distance(first)
-        second = _wait_for(name, lambda t: "along the pipe" in t and _distance(t) > d0 + 0.02, 30)
+        second = _wait_for(name, lambda t: "driven (odometry)" in t and _distance(t) > d0 + 0.02, 30)
         assert "airo-mission live" in second
         subprocess.run(["tmux", "send-keys", "-t", name, "h"], check=True)
         _wait_for(name, lambda t: "operator hold (keyboard)" in t, 10)
@@ -144,3 +144,85 @@ def test_the_live_view_in_a_terminal_updates_and_its_hold_key_stops_the_wheels(t
     assert len(held) >= 20
     assert all(abs(float(r[i_v])) < 1e-3 for r in held)  # the wheels stopped
     assert max(float(r[i_odo]) for r in held) - min(float(r[i_odo]) for r in held) < 0.002
+
+
+INSPECT_MISSION = """\
+version: 1
+name: live-map
+pipe: courses/A
+backend:
+  sim: {seed: 1}
+control: {torque_nm: -1.0, speed_mps: 0.05}
+steps:
+  - straight: {distance_m: 0.10}
+  - inspect: {label: "weld W1", code: "JN", note: "look for a crack", dwell_s: 6}
+  - straight: {distance_m: 0.15}
+"""
+
+
+def test_the_map_rows_say_chainage_next_feature_step_end_and_the_inspect_stop(tmp_path: Path) -> None:
+    from airo_mission.operator.control import control_for
+    from airo_mission.operator.run_map import EventLog, RunMap, session_mark
+
+    path = tmp_path / "m.yaml"
+    path.write_text(INSPECT_MISSION, encoding="utf-8")
+    session = Session(load_mission(path), record=False)
+    snap = Snapshot("live-map", ["straight", "inspect", "straight"])
+    run_map, log = RunMap(session.loaded, session_mark(session)), EventLog()
+    for observer in (snap, run_map, log):
+        session.subscribe(observer)
+    runner = session.build()
+    runner.start()
+    for _ in range(20):
+        runner.tick()
+    view = LiveView(session, snap, keys=False, run_map=run_map, event_log=log, control=control_for(session))
+    console = Console(file=io.StringIO(), width=160, record=True)
+    console.print(view._render())
+    text = console.export_text()
+    assert "airo-mission live — SIM" in text
+    chainage = runner.last_row.odometry_m - run_map.entry_odometry_m  # the engine's odometry from the entry
+    assert f"chainage         {chainage:.3f} m from the entry" in text
+    # the tee of course A begins 0.50 m from the entry
+    assert f"next: segment 1 tee (entry branch → exit main) in {0.5 - chainage:.2f} m" in text
+    assert f"step ends in {0.10 - chainage:.2f} m" in text
+    while runner.state.step != 1:
+        assert runner.tick()
+    for _ in range(40):  # 2 s into the 6 s dwell
+        runner.tick()
+    console = Console(file=io.StringIO(), width=160, record=True)
+    console.print(view._render())
+    text = console.export_text()
+    assert "weld W1 [JN] — look for a crack   dwell 4.0 s left of 6 s" in text
+    assert "inspection_started  label=weld W1 code=JN dwell_s=6" in text  # events with their detail
+    runner.close()
+
+
+def _dwell_left(text: str) -> float | None:
+    import re
+
+    found = re.search(r"weld W1 \[JN\].*dwell (\d+\.\d) s left", text)
+    return float(found.group(1)) if found else None
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("tmux") is None, reason="tmux is not installed (.ci/run installs it)")
+def test_the_terminal_shows_backend_chainage_next_feature_and_the_inspect_countdown(tmp_path: Path) -> None:
+    mission = tmp_path / "m.yaml"
+    mission.write_text(INSPECT_MISSION.replace("sim: {seed: 1}", "can: {interface: virtual}"), encoding="utf-8")
+    out = tmp_path / "run"
+    name = f"airo-map-{time.monotonic_ns()}"
+    cmd = f"{sys.executable} -m airo_mission.cli run {mission} --backend can --emulate --out {out}; sleep 60"
+    subprocess.run(["tmux", "new-session", "-d", "-s", name, "-x", "170", "-y", "50", cmd], check=True, cwd=ROOT)
+    try:
+        first = _wait_for(name, lambda t: "next: segment 1 tee" in t and "step 0 straight" in t, 60)
+        assert "airo-mission live — EMULATED" in first
+        chainage_line = next(x for x in first.splitlines() if "chainage" in x)
+        assert "m from the entry" in chainage_line
+        stop = _wait_for(name, lambda t: _dwell_left(t) is not None, 30)
+        left = _dwell_left(stop)
+        assert left is not None and "weld W1 [JN]" in stop
+        later = _wait_for(name, lambda t: (_dwell_left(t) or left) < left - 1.0, 10)
+        assert "of 6 s" in later and "look for a crack" in later
+        _wait_for(name, lambda t: "completed" in t, 40)
+    finally:
+        subprocess.run(["tmux", "kill-session", "-t", name], capture_output=True)

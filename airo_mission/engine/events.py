@@ -90,6 +90,8 @@ EVENT_FIELDS: dict[str, dict[str, Any]] = {
     "hold_started": {"reason": _STR},
     "hold_ended": {"held_s": _NUM},
     "jog_ended": {"target_m": _NUM, "arrived": _BOOL},
+    # who commands: the control lock's hand-overs (operator/control.py); holder "" = nobody
+    "control_changed": {"holder": _STR, "previous": _STR, "by": _STR},
 }
 
 #: The event of a failed state, named by its trigger (``missed_junction`` …).

@@ -5,7 +5,7 @@ loop's own thread: no drawing thread competes with the control loop for the
 interpreter, and on the wall clock a frame is drawn only when at least
 :data:`MIN_IDLE_S` is left before the next tick. The view shows what the
 engine decided from sensor frames (the newest telemetry row, the run state,
-the events), never simulator ground truth, and refreshes at
+the events, the pipe map of :mod:`.run_map`), never simulator ground truth, and refreshes at
 :data:`REFRESH_S`. Keys put commands on the session's queue (source
 ``keyboard``); the runner decides them at its next tick like any other
 channel. Ctrl-C still stops the run (the terminal keeps its signal keys).
@@ -27,6 +27,8 @@ from rich.text import Text
 
 from airo_mission.engine.clock import WallClock
 from airo_mission.errors import AiroMissionError
+from airo_mission.operator.control import KEYBOARD, ControlLock
+from airo_mission.operator.run_map import EventLog, RunMap
 from airo_mission.operator.snapshot import Snapshot, status_line
 
 __all__ = ["KEYS", "LiveView", "StatusLines", "REFRESH_S", "MIN_IDLE_S", "JOG_STEP_M"]
@@ -48,6 +50,8 @@ KEYS: dict[str, tuple[str, dict[str, Any], str]] = {
     "-": ("jog", {"distance_m": -JOG_STEP_M}, f"jog −{JOG_STEP_M * 100:.0f} cm"),
     "+": ("jog", {"distance_m": JOG_STEP_M}, f"jog +{JOG_STEP_M * 100:.0f} cm"),
 }
+#: the key that takes control back from a console session (docs/operating.md, "One commander at a time")
+CONTROL_KEY = "c"
 
 
 class _Paced:
@@ -89,10 +93,16 @@ class StatusLines:
 class LiveView:
     """rich live view on the terminal, with keys for the operator commands."""
 
-    def __init__(self, session: Any, snapshot: Snapshot, *, keys: bool = True, console: Console | None = None) -> None:
+    def __init__(
+        self, session: Any, snapshot: Snapshot, *, keys: bool = True, console: Console | None = None,
+        run_map: RunMap | None = None, event_log: EventLog | None = None, control: ControlLock | None = None,
+    ) -> None:
         self.session, self.snapshot = session, snapshot
         self.console = console or Console(stderr=True)
         self.keys = keys
+        self.run_map = run_map
+        self.event_log = event_log
+        self.control = control
         self._live: Live | None = None
         self._paced: _Paced | None = None
         self._fd: int | None = None
@@ -108,6 +118,8 @@ class LiveView:
             self._fd = sys.stdin.fileno()
             self._saved = termios.tcgetattr(self._fd)
             tty.setcbreak(self._fd)  # keys without Enter; Ctrl-C still sends SIGINT
+            if self.control is not None:
+                self.control.take(KEYBOARD)  # the person at the terminal starts with control
         self._live = Live(self._render(), console=self.console, auto_refresh=False, transient=False)
         self._live.start()
         return self
@@ -143,11 +155,20 @@ class LiveView:
 
     def press(self, key: str) -> None:
         """One key: its command goes on the queue (an unknown key says which keys there are)."""
+        if key == CONTROL_KEY and self.control is not None:
+            taken = self.control.take(KEYBOARD)
+            self.message = "control: taken by the keyboard" if taken else "control: the keyboard has it already"
+            return
         entry = KEYS.get("+" if key == "=" else key)
         if entry is None:
             self.message = f"key {key!r}: " + ", ".join(f"{k} {label}" for k, (_, _, label) in KEYS.items())
             return
         name, args, label = entry
+        if self.control is not None:
+            refused = self.control.check(KEYBOARD, name, args)
+            if refused is not None:
+                self.message = f"{label}: refused: {refused} (key {CONTROL_KEY})"
+                return
         try:
             self.session.command(name, dict(args), source="keyboard")
             self.message = f"{label}: sent"
@@ -155,6 +176,65 @@ class LiveView:
             self.message = f"{label}: {exc}"
 
     # ------------------------------------------------------------- drawing
+    def _title(self) -> str:
+        mark = self.run_map.backend_mark if self.run_map is not None else ""
+        return f"airo-mission live — {mark}" if mark else "airo-mission live"
+
+    def _map_rows(self, info: Table, row: Any) -> None:
+        """Chainage beside odometry, the next feature, the end of the step, an inspect stop."""
+        if self.run_map is None:
+            return
+        view = self.run_map.view(row)
+        chainage = view["chainage_m"]
+        datum = f" (datum {view['datum']})" if view["datum"] else " from the entry"
+        info.add_row("chainage", "—" if chainage is None else f"{chainage:.3f} m{datum}")
+        nxt = view["next_feature"]
+        info.add_row("next", Text(nxt["text"] if nxt else "no bend or tee ahead"))
+        end = view["step_end"]
+        if end is not None:
+            info.add_row("step end", Text(end["text"]))
+        stop = view["inspect"]
+        if stop is not None:
+            code = f" [{stop['code']}]" if stop["code"] else ""
+            note = f" — {stop['note']}" if stop["note"] else ""
+            held = " (held: the dwell waits)" if stop["held"] else ""
+            info.add_row("inspect", Text(f"{stop['label']}{code}{note}   dwell {stop['remaining_s']:.1f} s left "
+                                         f"of {stop['dwell_s']:g} s{held}", style="bold"))
+
+    def _state_rows(self, info: Table, state: Any, row: Any) -> None:
+        snap, runner = self.snapshot, self.session.runner
+        step = state.step
+        where = (f"step {step} {snap.kinds[step]}" if step is not None and 0 <= step < len(snap.kinds)
+                 else state.machine_state)
+        info.add_row("mission", snap.mission + (f"  — {snap.result}" if snap.result else ""))
+        info.add_row("step", f"{where}{' / ' + state.phase if state.phase else ''}   attempt {state.attempt}")
+        info.add_row("time / odometry", f"{row.t_s:.2f} s   {row.odometry_m:.3f} m driven (odometry)")
+        self._map_rows(info, row)
+        target = f" (θ3d {row.theta3d_deg:+.1f}°)" if row.mode == "ANGLE" else ""
+        info.add_row("mode", Text(f"{row.mode}   τ3 {row.tau3_nm:+.2f} Nm (τ3d {row.tau3d_nm:+.2f})   "
+                                  f"θ3 {row.theta3_deg:+.1f}°{target}   v {row.speed_mps:.3f} m/s"))
+        info.add_row("detector", Text(snap.signal()))
+        info.add_row("held", Text(state.hold_reason, style="bold yellow") if state.held else Text("no"))
+        info.add_row("faults", Text(snap.fault, style="bold red") if snap.fault else Text("none"))
+        info.add_row("overruns", str(runner.clock.overruns))
+        info.add_row("last command", Text(snap.last_command or "—"))
+
+    def _keys_panel(self) -> Panel:
+        runner = self.session.runner
+        keys = Table(show_header=False, box=None, padding=(0, 1))
+        keys.add_column(style="bold cyan")
+        keys.add_column()
+        allowed = runner.availability() if runner is not None else {}
+        for key, (name, _, label) in KEYS.items():
+            why = allowed.get(name, "not running")
+            keys.add_row(Text(key), Text(label) if why is None else Text(f"{label} — {why}", style="dim"))
+        title = "keys"
+        if self.control is not None:
+            holder = self.control.holder or "nobody"
+            keys.add_row(Text(CONTROL_KEY), Text(f"take control (now: {holder})"))
+            title = f"keys — control: {'you' if holder == KEYBOARD else holder}"
+        return Panel(keys, title=title)
+
     def _render(self) -> Any:
         snap, runner = self.snapshot, self.session.runner
         state = runner.state if runner is not None else None
@@ -165,29 +245,9 @@ class LiveView:
         if state is None or row is None:
             info.add_row("mission", f"{snap.mission}: starting")
         else:
-            step = state.step
-            where = (f"step {step} {snap.kinds[step]}" if step is not None and 0 <= step < len(snap.kinds)
-                     else state.machine_state)
-            info.add_row("mission", snap.mission + (f"  — {snap.result}" if snap.result else ""))
-            info.add_row("step", f"{where}{' / ' + state.phase if state.phase else ''}   attempt {state.attempt}")
-            info.add_row("time / distance", f"{row.t_s:.2f} s   {row.odometry_m:.3f} m along the pipe")
-            target = f" (θ3d {row.theta3d_deg:+.1f}°)" if row.mode == "ANGLE" else ""
-            info.add_row("mode", Text(f"{row.mode}   τ3 {row.tau3_nm:+.2f} Nm (τ3d {row.tau3d_nm:+.2f})   "
-                                      f"θ3 {row.theta3_deg:+.1f}°{target}   v {row.speed_mps:.3f} m/s"))
-            info.add_row("detector", Text(snap.signal()))
-            info.add_row("held", Text(state.hold_reason, style="bold yellow") if state.held else Text("no"))
-            info.add_row("faults", Text(snap.fault, style="bold red") if snap.fault else Text("none"))
-            info.add_row("overruns", str(runner.clock.overruns))
-            info.add_row("last command", Text(snap.last_command or "—"))
-        keys = Table(show_header=False, box=None, padding=(0, 1))
-        keys.add_column(style="bold cyan")
-        keys.add_column()
-        allowed = runner.availability() if runner is not None else {}
-        for key, (name, _, label) in KEYS.items():
-            why = allowed.get(name, "not running")
-            keys.add_row(Text(key), Text(label) if why is None else Text(f"{label} — {why}", style="dim"))
-        log = Text("\n".join(snap.log))
-        parts: list[Any] = [info, Panel(keys, title="keys"), Panel(log, title="events")]
+            self._state_rows(info, state, row)
+        lines = list(self.event_log.lines) if self.event_log is not None else list(snap.log)
+        parts: list[Any] = [info, self._keys_panel(), Panel(Text("\n".join(lines)), title="events")]
         if self.message:
             parts.append(Text(self.message, style="italic"))
-        return Panel(Group(*parts), title="airo-mission live")
+        return Panel(Group(*parts), title=self._title())

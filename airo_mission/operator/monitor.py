@@ -8,7 +8,9 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from airo_mission.operator.control import control_for
 from airo_mission.operator.live_view import LiveView, StatusLines
+from airo_mission.operator.run_map import EventLog, RunMap, session_mark
 from airo_mission.operator.snapshot import Snapshot
 
 __all__ = ["monitor_for"]
@@ -26,7 +28,10 @@ def monitor_for(session: Any, *, live: bool) -> Iterator[Any]:
     snapshot = Snapshot(session.loaded.mission.name, list(session.plan.kinds))
     session.subscribe(snapshot)
     if live and sys.stdin.isatty() and sys.stderr.isatty():
-        with LiveView(session, snapshot) as view:
+        run_map, event_log = RunMap(session.loaded, session_mark(session)), EventLog()
+        session.subscribe(run_map)
+        session.subscribe(event_log)
+        with LiveView(session, snapshot, run_map=run_map, event_log=event_log, control=control_for(session)) as view:
             yield view
     else:
         lines = StatusLines(session, snapshot)

@@ -29,7 +29,7 @@ from airo_mission.backends.base import FaultFlag
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.printable import printable
 
-__all__ = ["PreRun", "PreRunRefused", "backend_mark", "pre_run_check", "EXIT_REFUSED", "EXIT_FAULT", "EXIT_CANCELLED"]
+__all__ = ["PreRun", "PreRunRefused", "pre_run_check", "EXIT_REFUSED", "EXIT_FAULT", "EXIT_CANCELLED"]
 
 EXIT_REFUSED = 2
 EXIT_FAULT = 3
@@ -42,15 +42,6 @@ class PreRunRefused(Exception):
     def __init__(self, message: str, exit_code: int) -> None:
         super().__init__(message)
         self.exit_code = exit_code
-
-
-def backend_mark(label: str, simulated_time: bool) -> str:
-    """SIM, EMULATED or ROBOT: what the operator is driving (the live view's and console's title)."""
-    if simulated_time or label in ("sim", "replay"):
-        return "SIM"
-    if label.endswith("-emulated"):
-        return "EMULATED"
-    return "ROBOT"
 
 
 @dataclass
