@@ -142,3 +142,84 @@ def test_hold_and_resume_from_the_browser_over_an_emulated_can_run(tmp_path: Pat
     assert held and all(abs(float(r[i_v])) < 0.002 for r in held)  # telemetry shows the hold
     assert max(float(r[i_m]) for r in held) - min(float(r[i_m]) for r in held) < 0.002
     assert json.loads((run_dir / "summary.json").read_text())["result"] == "completed"
+
+
+MAP_MISSION = """\
+version: 1
+name: console-map
+pipe: courses/A
+backend:
+  can: {interface: virtual}
+control: {torque_nm: -1.0, speed_mps: 0.05}
+steps:
+  - straight: {distance_m: 0.10}
+  - inspect: {label: "weld W1", code: "JN", note: "look for a crack", dwell_s: 8}
+  - straight: {distance_m: 0.10}
+"""
+
+
+def test_the_page_shows_backend_chainage_next_feature_and_the_inspect_countdown(tmp_path: Path) -> None:
+    """Read from the screen: the backend mark, chainage, next feature, inspect label and countdown; buttons
+    disabled while the stream is not open; a second tab's command refused until it takes control."""
+    from playwright.sync_api import expect, sync_playwright
+
+    mission = tmp_path / "m.yaml"
+    mission.write_text(MAP_MISSION, encoding="utf-8")
+    run_dir = tmp_path / "run"
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+        page = browser.new_page(viewport={"width": 1280, "height": 960})
+        other = browser.new_page(viewport={"width": 1280, "height": 960})  # a second console session
+        offline = browser.new_page(viewport={"width": 1280, "height": 960})
+        offline.route("**/api/events", lambda route: route.abort())  # a page that never gets live
+        page.goto("about:blank")
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "airo_mission.cli", "run", str(mission), "--backend", "can", "--emulate",
+             "--console", "127.0.0.1:0", "--quiet", "--out", str(run_dir)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+        )
+        try:
+            lines = _Lines(proc)
+            base, token = lines.wait_for(URL).groups()
+            offline.goto(f"{base}?token={token}")
+            expect(offline.locator("#mission")).to_have_text("console-map", timeout=WAIT_MS)
+            hold_offline = offline.locator("button[data-command=hold]")
+            expect(hold_offline).to_be_disabled()
+            assert hold_offline.get_attribute("title") == "not live yet: connecting to the run"
+            page.goto(f"{base}?token={token}")
+            other.goto(f"{base}?token={token}")
+            expect(page.locator("#backend")).to_have_text("EMULATED", timeout=WAIT_MS)
+            expect(page.locator("#next-feature")).to_contain_text("next: segment 1 tee (entry branch → exit main) in",
+                                                                   timeout=WAIT_MS)
+            expect(page.locator("#chainage")).to_have_text(re.compile(r"^0\.\d{3} m$"), timeout=WAIT_MS)
+            expect(page.locator("#inspect-label")).to_have_text("weld W1", timeout=WAIT_MS)
+            assert page.inner_text("#inspect-code") == "[JN]" and page.inner_text("#inspect-note") == "look for a crack"
+            first = float(page.inner_text("#inspect-countdown").split(" s")[0])
+            page.wait_for_timeout(1500)
+            later = float(page.inner_text("#inspect-countdown").split(" s")[0])
+            assert later < first - 0.5 and "of 8 s" in page.inner_text("#inspect-countdown")
+            chainage = float(page.inner_text("#chainage").split(" m")[0])
+            ahead = float(page.inner_text("#next-feature").split(" in ")[1].split(" m")[0])
+            assert chainage + ahead == pytest.approx(0.50, abs=0.011)  # the tee of course A is 0.50 m in
+            # one commander: this page takes control with Hold; the other tab sees it and is refused
+            page.locator("button[data-command=hold]").click()
+            expect(page.locator("#control-holder")).to_have_text("you", timeout=WAIT_MS)
+            expect(other.locator("#control-holder")).to_have_text(re.compile(r"^console [0-9a-f]{12}$"), timeout=WAIT_MS)
+            resume_other = other.locator("button[data-command=resume]")
+            expect(resume_other).to_be_disabled(timeout=WAIT_MS)
+            assert "take control first" in (resume_other.get_attribute("title") or "")
+            other.locator("#take-control").click()
+            expect(other.locator("#control-holder")).to_have_text("you", timeout=WAIT_MS)
+            expect(resume_other).to_be_enabled(timeout=WAIT_MS)
+            resume_other.click()
+            expect(other.locator("#result")).to_contain_text("completed", timeout=WAIT_MS)
+            proc.wait(timeout=120)
+            assert proc.returncode == 0, "".join(lines.lines)[-2000:]
+        finally:
+            browser.close()
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    events = [json.loads(x) for x in (run_dir / "events.jsonl").read_text().splitlines()]
+    changes = [e["by"] for e in events if e["event"] == "control_changed"]
+    assert changes == ["first command", "hand-over"]

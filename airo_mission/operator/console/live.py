@@ -23,6 +23,8 @@ from typing import Any
 
 from airo_mission.operator.console.fold import COMMAND_NAMES, ConsoleFold
 from airo_mission.operator.console.graph import graph_doc
+from airo_mission.operator.control import ControlLock, control_for
+from airo_mission.operator.run_map import RunMap, session_mark
 from airo_mission.telemetry.channels import row_message
 from airo_mission.telemetry.rows import TelemetryRow
 
@@ -48,6 +50,10 @@ class LiveSource:
     def __init__(self, session: Any) -> None:
         self.session = session
         self.fold = ConsoleFold(session.loaded.mission.name, list(session.plan.kinds))
+        #: the pipe map (chainage, next feature, end of step, inspect stop) and the backend mark
+        self.run_map = RunMap(session.loaded, session_mark(session))
+        #: one commander at a time, shared with the terminal (operator/control.py)
+        self.control: ControlLock = control_for(session)
         self._graph = graph_doc(session.plan.spec, list(session.plan.kinds), session.loaded.mission.name)
         self._availability: dict[str, str | None] = dict.fromkeys(COMMAND_NAMES, _NOT_STARTED)
         self._state_doc = self._doc()
@@ -83,6 +89,7 @@ class LiveSource:
         if record.get("event") == "transition" and row is not None and row is not self._published:
             self._publish_row(row)  # the last row of a state (a detection's peak) is never thinned away
         self.fold.event(record)
+        self.run_map.event(record)
         if record.get("event") == "run_ended":
             self.ended = True
             self._availability = dict.fromkeys(COMMAND_NAMES, "the run has ended")
@@ -94,7 +101,11 @@ class LiveSource:
             self.close()
 
     def _doc(self) -> dict[str, Any]:
-        return self.fold.doc(self._availability, read_only=self.read_only, live=self.live)
+        doc = self.fold.doc(self._availability, read_only=self.read_only, live=self.live)
+        doc["map"] = self.run_map.view(self.fold.row)
+        doc["backend"] = self.run_map.backend_mark
+        doc["control"] = self.control.doc()
+        return doc
 
     def _publish(self, text: str | None) -> None:
         for loop, q in self._subscribers:

@@ -1,5 +1,5 @@
-// airo_mission web console: state, live plots, state graph, event log, commands with the run's token.
-// No libraries, no CDN: the field laptop may be offline.
+// airo_mission web console: state, pipe map, live plots, state graph, event log, commands with the run's token.
+// Plots by uPlot (vendored in /static, MIT; docs/operating.md): no CDN, the field laptop may be offline.
 "use strict";
 (function () {
   const $ = (id) => document.getElementById(id);
@@ -10,8 +10,17 @@
     sessionStorage.setItem("airo-token", token);
     history.replaceState(null, "", location.pathname);
   }
+  // this tab's id for the control lock (one commander at a time): random, kept for the tab only
+  let clientId = sessionStorage.getItem("airo-client");
+  if (!clientId) {
+    const bytes = new Uint8Array(6); crypto.getRandomValues(bytes);
+    clientId = Array.from(bytes, (b) => b.toString(16).padStart(2, "0")).join("");
+    sessionStorage.setItem("airo-client", clientId);
+  }
+  const me = "console " + clientId;
   const rows = [];
   let events = [], state = null, live = true, graphEl = null, drawPending = false, lastWall = null;
+  let connected = false;  // buttons stay disabled until the page is live (the stream is open)
   window.airoLatenciesMs = [];  // tick -> page, measured when a row has been drawn (bench/bench_console.py)
 
   const fmt = (v, d, unit) => (v === null || v === undefined ? "–" : Number(v).toFixed(d) + (unit || ""));
@@ -19,7 +28,7 @@
   function renderState(s) {
     state = s;
     $("mission").textContent = s.mission;
-    $("mode-label").textContent = s.live ? (s.result ? "live · ended" : "live") : "finished run (read-only)";
+    $("mode-label").textContent = s.live ? (s.result ? "live · ended" : connected ? "live" : "connecting") : "finished run (read-only)";
     $("step").textContent = s.step === null ? s.state : `${s.step} ${s.kind || ""}`;
     $("phase").textContent = s.phase || "–";
     $("attempt").textContent = s.attempt || "–";
@@ -37,14 +46,52 @@
     result.className = "result " + (s.result || "");
     document.body.dataset.state = s.state;
     document.body.dataset.result = s.result || "";
+    renderMap(s);
+    renderButtons(s);
+    highlight(s.state);
+  }
+
+  function whyNot(s, command) {
+    if (s.read_only) return s.availability[command];
+    if (!token) return "read-only: open the console with the URL printed at start (it carries the token)";
+    if (!connected) return "not live yet: connecting to the run";
+    const holder = s.control ? s.control.holder : "";
+    if (holder && holder !== me && command !== "brake") return `control is held by ${holder}: take control first`;
+    return s.availability[command];
+  }
+
+  function renderButtons(s) {
     for (const b of document.querySelectorAll("button[data-command]")) {
-      const why = s.read_only ? s.availability[b.dataset.command] :
-        !token ? "read-only: open the console with the URL printed at start (it carries the token)" :
-        s.availability[b.dataset.command];
+      const why = whyNot(s, b.dataset.command);
       b.disabled = !!why;
       b.title = why || `${b.textContent}: allowed now`;
     }
-    highlight(s.state);
+    const holder = s.control ? s.control.holder : "";
+    const el = $("control-holder");
+    el.textContent = !holder ? "nobody" : holder === me ? "you" : holder;
+    el.className = !holder ? "" : holder === me ? "you" : "other";
+    const canControl = connected && !!token && !s.read_only && !s.result;
+    $("take-control").disabled = !canControl || holder === me;
+    $("release-control").disabled = !canControl || holder !== me;
+  }
+
+  function renderMap(s) {
+    const m = s.map || {};
+    $("backend").textContent = s.backend || m.backend || "–";
+    $("backend").className = "backend " + (s.backend || "");
+    document.title = `${s.backend ? s.backend + " · " : ""}${s.mission} · airo_mission console`;
+    $("chainage").textContent = m.chainage_m === null || m.chainage_m === undefined ? "–" :
+      fmt(m.chainage_m, 3, " m") + (m.datum ? ` (datum ${m.datum})` : "");
+    $("next-feature").textContent = m.next_feature ? m.next_feature.text : "no bend or tee ahead";
+    $("step-end").textContent = m.step_end ? m.step_end.text : "–";
+    const stop = m.inspect;
+    $("inspect").hidden = !stop;
+    if (stop) {
+      $("inspect-label").textContent = stop.label;
+      $("inspect-code").textContent = stop.code ? `[${stop.code}]` : "";
+      $("inspect-note").textContent = stop.note || "";
+      $("inspect-countdown").textContent = `${stop.remaining_s.toFixed(1)} s of ${stop.dwell_s} s` + (stop.held ? " (held)" : "");
+    }
   }
 
   function highlight(name) {
@@ -105,49 +152,89 @@
     ol.parentElement.scrollTop = ol.parentElement.scrollHeight;
   }
 
-  // ---------------------------------------------------------------- plots
-  function plot(canvas, data, series, hlines) {
-    const ctx = canvas.getContext("2d"), W = canvas.width, H = canvas.height, L = 44, R = 8, T = 8, B = 22;
-    ctx.clearRect(0, 0, W, H);
-    if (!data.length) return;
-    const t1 = data[data.length - 1].t_s, t0 = Math.max(t1 - WINDOW_S, Math.min(data[0].t_s, t1 - 5)), span = t1 - t0;
-    let lo = Infinity, hi = -Infinity;
-    for (const r of data) for (const s of series) { const v = r[s.key]; if (v !== null) { lo = Math.min(lo, v); hi = Math.max(hi, v); } }
-    for (const h of hlines) { lo = Math.min(lo, h.value); hi = Math.max(hi, h.value); }
-    if (!isFinite(lo)) { lo = -1; hi = 1; }
-    if (hi - lo < 1e-6) { lo -= 0.5; hi += 0.5; }
-    const pad = (hi - lo) * 0.08; lo -= pad; hi += pad;
-    const x = (t) => L + (t - t0) / span * (W - L - R), y = (v) => T + (hi - v) / (hi - lo) * (H - T - B);
-    ctx.strokeStyle = "#e4e7ec"; ctx.fillStyle = "#5c6670"; ctx.font = "11px sans-serif"; ctx.lineWidth = 1;
-    for (let i = 0; i <= 4; i++) {
-      const v = lo + (hi - lo) * i / 4; ctx.beginPath(); ctx.moveTo(L, y(v)); ctx.lineTo(W - R, y(v)); ctx.stroke();
-      ctx.fillText(v.toFixed(2), 2, y(v) + 4);
-    }
-    ctx.fillText(`${t0.toFixed(0)} s`, L, H - 6); ctx.fillText(`${t1.toFixed(1)} s`, W - R - 40, H - 6);
-    for (const h of hlines) {
-      ctx.strokeStyle = h.color; ctx.setLineDash([5, 4]); ctx.beginPath();
-      ctx.moveTo(L, y(h.value)); ctx.lineTo(W - R, y(h.value)); ctx.stroke(); ctx.setLineDash([]);
-    }
-    let lx = L + 6;
-    for (const s of series) {
-      ctx.strokeStyle = s.color; ctx.lineWidth = 1.6; ctx.beginPath(); let pen = false;
-      for (const r of data) {
-        if (r.t_s < t0) continue;
-        const v = r[s.key];
-        if (v === null) { pen = false; continue; }
-        if (pen) ctx.lineTo(x(r.t_s), y(v)); else { ctx.moveTo(x(r.t_s), y(v)); pen = true; }
+  // ---------------------------------------------------------------- plots (uPlot)
+  // colours of the state bands drawn behind the series: what the run was doing at each moment
+  const BAND = [[/held|hold/, "rgba(181, 71, 8, 0.16)"], [/traverse/, "rgba(6, 118, 71, 0.14)"],
+    [/backoff|retry/, "rgba(180, 35, 24, 0.12)"], [/approach/, "rgba(11, 99, 197, 0.08)"],
+    [/inspect/, "rgba(95, 60, 160, 0.12)"]];
+  const bandColor = (name) => { for (const [re, c] of BAND) if (re.test(name)) return c; return null; };
+  const plots = {};
+
+  function bandsHook(u) {  // shaded x ranges of the states, under the series
+    const xs = u.data[0], st = u.bandStates || [];
+    if (!xs.length) return;
+    const { ctx } = u, top = u.bbox.top, h = u.bbox.height;
+    let start = 0;
+    for (let i = 1; i <= xs.length; i++) {
+      if (i < xs.length && st[i] === st[start]) continue;
+      const c = bandColor(st[start] || "");
+      if (c) {
+        const x0 = u.valToPos(xs[start], "x", true), x1 = u.valToPos(xs[i - 1], "x", true);
+        ctx.fillStyle = c; ctx.fillRect(x0, top, Math.max(1, x1 - x0), h);
       }
-      ctx.stroke(); ctx.fillStyle = s.color; ctx.fillText(s.label, lx, T + 10); lx += ctx.measureText(s.label).width + 14;
+      start = i;
     }
-    for (const h of hlines) { ctx.fillStyle = h.color; ctx.fillText(h.label, lx, T + 10); lx += ctx.measureText(h.label).width + 14; }
+  }
+
+  function thresholdHook(u) {  // the detector's threshold, dashed across the plot
+    if (u.threshold === null || u.threshold === undefined) return;
+    const { ctx } = u, y = u.valToPos(u.threshold, "y", true);
+    ctx.save(); ctx.strokeStyle = "#b42318"; ctx.setLineDash([6, 4]); ctx.lineWidth = 1.5 * devicePixelRatio;
+    ctx.beginPath(); ctx.moveTo(u.bbox.left, y); ctx.lineTo(u.bbox.left + u.bbox.width, y); ctx.stroke(); ctx.restore();
+  }
+
+  function makePlot(el, unit, series) {
+    const width = Math.max(300, el.clientWidth || 560);
+    const opts = {
+      width, height: 220, legend: { live: false },
+      scales: { x: { time: false }, y: { range: (u, lo, hi) => {
+        if (u.threshold !== null && u.threshold !== undefined) { lo = Math.min(lo, 0); hi = Math.max(hi, u.threshold * 1.15); }
+        if (!isFinite(lo) || !isFinite(hi)) return [-1, 1];
+        if (hi - lo < 1e-6) return [lo - 0.5, hi + 0.5];
+        return uPlot.rangeNum(lo, hi, 0.1, true);  // rounded ends, as the ticks
+      } } },
+      axes: [{ label: "run time [s]", size: 40 }, { label: unit, size: 56 }],
+      series: [{ label: "t", value: (u, v) => (v === null ? "–" : v.toFixed(2) + " s") }, ...series],
+      hooks: { drawClear: [bandsHook], draw: [thresholdHook] },
+    };
+    const u = new uPlot(opts, [[], ...series.map(() => [])], el);
+    u.threshold = null; u.bandStates = [];
+    return u;
+  }
+
+  function holds() {  // [start, end] of every hold, from the events (a hold is not in the rows' state)
+    const out = [];
+    for (const e of events) {
+      if (e.event === "hold_started") out.push([e.t_s, Infinity]);
+      else if (e.event === "hold_ended" && out.length) out[out.length - 1][1] = e.t_s;
+    }
+    return out;
+  }
+
+  function windowed(keys) {
+    if (!rows.length) return { cols: [[], ...keys.map(() => [])], states: [] };
+    const t1 = rows[rows.length - 1].t_s, t0 = t1 - WINDOW_S, held = holds();
+    const sel = rows.filter((r) => r.t_s >= t0);
+    const isHeld = (t) => held.some(([a, b]) => t >= a && t <= b);
+    return { cols: [sel.map((r) => r.t_s), ...keys.map((k) => sel.map((r) => (r[k] === undefined ? null : r[k])))],
+      states: sel.map((r) => (isHeld(r.t_s) ? "held" : r.state || "")) };
   }
 
   function draw() {
     drawPending = false;
-    const data = rows;
-    const th = state && state.threshold ? [{ value: state.threshold.value, color: "#b42318", label: `threshold ${state.threshold.value}` }] : [];
-    plot($("plot-detector"), data, [{ key: "detector_statistic", color: "#0b63c5", label: state && state.detector ? state.detector : "statistic" }], th);
-    plot($("plot-theta"), data, [{ key: "theta3_deg", color: "#0b63c5", label: "θ3" }, { key: "theta3d_deg", color: "#e8590c", label: "θ3d" }], []);
+    if (typeof uPlot === "undefined") return;
+    if (!plots.detector) {
+      const unit = state && state.threshold && state.threshold.name === "threshold_sigma" ? "statistic [σ]" : "statistic [deg]";
+      plots.detector = makePlot($("plot-detector"), unit, [{ label: "statistic", stroke: "#0b63c5", width: 1.6,
+        value: (u, v) => (v === null ? "–" : v.toFixed(2)) }]);
+      plots.theta = makePlot($("plot-theta"), "θ3 [deg]", [
+        { label: "θ3", stroke: "#0b63c5", width: 1.6, value: (u, v) => (v === null ? "–" : v.toFixed(1) + "°") },
+        { label: "θ3d", stroke: "#e8590c", width: 1.4, dash: [5, 4], value: (u, v) => (v === null ? "–" : v.toFixed(1) + "°") }]);
+    }
+    const det = windowed(["detector_statistic"]), th = windowed(["theta3_deg", "theta3d_deg"]);
+    plots.detector.threshold = state && state.threshold ? state.threshold.value : null;
+    plots.detector.bandStates = det.states; plots.theta.bandStates = th.states;
+    plots.detector.setData(det.cols); plots.theta.setData(th.cols);
     if (lastWall !== null) {
       const ms = Date.now() - lastWall * 1000;
       window.airoLatenciesMs.push(ms);
@@ -167,7 +254,8 @@
     msg.textContent = `${button.textContent}: sent…`;
     try {
       const r = await fetch("/api/commands", {
-        method: "POST", headers: { "Content-Type": "application/json", "Authorization": "Bearer " + token },
+        method: "POST", headers: { "Content-Type": "application/json", "Authorization": "Bearer " + token,
+          "X-Airo-Client": clientId },
         body: JSON.stringify({ command, args }),
       });
       const body = await r.json();
@@ -180,10 +268,33 @@
     document.body.dataset.lastCommand = msg.textContent;
   }
 
+  async function control(action) {
+    const msg = $("command-message");
+    try {
+      const r = await fetch("/api/control", {
+        method: "POST", headers: { "Content-Type": "application/json", "Authorization": "Bearer " + token,
+          "X-Airo-Client": clientId },
+        body: JSON.stringify({ action }),
+      });
+      const body = await r.json();
+      msg.textContent = r.status === 200 ? `control: ${body.holder === me ? "you have it" : body.holder || "nobody"}` :
+        `control: ${body.reason || body.error}`;
+      if (r.status === 200 && state) { state.control = { holder: body.holder }; renderButtons(state); }
+    } catch (err) {
+      msg.textContent = `control: no answer (${err})`;
+    }
+  }
+
+  function setConnected(on) {
+    connected = on;
+    if (state) renderButtons(state);
+  }
+
   // ---------------------------------------------------------------- live and replay
   function onMessage(ev) {
     const m = JSON.parse(ev.data);
-    if (m.type === "end") { source.close(); $("mode-label").textContent = "live · ended (stream closed)"; return; }
+    if (m.type === "end") { source.close(); setConnected(false); $("mode-label").textContent = "live · ended (stream closed)"; return; }
+    if (!connected && !(m.state && m.state.result)) connected = true;
     if (m.type === "row") {
       rows.push(m.row); if (rows.length > MAX_ROWS) rows.splice(0, rows.length - MAX_ROWS);
       lastWall = m.wall_s; schedule();
@@ -199,6 +310,8 @@
   let source = null;
   async function start() {
     for (const b of document.querySelectorAll("button[data-command]")) b.addEventListener("click", () => send(b));
+    $("take-control").addEventListener("click", () => control("take"));
+    $("release-control").addEventListener("click", () => control("release"));
     const [g, h] = await Promise.all([fetch("/api/graph").then((r) => r.json()), fetch("/api/history").then((r) => r.json())]);
     renderGraph(g);
     live = h.live;
@@ -208,7 +321,10 @@
       renderLog(events.length);
       source = new EventSource("/api/events");
       source.onmessage = onMessage;
-      source.onerror = () => { if (!(state && state.result)) $("mode-label").textContent = "live · reconnecting"; };
+      source.onerror = () => {
+        setConnected(false);
+        if (!(state && state.result)) $("mode-label").textContent = "live · reconnecting";
+      };
     } else {
       const all = h.rows, [t0, t1] = h.t_range_s, scrub = $("scrub");
       $("timeline").hidden = false;
