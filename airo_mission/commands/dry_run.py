@@ -30,6 +30,7 @@ from airo_mission.engine.operator_script import load_operator_script
 from airo_mission.engine.session import RunResult, Session
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.errors import ConfigError, MissionFileError
+from airo_mission.exit_codes import ExitCode
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.operator.monitor import monitor_for
 from airo_mission.operator.outputs import LiveOutputs, add_live_arguments
@@ -44,7 +45,7 @@ from airo_mission.values import check_seed, parse_detector
 __all__ = ["register", "run", "run_mission_command", "print_result", "add_common_arguments", "add_detector_argument",
            "load_or_report"]
 
-EXIT_INVALID = 2
+EXIT_INVALID = ExitCode.INVALID
 
 
 def add_common_arguments(p: argparse.ArgumentParser) -> None:
@@ -208,7 +209,12 @@ def run_mission_command(
 
 
 def _with_sets(sets: dict[str, float]) -> Callable[[LoadedMission], LoadedMission]:
-    """``--set NAME=VALUE`` applied as ``campaign --set`` applies it (robot, noise, trajectory, threshold)."""
+    """``--set NAME=VALUE`` applied as ``campaign --set`` applies it (robot, noise, trajectory, threshold).
+
+    The campaign package (and numpy's statistics with it) is imported only when there is a ``--set``.
+    """
+    if not sets:
+        return lambda loaded: loaded
     from airo_mission.campaign.sweep import apply_parameter
 
     def prepare(loaded: LoadedMission) -> LoadedMission:
