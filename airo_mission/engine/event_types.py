@@ -326,6 +326,16 @@ class JogEnded(Event):
     arrived: bool = _f()
 
 
+@_event("control_changed")
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ControlChanged(Event):
+    """The control lock's holder changed (operator/control.py); "" = nobody."""
+
+    holder: str = _f()
+    previous: str = _f()
+    by: str = _f(doc="first command, take, hand-over or release")
+
+
 # ---------------------------------------------------------------------------- not listed by name
 @dataclass(frozen=True, slots=True, kw_only=True)
 class FailureEvent(Event):
