@@ -142,7 +142,9 @@ class OperatorDesk:
                 future.set_result(CommandResult(reason is None, reason or ""))
 
     def drain_at_end(self) -> None:
-        """The run is ending: the queue is closed, every command still in it decided (refused) and recorded."""
+        """The run is ending: a hold still on ends (its ``hold_ended``, so every start has its end), the queue is
+        closed, every command still in it decided (refused) and recorded."""
+        self._end_hold()
         rest, self._due = [*self._due, *self.commands.close()], []
         for command, future in rest:
             self.decide(command, future, None)
