@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
 
 from pydantic import BaseModel
 
@@ -38,17 +37,6 @@ class _Warnings:
     def at(self, path: PathT, message: str) -> None:
         line, col = self.positions.of_value(path)
         self.items.append(ErrorItem(self.file, line, col, dotted(path), message))
-
-
-def _written(data: Any, index: int, *keys: str) -> bool:
-    """Whether the file itself gives ``steps[index].tbranch.<keys>`` (not a default)."""
-    steps = data.get("steps") if isinstance(data, dict) else None
-    node: Any = steps[index] if isinstance(steps, list) and index < len(steps) else None
-    for key in ("tbranch", *keys):
-        if not isinstance(node, dict) or key not in node:
-            return False
-        node = node[key]
-    return True
 
 
 def _degrees(rep: _Warnings, path: PathT, value_deg: float, what: str, max_rad: float) -> None:
@@ -97,7 +85,6 @@ def _timeout(rep: _Warnings, p: TBranchParams, base: PathT, speed_mps: float) ->
 def mission_warnings(
     steps: Sequence[BaseModel | None],
     control: ControlDefaults | None,
-    data: Any,
     positions: PositionMap,
     file: str,
     *,
@@ -120,6 +107,6 @@ def mission_warnings(
                  _SWING_MAX_RAD)
         if not mapped:
             _backoff(rep, params, base)
-        if _written(data, i, "timeout_s"):
+        if positions.written((*base, "timeout_s")):  # the file gives it (not the mission's default)
             _timeout(rep, params, base, params.speed_mps or speed_default)
     return rep.items

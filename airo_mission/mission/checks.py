@@ -11,30 +11,24 @@ parts did not, so one pass reports every error of the file.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Any
 
-from pydantic import BaseModel, TypeAdapter, ValidationError
+from pydantic import BaseModel, ValidationError
 
 from airo_mission.detection.base import supports_budget
 from airo_mission.errors import ErrorItem, UnknownNameError
 from airo_mission.mission.backend_options import options_model, options_source, validated_options
-from airo_mission.mission.limits import check_limits, finite_number
+from airo_mission.mission.limits import check_limits
 from airo_mission.mission.limits import fmt_number as _num
 from airo_mission.mission.model import (
     BUILTIN_STEP_KINDS,
-    DEFAULT_DETECTOR,
     THRESHOLD_FIELDS,
-    BackendSpec,
-    ControlDefaults,
-    Mission,
     PluginStep,
-    Safety,
-    Step,
     TBranchStep,
     step_kind,
     step_params,
 )
+from airo_mission.mission.parts import STEP_ADAPTER, MissionParts, finite_number
 from airo_mission.mission.positions import PathT, PositionMap, dotted, pydantic_errors
 from airo_mission.mission.registries import Registries, default_registries, installed_plugins
 from airo_mission.mission.timing import default_mission_timeout_s, route_planned_s
@@ -49,80 +43,10 @@ from airo_mission.robot.params import PROFILES, RobotParams
 
 __all__ = ["Registries", "MissionParts", "check_robot_and_plugins", "STEP_ADAPTER"]
 
-STEP_ADAPTER: TypeAdapter[Any] = TypeAdapter(Step)
-
-
-@dataclass
-class MissionParts:
-    """The pieces of a mission the checks need; None where that piece is invalid."""
-
-    robot: str | None
-    overrides: dict[str, Any]
-    control: ControlDefaults | None
-    safety: Safety | None
-    backend: BackendSpec | None
-    steps: list[BaseModel | None] = field(default_factory=list)
-    pipe: str | None = None
-    #: ``robot:`` names a robot file: its robot (None when the file is invalid, reported by the loader)
-    robot_file: bool = False
-    base_robot: RobotParams | None = None
-    #: the backend's options validated by its registry class's ``Options`` (set by the checks)
-    backend_options: Any = None
-
-    @classmethod
-    def from_mission(cls, m: Mission) -> MissionParts:
-        return cls(m.robot, dict(m.robot_overrides), m.control, m.safety, m.backend,
-                   list(m.steps), m.pipe)
-
-    @classmethod
-    def from_data(cls, data: dict[str, Any]) -> MissionParts:
-        """Each part validated on its own, so one bad field does not hide the rest."""
-
-        def part(model: type[BaseModel], key: str, default: Any) -> Any:
-            if key not in data:
-                return default
-            try:
-                return model.model_validate(data[key])
-            except ValidationError:
-                return None
-
-        steps_raw = data.get("steps")
-        steps: list[BaseModel | None] = []
-        if isinstance(steps_raw, list):
-            for item in steps_raw:
-                try:
-                    steps.append(STEP_ADAPTER.validate_python(item))
-                except ValidationError:
-                    steps.append(None)
-        robot = data.get("robot", "airo-5.2")
-        overrides = data.get("robot_overrides")
-        pipe = data.get("pipe")
-        return cls(
-            robot if isinstance(robot, str) else None,
-            overrides if isinstance(overrides, dict) else {},
-            part(ControlDefaults, "control", ControlDefaults.model_validate({})),
-            part(Safety, "safety", Safety.model_validate({})),
-            part(BackendSpec, "backend", BackendSpec.model_validate({"sim": {}})),
-            steps,
-            pipe if isinstance(pipe, str) and pipe else None,
-        )
-
-
-def _get(data: Any, path: PathT) -> Any:
-    for part in path:
-        if isinstance(data, dict) and part in data:
-            data = data[part]
-        elif isinstance(data, list) and isinstance(part, int) and 0 <= part < len(data):
-            data = data[part]
-        else:
-            return None
-    return data
-
-
 class _Report:
-    def __init__(self, file: str, data: Any, positions: PositionMap,
+    def __init__(self, file: str, positions: PositionMap,
                  hints: dict[PathT, tuple[str, str]] | None = None, skip: set[PathT] | None = None) -> None:
-        self.file, self.data, self.positions = file, data, positions
+        self.file, self.positions = file, positions
         #: the YAML reader's hints (a YAML 1.1 number, ...) and the paths it already reported
         self.hints, self.skip = hints, skip
         self.items: list[ErrorItem] = []
@@ -133,7 +57,7 @@ class _Report:
         if key:
             line, col = self.positions.of_key(path)
         else:
-            line, col = self.positions.best(path, _get(self.data, path))
+            line, col = self.positions.best(path)
         self.items.append(ErrorItem(self.file, line, col, dotted(path), message))
 
 
@@ -169,26 +93,18 @@ def _robot(parts: MissionParts, rep: _Report) -> RobotParams | None:
         return None
 
 
-def _detectors(parts: MissionParts, data: dict[str, Any], regs: Registries, rep: _Report) -> None:
-    """Detector names and parameters, read from the YAML so an invalid step is checked too."""
-    steps_raw = data.get("steps")
-    if not isinstance(steps_raw, list):
-        return
-    for i, raw_step in enumerate(steps_raw):
+def _detectors(parts: MissionParts, regs: Registries, rep: _Report) -> None:
+    """Detector names and parameters of every T-branch step, valid or not (mission/parts.py)."""
+    for use in parts.detectors:
+        i, name = use.index, use.name
         step = parts.steps[i] if i < len(parts.steps) else None
-        if not (isinstance(raw_step, dict) and isinstance(raw_step.get("tbranch"), dict)):
-            continue
-        det = raw_step["tbranch"].get("detector", DEFAULT_DETECTOR)
-        if not (isinstance(det, dict) and len(det) == 1):
-            continue  # the schema reports its shape
-        (name, det_params), = det.items()
-        path: PathT = ("steps", i, "tbranch", "detector", str(name))
-        if str(name) in regs.detectors:
-            rep.used.append(("detector", str(name), regs.detectors, path))
-        cls = _lookup(regs.detectors, str(name), path, rep)
+        path: PathT = ("steps", i, "tbranch", "detector", name)
+        if name in regs.detectors:
+            rep.used.append(("detector", name, regs.detectors, path))
+        cls = _lookup(regs.detectors, name, path, rep)
         if cls is None:
             continue
-        fields = _validate_plugin(getattr(cls, "Params", None), det_params, path, rep)
+        fields = _validate_plugin(getattr(cls, "Params", None), use.params, path, rep)
         params = step_params(step) if isinstance(step, TBranchStep) else None
         adapt = params.retry.adapt if params is not None else None
         if adapt is None or fields is None:
@@ -246,7 +162,7 @@ def _validate_plugin(model: Any, raw: Any, path: PathT, rep: _Report) -> list[st
     return list(model.model_fields)
 
 
-def _plugin_steps(data: dict[str, Any], parts: MissionParts, regs: Registries, rep: _Report) -> None:
+def _plugin_steps(parts: MissionParts, regs: Registries, rep: _Report) -> None:
     for i, step in enumerate(parts.steps):
         if not isinstance(step, PluginStep):
             continue
@@ -320,7 +236,7 @@ def _route_time(parts: MissionParts, rep: _Report) -> None:
                "or leave it out to get that")
 
 
-def _plugins(data: dict[str, Any], rep: _Report) -> None:
+def _plugins(parts: MissionParts, rep: _Report) -> None:
     """``plugins:`` names installed plugin distributions, and covers every plugin name the mission uses.
 
     Each entry is a distribution name (``airo-detector-example``, compared as
@@ -333,20 +249,16 @@ def _plugins(data: dict[str, Any], rep: _Report) -> None:
     installed = installed_plugins()
     known = sorted(installed.values())
     listed: set[str] = set()
-    raw = data.get("plugins")
-    if isinstance(raw, list):
-        for i, item in enumerate(raw):
-            if not isinstance(item, str):
-                continue  # the schema reports it
-            key = canonical_distribution(item)
-            if key in installed:
-                listed.add(key)
-            elif key == PROJECT_DISTRIBUTION:
-                rep.at(("plugins", i), f"'{item}' is airo-mission itself, not a plugin; remove it")
-            else:
-                rep.at(("plugins", i), f"plugin '{item}' is not installed{suggest(item, known)}: "
-                       "plugins: lists installed distributions that provide airo_mission entry "
-                       f"points; installed plugins: {', '.join(known) or 'none'}")
+    for i, item in parts.plugins:  # entries that are not names: the schema reports them
+        key = canonical_distribution(item)
+        if key in installed:
+            listed.add(key)
+        elif key == PROJECT_DISTRIBUTION:
+            rep.at(("plugins", i), f"'{item}' is airo-mission itself, not a plugin; remove it")
+        else:
+            rep.at(("plugins", i), f"plugin '{item}' is not installed{suggest(item, known)}: "
+                   "plugins: lists installed distributions that provide airo_mission entry "
+                   f"points; installed plugins: {', '.join(known) or 'none'}")
     for what, name, registry, path in rep.used:
         provider = registry.provider(name)
         if provider is None:
@@ -359,7 +271,6 @@ def _plugins(data: dict[str, Any], rep: _Report) -> None:
 
 def check_robot_and_plugins(
     parts: MissionParts,
-    data: dict[str, Any],
     positions: PositionMap,
     file: str,
     registries: Registries | None = None,
@@ -372,14 +283,14 @@ def check_robot_and_plugins(
     Sets ``parts.backend_options`` to the backend's validated options when they are valid.
     """
     regs = registries or default_registries()
-    rep = _Report(file, data, positions, hints, skip)
+    rep = _Report(file, positions, hints, skip)
     robot = _robot(parts, rep)
     if robot is not None:
-        check_limits(parts.control, parts.safety, parts.steps, data, robot, rep)
-    _detectors(parts, data, regs, rep)
+        check_limits(parts.control, parts.safety, parts.steps, parts.written_limits, robot, rep)
+    _detectors(parts, regs, rep)
     _map_aware(parts, regs, rep)
-    _plugin_steps(data, parts, regs, rep)
+    _plugin_steps(parts, regs, rep)
     _backend(parts, regs, rep)
     _route_time(parts, rep)
-    _plugins(data, rep)
+    _plugins(parts, rep)
     return robot, rep.items

@@ -106,12 +106,12 @@ def _angle_diff(a: float, b: float) -> float:
 
 
 class _Walk:
-    def __init__(self, pipe: PipeNetwork, file: str, data: Any, positions: PositionMap) -> None:
+    def __init__(self, pipe: PipeNetwork, file: str, positions: PositionMap) -> None:
         self.features = pipe_features(pipe)
         self.diameter_m = pipe.inner_diameter_m
         self.total_m = self.features[-1].end_m if self.features else 0.0
         self.s = 0.0
-        self.file, self.data, self.positions = file, data, positions
+        self.file, self.positions = file, positions
         self.items: list[ErrorItem] = []
         self.warnings: list[ErrorItem] = []
 
@@ -273,22 +273,20 @@ def check_feasibility(
     steps: list[BaseModel | None],
     pipe: PipeNetwork,
     file: str,
-    data: Any,
     positions: PositionMap,
 ) -> list[ErrorItem]:
     """Errors where the steps do not fit ``pipe``; stops at the first step it cannot follow."""
-    return feasibility_report(steps, pipe, file, data, positions)[0]
+    return feasibility_report(steps, pipe, file, positions)[0]
 
 
 def feasibility_report(
     steps: list[BaseModel | None],
     pipe: PipeNetwork,
     file: str,
-    data: Any,
     positions: PositionMap,
 ) -> tuple[list[ErrorItem], list[ErrorItem]]:
     """(errors, warnings) of the steps against ``pipe``, walking until a step cannot be followed."""
-    w = _Walk(pipe, file, data, positions)
+    w = _Walk(pipe, file, positions)
     for i, step in enumerate(steps):
         if step is None or isinstance(step, PluginStep):
             break  # invalid (already reported) or a plugin: position unknown from here on

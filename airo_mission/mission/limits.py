@@ -9,13 +9,12 @@ gives, so one ``validate`` reports every error of the file.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from typing import Any, Protocol
+from collections.abc import Callable, Mapping, Sequence
+from typing import Protocol
 
 from pydantic import BaseModel
 
 from airo_mission.mission.model import (
-    BUILTIN_STEP_KINDS,
     THRESHOLD_FIELDS,
     BendParams,
     ControlDefaults,
@@ -27,6 +26,7 @@ from airo_mission.mission.model import (
     step_kind,
     step_params,
 )
+from airo_mission.mission.parts import WrittenLimits, finite_number
 from airo_mission.mission.positions import PathT
 from airo_mission.mission.units import range_advice
 from airo_mission.robot.params import RobotParams
@@ -63,44 +63,19 @@ def _joint_span(path: PathT, alpha_deg: float, beta_deg: float, robot: RobotPara
                f"joint's range (middle_joint_min_deg {fmt_number(robot.middle_joint_min_deg)}°)")
 
 
-def finite_number(value: Any) -> float | None:
-    """``value`` as a float if the file gave a finite number (booleans and strings are the schema's business)."""
-    if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
-        return float(value)
-    return None
-
-
-def _raw_number(mapping: Any, key: str) -> float | None:
-    return finite_number(mapping.get(key)) if isinstance(mapping, dict) else None
-
-
-def _raw_step(data: dict[str, Any], index: int) -> tuple[str, dict[str, Any]] | None:
-    """``(kind, fields)`` of a built-in step as written in the file, or None."""
-    steps = data.get("steps")
-    if not isinstance(steps, list) or index >= len(steps):
-        return None
-    entry = steps[index]
-    if not isinstance(entry, dict) or len(entry) != 1:
-        return None
-    ((kind, fields),) = entry.items()
-    if kind not in BUILTIN_STEP_KINDS or not isinstance(fields, dict):
-        return None
-    return str(kind), fields
-
-
 def check_limits(
     control: ControlDefaults | None,
     safety: Safety | None,
     steps: Sequence[BaseModel | None],
-    data: dict[str, Any],
+    written: Mapping[int, WrittenLimits],
     robot: RobotParams,
     rep: Reporter,
 ) -> None:
     """Every speed, torque and trajectory of the mission against ``robot``'s limits.
 
     ``control``, ``safety`` and ``steps`` are the parts that validated (None
-    where the schema rejected them); ``data`` is the file as read, for the
-    steps the schema rejected.
+    where the schema rejected them); ``written`` the numbers the steps the
+    schema rejected still give (mission/parts.py).
     """
     max_speed = robot.max_speed_mps
     _speed(("control", "speed_mps"), control.speed_mps if control else None, max_speed, rep)
@@ -126,9 +101,8 @@ def check_limits(
         if step is None:
             # the schema rejected something else in this step: its speed, torque and
             # trajectory are still checked as written, so one run reports every error
-            raw = _raw_step(data, i)
-            if raw is not None:
-                _raw_limits(raw, ("steps", i, raw[0]), max_speed, torque, robot, rep)
+            if i in written:
+                _written_limits(written[i], ("steps", i, written[i].kind), max_speed, torque, robot, rep)
             continue
         if isinstance(step, PluginStep):
             continue
@@ -145,8 +119,8 @@ def check_limits(
             pass
 
 
-def _raw_limits(
-    raw: tuple[str, dict[str, Any]],
+def _written_limits(
+    step: WrittenLimits,
     base: PathT,
     max_speed: float,
     torque: Callable[[PathT, float | None], None],
@@ -158,14 +132,12 @@ def _raw_limits(
     Only values the schema itself accepts are judged here (a positive speed, α
     in (0, 90]°, β in [−90, 90]°), so no field gets two errors.
     """
-    kind, fields = raw
-    _speed((*base, "speed_mps"), _raw_number(fields, "speed_mps"), max_speed, rep)
-    if kind in ("straight", "bend", "tbranch"):
-        torque((*base, "torque_nm"), _raw_number(fields, "torque_nm"))
-    if kind != "tbranch":
+    _speed((*base, "speed_mps"), step.speed_mps, max_speed, rep)
+    if step.kind in ("straight", "bend", "tbranch"):
+        torque((*base, "torque_nm"), step.torque_nm)
+    if step.kind != "tbranch":
         return
-    traj = fields.get("trajectory")
-    alpha, beta = _raw_number(traj, "alpha_deg"), _raw_number(traj, "beta_deg")
+    alpha, beta = step.alpha_deg, step.beta_deg
     if alpha is None or beta is None or not (0.0 < alpha <= 90.0 and -90.0 <= beta <= 90.0):
         return
     _joint_span((*base, "trajectory", "alpha_deg"), alpha, beta, robot, rep)

@@ -22,10 +22,10 @@ from pydantic import ValidationError
 from airo_mission.errors import ErrorItem, MissionFileError
 from airo_mission.mission.advice import mission_warnings
 from airo_mission.mission.backend_options import mission_paths
-from airo_mission.mission.checks import MissionParts, Registries, check_robot_and_plugins
+from airo_mission.mission.checks import Registries, check_robot_and_plugins
 from airo_mission.mission.feasibility import feasibility_report
-from airo_mission.mission.limits import finite_number
 from airo_mission.mission.model import Mission
+from airo_mission.mission.parts import MissionParts, finite_number
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.mission.positions import pydantic_errors
 from airo_mission.mission.references import (
@@ -274,11 +274,10 @@ def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Regist
             parts.base_robot = settings.robot
             noise = dict(settings.noise)
     robot, robot_errors = check_robot_and_plugins(
-        parts, data, parsed.positions, parsed.file, registries, hints=parsed.hints, skip=parsed.flagged
+        parts, parsed.positions, parsed.file, registries, hints=parsed.hints, skip=parsed.flagged
     )
     errors += robot_errors
-    warnings = mission_warnings(parts.steps, parts.control, data, parsed.positions, parsed.file,
-                                mapped=isinstance(data.get("pipe"), str))
+    warnings = mission_warnings(parts.steps, parts.control, parsed.positions, parsed.file, mapped=parts.mapped)
     files, file_errors = _backend_files(parts, base_dir, parsed)
     errors += file_errors
     if mission is not None and parts.backend_options is not None:
@@ -304,8 +303,7 @@ def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Regist
                 f"{robot.pipe_diameter_max_m * 1000:.1f} mm (4-5 in for AIRo-5.2)",
             ))
         if pipe is not None:
-            walk_errors, walk_warnings = feasibility_report(parts.steps, pipe, parsed.file, data,
-                                                            parsed.positions)
+            walk_errors, walk_warnings = feasibility_report(parts.steps, pipe, parsed.file, parsed.positions)
             errors += walk_errors
             warnings += walk_warnings
     # Do not report a field twice (e.g. a YAML 1.1 number already explained).

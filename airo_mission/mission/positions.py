@@ -24,14 +24,22 @@ from airo_mission.names import suggest
 __all__ = ["PathT", "PositionMap", "locate", "dotted", "pydantic_errors", "allowed_fields"]
 
 PathT = tuple[str | int, ...]
+_UNSET: Any = object()
 
 
 @dataclass
 class PositionMap:
-    """1-based (line, column) of each key (``keys``) and value (``values``) by data path."""
+    """1-based (line, column) of each key (``keys``) and value (``values``) by data path.
+
+    The one position map of a file: the YAML reader fills it in its one pass
+    (mission/safe_yaml.py), every check asks it where to point, and whether a
+    key was written at all, without reading the data again.
+    """
 
     keys: dict[PathT, tuple[int, int]] = field(default_factory=dict)
     values: dict[PathT, tuple[int, int]] = field(default_factory=dict)
+    #: paths whose value is a mapping or a list (the last one written, as in the data)
+    containers: set[PathT] = field(default_factory=set)
 
     def of_key(self, path: PathT) -> tuple[int, int]:
         """The key's position, else the value's, else the nearest enclosing one's."""
@@ -50,11 +58,19 @@ class PositionMap:
             return self.values[path]
         return self.of_key(path)
 
-    def best(self, path: PathT, value: Any) -> tuple[int, int]:
-        """A scalar's own position; for a mapping or list, its key's (the line one reads)."""
-        if isinstance(value, dict | list):
+    def best(self, path: PathT, value: Any = _UNSET) -> tuple[int, int]:
+        """A scalar's own position; for a mapping or list, its key's (the line one reads).
+
+        Without ``value``, the map itself knows which paths hold a mapping or a list.
+        """
+        container = path in self.containers if value is _UNSET else isinstance(value, dict | list)
+        if container:
             return self.of_key(path)
         return self.of_value(path)
+
+    def written(self, path: PathT) -> bool:
+        """Whether the file itself gives the key at ``path`` (not a default)."""
+        return path in self.keys
 
 
 def dotted(path: Iterable[str | int]) -> str:

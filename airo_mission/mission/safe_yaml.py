@@ -248,10 +248,13 @@ class _Builder:
             assert parent is not None
             self._key(parent, event, etype, path, line, col)
             return
-        self.parsed.positions.values[path] = (line, col)
+        positions = self.parsed.positions
+        positions.values[path] = (line, col)
         if etype is yaml.ScalarEvent:
+            positions.containers.discard(path)
             self._value(parent, event, path, line, col)
         else:
+            positions.containers.add(path)
             self._container(parent, event, etype, path, line, col)
 
     def _key(self, parent: _Frame, event: Any, etype: type, path: PathT, line: int, col: int) -> None:
