@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
                 for key in (
                     "first_attempt_rate", "first_attempt_ci", "per_attempt_rate", "per_attempt_ci",
                     "mission_success_rate", "mission_success_ci", "mean_attempts", "latency_s",
-                    "false_triggers", "missed", "traverse_failures",
+                    "false_triggers", "undetected_junctions", "traverse_failures",
                 )
             }
             courses[course]["paired_vs_first_detector"] = mcnemar(baseline, firsts, i)

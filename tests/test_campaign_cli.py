@@ -13,7 +13,7 @@ MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 TWO = [str(MISSIONS / "course-D.yaml"), str(MISSIONS / "course-G.yaml")]
 CONTRACT = {
     "mission", "name", "first_attempt_rate", "first_attempt_ci", "mission_success_rate",
-    "mean_attempts", "latency_s", "false_triggers", "missed", "traverse_failures",
+    "mean_attempts", "latency_s", "false_triggers", "undetected_junctions", "traverse_failures",
 }
 
 
@@ -70,7 +70,7 @@ def test_sweep_out_dir_and_plot(capsys, tmp_path: Path) -> None:
     points = doc["sweep"]["missions"][0]["points"]
     assert [p["value"] for p in points] == [0.2, 1.0, 20.0]
     # A threshold nothing can reach never passes; one under the noise triggers early.
-    assert points[2]["first_attempt_rate"] == 0.0 and points[2]["missed"] > 0
+    assert points[2]["first_attempt_rate"] == 0.0 and points[2]["undetected_junctions"] > 0
     assert points[0]["false_triggers"] > points[1]["false_triggers"]
     for png in (plot, tmp_path / "out" / "campaign.png", tmp_path / "out" / "sweep.png"):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -116,7 +116,7 @@ def test_set_fixes_a_parameter_for_every_trial(capsys) -> None:
     doc = json.loads(capsys.readouterr().out)
     assert code == 0
     (m,) = doc["missions"]
-    assert m["first_attempt_rate"] == 0.0 and m["latency_s"]["median"] is None and m["missed"] >= 3
+    assert m["first_attempt_rate"] == 0.0 and m["latency_s"]["median"] is None and m["undetected_junctions"] >= 3
 
 
 def test_progress_bar_goes_to_stderr_only(capsys) -> None:
@@ -146,5 +146,5 @@ def test_detector_replaces_every_tbranch_detector_and_its_threshold_sweeps(capsy
     assert doc["sweep"]["name"] == "threshold_sigma" and doc["sweep"]["kind"] == "detector"
     (mission,) = doc["sweep"]["missions"]
     points = {p["value"]: p for p in mission["points"]}
-    assert points[60.0]["first_attempt_rate"] == 0.0 and points[60.0]["missed"] > 0
-    assert points[3.5]["mission_success_rate"] == 1.0 and points[3.5]["missed"] == 0
+    assert points[60.0]["first_attempt_rate"] == 0.0 and points[60.0]["undetected_junctions"] > 0
+    assert points[3.5]["mission_success_rate"] == 1.0 and points[3.5]["undetected_junctions"] == 0

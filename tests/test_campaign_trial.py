@@ -31,7 +31,7 @@ def test_paper_detector_gives_latencies_after_the_true_contact_loss(course_a) ->
         losses = result.ground_truth["contact_losses"]
         assert losses, "course A's head must lose contact at the junction"
         attempts = sum(o.attempts for o in rec.tbranches)
-        assert len(rec.latencies_s) + rec.false_triggers + rec.missed <= attempts
+        assert len(rec.latencies_s) + rec.false_triggers + rec.undetected_junctions <= attempts
         for latency in rec.latencies_s:
             assert 0.0 <= latency < 1.0
         if rec.tbranches[0].first_attempt:
@@ -53,7 +53,7 @@ def test_threshold_above_any_signal_misses_the_junction(course_a) -> None:
     result, rec = _run(deaf, 2)
     assert result.summary["result"] != "completed"
     assert rec.latencies_s == () and rec.false_triggers == 0
-    assert rec.missed == len(result.ground_truth["contact_losses"]) >= 1
+    assert rec.undetected_junctions == len(result.ground_truth["contact_losses"]) >= 1
     assert not rec.tbranches[0].passed
 
 

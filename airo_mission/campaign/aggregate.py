@@ -7,11 +7,11 @@ same records give bit-identical numbers whichever executor produced them.
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from airo_mission.campaign.stats import median_p95, rate, wilson_interval
-from airo_mission.campaign.trial import FAILURE_CAUSES, TrialRecord
+from airo_mission.campaign.trial import ATTEMPT_CAUSES, FAILURE_CAUSES, TBranchOutcome, TrialRecord
 
 __all__ = ["aggregate_mission", "rate_entry", "failure_breakdown"]
 
@@ -41,55 +41,90 @@ def failure_breakdown(records: Sequence[TrialRecord]) -> tuple[dict[str, int], l
     return {c: causes[c] for c in FAILURE_CAUSES}, failing
 
 
-def aggregate_mission(records: Sequence[TrialRecord]) -> dict[str, Any]:
+def _cause_counts(causes: Sequence[str]) -> dict[str, int]:
+    """Counts by cause, every cause listed (zeros included), in the tables' order."""
+    counter = Counter(causes)
+    return {c: counter[c] for c in ATTEMPT_CAUSES}
+
+
+def _junction_row(index: int, items: Sequence[TBranchOutcome], meta: Mapping[str, Any]) -> dict[str, Any]:
+    """One T-branch step over all trials: its rates and the cause of every failed attempt."""
+    first_ok = sum(o.first_attempt for o in items)
+    causes = [c for o in items for c in o.attempt_causes]
+    first_causes = [o.attempt_causes[0] for o in items if not o.first_attempt and o.attempt_causes]
+    return {
+        "step_index": index,
+        "exit": meta.get("exit"),
+        "passed_straight": bool(meta.get("passed_straight", False)),
+        "chainage_m": meta.get("chainage_m"),
+        "name": meta.get("name"),
+        "trials": len(items),
+        "first_attempt_rate": rate(first_ok, len(items)),
+        "first_attempt_ci": _ci(first_ok, len(items)),
+        "mean_attempts": sum(o.attempts for o in items) / len(items),
+        "failed_attempts": len(causes),
+        "attempt_causes": _cause_counts(causes),
+        "failed_first_attempts": len(items) - first_ok,
+        "first_attempt_causes": _cause_counts(first_causes),
+    }
+
+
+def _pooled(outcomes: Sequence[TBranchOutcome]) -> dict[str, Any]:
+    first_ok = sum(1 for o in outcomes if o.first_attempt)
+    return {"rate": rate(first_ok, len(outcomes)), "ci": _ci(first_ok, len(outcomes)), "n": len(outcomes)}
+
+
+def aggregate_mission(
+    records: Sequence[TrialRecord], steps: Mapping[int, Mapping[str, Any]] | None = None
+) -> dict[str, Any]:
     """The statistics of one mission over its trials (keys of the ``--json`` contract, and more).
 
-    ``first_attempt_rate`` pools every T-branch step of every trial (a step
-    passed on its first attempt, out of steps attempted); ``per_attempt_rate``
-    is Table III's way of counting (passes out of all attempts, retries
-    included). Counts (``false_triggers``, ``missed``, ``traverse_failures``)
-    are totals over all trials.
+    ``steps``: what the mission says of each T-branch step (``exit``,
+    ``passed_straight``, ``chainage_m``, ``name``; campaign.tbranch_meta).
+    The headline ``first_attempt_rate`` pools the branch turns (T-branch steps
+    that bend) of every trial, a step passed on its first attempt out of
+    steps attempted; tees passed straight along the main line are apart
+    (``passed_straight``), as each step is in ``tbranch_steps``.
+    ``per_attempt_rate`` is Table III's way of counting (passes out of all
+    attempts, retries included). Counts (``false_triggers``,
+    ``undetected_junctions``, ``traverse_failures``) are totals over all trials.
     """
+    steps = steps or {}
     records = sorted(records, key=lambda r: r.trial_index)
     outcomes = [o for r in records for o in r.tbranches]
-    steps_n = len(outcomes)
-    first_ok = sum(1 for o in outcomes if o.first_attempt)
+    turns = [o for o in outcomes if not steps.get(o.step_index, {}).get("passed_straight")]
+    straight = [o for o in outcomes if steps.get(o.step_index, {}).get("passed_straight")]
+    headline = _pooled(turns)
     passed = sum(1 for o in outcomes if o.passed)
     attempts_total = sum(o.attempts for o in outcomes)
     trials_n = len(records)
     completed = sum(1 for r in records if r.completed)
-    latencies = [x for r in records for x in r.latencies_s]
-    histogram = Counter(o.attempts for o in outcomes)
-    per_step: dict[int, list[Any]] = {}
+    histogram = Counter(o.attempts for o in turns)
+    per_step: dict[int, list[TBranchOutcome]] = {}
     for o in outcomes:
         per_step.setdefault(o.step_index, []).append(o)
     results = Counter(r.result for r in records)
     failures, failing = failure_breakdown(records)
     return {
-        "first_attempt_rate": rate(first_ok, steps_n),
-        "first_attempt_ci": _ci(first_ok, steps_n),
+        "first_attempt_rate": headline["rate"],
+        "first_attempt_ci": headline["ci"],
+        "branch_turns": headline["n"],
+        "passed_straight": _pooled(straight),
         "mission_success_rate": rate(completed, trials_n),
         "mission_success_ci": _ci(completed, trials_n),
-        "mean_attempts": attempts_total / steps_n if steps_n else None,
-        "latency_s": median_p95(latencies),
+        "mean_attempts": sum(o.attempts for o in turns) / len(turns) if turns else None,
+        "latency_s": median_p95([x for r in records for x in r.latencies_s]),
         "false_triggers": sum(r.false_triggers for r in records),
-        "missed": sum(r.missed for r in records),
+        "undetected_junctions": sum(r.undetected_junctions for r in records),
         "traverse_failures": sum(r.traverse_failures for r in records),
         "per_attempt_rate": rate(passed, attempts_total),
         "per_attempt_ci": _ci(passed, attempts_total),
         "attempts_histogram": {str(k): histogram[k] for k in sorted(histogram)},
+        "attempt_causes": _cause_counts([c for o in outcomes for c in o.attempt_causes]),
         "results": {k: results[k] for k in sorted(results)},
         "trials_finished": trials_n,
         "failures": failures,
         "failing_trials": failing,
-        "tbranch_steps": [
-            {
-                "step_index": index,
-                "first_attempt_rate": rate(sum(o.first_attempt for o in items), len(items)),
-                "first_attempt_ci": _ci(sum(o.first_attempt for o in items), len(items)),
-                "mean_attempts": sum(o.attempts for o in items) / len(items),
-            }
-            for index, items in sorted(per_step.items())
-        ],
+        "tbranch_steps": [_junction_row(i, items, steps.get(i, {})) for i, items in sorted(per_step.items())],
         "mean_sim_time_s": sum(r.sim_time_s for r in records) / trials_n if trials_n else None,
     }

@@ -61,8 +61,63 @@ def plan_tasks(
     return tasks
 
 
+def tbranch_meta(loaded: LoadedMission) -> dict[int, dict[str, Any]]:
+    """What the mission says of each T-branch step: its exit, and with a pipe map the tee's chainage and name.
+
+    The k-th T-branch step meets the k-th tee (as the engine pairs them); a
+    tee entered from the main line and left by the main line is passed straight.
+    """
+    from airo_mission.mission.chainage import tee_spans
+    from airo_mission.mission.model import step_kind, step_params
+
+    tees = tee_spans(loaded.pipe) if loaded.pipe is not None else []
+    meta: dict[int, dict[str, Any]] = {}
+    for index, step in enumerate(loaded.mission.steps):
+        if step_kind(step) != "tbranch":
+            continue
+        k = len(meta)
+        tee = tees[k] if k < len(tees) else None
+        meta[index] = {
+            "exit": str(getattr(step_params(step), "exit", "")) or None,
+            "passed_straight": tee is not None and not tee.params.turns,
+            "chainage_m": None if tee is None else round(tee.start_m, 3),
+            "name": None if tee is None else getattr(tee.params, "name", None),
+        }
+    return meta
+
+
 def _mission_entry(loaded: LoadedMission, records: list[TrialRecord]) -> dict[str, Any]:
-    return {"mission": loaded.path, "name": loaded.mission.name, **aggregate_mission(records)}
+    return {"mission": loaded.path, "name": loaded.mission.name, **aggregate_mission(records, tbranch_meta(loaded))}
+
+
+def _sweep_section(missions: Sequence[LoadedMission], sweep: Sweep,
+                   grouped: dict[tuple[int, int], list[TrialRecord]]) -> dict[str, Any]:
+    return {
+        "name": sweep.name,
+        "kind": sweep.kind,
+        "values": list(sweep.values),
+        "missions": [
+            {
+                "mission": loaded.path,
+                "name": loaded.mission.name,
+                "points": [
+                    {"value": value, **aggregate_mission(grouped.get((p, m), []), tbranch_meta(loaded))}
+                    for p, value in enumerate(sweep.values)
+                ],
+            }
+            for m, loaded in enumerate(missions)
+        ],
+    }
+
+
+def _check(missions: Sequence[LoadedMission], trials: int, seed: int, sweep: Sweep | None) -> None:
+    if not missions:
+        raise ConfigError("a campaign needs at least one mission")
+    if not 1 <= trials <= MAX_TRIALS:
+        raise ConfigError(f"--trials must be between 1 and {MAX_TRIALS}, got {trials}")
+    check_campaign_seed(seed)
+    if sweep is not None:
+        check_sweep(list(missions), sweep)
 
 
 def run_campaign(
@@ -92,13 +147,7 @@ def run_campaign(
     the same seed run the same trial seeds, so their records pair up for a
     paired comparison (``bench/bench_detection_campaign.py``).
     """
-    if not missions:
-        raise ConfigError("a campaign needs at least one mission")
-    if not 1 <= trials <= MAX_TRIALS:
-        raise ConfigError(f"--trials must be between 1 and {MAX_TRIALS}, got {trials}")
-    check_campaign_seed(seed)
-    if sweep is not None:
-        check_sweep(list(missions), sweep)
+    _check(missions, trials, seed, sweep)
     executor = executor or InlineExecutor()
     tasks = plan_tasks(missions, trials, seed, sweep, executor.workers)
 
@@ -157,20 +206,5 @@ def run_campaign(
     }
     if sweep is not None:
         doc["campaign"]["sweep"] = {"name": sweep.name, "values": list(sweep.values)}
-        doc["sweep"] = {
-            "name": sweep.name,
-            "kind": sweep.kind,
-            "values": list(sweep.values),
-            "missions": [
-                {
-                    "mission": loaded.path,
-                    "name": loaded.mission.name,
-                    "points": [
-                        {"value": value, **aggregate_mission(grouped.get((p, m), []))}
-                        for p, value in enumerate(sweep.values)
-                    ],
-                }
-                for m, loaded in enumerate(missions)
-            ],
-        }
+        doc["sweep"] = _sweep_section(missions, sweep, grouped)
     return doc

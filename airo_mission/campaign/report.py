@@ -18,20 +18,21 @@ __all__ = ["format_table", "format_failures", "format_sweep_table", "plot_campai
 
 #: What each short column of the table means (printed under it; docs/campaigns.md has the same list).
 COLUMNS = (
-    ("1st attempt", "T-branch steps passed on their first attempt, of steps attempted"),
+    ("1st attempt", "branch turns passed on their first attempt, of turns attempted (tees passed straight apart)"),
     ("95% CI", "the Wilson 95% interval of the first-attempt rate"),
     ("per att.", "passes out of all attempts, retries included (how Table III counts)"),
     ("mission", "trials whose mission completed (with the retries it allows)"),
-    ("attempts", "mean attempts per T-branch step"),
+    ("attempts", "mean attempts per branch turn"),
     ("lat. ms", "median time from the true contact loss to the trigger [ms]"),
     ("p95", "95th percentile of that latency [ms]"),
     ("false", "false triggers: fired before the head reached the junction"),
-    ("missed", "junctions the detector never saw"),
+    ("undet.", "true contact losses the detector never answered (not the missed_junction cause)"),
     ("trav.f", "traverses the simulator judged failed (late, false trigger or traction)"),
 )
 LEGEND = "columns (counts are totals over all trials):\n" + "\n".join(
     f"  {short:<11} = {meaning}" for short, meaning in COLUMNS
-)
+) + ("\n  junction rows: each T-branch step on its own (exit, the tee's chainage by the pipe map), "
+     "its first-attempt rate, mean attempts and the cause of every failed attempt")
 
 #: Failing trials listed per mission in the text table (``--json`` lists them all).
 MAX_LISTED_FAILURES = 10
@@ -57,7 +58,7 @@ def format_table(doc: Mapping[str, Any]) -> str:
         f"campaign: {camp['trials']} trials per mission, seed {camp['seed']}, "
         f"{camp.get('executor', '?')}, {camp.get('wall_time_s', 0):.1f} s wall{partial}",
         f"{'mission':<20} {'1st attempt':>7} {'95% CI':>14} {'per att.':>8} {'mission':>7} "
-        f"{'attempts':>8} {'lat. ms':>7} {'p95':>5} {'false':>5} {'missed':>6} {'trav.f':>6}",
+        f"{'attempts':>8} {'lat. ms':>7} {'p95':>5} {'false':>5} {'undet.':>6} {'trav.f':>6}",
     ]
     for m in doc["missions"]:
         lat = m["latency_s"]
@@ -66,11 +67,37 @@ def format_table(doc: Mapping[str, Any]) -> str:
             f"{printable(m['name'])[:20]:<20} {_pct(m['first_attempt_rate']):>11} {_ci(m['first_attempt_ci']):>14} "
             f"{_pct(m.get('per_attempt_rate')):>8} {_pct(m['mission_success_rate']):>7} "
             f"{mean_att:>8} {_ms(lat['median']):>7} {_ms(lat['p95']):>5} "
-            f"{m['false_triggers']:>5} {m['missed']:>6} {m['traverse_failures']:>6}"
+            f"{m['false_triggers']:>5} {m['undetected_junctions']:>6} {m['traverse_failures']:>6}"
         )
+        lines += junction_lines(m)
     lines.append(format_failures(doc))
     lines.append(LEGEND)
     return "\n".join(lines)
+
+
+def _causes(counts: Mapping[str, int] | None) -> str:
+    return ", ".join(f"{c} {n}" for c, n in (counts or {}).items() if n) or "none"
+
+
+def junction_label(row: Mapping[str, Any]) -> str:
+    """``step 7 (T3) branch at 39.94 m`` / ``step 1 main, passed straight at 12.00 m``: one T-branch step."""
+    name = f" ({printable(row['name'])})" if row.get("name") else ""
+    how = " main, passed straight" if row.get("passed_straight") else f" {row.get('exit') or '?'}"
+    where = f" at {row['chainage_m']:.2f} m" if isinstance(row.get("chainage_m"), int | float) else ""
+    return f"step {row['step_index']}{name}{how}{where}"
+
+
+def junction_lines(m: Mapping[str, Any]) -> list[str]:
+    """One line per T-branch step: rate with interval, attempts, and the causes of its failed attempts."""
+    lines = []
+    for row in m.get("tbranch_steps") or []:
+        lines.append(
+            f"    {junction_label(row)}: 1st attempt {_pct(row['first_attempt_rate']).strip()} "
+            f"{_ci(row['first_attempt_ci'])}, attempts {row['mean_attempts']:.2f}; "
+            f"failed attempts {row.get('failed_attempts', 0)} ({_causes(row.get('attempt_causes'))}); "
+            f"failed first attempts {row.get('failed_first_attempts', 0)} ({_causes(row.get('first_attempt_causes'))})"
+        )
+    return lines
 
 
 def format_failures(doc: Mapping[str, Any]) -> str:

@@ -21,6 +21,8 @@ __all__ = [
     "TrialRecord",
     "TrialTask",
     "FAILURE_CAUSES",
+    "ATTEMPT_CAUSES",
+    "attempt_causes",
     "failure_cause",
     "record_from_run",
     "run_task",
@@ -32,6 +34,13 @@ FAILURE_CAUSES = (
     "late_trigger", "false_trigger", "missed_junction", "traction", "tracking", "timeout", "stall", "fault",
     "interrupted", "other",
 )
+#: Why one T-branch attempt failed, in the order tables list them (docs/campaigns.md, "Per junction").
+ATTEMPT_CAUSES = (
+    "missed_junction", "false_trigger", "late_trigger", "traction", "tracking", "timeout", "stall", "operator", "other",
+)
+#: Transitions inside a T-branch step that are not a failed attempt.
+_NOT_FAILURES = frozenset({"junction_detected", "traversed", "backed_off", "settled", "done", "begin"})
+_OPERATOR = frozenset({"retry", "skip", "abort"})
 _TRAVERSE_CAUSE = {"late": "late_trigger", "false_trigger": "false_trigger", "traction": "traction", "tracking": "tracking"}
 _LAST_EVENT = re.compile(r"(?:last: |\): )([a-z_]+):")
 
@@ -49,6 +58,8 @@ class TBranchOutcome:
     passed: bool
     #: how long the step took, retries included (the summary's ``duration_s``): the time the junction cost
     duration_s: float = 0.0
+    #: the cause of each failed attempt, in order (one of :data:`ATTEMPT_CAUSES`); len = attempts - passed
+    attempt_causes: tuple[str, ...] = ()
 
     @property
     def first_attempt(self) -> bool:
@@ -68,7 +79,8 @@ class TrialRecord:
     tbranches: tuple[TBranchOutcome, ...]
     latencies_s: tuple[float, ...]
     false_triggers: int
-    missed: int
+    #: true contact losses the detector never answered (sim ground truth): not the missed_junction cause
+    undetected_junctions: int
     traverse_failures: int
     sim_time_s: float
     wall_time_s: float
@@ -97,10 +109,11 @@ def tee_order(loaded: LoadedMission) -> list[int]:
     return [i for i, seg in enumerate(loaded.pipe.segments) if "tee" in type(seg).model_fields]
 
 
-def _losses_by_tee(ground_truth: Mapping[str, Any], tees: Sequence[int]) -> dict[int, list[dict]]:
-    """Contact losses grouped by tee ordinal, whether the sim numbers tees by segment or ordinal."""
+def _losses_by_tee(ground_truth: Mapping[str, Any], tees: Sequence[int], key: str = "contact_losses"
+                   ) -> dict[int, list[dict]]:
+    """Contact losses (or traverses) grouped by tee ordinal, whether the sim numbers tees by segment or ordinal."""
     out: dict[int, list[dict]] = {}
-    for loss in ground_truth.get("contact_losses") or []:
+    for loss in ground_truth.get(key) or []:
         idx = int(loss.get("tee_index", 0))
         ordinal = list(tees).index(idx) if idx in tees else idx
         out.setdefault(ordinal, []).append(loss)
@@ -163,6 +176,47 @@ def _classify_attempts(
     return latencies, false_triggers, missed
 
 
+def _cause_of_attempt(trigger: str, traverses: list[dict]) -> str:
+    """One failed attempt: the simulator's judgement of its traverse, else the engine's failure event."""
+    failed = [t for t in traverses if not t.get("passed")]
+    if failed:
+        cause = _TRAVERSE_CAUSE.get(str(failed[-1].get("reason")))
+        if cause:
+            return cause
+    if trigger == "missed_junction":
+        return "missed_junction"
+    if trigger in _OPERATOR or trigger.startswith("operator"):
+        return "operator"
+    if "timeout" in trigger:
+        return "timeout"
+    return "stall" if "stalled" in trigger else "other"
+
+
+def attempt_causes(
+    step_index: int, events: Sequence[Mapping[str, Any]], tee_traverses: Sequence[Mapping[str, Any]]
+) -> tuple[str, ...]:
+    """The cause of every failed attempt of one T-branch step, in order (one per failure transition).
+
+    An attempt runs from the previous failure (or the step's start) to its own
+    failure, a transition out of one of the step's phases by anything but the
+    step's own progress; the simulator's traverses in that span say why it failed
+    physically (late, false trigger, traction, tracking), else the event names it.
+    """
+    prefix = f"step{step_index}_"
+    failures = [
+        (float(e["t_s"]), str(e.get("trigger") or ""))
+        for e in events
+        if e.get("event") == "transition" and str(e.get("from") or "").startswith(prefix)
+        and str(e.get("trigger") or "") not in _NOT_FAILURES
+    ]
+    causes, since = [], -1.0
+    for t_fail, trigger in failures:
+        spanned = [dict(t) for t in tee_traverses if since < float(t["t_s"]) <= t_fail]
+        causes.append(_cause_of_attempt(trigger, spanned))
+        since = t_fail
+    return tuple(causes)
+
+
 def failure_cause(summary: Mapping[str, Any], ground_truth: Mapping[str, Any]) -> str | None:
     """Why a trial did not complete, from its summary and the simulator's judgement of its traverses.
 
@@ -212,6 +266,7 @@ def record_from_run(
     (``tees`` lists the tees' segment indices in travel order).
     """
     losses = _losses_by_tee(ground_truth, tees)
+    traverses = _losses_by_tee(ground_truth, tees, "traverses")
     outcomes: list[TBranchOutcome] = []
     latencies: list[float] = []
     false_triggers = missed = 0
@@ -220,10 +275,12 @@ def record_from_run(
         attempts = int(step.get("attempts") or 0)
         if attempts <= 0 or step.get("result") == "not_reached":
             continue
+        passed = step.get("result") == "completed"
+        causes = attempt_causes(int(step["index"]), events, traverses.get(ordinal, []))
+        failed_n = attempts - (1 if passed else 0)  # every failed attempt has exactly one cause
+        causes = (causes + ("other",) * failed_n)[:failed_n]
         outcomes.append(
-            TBranchOutcome(
-                int(step["index"]), attempts, step.get("result") == "completed", float(step.get("duration_s") or 0.0)
-            )
+            TBranchOutcome(int(step["index"]), attempts, passed, float(step.get("duration_s") or 0.0), causes)
         )
         windows = _attempt_windows(events, int(step["index"]))
         lat, false_n, missed_n = _classify_attempts(step, windows, losses.get(ordinal, []))
@@ -240,7 +297,7 @@ def record_from_run(
         tbranches=tuple(outcomes),
         latencies_s=tuple(latencies),
         false_triggers=false_triggers,
-        missed=missed,
+        undetected_junctions=missed,
         traverse_failures=traverse_failures,
         sim_time_s=float(summary.get("sim_time_s") or 0.0),
         wall_time_s=float(summary.get("wall_time_s") or 0.0),

@@ -137,34 +137,61 @@ def _histogram_key(kv: tuple[str, Any]) -> int:
     return int(kv[0]) if kv[0].isdigit() else 0
 
 
+def _dict(v: Any) -> dict[str, Any]:
+    return v if isinstance(v, dict) else {}
+
+
+def _counts(counts: Any) -> list[tuple[str, Any]]:
+    """Non-zero counts by cause, as the tables list them."""
+    return [(k.replace("_", " "), v) for k, v in _dict(counts).items() if isinstance(v, int) and v]
+
+
+def _junction(row: dict[str, Any]) -> dict[str, Any]:
+    """One T-branch step of a campaign: which tee, its rates, and the cause of every failed attempt."""
+    from airo_mission.campaign.report import junction_label
+
+    return {
+        "label": junction_label(row) if "step_index" in row else "?",
+        "first": _rate(row.get("first_attempt_rate"), row.get("first_attempt_ci")),
+        "attempts": _num(row.get("mean_attempts"), ".2f", missing="—"),
+        "failed": row.get("failed_attempts", "—"),
+        "causes": _counts(row.get("attempt_causes")),
+        "failed_first": row.get("failed_first_attempts", "—"),
+        "first_causes": _counts(row.get("first_attempt_causes")),
+    }
+
+
+def _campaign_mission(m: dict[str, Any]) -> dict[str, Any]:
+    latency = _dict(m.get("latency_s"))
+    straight = _dict(m.get("passed_straight"))
+    causes = [("false triggers", m.get("false_triggers")), ("undetected junctions", m.get("undetected_junctions")),
+              ("traverses failed (late trigger or traction loss)", m.get("traverse_failures"))]
+    hist: list[tuple[str, Any]] = sorted(((str(k), v) for k, v in _dict(m.get("attempts_histogram")).items()),
+                                         key=_histogram_key)
+    return {
+        "name": str(m.get("name") or m.get("mission") or "?"),
+        "first": _rate(m.get("first_attempt_rate"), m.get("first_attempt_ci")),
+        "straight": _rate(straight.get("rate"), straight.get("ci")) if straight.get("n") else "no tee passed straight",
+        "per_attempt": _rate(m.get("per_attempt_rate"), m.get("per_attempt_ci")),
+        "mission": _rate(m.get("mission_success_rate"), m.get("mission_success_ci")),
+        "attempts": _num(m.get("mean_attempts"), ".2f", missing="—"),
+        "latency": _num(latency.get("median"), ".3f", " s", missing="—")
+        + " / " + _num(latency.get("p95"), ".3f", " s", missing="—"),
+        "causes": [(k, v) for k, v in causes if isinstance(v, int)],
+        "failures": _counts(m.get("failures")),
+        "results": sorted((str(k), v) for k, v in _dict(m.get("results")).items()),
+        "histogram": hist,
+        "junctions": [_junction(r) for r in m.get("tbranch_steps") or [] if isinstance(r, dict)],
+    }
+
+
 def campaign_context(path: Path) -> dict[str, Any]:
     """The campaign templates' values from ``campaign.json`` (and ``campaign.png`` if present)."""
     doc = read_json(Path(path) / CAMPAIGN_FILE)
     if not isinstance(doc, dict) or not isinstance(doc.get("missions"), list):
         raise ConfigError(f"{Path(path) / CAMPAIGN_FILE}: not a campaign document")
-    info: dict[str, Any] = doc["campaign"] if isinstance(doc.get("campaign"), dict) else {}
-    missions = []
-    for m in doc["missions"]:
-        if not isinstance(m, dict):
-            continue
-        latency: dict[str, Any] = m["latency_s"] if isinstance(m.get("latency_s"), dict) else {}
-        causes = [("false trigger", m.get("false_triggers")), ("missed junction", m.get("missed")),
-                  ("traverse failed after the trigger (late trigger or traction loss)", m.get("traverse_failures"))]
-        results: dict[str, Any] = m["results"] if isinstance(m.get("results"), dict) else {}
-        histogram: dict[str, Any] = m["attempts_histogram"] if isinstance(m.get("attempts_histogram"), dict) else {}
-        hist: list[tuple[str, Any]] = sorted(((str(k), v) for k, v in histogram.items()), key=_histogram_key)
-        missions.append({
-            "name": str(m.get("name") or m.get("mission") or "?"),
-            "first": _rate(m.get("first_attempt_rate"), m.get("first_attempt_ci")),
-            "per_attempt": _rate(m.get("per_attempt_rate"), m.get("per_attempt_ci")),
-            "mission": _rate(m.get("mission_success_rate"), m.get("mission_success_ci")),
-            "attempts": _num(m.get("mean_attempts"), ".2f", missing="—"),
-            "latency": _num(latency.get("median"), ".3f", " s", missing="—")
-            + " / " + _num(latency.get("p95"), ".3f", " s", missing="—"),
-            "causes": [(k, v) for k, v in causes if isinstance(v, int)],
-            "results": sorted((str(k), v) for k, v in results.items()),
-            "histogram": hist,
-        })
+    info = _dict(doc.get("campaign"))
+    missions = [_campaign_mission(m) for m in doc["missions"] if isinstance(m, dict)]
     images = []
     png = Path(path) / "campaign.png"
     if png.is_file():
