@@ -23,7 +23,7 @@ def campaign_doc() -> dict:
 
     out = io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
-        code = main(["campaign", str(COURSE_H), "--trials", "12", "--seed", "0", "--jobs", "1", "--json"])
+        code = main(["campaign", str(COURSE_H), "--trials", "20", "--seed", "9", "--jobs", "1", "--json"])
     assert code == 0
     return json.loads(out.getvalue())
 
@@ -53,7 +53,7 @@ def test_dry_run_with_a_listed_seed_reproduces_that_trial(
 
 
 def test_the_table_lists_causes_failing_seeds_and_explains_its_columns(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["campaign", str(COURSE_H), "--trials", "12", "--seed", "0", "--jobs", "1"]) == 0
+    assert main(["campaign", str(COURSE_H), "--trials", "20", "--seed", "9", "--jobs", "1"]) == 0
     table = capsys.readouterr().out
     assert "failures by cause:" in table and "reproduce: airo-mission dry-run" in table
     assert LEGEND in table

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from datetime import UTC, datetime
 from html.parser import HTMLParser
@@ -149,11 +150,19 @@ def test_campaign_directory(tmp_path: Path) -> None:
     assert main(["campaign", str(COURSE_D), "--trials", "6", "--seed", "3", "--jobs", "1", "--out", str(out)]) == 0
     assert main(["report", str(out)]) == 0
     html = (out / "report.html").read_text()
-    rates = [r for r in rows_of(html) if len(r) == 6 and r[0] == "course-D"]
+    rows = rows_of(html)
+    rates = [r for r in rows if len(r) == 7 and r[0] == "course-D"]
     doc = json.loads((out / "campaign.json").read_text())["missions"][0]
     lo, hi = doc["first_attempt_ci"]
     assert rates[0][1] == f"{100 * doc['first_attempt_rate']:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]"
-    assert f"traverse failed after the trigger (late trigger or traction loss): {doc['traverse_failures']}" in html
+    assert rates[0][2] == "no tee passed straight"
+    assert f"traverses failed (late trigger or traction loss): {doc['traverse_failures']}" in html
+    # Per junction: one row per T-branch step, the causes of its failed attempts adding up to their count.
+    (junction,) = [r for r in rows if len(r) == 8 and r[0] == "course-D"]
+    (step,) = doc["tbranch_steps"]
+    assert junction[1] == "step 1 branch at 0.50 m" and int(junction[4]) == step["failed_attempts"] > 0
+    assert sum(int(n) for n in re.findall(r": (\d+)", junction[5])) == step["failed_attempts"]
+    assert int(junction[6]) == step["failed_first_attempts"] > 0
     assert "data:image/png;base64," in html  # campaign.png
 
 

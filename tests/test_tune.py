@@ -261,6 +261,11 @@ def test_the_command_writes_the_tuned_mission_report_and_json(tmp_path: Path, ca
     assert out2.read_text() == first  # same seed, same tuned mission
     md = (tmp_path / "again.md").read_text()
     assert "| # | first attempt | 95% CI |" in md and md.count("\n| ") >= 5
+    # per junction (issue 26 item 2): the mission as written and the best, causes of every failed attempt
+    assert "## Per junction, candidate 0 (as written)" in md and "| step 1 branch at 0.50 m |" in md
+    (row,) = doc["baseline"]["tbranch_steps"]
+    assert sum(row["attempt_causes"].values()) == row["failed_attempts"]
+    assert doc["baseline"]["first_attempt"] == [round(row["first_attempt_rate"] * row["trials"]), row["trials"]]
 
 
 def _one_line_error(capsys, args: list[str]) -> str:

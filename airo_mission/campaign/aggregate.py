@@ -13,7 +13,7 @@ from typing import Any
 from airo_mission.campaign.stats import median_p95, rate, wilson_interval
 from airo_mission.campaign.trial import ATTEMPT_CAUSES, FAILURE_CAUSES, TBranchOutcome, TrialRecord
 
-__all__ = ["aggregate_mission", "rate_entry", "failure_breakdown"]
+__all__ = ["aggregate_mission", "rate_entry", "failure_breakdown", "junction_rows", "branch_turns"]
 
 
 def _ci(successes: int, n: int) -> list[float] | None:
@@ -69,6 +69,24 @@ def _junction_row(index: int, items: Sequence[TBranchOutcome], meta: Mapping[str
     }
 
 
+def junction_rows(
+    records: Sequence[TrialRecord], steps: Mapping[int, Mapping[str, Any]] | None = None
+) -> list[dict[str, Any]]:
+    """One row per T-branch step over all trials (``tbranch_steps``), in step order."""
+    per_step: dict[int, list[TBranchOutcome]] = {}
+    for r in sorted(records, key=lambda r: r.trial_index):
+        for o in r.tbranches:
+            per_step.setdefault(o.step_index, []).append(o)
+    return [_junction_row(i, items, (steps or {}).get(i, {})) for i, items in sorted(per_step.items())]
+
+
+def branch_turns(
+    outcomes: Sequence[TBranchOutcome], steps: Mapping[int, Mapping[str, Any]] | None = None
+) -> list[TBranchOutcome]:
+    """The outcomes of branch turns: T-branch steps whose tee is not passed straight (the headline's)."""
+    return [o for o in outcomes if not (steps or {}).get(o.step_index, {}).get("passed_straight")]
+
+
 def _pooled(outcomes: Sequence[TBranchOutcome]) -> dict[str, Any]:
     first_ok = sum(1 for o in outcomes if o.first_attempt)
     return {"rate": rate(first_ok, len(outcomes)), "ci": _ci(first_ok, len(outcomes)), "n": len(outcomes)}
@@ -92,7 +110,7 @@ def aggregate_mission(
     steps = steps or {}
     records = sorted(records, key=lambda r: r.trial_index)
     outcomes = [o for r in records for o in r.tbranches]
-    turns = [o for o in outcomes if not steps.get(o.step_index, {}).get("passed_straight")]
+    turns = branch_turns(outcomes, steps)
     straight = [o for o in outcomes if steps.get(o.step_index, {}).get("passed_straight")]
     headline = _pooled(turns)
     passed = sum(1 for o in outcomes if o.passed)
@@ -100,9 +118,6 @@ def aggregate_mission(
     trials_n = len(records)
     completed = sum(1 for r in records if r.completed)
     histogram = Counter(o.attempts for o in turns)
-    per_step: dict[int, list[TBranchOutcome]] = {}
-    for o in outcomes:
-        per_step.setdefault(o.step_index, []).append(o)
     results = Counter(r.result for r in records)
     failures, failing = failure_breakdown(records)
     return {
@@ -125,6 +140,6 @@ def aggregate_mission(
         "trials_finished": trials_n,
         "failures": failures,
         "failing_trials": failing,
-        "tbranch_steps": [_junction_row(i, items, steps.get(i, {})) for i, items in sorted(per_step.items())],
+        "tbranch_steps": junction_rows(records, steps),
         "mean_sim_time_s": sum(r.sim_time_s for r in records) / trials_n if trials_n else None,
     }

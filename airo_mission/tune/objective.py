@@ -14,10 +14,12 @@ earlier candidate. Optuna is told the same thing as a constraint
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from airo_mission.campaign.campaign import run_campaign
+from airo_mission.campaign.aggregate import branch_turns, junction_rows
+from airo_mission.campaign.campaign import run_campaign, tbranch_meta
 from airo_mission.campaign.executors import Executor
 from airo_mission.campaign.stats import Z_95, wilson_interval
 from airo_mission.campaign.trial import TrialRecord
@@ -34,15 +36,17 @@ DEFAULT_MIN_SUCCESS = 0.99
 class Score:
     """What one candidate's campaign came to; counts, so intervals can be recomputed."""
 
-    first_ok: int  # T-branch steps passed on their first attempt
-    steps_n: int  # T-branch steps attempted
+    first_ok: int  # branch turns passed on their first attempt (tees passed straight apart)
+    steps_n: int  # branch turns attempted
     completed: int  # trials whose mission completed
     trials_n: int
-    junction_time_s: float | None  # mean duration of a T-branch step, retries included
+    junction_time_s: float | None  # mean duration of a branch turn, retries included
     junction_time_ci: tuple[float, float] | None  # normal-approximation 95% interval of that mean
     mean_attempts: float | None
     failures: dict[str, int] = field(default_factory=dict)
     seeds: tuple[int, ...] = ()  # the simulator seed of each trial, in trial order
+    #: one row per T-branch step (the campaign's ``tbranch_steps``: rate, attempts, causes of failed attempts)
+    junctions: tuple[dict[str, Any], ...] = ()
 
     @property
     def first_attempt_rate(self) -> float:
@@ -77,6 +81,7 @@ class Score:
             "junction_time_ci": list(self.junction_time_ci) if self.junction_time_ci else None,
             "mean_attempts": self.mean_attempts,
             "failures": {k: v for k, v in self.failures.items() if v},
+            "tbranch_steps": list(self.junctions),
         }
 
 
@@ -93,10 +98,14 @@ def _mean_ci(values: list[float]) -> tuple[float | None, tuple[float, float] | N
     return mean, (mean - half, mean + half)
 
 
-def score_records(records: list[TrialRecord]) -> Score:
-    """The :class:`Score` of one candidate's trial records (in trial order)."""
+def score_records(records: list[TrialRecord], steps: Mapping[int, Mapping[str, Any]] | None = None) -> Score:
+    """The :class:`Score` of one candidate's trial records (in trial order).
+
+    ``steps`` (campaign.tbranch_meta) says which T-branch steps pass a tee
+    straight: the first-attempt rate is the branch turns', as the campaign's headline.
+    """
     records = sorted(records, key=lambda r: r.trial_index)
-    outcomes = [o for r in records for o in r.tbranches]
+    outcomes = branch_turns([o for r in records for o in r.tbranches], steps)
     durations = [o.duration_s for o in outcomes]
     mean_s, ci = _mean_ci(durations)
     failures: dict[str, int] = {}
@@ -114,6 +123,7 @@ def score_records(records: list[TrialRecord]) -> Score:
         mean_attempts=(sum(o.attempts for o in outcomes) / len(outcomes)) if outcomes else None,
         failures=failures,
         seeds=tuple(r.seed for r in records),
+        junctions=tuple(junction_rows(records, steps)),
     )
 
 
@@ -133,7 +143,7 @@ def evaluate(
     """
     records: list[TrialRecord] = []
     run_campaign([loaded], trials=trials, seed=seed, executor=executor, records=records, stop=stop)
-    return score_records(records)
+    return score_records(records, tbranch_meta(loaded))
 
 
 def rank_key(score: Score, min_success: float, order: int) -> tuple[Any, ...]:

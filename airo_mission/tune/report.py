@@ -13,6 +13,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+from airo_mission.escaping import markdown
 from airo_mission.output_files import save_figure_atomic
 from airo_mission.tune.search import Candidate, TuneResult
 from airo_mission.tune.space import Dimension, describe
@@ -124,8 +125,8 @@ def markdown_report(result: TuneResult) -> str:
         "(point estimate); ties: shorter time per junction",
         f"- wall time {result.wall_s:.1f} s",
         "",
-        "| # | first attempt | 95% CI | mission | 95% CI | s / junction | 95% CI | ok | setting |",
-        "|---:|---:|---|---:|---|---:|---|:---:|---|",
+        "| # | first attempt | 95% CI | mission | 95% CI | s / junction | 95% CI | ok | failed trials by cause | setting |",
+        "|---:|---:|---|---:|---|---:|---|:---:|---|---|",
     ]
     ranked = sorted(result.candidates, key=lambda c: rank_key(c.score, result.min_success, c.number))
     for c in ranked:
@@ -136,17 +137,45 @@ def markdown_report(result: TuneResult) -> str:
         out.append(
             f"| {name} | {s.first_attempt_rate:.3f} | {_fmt_ci(s.first_attempt_ci)} | "
             f"{s.mission_success_rate:.3f} | {_fmt_ci(s.mission_success_ci)} | {t} | "
-            f"{_fmt_ci(s.junction_time_ci, 1)} | {mark} | {describe(c.setting)}"
+            f"{_fmt_ci(s.junction_time_ci, 1)} | {mark} | {_causes(s.failures) or '-'} | {describe(c.setting)}"
             + (f" (invalid: {c.error})" if c.error else "") + " |"
         )
     out += [
         "",
         "Candidate 0 is the mission as written. `ok`: mission success meets the floor. "
         "Every candidate ran the same trial seeds (paired), so differences come from the settings. "
-        "s / junction: mean duration of a T-branch step, retries included (normal-approximation interval).",
+        "s / junction: mean duration of a branch turn, retries included (normal-approximation interval). "
+        "first attempt: branch turns only, tees passed straight apart (docs/campaigns.md, \"Per junction\").",
         "",
     ]
+    shown = {c.number: c for c in (result.baseline, best) if c is not None}
+    for c in shown.values():
+        out += junction_table(c)
     return "\n".join(out)
+
+
+def _causes(counts: Any) -> str:
+    """``late_trigger 3, traction 1``: the non-zero counts by cause."""
+    return ", ".join(f"{k} {v}" for k, v in (counts or {}).items() if v)
+
+
+def junction_table(c: Candidate) -> list[str]:
+    """Candidate ``c``'s T-branch steps, one row each, with the cause of every failed attempt."""
+    from airo_mission.campaign.report import junction_label
+
+    if not c.score.junctions:
+        return []
+    out = [f"## Per junction, candidate {c.number}{' (as written)' if c.number == 0 else ''}", "",
+           "| T-branch step | first attempt | 95% CI | mean attempts | failed attempts | their causes |",
+           "|---|---:|---|---:|---:|---|"]
+    for row in c.score.junctions:
+        rate = row["first_attempt_rate"]
+        out.append(
+            f"| {markdown(junction_label(row))} | {'-' if rate is None else f'{rate:.3f}'} | "
+            f"{_fmt_ci(row['first_attempt_ci'])} | {row['mean_attempts']:.2f} | {row['failed_attempts']} | "
+            f"{_causes(row['attempt_causes']) or '-'} |"
+        )
+    return [*out, ""]
 
 
 def plot_tradeoff(result: TuneResult, path: str | Path) -> Path:
