@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+import socket
 import struct
 import subprocess
 import sys
@@ -132,3 +133,55 @@ def test_over_can_the_raw_frames_go_to_can_frames(tmp_path: Path) -> None:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def _advertised_topics(url: str, **connect_kw: object) -> set[str]:
+    """Open a Foxglove WebSocket through the guard and read the channel advertisement."""
+    from websockets.sync.client import connect
+
+    with connect(url, subprotocols=[*PROTOCOLS], open_timeout=30, **connect_kw) as ws:  # type: ignore[arg-type]
+        while True:
+            doc = ws.recv(timeout=30)
+            if isinstance(doc, str) and json.loads(doc)["op"] == "advertise":
+                return {c["topic"] for c in json.loads(doc)["channels"]}
+
+
+def test_a_handshake_from_another_web_page_or_for_another_host_is_refused() -> None:
+    """issue 29 item 4: the Foxglove server accepted any Origin, so any page the operator had open read the run."""
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    from airo_mission.operator.foxglove_bridge import FoxgloveBridge
+
+    bridge = FoxgloveBridge(0, name="guard-test", allowed_origins=["https://foxglove.example.org"])
+    try:
+        assert bridge.url.startswith("ws://127.0.0.1:") and bridge.guard.sock.getsockname()[0] == "127.0.0.1"
+        for origin in ("https://evil.example", "null", "http://127.0.0.1:8080"):
+            with pytest.raises(InvalidStatus) as refused:
+                connect(bridge.url, subprotocols=[*PROTOCOLS], origin=origin, open_timeout=30)  # type: ignore[list-item,arg-type]
+            assert refused.value.response.status_code == 403, origin
+        # DNS rebinding: a hostile name resolved to 127.0.0.1 carries its own name in Host
+        with pytest.raises(InvalidStatus) as refused:
+            connect(bridge.url, subprotocols=[*PROTOCOLS], additional_headers={"Host": f"evil.example:{bridge.port}"},
+                    open_timeout=30)  # type: ignore[list-item]
+        assert refused.value.response.status_code == 400
+        assert [status for status, _ in bridge.guard.refused] == [403, 403, 403, 400]
+        # a native client (no Origin), the Foxglove web app and an origin given on the command line pass,
+        # and the relay carries the SDK's protocol both ways
+        for kw in ({}, {"origin": "https://app.foxglove.dev"}, {"origin": "https://foxglove.example.org"}):
+            assert set(TOPICS) <= _advertised_topics(bridge.url, **kw)
+    finally:
+        bridge.close()
+    with pytest.raises(OSError):  # closed: nothing listens there any more
+        socket.create_connection(("127.0.0.1", bridge.port), timeout=5).close()
+
+
+def test_foxglove_binds_to_loopback_unless_told_and_bad_binds_are_one_line_errors() -> None:
+    from airo_mission.errors import ConfigError
+    from airo_mission.operator.outputs import parse_foxglove_bind
+
+    assert parse_foxglove_bind("8765") == ("127.0.0.1", 8765)
+    assert parse_foxglove_bind("0.0.0.0:0") == ("0.0.0.0", 0)
+    for bad in ("x", "70000", "host:"):
+        with pytest.raises(ConfigError, match="--foxglove"):
+            parse_foxglove_bind(bad)

@@ -9,14 +9,19 @@ channels are the ones of ``run.mcap`` (``/telemetry``, ``/events``,
 carry the wall-clock time (Foxglove's live timeline is "now"); the file
 carries the run's frame times. Over CAN the raw frames, received and sent,
 go to ``/can/frames`` (id, data as hex, direction), published from the CAN
-backend's receive thread as they pass. The server binds 127.0.0.1 only:
-the Foxglove protocol has no authentication (it is viewing only; no
-service or parameter capability is offered, so nothing can be commanded).
+backend's receive thread as they pass. The Foxglove protocol has no
+authentication (it is viewing only; no service or parameter capability is
+offered, so nothing can be commanded), so the port the operator connects to
+is an :class:`~airo_mission.operator.ws_guard.OriginGuard` on 127.0.0.1
+unless a HOST is given: it refuses a handshake from another web page
+(Origin) or for another name (Host) and relays the rest to the SDK's server
+on a private loopback address.
 """
 
 from __future__ import annotations
 
 import sys
+from collections.abc import Iterable
 from typing import Any, TextIO
 
 from airo_mission.errors import ConfigError
@@ -52,27 +57,44 @@ class FoxgloveBridge:
     """A Foxglove WebSocket server with the run's channels; an observer (``row``/``event``)."""
 
     def __init__(self, port: int = DEFAULT_FOXGLOVE_PORT, *, name: str = "airo_mission",
-                 host: str = "127.0.0.1") -> None:
+                 host: str = "127.0.0.1", allowed_origins: Iterable[str] = ()) -> None:
         import foxglove
 
+        from airo_mission.operator.ws_guard import FOXGLOVE_APP_ORIGIN, OriginGuard
+
+        self.guard = OriginGuard(host, port, allowed_origins=(FOXGLOVE_APP_ORIGIN, *allowed_origins))
         self.context = foxglove.Context()
         self.channels: dict[str, Any] = {
             topic: foxglove.Channel(topic, schema=SCHEMAS[topic][1], context=self.context) for topic in TOPICS
         }
         try:
-            self.server = foxglove.start_server(name=name, host=host, port=port, context=self.context)
+            self.server, inner_host = self._start_inner(foxglove, name)
         except (RuntimeError, OSError) as exc:
             self._close_channels()
-            raise ConfigError(f"--foxglove {port}: cannot start the Foxglove server on {host}:{port} ({exc})") from None
+            self.guard.stop()
+            raise ConfigError(f"--foxglove {port}: cannot start the Foxglove server ({exc})") from None
+        self.guard.start(inner_host, int(self.server.port))
         self.host = host
-        self.port = int(self.server.port)
+        self.port = self.guard.port
         self._state = StateTracker()
         self._telemetry = self.channels[TELEMETRY_TOPIC]
         self._closed = False
 
+    def _start_inner(self, foxglove: Any, name: str) -> tuple[Any, str]:
+        """The SDK's server on a random 127/8 address (127.0.0.1 where only that one exists), a free port."""
+        from airo_mission.operator.ws_guard import private_loopback_address
+
+        inner = private_loopback_address()
+        try:
+            return foxglove.start_server(name=name, host=inner, port=0, context=self.context), inner
+        except (RuntimeError, OSError):
+            return foxglove.start_server(name=name, host="127.0.0.1", port=0, context=self.context), "127.0.0.1"
+
     @property
     def url(self) -> str:
-        return f"ws://{self.host}:{self.port}"
+        host = "127.0.0.1" if self.host in ("0.0.0.0", "::") else self.host
+        host = f"[{host}]" if ":" in host else host
+        return f"ws://{host}:{self.port}"
 
     def announce(self, out: TextIO | None = None) -> None:
         print(f"airo-mission foxglove: {self.url} (Foxglove: Open connection → Foxglove WebSocket)",
@@ -117,6 +139,7 @@ class FoxgloveBridge:
             return
         self._closed = True
         try:
+            self.guard.stop()
             self.server.stop()
         finally:
             self._close_channels()

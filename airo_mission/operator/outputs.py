@@ -1,4 +1,4 @@
-"""``--console [HOST:]PORT`` and ``--foxglove [PORT]`` on run and dry-run: the live outputs of a run.
+"""``--console [HOST:]PORT`` and ``--foxglove [[HOST:]PORT]`` on run and dry-run: the live outputs of a run.
 
 :meth:`LiveOutputs.prepare` runs before the session exists: it checks that
 the extras are installed (one line, exit 2, otherwise) and binds the ports,
@@ -18,7 +18,7 @@ from typing import Any
 
 from airo_mission.errors import ConfigError
 
-__all__ = ["add_live_arguments", "LiveOutputs", "require_extra"]
+__all__ = ["add_live_arguments", "LiveOutputs", "require_extra", "parse_foxglove_bind"]
 
 _EXTRAS = {"console": ("starlette", "uvicorn"), "foxglove": ("foxglove",)}
 
@@ -30,9 +30,36 @@ def add_live_arguments(p: argparse.ArgumentParser) -> None:
              "run's command token is printed on stderr; docs/operating.md)",
     )
     p.add_argument(
-        "--foxglove", nargs="?", const=8765, type=int, metavar="PORT",
-        help="publish the run on a Foxglove WebSocket server on 127.0.0.1 (default port 8765)",
+        "--foxglove", nargs="?", const="8765", metavar="[HOST:]PORT",
+        help="publish the run on a Foxglove WebSocket server (127.0.0.1 unless a HOST is given, default "
+             "port 8765); a handshake from a web page other than app.foxglove.dev is refused (docs/security.md)",
     )
+    p.add_argument(
+        "--foxglove-origin", action="append", default=[], metavar="ORIGIN",
+        help="also accept Foxglove WebSocket handshakes from this web origin (e.g. https://foxglove.example.org)",
+    )
+
+
+def parse_foxglove_bind(text: str) -> tuple[str, int]:
+    """``[HOST:]PORT`` of --foxglove -> (host, port); ConfigError naming what was wrong."""
+    host, sep, port_text = str(text).rpartition(":")
+    host = (host if sep else "127.0.0.1").strip("[]") or "127.0.0.1"
+    try:
+        port = int(port_text)
+    except ValueError:
+        raise ConfigError(f"--foxglove {text!r}: expected [HOST:]PORT, e.g. 8765 or 0.0.0.0:8765") from None
+    if not 0 <= port <= 65535:
+        raise ConfigError(f"--foxglove {text}: port is not in 0..65535")
+    return host, port
+
+
+def _check_origin(origin: str) -> str:
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(origin)
+    if parts.scheme not in ("http", "https") or not parts.netloc or parts.path not in ("", "/"):
+        raise ConfigError(f"--foxglove-origin {origin!r}: expected an origin such as https://foxglove.example.org")
+    return origin
 
 
 def require_extra(option: str, extra: str) -> None:
@@ -59,23 +86,23 @@ class LiveOutputs:
     @classmethod
     def prepare(cls, args: argparse.Namespace, mission_name: str) -> LiveOutputs:
         bind = getattr(args, "console", None)
-        fox_port = getattr(args, "foxglove", None)
+        fox_bind = getattr(args, "foxglove", None)
+        origins = [_check_origin(o) for o in getattr(args, "foxglove_origin", None) or []]
         if bind is not None:
             require_extra("--console", "console")
-        if fox_port is not None:
+        if fox_bind is not None:
             require_extra("--foxglove", "foxglove")
-            if not 0 <= fox_port <= 65535:
-                raise ConfigError(f"--foxglove {fox_port}: port is not in 0..65535")
+            fox_host, fox_port = parse_foxglove_bind(fox_bind)
         console = foxglove = None
         if bind is not None:
             from airo_mission.operator.console.server import ConsoleServer, parse_bind
 
             console = ConsoleServer(*parse_bind(bind))
         try:
-            if fox_port is not None:
+            if fox_bind is not None:
                 from airo_mission.operator.foxglove_bridge import FoxgloveBridge
 
-                foxglove = FoxgloveBridge(fox_port, name=mission_name)
+                foxglove = FoxgloveBridge(fox_port, name=mission_name, host=fox_host, allowed_origins=origins)
         except BaseException:
             if console is not None:
                 console.stop()
