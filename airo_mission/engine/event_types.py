@@ -307,6 +307,15 @@ class OperatorCommand(Event):
     step: int | None = _f(optional=True)
 
 
+@_event("operator_command_dropped")
+@dataclass(frozen=True, slots=True, kw_only=True)
+class OperatorCommandDropped(Event):
+    """An accepted command that waited for its phase's end and could not be carried out then."""
+
+    command: str = _f()
+    reason: str = _f()
+
+
 @_event("hold_started")
 @dataclass(frozen=True, slots=True, kw_only=True)
 class HoldStarted(Event):
@@ -324,6 +333,16 @@ class HoldEnded(Event):
 class JogEnded(Event):
     target_m: float = _f("m")
     arrived: bool = _f()
+
+
+@_event("control_changed")
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ControlChanged(Event):
+    """The control lock's holder changed (operator/control.py); "" = nobody."""
+
+    holder: str = _f()
+    previous: str = _f()
+    by: str = _f(doc="first command, take, hand-over or release")
 
 
 # ---------------------------------------------------------------------------- not listed by name
