@@ -12,6 +12,12 @@ of the machine falls on all alike; the median of the runs is reported:
   ``python -c "import pydantic, yaml"``, measured in the same run;
 - ``peak_mib``: the child's peak resident memory (``ru_maxrss``).
 
+``import pydantic`` is lazy (pydantic 2 imports its model machinery on first
+use), so the floor the issue names is cheaper than what any pydantic model
+costs; ``import_floor_models`` (``from pydantic import BaseModel`` and yaml:
+the machinery loaded, no model built) and ``ratio_cpu_to_models_floor`` are
+printed beside it for scale. The targets use the named floor.
+
 Commands: ``--help``; ``validate`` of one mission (course D); ``validate``
 of 100 missions in one process (copies of the examples); ``graph`` of
 course D; ``dry-run missions/course-D.yaml --quiet`` (into a fresh run
@@ -85,6 +91,7 @@ def main() -> None:
         many = _missions(work / "many", 100)
         commands: dict[str, list[str]] = {
             "import_floor": [sys.executable, "-c", "import pydantic, yaml"],
+            "import_floor_models": [sys.executable, "-c", "from pydantic import BaseModel; import yaml"],
             "help": [*cli, "--help"],
             "validate_one": [*cli, "validate", str(MISSION)],
             "validate_100": [*cli, "validate", *many],
@@ -99,15 +106,17 @@ def main() -> None:
                 got[name].append(_run(argv, work))
     doc: dict[str, Any] = {"runs": runs, "python": sys.version.split()[0], "load_average": os.getloadavg()}
     floor_cpu = statistics.median(g["cpu_s"] for g in got["import_floor"])
+    models_cpu = statistics.median(g["cpu_s"] for g in got["import_floor_models"])
     for name, samples in got.items():
         cpu = statistics.median(g["cpu_s"] for g in samples)
         doc[name] = {
             "cpu_s": round(cpu, 4),
             "wall_s": round(statistics.median(g["wall_s"] for g in samples), 4),
             "ratio_cpu_to_floor": round(cpu / floor_cpu, 3),
+            "ratio_cpu_to_models_floor": round(cpu / models_cpu, 3),
             "peak_mib": round(max(g["peak_mib"] for g in samples), 1),
         }
-    peak = max(doc[name]["peak_mib"] for name in commands if name != "import_floor")
+    peak = max(doc[name]["peak_mib"] for name in commands if not name.startswith("import_floor"))
     doc["targets"] = TARGETS
     doc["meets"] = {
         "validate_one_cpu_s": doc["validate_one"]["cpu_s"] <= TARGETS["validate_one_cpu_s"],

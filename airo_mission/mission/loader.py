@@ -25,7 +25,7 @@ from airo_mission.mission.backend_options import mission_paths
 from airo_mission.mission.checks import Registries, check_robot_and_plugins
 from airo_mission.mission.feasibility import feasibility_report
 from airo_mission.mission.model import Mission
-from airo_mission.mission.parts import MissionParts, finite_number
+from airo_mission.mission.parts import MissionParts, WrittenPipe
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.mission.positions import pydantic_errors
 from airo_mission.mission.references import (
@@ -93,8 +93,7 @@ def _sort(items: list[ErrorItem]) -> list[ErrorItem]:
 
 def _raw_bore_m(data: Any) -> float | None:
     """The pipe's inner diameter as written, if it is a number the schema accepts."""
-    bore = finite_number(data.get("inner_diameter_m")) if isinstance(data, dict) else None
-    return bore if bore is not None and 0 < bore <= 2.0 else None
+    return WrittenPipe.from_data(data).bore_m
 
 
 def _geometry_errors(parsed: ParsedYaml) -> list[ErrorItem]:
@@ -103,15 +102,11 @@ def _geometry_errors(parsed: ParsedYaml) -> list[ErrorItem]:
     A bend whose centre-line radius is less than half the bore would fold the
     pipe's inner wall through its own axis.
     """
-    bore = _raw_bore_m(parsed.data)
-    segments = parsed.data.get("segments") if isinstance(parsed.data, dict) else None
-    if bore is None or not isinstance(segments, list):
-        return []
+    written = WrittenPipe.from_data(parsed.data)
+    bore = written.bore_m
     out: list[ErrorItem] = []
-    for i, seg in enumerate(segments):
-        bend = seg.get("bend") if isinstance(seg, dict) and len(seg) == 1 else None
-        radius = finite_number(bend.get("radius_m")) if isinstance(bend, dict) else None
-        if radius is not None and 0 < radius < bore / 2:
+    for i, radius in written.bend_radii_m:
+        if bore is not None and radius < bore / 2:
             path = ("segments", i, "bend", "radius_m")
             line, col = parsed.positions.of_value(path)
             out.append(ErrorItem(parsed.file, line, col, ".".join(map(str, path)),

@@ -31,7 +31,7 @@ from airo_mission.mission.model import (
 )
 from airo_mission.robot.params import RobotParams
 
-__all__ = ["MissionParts", "DetectorUse", "WrittenLimits", "STEP_ADAPTER", "finite_number"]
+__all__ = ["MissionParts", "DetectorUse", "WrittenLimits", "WrittenPipe", "STEP_ADAPTER", "finite_number"]
 
 STEP_ADAPTER: TypeAdapter[Any] = TypeAdapter(Step)
 
@@ -171,3 +171,27 @@ def _written_detectors(steps_raw: Any) -> list[DetectorUse]:
             (name, params), = det.items()
             out.append(DetectorUse(i, str(name), params))
     return out
+
+
+@dataclass(frozen=True)
+class WrittenPipe:
+    """The numbers of a pipe file that its geometry checks judge, as written (the file may not validate)."""
+
+    #: the inner diameter, if it is a number the schema accepts (0 < d <= 2 m)
+    bore_m: float | None
+    #: (segment index, centre-line radius) of each bend whose radius is a positive number
+    bend_radii_m: tuple[tuple[int, float], ...] = ()
+
+    @classmethod
+    def from_data(cls, data: Any) -> WrittenPipe:
+        bore = finite_number(data.get("inner_diameter_m")) if isinstance(data, dict) else None
+        if bore is None or not 0 < bore <= 2.0:
+            return cls(None)
+        segments = data.get("segments")
+        radii: list[tuple[int, float]] = []
+        for i, seg in enumerate(segments if isinstance(segments, list) else ()):
+            bend = seg.get("bend") if isinstance(seg, dict) and len(seg) == 1 else None
+            radius = finite_number(bend.get("radius_m")) if isinstance(bend, dict) else None
+            if radius is not None and radius > 0:
+                radii.append((i, radius))
+        return cls(bore, tuple(radii))
