@@ -7,7 +7,7 @@ from pathlib import Path
 import can
 import pytest
 
-from airo_mission.backends.base import BRAKE, Command, Mode
+from airo_mission.backends.base import BRAKE, Command, Mode, SensorFrame
 from airo_mission.backends.can.framelog import FrameLog
 from airo_mission.backends.can.protocol import (
     COMMAND_ID,
@@ -112,3 +112,74 @@ def test_missing_or_empty_logs_are_clear_errors(tmp_path: Path) -> None:
     (tmp_path / "junk.blf").write_bytes(b"not a blf file at all")
     with pytest.raises(BackendError):
         ReplayBackend(tmp_path / "junk.blf").open()
+
+
+def _grid_log(path: Path, periods: int, *, silent: range = range(0), no_commands: range = range(0)) -> None:
+    """A log of ``periods`` host periods; in ``silent`` nothing is logged, in ``no_commands`` only the robot's frames."""
+    b = LogBuilder(path)
+    for k in range(periods):
+        if k in silent:
+            for fid in b.counters:  # the robot kept counting: those frames were sent, not logged
+                if fid != COMMAND_ID:
+                    b.counters[fid].next()
+            continue
+        b.robot_period(0.05 * k, k)
+        if k not in no_commands:
+            b.command(0.05 * k + 0.025, DRIVE)
+    b.close()
+
+
+def _read_all(replay: ReplayBackend) -> list[object]:
+    out: list[object] = []
+    with replay:
+        for _ in range(len(replay.ticks)):
+            try:
+                out.append(replay.read())
+            except SensorFault as fault:
+                out.append(fault)
+    return out
+
+
+def test_a_silent_stretch_longer_than_the_sensor_timeout_replays_as_a_fault_on_the_logs_clock(tmp_path: Path) -> None:
+    """issue 29 item 3: a 1.15 s hole in the log replayed as 'completed', its times 0.8 s early (counter wrap)."""
+    _grid_log(tmp_path / "frames.blf", 60, silent=range(10, 33))  # 23 periods = 1.15 s with nothing logged
+    replay = ReplayBackend(tmp_path, sensor_timeout_s=0.2)
+    ticks = _read_all(replay)
+    assert len(ticks) == 60  # the gap's ticks are closed on the period grid, not skipped
+    faults = [t for t in ticks[10:33] if isinstance(t, SensorFault)]
+    assert faults and "JointState stale" in str(faults[0]) and "gap in the frame log since t=0.450 s" in str(faults[0])
+    assert all(isinstance(t, SensorFault) for t in ticks[14:33])  # stale from 0.2 s into the gap on
+    (gap,) = replay.gaps
+    assert (gap.start_s, gap.end_s, gap.missing_ticks, gap.robot_frames, gap.fault) == (0.45, 1.65, 23, 0, True)
+    assert "no frames logged at all" in gap.describe() and "stale-sensor fault" in gap.describe()
+    after = ticks[34]  # the first tick after the gap with a RobotStatus again (every other period)
+    assert isinstance(after, SensorFrame)
+    # 23 JointState frames were missed; the 4-bit counter says 7: the log's clock says which
+    assert after.seq == 34 and after.t_s == pytest.approx(0.05 * 35)
+
+
+def test_a_stretch_without_host_commands_replays_from_the_robots_frames(tmp_path: Path) -> None:
+    """A log missing 4 s of host commands invented a stall: now the robot's frames close those ticks."""
+    _grid_log(tmp_path / "frames.blf", 120, no_commands=range(20, 100))
+    replay = ReplayBackend(tmp_path, sensor_timeout_s=0.2)
+    ticks = _read_all(replay)
+    assert len(ticks) == 120 and all(isinstance(t, SensorFrame) for t in ticks)
+    frames = [t for t in ticks if isinstance(t, SensorFrame)]
+    odometry = [f.odometry_m for f in frames]
+    assert odometry == sorted(odometry) and max(b - a for a, b in zip(odometry, odometry[1:], strict=False)) < 0.0081
+    (gap,) = replay.gaps
+    assert gap.fault is False and gap.robot_frames > 0 and gap.missing_ticks == 80
+    assert "no host commands logged" in gap.describe()
+
+
+def test_one_late_tick_is_not_a_gap(tmp_path: Path) -> None:
+    """Live overruns (a command 1.6 periods after the last; one tick skipped) replay with the live run's ticks."""
+    b = LogBuilder(tmp_path / "frames.blf")
+    for k in range(10):
+        b.robot_period(0.05 * k, k)
+        if k != 7:  # tick 7 skipped: 2 periods between logged commands
+            b.command(0.05 * k + (0.055 if k == 4 else 0.025), DRIVE)
+    b.close()
+    replay = ReplayBackend(tmp_path)
+    replay.load()
+    assert len(replay.ticks) == 9 and replay.gaps == []

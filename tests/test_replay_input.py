@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
+import can
 import pytest
 from can_helpers import run_sil, straight_mission, write_mission
 
-from airo_mission.backends.can.framelog import FrameLog
+from airo_mission.backends.can.framelog import FrameLog, read_frames
 from airo_mission.cli import main
 
 
@@ -98,3 +101,53 @@ def test_a_resumed_runs_later_segments_are_refused_and_its_first_replays(tmp_pat
     single.mkdir()
     (single / "frames.blf").write_bytes(b"x")
     check_one_segment(single)  # a run that was never resumed
+
+
+@pytest.fixture(scope="module")
+def long_can_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """A real 6 s CAN run (engine + emulator on python-can's virtual bus): (its frames.blf, its mission file)."""
+    base = tmp_path_factory.mktemp("longcanrun")
+    loaded = write_mission(base, straight_mission(0.48))
+    result, _ = run_sil(loaded, base / "run")
+    assert result.exit_code == 0
+    return base / "run" / "frames.blf", base / "mission.yaml"
+
+
+def _cut(log: Path, out: Path, keep: Callable[[can.Message, float], bool]) -> Path:
+    """A copy of ``log`` with only the frames ``keep(msg, t_from_first_frame_s)`` accepts."""
+    frames = list(read_frames(log))
+    t0 = frames[0].timestamp
+    copy = FrameLog(out)
+    for msg in frames:
+        if keep(msg, msg.timestamp - t0):
+            copy.write(msg)
+    copy.close()
+    return out
+
+
+def _replay(log: Path, mission: Path, capsys: pytest.CaptureFixture[str]) -> tuple[int, dict, str]:
+    code = main(["replay", str(log), "--mission", str(mission), "--json"])
+    captured = capsys.readouterr()
+    return code, json.loads(captured.out), captured.err
+
+
+def test_replay_follows_the_logs_clock_through_holes(
+    long_can_run: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """issue 29 item 3: a 1.15 s hole replayed as 'completed'; a log missing host commands invented an abort."""
+    log, mission = long_can_run
+    code, whole, err = _replay(log, mission, capsys)
+    assert (code, whole["result"]) == (0, "completed") and "log gap" not in err  # a whole log has no gap
+
+    no_host = _cut(log, tmp_path / "no-host.blf", lambda m, t: m.is_rx or not 1.5 <= t < 4.5)
+    code, doc, err = _replay(no_host, mission, capsys)
+    assert (code, doc["result"]) == (0, "completed"), doc["reason"]  # not "aborted: backoff_stalled"
+    assert doc["steps"][0]["duration_s"] == pytest.approx(whole["steps"][0]["duration_s"], abs=0.11)
+    assert re.search(r"log gap of [23]\.\d\d\d s", err) and "no host commands logged" in err and "closed on the log's clock" in err
+
+    silent = _cut(log, tmp_path / "silent.blf", lambda m, t: not 3.0 <= t < 4.15)
+    code, doc, err = _replay(silent, mission, capsys)
+    assert doc["result"] == "faulted" and code == 3
+    assert "stale" in doc["reason"] and "gap in the frame log" in doc["reason"]
+    # from the last logged command before the hole to the first after it
+    assert re.search(r"log gap of 1\.[12]\d\d s", err) and "stale-sensor fault" in err

@@ -11,6 +11,7 @@ recorded data, e.g. ``--detector moving_average:threshold_deg=0.8,min_samples=10
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -74,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
     detector = parse_detector(args.detector) if args.detector is not None else None
     backend = ReplayBackend(args.log, sensor_timeout_s=loaded.mission.safety.sensor_timeout_s)
     backend.load()  # a log that cannot be replayed: one line, exit 2, before any run (or run directory)
+    for gap in backend.gaps:  # holes in the log, replayed on its clock (backends/replay): said, never hidden
+        print(f"airo-mission replay: {gap.describe()}", file=sys.stderr)
     stop = StopRequest()
     with stop_on_signals(stop):
         result = execute(

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from airo_mission.backends.base import FaultFlag, Mode, SensorFrame
 from airo_mission.backends.can.checks import CheckResult
-from airo_mission.backends.can.protocol import DRIVE_ID, IMU_ID, JOINT_ID, STATUS_ID
+from airo_mission.backends.can.protocol import COUNTER_MODULO, DRIVE_ID, IMU_ID, JOINT_ID, STATUS_ID
 from airo_mission.errors import StaleSensorError
 
 __all__ = ["StateAssembler", "RobotStatus", "STREAM_NAMES"]
@@ -39,8 +39,11 @@ class RobotStatus:
 class StateAssembler:
     """Keeps the newest valid value of each robot→host message and when it came."""
 
-    def __init__(self, period_s: float, sensor_timeout_s: float, status_cycle_s: float = 0.1) -> None:
+    def __init__(self, period_s: float, sensor_timeout_s: float, status_cycle_s: float = 0.1, *,
+                 wraps_from_clock: bool = False) -> None:
         self.period_s = period_s
+        #: count whole alive-counter wraps from the receive times (replay: the log's bus time stamps)
+        self.wraps_from_clock = wraps_from_clock
         self.sensor_timeout_s = sensor_timeout_s
         # The heartbeat is slower than the sensors: allow 2.5 of its periods.
         self.status_timeout_s = max(sensor_timeout_s, 2.5 * status_cycle_s)
@@ -62,10 +65,10 @@ class StateAssembler:
             return
         self.valid_frames[fid] += 1
         self._signals[fid] = result.signals
-        self._rx_time[fid] = rx_time_s
         if fid == JOINT_ID:
-            self.seq = 0 if self.seq < 0 else self.seq + 1 + result.lost
-        elif fid == STATUS_ID:
+            self.seq = 0 if self.seq < 0 else self.seq + self._joint_periods(result.lost, rx_time_s)
+        self._rx_time[fid] = rx_time_s
+        if fid == STATUS_ID:
             s = result.signals
             flags = FaultFlag.NONE
             if s["FaultOverTorque"]:
@@ -86,6 +89,25 @@ class StateAssembler:
             self.status = RobotStatus(
                 flags, int(s["FirmwareState"]), s["SupplyVoltage"], s["RobotTime"], active
             )
+
+    def _joint_periods(self, counter_lost: int, rx_time_s: float) -> int:
+        """JointState periods since the last one: the counter's count, plus the whole wraps the clock saw.
+
+        The 4-bit alive counter wraps every 16 frames, so 23 lost frames read
+        as 7 (issue 29: after a 1.15 s gap a replay's times were 0.8 s
+        early). With ``wraps_from_clock`` the receive times say how many
+        periods passed, and the count kept is the counter's plus the number
+        of whole wraps closest to that, so jitter (far below 8 periods) never
+        changes it. Only for the log's bus time stamps (taken as frames
+        arrive): the live host's receive times come in batches after a slow
+        tick and would add wraps that never happened.
+        """
+        steps = counter_lost + 1
+        last_s = self._rx_time.get(JOINT_ID)
+        if not self.wraps_from_clock or last_s is None or self.period_s <= 0:
+            return steps
+        turns = round(((rx_time_s - last_s) / self.period_s - steps) / COUNTER_MODULO)
+        return steps + COUNTER_MODULO * max(0, turns)
 
     def complete(self) -> bool:
         """True once every robot→host message has been seen."""
