@@ -12,6 +12,12 @@ contact loss); an attempt with no traverse missed the junction. Seeds are
 
     python bench/bench_map_aware.py [--courses DH] [--trials 200] [--window-m 0.1]
         [--approach-speed 0.025] [--budget 0.01] [--detector moving_average] [--jobs 2] [--as-is FILE ...]
+        [--map-offsets -0.1 0 0.1]
+
+``--map-offsets`` runs every configuration once per as-built error of the
+pipe against its map (the simulator's ``as_built.offset_m``: the true tee
+that much further along than mapped; the engine plans with the map), named
+``<config>@<offset>``.
 
 Prints one JSON document: per mission ``first_attempt`` (rate and Wilson 95%
 interval, and the first attempts by cause), ``attempts`` (counts by cause),
@@ -30,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.campaign.stats import wilson_interval
+from airo_mission.campaign.sweep import apply_parameter
 from airo_mission.engine.session import execute
 from airo_mission.mission.loader import load_mission_text
 
@@ -55,10 +62,12 @@ def map_aware_text(course: str, window_m: float, speed_mps: float | None, budget
     return "\n".join(lines) + "\n"
 
 
-def one_trial(task: tuple[str, str, int]) -> dict[str, Any]:
-    """(name, mission text, seed) → the trial's first attempt cause, all attempts' causes, mission result."""
-    name, text, seed = task
+def one_trial(task: tuple[str, str, int, float]) -> dict[str, Any]:
+    """(name, mission text, seed, map error) → the trial's first attempt cause, all attempts' causes, result."""
+    name, text, seed, offset_m = task
     loaded = load_mission_text(text, f"<{name}>")
+    if offset_m:
+        loaded = apply_parameter(loaded, "as_built_offset_m", offset_m)
     result = execute(loaded, backend_name="sim", seed=seed, record=False)
     traverses = (result.ground_truth or {}).get("traverses") or []
     steps = [s for s in result.summary["steps"] if s["kind"] == "tbranch"]
@@ -104,6 +113,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline", action="store_true", help="also run the course missions unchanged")
     ap.add_argument("--as-is", nargs="*", default=[], metavar="FILE", help="mission files run as they are")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--map-offsets", type=float, nargs="*", default=[0.0], metavar="M",
+                    help="as-built error of the tee against the map [m], one run per value")
     args = ap.parse_args(argv)
     started = time.perf_counter()
     configs: list[tuple[str, str]] = []
@@ -114,11 +125,15 @@ def main(argv: list[str] | None = None) -> int:
             configs.append((c, (MISSIONS / f"course-{c}.yaml").read_text(encoding="utf-8")))
     for f in args.as_is:
         configs.append((Path(f).stem, Path(f).read_text(encoding="utf-8")))
-    tasks = [(name, text, args.seed + i) for name, text in configs for i in range(args.trials)]
+    if len(args.map_offsets) > 1 or args.map_offsets != [0.0]:
+        runs = [(f"{name}@{off:+g}", text, off) for name, text in configs for off in args.map_offsets]
+    else:
+        runs = [(name, text, 0.0) for name, text in configs]
+    tasks = [(name, text, args.seed + i, off) for name, text, off in runs for i in range(args.trials)]
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         results = list(pool.map(one_trial, tasks, chunksize=8))
     doc: dict[str, Any] = {"setup": {k: v for k, v in vars(args).items()}, "missions": {}}
-    for j, (name, _) in enumerate(configs):
+    for j, (name, _, _) in enumerate(runs):
         doc["missions"][name] = summarise(results[j * args.trials:(j + 1) * args.trials])
     doc["wall_s"] = round(time.perf_counter() - started, 1)
     json.dump(doc, sys.stdout, indent=1)

@@ -14,7 +14,10 @@ trial runs. Names:
 * any simulator noise field (``psi2_sigma_deg``, ``ar1_coefficient``, ...): the
   sim backend's noise, which a dry-run uses whatever the mission's backend;
 * ``alpha_deg``, ``beta_deg``, ``omega_rad_s``: the eq. (17) trajectory of every
-  T-branch step (an ``omega_rad_s`` adaptation is dropped likewise).
+  T-branch step (an ``omega_rad_s`` adaptation is dropped likewise);
+* ``as_built_offset_m``, ``as_built_scale``: the simulated pipe's as-built
+  error against its map (``backend.sim.as_built``, docs/simulator.md); the
+  engine still plans with the map.
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ from airo_mission.values import parse_number_list, split_assignment
 
 __all__ = ["Sweep", "SweepKind", "sweep_names", "parse_sweep", "apply_parameter", "check_sweep", "with_detector"]
 
-SweepKind = Literal["robot", "detector", "noise", "trajectory"]
+SweepKind = Literal["robot", "detector", "noise", "trajectory", "as_built"]
 
 _DETECTOR_NAMES = THRESHOLD_FIELDS
 
@@ -54,12 +57,17 @@ def _trajectory_names() -> list[str]:
     return [n for n in Trajectory.model_fields if n != "periods"]
 
 
+AS_BUILT_NAMES = {"as_built_offset_m": "offset_m", "as_built_scale": "scale"}
+"""Sweep name → field of the sim backend's ``as_built`` option."""
+
+
 def sweep_names() -> dict[str, SweepKind]:
     """Every name ``--sweep`` accepts, with the kind of parameter it is."""
     names: dict[str, SweepKind] = {n: "robot" for n in _robot_names()}
     names.update({n: "detector" for n in _DETECTOR_NAMES})
     names.update({n: "noise" for n in _noise_names()})
     names.update({n: "trajectory" for n in _trajectory_names()})
+    names.update({n: "as_built" for n in AS_BUILT_NAMES})
     return names
 
 
@@ -136,11 +144,14 @@ def apply_parameter(loaded: LoadedMission, name: str, value: float) -> LoadedMis
         for params in _tbranch_params(data):
             params["trajectory"][name] = value
             _drop_adaptation(params, name)
-    else:  # noise: a dry-run always uses the sim backend
+    else:  # noise or as-built error: a dry-run always uses the sim backend
         sim = data["backend"].get("sim")
         if sim is None:
             sim = {"seed": 0, "noise": {}, "faults": []}
-        sim = {**sim, "noise": {**sim.get("noise", {}), name: value}}
+        if kind == "as_built":
+            sim = {**sim, "as_built": {**(sim.get("as_built") or {}), AS_BUILT_NAMES[name]: value}}
+        else:
+            sim = {**sim, "noise": {**sim.get("noise", {}), name: value}}
         data["backend"] = {"sim": sim}
     return dataclasses.replace(loaded, mission=_rebuild(mission, data))
 

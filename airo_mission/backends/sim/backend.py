@@ -100,7 +100,8 @@ class SimBackend(Backend):
             raise BackendError("the simulator backend is closed")
         if self._opened:
             return
-        self.plant = Plant(self.pipe, self.robot, self.control_torque_nm, self.reading)
+        self.plant = Plant(self.pipe, self.robot, self.control_torque_nm, self.reading,
+                           as_built=self.options.as_built)
         self.firmware = JointFirmware(self.robot, self.plant.posture.theta3in_deg)
         self.rng = np.random.default_rng(self.options.seed)
         # The robot is placed at the pipe's start to within a few millimetres:

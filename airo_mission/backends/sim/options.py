@@ -14,7 +14,7 @@ from pydantic import Field
 
 from airo_mission.mission.pipe import StrictModel
 
-__all__ = ["NoiseOptions", "FaultInjection", "SimOptions"]
+__all__ = ["NoiseOptions", "FaultInjection", "FeatureOffset", "AsBuiltError", "SimOptions"]
 
 
 class NoiseOptions(StrictModel):
@@ -46,7 +46,30 @@ class FaultInjection(StrictModel):
     duration_s: float = Field(1e9, gt=0, description="how long it lasts")
 
 
+class FeatureOffset(StrictModel):
+    """One feature of the pipe file built somewhere else than mapped."""
+
+    segment: int = Field(ge=0, le=10_000, description="index of the bend or tee in the pipe file's segments (0-based)")
+    offset_m: float = Field(ge=-100, le=100, description="how much further along the pipe it really is [m]")
+
+
+class AsBuiltError(StrictModel):
+    """The pipe as built is not its map (issue 28 item 4): the simulator lays the true pipe, the engine keeps the map.
+
+    True chainage of a feature = ``offset_m`` + ``scale`` x (the straights'
+    mapped lengths before it) + (bends' and tees' own lengths) + its own entry
+    in ``features``. A feature's own offset lengthens the straight before it
+    and shortens the straight after it by the same, so the features beyond
+    stay where they were. The default is the map itself.
+    """
+
+    offset_m: float = Field(0.0, ge=-100, le=100, description="datum error: every feature this much further along [m]")
+    scale: float = Field(1.0, ge=0.5, le=2.0, description="true / mapped length of every straight (survey scale error)")
+    features: list[FeatureOffset] = Field(default_factory=list, max_length=1000)
+
+
 class SimOptions(StrictModel):
     seed: int = Field(0, ge=0, lt=2**63)
     noise: NoiseOptions = NoiseOptions()
+    as_built: AsBuiltError = AsBuiltError()
     faults: list[FaultInjection] = Field(default_factory=list, max_length=100)

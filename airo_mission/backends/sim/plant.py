@@ -24,9 +24,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from airo_mission.backends.sim.as_built import true_straight_lengths
 from airo_mission.backends.sim.bend_load import clearance_lag_deg, static_bend_load_nm
 from airo_mission.backends.sim.contact_loss import Reading
 from airo_mission.backends.sim.course_geometry import TeeConditions, tee_conditions
+from airo_mission.backends.sim.options import AsBuiltError
 from airo_mission.backends.sim.rubber import joint_angle_change_deg, rubber_deflection_m
 from airo_mission.backends.sim.step_model import StepCurve, build_step_curve
 from airo_mission.backends.sim.traction import (
@@ -86,7 +88,7 @@ class Plant:
 
     def __init__(
         self, pipe: PipeNetwork | None, robot: RobotParams, torque_ref_nm: float, reading: Reading = "held",
-        friction: SurfaceFriction | None = None,
+        friction: SurfaceFriction | None = None, as_built: AsBuiltError | None = None,
     ) -> None:
         self.robot = robot
         self.friction = friction
@@ -97,10 +99,12 @@ class Plant:
         self.pair_normal_force_n = pressing_normal_force_n(robot, torque_ref_nm, self.diameter_m)
         self.torque_ref_nm = torque_ref_nm
         self.spans: list[Span] = []
+        true_lengths = true_straight_lengths(pipe, as_built) if pipe is not None else {}
+        """The straights as built (:mod:`.as_built`); the engine keeps the map."""
         s = 0.0
         for i, seg in (pipe.features if pipe is not None else [(0, PipeStraight.model_construct(length_m=ENDLESS_PIPE_M, inclination_deg=0.0))]):
             if isinstance(seg, PipeStraight):
-                span = Span(i, "straight", s, seg.length_m, seg)
+                span = Span(i, "straight", s, true_lengths.get(i, seg.length_m), seg)
             elif isinstance(seg, PipeBend):
                 span = Span(i, "bend", s, math.radians(seg.angle_deg) * seg.radius_m, seg)
             else:
