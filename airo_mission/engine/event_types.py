@@ -307,6 +307,15 @@ class OperatorCommand(Event):
     step: int | None = _f(optional=True)
 
 
+@_event("operator_command_dropped")
+@dataclass(frozen=True, slots=True, kw_only=True)
+class OperatorCommandDropped(Event):
+    """An accepted command that waited for its phase's end and could not be carried out then."""
+
+    command: str = _f()
+    reason: str = _f()
+
+
 @_event("hold_started")
 @dataclass(frozen=True, slots=True, kw_only=True)
 class HoldStarted(Event):

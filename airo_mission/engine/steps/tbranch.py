@@ -42,6 +42,7 @@ from airo_mission.backends.base import Command, Mode, SensorFrame
 from airo_mission.control.trajectory import cosine_angle_deg, trajectory_duration_s
 from airo_mission.detection.base import Detector, detector_sample
 from airo_mission.engine.context import MissionContext, TickContext
+from airo_mission.engine.preemption import NOW, Preempt, after, refuse
 from airo_mission.engine.retry import attempt_value
 from airo_mission.engine.search_window import ApproachSearch, run_start_m
 from airo_mission.engine.status import RUNNING, Outcome, Status
@@ -59,6 +60,28 @@ TRACKING_GRACE_S = 0.5
 #: joint is blocked (a passing traverse on the simulator stays near |τ3d|, ~1 Nm).
 TRAVERSE_TORQUE_FRACTION = 0.5
 
+
+#: Why a retry, abort or skip waits for the traverse's end (measured on main 9709898: a back-off or an
+#: abort-return started mid-trajectory reached 5.4-14 Nm against the 3.76 Nm limit within one tick).
+IN_THE_OPENING = ("the head is in the side opening under angle control; backing out or driving on now "
+                  "over-torques the joint, so it takes effect when the trajectory has finished")
+#: What an operator command does in each phase (engine/preemption.py; docs/engine.md, "Pre-emption").
+PREEMPT: dict[str, dict[str, Preempt]] = {
+    "approach": {"switch": NOW},
+    "traverse": {
+        "hold": refuse("the joint is following the trajectory across the junction: hold after the traverse (settle)"),
+        "retry": after(IN_THE_OPENING),
+        "abort": after(IN_THE_OPENING),
+        "skip": after(IN_THE_OPENING),
+        "switch": refuse("already switched: the traverse is under way"),
+    },
+    "settle": {"switch": refuse("the junction is behind: the robot is settling after the traverse")},
+    "backoff": {"switch": refuse("backing off for the next attempt: switch in its approach"),
+                "retry": refuse("already backing off for the next attempt")},
+}
+#: ``switch`` at a tee the mission passes straight (``exit: main`` from the main line).
+PASS_STRAIGHT_SWITCH = refuse("this tee is passed straight along the main line (exit: main): there is no turn to "
+                              "switch into, the pipe map ends the approach past the tee")
 
 RETRYABLE: tuple[tuple[str, str], ...] = (
     ("missed_junction", "approach"),
@@ -88,6 +111,7 @@ class TBranchBehaviour(StepBehaviour):
         failures=("backoff_stalled",),
         retryable=RETRYABLE,
         retry_phase="backoff",
+        preempt=PREEMPT,
     )
 
     def __init__(self, params: TBranchParams, step_index: int, mission_ctx: MissionContext) -> None:
@@ -184,39 +208,11 @@ class TBranchBehaviour(StepBehaviour):
         return self.attempt < self.attempt_limit
 
     def enter_phase(self, phase: str, ctx: TickContext) -> None:
-        previous = self.phase
+        previous, ending = self.phase, self.outcome
         super().enter_phase(phase, ctx)
         t, odo = ctx.t_s, ctx.odometry_m
         if phase == "approach":
-            if previous == "backoff":
-                self.start_attempt(self.attempt + 1, ctx)
-                self._reversed_m += max(0.0, self._backoff_from_m - odo)
-            params = self.detector_params(self.attempt)
-            self.window = None
-            if self.map_aware and self.tee is not None:
-                self.window = arm_window(self.params.arm_window_m or 0.0, ctx.entry_odometry_m + self.tee.start_m,
-                                         self.tee.start_m, 2.0 * self._reversed_m)
-                if self.params.false_trigger_budget is not None:
-                    params = budget_params(self._detector_cls, params, self.params.false_trigger_budget, self.window,
-                                           self.window_speed_mps, noise_sigma_deg(self.mission_ctx.mission),
-                                           f"step {self.index} (tbranch): false_trigger_budget")
-            self.detector = self._detector_cls(params)
-            self.detector.reset()
-            self.omega_rad_s = attempt_value(
-                self.policy, "omega_rad_s", self.attempt, self.params.trajectory.omega_rad_s
-            )
-            self.arm_m = odo
-            # where this approach gives up: with a pipe map the end of its search window (engine/search_window.py:
-            # the odometry's uncertainty, re-anchored after each failed attempt), without one search_m from arming
-            self._approach_edge_m = self._edge_m(ctx)
-            end = self.arm_m + self.params.search_m if self.search is None else self.search.begin(
-                odo, ctx.entry_odometry_m, retry=previous == "backoff")
-            self._search_end_m = end if self.window is None or self.window.end_m >= end else self.window.end_m
-            backing = self.search is not None and self.search.backing_up(odo)  # the junction may be behind
-            self.watch.reset(t, odo, -1.0 if backing else 1.0)
-            self.armed = False
-            if not backing and (self.window is None or odo >= self.window.start_m):
-                self._arm(ctx, params)
+            self._enter_approach(ctx, previous == "backoff")
         elif phase == "traverse":
             self.trigger_s = t
             if self.search is not None:
@@ -228,20 +224,58 @@ class TBranchBehaviour(StepBehaviour):
             self.start_m = odo
             self.watch.reset(t, odo, 1.0)
         elif phase == "backoff":
-            backoff_m = attempt_value(self.policy, "backoff_m", self.attempt, self.policy.backoff_m)
-            self.end_attempt(ctx, False)
-            self._backoff_from_m = odo
-            self.backoff_target_m = odo - backoff_m
-            if self.search is not None:  # to before the next window, re-anchored on what this attempt saw
-                self.backoff_target_m = min(self.backoff_target_m, self.search.failed(odo, self.last_failure.startswith(
-                    "approach_stalled"), 2.0 * (self._reversed_m + backoff_m), ctx.entry_odometry_m))
-            self.watch.reset(t, odo, -1.0)
-            if self.detector is not None:
-                self.detector.reset()
-            ctx.event("retry", step=self.index, failed_attempt=self.attempt, next_attempt=self.attempt + 1,
-                      backoff_m=backoff_m, reason=self.last_failure)
+            self._enter_backoff(ctx, ending)
         if phase != "approach":
             ctx.delta_psi2_deg = ctx.detector_statistic = math.nan
+
+    def _enter_approach(self, ctx: TickContext, retry: bool) -> None:
+        """A new approach (the next attempt after a back-off): this attempt's detector, ω and search window."""
+        t, odo = ctx.t_s, ctx.odometry_m
+        if retry:
+            self.start_attempt(self.attempt + 1, ctx)
+            self._reversed_m += max(0.0, self._backoff_from_m - odo)
+        params = self.detector_params(self.attempt)
+        self.window = None
+        if self.map_aware and self.tee is not None:
+            self.window = arm_window(self.params.arm_window_m or 0.0, ctx.entry_odometry_m + self.tee.start_m,
+                                     self.tee.start_m, 2.0 * self._reversed_m)
+            if self.params.false_trigger_budget is not None:
+                params = budget_params(self._detector_cls, params, self.params.false_trigger_budget, self.window,
+                                       self.window_speed_mps, noise_sigma_deg(self.mission_ctx.mission),
+                                       f"step {self.index} (tbranch): false_trigger_budget")
+        self.detector = self._detector_cls(params)
+        self.detector.reset()
+        self.omega_rad_s = attempt_value(
+            self.policy, "omega_rad_s", self.attempt, self.params.trajectory.omega_rad_s
+        )
+        self.arm_m = odo
+        # where this approach gives up: with a pipe map the end of its search window (engine/search_window.py:
+        # the odometry's uncertainty, re-anchored after each failed attempt), without one search_m from arming
+        self._approach_edge_m = self._edge_m(ctx)
+        end = self.arm_m + self.params.search_m if self.search is None else self.search.begin(
+            odo, ctx.entry_odometry_m, retry=retry)
+        self._search_end_m = end if self.window is None or self.window.end_m >= end else self.window.end_m
+        backing = self.search is not None and self.search.backing_up(odo)  # the junction may be behind
+        self.watch.reset(t, odo, -1.0 if backing else 1.0)
+        self.armed = False
+        if not backing and (self.window is None or odo >= self.window.start_m):
+            self._arm(ctx, params)
+
+    def _enter_backoff(self, ctx: TickContext, ending: Outcome | None) -> None:
+        """The attempt failed (``ending``, its outcome): it ends here; reverse to before the next window."""
+        odo = ctx.odometry_m
+        backoff_m = attempt_value(self.policy, "backoff_m", self.attempt, self.policy.backoff_m)
+        self.end_attempt(ctx, False, ending)
+        self._backoff_from_m = odo
+        self.backoff_target_m = odo - backoff_m
+        if self.search is not None:  # to before the next window, re-anchored on what this attempt saw
+            self.backoff_target_m = min(self.backoff_target_m, self.search.failed(odo, self.last_failure.startswith(
+                "approach_stalled"), 2.0 * (self._reversed_m + backoff_m), ctx.entry_odometry_m))
+        self.watch.reset(ctx.t_s, odo, -1.0)
+        if self.detector is not None:
+            self.detector.reset()
+        ctx.event("retry", step=self.index, failed_attempt=self.attempt, next_attempt=self.attempt + 1,
+                  backoff_m=backoff_m, reason=self.last_failure)
 
     def _arm(self, ctx: TickContext, params: BaseModel) -> None:
         """Arm the detector now (on entering the approach, or the window): the ``detector_armed`` event."""
@@ -256,12 +290,17 @@ class TBranchBehaviour(StepBehaviour):
         super().exit(ctx, status)
         ctx.delta_psi2_deg = ctx.detector_statistic = math.nan
 
+    def preemption(self, command: str, phase: str | None) -> Preempt:
+        if command == "switch" and self.pass_straight:
+            return PASS_STRAIGHT_SWITCH
+        return super().preemption(command, phase)
+
     def can_switch(self) -> bool:
-        return self.phase == "approach"
+        return self.phase == "approach" and not self.pass_straight
 
     def switch(self, ctx: TickContext, source: str) -> Outcome | None:
         """The operator saw the junction: into angle control now, recorded as a detection by ``operator``."""
-        if self.phase != "approach":
+        if not self.can_switch():
             return None
         ctx.event("detection", step=self.index, attempt=self.attempt, detector="operator", statistic=None,
                   delta_psi2_deg=None, source=source)
@@ -291,13 +330,7 @@ class TBranchBehaviour(StepBehaviour):
         odo = frame.odometry_m
         edge = self._approach_edge_m
         if self.pass_straight and edge is not None and self.tee is not None:
-            if odo >= edge + self.tee.length_m:  # the head is past the side opening, along the main line
-                reason = f"passed the tee along the main line at {odo:.3f} m (pipe map: {edge:.3f} m)"
-                return self.succeed("junction_detected", reason), self.drive_command
-            if self.watch.stalled(ctx.t_s, odo):
-                return (self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m passing the tee"),
-                        self.drive_command)
-            return RUNNING, self.drive_command
+            return self._pass_tee(odo, edge, self.tee.length_m, ctx)
         if self.search is not None and self.search.reposition_m is not None:  # backing up to the window's start
             if self.search.backing_up(odo):
                 stalled = self.watch.stalled(ctx.t_s, odo)
@@ -317,6 +350,12 @@ class TBranchBehaviour(StepBehaviour):
                     return RUNNING, command
                 self._arm(ctx, self.detector.params)
             command = self.window_command
+        return self._search(frame, ctx, command)
+
+    def _search(self, frame: SensorFrame, ctx: TickContext, command: Command) -> tuple[Status, Command]:
+        """The armed detector's sample of this tick: a detection, a missed junction, a stall, or on."""
+        assert self.detector is not None
+        odo, window = frame.odometry_m, self.window
         detection = self.detector.update(detector_sample(ctx.t_s, frame.psi1_deg, frame.psi2_deg, ctx.tau3_nm, odo))
         ctx.delta_psi2_deg = getattr(self.detector, "delta_psi2_deg", math.nan)
         ctx.detector_statistic = getattr(self.detector, "statistic", math.nan)
@@ -337,6 +376,16 @@ class TBranchBehaviour(StepBehaviour):
                 command,
             )
         return RUNNING, command
+
+    def _pass_tee(self, odo: float, edge_m: float, length_m: float, ctx: TickContext) -> tuple[Status, Command]:
+        """A tee passed straight: drive on until the pipe map says the head is past its far edge."""
+        if odo >= edge_m + length_m:  # the head is past the side opening, along the main line
+            reason = f"passed the tee along the main line at {odo:.3f} m (pipe map: {edge_m:.3f} m)"
+            return self.succeed("junction_detected", reason), self.drive_command
+        if self.watch.stalled(ctx.t_s, odo):
+            return (self.fail("approach_stalled", f"no odometry progress for 1 s at {odo:.3f} m passing the tee"),
+                    self.drive_command)
+        return RUNNING, self.drive_command
 
     def _traverse(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:
         t = ctx.t_s
