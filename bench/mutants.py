@@ -25,8 +25,8 @@ TESTS = ["tests/test_engine_triggers.py", "tests/test_telemetry_golden.py", "tes
 MUTANTS: dict[str, tuple[str, str, str]] = {
     "tracking error 100x late": ("engine/steps/tbranch.py", "elif t - self._tracking_bad_since > TRACKING_GRACE_S:",
                                  "elif t - self._tracking_bad_since > TRACKING_GRACE_S * 100:"),
-    "missed junction late": ("engine/steps/tbranch.py", "self.arm_m + self.params.search_m if edge is None",
-                             "self.arm_m + self.params.search_m + 0.01 if edge is None"),
+    "missed junction late": ("engine/steps/tbranch.py", "self.arm_m + self.params.search_m if self.search is None",
+                             "self.arm_m + self.params.search_m + 0.01 if self.search is None"),
     "stall 2x late": ("engine/steps/base.py", "return t_s - self._t0 >= self.window_s - 1e-9",
                       "return t_s - self._t0 >= self.window_s * 2"),
     "attempt timeout late": ("engine/steps/tbranch.py", '''        if elapsed_s > self.params.timeout_s:

@@ -106,11 +106,19 @@ def test_a_default_timeout_is_never_warned_about(tmp_path: Path) -> None:
     assert _warnings(tmp_path, text) == []
 
 
+#: the example written as a newcomer would (search_m 0.5 at a tee 40 m in): the engine widens the window
+#: itself, and validate tells the person the value to write (issue 26 item 1)
+NEWCOMER = {"long-main.yaml": "search_m"}
+
+
 def test_the_example_missions_have_no_errors_and_only_the_back_off_warning() -> None:
     for path in sorted((REPO / "missions").glob("*.yaml")):
         errors, warnings = check_file_report(path)
         assert errors == [], path
-        assert all(w.path.endswith("retry.backoff_m") for w in warnings), (path, warnings)
+        allowed = ("retry.backoff_m", NEWCOMER.get(path.name, "retry.backoff_m"))
+        assert all(w.path.endswith(allowed) for w in warnings), (path, warnings)
+    _, warnings = check_file_report(REPO / "missions" / "long-main.yaml")
+    assert any(w.path.endswith("search_m") and "write search_m: 0.85" in w.message for w in warnings)
 
 
 def test_the_defaults_never_warn_and_back_off_follows_search_m(tmp_path: Path) -> None:

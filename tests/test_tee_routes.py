@@ -1,4 +1,4 @@
-"""Routes an inspector draws: tees passed straight along the main line, and retries that search the same junction."""
+"""Routes an inspector draws: tees passed straight along the main line, and retries that search the same junction."""  # noqa: E501
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from airo_mission.engine.search_window import widen_step_m
 from airo_mission.engine.session import execute
 from airo_mission.mission.chainage import odometry_tolerance_m, tee_spans
 from airo_mission.mission.loader import load_mission, load_mission_text
@@ -53,16 +54,21 @@ steps:
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
-def test_retries_search_the_same_junction_and_never_end_beyond_it_by_more_than_the_window(seed: int) -> None:
+def test_retries_search_the_same_junction_with_a_wider_window_each_time(seed: int) -> None:
+    """A retry that saw no trigger widens its window around the same junction (issue 26: never the same
+    window again, engine/search_window.py), by one widening step a side per attempt; it never runs off
+    down the main line, and every retry backs off to before the edge, though the back-off (0.2 m) is
+    shorter than the window."""
     loaded = load_mission_text(NEVER % seed, "<creep>")
     (tee,) = tee_spans(loaded.pipe)  # type: ignore[arg-type]
     result = execute(loaded, record=False)
     assert result.summary["result"] == "aborted" and result.summary["steps"][1]["attempts"] == 4
     misses = [e for e in result.events if e["event"] == "missed_junction"]
     assert len(misses) == 4
-    for e in misses:  # each attempt ends at the same place: the window anchored at the junction
-        assert e["distance_m"] <= tee.start_m + 0.5 + 0.003
-        assert e["distance_m"] == pytest.approx(misses[0]["distance_m"], abs=0.003)
-    # every retry backs off to before the edge again, though the back-off (0.2 m) is shorter than the window
+    step_m = widen_step_m(odometry_tolerance_m(tee.start_m))
+    ends = [e["distance_m"] for e in misses]
+    assert ends[0] == pytest.approx(tee.start_m + 0.5, abs=0.003)
+    for k, end in enumerate(ends):  # each attempt one widening step further than the one before, no more
+        assert end == pytest.approx(ends[0] + k * step_m, abs=0.003)
     armed = [e for e in result.events if e["event"] == "detector_armed"]
     assert len(armed) == 4 and all(e["distance_m"] < tee.start_m for e in armed)
