@@ -37,6 +37,7 @@ __all__ = [
     "Limits",
     "DEFAULT_LIMITS",
     "read_capped",
+    "read_at_most",
     "read_json",
     "read_jsonl",
     "read_csv",
@@ -71,6 +72,19 @@ def _where(path: Path, line: int | None = None) -> str:
     return f"{printable(path)}:{line}" if line is not None else printable(path)
 
 
+def read_at_most(fh: Any, n: int, chunk: int = 1 << 20) -> bytes:
+    """At most ``n`` bytes of ``fh``, in chunks: ``fh.read(n)`` allocates ``n`` bytes first (512 MiB for a 2 kB file)."""
+    parts: list[bytes] = []
+    left = n
+    while left > 0:
+        part = fh.read(min(chunk, left))
+        if not part:
+            break
+        parts.append(part)
+        left -= len(part)
+    return b"".join(parts)
+
+
 def read_capped(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> bytes:
     """The bytes of a regular file of at most ``limits.max_bytes``; RunFileError otherwise.
 
@@ -88,7 +102,7 @@ def read_capped(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> bytes:
             raise RunFileError(f"{_where(p)}: not a regular file")
         if info.st_size > limits.max_bytes:
             raise RunFileError(f"{_where(p)}: {info.st_size} bytes, over the cap of {limits.max_bytes}")
-        data = fh.read(limits.max_bytes + 1)
+        data = read_at_most(fh, limits.max_bytes + 1)
     if len(data) > limits.max_bytes:  # grew while we read
         raise RunFileError(f"{_where(p)}: over the cap of {limits.max_bytes} bytes")
     return data
@@ -199,12 +213,36 @@ def read_csv(path: str | Path, limits: Limits = DEFAULT_LIMITS) -> tuple[list[st
     return rows[0], rows[1:], dropped
 
 
+def _run_events(path: Path, limits: Limits) -> None:
+    """events.jsonl through the one run reader (telemetry/record.py: its bad-line policy and memory cap)."""
+    from airo_mission.telemetry.record import read_events
+
+    try:
+        read_events(path.parent)
+    except RunFileError:
+        raise
+    except ConfigError as exc:
+        raise RunFileError(str(exc)) from None
+
+
+def _run_telemetry(path: Path, limits: Limits) -> None:
+    """telemetry.csv streamed by the one run reader (not a list of rows: ~17 bytes of RAM per byte of CSV)."""
+    from airo_mission.telemetry.record import read_telemetry
+
+    try:
+        read_telemetry(path.parent, columns=("t_s",))
+    except RunFileError:
+        raise
+    except ConfigError as exc:
+        raise RunFileError(str(exc)) from None
+
+
 #: The engine's files in a run directory and how each is read.
 _RUN_FILES = {
     "summary.json": read_json,
     "checkpoint.json": read_json,
-    "events.jsonl": read_jsonl,
-    "telemetry.csv": read_csv,
+    "events.jsonl": _run_events,
+    "telemetry.csv": _run_telemetry,
 }
 
 

@@ -275,3 +275,22 @@ def test_exit_codes_are_defined_once() -> None:
                  if p.name != "exit_codes.py" and pattern.search(p.read_text(encoding="utf-8"))]
     assert offenders == []
 
+
+
+def test_summarize_streams_the_telemetry_instead_of_a_list_of_rows(run: Path) -> None:
+    """summarize's pre-check went through a csv reader holding every row (~17 bytes of RAM per byte of CSV)."""
+    import tracemalloc
+
+    path = run / "telemetry.csv"
+    header, *rows = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    last_t = float(rows[-1].split(",", 1)[0])
+    more = [f"{last_t + 0.05 * (i + 1):.3f}," + rows[-1].split(",", 1)[1] for i in range(40_000)]
+    path.write_text(header + "".join(rows) + "".join(more), encoding="utf-8")
+    size = path.stat().st_size
+    tracemalloc.start()
+    try:
+        assert main(["summarize", str(run), "--json"]) == 0
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 1.5 * size, (peak, size)

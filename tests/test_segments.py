@@ -204,3 +204,49 @@ def test_a_segment_whose_time_runs_back_is_refused_naming_line_and_times(tmp_pat
     with pytest.raises(ConfigError, match=rf"events.jsonl:{i + 1}: time runs back to .* in segment 1 "
                                           r"\(the previous segment ended at 12.450 s\)"):
         run_identity(read_events(old))
+
+
+# ------------------------------------------------------------------ summary.json of another run
+
+
+def _mark(run_dir: Path, events_run: str, summary_run: str) -> None:
+    path = run_dir / "events.jsonl"
+    events = [json.loads(x) for x in path.read_text(encoding="utf-8").splitlines()]
+    path.write_text("".join(json.dumps({**e, "run_id": events_run, "segment": 0}) + "\n" for e in events),
+                    encoding="utf-8")
+    summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+    (run_dir / "summary.json").write_text(json.dumps({**summary, "run_id": summary_run, "result": "faulted"}),
+                                          encoding="utf-8")
+
+
+@pytest.mark.parametrize("command", [["report", "--format", "md"], ["plot"]])
+def test_another_runs_summary_beside_the_events_is_refused(tmp_path: Path, command: list[str],
+                                                           capsys: pytest.CaptureFixture[str]) -> None:
+    from airo_mission.cli import main
+
+    run_dir = _run(tmp_path / "run", "course-A.yaml")
+    _mark(run_dir, "run-a", "run-b")
+    assert main([command[0], str(run_dir), *command[1:]]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "the record of run run-b, beside the events of run run-a" in err[0], err
+    assert not (run_dir / "report.md").exists() and not (run_dir / "plot.png").exists()
+
+
+def test_summarize_sets_another_runs_summary_aside_and_takes_nothing_from_it(tmp_path: Path) -> None:
+    from airo_mission.cli import main
+
+    run_dir = _run(tmp_path / "run", "course-A.yaml")
+    _mark(run_dir, "run-a", "run-b")
+    doc = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+    doc["wall_time_s"] = 123.0
+    (run_dir / "summary.json").write_text(json.dumps(doc), encoding="utf-8")
+    assert main(["summarize", str(run_dir), "--json"]) == 0
+    rebuilt = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+    assert rebuilt["result"] == "completed" and rebuilt.get("wall_time_s") != 123.0
+    assert json.loads((run_dir / "summary.previous.json").read_text(encoding="utf-8"))["run_id"] == "run-b"
+
+
+def test_the_same_runs_summary_is_read(tmp_path: Path) -> None:
+    run_dir = _run(tmp_path / "run", "course-A.yaml")
+    _mark(run_dir, "run-a", "run-a")
+    assert load_run(run_dir).summary["result"] == "faulted"  # the one written (here: edited), not rebuilt

@@ -28,7 +28,7 @@ from airo_mission.calibration.runs import RunRecord, read_run, telemetry_arrays
 from airo_mission.calibration.settings import apply_settings
 from airo_mission.errors import ConfigError
 from airo_mission.robot.files import RobotSettings
-from airo_mission.telemetry.run_files import read_json
+from airo_mission.telemetry.run_files import read_summary
 
 __all__ = ["compare_run", "TRACES", "first_pass"]
 
@@ -96,7 +96,7 @@ def compare_run(run_dir: str | Path, settings: RobotSettings | None = None, *, s
     run: RunRecord = read_run(run_dir)
     if run.loaded is None:
         raise ConfigError(f"{run_dir}: cannot compare: {run.mission_error}")
-    recorded = read_json(run.path / "summary.json")
+    recorded = read_summary(run.path, run.run_id)  # another run's summary: refused
     if not isinstance(recorded, dict) or "steps" not in recorded:
         raise ConfigError(f"{run_dir}: cannot compare: no summary.json (rebuild it with `airo-mission summarize {run_dir}`)")
     loaded = apply_settings(run.loaded, settings)

@@ -47,6 +47,8 @@ class RunRecord:
     mission_error: str = ""
     #: who the run is (telemetry/record.py ``RunIdentity.key``): equal for a copy of the same run
     key: str = ""
+    #: the run's ``run_id`` (None: a legacy record)
+    run_id: str | None = None
 
     @property
     def t_s(self) -> NDArray[np.float64]:
@@ -139,7 +141,7 @@ def read_run(path: str | Path) -> RunRecord:
     cols, modes, states = _read_telemetry(run_dir)
     log, identity = read_run_events(run_dir)
     loaded, why = _load_mission(run_dir)
-    return RunRecord(run_dir, cols, modes, states, log.events, loaded, why, identity.key)
+    return RunRecord(run_dir, cols, modes, states, log.events, loaded, why, identity.key, identity.run_id)
 
 
 def read_runs(paths: Iterable[str | Path]) -> tuple[list[RunRecord], list[str]]:

@@ -19,8 +19,9 @@ from airo_mission.errors import AiroMissionError, ConfigError
 from airo_mission.mission.model import Mission
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.telemetry.observations import Observation, observation_rows, save_observations
+from airo_mission.telemetry.record import read_run_events
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
-from airo_mission.telemetry.run_files import read_events, read_json
+from airo_mission.telemetry.run_files import read_events, read_json, read_summary
 
 __all__ = ["RunData", "load_run", "write_observations", "read_json", "read_events", "JOB_FILE", "PIPE_FILE", "JOB_FIELDS"]
 
@@ -109,13 +110,11 @@ def load_run(run_dir: Path, pipe: PipeNetwork | None = None) -> RunData:
         raise ConfigError(f"{run_dir}: not a run directory")
     if not any((run_dir / f).exists() for f in (EVENTS_FILE, SUMMARY_FILE, TELEMETRY_FILE)):
         raise ConfigError(f"{run_dir}: no events.jsonl, summary.json or telemetry.csv: not a run directory")
-    summary = read_json(run_dir / SUMMARY_FILE)
-    if summary is not None and not isinstance(summary, dict):
-        raise ConfigError(f"{run_dir / SUMMARY_FILE}: not a summary document")
-    summary = summary or {}
+    log, identity = read_run_events(run_dir)
+    events = log.events
+    summary = read_summary(run_dir, identity.run_id) or {}  # another run's summary: refused
     mission = _mission(run_dir)
     net, source = _pipe(run_dir, mission, pipe)
-    events = read_events(run_dir)
     cols = _telemetry(run_dir)
     name = str(summary.get("mission") or (mission.name if mission is not None else run_dir.name))
     run = RunData(run_dir, name, mission, net, source, summary, _job(run_dir, mission, summary), events, cols)

@@ -12,15 +12,17 @@ curves follow the robot back and forth (back-offs, the return).
 from __future__ import annotations
 
 import io
-import json
 import math
 from pathlib import Path
 from typing import Any
 
 from airo_mission.errors import ConfigError
+from airo_mission.telemetry.record import read_run_events
 from airo_mission.telemetry.record import read_telemetry as read_record_telemetry
 from airo_mission.telemetry.run_dir import SUMMARY_FILE
 from airo_mission.telemetry.run_files import read_events as read
+from airo_mission.telemetry.run_files import read_json
+from airo_mission.telemetry.segments import check_same_run
 
 __all__ = ["plot_run", "plot_png", "read_telemetry", "read_events", "X_AXES", "state_segments"]
 
@@ -163,18 +165,19 @@ def plot_figure(run_dir: Path, x_axis: str = "time") -> Any:
         raise ConfigError(f"{run_dir}: telemetry has no rows to plot")
     if xkey not in cols:
         raise ConfigError(f"{run_dir}: telemetry has no {xkey} column")
-    events = read_events(run_dir)
+    log, identity = read_run_events(run_dir)
+    events = log.events
     evkey = "t_s" if xkey == "t_s" else "distance_m"
     events = [e for e in events if isinstance(e.get(evkey), int | float)]
     x, t = cols[xkey], cols["t_s"]
     title = run_dir.name
-    summary_path = run_dir / SUMMARY_FILE
-    if summary_path.exists():
-        try:
-            s = json.loads(summary_path.read_text(encoding="utf-8"))
-            title = f"{s.get('mission', title)}: {s.get('result', '?')}"
-        except (ValueError, OSError, RecursionError, AttributeError):
-            pass
+    try:
+        s = read_json(run_dir / SUMMARY_FILE)  # a damaged summary only loses the title
+    except ConfigError:
+        s = None
+    if isinstance(s, dict):
+        check_same_run(s, identity.run_id, run_dir / SUMMARY_FILE)  # another run's summary: refused
+        title = f"{s.get('mission', title)}: {s.get('result', '?')}"
 
     fig, axes = plt.subplots(4, 1, figsize=(10, 9.5), sharex=True, height_ratios=[3, 3, 3, 1.8])
     ax = axes[0]

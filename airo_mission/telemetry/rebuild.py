@@ -29,6 +29,7 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
+from airo_mission.bounded_io import read_at_most
 from airo_mission.engine.view import fold
 from airo_mission.errors import ConfigError
 from airo_mission.telemetry.record import read_run_events, read_telemetry
@@ -68,7 +69,7 @@ class RunFiles:
 def _read_capped(path: Path) -> bytes:
     try:
         with open(path, "rb") as fh:
-            raw = fh.read(MAX_RUN_FILE_BYTES + 1)
+            raw = read_at_most(fh, MAX_RUN_FILE_BYTES + 1)
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
     if len(raw) > MAX_RUN_FILE_BYTES:
@@ -106,7 +107,7 @@ def read_run_files(run_dir: Path) -> RunFiles:
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir}: not a directory")
     telemetry = read_telemetry(run_dir, columns=("t_s", "odometry_m"))
-    log, _ = read_run_events(run_dir)
+    log, identity = read_run_events(run_dir)
     events = log.events
     name, kinds, digest = _mission_facts(run_dir / MISSION_FILE)
     previous = None
@@ -115,6 +116,8 @@ def read_run_files(run_dir: Path) -> RunFiles:
         try:
             doc = json.loads(_read_capped(summary_path))
             previous = doc if isinstance(doc, dict) else None
+            if previous is not None and previous.get("run_id") not in (None, identity.run_id):
+                previous = None  # another run's summary: none of its values are this run's (it is set aside)
         except (ValueError, RecursionError):
             previous = None
     if not name:

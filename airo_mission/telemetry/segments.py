@@ -21,7 +21,7 @@ from typing import Any, Protocol
 from airo_mission.errors import ConfigError
 from airo_mission.printable import printable
 
-__all__ = ["RunIdentity", "run_identity", "segment_starts", "driven_distance_m"]
+__all__ = ["RunIdentity", "run_identity", "segment_starts", "driven_distance_m", "check_same_run"]
 
 
 class EventLog(Protocol):
@@ -81,6 +81,19 @@ def run_identity(log: EventLog) -> RunIdentity:
             last_t = max(last_t, t)
     key = run_id or ("sha256:" + hashlib.sha256(first_started.encode()).hexdigest() if first_started else "")
     return RunIdentity(run_id, segment + 1, key)
+
+
+def check_same_run(doc: Any, run_id: str | None, path: Path) -> None:
+    """ConfigError when ``doc`` (summary.json, checkpoint.json) names another run than the events' ``run_id``.
+
+    A summary copied in from another run (or left by an earlier run in the
+    same directory) would put that run's result beside these events.
+    """
+    rid = doc.get("run_id") if isinstance(doc, dict) else None
+    if isinstance(rid, str) and rid and run_id is not None and rid != run_id:
+        raise ConfigError(f"{printable(path)}: the record of run {printable(rid)}, beside the events of run "
+                          f"{printable(run_id)}: not this run's; rebuild it with "
+                          f"`airo-mission summarize {printable(path.parent)}`")
 
 
 def driven_distance_m(odometry_m: Sequence[float], jumps_at: Iterable[int] = ()) -> float:
