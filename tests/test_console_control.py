@@ -57,6 +57,12 @@ def test_a_second_console_session_is_refused_until_it_takes_control(tmp_path: Pa
                    ("resume", True, ""), ("hold", False, "control is held by console bbbb2222; ")]
     hand_over = next(e for e in events if e["event"] == "control_changed" and e["by"] == "hand-over")
     assert isinstance(hand_over["t_s"], float) and isinstance(hand_over["distance_m"], float)
+    # the hand-over reaches the report (and observations.csv) as an operator row
+    from airo_mission.report.builder import build_report
+
+    report = build_report(tmp_path / "r", "md").decode()
+    assert "control: console bbbb2222" in report and "hand-over; held before by console aaaa1111" in report
+    assert "control: console aaaa1111" in report and "first command; held before by nobody" in report
 
 
 def test_an_over_cap_body_is_refused_while_reading() -> None:

@@ -218,6 +218,13 @@ class _Fold:
             for s in ([step] if step is not None else list(self.attempts)):
                 self.pending_operator[s] = cmd
 
+    def control(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
+        """A hand-over of the control lock (issue 27 item 4): who holds it now, from whom, how."""
+        holder = str(e.get("holder") or "") or "nobody"
+        previous = str(e.get("previous") or "") or "nobody"
+        self.add(e, t, d, "operator", f"control: {holder}", step=step,
+                 detail=f"{e.get('by') or 'changed'}; held before by {previous}")
+
     def failure(self, e: dict[str, Any], trigger: str, t: float, d: float, step: int) -> None:
         attempt = int(e.get("attempt") or self.attempts.get(step, 1))
         operator = self.pending_operator.pop(step, None) is not None
@@ -321,6 +328,7 @@ _HANDLERS = {
     "detection": _Fold.detected,
     "phase_ended": _Fold.phase_ended,
     "operator_command": _Fold.operator,
+    "control_changed": _Fold.control,
     "retry": _Fold.retry,
     "retries_exhausted": _Fold.exhausted,
     "transition": _Fold.transition,
