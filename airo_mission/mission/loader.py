@@ -22,10 +22,10 @@ from pydantic import ValidationError
 from airo_mission.errors import ErrorItem, MissionFileError
 from airo_mission.mission.advice import mission_warnings
 from airo_mission.mission.backend_options import mission_paths
-from airo_mission.mission.checks import MissionParts, Registries, check_robot_and_plugins
+from airo_mission.mission.checks import Registries, check_robot_and_plugins
 from airo_mission.mission.feasibility import feasibility_report
-from airo_mission.mission.limits import finite_number
 from airo_mission.mission.model import Mission
+from airo_mission.mission.parts import MissionParts, WrittenPipe
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.mission.positions import pydantic_errors
 from airo_mission.mission.references import (
@@ -93,8 +93,7 @@ def _sort(items: list[ErrorItem]) -> list[ErrorItem]:
 
 def _raw_bore_m(data: Any) -> float | None:
     """The pipe's inner diameter as written, if it is a number the schema accepts."""
-    bore = finite_number(data.get("inner_diameter_m")) if isinstance(data, dict) else None
-    return bore if bore is not None and 0 < bore <= 2.0 else None
+    return WrittenPipe.from_data(data).bore_m
 
 
 def _geometry_errors(parsed: ParsedYaml) -> list[ErrorItem]:
@@ -103,15 +102,11 @@ def _geometry_errors(parsed: ParsedYaml) -> list[ErrorItem]:
     A bend whose centre-line radius is less than half the bore would fold the
     pipe's inner wall through its own axis.
     """
-    bore = _raw_bore_m(parsed.data)
-    segments = parsed.data.get("segments") if isinstance(parsed.data, dict) else None
-    if bore is None or not isinstance(segments, list):
-        return []
+    written = WrittenPipe.from_data(parsed.data)
+    bore = written.bore_m
     out: list[ErrorItem] = []
-    for i, seg in enumerate(segments):
-        bend = seg.get("bend") if isinstance(seg, dict) and len(seg) == 1 else None
-        radius = finite_number(bend.get("radius_m")) if isinstance(bend, dict) else None
-        if radius is not None and 0 < radius < bore / 2:
+    for i, radius in written.bend_radii_m:
+        if bore is not None and radius < bore / 2:
             path = ("segments", i, "bend", "radius_m")
             line, col = parsed.positions.of_value(path)
             out.append(ErrorItem(parsed.file, line, col, ".".join(map(str, path)),
@@ -274,11 +269,10 @@ def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Regist
             parts.base_robot = settings.robot
             noise = dict(settings.noise)
     robot, robot_errors = check_robot_and_plugins(
-        parts, data, parsed.positions, parsed.file, registries, hints=parsed.hints, skip=parsed.flagged
+        parts, parsed.positions, parsed.file, registries, hints=parsed.hints, skip=parsed.flagged
     )
     errors += robot_errors
-    warnings = mission_warnings(parts.steps, parts.control, data, parsed.positions, parsed.file,
-                                mapped=isinstance(data.get("pipe"), str))
+    warnings = mission_warnings(parts.steps, parts.control, parsed.positions, parsed.file, mapped=parts.mapped)
     files, file_errors = _backend_files(parts, base_dir, parsed)
     errors += file_errors
     if mission is not None and parts.backend_options is not None:
@@ -304,8 +298,7 @@ def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Regist
                 f"{robot.pipe_diameter_max_m * 1000:.1f} mm (4-5 in for AIRo-5.2)",
             ))
         if pipe is not None:
-            walk_errors, walk_warnings = feasibility_report(parts.steps, pipe, parsed.file, data,
-                                                            parsed.positions)
+            walk_errors, walk_warnings = feasibility_report(parts.steps, pipe, parsed.file, parsed.positions)
             errors += walk_errors
             warnings += walk_warnings
     # Do not report a field twice (e.g. a YAML 1.1 number already explained).
