@@ -87,3 +87,29 @@ def test_replay_with_an_unknown_detector_is_an_input_error(
     err = capsys.readouterr().err
     assert code == 2
     assert "did you mean 'sea_torque'" in err
+
+
+def test_a_log_missing_host_commands_in_the_tee_approach_still_finds_the_tee_and_says_so(
+    recorded: dict[str, object], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """issue 29 item 3: 4 s without logged host commands are closed from the robot's frames, and reported.
+
+    (The issue's case, an invented 'aborted: backoff_stalled', needs a back-off in the recorded run; the
+    mechanism, ticks closed on the log's clock from the robot's frames, is the same and is checked on
+    hand-built logs in test_replay_backend.py.)
+    """
+    from airo_mission.backends.can.framelog import FrameLog, read_frames
+
+    frames = list(read_frames(Path(str(recorded["run"])) / "frames.blf"))
+    t0 = frames[0].timestamp
+    cut = FrameLog(tmp_path / "frames.blf")
+    for msg in frames:
+        if msg.is_rx or not 2.0 <= msg.timestamp - t0 < 6.0:
+            cut.write(msg)
+    cut.close()
+    code = main(["replay", str(tmp_path / "frames.blf"), "--mission", str(recorded["mission"]), "--json"])
+    captured = capsys.readouterr()
+    doc = json.loads(captured.out)
+    assert (code, doc["result"]) == (0, "completed"), doc["reason"]
+    assert doc["steps"][1]["detections"], "the tee is still found on the robot's frames"
+    assert "no host commands logged" in captured.err
