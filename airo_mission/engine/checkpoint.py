@@ -172,14 +172,17 @@ def _started(reducer: SummaryReducer, step: int) -> float | None:
 class Checkpointer:
     """Observer that writes ``checkpoint.json`` at every ``checkpoint`` event (registered after the reducer)."""
 
-    def __init__(self, run_dir: Path, reducer: SummaryReducer, **identity: Any) -> None:
+    def __init__(self, run_dir: Path, reducer: SummaryReducer, *, durable: bool = True, **identity: Any) -> None:
         self.run_dir = run_dir
         self.reducer = reducer
+        #: fsync each checkpoint (a real-time run: a power cut must not lose it); see write_checkpoint
+        self.durable = durable
         self.identity = identity
 
     def event(self, record: dict[str, Any]) -> None:
         if record.get("event") == "checkpoint":
-            write_checkpoint(self.run_dir, capture(self.reducer, event=record, **self.identity))
+            write_checkpoint(self.run_dir, capture(self.reducer, event=record, **self.identity),
+                             durable=self.durable)
 
 
 def checksum(doc: dict[str, Any]) -> str:
@@ -188,8 +191,14 @@ def checksum(doc: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
 
 
-def write_checkpoint(run_dir: Path, checkpoint: Checkpoint) -> Path:
-    """Write ``checkpoint.json`` atomically: a reader sees the old or the new one, never half."""
+def write_checkpoint(run_dir: Path, checkpoint: Checkpoint, *, durable: bool = True) -> Path:
+    """Write ``checkpoint.json`` atomically: a reader sees the old or the new one, never half.
+
+    The rename alone makes it atomic for every process (a crash or a kill
+    leaves the old or the new file); ``durable`` adds an fsync so that a power
+    cut does not lose it either. A simulated run passes False: it is re-run,
+    not recovered, and the fsyncs were a third of a course-D dry-run's time.
+    """
     path = run_dir / CHECKPOINT_FILE
     tmp = path.with_name(CHECKPOINT_FILE + ".tmp")
     try:
@@ -197,7 +206,8 @@ def write_checkpoint(run_dir: Path, checkpoint: Checkpoint) -> Path:
             json.dump(checkpoint.to_json(), f, indent=1, allow_nan=False)
             f.write("\n")
             f.flush()
-            os.fsync(f.fileno())
+            if durable:
+                os.fsync(f.fileno())
         os.replace(tmp, path)
     except OSError:
         tmp.unlink(missing_ok=True)  # never a stray .tmp beside the record (a full disk)

@@ -272,23 +272,24 @@ class Session:
             entry.tau3_filtered_nm = tau3f
         # the reducer folds the events; the rows it needs (the newest one) are taken at summary time
         observers: list[Any] = [EventsOnly(self.reducer)]
+        realtime = isinstance(self.clock, WallClock) if self.clock is not None else not self.backend.simulated_time
         if self.run_dir is not None:
             observers.append(
                 Checkpointer(
                     self.run_dir,
                     self.reducer,
+                    durable=realtime,  # a simulated run's checkpoints: atomic by rename, no fsync (issue 25)
                     mission=self.loaded.mission.name,
                     mission_sha256=self.loaded.sha256,
                     backend=self.backend_label,
                     seed=self.seed,
                 )
             )
-        self.recorder = Recorder(self.run_dir, append=point is not None)
+        self.recorder = Recorder(self.run_dir, append=point is not None, durable=realtime)
         if point is None:
             self.recorder.write_mission(self.loaded.text)
         observers.append(self.recorder)
         if self.run_dir is not None:  # run.mcap beside the CSV, in crash-safe chunks (telemetry/mcap_log.py)
-            realtime = isinstance(self.clock, WallClock) if self.clock is not None else not self.backend.simulated_time
             self.mcap_log = McapLog(self.run_dir, threaded=realtime)  # a deadline to protect: off the tick thread
             observers.append(self.mcap_log)
         ctx = self.plan.mission_ctx

@@ -64,9 +64,12 @@ class Recorder:
     files: no second CSV header, a partial last line left by a crash trimmed.
     """
 
-    def __init__(self, run_dir: Path | None, *, flush_every: int = 20, append: bool = False) -> None:
+    def __init__(self, run_dir: Path | None, *, flush_every: int = 20, append: bool = False,
+                 durable: bool = True) -> None:
         self.run_dir = run_dir
         self.flush_every = flush_every
+        #: fsync the summary (a real-time run); a simulated one is atomic by its rename alone
+        self.durable = durable
         self.events: list[dict[str, Any]] = []
         self.lines: list[str] = []
         self.rows = 0
@@ -147,7 +150,8 @@ class Recorder:
             with open(tmp, "w", encoding="utf-8") as f:
                 f.write(json.dumps(summary, indent=2, sort_keys=False, allow_nan=False) + "\n")
                 f.flush()
-                os.fsync(f.fileno())
+                if self.durable:
+                    os.fsync(f.fileno())
             tmp.replace(path)
         except OSError:
             tmp.unlink(missing_ok=True)  # never leave a stray .tmp beside the record
