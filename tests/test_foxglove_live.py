@@ -146,7 +146,7 @@ def _advertised_topics(url: str, **connect_kw: object) -> set[str]:
                 return {c["topic"] for c in json.loads(doc)["channels"]}
 
 
-def test_a_handshake_from_another_web_page_or_for_another_host_is_refused() -> None:
+def test_a_handshake_from_another_web_page_or_for_another_host_is_refused(capfd: pytest.CaptureFixture[str]) -> None:
     """issue 29 item 4: the Foxglove server accepted any Origin, so any page the operator had open read the run."""
     from websockets.exceptions import InvalidStatus
     from websockets.sync.client import connect
@@ -166,6 +166,8 @@ def test_a_handshake_from_another_web_page_or_for_another_host_is_refused() -> N
                     open_timeout=30)  # type: ignore[list-item]
         assert refused.value.response.status_code == 400
         assert [status for status, _ in bridge.guard.refused] == [403, 403, 403, 400]
+        said = capfd.readouterr().err  # the operator sees why (once per reason)
+        assert "airo-mission foxglove: refused a connection: Origin 'https://evil.example' is not allowed" in said
         # a native client (no Origin), the Foxglove web app and an origin given on the command line pass,
         # and the relay carries the SDK's protocol both ways
         for kw in ({}, {"origin": "https://app.foxglove.dev"}, {"origin": "https://foxglove.example.org"}):

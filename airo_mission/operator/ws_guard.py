@@ -24,14 +24,17 @@ patched SDK, so the SDK stays a plain dependency.
 from __future__ import annotations
 
 import asyncio
+import collections
 import contextlib
 import ipaddress
 import secrets
 import socket
+import sys
 import threading
 from collections.abc import Iterable
 
 from airo_mission.errors import ConfigError
+from airo_mission.printable import printable
 
 __all__ = ["OriginGuard", "FOXGLOVE_APP_ORIGIN", "check_handshake", "private_loopback_address"]
 
@@ -116,7 +119,9 @@ class OriginGuard:
         self.port = int(self.sock.getsockname()[1])
         self.allowed_origins = tuple(allowed_origins)
         self.allowed_hosts = ("*",) if _is_any(host) else tuple(sorted(_LOOPBACK_NAMES | {host.lower()}))
-        self.refused: list[tuple[int, str]] = []  # what was refused, newest last (tests, the run's stderr)
+        #: what was refused, newest last (at most the last 100: a page may retry for ever)
+        self.refused: collections.deque[tuple[int, str]] = collections.deque(maxlen=100)
+        self._said: set[str] = set()  # reasons already said on stderr (each once, at most 20)
         self._upstream: tuple[str, int] | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._thread: threading.Thread | None = None
@@ -164,6 +169,7 @@ class OriginGuard:
         if refusal is not None:
             self.refused.append(refusal)
             status, reason = refusal
+            self._say(reason)
             body = (reason + "\n").encode()
             title = "Forbidden" if status == 403 else "Bad Request"
             writer.write(f"HTTP/1.1 {status} {title}\r\nContent-Type: text/plain; charset=utf-8\r\n"
@@ -177,6 +183,13 @@ class OriginGuard:
             await asyncio.gather(self._pipe(reader, up_writer), self._pipe(up_reader, writer))
         finally:
             up_writer.close()
+
+    def _say(self, reason: str) -> None:
+        """One stderr line per distinct refusal, so an operator whose own Foxglove is refused sees why."""
+        if reason in self._said or len(self._said) >= 20:
+            return
+        self._said.add(reason)
+        print(f"airo-mission foxglove: refused a connection: {printable(reason)}", file=sys.stderr, flush=True)
 
     @staticmethod
     async def _read_head(reader: asyncio.StreamReader) -> bytes:
