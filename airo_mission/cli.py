@@ -15,8 +15,8 @@ import importlib
 import os
 import sys
 from collections.abc import Sequence
+from typing import Any
 
-from airo_mission import __version__
 from airo_mission.errors import AiroMissionError, MissionFileError
 from airo_mission.exit_codes import ExitCode
 from airo_mission.printable import printable
@@ -69,6 +69,17 @@ class _Parser(argparse.ArgumentParser):
     commands: dict[str, argparse.ArgumentParser]
 
 
+class _VersionAction(argparse.Action):
+    """argparse's ``version`` action, reading the version only when asked (importlib.metadata is not light)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        from airo_mission import __version__
+
+        sys.stdout.write(f"{parser.prog} {__version__}\n")
+        parser.exit()
+
+
 def command_name(argv: Sequence[str]) -> str | None:
     """The sub-command ``argv`` names: its first word that is not an option (None: ``--help`` alone)."""
     for word in argv:
@@ -90,7 +101,7 @@ def build_parser(command: str | None = ALL_COMMANDS) -> _Parser:
         prog="airo-mission",
         description="Write, check, simulate and run AIRo-5.2 in-pipe robot missions.",
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument("--version", action=_VersionAction, nargs=0, help="show the version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, module, help_text in COMMANDS:
         if command in (ALL_COMMANDS, name):

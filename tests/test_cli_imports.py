@@ -191,3 +191,27 @@ def test_ctrl_c_while_the_command_loads_is_a_stop_not_a_traceback(command: list[
     assert proc.returncode == 130, proc.stderr
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip() == "airo-mission: error: interrupted while starting"
+
+
+# ------------------------------------------------------------------ before the boundary
+
+def test_what_runs_before_the_error_boundary_is_small_and_help_scans_no_metadata() -> None:
+    # a Ctrl-C lands inside main()'s boundary unless it comes while the package and cli module load:
+    # those import no importlib.metadata (~40 ms), and --help needs none either
+    probe = ("import sys, airo_mission.cli as cli; before = 'importlib.metadata' in sys.modules; "
+             "import contextlib, io\n"
+             "with contextlib.redirect_stdout(io.StringIO()):\n"
+             "    try: cli.main(['--help'])\n"
+             "    except SystemExit: pass\n"
+             "print(before, 'importlib.metadata' in sys.modules)")
+    proc = subprocess.run([sys.executable, "-c", probe], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert proc.stdout.split() == ["False", "False"], proc.stdout + proc.stderr
+
+
+def test_version_is_read_when_asked() -> None:
+    from importlib.metadata import version
+
+    proc = subprocess.run([sys.executable, "-m", "airo_mission.cli", "--version"], cwd=REPO, capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 0
+    assert proc.stdout == f"airo-mission {version('airo-mission')}\n"
