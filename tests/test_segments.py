@@ -250,3 +250,18 @@ def test_the_same_runs_summary_is_read(tmp_path: Path) -> None:
     run_dir = _run(tmp_path / "run", "course-A.yaml")
     _mark(run_dir, "run-a", "run-a")
     assert load_run(run_dir).summary["result"] == "faulted"  # the one written (here: edited), not rebuilt
+
+
+def test_telemetry_rows_whose_time_runs_back_are_refused_by_every_reader(tmp_path: Path,
+                                                                         capsys: pytest.CaptureFixture[str]) -> None:
+    from airo_mission.cli import main
+
+    run_dir = _run(tmp_path / "run", "course-A.yaml")
+    path = run_dir / "telemetry.csv"
+    header, *rows = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    path.write_text(header + "".join(rows) + "".join(rows[:5]), encoding="utf-8")  # another segment's rows at 0 s
+    robot = str(tmp_path / "robot.yaml")
+    for command in (["report", "--format", "md"], ["plot"], ["summarize"], ["calibrate", "-o", robot], ["compare"]):
+        assert main([command[0], str(run_dir), *command[1:]]) == 2, command
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"telemetry.csv:{len(rows) + 2}: t_s runs back from" in err[-1], (command, err)

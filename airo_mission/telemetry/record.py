@@ -15,7 +15,8 @@ it here, so they share one policy (docs/records.md):
   :func:`telemetry_cap_bytes` is refused before reading, and so is an
   ``events.jsonl`` over :func:`events_cap_bytes` or a line over its cap.
 * **Non-finite values** are refused with file, column and line
-  (:meth:`Telemetry.require_finite`; ``t_s``, ``odometry_m`` always).
+  (:meth:`Telemetry.require_finite`; ``t_s``, ``odometry_m`` always), and so
+  is a row whose time runs back (:meth:`Telemetry.require_time_order`).
 * **A live run is refused** (:func:`open_run`, ``run_lock``): exit 2, nothing written.
 * **One run, once.** Every record of a run carries ``run_id`` and
   ``segment`` (0 for the first, +1 per resume); records without them are a
@@ -236,6 +237,24 @@ class Telemetry:
                 if not math.isfinite(v):
                     raise ConfigError(f"{_where(self.path, i + 2)}: column {name} is {v!r}, not a finite number")
 
+    def require_time_order(self) -> None:
+        """ConfigError at the first row whose ``t_s`` is earlier than the row before it (docs/records.md).
+
+        Every segment of a run goes on from the time the one before it
+        stopped; rows whose time runs back are two runs' rows, or segments
+        out of order, and every fold over time (np.interp, the plot) would
+        mix them.
+        """
+        t = self.columns.get("t_s")
+        if t is None:
+            return
+        prev = -math.inf
+        for i, v in enumerate(t):
+            if v < prev:
+                raise ConfigError(f"{_where(self.path, i + 2)}: t_s runs back from {prev:.3f} to {v:.3f} s "
+                                  "(rows of two runs, or segments out of order)")
+            prev = v
+
 
 def _header(text: str, path: Path) -> tuple[str, ...]:
     header = tuple(text.rstrip("\r\n").split(","))
@@ -284,6 +303,7 @@ def read_telemetry(run_dir: Path, columns: Sequence[str] | None = None) -> Telem
             raise ConfigError(f"{_where(path, n)}: not a telemetry row ({exc})") from None
     telemetry = Telemetry(path, tuple(h for _, h in wanted), cols, dropped)
     telemetry.require_finite([c for c in ("t_s", "odometry_m") if c in cols])
+    telemetry.require_time_order()
     return telemetry
 
 
