@@ -43,6 +43,7 @@ import functools
 import io
 import json
 import math
+import threading
 import typing
 from collections.abc import Iterator
 from pathlib import Path
@@ -95,17 +96,22 @@ class Scenario:
 
 
 class _StopAtTick(StopRequest):
-    """A stop request that asks at the ``n``-th poll (the runner polls once per tick), as a signal would."""
+    """A stop request that asks at the tick loop's ``n``-th poll (once per tick), as a signal would.
+
+    Only the loop's thread counts: the watchdog beside it polls too (engine/watchdog.py).
+    """
 
     def __init__(self, n: int, signum: int) -> None:
         super().__init__()
         self._n, self._sig = n, signum
+        self._loop = threading.current_thread()
 
     @property
     def requested(self) -> bool:
-        self._n -= 1
-        if self._n <= 0 and self.signum is None:
-            self.signum = self._sig
+        if threading.current_thread() is self._loop:
+            self._n -= 1
+            if self._n <= 0 and self.signum is None:
+                self.signum = self._sig
         return self.signum is not None
 
 
