@@ -163,3 +163,23 @@ def test_one_set_of_fault_kinds() -> None:
     assert console_fold.FAULT_EVENTS == FAULT_EVENTS | STOP_EVENTS
     assert not hasattr(observations, "_FAULT_EVENTS")
     assert not FAULT_EVENTS & STOP_EVENTS and "interrupted" in STOP_EVENTS
+
+
+def test_the_mcap_state_channel_is_the_runview_state(tmp_path: Path) -> None:
+    """run.mcap's /state is the one fold's state (it was its own fold, telemetry/channels.StateTracker)."""
+    from mcap.reader import make_reader
+
+    out, _ = _route(tmp_path)
+    with open(out / "run.mcap", "rb") as f:
+        states = [json.loads(m.data) for _, ch, m in make_reader(f).iter_messages() if ch.topic == "/state"]
+    keys = ("state", "step", "kind", "phase", "attempt", "held", "result")
+    view = fold([])
+    expected = []
+    for e in read_events(out).events:
+        before = {k: view.current[k] for k in keys}
+        view.event(e)
+        now = {k: view.current[k] for k in keys}
+        if now != before:
+            expected.append(now)
+    assert [{k: s[k] for k in keys} for s in states] == expected
+    assert states[-1]["result"] == "completed" and states[-1]["state"] == "completed"

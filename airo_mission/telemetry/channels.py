@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
-from typing import Any, ClassVar
+from typing import Any
 
+from airo_mission.engine.view import RunView, split_state
 from airo_mission.telemetry.rows import COLUMNS, TelemetryRow
 
 __all__ = [
@@ -139,70 +139,31 @@ def encode(message: dict[str, Any]) -> bytes:
 
 
 class StateTracker:
-    """Folds events into the ``/state`` message: ``event(record)`` returns it when something changed."""
+    """The ``/state`` message: the run's one fold (:class:`~airo_mission.engine.view.RunView`) as its state.
+
+    ``event(record)`` folds the record and returns the state document when
+    something in it changed (not only its time and place), else None; the
+    same state a console, the live view and the summary read.
+    """
 
     def __init__(self, kinds: list[str] | None = None) -> None:
-        self.kinds = list(kinds or [])
-        self.current: dict[str, Any] = {"t_s": None, "distance_m": None, "state": "idle", "step": None,
-                                        "kind": None, "phase": None, "attempt": 0, "held": False,
-                                        "result": None}
+        self.view = RunView(kinds, live=True)
+
+    @property
+    def kinds(self) -> list[str]:
+        return self.view.kinds
+
+    @property
+    def current(self) -> dict[str, Any]:
+        return self.view.current
 
     def event(self, e: dict[str, Any]) -> dict[str, Any] | None:
-        name = e.get("event")
-        if name == "run_started":
-            self.kinds = [str(k) for k in e.get("steps") or self.kinds]
-        change = self._CHANGES.get(name) if isinstance(name, str) else None
-        if change is None:
-            return None
-        cur = dict(self.current)
-        change(self, cur, e)
-        cur["t_s"], cur["distance_m"] = _finite(e.get("t_s")), _finite(e.get("distance_m"))
-        changed = any(cur[k] != self.current[k] for k in cur if k not in ("t_s", "distance_m"))
-        self.current = cur
+        before = self.view.current
+        self.view.event(e)
+        cur = self.view.current
+        if cur is before:
+            return None  # an event that does not change the state
+        changed = any(cur[k] != before[k] for k in cur if k not in ("t_s", "distance_m"))
         return cur if changed else None
 
-    # What each event changes in the /state message (one handler per event, in place on ``cur``).
-    def _started(self, cur: dict[str, Any], e: dict[str, Any]) -> None:
-        pass  # the step kinds are kept by event(); the state itself does not change
 
-    def _transition(self, cur: dict[str, Any], e: dict[str, Any]) -> None:
-        cur["state"] = str(e.get("to", cur["state"]))
-        step, phase = split_state(cur["state"])
-        cur["step"], cur["phase"] = step, phase
-        cur["kind"] = self.kinds[step] if step is not None and 0 <= step < len(self.kinds) else None
-
-    def _attempt(self, cur: dict[str, Any], e: dict[str, Any]) -> None:
-        attempt = e.get("attempt")
-        if isinstance(attempt, int):
-            cur["attempt"] = attempt
-
-    def _hold_started(self, cur: dict[str, Any], e: dict[str, Any]) -> None:
-        cur["held"] = True
-
-    def _hold_ended(self, cur: dict[str, Any], e: dict[str, Any]) -> None:
-        cur["held"] = False
-
-    def _ended(self, cur: dict[str, Any], e: dict[str, Any]) -> None:
-        cur["result"] = e.get("result")
-        cur["state"] = str(e.get("final_state", cur["state"]))
-        cur["held"] = False
-
-    _CHANGES: ClassVar[dict[str, Callable[[StateTracker, dict[str, Any], dict[str, Any]], None]]] = {
-        "run_started": _started,
-        "transition": _transition,
-        "step_entered": _attempt,
-        "attempt_started": _attempt,
-        "hold_started": _hold_started,
-        "hold_ended": _hold_ended,
-        "run_ended": _ended,
-    }
-
-
-def split_state(state: str) -> tuple[int | None, str | None]:
-    """``step1_approach`` -> (1, "approach"); ``completed`` -> (None, None)."""
-    if not state.startswith("step"):
-        return None, None
-    head, _, phase = state[4:].partition("_")
-    if not head.isdigit():
-        return None, None
-    return int(head), phase or None
