@@ -98,7 +98,8 @@ def test_a_stopped_run_resumes_at_its_checkpoint_and_covers_every_step(tmp_path:
     for i in range(k):
         assert s["steps"][i]["started_s"] == first["steps"][i]["started_s"]
         assert s["steps"][i]["duration_s"] == first["steps"][i]["duration_s"]
-    assert s["steps"][k]["started_s"] > first["steps"][k]["started_s"]  # the interrupted step ran again
+    # the interrupted step went on where it stopped (engine/resume.py): it keeps its start
+    assert s["steps"][k]["started_s"] == first["steps"][k]["started_s"]
     assert json.loads((run_dir / "summary.json").read_text()) == s
     assert s["resumes"][0]["checkpoint"] == cp["seq"] and s["resumes"][0]["step"] == k
 
@@ -107,13 +108,13 @@ def test_a_stopped_run_resumes_at_its_checkpoint_and_covers_every_step(tmp_path:
     times = [float(r[0]) for r in rows]
     assert all(b > a for a, b in zip(times, times[1:], strict=False)), "time goes on across the seam"
     seam = rows_before
-    assert abs(float(rows[seam][12]) - cp["distance_m"]) < 0.01  # the simulated robot is back at the checkpoint
+    # the simulated robot is where the run stopped (re-driven to the stop, not back to the checkpoint)
+    assert abs(float(rows[seam][12]) - float(rows[seam - 1][12])) < 0.005
+    assert float(rows[seam][12]) > cp["distance_m"] + 0.015
     assert rows[seam][1] == f"step{k}"
-    # the re-driven simulation is where an uninterrupted run is at the checkpoint: the rest is that run's
     whole = execute(load_mission(SURVEY), record=False)
     assert [st["result"] for st in whole.summary["steps"]] == [st["result"] for st in s["steps"]]
-    tail = [line.rstrip("\n").split(",")[1:] for line in whole.telemetry_lines[1 + cp["ticks"] :]]
-    assert [r[1:] for r in rows[seam:]] == tail
+    assert abs(float(rows[-1][12]) - whole.summary["distance_m"]) < 0.02  # and ends where the whole run ends
     events = _events(run_dir)
     names = [e["event"] for e in events]
     assert names.count("run_started") == 1 and names.count("resumed") == 1
@@ -274,11 +275,13 @@ def test_a_resumed_run_can_be_stopped_and_resumed_again(tmp_path: Path) -> None:
     assert (run_dir / "frames.part2.blf").read_bytes() == b"segment 2"
     assert len(_rows(run_dir)) == s["ticks"]
     whole = execute(load_mission(SURVEY), record=False)
-    assert [st["duration_s"] for st in s["steps"]] == [st["duration_s"] for st in whole.summary["steps"]]
+    # each stopped step went on where it stopped: the same durations but for the tick of each re-entry
+    for got, want in zip(s["steps"], whole.summary["steps"], strict=True):
+        assert abs(got["duration_s"] - want["duration_s"]) <= 0.1 + 1e-9, (got, want)
 
 
-def test_the_emulators_simulator_is_re_driven_to_the_checkpoint(tmp_path: Path) -> None:
-    """`run --backend can --emulate --resume`: the emulated robot starts where the checkpoint's step begins."""
+def test_the_emulators_simulator_is_re_driven_to_where_the_run_stopped(tmp_path: Path) -> None:
+    """`run --backend can --emulate --resume`: the emulated robot starts where the stopped run left it."""
     from airo_mission.backends.can.sil import SilCanBackend
     from airo_mission.commands.run import emulated_can_backend
 
@@ -287,10 +290,12 @@ def test_the_emulators_simulator_is_re_driven_to_the_checkpoint(tmp_path: Path) 
     cp = json.loads((run_dir / CHECKPOINT_FILE).read_text())
     backend = emulated_can_backend(load_mission(SURVEY), run_dir, resume=run_dir)
     assert isinstance(backend, SilCanBackend)  # not opened: no bus, no emulator thread yet
+    stopped = float(_rows(run_dir)[-1][12])
+    assert stopped > cp["distance_m"] + 0.015  # the stop is past the checkpoint
     truth = backend.sim.ground_truth()
     assert truth is not None
-    assert cp["distance_m"] - 0.01 < truth["position_m"] < cp["distance_m"] + 0.02
-    assert abs(backend.sim.read().odometry_m - cp["distance_m"]) < 0.01
+    assert stopped - 0.01 < truth["position_m"] < stopped + 0.02
+    assert abs(backend.sim.read().odometry_m - stopped) < 0.005
 
 
 # ------------------------------------------------------------------ a checkpoint that was tampered with

@@ -1,36 +1,124 @@
-"""Re-driving a fresh simulation to a checkpoint, so a resumed sim run goes on where it stopped.
+"""Re-driving a fresh simulation to where a run stopped, so a resumed sim run goes on from there.
 
 Used by the session before a resumed run's first tick (and by ``run --emulate
---resume`` for the emulator's simulator). It builds a silent runner of its
-own; nothing here is imported by the runner.
+--resume`` for the emulator's simulator). A simulation cannot be placed
+mid-pipe: its state (where the head is, which tees were passed and how, the
+joint, the noise generator) comes from driving there. The simulator is
+deterministic for a mission and seed, so silent runs of the same mission on
+the same backend, one per recorded segment (the first from the start, each
+later one entered as that segment's ``resumed`` event recorded it), with the
+record's operator commands at their recorded times, reach the tick each
+segment stopped at; the backend is then braked there as the run was. The
+simulated robot is thus where the stopped run left it: its odometry goes on
+(no jump back to the checkpoint). Nothing here is imported by the runner.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any
 
-from airo_mission.backends.base import Backend
+from airo_mission.backends.base import BRAKE, Backend
 from airo_mission.engine.checkpoint import ResumeError
 from airo_mission.engine.clock import SimClock
 from airo_mission.engine.entry import Entry
+from airo_mission.engine.operator import OperatorCommand, parse_command
 from airo_mission.engine.plan import make_plan
-from airo_mission.engine.resume import ResumePoint
+from airo_mission.engine.resume import (
+    RESUME,
+    FrameShift,
+    ResumePoint,
+    ShiftedBackend,
+    progress_from_record,
+    resumed_plan,
+)
 from airo_mission.engine.runner import Runner
+from airo_mission.errors import AiroMissionError
 from airo_mission.mission.loader import LoadedMission
 
-__all__ = ["catch_up"]
+__all__ = ["catch_up", "RecordedCommands"]
 
 
-class _Reached:
-    """Observer of a silent catch-up run: has the checkpoint (step, attempt) been reached?"""
+class RecordedCommands:
+    """The record's operator commands, due again at their recorded run time (an ``OperatorScript`` look-alike)."""
 
-    def __init__(self, target: tuple[int, int]) -> None:
-        self.target = target
-        self.reached = False
+    def __init__(self, commands: list[tuple[float, OperatorCommand]], period_s: float) -> None:
+        self.commands = commands
+        self.tolerance_s = period_s / 2.0
+        self._next = 0
 
-    def event(self, record: dict[str, Any]) -> None:
-        if record.get("event") == "checkpoint" and (record["resume_step"], record["resume_attempt"]) == self.target:
-            self.reached = True
+    def poll(self, run_t_s: float, distance_m: float) -> list[OperatorCommand]:
+        due = []
+        while self._next < len(self.commands) and run_t_s >= self.commands[self._next][0] - self.tolerance_s:
+            due.append(self.commands[self._next][1])
+            self._next += 1
+        return due
+
+
+@dataclass
+class _Segment:
+    """One recorded segment of the run: how it was entered, and the tick it stopped at."""
+
+    resumed: dict[str, Any] | None
+    end_ticks: int
+    commands: list[tuple[float, OperatorCommand]] = field(default_factory=list)
+
+
+def _command(e: dict[str, Any], t0_s: float) -> tuple[float, OperatorCommand] | None:
+    t = e.get("t_s")
+    if not isinstance(t, int | float):
+        return None
+    try:
+        return float(t) - t0_s, parse_command(e.get("command"), e.get("args"), str(e.get("source", "record")))
+    except AiroMissionError:
+        return None  # a command the record holds but this version cannot parse: the re-drive goes without it
+
+
+def _segments(point: ResumePoint) -> list[_Segment]:
+    """The run's segments from its events: split at each ``resumed``, each with its commands and end tick."""
+    t0 = point.checkpoint.t0_s
+    segments = [_Segment(None, point.plan.stopped_ticks)]
+    for e in point.events:
+        name = e.get("event")
+        if name == "resumed":
+            stopped = e.get("stopped_ticks", e.get("rows"))
+            segments[-1].end_ticks = int(stopped) if isinstance(stopped, int) else segments[-1].end_ticks
+            segments.append(_Segment(e, point.plan.stopped_ticks))
+        elif name == "operator_command":
+            command = _command(e, t0)
+            if command is not None:
+                segments[-1].commands.append(command)
+    return segments
+
+
+def _silent_runner(
+    loaded: LoadedMission,
+    backend: Backend,
+    segment: _Segment,
+    tau3_filtered_nm: float | None,
+    detector_override: dict[str, dict[str, Any]] | None,
+) -> Runner:
+    plan = make_plan(loaded, detector_override=detector_override)
+    period_s = float(getattr(backend, "period_s", 0.05))
+    script = RecordedCommands(segment.commands, period_s)
+    e = segment.resumed
+    if e is None:
+        return Runner(plan, backend, clock=SimClock(), entry=Entry(run_started={}), script=script)  # type: ignore[arg-type]
+    step, attempt = int(e["step"]), int(e["attempt"])
+    progress = progress_from_record(e.get("progress"))
+    entry = Entry(
+        trigger=RESUME,
+        reason="re-driven",
+        t0_s=float(e["t0_s"]),
+        entry_odometry_m=float(e["entry_odometry_m"]),
+        tick=int(e.get("stopped_ticks", e.get("rows", 0))),
+        checkpoint=("resumed", step, attempt),
+        tau3_filtered_nm=tau3_filtered_nm,
+        progress=progress,
+    )
+    shifted = ShiftedBackend(backend, FrameShift(0.0, period_s, float(e.get("time_offset_s") or 0.0)))
+    return Runner(resumed_plan(plan, step, attempt, progress), shifted, clock=SimClock(), entry=entry,
+                  script=script)  # type: ignore[arg-type]
 
 
 def catch_up(
@@ -40,36 +128,30 @@ def catch_up(
     *,
     detector_override: dict[str, dict[str, Any]] | None = None,
 ) -> float | None:
-    """Re-drive a fresh simulation silently to the checkpoint; its τ3 filter output (None: no re-drive).
+    """Re-drive a fresh simulation silently to where the run stopped; its τ3 filter output (None: not simulated).
 
-    A simulation cannot be placed mid-pipe: its state (where the head is,
-    which tees were passed and how) comes from driving there. The simulator
-    is deterministic for a mission and seed, so a silent run of the same
-    mission on the same backend (opened here, left open) reaches the
-    checkpoint's step and attempt with the physical state an uninterrupted
-    run has there; the resumed run then takes over the backend, and its τ3
-    filter starts from the silent run's. A ResumeError when the silent run
-    ends or faults before it gets there.
+    Each recorded segment is re-driven to the tick it stopped at and braked
+    there (BRAKE, then the backend's safe stop, as the stopped run did). A
+    ResumeError when a re-driven segment ends on its own before its recorded
+    stop (the record is not this mission's, seed's or settings' run).
     """
     if not backend.simulated_time:
         return None
-    target = (point.step, point.attempt)
-    reached = _Reached(target)
-    silent = Runner(
-        make_plan(loaded, detector_override=detector_override),
-        backend,
-        clock=SimClock(),
-        observers=[reached],
-        entry=Entry(run_started={}),
-    )
-    silent.start()
-    if target == (0, 1):
-        return None  # resuming at the very start: nothing to re-drive
-    silent.run(until=lambda: reached.reached)
-    if not reached.reached:
-        cp = point.checkpoint
-        raise ResumeError(
-            f"re-driving the simulation to checkpoint {cp.seq} (step {point.step}, attempt {point.attempt}) "
-            f"ended first at t = {silent.ctx.t_s:.2f} s: {silent.state.result}: {silent.state.reason}"
-        )
-    return silent.tau_filter.value
+    tau3f: float | None = None
+    for i, segment in enumerate(_segments(point)):
+        silent = _silent_runner(loaded, backend, segment, tau3f, detector_override)
+        silent.start()
+        end = segment.end_ticks
+        silent.run(until=lambda s=silent, n=end: s.state.tick >= n)  # type: ignore[misc]
+        st = silent.state
+        if st.result is None:
+            backend.send(BRAKE)  # as the stopped run did (a killed one: as the robot's watchdog would)
+            backend.safe_stop()
+        elif st.tick + 1 < end:
+            raise ResumeError(
+                f"re-driving the simulation to where segment {i} stopped (tick {end}) ended first at tick "
+                f"{st.tick}, t = {silent.ctx.t_s:.2f} s: {st.result}: {st.reason}; the record is not this "
+                "mission's run with these settings"
+            )
+        tau3f = silent.tau_filter.value
+    return tau3f

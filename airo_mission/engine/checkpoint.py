@@ -41,10 +41,14 @@ __all__ = [
     "load_checkpoint",
     "last_row",
     "MAX_CHECKPOINT_BYTES",
+    "READABLE_VERSIONS",
+    "command_record",
 ]
 
 CHECKPOINT_FILE = "checkpoint.json"
-CHECKPOINT_VERSION = 2
+CHECKPOINT_VERSION = 3
+#: Versions a resume reads: 2 (before run ids and recorded inputs) is read with those fields empty.
+READABLE_VERSIONS = (2, 3)
 #: A checkpoint holds a few hundred bytes per step; anything this large is not ours.
 MAX_CHECKPOINT_BYTES = 4 * 1024 * 1024
 _T_COL = COLUMNS.index("t_s")
@@ -83,6 +87,13 @@ class Checkpoint:
     #: when the resume step began (a retry checkpoint resumes mid-step: its start stays)
     resume_started_s: float | None = None
     resumes: list[dict[str, Any]] = field(default_factory=list)
+    #: the run's id (made by its first segment) and the segment that wrote this checkpoint
+    run_id: str = ""
+    segment: int = 0
+    #: the resolved inputs of the run (engine/identity.py): a resume must match them or is refused
+    inputs: dict[str, Any] = field(default_factory=dict)
+    #: the operator commands decided so far (as their events record them)
+    commands: list[dict[str, Any]] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         doc: dict[str, Any] = {"version": CHECKPOINT_VERSION}
@@ -93,7 +104,7 @@ class Checkpoint:
 
     @classmethod
     def from_json(cls, doc: Any, where: Path) -> Checkpoint:
-        if not isinstance(doc, dict) or doc.get("version") != CHECKPOINT_VERSION:
+        if not isinstance(doc, dict) or doc.get("version") not in READABLE_VERSIONS:
             raise ResumeError(f"{where}: not a version-{CHECKPOINT_VERSION} checkpoint")
         if doc.get("sha256") != checksum(doc):
             raise ResumeError(
@@ -101,36 +112,58 @@ class Checkpoint:
                 "it cannot be trusted to resume from"
             )
         try:
-            cp = cls(
-                mission=str(doc["mission"]),
-                mission_sha256=str(doc["mission_sha256"]),
-                backend=str(doc["backend"]),
-                seed=None if doc["seed"] is None else int(doc["seed"]),
-                seq=int(doc["seq"]),
-                reason=str(doc["reason"]),
-                resume_step=int(doc["resume_step"]),
-                resume_attempt=int(doc["resume_attempt"]),
-                state=str(doc["state"]),
-                t_s=float(doc["t_s"]),
-                distance_m=float(doc["distance_m"]),
-                t0_s=float(doc["t0_s"]),
-                entry_odometry_m=float(doc["entry_odometry_m"]),
-                ticks=int(doc["ticks"]),
-                n_steps=int(doc["n_steps"]),
-                resume_started_s=None if doc.get("resume_started_s") is None else float(doc["resume_started_s"]),
-                resumes=[dict(r) for r in doc.get("resumes", [])],
-            )
+            cp = cls(**{name: convert(doc[name]) for name, convert in _REQUIRED.items()},
+                     **{name: convert(doc.get(name)) for name, convert in _OPTIONAL.items()})
         except (KeyError, TypeError, ValueError) as exc:
             raise ResumeError(f"{where}: damaged checkpoint ({type(exc).__name__}: {exc})") from None
-        if cp.resume_step < 0 or cp.resume_attempt < 1 or cp.n_steps < cp.resume_step:
-            raise ResumeError(f"{where}: damaged checkpoint (step {cp.resume_step}, attempt {cp.resume_attempt})")
-        numbers = {"t_s": cp.t_s, "distance_m": cp.distance_m, "t0_s": cp.t0_s, "entry_odometry_m": cp.entry_odometry_m}
-        bad = [k for k, v in numbers.items() if not math.isfinite(v)]
-        if bad or cp.t_s < cp.t0_s or cp.ticks < 0 or cp.seq < 1:
-            raise ResumeError(f"{where}: damaged checkpoint (values {', '.join(bad) or 't_s/ticks/seq'} out of range)")
-        if cp.resume_started_s is not None and not math.isfinite(cp.resume_started_s):
-            raise ResumeError(f"{where}: damaged checkpoint (resume_started_s out of range)")
+        cp.check(where)
         return cp
+
+    def check(self, where: Path) -> None:
+        """ResumeError when a field that parsed is out of its range (a damaged or hand-made checkpoint)."""
+        if self.resume_step < 0 or self.resume_attempt < 1 or self.n_steps < self.resume_step:
+            raise ResumeError(f"{where}: damaged checkpoint (step {self.resume_step}, attempt {self.resume_attempt})")
+        numbers = {"t_s": self.t_s, "distance_m": self.distance_m, "t0_s": self.t0_s,
+                   "entry_odometry_m": self.entry_odometry_m}
+        bad = [k for k, v in numbers.items() if not math.isfinite(v)]
+        if bad or self.t_s < self.t0_s or self.ticks < 0 or self.seq < 1 or self.segment < 0:
+            raise ResumeError(
+                f"{where}: damaged checkpoint (values {', '.join(bad) or 't_s/ticks/seq/segment'} out of range)"
+            )
+        if self.resume_started_s is not None and not math.isfinite(self.resume_started_s):
+            raise ResumeError(f"{where}: damaged checkpoint (resume_started_s out of range)")
+
+
+def _optional_float(value: Any) -> float | None:
+    return None if value is None else float(value)
+
+
+def _dicts(value: Any) -> list[dict[str, Any]]:
+    if value is None:
+        return []
+    if not isinstance(value, list):
+        raise TypeError(f"expected a list, got {type(value).__name__}")
+    return [dict(r) for r in value]
+
+
+def _mapping(value: Any) -> dict[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise TypeError(f"expected a mapping, got {type(value).__name__}")
+    return dict(value)
+
+
+#: the checkpoint's fields and how each is read (a missing required one is a KeyError: damaged)
+_REQUIRED: dict[str, Any] = {
+    "mission": str, "mission_sha256": str, "backend": str, "seed": lambda v: None if v is None else int(v),
+    "seq": int, "reason": str, "resume_step": int, "resume_attempt": int, "state": str, "t_s": float,
+    "distance_m": float, "t0_s": float, "entry_odometry_m": float, "ticks": int, "n_steps": int,
+}
+_OPTIONAL: dict[str, Any] = {
+    "resume_started_s": _optional_float, "resumes": _dicts, "run_id": lambda v: "" if v is None else str(v),
+    "segment": lambda v: 0 if v is None else int(v), "inputs": _mapping, "commands": _dicts,
+}
 
 
 def capture(
@@ -141,6 +174,10 @@ def capture(
     backend: str,
     seed: int | None,
     event: dict[str, Any],
+    run_id: str = "",
+    segment: int = 0,
+    inputs: dict[str, Any] | None = None,
+    commands: list[dict[str, Any]] | None = None,
 ) -> Checkpoint:
     """The checkpoint at a ``checkpoint`` event, from the summary reducer's fold of the run so far."""
     t_s = float(event.get("t_s") or 0.0)
@@ -162,6 +199,10 @@ def capture(
         n_steps=len(reducer.steps),
         resume_started_s=_started(reducer, int(event["resume_step"])),
         resumes=[dict(r) for r in reducer.resumes],
+        run_id=run_id,
+        segment=segment,
+        inputs=dict(inputs or {}),
+        commands=list(commands or []),
     )
 
 
@@ -172,14 +213,27 @@ def _started(reducer: SummaryReducer, step: int) -> float | None:
 class Checkpointer:
     """Observer that writes ``checkpoint.json`` at every ``checkpoint`` event (registered after the reducer)."""
 
-    def __init__(self, run_dir: Path, reducer: SummaryReducer, **identity: Any) -> None:
+    def __init__(self, run_dir: Path, reducer: SummaryReducer, commands: list[dict[str, Any]] | None = None,
+                 **identity: Any) -> None:
         self.run_dir = run_dir
         self.reducer = reducer
         self.identity = identity
+        #: the operator commands decided so far (a resumed run's earlier ones first)
+        self.commands: list[dict[str, Any]] = list(commands or [])
 
     def event(self, record: dict[str, Any]) -> None:
-        if record.get("event") == "checkpoint":
-            write_checkpoint(self.run_dir, capture(self.reducer, event=record, **self.identity))
+        name = record.get("event")
+        if name == "operator_command":
+            self.commands.append(command_record(record))
+        elif name == "checkpoint":
+            write_checkpoint(self.run_dir, capture(self.reducer, event=record, commands=self.commands,
+                                                   **self.identity))
+
+
+def command_record(event: dict[str, Any]) -> dict[str, Any]:
+    """What a checkpoint keeps of an ``operator_command`` event."""
+    return {k: event.get(k) for k in ("t_s", "distance_m", "command", "args", "source", "accepted", "reason",
+                                      "segment")}
 
 
 def checksum(doc: dict[str, Any]) -> str:

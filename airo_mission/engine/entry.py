@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from airo_mission.engine.compiler import BEGIN
+from airo_mission.engine.progress import Progress
 
 __all__ = ["Entry"]
 
@@ -38,3 +39,13 @@ class Entry:
     started_s: dict[int, float] = field(default_factory=dict)
     #: the τ3 filter's output to start from (a re-driven simulation hands its filter on)
     tau3_filtered_nm: float | None = None
+    #: a resumed step's progress (None: entered afresh)
+    progress: Progress | None = None
+    #: the run's id (made once, by its first segment) and this segment's number (0 first, +1 per resume):
+    #: every event record carries both, so readers can refuse mixed runs
+    run_id: str | None = None
+    segment: int = 0
+
+    def stamp(self) -> dict[str, Any]:
+        """The fields every event record of this segment carries."""
+        return {} if self.run_id is None else {"run_id": self.run_id, "segment": self.segment}

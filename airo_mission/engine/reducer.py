@@ -76,6 +76,9 @@ class SummaryReducer:
         self.last_event_t_s: float | None = None
         self.last_event_distance_m: float | None = None
         self.events = 0
+        #: the run's id and the newest segment its records carry (engine/entry.py ``Entry.stamp``)
+        self.run_id: str | None = None
+        self.segment: int | None = None
 
     # ------------------------------------------------------------- observer
     def row(self, row: Any) -> None:
@@ -105,6 +108,10 @@ class SummaryReducer:
         d = _num(e.get("distance_m"))
         if d is not None:
             self.last_event_distance_m = d
+        if isinstance(e.get("run_id"), str):
+            self.run_id = e["run_id"]
+            segment = e.get("segment")
+            self.segment = segment if isinstance(segment, int) and not isinstance(segment, bool) else self.segment
         handler = _HANDLERS.get(name) if isinstance(name, str) else None
         if handler is not None:
             handler(self, e, t)
@@ -141,6 +148,11 @@ class SummaryReducer:
         if isinstance(k, int) and not isinstance(k, bool) and 0 <= k < len(self.steps):
             for i in range(k + 1, len(self.steps)):  # steps after the checkpoint's start again
                 self.steps[i] = StepRecord(self.steps[i].kind)
+            rec = self.steps[k]
+            if e.get("continues") is True:  # the step goes on where it stopped (engine/resume.py): its record stays
+                self.steps[k] = StepRecord(rec.kind, started_s=rec.started_s, detections=list(rec.detections))
+                k = -1
+        if isinstance(k, int) and not isinstance(k, bool) and 0 <= k < len(self.steps):
             rec = self.steps[k]
             kept = rec.detections if e.get("reason") == "retry" and isinstance(attempt, int) else []
             fresh = StepRecord(rec.kind, started_s=rec.started_s if kept or e.get("reason") == "retry" else None)
@@ -260,6 +272,7 @@ class SummaryReducer:
                 "job": self.job,
                 "robot": self.robot,
                 **({"resumes": self.resumes} if self.resumes else {}),
+                **({"run_id": self.run_id, "segment": self.segment} if self.run_id is not None else {}),
                 **live,
             },
         )

@@ -1,31 +1,35 @@
-"""Resuming a run from its checkpoint: what is restored, and how the new frames join the old ones.
+"""Resuming a run from its record: which node, how much of it remains by chainage, where the robot is.
 
-A resumed run goes on in the same run directory. The engine restores the
-steps before the checkpoint's step (results, reasons, attempts, detections)
-and enters the checkpoint's step at the checkpoint's attempt (a step
-interrupted midway starts again from its beginning). The backend is a fresh
-one. A real robot is wherever it stopped and its odometry goes on from there.
-A fresh simulation would start at the pipe's entry and cannot be placed
-mid-pipe, so :func:`airo_mission.engine.session.catch_up` first re-drives it
-silently, with the same mission and seed, to where the checkpoint's step (and
-attempt) begins: the simulated robot resumes at the checkpoint's place with
-the physical state an uninterrupted run has there. Frame times are shifted by
-a constant (:class:`FrameShift`) so that time goes on from the last recorded
-telemetry row; odometry is the backend's own. Files a backend wrote into the run
-directory (a CAN frame log) are kept under a segment name
-(``frames.blf`` → ``frames.part1.blf``) so the resumed backend cannot
-overwrite them. docs/engine.md, "Checkpoint and resume", says what this
-means per backend.
+A resumed run goes on in the same run directory. :func:`resume_plan` reads
+the run's own events (:class:`ResumePlan`): the step the run was stopped in
+(the checkpoint's), its attempt, the phase, how far into that phase the
+robot had got by chainage (and time, for an inspection's dwell) and where
+it stopped. The step then goes on with what remains of it, from where the
+robot is: a straight stopped 8 m into 15 m drives 7 m more; a tbranch
+stopped mid-traverse backs off first and approaches again with the same
+attempt; one stopped in a retry's back-off goes on reversing, its failed
+attempt on record (the retry budget is not refilled).
+
+A real robot is where it stopped and its odometry goes on. A fresh
+simulation starts at the pipe's entry, so
+:func:`airo_mission.engine.catch_up.catch_up` first re-drives it silently,
+segment by segment with the record's operator commands, to the tick the run
+stopped at, and brakes it as the run did: the simulated robot is where the
+stopped run left it (no jump back). Frame times are shifted by a constant
+(:class:`FrameShift`) so that time goes on from the run's last record. Files
+a backend wrote into the run directory (a CAN frame log) are kept under a
+segment name (``frames.blf`` → ``frames.part1.blf``). docs/engine.md,
+"Checkpoint and resume", says what this means per backend.
 """
 
 from __future__ import annotations
 
+import copy
 import json
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from airo_mission.backends.base import Backend, Command, SensorFrame
 from airo_mission.engine.checkpoint import (
     CHECKPOINT_FILE,
     Checkpoint,
@@ -33,13 +37,21 @@ from airo_mission.engine.checkpoint import (
     last_row,
     load_checkpoint,
 )
+from airo_mission.engine.compiler import step_state
+from airo_mission.engine.frame_shift import FrameShift, ShiftedBackend
+from airo_mission.engine.plan import Plan
+from airo_mission.engine.progress import Progress
 from airo_mission.engine.reducer import SummaryReducer
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.telemetry.rows import COLUMNS
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
 
-__all__ = ["FrameShift", "ShiftedBackend", "ResumePoint", "prepare_resume", "set_aside_backend_files", "ENGINE_FILES",
-           "earlier_events", "check_steps_before"]
+__all__ = ["FrameShift", "ShiftedBackend", "ResumePoint", "ResumePlan", "resume_plan", "prepare_resume",
+           "set_aside_backend_files", "ENGINE_FILES", "earlier_events", "check_steps_before", "progress_record",
+           "progress_from_record", "RESUME", "resumed_plan"]
+
+#: The trigger that takes a resumed run from ``idle`` to the step (or phase) it goes on with.
+RESUME = "resume"
 
 #: The engine's own files in a run directory (appended to or rewritten by a resume).
 ENGINE_FILES = frozenset({
@@ -49,60 +61,20 @@ ENGINE_FILES = frozenset({
 })
 
 
-class FrameShift:
-    """A constant offset on ``t_s``, fixed at the first frame after the resume.
+@dataclass
+class ResumePlan:
+    """Which node a resumed run enters, how much of it remains, and where (and at which tick) the run stopped."""
 
-    The first frame lands one period after the last recorded row; every later
-    frame keeps its time from the first, so telemetry time never runs back.
-    """
-
-    __slots__ = ("last_t_s", "period_s", "time_offset_s")
-
-    def __init__(self, last_t_s: float, period_s: float) -> None:
-        self.last_t_s = last_t_s
-        self.period_s = period_s
-        self.time_offset_s: float | None = None
-
-    def apply(self, frame: SensorFrame) -> SensorFrame:
-        if self.time_offset_s is None:
-            self.time_offset_s = self.last_t_s + self.period_s - frame.t_s
-        return replace(frame, t_s=frame.t_s + self.time_offset_s)
-
-
-class ShiftedBackend(Backend):
-    """The resumed run's backend with :class:`FrameShift` applied to every frame it reads.
-
-    Everything else goes to the wrapped backend unchanged (attributes too),
-    so the runner's tick knows nothing of resumes.
-    """
-
-    def __init__(self, inner: Backend, shift: FrameShift) -> None:
-        self.inner = inner
-        self.shift = shift
-        self.period_s = inner.period_s
-        self.simulated_time = inner.simulated_time
-        self.noisy_sensors = inner.noisy_sensors
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.inner, name)
-
-    def open(self) -> None:
-        self.inner.open()
-
-    def read(self) -> SensorFrame:
-        return self.shift.apply(self.inner.read())
-
-    def send(self, command: Command) -> None:
-        self.inner.send(command)
-
-    def safe_stop(self) -> None:
-        self.inner.safe_stop()
-
-    def close(self) -> None:
-        self.inner.close()
-
-    def ground_truth(self) -> dict[str, Any] | None:
-        return self.inner.ground_truth()
+    step: int
+    attempt: int
+    #: how far into the step (None: it is entered afresh, e.g. the run stopped between steps)
+    progress: Progress | None
+    #: the step's ``started_s`` as first recorded (a step that goes on keeps its start)
+    started_s: float | None
+    stopped_t_s: float
+    stopped_distance_m: float
+    #: ticks the run had made when it stopped (the resumed run counts on from here; the re-drive stops here)
+    stopped_ticks: int
 
 
 @dataclass
@@ -115,28 +87,223 @@ class ResumePoint:
     rows: int
     last_t_s: float
     last_odometry_m: float
+    plan: ResumePlan
+    #: the run's earlier records (events.jsonl's complete lines), read once
+    events: list[dict[str, Any]] = field(default_factory=list)
     #: backend files renamed out of the way: (old name, new name)
     set_aside: list[tuple[str, str]] = field(default_factory=list)
 
     @property
     def step(self) -> int:
-        return self.checkpoint.resume_step
+        return self.plan.step
 
     @property
     def attempt(self) -> int:
-        return self.checkpoint.resume_attempt
+        return self.plan.attempt
 
     def record(self) -> dict[str, Any]:
         """This resume, as kept in later checkpoints and the summary's ``resumes`` list."""
+        plan = self.plan
         return {
             "checkpoint": self.checkpoint.seq,
             "step": self.step,
             "attempt": self.attempt,
             "checkpoint_t_s": self.checkpoint.t_s,
             "checkpoint_distance_m": self.checkpoint.distance_m,
-            "stopped_t_s": self.last_t_s,
-            "stopped_distance_m": self.last_odometry_m,
+            "stopped_t_s": plan.stopped_t_s,
+            "stopped_distance_m": plan.stopped_distance_m,
+            "stopped_ticks": plan.stopped_ticks,
+            "progress": progress_record(plan.progress),
+            "continues": plan.progress is not None,
+            "started_s": plan.started_s,
         }
+
+
+def progress_record(progress: Progress | None) -> dict[str, Any] | None:
+    """A Progress as the ``resumed`` event records it (the re-drive of that segment reads it back)."""
+    if progress is None:
+        return None
+    return {"attempt": progress.attempt, "phase": progress.phase, "stopped_phase": progress.stopped_phase,
+            "done_m": progress.done_m, "done_s": progress.done_s, "attempt_ended": progress.attempt_ended,
+            "recorded": sorted(progress.recorded)}
+
+
+def progress_from_record(doc: Any) -> Progress | None:
+    """The Progress a ``resumed`` event recorded (None when it recorded none or something else)."""
+    if not isinstance(doc, dict):
+        return None
+    try:
+        return Progress(
+            attempt=int(doc["attempt"]), phase=None if doc.get("phase") is None else str(doc["phase"]),
+            stopped_phase=None if doc.get("stopped_phase") is None else str(doc["stopped_phase"]),
+            done_m=float(doc.get("done_m") or 0.0), done_s=float(doc.get("done_s") or 0.0),
+            attempt_ended=bool(doc.get("attempt_ended")), recorded=frozenset(map(str, doc.get("recorded") or ())),
+        )
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+def resumed_plan(plan: Plan, step: int, attempt: int, progress: Progress | None) -> Plan:
+    """``plan`` with the trigger RESUME from ``idle`` into the step (its phase, if it goes on in one).
+
+    The step gets its attempt and progress before the first tick; the
+    session's resumed run and the re-drive of an earlier resumed segment
+    both enter through here, so the two behave alike.
+    """
+    out = copy.copy(plan)
+    out.spec = copy.deepcopy(plan.spec)
+    dest = step_state(step)
+    if progress is not None and progress.phase is not None and progress.phase in type(plan.steps[step]).spec.phases:
+        dest = f"{dest}_{progress.phase}"
+    out.spec.transitions.append({"trigger": RESUME, "source": "idle", "dest": dest})
+    plan.steps[step].resume_at(attempt, progress)
+    return out
+
+
+def _int(value: Any) -> int | None:
+    return value if isinstance(value, int) and not isinstance(value, bool) else None
+
+
+def _float(value: Any) -> float | None:
+    return float(value) if isinstance(value, int | float) and not isinstance(value, bool) else None
+
+
+#: the phase a resumed node enters for the phase it was stopped in (none differ: every phase goes on where it
+#: was; a traverse goes on with its trajectory from the joint the brake held, as a pre-empted one finishes it:
+#: backing out with the head in the side opening over-torques the joint). docs/engine.md, "Checkpoint and resume".
+_RESUME_PHASE: dict[str, str] = {}
+#: events of a step that a resumed one must not record twice
+_RECORDED_ONCE = frozenset({"inspection_started", "capture"})
+
+
+class _NodeTracker:
+    """Folds events into where the current node (step and phase) began, by chainage and time.
+
+    A ``resumed`` event carries the progress its segment started with; the
+    node it continues then counts on from it (a run stopped twice in the same
+    straight adds both parts).
+    """
+
+    def __init__(self) -> None:
+        self.step: int | None = None
+        self.attempt = 1
+        self.attempt_ended = False
+        self.phase: str | None = None
+        self.anchor_m = 0.0
+        self.anchor_s = 0.0
+        self.base_m = 0.0
+        self.base_s = 0.0
+        self.started_s: float | None = None
+        self.recorded: set[str] = set()
+        #: once-only events since the last step boundary (an inspection's come before its step_entered)
+        self.pending: set[str] = set()
+        self.carry: Progress | None = None
+        self.carry_stopped: str | None = None
+        self.stopped_phase: str | None = None
+        #: when the current traverse began (a settle's attempt timeout counts from the trigger)
+        self.trigger_s: float | None = None
+
+    def event(self, e: dict[str, Any]) -> None:
+        name, t, d = e.get("event"), _float(e.get("t_s")), _float(e.get("distance_m"))
+        step = _int(e.get("step"))
+        if name == "resumed":
+            self.carry = progress_from_record(e.get("progress"))
+            return
+        if name == "step_entered" and step is not None:
+            self._enter_step(e, step, t, d)
+        elif name == "phase_entered" and step is not None and step == self.step:
+            self._enter_phase(str(e.get("phase")), t, d)
+        elif name == "attempt_started" and step == self.step:
+            self.attempt, self.attempt_ended = _int(e.get("attempt")) or self.attempt, False
+        elif name == "attempt_ended" and step == self.step:
+            self.attempt_ended = True
+        elif name == "step_ended":
+            self.pending = set()
+            if step == self.step and e.get("result") in ("completed", "skipped"):
+                self.step = None
+        elif name in _RECORDED_ONCE:
+            self.pending.add(str(name))
+            self.recorded.add(str(name))
+
+    def _enter_step(self, e: dict[str, Any], step: int, t: float | None, d: float | None) -> None:
+        carry = self.carry if self.carry is not None and step == self.step else None
+        self.step, self.phase = step, None
+        self.started_s = _float(e.get("started_s"))
+        self.attempt, self.attempt_ended = _int(e.get("attempt")) or 1, False
+        if carry is None:
+            self.recorded = set(self.pending)
+        self.pending = set()
+        self.carry = carry
+        self._anchor(t, d, carry if carry is not None and carry.phase is None else None)
+
+    def _enter_phase(self, phase: str, t: float | None, d: float | None) -> None:
+        carry = self.carry if self.carry is not None and self.carry.phase == phase else None
+        self.phase = phase
+        self._anchor(t, d, carry)
+        self.carry = None
+        if phase == "traverse" and carry is None:
+            self.trigger_s = t
+        elif phase == "settle" and carry is None and self.trigger_s is not None and t is not None:
+            self.base_s = t - self.trigger_s  # a settle's time counts from the trigger
+
+    def _anchor(self, t: float | None, d: float | None, carry: Progress | None) -> None:
+        self.anchor_m = d if d is not None else 0.0
+        self.anchor_s = t if t is not None else 0.0
+        self.base_m = carry.done_m if carry is not None else 0.0
+        self.base_s = carry.done_s if carry is not None else 0.0
+        self.stopped_phase = carry.stopped_phase if carry is not None else None
+        if carry is not None:
+            self.recorded |= carry.recorded
+            self.attempt_ended = carry.attempt_ended
+
+    def progress(self, stopped_t_s: float, stopped_m: float) -> Progress:
+        """How far the current node had got at the stop (``done_m`` along the phase's direction)."""
+        phase = self.phase
+        sign = -1.0 if phase == "backoff" else 1.0
+        stopped_phase = self.stopped_phase or phase
+        resume_phase = _RESUME_PHASE.get(phase or "", phase)
+        if resume_phase != phase:  # into the settle: none of it driven yet, the time since the trigger goes on
+            return Progress(self.attempt, resume_phase, stopped_phase, 0.0, self.base_s + stopped_t_s - self.anchor_s,
+                            False, frozenset(self.recorded))
+        return Progress(
+            attempt=self.attempt, phase=phase, stopped_phase=stopped_phase,
+            done_m=max(0.0, self.base_m + sign * (stopped_m - self.anchor_m)),
+            done_s=max(0.0, self.base_s + stopped_t_s - self.anchor_s),
+            attempt_ended=self.attempt_ended, recorded=frozenset(self.recorded),
+        )
+
+
+def resume_plan(
+    events: list[dict[str, Any]], cp: Checkpoint, *, rows: int, last_row: tuple[float, float] | None, period_s: float
+) -> ResumePlan:
+    """The plan for resuming after ``events`` (the run's record so far) at checkpoint ``cp``.
+
+    Where the run stopped is the latest of its last telemetry row and its
+    last event (either file may have lost a tail); the ticks it had made are
+    ``run_ended``'s count, or what the rows and the time since the start
+    imply (a SIGKILL leaves no ``run_ended``).
+    """
+    tracker = _NodeTracker()
+    t_s, d_m = (last_row if last_row is not None else (cp.t_s, cp.distance_m))
+    ended: int | None = None  # run_ended's tick count in the last segment
+    for e in events:
+        tracker.event(e)
+        et, ed = _float(e.get("t_s")), _float(e.get("distance_m"))
+        if et is not None and et >= t_s and ed is not None:
+            t_s, d_m = et, ed
+        if e.get("event") == "run_ended":
+            ended = _int(e.get("ticks"))
+        elif e.get("event") == "resumed":
+            ended = None
+    if ended is not None:
+        ticks = max(ended, rows)
+    else:  # killed: the rows written, or as many periods as its last record is after the start
+        ticks = max(rows, cp.ticks, int(round((t_s - cp.t0_s) / period_s)) + 1 if period_s > 0 else 0)
+    k = cp.resume_step
+    if tracker.step != k:  # stopped between steps: the checkpoint's step begins afresh
+        return ResumePlan(k, cp.resume_attempt, None, None, t_s, d_m, ticks)
+    progress = tracker.progress(t_s, d_m)
+    return ResumePlan(k, progress.attempt, progress, tracker.started_s, t_s, d_m, ticks)
 
 
 def _check_columns(run_dir: Path) -> None:
@@ -154,17 +321,16 @@ def _check_columns(run_dir: Path) -> None:
         )
 
 
-def prepare_resume(run_dir: Path, loaded: LoadedMission) -> ResumePoint:
-    """Load and check the checkpoint (ResumeError on any problem); nothing is changed on disk yet."""
+def prepare_resume(run_dir: Path, loaded: LoadedMission, period_s: float = 0.05) -> ResumePoint:
+    """Load and check the checkpoint, plan the resume (ResumeError on any problem); nothing is changed on disk yet."""
     run_dir = Path(run_dir)
     cp = load_checkpoint(run_dir, loaded)
     _check_columns(run_dir)
     tail = last_row(run_dir)
-    if tail is None:
-        rows, last_t, last_odo = 0, cp.t_s, cp.distance_m
-    else:
-        rows, last_t, last_odo = tail
-    return ResumePoint(run_dir, cp, rows, last_t, last_odo)
+    rows = 0 if tail is None else tail[0]
+    events = earlier_events(run_dir)
+    plan = resume_plan(events, cp, rows=rows, last_row=None if tail is None else tail[1:], period_s=period_s)
+    return ResumePoint(run_dir, cp, rows, plan.stopped_t_s, plan.stopped_distance_m, plan, events)
 
 
 def set_aside_backend_files(point: ResumePoint) -> list[tuple[str, str]]:

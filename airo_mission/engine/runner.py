@@ -71,6 +71,7 @@ class Runner(Operated, Stopping):
         self.stop = stop or StopRequest()
         self._timeout_s = mission.safety.mission_timeout_s  # read every tick: one attribute, not three
         self.entry = entry or Entry()
+        self._stamp = self.entry.stamp()  # run_id and segment on every event record
         self.steps = plan.steps
         self.state = RunState(tick=self.entry.tick, checkpoint_seq=self.entry.checkpoint_seq)
         self._event_sinks: list[Callable[[dict[str, Any]], None]] = []
@@ -106,7 +107,8 @@ class Runner(Operated, Stopping):
     # ------------------------------------------------------------- events
     def _emit(self, name: str, data: dict[str, Any]) -> None:
         """One event at this tick's time and place, JSON-safe, to every observer."""
-        record = json_safe({"t_s": self.ctx.t_s, "distance_m": self.ctx.odometry_m, "event": name, **data})
+        record = json_safe({"t_s": self.ctx.t_s, "distance_m": self.ctx.odometry_m, "event": name, **data,
+                            **self._stamp})
         for sink in self._event_sinks:
             try:
                 sink(record)
@@ -329,6 +331,9 @@ class Runner(Operated, Stopping):
                 self._checkpoint("step_completed", index + 1, 1)
         elif step.attempt > attempt_before:
             self._checkpoint("retry", index, step.attempt)
+        elif st.phase is not None and st.phase == type(step).spec.retry_phase:
+            # the failed attempt is on record before the back-off moves: a stop there cannot refill the budget
+            self._checkpoint("backoff", index, step.attempt)
 
     def _finish_from_state(self) -> None:
         st = self.state

@@ -21,8 +21,8 @@ watch (``subscribe``) or steer a run. A session
 
 from __future__ import annotations
 
-import copy
 import time
+import uuid
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
@@ -34,7 +34,6 @@ from airo_mission.backends.base import Backend, BackendContext
 from airo_mission.engine.catch_up import catch_up
 from airo_mission.engine.checkpoint import Checkpointer, ResumeError
 from airo_mission.engine.clock import Clock, WallClock, utc_now
-from airo_mission.engine.compiler import step_state
 from airo_mission.engine.entry import Entry
 from airo_mission.engine.observers import RECENT_ROWS, EventsOnly, RowsInto
 from airo_mission.engine.operator import CommandQueue, CommandResult, parse_command
@@ -43,12 +42,13 @@ from airo_mission.engine.plan import Plan, make_plan
 from airo_mission.engine.reducer import SummaryReducer
 from airo_mission.engine.result import RunResult
 from airo_mission.engine.resume import (
+    RESUME,
     FrameShift,
     ResumePoint,
     ShiftedBackend,
     check_steps_before,
-    earlier_events,
     prepare_resume,
+    resumed_plan,
     set_aside_backend_files,
 )
 from airo_mission.engine.runner import Runner
@@ -63,9 +63,6 @@ from airo_mission.telemetry.recorder import Recorder
 from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
 
 __all__ = ["execute", "backend_options", "Session", "RunResult", "RESUME"]
-
-#: The trigger that takes a resumed run from ``idle`` to the checkpoint's step.
-RESUME = "resume"
 
 
 def backend_options(loaded: LoadedMission, name: str, registry: Registry | None = None) -> Any:
@@ -146,10 +143,14 @@ class Session:
     ) -> None:
         """Resume point, backend name and seed, run directory, backend: checked before anything is written."""
         self.point: ResumePoint | None = None
+        #: the run's id (a resumed run keeps its first segment's) and this segment's number
+        self.run_id, self.segment = uuid.uuid4().hex, 0
         if resume is not None:
             assert self.claim is not None
             self.point = prepare_resume(self.claim.path, loaded)
             seed = self.point.checkpoint.seed if seed is None else seed
+            self.run_id = self.point.checkpoint.run_id or self.run_id
+            self.segment = len(self.point.checkpoint.resumes) + 1
         self.backend_name = backend_name or loaded.mission.backend.name
         #: what the run record calls the backend (its registry name, or e.g. ``can-emulated``)
         self.backend_label = backend_label or self.backend_name
@@ -211,13 +212,10 @@ class Session:
     def _entry(self) -> tuple[Entry, Plan]:
         point = self.point
         if point is None:
-            return Entry(run_started=self._run_started()), self.plan
-        cp = point.checkpoint
-        plan = copy.copy(self.plan)
-        plan.spec = copy.deepcopy(self.plan.spec)
-        plan.spec.transitions.append({"trigger": RESUME, "source": "idle", "dest": step_state(cp.resume_step)})
-        self.plan.steps[cp.resume_step].resume_at(cp.resume_attempt)
-        started = cp.resume_started_s
+            return Entry(run_started=self._run_started(), run_id=self.run_id, segment=self.segment), self.plan
+        cp, rp = point.checkpoint, point.plan
+        plan = resumed_plan(self.plan, rp.step, rp.attempt, rp.progress)
+        started = rp.started_s if rp.progress is not None else cp.resume_started_s
         shift = FrameShift(point.last_t_s, float(getattr(self.backend, "period_s", 0.05)))
         self.backend = ShiftedBackend(self.backend, shift)
 
@@ -235,17 +233,22 @@ class Session:
                 "set_aside": [list(p) for p in point.set_aside],
             }
 
+        goes_on = rp.progress is not None or cp.reason == "retry"
+        where = f" ({rp.progress.phase or 'step'} {rp.progress.done_m:.3f} m in)" if rp.progress is not None else ""
         entry = Entry(
             trigger=RESUME,
-            reason=f"resumed from checkpoint {cp.seq} at step {cp.resume_step}, attempt {cp.resume_attempt}",
+            reason=f"resumed from checkpoint {cp.seq} at step {rp.step}, attempt {rp.attempt}{where}",
             event="resumed",
             event_data=resumed,
             t0_s=cp.t0_s,
             entry_odometry_m=cp.entry_odometry_m,
-            tick=point.rows,
+            tick=rp.stopped_ticks,
             checkpoint_seq=cp.seq,
-            checkpoint=("resumed", cp.resume_step, cp.resume_attempt),
-            started_s={cp.resume_step: started} if cp.reason == "retry" and started is not None else {},
+            checkpoint=("resumed", rp.step, rp.attempt),
+            started_s={rp.step: started} if goes_on and started is not None else {},
+            progress=rp.progress,
+            run_id=self.run_id,
+            segment=self.segment,
         )
         return entry, plan
 
@@ -253,7 +256,7 @@ class Session:
         """The runner, with every observer registered (a resume is prepared and caught up here)."""
         point = self.point
         if point is not None:
-            self.earlier_events = earlier_events(point.run_dir)
+            self.earlier_events = point.events
             for record in self.earlier_events:
                 self.reducer.event(record)
             check_steps_before(self.reducer, point)
@@ -273,6 +276,8 @@ class Session:
                     mission_sha256=self.loaded.sha256,
                     backend=self.backend_label,
                     seed=self.seed,
+                    run_id=self.run_id,
+                    segment=self.segment,
                 )
             )
         self.recorder = Recorder(self.run_dir, append=point is not None)

@@ -163,7 +163,9 @@ class SimBackend(Backend):
         t0 = self._t
         fw.check_watchdog(t0)
         mode = fw.mode
-        if mode != self._prev_mode:
+        if mode != self._prev_mode and not (mode == Mode.BRAKE and self._prev_mode == Mode.ANGLE):
+            # braked mid-traverse, the joint is held where it is: the traverse waits (a resumed run goes on
+            # with its trajectory) and only another mode after the brake ends it (engine/resume.py)
             if mode == Mode.ANGLE:
                 plant.on_angle_mode(t0, plant.displacement_m)
             elif self._prev_mode == Mode.ANGLE:

@@ -23,6 +23,7 @@ from pydantic import BaseModel
 
 from airo_mission.backends.base import Command, SensorFrame
 from airo_mission.engine.context import MissionContext, TickContext
+from airo_mission.engine.progress import Progress
 from airo_mission.engine.status import Outcome, Status
 
 __all__ = ["StepBehaviour", "StepSpec", "ProgressWatch", "PROGRESS_MIN_M", "PROGRESS_WINDOW_S"]
@@ -75,6 +76,8 @@ class StepBehaviour:
         self.attempt = 0
         #: a resumed run enters the step at this attempt (set before the first tick)
         self._resume_attempt: int | None = None
+        #: how far a resumed run's step had got (read once by the step kinds that go on from there)
+        self.progress: Progress | None = None
 
     # -- lifecycle -------------------------------------------------------------
     def enter(self, ctx: TickContext) -> None:
@@ -82,6 +85,9 @@ class StepBehaviour:
         self.outcome = None
         self.phase = None
         attempt, self._resume_attempt = self._resume_attempt or 1, None
+        if self.progress is not None and self.progress.attempt_ended:
+            self.attempt = attempt  # the record ended this attempt already (a retry's back-off goes on)
+            return
         self.start_attempt(attempt, ctx)
 
     def enter_phase(self, phase: str, ctx: TickContext) -> None:
@@ -113,9 +119,18 @@ class StepBehaviour:
             if isinstance(value, ProgressWatch):
                 value.shift(dt_s)
 
-    def resume_at(self, attempt: int) -> None:
-        """A resumed run enters this step at ``attempt`` (called before the first tick)."""
+    def resume_at(self, attempt: int, progress: Progress | None = None) -> None:
+        """A resumed run enters this step at ``attempt``, ``progress`` into it (called before the first tick)."""
         self._resume_attempt = attempt
+        self.progress = progress
+
+    def take_progress(self, phase: str | None = None) -> Progress | None:
+        """The resumed progress if it is for ``phase`` (None: the plain step), once; later entries start afresh."""
+        p = self.progress
+        if p is None or p.phase != phase:
+            return None
+        self.progress = None
+        return p
 
     def ending(self, outcome: Outcome) -> tuple[str, str, bool]:
         """How the step ends with ``outcome``: (result, reason, retries exhausted)."""

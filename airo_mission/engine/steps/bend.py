@@ -78,7 +78,8 @@ class BendBehaviour(StepBehaviour):
     def enter_phase(self, phase: str, ctx: TickContext) -> None:
         super().enter_phase(phase, ctx)
         self.phase_start_s = ctx.t_s
-        self.start_m = ctx.odometry_m
+        resumed = self.take_progress(phase)  # a resumed drive goes on with what remains of the arc
+        self.start_m = ctx.odometry_m - (resumed.done_m if resumed is not None else 0.0)
         self.watch.reset(ctx.t_s, ctx.odometry_m, 1.0)
 
     def update(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:

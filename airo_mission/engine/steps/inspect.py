@@ -61,12 +61,16 @@ class InspectBehaviour(StepBehaviour):
     def enter(self, ctx: TickContext) -> None:
         super().enter(ctx)
         p = self.params
-        ctx.event("inspection_started", label=p.label, dwell_s=p.dwell_s,
-                  **{k: v for k, v in (("code", p.code), ("note", p.note)) if v is not None})
+        # a resumed stop dwells what remains; what the record holds of it already is not done again
+        resumed = self.take_progress()
+        done = resumed.recorded if resumed is not None else frozenset()
+        if "inspection_started" not in done:
+            ctx.event("inspection_started", label=p.label, dwell_s=p.dwell_s,
+                      **{k: v for k, v in (("code", p.code), ("note", p.note)) if v is not None})
         self._result, self._thread = None, None
-        if self.capturer is not None:
+        if self.capturer is not None and "capture" not in done:
             self._start_capture(ctx)
-        self.start_s = ctx.t_s
+        self.start_s = ctx.t_s - (resumed.done_s if resumed is not None else 0.0)
 
     def _start_capture(self, ctx: TickContext) -> None:
         assert self.capturer is not None

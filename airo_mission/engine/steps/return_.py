@@ -51,8 +51,9 @@ class ReturnBehaviour(StepBehaviour):
 
     def enter(self, ctx: TickContext) -> None:
         super().enter(ctx)
+        resumed = self.take_progress()  # done_m: metres already reversed before the run was stopped
         if self.params.distance_m is not None:
-            target = ctx.odometry_m - self.params.distance_m
+            target = ctx.odometry_m + (resumed.done_m if resumed is not None else 0.0) - self.params.distance_m
         else:
             target = ctx.entry_odometry_m
         self.drive.start(target, ctx)

@@ -31,7 +31,8 @@ class StraightBehaviour(StepBehaviour):
 
     def enter(self, ctx: TickContext) -> None:
         super().enter(ctx)
-        self.start_m = ctx.odometry_m
+        resumed = self.take_progress()  # a resumed run drives what remains: 8 m of 15 m done → 7 m more
+        self.start_m = ctx.odometry_m - (resumed.done_m if resumed is not None else 0.0)
         self.watch.reset(ctx.t_s, ctx.odometry_m, 1.0)
 
     def update(self, frame: SensorFrame, ctx: TickContext) -> tuple[Status, Command]:

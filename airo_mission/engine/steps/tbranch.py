@@ -186,6 +186,8 @@ class TBranchBehaviour(StepBehaviour):
     def enter_phase(self, phase: str, ctx: TickContext) -> None:
         previous = self.phase
         super().enter_phase(phase, ctx)
+        resumed = self.take_progress(phase)  # a resumed run goes on in this phase, done_m into it
+        done_m = resumed.done_m if resumed is not None else 0.0
         t, odo = ctx.t_s, ctx.odometry_m
         if phase == "approach":
             if previous == "backoff":
@@ -205,7 +207,7 @@ class TBranchBehaviour(StepBehaviour):
             self.omega_rad_s = attempt_value(
                 self.policy, "omega_rad_s", self.attempt, self.params.trajectory.omega_rad_s
             )
-            self.arm_m = odo
+            self.arm_m = odo - done_m
             # where this approach gives up, fixed per attempt: with a pipe map search_m past the edge the map
             # expects (every retry searches the same junction), without one search_m from arming
             edge = self._approach_edge_m = self._edge_m(ctx)
@@ -215,33 +217,33 @@ class TBranchBehaviour(StepBehaviour):
             self.armed = False
             if self.window is None or odo >= self.window.start_m:
                 self._arm(ctx, params)
-        elif phase == "traverse":
-            self.trigger_s = t
+        elif phase == "traverse":  # resumed: the trajectory goes on from the joint held where it stopped
+            self.trigger_s = t - (resumed.done_s if resumed is not None else 0.0)
+            if resumed is not None:
+                self.omega_rad_s = attempt_value(self.policy, "omega_rad_s", self.attempt, self.omega_rad_s)
             self.duration_s = trajectory_duration_s(self.omega_rad_s, self.params.trajectory.periods)
             self._tracking_bad_since = None
             self.watch.reset(t, odo, 1.0)
         elif phase == "settle":
-            self.start_m = odo
+            self.start_m = odo - done_m
+            if resumed is not None:  # the attempt timeout counts from the trigger
+                self.trigger_s = t - resumed.done_s
             self.watch.reset(t, odo, 1.0)
         elif phase == "backoff":
             backoff_m = attempt_value(self.policy, "backoff_m", self.attempt, self.policy.backoff_m)
-            self.end_attempt(ctx, False)
-            self._backoff_from_m = odo
-            self.backoff_target_m = odo - backoff_m
+            if resumed is None:  # a resumed back-off goes on to the same target: its failure is on record
+                self.end_attempt(ctx, False)
+            self._backoff_from_m = odo + done_m
+            self.backoff_target_m = self._backoff_from_m - backoff_m
             edge = self._edge_m(ctx)
             if edge is not None:  # always back to before the same junction, whatever the back-off
                 self.backoff_target_m = min(self.backoff_target_m, edge - REAPPROACH_M - odometry_tolerance_m(edge))
             self.watch.reset(t, odo, -1.0)
             if self.detector is not None:
                 self.detector.reset()
-            ctx.event(
-                "retry",
-                step=self.index,
-                failed_attempt=self.attempt,
-                next_attempt=self.attempt + 1,
-                backoff_m=backoff_m,
-                reason=self.last_failure,
-            )
+            if resumed is None:  # no second retry for one failure: the budget is not refilled
+                ctx.event("retry", step=self.index, failed_attempt=self.attempt, next_attempt=self.attempt + 1,
+                          backoff_m=backoff_m, reason=self.last_failure)
         if phase != "approach":
             ctx.delta_psi2_deg = ctx.detector_statistic = math.nan
 
@@ -315,14 +317,8 @@ class TBranchBehaviour(StepBehaviour):
         ctx.delta_psi2_deg = getattr(self.detector, "delta_psi2_deg", math.nan)
         ctx.detector_statistic = getattr(self.detector, "statistic", math.nan)
         if detection is not None:
-            ctx.event(
-                "detection",
-                step=self.index,
-                attempt=self.attempt,
-                detector=detection.detector,
-                statistic=detection.statistic,
-                delta_psi2_deg=detection.delta_psi2_deg,
-            )
+            ctx.event("detection", step=self.index, attempt=self.attempt, detector=detection.detector,
+                      statistic=detection.statistic, delta_psi2_deg=detection.delta_psi2_deg)
             reason = f"{detection.detector}: statistic {detection.statistic:.3f} at {odo:.3f} m"
             return self.succeed("junction_detected", reason), command
         window_end = self._search_end_m  # set on entering the approach
