@@ -24,6 +24,11 @@ from airo_mission.calibration.settings import (
     apply_settings,
     settings_from_args,
 )
+from airo_mission.commands.resume_inputs import (
+    apply_recorded,
+    command_overrides,
+    recorded_overrides,
+)
 from airo_mission.engine.clock import WallClock
 from airo_mission.engine.operator_script import load_operator_script
 from airo_mission.engine.session import RunResult, Session
@@ -183,6 +188,10 @@ def run_mission_command(
         return EXIT_INVALID
     if prepare is not None:
         loaded = prepare(loaded)
+    overrides = command_overrides(args)
+    if resume is not None and not overrides:  # the first segment's own settings again (commands/resume_inputs.py)
+        overrides = recorded_overrides(resume)
+        loaded, detector_override = apply_recorded(loaded, overrides)
     backend: Backend | None = None
     outputs = LiveOutputs.prepare(args, loaded.mission.name)  # --console/--foxglove bound before any run file
     claim: RunDirClaim | None = None
@@ -196,7 +205,7 @@ def run_mission_command(
         session = Session(
             loaded, backend_name=backend_name, backend=backend, out_dir=args.out, seed=seed, stop=stop,
             resume=resume, detector_override=detector_override, operator_script=script, run_dir_claim=claim,
-            operator=operator, backend_label=backend_label,
+            operator=operator, backend_label=backend_label, overrides=overrides,
             clock=WallClock() if getattr(args, "realtime", False) else None,
         )
         outputs.attach(session)

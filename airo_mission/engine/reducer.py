@@ -78,6 +78,8 @@ class SummaryReducer:
         self.events = 0
         #: the run's id and the newest segment its records carry (engine/entry.py ``Entry.stamp``)
         self.run_id: str | None = None
+        #: the run's resolved inputs as its run_started recorded them (engine/identity.py)
+        self.inputs: dict[str, Any] | None = None
         self.segment: int | None = None
 
     # ------------------------------------------------------------- observer
@@ -131,6 +133,7 @@ class SummaryReducer:
         self.started_utc = e.get("started_utc") if isinstance(e.get("started_utc"), str) else None
         self.software_version = e.get("software_version") if isinstance(e.get("software_version"), str) else None
         self.job = e.get("job") if isinstance(e.get("job"), dict) else None
+        self.inputs = e.get("inputs") if isinstance(e.get("inputs"), dict) else None
         self.robot = e.get("robot") if isinstance(e.get("robot"), dict) else None
         kinds = e.get("steps")
         self.steps = [StepRecord(str(k)) for k in kinds] if isinstance(kinds, list) else []
@@ -273,6 +276,7 @@ class SummaryReducer:
                 "robot": self.robot,
                 **({"resumes": self.resumes} if self.resumes else {}),
                 **({"run_id": self.run_id, "segment": self.segment} if self.run_id is not None else {}),
+                **({"inputs": self.inputs} if self.inputs is not None else {}),
                 **live,
             },
         )

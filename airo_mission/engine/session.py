@@ -21,6 +21,7 @@ watch (``subscribe``) or steer a run. A session
 
 from __future__ import annotations
 
+import hashlib
 import time
 import uuid
 from collections import deque
@@ -32,9 +33,10 @@ from typing import Any
 from airo_mission import __version__
 from airo_mission.backends.base import Backend, BackendContext
 from airo_mission.engine.catch_up import catch_up
-from airo_mission.engine.checkpoint import Checkpointer, ResumeError
+from airo_mission.engine.checkpoint import Checkpointer, ResumeError, command_record
 from airo_mission.engine.clock import Clock, WallClock, utc_now
 from airo_mission.engine.entry import Entry
+from airo_mission.engine.identity import differences, run_inputs
 from airo_mission.engine.observers import RECENT_ROWS, EventsOnly, RowsInto
 from airo_mission.engine.operator import CommandQueue, CommandResult, parse_command
 from airo_mission.engine.operator_script import OperatorScript
@@ -60,6 +62,7 @@ from airo_mission.registry import BACKENDS, Registry
 from airo_mission.telemetry.mcap_log import McapLog
 from airo_mission.telemetry.observations import observation_rows, save_observations
 from airo_mission.telemetry.recorder import Recorder
+from airo_mission.telemetry.run_dir import MISSION_FILE
 from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
 
 __all__ = ["execute", "backend_options", "Session", "RunResult", "RESUME"]
@@ -95,9 +98,12 @@ class Session:
         run_dir_claim: RunDirClaim | None = None,
         operator: str | None = None,
         backend_label: str | None = None,
+        overrides: dict[str, Any] | None = None,
     ) -> None:
         self.loaded = loaded
         self.detector_override = detector_override
+        #: the run's resolved inputs (engine/identity.py): recorded, and a resume must match them
+        self.inputs = run_inputs(loaded, detector_override=detector_override, overrides=overrides)
         self.backends = backends or Registry(BACKENDS, "backend")
         self.plan = make_plan(
             loaded, detector_override=detector_override, steps_registry=steps, detectors_registry=detectors
@@ -151,6 +157,12 @@ class Session:
             seed = self.point.checkpoint.seed if seed is None else seed
             self.run_id = self.point.checkpoint.run_id or self.run_id
             self.segment = len(self.point.checkpoint.resumes) + 1
+            changed = differences(self.point.checkpoint.inputs, self.inputs)
+            if changed:
+                raise ResumeError(
+                    f"--resume {self.point.run_dir}: not the inputs the run was made with: {'; '.join(changed)}; "
+                    "resume with the same files and no other overrides (the run's own are used again)"
+                )
         self.backend_name = backend_name or loaded.mission.backend.name
         #: what the run record calls the backend (its registry name, or e.g. ``can-emulated``)
         self.backend_label = backend_label or self.backend_name
@@ -201,6 +213,7 @@ class Session:
             "state": "idle",
             "backend": self.backend_label,
             "mission_sha256": self.loaded.sha256,
+            "inputs": self.inputs,
             "steps": list(self.plan.kinds),
             "started_utc": utc_now(),
             "software_version": __version__,
@@ -278,11 +291,13 @@ class Session:
                     seed=self.seed,
                     run_id=self.run_id,
                     segment=self.segment,
+                    inputs=self.inputs,
+                    commands=[command_record(e) for e in self.earlier_events if e.get("event") == "operator_command"],
                 )
             )
         self.recorder = Recorder(self.run_dir, append=point is not None)
         if point is None:
-            self.recorder.write_mission(self.loaded.text)
+            self._write_mission_copy()
         observers.append(self.recorder)
         if self.run_dir is not None:  # run.mcap beside the CSV, in crash-safe chunks (telemetry/mcap_log.py)
             realtime = isinstance(self.clock, WallClock) if self.clock is not None else not self.backend.simulated_time
@@ -299,6 +314,19 @@ class Session:
                              commands=self.commands, script=self.operator_script)
         ctx.realtime = isinstance(self.runner.clock, WallClock)
         return self.runner
+
+    def _write_mission_copy(self) -> None:
+        """``mission.yaml``: the file's own bytes (a BOM or CRLF kept, so its hash is the recorded one)."""
+        assert self.recorder is not None
+        raw: bytes | None = None
+        try:
+            raw = Path(self.loaded.path).read_bytes()
+        except OSError:
+            raw = None
+        if self.run_dir is None or raw is None or hashlib.sha256(raw).hexdigest() != self.loaded.sha256:
+            self.recorder.write_mission(self.loaded.text)  # a mission given as text, or a file changed since
+            return
+        (self.run_dir / MISSION_FILE).write_bytes(raw)
 
     # ------------------------------------------------------------- running
     def summary(self) -> dict[str, Any]:
