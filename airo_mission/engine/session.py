@@ -35,7 +35,7 @@ from airo_mission.backends.base import Backend, BackendContext
 from airo_mission.engine.catch_up import catch_up
 from airo_mission.engine.checkpoint import Checkpointer, ResumeError, command_record
 from airo_mission.engine.clock import Clock, WallClock, utc_now
-from airo_mission.engine.entry import Entry
+from airo_mission.engine.entry import Entry, resumed_entry
 from airo_mission.engine.identity import differences, run_inputs
 from airo_mission.engine.observers import RECENT_ROWS, EventsOnly, RowsInto
 from airo_mission.engine.operator import CommandQueue, CommandResult, parse_command
@@ -45,12 +45,9 @@ from airo_mission.engine.reducer import SummaryReducer
 from airo_mission.engine.result import RunResult
 from airo_mission.engine.resume import (
     RESUME,
-    FrameShift,
     ResumePoint,
-    ShiftedBackend,
     check_steps_before,
     prepare_resume,
-    resumed_plan,
     set_aside_backend_files,
 )
 from airo_mission.engine.runner import Runner
@@ -226,43 +223,8 @@ class Session:
         point = self.point
         if point is None:
             return Entry(run_started=self._run_started(), run_id=self.run_id, segment=self.segment), self.plan
-        cp, rp = point.checkpoint, point.plan
-        plan = resumed_plan(self.plan, rp.step, rp.attempt, rp.progress)
-        started = rp.started_s if rp.progress is not None else cp.resume_started_s
-        shift = FrameShift(point.last_t_s, float(getattr(self.backend, "period_s", 0.05)))
-        self.backend = ShiftedBackend(self.backend, shift)
-
-        def resumed() -> dict[str, Any]:
-            return {
-                "mission": self.loaded.mission.name,
-                "seed": self.seed,
-                **point.record(),
-                "t0_s": cp.t0_s,
-                "entry_odometry_m": cp.entry_odometry_m,
-                "rows": point.rows,
-                "reason": cp.reason,
-                "time_offset_s": shift.time_offset_s if shift.time_offset_s is not None else 0.0,
-                "caught_up": self.backend.simulated_time,
-                "set_aside": [list(p) for p in point.set_aside],
-            }
-
-        goes_on = rp.progress is not None or cp.reason == "retry"
-        where = f" ({rp.progress.phase or 'step'} {rp.progress.done_m:.3f} m in)" if rp.progress is not None else ""
-        entry = Entry(
-            trigger=RESUME,
-            reason=f"resumed from checkpoint {cp.seq} at step {rp.step}, attempt {rp.attempt}{where}",
-            event="resumed",
-            event_data=resumed,
-            t0_s=cp.t0_s,
-            entry_odometry_m=cp.entry_odometry_m,
-            tick=rp.stopped_ticks,
-            checkpoint_seq=cp.seq,
-            checkpoint=("resumed", rp.step, rp.attempt),
-            started_s={rp.step: started} if goes_on and started is not None else {},
-            progress=rp.progress,
-            run_id=self.run_id,
-            segment=self.segment,
-        )
+        entry, plan, self.backend = resumed_entry(point, self.plan, self.backend, mission=self.loaded.mission.name,
+                                                  seed=self.seed, run_id=self.run_id, segment=self.segment)
         return entry, plan
 
     def build(self) -> Runner:
