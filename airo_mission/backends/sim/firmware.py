@@ -34,7 +34,7 @@ from airo_mission.control.pid import PIController, PIDController, psi1_error_deg
 from airo_mission.robot.params import RobotParams
 from airo_mission.robot.sensing import psi2_for
 
-__all__ = ["FirmwareGains", "JointFirmware", "WATCHDOG_S", "FIRMWARE_RATE_HZ"]
+__all__ = ["FirmwareGains", "JointFirmware", "firmware_gains", "WATCHDOG_S", "FIRMWARE_RATE_HZ"]
 
 WATCHDOG_S = 0.2
 #: the modes in which the wheels and the joint loops run (a module tuple: read every tick and firmware step)
@@ -54,12 +54,35 @@ class FirmwareGains:
     angle_kd: float = 0.0
 
 
+def firmware_gains(robot: RobotParams) -> FirmwareGains:
+    """The robot's loop gains (declared unknowns of its profile: the paper gives eqs 14 and 16, not the gains)."""
+    return FirmwareGains(
+        torque_kp=robot.firmware_torque_kp,
+        torque_ki=robot.firmware_torque_ki,
+        angle_kp=robot.firmware_angle_kp,
+        angle_ki=robot.firmware_angle_ki,
+    )
+
+
+def _motor_rate(rate: float, frac: float, rmax: float) -> float:
+    """The motor's torque-speed line: driving with the SEA torque it delivers (``frac`` = τ3/τpeak), it slows.
+
+    Moving in the direction the SEA torque resists (rate and twist of the
+    same sign), the limit falls linearly from ``rmax`` to 0 at the peak torque.
+    """
+    if rate > 0.0:
+        lim = rmax if frac <= 0.0 else rmax * (1.0 - frac) if frac < 1.0 else 0.0
+        return lim if rate > lim else rate
+    lim = rmax if frac >= 0.0 else rmax * (1.0 + frac) if frac > -1.0 else 0.0
+    return -lim if rate < -lim else rate
+
+
 class JointFirmware:
     """Joint controller state and one-step update; the plant supplies θ3."""
 
     def __init__(self, robot: RobotParams, theta3in_deg: float, gains: FirmwareGains | None = None) -> None:
         self.robot = robot
-        self.gains = gains or FirmwareGains()
+        self.gains = gains or firmware_gains(robot)
         self.theta3in_deg = theta3in_deg
         self.mode = Mode.IDLE
         self.command = Command(Mode.IDLE)
@@ -180,17 +203,7 @@ class JointFirmware:
                 last = psi2
                 integ = max(-ilim, min(ilim, integ + e * dt_s))
                 rate = (kp * e + ki * integ - kd * d) / r2  # eq. (14): PIDController.update
-            # torque-speed line: driving with the SEA torque it delivers, the motor slows as the torque rises
-            frac = (th_in - theta3) * inv_twist
-            if rate > 0.0:
-                lim = rmax if frac <= 0.0 else rmax * (1.0 - frac) if frac < 1.0 else 0.0
-                if rate > lim:
-                    rate = lim
-            else:
-                lim = rmax if frac >= 0.0 else rmax * (1.0 + frac) if frac > -1.0 else 0.0
-                if rate < -lim:
-                    rate = -lim
-            th_in += rate * dt_s
+            th_in += _motor_rate(rate, (th_in - theta3) * inv_twist, rmax) * dt_s
             if th_in - theta3 > twist:  # motor stalls at the peak torque
                 th_in = theta3 + twist
             elif theta3 - th_in > twist:
