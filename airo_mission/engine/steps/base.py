@@ -132,6 +132,11 @@ class StepBehaviour:
         self.progress = None
         return p
 
+    def resumed_in(self, phase: str | None) -> tuple[Progress | None, float]:
+        """:meth:`take_progress` and its ``done_m`` (0 when the phase is entered afresh)."""
+        p = self.take_progress(phase)
+        return p, (p.done_m if p is not None else 0.0)
+
     def ending(self, outcome: Outcome) -> tuple[str, str, bool]:
         """How the step ends with ``outcome``: (result, reason, retries exhausted)."""
         spec = type(self).spec
