@@ -211,6 +211,8 @@ class Checkpoint(Event):
     resume_step: int = _f()
     resume_attempt: int = _f()
     tick: int | None = _f(optional=True)
+    step_state: dict[str, Any] | None = _f(optional=True, doc="the resume step's own state (its kind's JSON: a "
+                                           "T-branch's search window, back-off target); a resume goes on with it")
 
 
 # ---------------------------------------------------------------------------- detection
@@ -307,6 +309,15 @@ class OperatorCommand(Event):
     step: int | None = _f(optional=True)
 
 
+@_event("operator_command_dropped")
+@dataclass(frozen=True, slots=True, kw_only=True)
+class OperatorCommandDropped(Event):
+    """An accepted command that waited for its phase's end and could not be carried out then."""
+
+    command: str = _f()
+    reason: str = _f()
+
+
 @_event("hold_started")
 @dataclass(frozen=True, slots=True, kw_only=True)
 class HoldStarted(Event):
@@ -324,6 +335,16 @@ class HoldEnded(Event):
 class JogEnded(Event):
     target_m: float = _f("m")
     arrived: bool = _f()
+
+
+@_event("control_changed")
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ControlChanged(Event):
+    """The control lock's holder changed (operator/control.py); "" = nobody."""
+
+    holder: str = _f()
+    previous: str = _f()
+    by: str = _f(doc="first command, take, hand-over or release")
 
 
 # ---------------------------------------------------------------------------- not listed by name

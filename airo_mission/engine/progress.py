@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 __all__ = ["Progress"]
 
@@ -31,3 +32,6 @@ class Progress:
     attempt_ended: bool = False
     #: what the stopped segment already recorded of the step (``inspection_started``, ``capture``)
     recorded: frozenset[str] = frozenset()
+    #: the step's own state at the attempt's latest checkpoint (``step_state``: a T-branch's search window and
+    #: back-off target), JSON; None when the attempt had none (it is rebuilt from the mission)
+    state: dict[str, Any] | None = None

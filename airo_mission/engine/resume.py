@@ -125,7 +125,7 @@ def progress_record(progress: Progress | None) -> dict[str, Any] | None:
         return None
     return {"attempt": progress.attempt, "phase": progress.phase, "stopped_phase": progress.stopped_phase,
             "done_m": progress.done_m, "done_s": progress.done_s, "attempt_ended": progress.attempt_ended,
-            "recorded": sorted(progress.recorded)}
+            "recorded": sorted(progress.recorded), "state": progress.state}
 
 
 def progress_from_record(doc: Any) -> Progress | None:
@@ -138,6 +138,7 @@ def progress_from_record(doc: Any) -> Progress | None:
             stopped_phase=None if doc.get("stopped_phase") is None else str(doc["stopped_phase"]),
             done_m=float(doc.get("done_m") or 0.0), done_s=float(doc.get("done_s") or 0.0),
             attempt_ended=bool(doc.get("attempt_ended")), recorded=frozenset(map(str, doc.get("recorded") or ())),
+            state=dict(doc["state"]) if isinstance(doc.get("state"), dict) else None,
         )
     except (KeyError, TypeError, ValueError):
         return None
@@ -202,21 +203,21 @@ class _NodeTracker:
         self.stopped_phase: str | None = None
         #: when the current traverse began (a settle's attempt timeout counts from the trigger)
         self.trigger_s: float | None = None
+        #: the current step's ``step_state`` at its latest checkpoint (Progress.state)
+        self.state: dict[str, Any] | None = None
 
     def event(self, e: dict[str, Any]) -> None:
         name, t, d = e.get("event"), _float(e.get("t_s")), _float(e.get("distance_m"))
         step = _int(e.get("step"))
         if name == "resumed":
             self.carry = progress_from_record(e.get("progress"))
-            return
-        if name == "step_entered" and step is not None:
+        elif name == "step_entered" and step is not None:
             self._enter_step(e, step, t, d)
-        elif name == "phase_entered" and step is not None and step == self.step:
-            self._enter_phase(str(e.get("phase")), t, d)
-        elif name == "attempt_started" and step == self.step:
-            self.attempt, self.attempt_ended = _int(e.get("attempt")) or self.attempt, False
-        elif name == "attempt_ended" and step == self.step:
-            self.attempt_ended = True
+        elif step is not None and step == self.step and name in ("phase_entered", "attempt_started", "attempt_ended"):
+            self._in_step(e, str(name), t, d)
+        elif name == "checkpoint" and step is None and _int(e.get("resume_step")) == self.step:
+            state = e.get("step_state")
+            self.state = dict(state) if isinstance(state, dict) else None
         elif name == "step_ended":
             self.pending = set()
             if step == self.step and e.get("result") in ("completed", "skipped"):
@@ -225,6 +226,19 @@ class _NodeTracker:
             self.pending.add(str(name))
             self.recorded.add(str(name))
 
+    def _in_step(self, e: dict[str, Any], name: str, t: float | None, d: float | None) -> None:
+        """A phase or an attempt of the current step began or ended."""
+        if name == "phase_entered":
+            self._enter_phase(str(e.get("phase")), t, d)
+        else:
+            self._attempt(e, name == "attempt_ended")
+
+    def _attempt(self, e: dict[str, Any], ended: bool) -> None:
+        """An attempt of the current step started (its number) or ended (a back-off then goes on after it)."""
+        if not ended:
+            self.attempt = _int(e.get("attempt")) or self.attempt
+        self.attempt_ended = ended
+
     def _enter_step(self, e: dict[str, Any], step: int, t: float | None, d: float | None) -> None:
         carry = self.carry if self.carry is not None and step == self.step else None
         self.step, self.phase = step, None
@@ -232,6 +246,7 @@ class _NodeTracker:
         self.attempt, self.attempt_ended = _int(e.get("attempt")) or 1, False
         if carry is None:
             self.recorded = set(self.pending)
+        self.state = carry.state if carry is not None else None
         self.pending = set()
         self.carry = carry
         self._anchor(t, d, carry if carry is not None and carry.phase is None else None)
@@ -269,7 +284,7 @@ class _NodeTracker:
             attempt=self.attempt, phase=phase, stopped_phase=stopped_phase,
             done_m=max(0.0, self.base_m + sign * (stopped_m - self.anchor_m)),
             done_s=max(0.0, self.base_s + stopped_t_s - self.anchor_s),
-            attempt_ended=self.attempt_ended, recorded=frozenset(self.recorded),
+            attempt_ended=self.attempt_ended, recorded=frozenset(self.recorded), state=self.state,
         )
 
 

@@ -22,11 +22,15 @@ watch (``subscribe``) or steer a run. A session
 from __future__ import annotations
 
 import hashlib
+import os
+import sys
+import threading
 import time
 import uuid
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +56,7 @@ from airo_mission.engine.resume import (
 )
 from airo_mission.engine.runner import Runner
 from airo_mission.engine.signals import StopRequest
+from airo_mission.engine.watchdog import STOP_BOUND_S, StopWatchdog, tick_deadline_s
 from airo_mission.errors import AiroMissionError
 from airo_mission.mission.backend_options import options_for
 from airo_mission.mission.loader import LoadedMission
@@ -133,6 +138,9 @@ class Session:
         self.operator = operator
         #: a resumed run's events before this segment (the observations cover the whole run)
         self.earlier_events: list[dict[str, Any]] = []
+        #: the run's records are closed once, by the loop's thread or by the watchdog's
+        self._close_lock = threading.Lock()
+        self._result: RunResult | None = None
 
     def release(self) -> None:
         """Let go of the run directory (idempotent; only a claim the session made itself)."""
@@ -149,17 +157,7 @@ class Session:
         #: the run's id (a resumed run keeps its first segment's) and this segment's number
         self.run_id, self.segment = uuid.uuid4().hex, 0
         if resume is not None:
-            assert self.claim is not None
-            self.point = prepare_resume(self.claim.path, loaded)
-            seed = self.point.checkpoint.seed if seed is None else seed
-            self.run_id = self.point.checkpoint.run_id or self.run_id
-            self.segment = len(self.point.checkpoint.resumes) + 1
-            changed = differences(self.point.checkpoint.inputs, self.inputs)
-            if changed:
-                raise ResumeError(
-                    f"--resume {self.point.run_dir}: not the inputs the run was made with: {'; '.join(changed)}; "
-                    "resume with the same files and no other overrides (the run's own are used again)"
-                )
+            seed = self._resume_point(loaded, seed)
         self.backend_name = backend_name or loaded.mission.backend.name
         #: what the run record calls the backend (its registry name, or e.g. ``can-emulated``)
         self.backend_label = backend_label or self.backend_name
@@ -169,14 +167,8 @@ class Session:
             options = backend_options(loaded, self.backend_name, self.backends)
             if self.seed is None:
                 self.seed = getattr(options, "seed", None)
-        if self.point is not None and self.point.checkpoint.backend != self.backend_label:
-            made = self.point.checkpoint.backend
-            flags = "--backend can --emulate" if made == "can-emulated" else f"--backend {made}"
-            raise ResumeError(
-                f"--resume {self.point.run_dir}: the run was made with the {made} backend, not "
-                f"{self.backend_label}; resume it with: airo-mission run {loaded.path} --resume "
-                f"{self.point.run_dir} {flags}"
-            )
+        if self.point is not None:
+            self._check_backend(loaded, self.point)
         self.run_dir: Path | None = self.claim.path if self.claim is not None else None
         if backend is None and resume is not None:
             cls.check_options(options)  # after the resume's own checks, whose messages say more
@@ -185,6 +177,31 @@ class Session:
                 BackendContext(loaded.mission, loaded.pipe, loaded.robot, options, run_dir=self.run_dir, seed=seed)
             )
         self.backend = backend
+
+    def _resume_point(self, loaded: LoadedMission, seed: int | None) -> int | None:
+        """The checkpoint to resume from, checked against this run's inputs; the seed (the run's own by default)."""
+        assert self.claim is not None
+        point = self.point = prepare_resume(self.claim.path, loaded)
+        self.run_id = point.checkpoint.run_id or self.run_id
+        self.segment = len(point.checkpoint.resumes) + 1
+        changed = differences(point.checkpoint.inputs, self.inputs)
+        if changed:
+            raise ResumeError(
+                f"--resume {point.run_dir}: not the inputs the run was made with: {'; '.join(changed)}; "
+                "resume with the same files and no other overrides (the run's own are used again)"
+            )
+        return point.checkpoint.seed if seed is None else seed
+
+    def _check_backend(self, loaded: LoadedMission, point: ResumePoint) -> None:
+        """A run resumes on the backend it was made with (the command that does is in the message)."""
+        made = point.checkpoint.backend
+        if made == self.backend_label:
+            return
+        flags = "--backend can --emulate" if made == "can-emulated" else f"--backend {made}"
+        raise ResumeError(
+            f"--resume {point.run_dir}: the run was made with the {made} backend, not "
+            f"{self.backend_label}; resume it with: airo-mission run {loaded.path} --resume {point.run_dir} {flags}"
+        )
 
     def subscribe(self, observer: Any) -> None:
         """Add an observer (``event(record)`` and/or ``row(row)``) before the run starts."""
@@ -319,47 +336,85 @@ class Session:
         """Run to the end (faults included) and write the summary; the backend is closed after.
 
         ``idle(next_tick_s)`` runs between ticks (a live view, status lines).
+        A watchdog beside the loop (engine/watchdog.py) ends the run itself
+        when the loop does not answer a stop within 0.5 s, or (real time) a
+        tick overruns its deadline.
         """
         runner = self.runner or self.build()
+        realtime = isinstance(runner.clock, WallClock)
+        watchdog = StopWatchdog(runner, on_takeover=self._taken_over,
+                                tick_deadline_s=tick_deadline_s(runner.period_s) if realtime else None)
         ground_truth = None
+        watchdog.start()
         try:
             runner.run(idle=idle)
             ground_truth = self.backend.ground_truth() if runner.state.result is not None else None
         finally:
-            try:
+            watchdog.close()
+            result = self._close(runner)
+            if watchdog.took_over is not None:
+                runner.close()  # the abandoned tick has come back: now the backend can be closed
+        return replace(result, ground_truth=ground_truth) if watchdog.took_over is None else result
+
+    def _taken_over(self) -> None:
+        """The watchdog ended the run (the loop is stuck): records closed; a command-line process exits."""
+        assert self.runner is not None
+        result = self._close(self.runner, close_backend=False)
+        if self.runner.stop.owns_process:
+            sys.stderr.write(f"airo-mission: the run did not answer within {STOP_BOUND_S} s: braked, summary "
+                             f"written; exiting {result.exit_code}\n")
+            sys.stderr.flush()
+            os._exit(result.exit_code)
+
+    def _close(self, runner: Runner, *, close_backend: bool = True) -> RunResult:
+        """Close the backend, write the summary and observations, close the recorders (once)."""
+        with self._close_lock:
+            if self._result is None:
+                self._result = self._write_records(runner, close_backend)
+            return self._result
+
+    def _write_records(self, runner: Runner, close_backend: bool) -> RunResult:
+        try:
+            if close_backend:
                 runner.close()
-            finally:
-                summary = self.summary()
-                problem = self._write_observations()  # the report's table; never fails the run
-                if problem is not None:
-                    summary["observations_error"] = problem
-                error = None
-                assert self.recorder is not None
-                try:
-                    self.recorder.write_summary(summary)
-                except OSError as exc:
-                    error = f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
-                try:
-                    if self.mcap_log is not None:  # its thread writes what is queued (run_ended closed it already)
-                        self.mcap_log.close()
-                except OSError as exc:
-                    error = error or f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
-                try:
-                    self.recorder.close()
-                except OSError as exc:
-                    error = error or f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
-                finally:
-                    self.release()
+        finally:
+            summary = self.summary()
+            problem = self._write_observations()  # the report's table; never fails the run
+            if problem is not None:
+                summary["observations_error"] = problem
+            assert self.recorder is not None
+            error = self._closing_error(summary)
         exit_code = int(summary["exit_code"]) if error is None else 3
         return RunResult(
             summary=summary,
             exit_code=exit_code,
             run_dir=self.run_dir,
-            ground_truth=ground_truth,
+            ground_truth=None,
             events=list(self.recorder.events),
             telemetry_lines=self.recorder.lines,
             recording_error=error,
         )
+
+    def _closing_error(self, summary: dict[str, Any]) -> str | None:
+        """Write the summary, close run.mcap and the recorder, release the directory: the first error, if any."""
+        assert self.recorder is not None
+        error = None
+        try:
+            self.recorder.write_summary(summary)
+        except OSError as exc:
+            error = f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
+        try:
+            if self.mcap_log is not None:  # its thread writes what is queued (run_ended closed it already)
+                self.mcap_log.close()
+        except OSError as exc:
+            error = error or f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
+        try:
+            self.recorder.close()
+        except OSError as exc:
+            error = error or f"cannot write {exc.filename or self.run_dir}: {exc.strerror or exc}"
+        finally:
+            self.release()
+        return error
 
 
 def execute(loaded: LoadedMission, **kwargs: Any) -> RunResult:
