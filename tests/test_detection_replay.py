@@ -113,3 +113,52 @@ def test_a_log_missing_host_commands_in_the_tee_approach_still_finds_the_tee_and
     assert (code, doc["result"]) == (0, "completed"), doc["reason"]
     assert doc["steps"][1]["detections"], "the tee is still found on the robot's frames"
     assert "no host commands logged" in captured.err
+
+
+BACKOFF_MISSION = """\
+version: 1
+name: backoff-replay
+pipe: courses/A
+backend:
+  can: {interface: virtual}
+control: {torque_nm: -1.0, speed_mps: 0.08}
+safety: {sensor_timeout_s: 0.2}
+steps:
+  - straight: {distance_m: 0.3}
+  - tbranch:
+      exit: main
+      detector: {moving_average: {threshold_deg: 40.0, min_samples: 10}}  # never triggers: a back-off, a retry
+      search_m: 0.3
+      retry: {attempts: 2, backoff_m: 0.15}
+"""
+
+
+def test_a_log_missing_host_commands_through_a_backoff_does_not_invent_an_abort(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """issue 29 item 3, the issue's case: a log missing 3.5 s of host commands from inside a back-off replayed
+    as 'aborted: backoff_stalled' (the engine, still backing off after the hole, saw the robot drive forward in
+    the next attempt); on the log's clock it ends as the whole log does."""
+    from airo_mission.backends.can.framelog import FrameLog, read_frames
+
+    loaded = write_mission(tmp_path, BACKOFF_MISSION)
+    live, _ = run_sil(loaded, tmp_path / "run", seed=1)
+    assert live.result == "aborted" and "retries exhausted after 2" in str(live.summary["reason"])
+    events = [json.loads(x) for x in (tmp_path / "run" / "events.jsonl").read_text().splitlines()]
+    backoff_s = next(e["t_s"] for e in events if e["event"] == "transition" and e["to"] == "step1_backoff")
+    frames = list(read_frames(tmp_path / "run" / "frames.blf"))
+    t0 = frames[0].timestamp
+    cut = FrameLog(tmp_path / "cut.blf")
+    for msg in frames:
+        if msg.is_rx or not backoff_s + 0.9 <= msg.timestamp - t0 < backoff_s + 4.4:
+            cut.write(msg)
+    cut.close()
+    mission = str(tmp_path / "mission.yaml")
+    assert main(["replay", str(tmp_path / "run"), "--mission", mission, "--json"]) == 1
+    whole = json.loads(capsys.readouterr().out)
+    assert main(["replay", str(tmp_path / "cut.blf"), "--mission", mission, "--json"]) == 1
+    captured = capsys.readouterr()
+    doc = json.loads(captured.out)
+    assert "backoff_stalled" not in doc["reason"]
+    assert (doc["result"], doc["reason"]) == (whole["result"], whole["reason"])
+    assert "no host commands logged" in captured.err and "closed on the log's clock" in captured.err
