@@ -161,6 +161,10 @@ def _old_resume(whole: Path, out: Path, cut_t_s: float, *, marked: bool = False)
         records = [{**e, "run_id": "r1", "segment": int(i > len(first) - 1)} for i, e in enumerate(records)]
     text = "".join(json.dumps(e) + "\n" for e in records)
     (out / "events.jsonl").write_text(text, encoding="utf-8")
+    summary = {k: v for k, v in json.loads((whole / "summary.json").read_text(encoding="utf-8")).items()
+               if k not in ("run_id", "segment")}  # the summary names the run its events do
+    (out / "summary.json").write_text(json.dumps({**summary, **({"run_id": "r1"} if marked else {})}),
+                                      encoding="utf-8")
     return out, k, c
 
 

@@ -211,6 +211,8 @@ class Checkpoint(Event):
     resume_step: int = _f()
     resume_attempt: int = _f()
     tick: int | None = _f(optional=True)
+    step_state: dict[str, Any] | None = _f(optional=True, doc="the resume step's own state (its kind's JSON: a "
+                                           "T-branch's search window, back-off target); a resume goes on with it")
 
 
 # ---------------------------------------------------------------------------- detection

@@ -21,11 +21,12 @@ watch (``subscribe``) or steer a run. A session
 
 from __future__ import annotations
 
-import copy
+import hashlib
 import os
 import sys
 import threading
 import time
+import uuid
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Future
@@ -36,10 +37,10 @@ from typing import Any
 from airo_mission import __version__
 from airo_mission.backends.base import Backend, BackendContext
 from airo_mission.engine.catch_up import catch_up
-from airo_mission.engine.checkpoint import Checkpointer, ResumeError
+from airo_mission.engine.checkpoint import Checkpointer, ResumeError, command_record
 from airo_mission.engine.clock import Clock, WallClock, utc_now
-from airo_mission.engine.compiler import step_state
-from airo_mission.engine.entry import Entry
+from airo_mission.engine.entry import Entry, resumed_entry
+from airo_mission.engine.identity import differences, run_inputs
 from airo_mission.engine.observers import RECENT_ROWS, EventsOnly, RowsInto
 from airo_mission.engine.operator import CommandQueue, CommandResult, parse_command
 from airo_mission.engine.operator_script import OperatorScript
@@ -47,11 +48,9 @@ from airo_mission.engine.plan import Plan, make_plan
 from airo_mission.engine.reducer import SummaryReducer
 from airo_mission.engine.result import RunResult
 from airo_mission.engine.resume import (
-    FrameShift,
+    RESUME,
     ResumePoint,
-    ShiftedBackend,
     check_steps_before,
-    earlier_events,
     prepare_resume,
     set_aside_backend_files,
 )
@@ -65,12 +64,10 @@ from airo_mission.registry import BACKENDS, Registry
 from airo_mission.telemetry.mcap_log import McapLog
 from airo_mission.telemetry.observations import observation_rows, save_observations
 from airo_mission.telemetry.recorder import Recorder
+from airo_mission.telemetry.run_dir import MISSION_FILE
 from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
 
 __all__ = ["execute", "backend_options", "Session", "RunResult", "RESUME"]
-
-#: The trigger that takes a resumed run from ``idle`` to the checkpoint's step.
-RESUME = "resume"
 
 
 def backend_options(loaded: LoadedMission, name: str, registry: Registry | None = None) -> Any:
@@ -103,9 +100,12 @@ class Session:
         run_dir_claim: RunDirClaim | None = None,
         operator: str | None = None,
         backend_label: str | None = None,
+        overrides: dict[str, Any] | None = None,
     ) -> None:
         self.loaded = loaded
         self.detector_override = detector_override
+        #: the run's resolved inputs (engine/identity.py): recorded, and a resume must match them
+        self.inputs = run_inputs(loaded, detector_override=detector_override, overrides=overrides)
         self.backends = backends or Registry(BACKENDS, "backend")
         self.plan = make_plan(
             loaded, detector_override=detector_override, steps_registry=steps, detectors_registry=detectors
@@ -154,10 +154,10 @@ class Session:
     ) -> None:
         """Resume point, backend name and seed, run directory, backend: checked before anything is written."""
         self.point: ResumePoint | None = None
+        #: the run's id (a resumed run keeps its first segment's) and this segment's number
+        self.run_id, self.segment = uuid.uuid4().hex, 0
         if resume is not None:
-            assert self.claim is not None
-            self.point = prepare_resume(self.claim.path, loaded)
-            seed = self.point.checkpoint.seed if seed is None else seed
+            seed = self._resume_point(loaded, seed)
         self.backend_name = backend_name or loaded.mission.backend.name
         #: what the run record calls the backend (its registry name, or e.g. ``can-emulated``)
         self.backend_label = backend_label or self.backend_name
@@ -167,14 +167,8 @@ class Session:
             options = backend_options(loaded, self.backend_name, self.backends)
             if self.seed is None:
                 self.seed = getattr(options, "seed", None)
-        if self.point is not None and self.point.checkpoint.backend != self.backend_label:
-            made = self.point.checkpoint.backend
-            flags = "--backend can --emulate" if made == "can-emulated" else f"--backend {made}"
-            raise ResumeError(
-                f"--resume {self.point.run_dir}: the run was made with the {made} backend, not "
-                f"{self.backend_label}; resume it with: airo-mission run {loaded.path} --resume "
-                f"{self.point.run_dir} {flags}"
-            )
+        if self.point is not None:
+            self._check_backend(loaded, self.point)
         self.run_dir: Path | None = self.claim.path if self.claim is not None else None
         if backend is None and resume is not None:
             cls.check_options(options)  # after the resume's own checks, whose messages say more
@@ -183,6 +177,31 @@ class Session:
                 BackendContext(loaded.mission, loaded.pipe, loaded.robot, options, run_dir=self.run_dir, seed=seed)
             )
         self.backend = backend
+
+    def _resume_point(self, loaded: LoadedMission, seed: int | None) -> int | None:
+        """The checkpoint to resume from, checked against this run's inputs; the seed (the run's own by default)."""
+        assert self.claim is not None
+        point = self.point = prepare_resume(self.claim.path, loaded)
+        self.run_id = point.checkpoint.run_id or self.run_id
+        self.segment = len(point.checkpoint.resumes) + 1
+        changed = differences(point.checkpoint.inputs, self.inputs)
+        if changed:
+            raise ResumeError(
+                f"--resume {point.run_dir}: not the inputs the run was made with: {'; '.join(changed)}; "
+                "resume with the same files and no other overrides (the run's own are used again)"
+            )
+        return point.checkpoint.seed if seed is None else seed
+
+    def _check_backend(self, loaded: LoadedMission, point: ResumePoint) -> None:
+        """A run resumes on the backend it was made with (the command that does is in the message)."""
+        made = point.checkpoint.backend
+        if made == self.backend_label:
+            return
+        flags = "--backend can --emulate" if made == "can-emulated" else f"--backend {made}"
+        raise ResumeError(
+            f"--resume {point.run_dir}: the run was made with the {made} backend, not "
+            f"{self.backend_label}; resume it with: airo-mission run {loaded.path} --resume {point.run_dir} {flags}"
+        )
 
     def subscribe(self, observer: Any) -> None:
         """Add an observer (``event(record)`` and/or ``row(row)``) before the run starts."""
@@ -208,6 +227,7 @@ class Session:
             "state": "idle",
             "backend": self.backend_label,
             "mission_sha256": self.loaded.sha256,
+            "inputs": self.inputs,
             "steps": list(self.plan.kinds),
             "started_utc": utc_now(),
             "software_version": __version__,
@@ -219,49 +239,16 @@ class Session:
     def _entry(self) -> tuple[Entry, Plan]:
         point = self.point
         if point is None:
-            return Entry(run_started=self._run_started()), self.plan
-        cp = point.checkpoint
-        plan = copy.copy(self.plan)
-        plan.spec = copy.deepcopy(self.plan.spec)
-        plan.spec.transitions.append({"trigger": RESUME, "source": "idle", "dest": step_state(cp.resume_step)})
-        self.plan.steps[cp.resume_step].resume_at(cp.resume_attempt)
-        started = cp.resume_started_s
-        shift = FrameShift(point.last_t_s, float(getattr(self.backend, "period_s", 0.05)))
-        self.backend = ShiftedBackend(self.backend, shift)
-
-        def resumed() -> dict[str, Any]:
-            return {
-                "mission": self.loaded.mission.name,
-                "seed": self.seed,
-                **point.record(),
-                "t0_s": cp.t0_s,
-                "entry_odometry_m": cp.entry_odometry_m,
-                "rows": point.rows,
-                "reason": cp.reason,
-                "time_offset_s": shift.time_offset_s if shift.time_offset_s is not None else 0.0,
-                "caught_up": self.backend.simulated_time,
-                "set_aside": [list(p) for p in point.set_aside],
-            }
-
-        entry = Entry(
-            trigger=RESUME,
-            reason=f"resumed from checkpoint {cp.seq} at step {cp.resume_step}, attempt {cp.resume_attempt}",
-            event="resumed",
-            event_data=resumed,
-            t0_s=cp.t0_s,
-            entry_odometry_m=cp.entry_odometry_m,
-            tick=point.rows,
-            checkpoint_seq=cp.seq,
-            checkpoint=("resumed", cp.resume_step, cp.resume_attempt),
-            started_s={cp.resume_step: started} if cp.reason == "retry" and started is not None else {},
-        )
+            return Entry(run_started=self._run_started(), run_id=self.run_id, segment=self.segment), self.plan
+        entry, plan, self.backend = resumed_entry(point, self.plan, self.backend, mission=self.loaded.mission.name,
+                                                  seed=self.seed, run_id=self.run_id, segment=self.segment)
         return entry, plan
 
     def build(self) -> Runner:
         """The runner, with every observer registered (a resume is prepared and caught up here)."""
         point = self.point
         if point is not None:
-            self.earlier_events = earlier_events(point.run_dir)
+            self.earlier_events = point.events
             for record in self.earlier_events:
                 self.reducer.event(record)
             check_steps_before(self.reducer, point)
@@ -283,11 +270,15 @@ class Session:
                     mission_sha256=self.loaded.sha256,
                     backend=self.backend_label,
                     seed=self.seed,
+                    run_id=self.run_id,
+                    segment=self.segment,
+                    inputs=self.inputs,
+                    commands=[command_record(e) for e in self.earlier_events if e.get("event") == "operator_command"],
                 )
             )
         self.recorder = Recorder(self.run_dir, append=point is not None, durable=realtime)
         if point is None:
-            self.recorder.write_mission(self.loaded.text)
+            self._write_mission_copy()
         observers.append(self.recorder)
         if self.run_dir is not None:  # run.mcap beside the CSV, in crash-safe chunks (telemetry/mcap_log.py)
             self.mcap_log = McapLog(self.run_dir, threaded=realtime)  # a deadline to protect: off the tick thread
@@ -303,6 +294,19 @@ class Session:
                              commands=self.commands, script=self.operator_script)
         ctx.realtime = isinstance(self.runner.clock, WallClock)
         return self.runner
+
+    def _write_mission_copy(self) -> None:
+        """``mission.yaml``: the file's own bytes (a BOM or CRLF kept, so its hash is the recorded one)."""
+        assert self.recorder is not None
+        raw: bytes | None = None
+        try:
+            raw = Path(self.loaded.path).read_bytes()
+        except OSError:
+            raw = None
+        if self.run_dir is None or raw is None or hashlib.sha256(raw).hexdigest() != self.loaded.sha256:
+            self.recorder.write_mission(self.loaded.text)  # a mission given as text, or a file changed since
+            return
+        (self.run_dir / MISSION_FILE).write_bytes(raw)
 
     # ------------------------------------------------------------- running
     def summary(self) -> dict[str, Any]:

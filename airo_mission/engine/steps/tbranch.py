@@ -137,6 +137,8 @@ class TBranchBehaviour(StepBehaviour):
         self.armed = False
         self._reversed_m = 0.0
         self._backoff_from_m = 0.0
+        #: a resumed attempt's state came back from its checkpoint (engine/resume.py, Progress.state)
+        self._restored = False
         self.backoff_command = Command(Mode.TORQUE, torque_nm=self.torque, wheel_speed_mps=-self.speed)
         spec = mission_ctx.detector_override or params.detector
         # an override (replay, campaign sweeps) is taken as given: no per-attempt threshold
@@ -203,6 +205,29 @@ class TBranchBehaviour(StepBehaviour):
     def enter(self, ctx: TickContext) -> None:
         super().enter(ctx)
         self.last_failure = ""
+        if self.progress is not None:  # resumed: what the attempts so far decided, as the checkpoint kept it
+            self._restore(self.progress.state or {}, ctx)
+
+    def resume_state(self) -> dict[str, Any] | None:
+        """The search window (moved by each failed attempt), the back-off's span and the reason it backs off."""
+        return {"search": None if self.search is None else self.search.state(), "reversed_m": self._reversed_m,
+                "backoff_from_m": self._backoff_from_m, "backoff_target_m": self.backoff_target_m,
+                "last_failure": self.last_failure}
+
+    def _restore(self, state: dict[str, Any], ctx: TickContext) -> None:
+        """Back to a :meth:`resume_state` (none: an attempt 1 stopped before its first checkpoint, rebuilt)."""
+        self._restored = bool(state)
+        try:
+            if state:
+                self._reversed_m, self._backoff_from_m = float(state["reversed_m"]), float(state["backoff_from_m"])
+                self.backoff_target_m, self.last_failure = float(state["backoff_target_m"]), str(state["last_failure"])
+            if self.search is not None and isinstance(state.get("search"), dict):
+                self.search.restore(state["search"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ConfigError(f"step {self.index} (tbranch): damaged step_state in the checkpoint event: "
+                              f"{type(exc).__name__}: {exc}") from None
+        if self.search is not None and self.search.window is None:
+            self.search.window = self.search.first(ctx.entry_odometry_m)
 
     def can_retry(self) -> bool:
         return self.attempt < self.attempt_limit
@@ -210,26 +235,32 @@ class TBranchBehaviour(StepBehaviour):
     def enter_phase(self, phase: str, ctx: TickContext) -> None:
         previous, ending = self.phase, self.outcome
         super().enter_phase(phase, ctx)
+        resumed, done_m = self.resumed_in(phase)  # a resumed run goes on in this phase, done_m into it
         t, odo = ctx.t_s, ctx.odometry_m
         if phase == "approach":
-            self._enter_approach(ctx, previous == "backoff")
-        elif phase == "traverse":
-            self.trigger_s = t
+            self._enter_approach(ctx, previous == "backoff", done_m, resumed is not None)
+        elif phase == "traverse":  # resumed: the trajectory goes on from the joint held where it stopped
+            self.trigger_s = t - (resumed.done_s if resumed is not None else 0.0)
+            self.omega_rad_s = attempt_value(self.policy, "omega_rad_s", self.attempt, self.params.trajectory.omega_rad_s)
             if self.search is not None:
-                self.search.trigger_m = odo
+                self.search.trigger_m = odo - done_m
             self.duration_s = trajectory_duration_s(self.omega_rad_s, self.params.trajectory.periods)
             self._tracking_bad_since = None
             self.watch.reset(t, odo, 1.0)
         elif phase == "settle":
-            self.start_m = odo
+            self.start_m, self.trigger_s = odo - done_m, (t - resumed.done_s if resumed else self.trigger_s)
             self.watch.reset(t, odo, 1.0)
         elif phase == "backoff":
-            self._enter_backoff(ctx, ending)
+            self._enter_backoff(ctx, ending, resumed is not None, done_m)
         if phase != "approach":
             ctx.delta_psi2_deg = ctx.detector_statistic = math.nan
 
-    def _enter_approach(self, ctx: TickContext, retry: bool) -> None:
-        """A new approach (the next attempt after a back-off): this attempt's detector, ω and search window."""
+    def _enter_approach(self, ctx: TickContext, retry: bool, done_m: float = 0.0, resumed: bool = False) -> None:
+        """A new approach (the next attempt after a back-off): this attempt's detector, ω and search window.
+
+        ``done_m``: how far a resumed approach had got (it was armed that far back); a ``resumed`` one
+        searches the window it had (restored), and backs up to it only if it was doing so.
+        """
         t, odo = ctx.t_s, ctx.odometry_m
         if retry:
             self.start_attempt(self.attempt + 1, ctx)
@@ -248,12 +279,12 @@ class TBranchBehaviour(StepBehaviour):
         self.omega_rad_s = attempt_value(
             self.policy, "omega_rad_s", self.attempt, self.params.trajectory.omega_rad_s
         )
-        self.arm_m = odo
+        self.arm_m = odo - done_m
         # where this approach gives up: with a pipe map the end of its search window (engine/search_window.py:
         # the odometry's uncertainty, re-anchored after each failed attempt), without one search_m from arming
         self._approach_edge_m = self._edge_m(ctx)
         end = self.arm_m + self.params.search_m if self.search is None else self.search.begin(
-            odo, ctx.entry_odometry_m, retry=retry)
+            odo, ctx.entry_odometry_m, retry=retry or resumed)
         self._search_end_m = end if self.window is None or self.window.end_m >= end else self.window.end_m
         backing = self.search is not None and self.search.backing_up(odo)  # the junction may be behind
         self.watch.reset(t, odo, -1.0 if backing else 1.0)
@@ -261,19 +292,27 @@ class TBranchBehaviour(StepBehaviour):
         if not backing and (self.window is None or odo >= self.window.start_m):
             self._arm(ctx, params)
 
-    def _enter_backoff(self, ctx: TickContext, ending: Outcome | None) -> None:
-        """The attempt failed (``ending``, its outcome): it ends here; reverse to before the next window."""
+    def _enter_backoff(self, ctx: TickContext, ending: Outcome | None, resumed: bool, done_m: float) -> None:
+        """The attempt failed (``ending``, its outcome): it ends here; reverse to before the next window.
+
+        A resumed back-off (``resumed``, ``done_m`` of it reversed) goes on: its attempt's failure and the
+        ``retry`` are on record already, so the budget is not refilled and nothing is recorded twice.
+        """
         odo = ctx.odometry_m
         backoff_m = attempt_value(self.policy, "backoff_m", self.attempt, self.policy.backoff_m)
-        self.end_attempt(ctx, False, ending)
-        self._backoff_from_m = odo
-        self.backoff_target_m = odo - backoff_m
-        if self.search is not None:  # to before the next window, re-anchored on what this attempt saw
-            self.backoff_target_m = min(self.backoff_target_m, self.search.failed(odo, self.last_failure.startswith(
-                "approach_stalled"), 2.0 * (self._reversed_m + backoff_m), ctx.entry_odometry_m))
+        if not (resumed and self._restored):  # else to the target the back-off had: the window moved already
+            self._backoff_from_m = odo + done_m
+            self.backoff_target_m = self._backoff_from_m - backoff_m
+            if self.search is not None:  # to before the next window, re-anchored on what this attempt saw
+                self.backoff_target_m = min(self.backoff_target_m, self.search.failed(
+                    self._backoff_from_m, self.last_failure.startswith("approach_stalled"),
+                    2.0 * (self._reversed_m + backoff_m), ctx.entry_odometry_m))
         self.watch.reset(ctx.t_s, odo, -1.0)
         if self.detector is not None:
             self.detector.reset()
+        if resumed:
+            return
+        self.end_attempt(ctx, False, ending)
         ctx.event("retry", step=self.index, failed_attempt=self.attempt, next_attempt=self.attempt + 1,
                   backoff_m=backoff_m, reason=self.last_failure)
 
