@@ -9,7 +9,6 @@ simulated robot back to its checkpoint and drove again from there).
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import shutil
@@ -93,8 +92,6 @@ CUTS = [
 ]
 
 
-@pytest.mark.skipif(importlib.util.find_spec("airo_mission.engine.progress") is None,
-                    reason="needs the writer's resume by chainage (issue 24 item 4, h3): until then a resume re-drives")
 @pytest.mark.parametrize(("mission", "polls"), CUTS)
 def test_a_two_segment_run_folds_to_the_uninterrupted_runs_summary_observations_and_distance(
     tmp_path: Path, mission: str, polls: int
@@ -269,3 +266,23 @@ def test_telemetry_rows_whose_time_runs_back_are_refused_by_every_reader(tmp_pat
         assert main([command[0], str(run_dir), *command[1:]]) == 2, command
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and f"telemetry.csv:{len(rows) + 2}: t_s runs back from" in err[-1], (command, err)
+
+
+def test_resume_reads_the_events_under_the_one_policy(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--resume skipped a damaged middle line of events.jsonl; the readers refuse it, so the resume does too."""
+    from airo_mission.cli import main
+
+    loaded = load_mission(MISSIONS / "course-A.yaml")
+    out = tmp_path / "run"
+    assert execute(loaded, backend_name="sim", seed=1, out_dir=out, stop=StopAfter(160)).result == "interrupted"
+    path = out / "events.jsonl"
+    lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    path.write_text("".join(lines[:3]) + "{not json\n" + "".join(lines[3:]), encoding="utf-8")
+    before = path.read_bytes()
+    assert main(["run", str(MISSIONS / "course-A.yaml"), "--resume", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "events.jsonl:4: not an event" in err[0], err
+    assert path.read_bytes() == before  # nothing appended
+    with pytest.raises(ConfigError, match=r"events.jsonl:4: not an event"):  # the engine's own resume too
+        execute(loaded, backend_name="sim", resume=out)
+    assert path.read_bytes() == before

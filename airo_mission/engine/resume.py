@@ -25,7 +25,6 @@ segment name (``frames.blf`` → ``frames.part1.blf``). docs/engine.md,
 from __future__ import annotations
 
 import copy
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -363,22 +362,21 @@ def set_aside_backend_files(point: ResumePoint) -> list[tuple[str, str]]:
 
 
 def earlier_events(run_dir: Path) -> list[dict[str, Any]]:
-    """The complete lines of a run directory's ``events.jsonl`` (a torn last line is skipped)."""
-    path = run_dir / EVENTS_FILE
-    if not path.is_file():
-        return []
-    out = []
-    with open(path, "rb") as f:
-        for raw in f:
-            if not raw.endswith(b"\n"):
-                continue
-            try:
-                doc = json.loads(raw)
-            except (ValueError, RecursionError):
-                continue
-            if isinstance(doc, dict) and isinstance(doc.get("event"), str):
-                out.append(doc)
-    return out
+    """The events of a run directory under the one reader's policy (telemetry/record.py, docs/records.md).
+
+    A torn last line is dropped; any other bad line, two runs' records, or
+    time running back across a segment is a ResumeError naming the file and
+    the line: a resume from a record the readers refuse would only make a
+    longer run they refuse (it skipped such lines before).
+    """
+    from airo_mission.errors import ConfigError
+    from airo_mission.telemetry.record import read_run_events
+
+    try:
+        log, _ = read_run_events(run_dir)
+    except ConfigError as exc:
+        raise ResumeError(f"--resume {run_dir}: {exc}") from None
+    return log.events
 
 
 def check_steps_before(reducer: SummaryReducer, point: ResumePoint) -> None:
