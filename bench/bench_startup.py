@@ -55,10 +55,16 @@ TARGETS = {
 }
 
 
+#: the children run as an installed package does: byte-compiled (pip compiles on install). With
+#: PYTHONDONTWRITEBYTECODE set, every process would compile the package's sources again (~0.1 s of
+#: CPU for validate); an uncounted first round writes the caches.
+_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def _run(argv: list[str], cwd: Path) -> dict[str, float]:
     """One whole process: its CPU (its own rusage, from wait4), wall time and peak memory."""
     t = time.perf_counter()
-    proc = subprocess.Popen(argv, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(argv, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_ENV)
     _pid, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t
     proc.returncode = os.waitstatus_to_exitcode(status)
@@ -99,12 +105,15 @@ def main() -> None:
             "dry_run_course_d": [*cli, "dry-run", str(MISSION), "--quiet", "--out"],
         }
         got: dict[str, list[dict[str, float]]] = {name: [] for name in commands}
+        for name, argv in commands.items():  # the warm-up round: byte-code caches written, not counted
+            _run([*argv, str(work / "warm-up")] if name == "dry_run_course_d" else argv, work)
         for r in range(runs):
             for name, argv in commands.items():  # alternating: the load falls on all alike
                 if name == "dry_run_course_d":
                     argv = [*argv, str(work / f"run{r}")]
                 got[name].append(_run(argv, work))
-    doc: dict[str, Any] = {"runs": runs, "python": sys.version.split()[0], "load_average": os.getloadavg()}
+    doc: dict[str, Any] = {"runs": runs, "python": sys.version.split()[0], "load_average": os.getloadavg(),
+                           "byte_compiled": True}
     floor_cpu = statistics.median(g["cpu_s"] for g in got["import_floor"])
     models_cpu = statistics.median(g["cpu_s"] for g in got["import_floor_models"])
     for name, samples in got.items():
