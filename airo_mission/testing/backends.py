@@ -132,6 +132,38 @@ def _same_stream(a: Sequence[SensorFrame], b: Sequence[SensorFrame], wall: bool,
         raise AssertionError(f"{name}: not deterministic: the frames both instances saw come in another order")
 
 
+def _check_interface(backend: Any) -> str:
+    """Reject a factory result the runner could not drive, before opening it.
+
+    Split out of :func:`check_backend` so each check reads on its own; returns the class
+    name the other messages start with.
+    """
+    name = type(backend).__name__
+    if not isinstance(backend, Backend):
+        raise fail("factory()", "an airo_mission.backends.base.Backend", type(backend).__name__)
+    for method in _REQUIRED_BACKEND_METHODS:
+        if not callable(getattr(backend, method, None)):
+            raise fail(f"{name}.{method}", "a method", getattr(backend, method, None))
+    period_s = backend.period_s
+    if not (isinstance(period_s, int | float) and math.isfinite(period_s) and period_s > 0):
+        raise fail(f"{name}.period_s", "a positive number of seconds", period_s)
+    if not isinstance(backend.simulated_time, bool):
+        raise fail(f"{name}.simulated_time", "a bool", backend.simulated_time)
+    return name
+
+
+def _check_read_after_close(backend: Backend, name: str) -> None:
+    """A closed backend must refuse read() with a BackendError (the runner's one-line error), not a frame or a crash."""
+    try:
+        backend.read()
+    except BackendError:
+        pass
+    except Exception as exc:  # noqa: BLE001 - reported as a conformance failure
+        raise fail(f"{name}: read() after close()", "BackendError", f"{type(exc).__name__}: {exc}") from exc
+    else:
+        raise fail(f"{name}: read() after close()", "BackendError", "a frame")
+
+
 def check_backend(
     factory: Callable[[], Backend],
     *,
@@ -148,18 +180,7 @@ def check_backend(
     Returns a report: ``{"echoes_mode", "frames", "simulated_time"}``.
     """
     backend = factory()
-    name = type(backend).__name__
-    if not isinstance(backend, Backend):
-        raise fail("factory()", "an airo_mission.backends.base.Backend", type(backend).__name__)
-    for method in _REQUIRED_BACKEND_METHODS:
-        if not callable(getattr(backend, method, None)):
-            raise fail(f"{name}.{method}", "a method", getattr(backend, method, None))
-    period = backend.period_s
-    if not (isinstance(period, int | float) and math.isfinite(period) and period > 0):
-        raise fail(f"{name}.period_s", "a positive number of seconds", period)
-    if not isinstance(backend.simulated_time, bool):
-        raise fail(f"{name}.simulated_time", "a bool", backend.simulated_time)
-
+    name = _check_interface(backend)
     script = _drive_script(ticks)
     backend.open()
     try:
@@ -178,14 +199,7 @@ def check_backend(
         backend.close()
     backend.close()  # idempotent
     backend.safe_stop()  # after close: best effort, must not raise
-    try:
-        backend.read()
-    except BackendError:
-        pass
-    except Exception as exc:  # noqa: BLE001 - reported as a conformance failure
-        raise fail(f"{name}: read() after close()", "BackendError", f"{type(exc).__name__}: {exc}") from exc
-    else:
-        raise fail(f"{name}: read() after close()", "BackendError", "a frame")
+    _check_read_after_close(backend, name)
 
     with factory() as ctx_backend:
         _check_frame(ctx_backend.read(), f"{name} (context manager)")

@@ -48,6 +48,60 @@ def _outputs(det: Detector, samples: Sequence[DetectorSample], name: str) -> lis
     return out
 
 
+def _check_interface(det: Detector) -> str:
+    """Reject a factory result that is not a usable detector, before feeding it samples.
+
+    Split out of :func:`check_detector` so each check reads on its own; returns the class
+    name the other messages start with.
+    """
+    if not isinstance(det, Detector):
+        raise _fail("factory()", "an airo_mission.detection.base.Detector", type(det).__name__)
+    name = type(det).__name__
+    params_model = getattr(type(det), "Params", None)
+    if not (isinstance(params_model, type) and issubclass(params_model, BaseModel)):
+        raise _fail(f"{name}.Params", "a pydantic model class", params_model)
+    if not (isinstance(det.name, str) and det.name):
+        raise _fail(f"{name}.name", "a non-empty registry name", det.name)
+    for method in ("reset", "update"):
+        if not callable(getattr(det, method, None)):
+            raise _fail(f"{name}.{method}", "a method", getattr(det, method, None))
+    return name
+
+
+def _first_difference(a_outputs: list[tuple[Any, ...]], b_outputs: list[tuple[Any, ...]]) -> int:
+    """Index of the first sample where two output lists differ, for a failure message that points at it."""
+    return next(i for i, (a, b) in enumerate(zip(a_outputs, b_outputs, strict=True)) if a != b)
+
+
+def _check_reset(det: Detector, samples: Sequence[DetectorSample], name: str, initial_stat: float,
+                 fresh: list[tuple[Any, ...]]) -> None:
+    """reset() must give back the initial statistic and a fresh detector's outputs (the engine re-arms with it)."""
+    det.reset()
+    stat = det.statistic
+    if not ((math.isnan(stat) and math.isnan(initial_stat)) or stat == initial_stat):
+        raise _fail(f"{name}: statistic after reset()", f"the initial value {initial_stat}", stat)
+    again = _outputs(det, samples, name)
+    if again != fresh:
+        first = _first_difference(fresh, again)
+        raise AssertionError(
+            f"{name}: reset() does not restore the initial behaviour: after reset, sample {first} "
+            f"gives {again[first]}, a fresh detector {fresh[first]}"
+        )
+
+
+def _check_nan_sample(factory: Callable[[], Detector], name: str) -> None:
+    """A NaN sample (a dropped sensor frame) may be refused with a project error, never with a crash."""
+    nan_sample = DetectorSample(t_s=99.0, psi1_deg=math.nan, psi2_deg=math.nan, tau3_nm=math.nan,
+                                odometry_m=math.nan)
+    try:
+        factory().update(nan_sample)
+    except AiroMissionError:
+        pass
+    except Exception as exc:  # noqa: BLE001 - reported as a conformance failure
+        raise _fail(f"{name}: update(NaN sample)", "None, a Detection or a project error",
+                    f"{type(exc).__name__}: {exc}") from exc
+
+
 def check_detector(
     factory: Callable[[], Detector],
     *,
@@ -60,17 +114,7 @@ def check_detector(
     ``{"detections": n}`` for the samples given.
     """
     det = factory()
-    if not isinstance(det, Detector):
-        raise _fail("factory()", "an airo_mission.detection.base.Detector", type(det).__name__)
-    name = type(det).__name__
-    params_model = getattr(type(det), "Params", None)
-    if not (isinstance(params_model, type) and issubclass(params_model, BaseModel)):
-        raise _fail(f"{name}.Params", "a pydantic model class", params_model)
-    if not (isinstance(det.name, str) and det.name):
-        raise _fail(f"{name}.name", "a non-empty registry name", det.name)
-    for method in ("reset", "update"):
-        if not callable(getattr(det, method, None)):
-            raise _fail(f"{name}.{method}", "a method", getattr(det, method, None))
+    name = _check_interface(det)
     initial_stat = det.statistic
     samples = list(samples) if samples is not None else default_detector_samples()
 
@@ -80,29 +124,11 @@ def check_detector(
     other_det.reset()
     other = _outputs(other_det, samples, name)
     if fresh != other:
-        first = next(i for i, (a, b) in enumerate(zip(fresh, other, strict=True)) if a != b)
+        first = _first_difference(fresh, other)
         raise AssertionError(
             f"{name}: not deterministic: two fresh detectors fed the same samples differ at sample "
             f"{first}: {fresh[first]} != {other[first]}"
         )
-    det.reset()
-    stat = det.statistic
-    if not ((math.isnan(stat) and math.isnan(initial_stat)) or stat == initial_stat):
-        raise _fail(f"{name}: statistic after reset()", f"the initial value {initial_stat}", stat)
-    again = _outputs(det, samples, name)
-    if again != fresh:
-        first = next(i for i, (a, b) in enumerate(zip(fresh, again, strict=True)) if a != b)
-        raise AssertionError(
-            f"{name}: reset() does not restore the initial behaviour: after reset, sample {first} "
-            f"gives {again[first]}, a fresh detector {fresh[first]}"
-        )
-    nan_sample = DetectorSample(t_s=99.0, psi1_deg=math.nan, psi2_deg=math.nan, tau3_nm=math.nan,
-                                odometry_m=math.nan)
-    try:
-        factory().update(nan_sample)
-    except AiroMissionError:
-        pass
-    except Exception as exc:  # noqa: BLE001 - reported as a conformance failure
-        raise _fail(f"{name}: update(NaN sample)", "None, a Detection or a project error",
-                    f"{type(exc).__name__}: {exc}") from exc
+    _check_reset(det, samples, name, initial_stat, fresh)
+    _check_nan_sample(factory, name)
     return {"detections": sum(1 for _, r, _ in fresh if r is not None)}

@@ -61,6 +61,7 @@ def straight_frames(loaded: LoadedMission, n: int = 200, speed_mps: float | None
 
 
 def _check_shape(cls: Any) -> StepSpec:
+    """The class-level part of the check (the module docstring's point 1), before any instance is made."""
     name = getattr(cls, "__name__", repr(cls))
     if not (isinstance(cls, type) and issubclass(cls, StepBehaviour)):
         raise fail(f"{name}", "a subclass of airo_mission.engine.steps.base.StepBehaviour", cls)
@@ -72,6 +73,15 @@ def _check_shape(cls: Any) -> StepSpec:
     spec = cls.spec
     if not isinstance(spec, StepSpec):
         raise fail(f"{name}.spec", "a StepSpec", spec)
+    _check_spec_phases(spec, name)
+    return spec
+
+
+def _check_spec_phases(spec: StepSpec, name: str) -> None:
+    """A StepSpec must name only its own phases, so the state machine cannot be sent to a phase that does not exist.
+
+    Split out of :func:`_check_shape` to keep each function short enough to read.
+    """
     phases = set(spec.phases)
     for trigger, src, dst in spec.internal:
         if src not in phases or dst not in phases:
@@ -84,7 +94,6 @@ def _check_shape(cls: Any) -> StepSpec:
             raise fail(f"{name}.spec.retryable", f"source phases among {sorted(phases)}", bad)
     if spec.success in spec.failures:
         raise fail(f"{name}.spec.success", "a trigger that is not also a failure", spec.success)
-    return spec
 
 
 def _known_triggers(spec: StepSpec, phase: str | None) -> dict[str, str | None]:
@@ -99,9 +108,13 @@ def _known_triggers(spec: StepSpec, phase: str | None) -> dict[str, str | None]:
     return known
 
 
-def _drive(
-    cls: type[StepBehaviour], params: Any, mission_ctx: MissionContext, frames: Sequence[SensorFrame]
-) -> tuple[list[tuple[Any, ...]], list[dict[str, Any]]]:
+def _start(
+    cls: type[StepBehaviour], params: Any, mission_ctx: MissionContext
+) -> tuple[StepBehaviour, TickContext, list[dict[str, Any]]]:
+    """Make and enter a fresh instance as the engine does, checking that attempt 1 starts and is reported.
+
+    Returns the step, its tick context and the list its events are collected into.
+    """
     events: list[dict[str, Any]] = []
     ctx = TickContext(emit=lambda name, data: events.append({"event": name, **data}))
     step = cls(params, 0, mission_ctx)
@@ -114,26 +127,49 @@ def _drive(
     spec = cls.spec
     if spec.phases:
         step.enter_phase(spec.phases[0], ctx)
+    return step, ctx, events
+
+
+def _checked_update(step: StepBehaviour, frame: SensorFrame, ctx: TickContext, name: str) -> tuple[Status, Command]:
+    """One tick: ``update()`` must return a ``(Status, Command)`` the engine can unpack."""
+    ctx.t_s, ctx.odometry_m = frame.t_s, frame.odometry_m
+    result = step.update(frame, ctx)
+    if not (isinstance(result, tuple) and len(result) == 2 and isinstance(result[0], Status)
+            and isinstance(result[1], Command)):
+        raise fail(f"{name}.update()", "a (Status, Command) tuple", result)
+    return result
+
+
+def _checked_outcome(step: StepBehaviour, spec: StepSpec, status: Status, name: str) -> tuple[Outcome, str | None]:
+    """A non-RUNNING status needs an outcome whose trigger the spec knows from the current phase.
+
+    Returns the outcome and the phase its trigger leads to (None: it ends the step).
+    """
+    outcome = step.outcome
+    if not isinstance(outcome, Outcome):
+        raise fail(f"{name}.outcome after {status.name}", "an Outcome naming the trigger", outcome)
+    known = _known_triggers(spec, step.phase)
+    if outcome.event not in known:
+        raise fail(f"{name}: trigger from phase {step.phase}", f"one of {sorted(known)}", outcome.event)
+    return outcome, known[outcome.event]
+
+
+def _drive(
+    cls: type[StepBehaviour], params: Any, mission_ctx: MissionContext, frames: Sequence[SensorFrame]
+) -> tuple[list[tuple[Any, ...]], list[dict[str, Any]]]:
+    """Run one fresh instance through ``frames`` (the lifecycle check); returns its trace and events."""
+    step, ctx, events = _start(cls, params, mission_ctx)
+    name = cls.__name__
+    spec = cls.spec
     trace: list[tuple[Any, ...]] = []
     status = Status.RUNNING
     for frame in frames:
-        ctx.t_s, ctx.odometry_m = frame.t_s, frame.odometry_m
-        result = step.update(frame, ctx)
-        if not (isinstance(result, tuple) and len(result) == 2 and isinstance(result[0], Status)
-                and isinstance(result[1], Command)):
-            raise fail(f"{name}.update()", "a (Status, Command) tuple", result)
-        status, command = result
+        status, command = _checked_update(step, frame, ctx, name)
         trace.append((frame.t_s, status.name, command))
         if status is Status.RUNNING:
             continue
-        outcome = step.outcome
-        if not isinstance(outcome, Outcome):
-            raise fail(f"{name}.outcome after {status.name}", "an Outcome naming the trigger", outcome)
-        known = _known_triggers(spec, step.phase)
-        if outcome.event not in known:
-            raise fail(f"{name}: trigger from phase {step.phase}", f"one of {sorted(known)}", outcome.event)
+        outcome, nxt = _checked_outcome(step, spec, status, name)
         trace.append(("outcome", outcome.event, outcome.status.name))
-        nxt = known[outcome.event]
         if nxt is None:
             break
         step.enter_phase(nxt, ctx)
