@@ -128,7 +128,7 @@ def _run_all_writers(tmp: Path, words: list[str], capsys: pytest.CaptureFixture[
     mission = _mission(tmp, words)
     run = tmp / "run"
     operator = next((x for x in words if x.strip() and x.isprintable()), "op")[:200]
-    code = main(["dry-run", str(mission), "--out", str(run), "--quiet", "--operator", operator,
+    code = main(["dry-run", str(mission), "--out", str(run), "--quiet", f"--operator={operator}",
                  "--operator-script", str(tmp / "ops.yaml")])
     assert code == 0, capsys.readouterr()
     assert main(["report", str(run)]) == 0

@@ -87,7 +87,7 @@ def test_html_lists_every_stop_tee_and_the_job(route_run: Path, capsys: pytest.C
     assert main(["report", str(route_run), "-o", str(out)]) == 0
     html = out.read_text()
     rows = rows_of(html)
-    obs = {r[4]: r for r in rows if len(r) == 9 and r[0].isdigit()}  # #, distance, time, kind, observation...
+    obs = {r[4]: r for r in rows if len(r) == 12 and r[0].isdigit()}  # #, distance, time, kind, observation...
     for e in events(route_run):
         if e["event"] == "inspection_started":
             assert obs[e["label"]][1] == f"{e['distance_m']:.2f}", e["label"]
@@ -138,7 +138,7 @@ def test_markdown_has_the_same_table(route_run: Path) -> None:
 def test_a_failed_first_attempt_names_its_cause(failing_run: Path) -> None:
     html = build_report(failing_run, "html").decode()
     rows = rows_of(html)
-    failed = [r for r in rows if len(r) == 9 and r[3] == "failed attempt"]
+    failed = [r for r in rows if len(r) == 12 and r[3] == "failed attempt"]
     assert [r[6] for r in failed] == ["1", "2"] and all(r[7] == AT_JUNCTION for r in failed)
     faults = [r for r in rows if len(r) == 6 and "failed" in r[3]]  # the faults-and-failures table
     assert [r[3] for r in faults] == [f"attempt 1 failed: {AT_JUNCTION}", f"attempt 2 failed: {AT_JUNCTION}"]

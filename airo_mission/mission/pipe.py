@@ -24,7 +24,7 @@ from pydantic import (
 
 __all__ = [
     "FILE_VERSIONS", "StrictModel", "check_version", "single_key", "StraightSegment", "BendSegment", "TeeSegment",
-    "Segment", "PipeNetwork",
+    "Segment", "PipeNetwork", "ChainageDatum", "feature_label",
 ]
 
 
@@ -64,18 +64,35 @@ class StrictModel(BaseModel):
 
 
 
-class PipeStraight(StrictModel):
+class _Feature(StrictModel):
+    """What a crew calls a segment: an id from the drawings (``T3``) and a name, both optional.
+
+    The report shows them beside the tee or bend (docs/mission-files.md, "Pipe files").
+    """
+
+    id: str | None = Field(None, min_length=1, max_length=40, pattern=r"^[^\x00-\x1f\x7f]+$",
+                           description="the feature's id on the drawings, e.g. T3 (unique in the file)")
+    name: str | None = Field(None, min_length=1, max_length=200, pattern=r"^[^\x00-\x1f\x7f]+$",
+                             description="what the crew calls it, e.g. 'service tee, No. 12'")
+
+
+def feature_label(params: object) -> str:
+    """``T3 service tee, No. 12`` (id and name, either or both), or '' when the file names neither."""
+    return " ".join(str(v) for v in (getattr(params, "id", None), getattr(params, "name", None)) if v)
+
+
+class PipeStraight(_Feature):
     length_m: float = Field(gt=0, le=1000, description="length along the axis")
     inclination_deg: float = Field(0.0, ge=-90, le=90, description="+90 = travel straight up")
 
 
-class PipeBend(StrictModel):
+class PipeBend(_Feature):
     angle_deg: float = Field(gt=0, le=180, description="how far the axis turns")
     radius_m: float = Field(gt=0, le=10, description="centre-line radius of curvature")
     plane_deg: float = Field(0.0, ge=-180, le=180, description="bend plane, around the pipe axis")
 
 
-class PipeTee(StrictModel):
+class PipeTee(_Feature):
     entry: Literal["main", "branch"] = Field(description="leg the robot comes from")
     exit: Literal["main", "branch"] = Field(description="leg the robot leaves by")
     entry_inclination_deg: float = Field(0.0, ge=-90, le=90)
@@ -132,13 +149,31 @@ Segment = Annotated[
 ]
 
 
+class ChainageDatum(StrictModel):
+    """Where chainage 0 (the launch point) is, measured from a reference a crew can find again.
+
+    ``offset_m``: the launch point's chainage from ``reference`` along the pipe
+    (positive: the launch point is past the reference in the direction of
+    travel). The report adds it to every chainage in a column of its own.
+    """
+
+    reference: str = Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f\x7f]+$",
+                           description="what the datum is, e.g. 'valve V12' or 'manhole MH4'")
+    offset_m: float = Field(ge=-100_000, le=100_000, description="the launch point's chainage from the reference")
+
+
 class PipeNetwork(StrictModel):
-    """A pipe run: inner diameter and segments in travel order."""
+    """A pipe run: inner diameter and segments in travel order; what it is made of, and where it starts."""
 
     version: Literal[1] = 1
     name: str = Field(min_length=1, max_length=200)
     description: str = ""
     inner_diameter_m: float = Field(gt=0, le=2.0)
+    material: str | None = Field(None, min_length=1, max_length=100, pattern=r"^[^\x00-\x1f\x7f]+$",
+                                 description="e.g. cast iron, PE100, steel")
+    nominal_size: str | None = Field(None, min_length=1, max_length=40, pattern=r"^[^\x00-\x1f\x7f]+$",
+                                     description="the size as the drawings give it, e.g. '4 in' or 'DN100'")
+    chainage_datum: ChainageDatum | None = None
     segments: list[Segment] = Field(min_length=1, max_length=10_000)
 
     @field_validator("version", mode="before")
@@ -152,6 +187,18 @@ class PipeNetwork(StrictModel):
         if isinstance(value, list) and not value:
             raise ValueError("a pipe file needs at least one segment, e.g. segments: [{straight: {length_m: 1.0}}]")
         return value
+
+    @model_validator(mode="after")
+    def _unique_ids(self) -> PipeNetwork:
+        seen: dict[str, int] = {}
+        for i, params in self.features:
+            fid = getattr(params, "id", None)
+            if fid is None:
+                continue
+            if fid in seen:
+                raise ValueError(f"segments {seen[fid]} and {i} both have id '{fid}': feature ids are unique")
+            seen[fid] = i
+        return self
 
     @property
     def features(self) -> list[tuple[int, PipeStraight | PipeBend | PipeTee]]:

@@ -27,7 +27,8 @@ from airo_mission.report.plan import MARKER_COLOURS, plan_png
 from airo_mission.telemetry.observations import OBSERVATIONS_CSV, OBSERVATIONS_JSON
 from airo_mission.telemetry.segments import driven_distance_m, segment_starts
 
-__all__ = ["FORMATS", "build_report", "render", "run_context", "campaign_context", "is_campaign_dir", "to_pdf"]
+__all__ = ["FORMATS", "build_report", "render", "run_context", "campaign_context", "is_campaign_dir", "to_pdf",
+           "sim_mark", "SIM_MARKS"]
 
 FORMATS = ("html", "md", "pdf")
 CAMPAIGN_FILE = "campaign.json"
@@ -68,6 +69,51 @@ def _css_colour(name: str) -> str:
     return str(to_hex(name))
 
 
+#: The mark on every page of a report whose run did not drive the real robot, by the backend it recorded
+#: (a run on the CAN backend has none; docs/report.md, "Simulated and emulated runs").
+SIM_MARKS = {
+    "sim": "SIMULATED: a dry-run on the simulator, not an inspection of a real pipe",
+    "can-emulated": "EMULATED: the CAN backend against the robot emulator, not an inspection of a real pipe",
+    "replay": "REPLAYED: recorded frames played back, not a live run",
+}
+CAMPAIGN_MARK = "SIMULATED: Monte Carlo dry-runs on the simulator, not inspections of a real pipe"
+
+
+def sim_mark(backend: Any) -> str:
+    """The page mark for a run recorded with ``backend`` ('' for the CAN backend or a plugin's)."""
+    if not isinstance(backend, str) or not backend:
+        return "BACKEND NOT RECORDED: this report does not show that the real robot was driven"
+    return SIM_MARKS.get(backend, "")
+
+
+def _pipe_rows(pipe: PipeNetwork | None) -> list[tuple[str, str]]:
+    """The pipe file's description of the pipe: size, material, and where chainage 0 is."""
+    if pipe is None:
+        return []
+    size = ", ".join(x for x in (
+        f"{pipe.nominal_size} nominal" if pipe.nominal_size else "",
+        f"{1000 * pipe.inner_diameter_m:.0f} mm inner diameter",
+        pipe.material or "material not given",
+    ) if x)
+    datum = pipe.chainage_datum
+    where = ("the launch point (no datum in the pipe file)" if datum is None else
+             f"the launch point, {datum.offset_m:.2f} m from {datum.reference} (column 'from datum')")
+    return [("Pipe size and material", size), ("Chainage 0", where)]
+
+
+def _observation_rows(run: RunData) -> list[dict[str, Any]]:
+    offset = run.pipe.chainage_datum.offset_m if run.pipe is not None and run.pipe.chainage_datum else None
+    return [
+        {"n": i, "t": _num(r.t_s, ".2f", missing="—"), "d": _num(r.distance_m, ".2f", missing="—"),
+         "kind": r.kind, "label": r.label, "step": "" if r.step is None else r.step,
+         "attempt": "" if r.attempt is None else r.attempt, "cause": r.cause, "detail": r.detail,
+         "map": _num(r.map_distance_m, ".2f", missing=""), "code": r.code, "note": r.note,
+         "datum": "" if offset is None else _num(r.distance_m + offset, ".2f", missing="—"),
+         "colour": _css_colour(MARKER_COLOURS.get(r.kind, "gray"))}
+        for i, r in enumerate(run.observations, 1)
+    ]
+
+
 def run_context(run: RunData) -> dict[str, Any]:
     """Everything the run templates show, as plain values (no Markup)."""
     from airo_mission.telemetry.plot import plot_png
@@ -91,6 +137,7 @@ def run_context(run: RunData) -> dict[str, Any]:
         ("Software", str(s.get("software_version") or "not recorded in this run")),
         ("Mission SHA-256", str(s.get("mission_sha256") or "not recorded")),
         ("Pipe network", run.pipe.name + f" ({run.pipe_source})" if run.pipe is not None else run.pipe_source),
+        *_pipe_rows(run.pipe),
     ]
     steps = [st for st in s.get("steps") or [] if isinstance(st, dict)]
     tees = [st for st in steps if st.get("kind") == "tbranch"]
@@ -103,13 +150,7 @@ def run_context(run: RunData) -> dict[str, Any]:
         ("Attempts at tees", ", ".join(f"step {st.get('index')}: {st.get('attempts')}" for st in tees) or "no tees"),
         ("Observations", str(len(run.observations))),
     ]
-    rows = [
-        {"n": i, "t": _num(r.t_s, ".2f", missing="—"), "d": _num(r.distance_m, ".2f", missing="—"),
-         "kind": r.kind, "label": r.label, "step": "" if r.step is None else r.step,
-         "attempt": "" if r.attempt is None else r.attempt, "cause": r.cause, "detail": r.detail,
-         "colour": _css_colour(MARKER_COLOURS.get(r.kind, "gray"))}
-        for i, r in enumerate(run.observations, 1)
-    ]
+    rows = _observation_rows(run)
     images: list[tuple[str, str]] = [("Route: plan view", _b64(plan_png(run.pipe, odo, run.observations)))]
     notes: list[str] = []
     if run.telemetry.get("t_s"):
@@ -121,7 +162,8 @@ def run_context(run: RunData) -> dict[str, Any]:
     return {
         "kind": "run", "title": f"Inspection report: {run.mission_name}", "header": header, "summary": summary,
         "steps": steps, "rows": rows, "images": images, "faults": faults, "notes": notes,
-        "result": s.get("result", "unknown"), "version": __version__,
+        "result": s.get("result", "unknown"), "version": __version__, "mark": sim_mark(s.get("backend")),
+        "datum": run.pipe is not None and run.pipe.chainage_datum is not None,
     }
 
 
@@ -203,7 +245,7 @@ def campaign_context(path: Path) -> dict[str, Any]:
         images.append(("Success rates", _b64(png.read_bytes())))
     header = [(k.replace("_", " "), f"{v:.4g}" if isinstance(v, float) else str(v)) for k, v in info.items()]
     return {"kind": "campaign", "title": f"Campaign report: {Path(path).name}", "header": header,
-            "missions": missions, "images": images, "version": __version__}
+            "missions": missions, "images": images, "version": __version__, "mark": CAMPAIGN_MARK}
 
 
 def _md_cell(value: Any) -> _MdTrusted:

@@ -42,7 +42,7 @@ def check_operator(name: str | None) -> str | None:
 
 def pipe_yaml(pipe: PipeNetwork) -> str:
     """A pipe network as pipe-file text (loads back to an equal PipeNetwork)."""
-    data = pipe.model_dump(mode="json")
+    data = pipe.model_dump(mode="json", exclude_none=True)  # unnamed features stay as they were written
     # the name in the comment through the terminal rule: a newline in it would end the comment and add YAML
     head = f"# the pipe network this run went through ({terminal(pipe.name)}), written by airo-mission\n"
     return head + yaml.safe_dump(data, sort_keys=False, allow_unicode=True)

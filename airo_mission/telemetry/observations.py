@@ -27,7 +27,7 @@ from typing import Any
 from airo_mission.engine.view import FAULT_EVENTS, STOP_EVENTS, describe
 from airo_mission.escaping import csv_cell
 from airo_mission.mission.model import Mission, TBranchParams, step_kind, step_params
-from airo_mission.mission.pipe import PipeBend, PipeNetwork
+from airo_mission.mission.pipe import PipeBend, PipeNetwork, feature_label
 from airo_mission.telemetry.causes import AT_JUNCTION, CAUSES, FeatureSpan, failure_cause, lay_out
 
 __all__ = [
@@ -277,7 +277,7 @@ class _Fold:
             p = tee.params
             detail = (f"entered from the {p.entry} line, left by the {p.exit}; " + detail
                       + f"; at {_fmt_m(tee.start_m)} by the pipe file")
-        label = f"tee, exit {exit_leg} taken"
+        label = _named(f"tee, exit {exit_leg} taken", tee)
         self.rows.append(Observation(t_at, at, "tee", label, step, attempts, "", f"{attempts} attempt(s); {detail}",
                                      tee.start_m if tee is not None else None))
 
@@ -291,7 +291,7 @@ class _Fold:
         if tee is not None:
             self.tee_rows.add(tee.index)
             detail += f"; entered from the {tee.params.entry} line; at {_fmt_m(tee.start_m)} by the pipe file"
-        label = f"tee, exit {self.step_exit.get(step, '?')} not taken"
+        label = _named(f"tee, exit {self.step_exit.get(step, '?')} not taken", tee)
         self.rows.append(Observation(t, d, "tee", label, step, attempts, "", detail,
                                      tee.start_m if tee is not None else None))
 
@@ -310,7 +310,14 @@ class _Fold:
             else:
                 label = f"tee, {p.exit} line ahead"
                 detail = f"entered from the {p.entry} line; pipe segment {span.index}"
-            self.rows.append(Observation(hit[0], hit[1], span.kind, label, detail=detail, map_distance_m=span.start_m))
+            self.rows.append(Observation(hit[0], hit[1], span.kind, _named(label, span), detail=detail,
+                                         map_distance_m=span.start_m))
+
+
+def _named(label: str, span: FeatureSpan | None) -> str:
+    """The label with the pipe file's id and name of the feature, when it gives them (``tee ... (T3 ...)``)."""
+    name = feature_label(span.params) if span is not None else ""
+    return f"{label} ({name})" if name else label
 
 
 _HANDLERS = {
