@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import base64
 import math
+import warnings
 from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
@@ -151,13 +152,17 @@ def run_context(run: RunData) -> dict[str, Any]:
         ("Observations", str(len(run.observations))),
     ]
     rows = _observation_rows(run)
-    images: list[tuple[str, str]] = [("Route: plan view", _b64(plan_png(run.pipe, odo, run.observations)))]
     notes: list[str] = []
-    if run.telemetry.get("t_s"):
-        images.append(("Telemetry against distance along the pipe", _b64(plot_png(run.run_dir, "distance"))))
-        images.append(("Telemetry against time", _b64(plot_png(run.run_dir, "time"))))
-    else:
-        notes.append("telemetry.csv is missing or empty: no plots")
+    with warnings.catch_warnings():
+        # matplotlib names a glyph its font lacks by the character itself: a control character in a
+        # label would reach the terminal in that warning (escaping.py's terminal rule); the image is unchanged
+        warnings.filterwarnings("ignore", message="Glyph .* missing from font", category=UserWarning)
+        images: list[tuple[str, str]] = [("Route: plan view", _b64(plan_png(run.pipe, odo, run.observations)))]
+        if run.telemetry.get("t_s"):
+            images.append(("Telemetry against distance along the pipe", _b64(plot_png(run.run_dir, "distance"))))
+            images.append(("Telemetry against time", _b64(plot_png(run.run_dir, "time"))))
+        else:
+            notes.append("telemetry.csv is missing or empty: no plots")
     faults = [row for row in rows if row["kind"] in ("fault", "failed attempt", "step failed")]
     return {
         "kind": "run", "title": f"Inspection report: {run.mission_name}", "header": header, "summary": summary,

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from airo_mission.escaping import terminal
 from airo_mission.mission.pipe import PipeBend, PipeNetwork, PipeStraight, PipeTee
 from airo_mission.telemetry.causes import lay_out
 from airo_mission.telemetry.observations import Observation
@@ -137,7 +138,8 @@ def plan_png(
     ax.margins(0.15)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    title = f"plan view of {pipe.name}" if pipe is not None else "route (pipe network not recorded: drawn straight)"
+    # the name through the terminal rule: a control character would reach the terminal in matplotlib's glyph warning
+    title = f"plan view of {terminal(pipe.name)}" if pipe is not None else "route (pipe network not recorded: drawn straight)"
     ax.set_title(title + " — numbers are rows of the observations table", fontsize=10)
     ax.legend(loc="best", fontsize=7)
     ax.grid(alpha=0.3)
