@@ -147,6 +147,79 @@ def _states_panel(ax: Any, x: list[float], t: list[float], states: list[str]) ->
     ax.set_yticks([])
 
 
+def _plot_columns(run_dir: Path, xkey: str) -> dict[str, Any]:
+    """The telemetry columns of ``run_dir``, refused with a one-line ConfigError when there is nothing to plot."""
+    if not run_dir.is_dir():
+        raise ConfigError(f"{run_dir}: not a run directory")
+    cols = read_telemetry(run_dir)
+    if not cols.get("t_s"):
+        raise ConfigError(f"{run_dir}: telemetry has no rows to plot")
+    if xkey not in cols:
+        raise ConfigError(f"{run_dir}: telemetry has no {xkey} column")
+    return cols
+
+
+def _title(run_dir: Path, run_id: str | None) -> str:
+    """``mission: result`` from the run's summary, else the directory name (a damaged summary only loses the title).
+
+    Another run's summary is refused (:func:`check_same_run`), so a copied-over summary cannot mislabel the plot.
+    """
+    title = run_dir.name
+    try:
+        s = read_json(run_dir / SUMMARY_FILE)  # a damaged summary only loses the title
+    except ConfigError:
+        s = None
+    if isinstance(s, dict):
+        check_same_run(s, run_id, run_dir / SUMMARY_FILE)  # another run's summary: refused
+        title = f"{s.get('mission', title)}: {s.get('result', '?')}"
+    return title
+
+
+def _angles_panel(ax: Any, x: list[float], cols: dict[str, Any], title: str) -> None:
+    """First panel (as Fig. 13): θ3in, θ3 and θ3d, the last only while the joint is under angle control."""
+    ax.plot(x, cols["theta3in_deg"], label="θ3in", lw=1)
+    ax.plot(x, cols["theta3_deg"], label="θ3", lw=1)
+    theta3d = [v if m == "ANGLE" else math.nan for v, m in zip(cols["theta3d_deg"], cols["mode"], strict=True)]
+    ax.plot(x, theta3d, "--", label="θ3d (angle control)", lw=1)
+    ax.set_ylabel("angle [deg]")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(title)
+
+
+def _torques_panel(ax: Any, x: list[float], cols: dict[str, Any]) -> None:
+    """Second panel (as Fig. 13): τ3d (only under torque control), raw τ3 and the RC-filtered τ3f."""
+    tau3d = [v if m == "TORQUE" else math.nan for v, m in zip(cols["tau3d_nm"], cols["mode"], strict=True)]
+    ax.plot(x, tau3d, "--", label="τ3d", lw=1)
+    ax.plot(x, cols["tau3_nm"], label="τ3", lw=0.6, alpha=0.7)
+    ax.plot(x, cols["tau3_filtered_nm"], label="τ3f (RC filter)", lw=1.2)
+    ax.set_ylabel("torque [Nm]")
+    ax.legend(loc="upper right", fontsize=8)
+
+
+def _delta_psi2_panel(ax: Any, x: list[float], cols: dict[str, Any], events: list[dict[str, Any]],
+                      evkey: str) -> None:
+    """Third panel (as Fig. 13): Δψ2 against each attempt's threshold, detections as vertical lines."""
+    ax.plot(x, cols["delta_psi2_deg"], label="Δψ2", lw=1)
+    armed = [e for e in events if e.get("event") == "detector_armed"]
+    _threshold_lines(ax, armed, "threshold_deg", max(x), "r", "threshold", evkey)
+    for e in events:
+        if e.get("event") == "detection":
+            ax.axvline(e[evkey], color="k", lw=0.8, alpha=0.6)
+    ax.set_ylabel("Δψ2 [deg]")
+    ax.legend(loc="upper left", fontsize=8)
+    _sigma_statistic(ax, x, cols, armed, evkey)
+
+
+def _shade_failed_attempts(axes: Any, events: list[dict[str, Any]], evkey: str) -> None:
+    """Shade each failed attempt from its arming to its failure on the three curve panels and name its cause."""
+    for i, (x0, x1, label) in enumerate(_failed_attempts(events, evkey)):
+        for a in axes[:3]:
+            a.axvspan(min(x0, x1), max(x0, x1) or x1, color="tab:red", alpha=0.10, lw=0)
+            a.axvline(x1, color="tab:red", lw=1.0, ls="--")
+        axes[0].annotate(f"✗ {label}", xy=(x1, 1.0 - 0.09 * (i % 4)), xycoords=("data", "axes fraction"),
+                         fontsize=7, color="tab:red", ha="left", va="top")
+
+
 def plot_figure(run_dir: Path, x_axis: str = "time") -> Any:
     """The figure of a run (caller closes it); ConfigError for an unreadable run directory."""
     import matplotlib
@@ -158,63 +231,19 @@ def plot_figure(run_dir: Path, x_axis: str = "time") -> Any:
         raise ConfigError(f"--x {x_axis}: not one of {', '.join(X_AXES)}")
     xkey, xlabel = X_AXES[x_axis]
     run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise ConfigError(f"{run_dir}: not a run directory")
-    cols = read_telemetry(run_dir)
-    if not cols.get("t_s"):
-        raise ConfigError(f"{run_dir}: telemetry has no rows to plot")
-    if xkey not in cols:
-        raise ConfigError(f"{run_dir}: telemetry has no {xkey} column")
+    cols = _plot_columns(run_dir, xkey)
     log, identity = read_run_events(run_dir)
     events = log.events
     evkey = "t_s" if xkey == "t_s" else "distance_m"
     events = [e for e in events if isinstance(e.get(evkey), int | float)]
     x, t = cols[xkey], cols["t_s"]
-    title = run_dir.name
-    try:
-        s = read_json(run_dir / SUMMARY_FILE)  # a damaged summary only loses the title
-    except ConfigError:
-        s = None
-    if isinstance(s, dict):
-        check_same_run(s, identity.run_id, run_dir / SUMMARY_FILE)  # another run's summary: refused
-        title = f"{s.get('mission', title)}: {s.get('result', '?')}"
+    title = _title(run_dir, identity.run_id)
 
     fig, axes = plt.subplots(4, 1, figsize=(10, 9.5), sharex=True, height_ratios=[3, 3, 3, 1.8])
-    ax = axes[0]
-    ax.plot(x, cols["theta3in_deg"], label="θ3in", lw=1)
-    ax.plot(x, cols["theta3_deg"], label="θ3", lw=1)
-    theta3d = [v if m == "ANGLE" else math.nan for v, m in zip(cols["theta3d_deg"], cols["mode"], strict=True)]
-    ax.plot(x, theta3d, "--", label="θ3d (angle control)", lw=1)
-    ax.set_ylabel("angle [deg]")
-    ax.legend(loc="upper right", fontsize=8)
-    ax.set_title(title)
-
-    ax = axes[1]
-    tau3d = [v if m == "TORQUE" else math.nan for v, m in zip(cols["tau3d_nm"], cols["mode"], strict=True)]
-    ax.plot(x, tau3d, "--", label="τ3d", lw=1)
-    ax.plot(x, cols["tau3_nm"], label="τ3", lw=0.6, alpha=0.7)
-    ax.plot(x, cols["tau3_filtered_nm"], label="τ3f (RC filter)", lw=1.2)
-    ax.set_ylabel("torque [Nm]")
-    ax.legend(loc="upper right", fontsize=8)
-
-    ax = axes[2]
-    ax.plot(x, cols["delta_psi2_deg"], label="Δψ2", lw=1)
-    armed = [e for e in events if e.get("event") == "detector_armed"]
-    _threshold_lines(ax, armed, "threshold_deg", max(x), "r", "threshold", evkey)
-    for e in events:
-        if e.get("event") == "detection":
-            ax.axvline(e[evkey], color="k", lw=0.8, alpha=0.6)
-    ax.set_ylabel("Δψ2 [deg]")
-    ax.legend(loc="upper left", fontsize=8)
-    _sigma_statistic(ax, x, cols, armed, evkey)
-
-    for i, (x0, x1, label) in enumerate(_failed_attempts(events, evkey)):
-        for a in axes[:3]:
-            a.axvspan(min(x0, x1), max(x0, x1) or x1, color="tab:red", alpha=0.10, lw=0)
-            a.axvline(x1, color="tab:red", lw=1.0, ls="--")
-        axes[0].annotate(f"✗ {label}", xy=(x1, 1.0 - 0.09 * (i % 4)), xycoords=("data", "axes fraction"),
-                         fontsize=7, color="tab:red", ha="left", va="top")
-
+    _angles_panel(axes[0], x, cols, title)
+    _torques_panel(axes[1], x, cols)
+    _delta_psi2_panel(axes[2], x, cols, events, evkey)
+    _shade_failed_attempts(axes, events, evkey)
     _states_panel(axes[3], x, t, cols["state"])
     axes[3].set_xlabel(xlabel)
     axes[3].set_ylabel("state")
