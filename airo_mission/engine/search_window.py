@@ -29,7 +29,9 @@ Odometry values throughout (the mission's entry odometry plus chainage).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from airo_mission.mission.chainage import FeatureSpan, odometry_tolerance_m
 
@@ -142,15 +144,34 @@ class ApproachSearch:
         #: while set, the approach backs up to this odometry before arming (the junction may be behind)
         self.reposition_m: float | None = None
 
+    def first(self, entry_m: float) -> SearchWindow:
+        """The first approach's window (the mission's entry odometry ``entry_m``)."""
+        return first_window(entry_m + self.chainage_m, self.chainage_m, self.search_m, entry_m + self.floor_chainage_m)
+
     def begin(self, odometry_m: float, entry_m: float, retry: bool) -> float:
-        """Enter an approach at ``odometry_m``: the odometry where it gives up (``missed_junction``)."""
+        """Enter an approach at ``odometry_m``: the odometry where it gives up (``missed_junction``).
+
+        ``retry``: the window is the one :meth:`failed` moved to (or a resumed approach's, restored).
+        """
         if not retry or self.window is None:
-            edge = entry_m + self.chainage_m
-            self.window = first_window(edge, self.chainage_m, self.search_m, entry_m + self.floor_chainage_m)
+            self.window = self.first(entry_m)
             if odometry_m > self.window.start_m:
                 self.reposition_m = self.window.backoff_to_m
         self.trigger_m = None
         return self.window.end_m
+
+    def state(self) -> dict[str, Any]:
+        """What a checkpoint keeps (JSON): a resumed step searches the same window (:meth:`restore`)."""
+        w = self.window
+        return {"window": None if w is None else [w.start_m, w.end_m, w.anchor_m, w.tolerance_m],
+                "trigger_m": self.trigger_m, "reposition_m": self.reposition_m}
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        """Back to a :meth:`state` (ValueError/TypeError on a damaged one)."""
+        w = state.get("window")
+        self.window = None if w is None else SearchWindow(*(float(v) for v in w))
+        self.trigger_m = _number(state.get("trigger_m"))
+        self.reposition_m = _number(state.get("reposition_m"))
 
     def backing_up(self, odometry_m: float) -> bool:
         """Still reversing to the window's start; False (and done) once there."""
@@ -167,3 +188,7 @@ class ApproachSearch:
             extra_driven_m=extra_driven_m, floor_m=entry_m + self.floor_chainage_m)
         self.reposition_m = None
         return self.window.backoff_to_m
+
+
+def _number(value: Any) -> float | None:
+    return None if value is None else float(value)

@@ -30,6 +30,7 @@ from pydantic import BaseModel
 from airo_mission.backends.base import Command, SensorFrame
 from airo_mission.engine.context import MissionContext, TickContext
 from airo_mission.engine.preemption import Preempt, default_preempt
+from airo_mission.engine.progress import Progress
 from airo_mission.engine.status import Outcome, Status
 
 __all__ = ["StepBehaviour", "StepSpec", "ProgressWatch", "PROGRESS_MIN_M", "PROGRESS_WINDOW_S"]
@@ -91,8 +92,8 @@ class StepBehaviour:
         self.attempt = 0
         #: a resumed run enters the step at this attempt (set before the first tick)
         self._resume_attempt: int | None = None
-        #: what remains of the step for a resumed run (a step kind that resumes by chainage reads it on entry)
-        self._resume_progress: Any = None
+        #: how far a resumed run's step had got (read once by the step kinds that go on from there)
+        self.progress: Progress | None = None
         #: the current attempt has started and not yet ended (its end is recorded exactly once)
         self._attempt_open = False
 
@@ -102,6 +103,9 @@ class StepBehaviour:
         self.outcome = None
         self.phase = None
         attempt, self._resume_attempt = self._resume_attempt or 1, None
+        if self.progress is not None and self.progress.attempt_ended:
+            self.attempt = attempt  # the record ended this attempt already (a retry's back-off goes on)
+            return
         self.start_attempt(attempt, ctx)
 
     def enter_phase(self, phase: str, ctx: TickContext) -> None:
@@ -144,10 +148,31 @@ class StepBehaviour:
             if isinstance(value, ProgressWatch):
                 value.shift(dt_s)
 
-    def resume_at(self, attempt: int, progress: Any = None) -> None:
-        """A resumed run enters this step at ``attempt``, with ``progress`` of it left (before the first tick)."""
+    def resume_at(self, attempt: int, progress: Progress | None = None) -> None:
+        """A resumed run enters this step at ``attempt``, ``progress`` into it (called before the first tick)."""
         self._resume_attempt = attempt
-        self._resume_progress = progress
+        self.progress = progress
+
+    def resume_state(self) -> dict[str, Any] | None:
+        """What a checkpoint keeps of this step's own state (JSON; None: nothing beyond the mission's own).
+
+        A resumed attempt gets it back as ``Progress.state`` (:attr:`progress`), so it goes on with what
+        the attempts before it decided (a T-branch's search window), not with the first attempt's.
+        """
+        return None
+
+    def take_progress(self, phase: str | None = None) -> Progress | None:
+        """The resumed progress if it is for ``phase`` (None: the plain step), once; later entries start afresh."""
+        p = self.progress
+        if p is None or p.phase != phase:
+            return None
+        self.progress = None
+        return p
+
+    def resumed_in(self, phase: str | None) -> tuple[Progress | None, float]:
+        """:meth:`take_progress` and its ``done_m`` (0 when the phase is entered afresh)."""
+        p = self.take_progress(phase)
+        return p, (p.done_m if p is not None else 0.0)
 
     def ending(self, outcome: Outcome) -> tuple[str, str, bool]:
         """How the step ends with ``outcome``: (result, reason, retries exhausted)."""
