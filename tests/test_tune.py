@@ -50,7 +50,8 @@ def test_optional_fields_are_searched_only_when_the_model_has_them() -> None:
     today = set(TBranchParams.model_fields)
     names = {d.name for d in active_dimensions(today)}
     assert names.isdisjoint(NEW_FIELDS - today)  # absent fields are filtered out, present ones searched
-    assert {"detector", "torque_nm", "alpha_deg", "beta_deg", "omega_rad_s", "speed_mps", "backoff_m"} <= names
+    assert {"detector", "torque_nm", "alpha_deg", "beta_deg", "omega_rad_s", "speed_mps", "backoff_m",
+            "search_m"} <= names
     assert {"arm_window_m", "approach_speed_mps"} & today <= names
     before = today - NEW_FIELDS  # the model before the map-aware fields
     assert {d.name for d in active_dimensions(before)}.isdisjoint(NEW_FIELDS)
@@ -105,6 +106,7 @@ def test_every_corner_of_the_space_is_a_mission_within_the_robots_limits(end: st
         mission, _ = candidate_mission(loaded, setting, dims)  # the loader (limits included) accepts it
         tb = mission.mission.steps[1].tbranch
         assert next(iter(tb.detector)) == detector and tb.trajectory.alpha_deg == setting["alpha_deg"]
+        assert tb.search_m == setting["search_m"] == 1.5  # the approach's reach is searched too (issue 26)
 
 
 # ---------------------------------------------------------------- the tuned file

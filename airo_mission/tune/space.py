@@ -164,6 +164,12 @@ SPACE: tuple[Dimension, ...] = (
               0.02, 0.3, 0.01, requires_field="arm_window_m"),
     Dimension("backoff_m", ("retry", "backoff_m"), "float", "reverse this far after a failed attempt",
               0.1, 0.6, 0.01),
+    # the approach's reach past the mapped edge: the engine's window already covers the odometry
+    # tolerance there (engine/search_window.py), so this trades a later missed_junction against
+    # a longer search when the detector stays quiet (issue 26 item 1)
+    Dimension("search_m", ("search_m",), "float",
+              "how far past the tee's mapped edge (or the arming point) the approach searches for the junction",
+              0.3, 1.5, 0.05),  # from 0.3: the paper starts 0.2-0.3 m before the junction, validate wants it reached
 )
 
 
