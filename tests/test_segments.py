@@ -79,26 +79,30 @@ def _steps(summary: dict[str, Any]) -> list[tuple[Any, ...]]:
 
 
 # course A: straight 0-5.1 s, tbranch approach 5.1-10.6, traverse -14.55, settle -16.55, straight -22.6
-# inspection-route: inspect dwell 5.1-7.1 s, bend drive 10.25-15, return 37.15-70.35; a poll is a tick (0.05 s)
+# inspection-route: inspect dwell 5.1-7.1 s, bend drive 10.25-15 (its roll is one tick, never stopped in), return 37.15-70.35;
+# course D: the first attempt's back-off from 11.2 s; stopped at tick polls - 1 (0.05 s a tick)
 CUTS = [
-    pytest.param("course-A.yaml", 50, id="A-mid-straight"),
-    pytest.param("course-A.yaml", 160, id="A-approach"),
-    pytest.param("course-A.yaml", 249, id="A-traverse"),
-    pytest.param("course-A.yaml", 310, id="A-settle"),
-    pytest.param("course-A.yaml", 400, id="A-last-straight"),
-    pytest.param("inspection-route.yaml", 120, id="route-inspect"),
-    pytest.param("inspection-route.yaml", 250, id="route-bend"),
-    pytest.param("inspection-route.yaml", 1000, id="route-return"),
+    pytest.param("course-A.yaml", 50, "step0", id="A-mid-straight"),
+    pytest.param("course-A.yaml", 160, "step1_approach", id="A-approach"),
+    pytest.param("course-A.yaml", 249, "step1_traverse", id="A-traverse"),
+    pytest.param("course-A.yaml", 310, "step1_settle", id="A-settle"),
+    pytest.param("course-A.yaml", 400, "step2", id="A-last-straight"),
+    pytest.param("inspection-route.yaml", 120, "step1", id="route-inspect"),
+    pytest.param("inspection-route.yaml", 250, "step3_drive", id="route-bend"),
+    pytest.param("course-D.yaml", 234, "step1_backoff", id="D-retry-backoff"),
+    pytest.param("inspection-route.yaml", 1000, "step8", id="route-return"),
 ]
 
 
-@pytest.mark.parametrize(("mission", "polls"), CUTS)
+@pytest.mark.parametrize(("mission", "polls", "state"), CUTS)
 def test_a_two_segment_run_folds_to_the_uninterrupted_runs_summary_observations_and_distance(
-    tmp_path: Path, mission: str, polls: int
+    tmp_path: Path, mission: str, polls: int, state: str
 ) -> None:
     whole = _run(tmp_path / "whole", mission)
     two = _run(tmp_path / "two", mission, polls)
     log = read_events(two)
+    (stopped,) = [e for e in log.events if e["event"] == "interrupted"]
+    assert stopped["state"] == state  # stopped where the case says
     assert run_identity(log).segments == 2
     assert {e.get("run_id") for e in log.events} == {run_identity(log).run_id}  # one run, every record marked
     times = [e["t_s"] for e in log.events]
