@@ -9,6 +9,8 @@ and chainage datum.
 
 from __future__ import annotations
 
+import csv
+import io
 from pathlib import Path
 
 import pytest
@@ -56,7 +58,10 @@ def dry_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("record")
     (root / "pipe.yaml").write_text(PIPE, encoding="utf-8")
     (root / "mission.yaml").write_text(MISSION, encoding="utf-8")
-    assert main(["dry-run", str(root / "mission.yaml"), "--out", str(root / "run")]) == 0
+    (root / "ops.yaml").write_text('- {at_s: 5.0, command: note, args: {text: "gas smell at the joint"}}\n',
+                                   encoding="utf-8")
+    assert main(["dry-run", str(root / "mission.yaml"), "--out", str(root / "run"),
+                 "--operator-script", str(root / "ops.yaml")]) == 0
     return root / "run"
 
 
@@ -66,6 +71,14 @@ def test_code_and_note_of_an_inspect_step_in_observations_and_report(dry_run: Pa
     html = build_report(dry_run, "html").decode()
     assert "<td>JN</td><td>joint with a visible gap</td>" in html
     assert "| JN | joint with a visible gap |" in build_report(dry_run, "md").decode()
+
+
+def test_a_live_note_at_its_chainage_in_observations_and_report(dry_run: Path) -> None:
+    rows = list(csv.DictReader(io.StringIO((dry_run / "observations.csv").read_text(encoding="utf-8"))))
+    (note,) = [r for r in rows if r["note"] == "gas smell at the joint"]
+    assert note["kind"] == "operator" and 0.2 < float(note["distance_m"]) < 0.3  # 5 s at 0.05 m/s
+    html = build_report(dry_run, "html").decode()
+    assert f'<td class="num">{float(note["distance_m"]):.2f}</td>' in html and "<td>gas smell at the joint</td>" in html
 
 
 def test_a_named_tee_the_pipe_and_its_datum_in_the_report(dry_run: Path) -> None:
