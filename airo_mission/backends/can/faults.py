@@ -153,30 +153,48 @@ class FaultyBus(can.BusABC):
         out.append(msg)
         return out
 
+    def _ready_frame(self, now_s: float) -> can.Message | None:
+        """The next frame to hand out now: a spoiled frame waiting, else a held (delayed) one that is due.
+
+        Split out of :meth:`_recv_internal` so the receive loop reads as wait, receive, spoil.
+        """
+        if self._pending:
+            return self._pending.pop(0)
+        if self._held and self._held[0][0] <= now_s:
+            return heapq.heappop(self._held)[2]
+        return None
+
+    def _wait_s(self, deadline_s: float | None, now_s: float) -> float | None:
+        """How long the inner bus may block: until the caller's deadline or the first held frame's due time."""
+        wait_s = None if deadline_s is None else max(0.0, deadline_s - now_s)
+        if self._held:
+            until_due_s = self._held[0][0] - now_s
+            wait_s = until_due_s if wait_s is None else min(wait_s, until_due_s)
+        return wait_s
+
+    def _take(self, msg: can.Message, now_s: float) -> None:
+        """Spoil a received frame and queue what comes of it: held ``delay_s`` (in order) or ready at once."""
+        frames = self._spoil(msg)
+        if self.plan.delay_s > 0 and self._active(msg.arbitration_id):
+            for frame in frames:
+                self._order += 1
+                heapq.heappush(self._held, (now_s + self.plan.delay_s, self._order, frame))
+            self.injected["delayed"] += len(frames)
+        else:
+            self._pending.extend(frames)
+
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
-        deadline = None if timeout is None else time.monotonic() + timeout
+        deadline_s = None if timeout is None else time.monotonic() + timeout
         while True:
-            now = time.monotonic()
-            if self._pending:
-                return self._pending.pop(0), False
-            if self._held and self._held[0][0] <= now:
-                return heapq.heappop(self._held)[2], False
-            wait = None if deadline is None else max(0.0, deadline - now)
-            if self._held:
-                until_due = self._held[0][0] - now
-                wait = until_due if wait is None else min(wait, until_due)
-            msg = self.inner.recv(timeout=wait)
+            now_s = time.monotonic()
+            ready = self._ready_frame(now_s)
+            if ready is not None:
+                return ready, False
+            msg = self.inner.recv(timeout=self._wait_s(deadline_s, now_s))
             if msg is not None:
-                frames = self._spoil(msg)
-                if self.plan.delay_s > 0 and self._active(msg.arbitration_id):
-                    for frame in frames:
-                        self._order += 1
-                        heapq.heappush(self._held, (now + self.plan.delay_s, self._order, frame))
-                    self.injected["delayed"] += len(frames)
-                else:
-                    self._pending.extend(frames)
+                self._take(msg, now_s)
                 continue
-            if deadline is not None and time.monotonic() >= deadline and not self._held_due():
+            if deadline_s is not None and time.monotonic() >= deadline_s and not self._held_due():
                 return None, False
 
     def _held_due(self) -> bool:
