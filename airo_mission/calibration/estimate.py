@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from airo_mission.calibration.noise import Estimate, estimate_noise, stretches
+from airo_mission.calibration.noise import Estimate, NoiseEstimate, estimate_noise, stretches
 from airo_mission.calibration.runs import RunRecord, read_runs
 from airo_mission.calibration.spring import SpringFit, fit_spring
 from airo_mission.calibration.traction import estimate_friction, friction_sample_size
@@ -102,17 +102,13 @@ def _slip(runs: list[RunRecord], spring: SpringFit | None) -> dict[str, Any] | N
             "wheel_slip_sigma": Estimate(rms, rms / math.sqrt(2 * n), low, high).as_dict()}
 
 
-def calibrate_runs(run_dirs: list[str | Path], base: RobotParams | None = None) -> dict[str, Any]:
-    """Every estimate from ``run_dirs`` as one document (see the module docstring)."""
-    if not run_dirs:
-        raise ConfigError("calibrate needs at least one run directory")
-    runs, repeated = read_runs(run_dirs)  # each run once: RUN RUN, or a copy, is not twice the data
-    robot = base or next((r.loaded.robot for r in runs if r.loaded is not None), RobotParams())
-    written: dict[str, dict[str, Any]] = {}
-    reported: dict[str, Any] = {}
-    missing: list[dict[str, str]] = []
+def _noise_entries(noise: NoiseEstimate | None, written: dict[str, dict[str, Any]],
+                   reported: dict[str, Any], missing: list[dict[str, str]]) -> None:
+    """Pot noise (σ, AR(1), cross-correlation) into the document: written, reported, or why not identified.
 
-    noise = estimate_noise(runs)
+    Split out of :func:`calibrate_runs` so each parameter family reads on its own; fills the three
+    collections in place, in the order the document lists them.
+    """
     if noise is None:
         missing.append({"name": "psi1_sigma_deg, psi2_sigma_deg", "why": "no steady straight stretch under torque "
                         "control of 1 s or more"})
@@ -130,13 +126,21 @@ def calibrate_runs(run_dirs: list[str | Path], base: RobotParams | None = None) 
         reported["psi2_ar1"] = noise.psi2_ar1.as_dict()
         reported["psi1_psi2_correlation"] = {**noise.cross_correlation.as_dict(), "note": "the simulator's two pots "
                                              "are independent: a correlation has no parameter to go to"}
-    spring, n_tr = fit_spring(runs, robot)
+
+
+def _spring_entries(spring: SpringFit | None, n_transients: int, robot: RobotParams, written: dict[str, dict[str, Any]],
+                    reported: dict[str, Any], missing: list[dict[str, str]]) -> None:
+    """The torsion spring (K, natural angle) from the contact-loss transients into the document.
+
+    Split out of :func:`calibrate_runs` for the same reason as :func:`_noise_entries`; the natural angle
+    is written only when the transients fix it, else it is held at the base value and said why.
+    """
     if spring is None:
         missing.append({"name": "spring_stiffness_nm_per_deg, spring_natural_angle_deg",
                         "why": "no contact-loss transient recorded under torque control for 0.5 s after the jump "
                         "(drive past a tee's edge in a straight step: missions/calibration.yaml)"})
     else:
-        written["spring_stiffness_nm_per_deg"] = {**spring.stiffness.as_dict(), "from": f"{n_tr} contact-loss transient(s)"
+        written["spring_stiffness_nm_per_deg"] = {**spring.stiffness.as_dict(), "from": f"{n_transients} contact-loss transient(s)"
                                                   + ("" if spring.natural_angle else f", spring_natural_angle_deg held at "
                                                      f"{robot.spring_natural_angle_deg:g}")}
         reported["spring_torque_at_contact_loss_nm"] = spring.spring_torque_nm.as_dict()
@@ -144,7 +148,7 @@ def calibrate_runs(run_dirs: list[str | Path], base: RobotParams | None = None) 
         if spring.both_free_correlation is not None:
             reported["spring_k_natural_angle_correlation"] = spring.both_free_correlation
         if spring.natural_angle is not None:
-            written["spring_natural_angle_deg"] = {**spring.natural_angle.as_dict(), "from": f"{n_tr} contact-loss "
+            written["spring_natural_angle_deg"] = {**spring.natural_angle.as_dict(), "from": f"{n_transients} contact-loss "
                                                    "transients, both spring parameters free"}
         else:
             both = {k: v.as_dict() for k, v in spring.both_free.items()}
@@ -155,7 +159,11 @@ def calibrate_runs(run_dirs: list[str | Path], base: RobotParams | None = None) 
                             f"at contact loss (K and the natural angle fitted both free: correlation {corr}, 95% "
                             "intervals wider than ±10%): held at the base value, K fitted with it. Record contact "
                             "losses at a tee whose bending plane is vertical (missions/calibration.yaml)"})
-    slip = _slip(runs, spring)
+
+
+def _slip_entries(slip: dict[str, Any] | None, written: dict[str, dict[str, Any]],
+                  reported: dict[str, Any], missing: list[dict[str, str]]) -> None:
+    """Wheel slip scatter into the document: written from :data:`MIN_SLIP_DRIVES` drives on, else reported."""
     if slip is not None:
         (written if slip["drives"] >= MIN_SLIP_DRIVES else reported)["wheel_slip_sigma"] = {
             **slip["wheel_slip_sigma"], "from": f"{slip['drives']} first drives against the tee's chainage"}
@@ -165,6 +173,23 @@ def calibrate_runs(run_dirs: list[str | Path], base: RobotParams | None = None) 
                             f"{MIN_SLIP_DRIVES}: reported, not written"})
     else:
         missing.append({"name": "wheel_slip_sigma", "why": "no first drive ending at a recorded contact loss"})
+
+
+def calibrate_runs(run_dirs: list[str | Path], base: RobotParams | None = None) -> dict[str, Any]:
+    """Every estimate from ``run_dirs`` as one document (see the module docstring)."""
+    if not run_dirs:
+        raise ConfigError("calibrate needs at least one run directory")
+    runs, repeated = read_runs(run_dirs)  # each run once: RUN RUN, or a copy, is not twice the data
+    robot = base or next((r.loaded.robot for r in runs if r.loaded is not None), RobotParams())
+    written: dict[str, dict[str, Any]] = {}
+    reported: dict[str, Any] = {}
+    missing: list[dict[str, str]] = []
+
+    noise = estimate_noise(runs)
+    _noise_entries(noise, written, reported, missing)
+    spring, n_tr = fit_spring(runs, robot)
+    _spring_entries(spring, n_tr, robot, written, reported, missing)
+    _slip_entries(_slip(runs, spring), written, reported, missing)
     reported.update(_offsets(runs, robot))
     _traction(runs, robot, written, reported, missing)
     missing += [
