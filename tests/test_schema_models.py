@@ -101,3 +101,27 @@ def test_the_schema_command_adds_installed_plugins_models() -> None:
     assert "consecutive" not in without["$defs"]["TBranchParams"]["properties"]["detector"]["properties"]
     assert without == SCHEMA  # the checked-in copy
     assert _detector({"consecutive": {"threshold_deg": "x"}}, with_plugins) != []
+
+
+@pytest.mark.parametrize("source", ["import sys\nsys.exit(0)\n", "raise KeyboardInterrupt\n",
+                                    "raise RuntimeError('no licence server')\n"],
+                         ids=["sys.exit", "KeyboardInterrupt", "RuntimeError"])
+def test_a_plugin_that_fails_to_import_is_left_out_of_the_schema_with_a_warning(tmp_path: Path,
+                                                                              source: str) -> None:
+    import os
+
+    (tmp_path / "airo_bad.py").write_text(source, encoding="utf-8")
+    info = tmp_path / "airo_bad-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: airo-bad\nVersion: 0.1\n", encoding="utf-8")
+    (info / "entry_points.txt").write_text("[airo_mission.detectors]\nbad = airo_bad:Detector\n", encoding="utf-8")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), str(REPO), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.run([sys.executable, "-m", "airo_mission.cli", "schema"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    schema = json.loads(proc.stdout)  # stdout is the schema alone
+    detectors = schema["$defs"]["TBranchParams"]["properties"]["detector"]["properties"]
+    assert "bad" not in detectors and "moving_average" in detectors
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.startswith("airo-mission: warning: detector 'bad' (airo_bad:Detector) failed to load: ")
+    assert proc.stderr.rstrip().endswith("; left out of the schema")

@@ -13,6 +13,7 @@ from typing import Any
 
 from airo_mission.mission.schema import schema_text
 from airo_mission.output_files import write_text_atomic
+from airo_mission.printable import printable
 
 __all__ = ["register", "run"]
 
@@ -35,7 +36,10 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    text = schema_text(pipe=args.pipe, plugins=args.plugins)
+    skipped: list[str] = []
+    text = schema_text(pipe=args.pipe, plugins=args.plugins, skipped=skipped)
+    for line in skipped:  # a broken plugin disables only itself; stdout stays the schema alone
+        sys.stderr.write(f"airo-mission: warning: {printable(line)}; left out of the schema\n")
     if not args.output:
         sys.stdout.write(text)
         return 0

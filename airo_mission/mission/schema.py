@@ -24,7 +24,7 @@ from airo_mission.mission.backend_options import options_model, options_source
 from airo_mission.mission.checks import Registries
 from airo_mission.mission.model import BUILTIN_STEP_KINDS, Mission
 from airo_mission.mission.pipe import PipeNetwork
-from airo_mission.registry import PROJECT_DISTRIBUTION, Registry
+from airo_mission.registry import PROJECT_DISTRIBUTION, PluginLoadError, Registry
 from airo_mission.robot.params import RobotParams
 
 __all__ = ["DIALECT", "mission_schema", "pipe_schema", "schema_text"]
@@ -58,15 +58,22 @@ def _wanted(registry: Registry, name: str, plugins: bool) -> bool:
 
 
 def _model_properties(defs: dict[str, Any], registry: Registry, plugins: bool,
-                      model_of: Callable[[str], Any], what: str) -> dict[str, Any]:
-    """One property per name of ``registry`` with its parameter model's schema (a mapping without one)."""
+                      model_of: Callable[[str], Any], what: str, skipped: list[str]) -> dict[str, Any]:
+    """One property per name of ``registry`` with its parameter model's schema (a mapping without one).
+
+    A plugin that fails to import (any way: SystemExit and KeyboardInterrupt too) is left out, and
+    why is added to ``skipped``: the rest of the schema is still printed.
+    """
     properties: dict[str, Any] = {}
     for name in registry.names():
         if not _wanted(registry, name, plugins):
             continue
         try:
             model = model_of(name)
-        except UnknownNameError:  # fails to import: left to additionalProperties (validate reports it)
+        except PluginLoadError as exc:  # left to additionalProperties (validate reports it at its name)
+            skipped.append(str(exc))
+            continue
+        except UnknownNameError:
             continue
         if isinstance(model, type) and issubclass(model, BaseModel):
             properties[name] = _add_model(defs, model, what)
@@ -75,7 +82,7 @@ def _model_properties(defs: dict[str, Any], registry: Registry, plugins: bool,
     return properties
 
 
-def _backend_spec(defs: dict[str, Any], regs: Registries, plugins: bool) -> dict[str, Any]:
+def _backend_spec(defs: dict[str, Any], regs: Registries, plugins: bool, skipped: list[str]) -> dict[str, Any]:
     """``backend:`` from the registry: one property per backend this distribution provides.
 
     Each backend's ``Options`` model gives its property's schema (the same
@@ -96,7 +103,7 @@ def _backend_spec(defs: dict[str, Any], regs: Registries, plugins: bool) -> dict
         "type": "object",
         "minProperties": 1,
         "maxProperties": 1,
-        "properties": _model_properties(defs, regs.backends, plugins, model_of, "backend"),
+        "properties": _model_properties(defs, regs.backends, plugins, model_of, "backend", skipped),
         "additionalProperties": _OPTIONS,
     }
 
@@ -106,7 +113,7 @@ def _params_of(registry: Registry) -> Callable[[str], Any]:
 
 
 def mission_schema(backends: Registry | None = None, *, registries: Registries | None = None,
-                   plugins: bool = False) -> dict[str, Any]:
+                   plugins: bool = False, skipped: list[str] | None = None) -> dict[str, Any]:
     """The JSON Schema (draft 2020-12) of mission files, version 1.
 
     Backends, detectors and plugin step kinds come from ``registries`` (the
@@ -115,8 +122,9 @@ def mission_schema(backends: Registry | None = None, *, registries: Registries |
     ``detector: {moving_average: {threshold_deg: "one"}}`` as ``validate``
     does. ``plugins``: installed plugins' names and models too (what
     ``airo-mission schema`` prints); the checked-in copy has this
-    distribution's only.
+    distribution's only. ``skipped`` gets one line per plugin that failed to load.
     """
+    skipped = [] if skipped is None else skipped
     regs = registries or Registries.from_entry_points()
     if backends is not None:
         regs = dataclasses.replace(regs, backends=backends)
@@ -132,17 +140,17 @@ def mission_schema(backends: Registry | None = None, *, registries: Registries |
         "title": "PluginStep",
     }
     if plugins:
-        steps = _model_properties(defs, regs.steps, plugins, _params_of(regs.steps), "step")
+        steps = _model_properties(defs, regs.steps, plugins, _params_of(regs.steps), "step", skipped)
         steps = {k: v for k, v in steps.items() if k not in BUILTIN_STEP_KINDS}
         if steps:
             defs["PluginStep"]["properties"] = steps
-    defs["BackendSpec"] = _backend_spec(defs, regs, plugins)
+    defs["BackendSpec"] = _backend_spec(defs, regs, plugins, skipped)
     tbranch = defs.get("TBranchParams", {}).get("properties", {})
     if "detector" in tbranch:
         detector = tbranch["detector"]
         detector.update(minProperties=1, maxProperties=1)
         detector["properties"] = _model_properties(defs, regs.detectors, plugins, _params_of(regs.detectors),
-                                                   "detector")
+                                                   "detector", skipped)
         detector["additionalProperties"] = _OPTIONS
     overrides = schema["properties"]["robot_overrides"]
     overrides["propertyNames"] = {"enum": sorted(set(RobotParams.model_fields) - {"name"})}
@@ -155,7 +163,7 @@ def pipe_schema() -> dict[str, Any]:
     return {"$schema": DIALECT, "$comment": "generated by `airo-mission schema --pipe`", **schema}
 
 
-def schema_text(pipe: bool = False, *, plugins: bool = False) -> str:
+def schema_text(pipe: bool = False, *, plugins: bool = False, skipped: list[str] | None = None) -> str:
     """The schema as stable JSON text (sorted keys, two-space indent, final newline); see :func:`mission_schema`."""
-    schema = pipe_schema() if pipe else mission_schema(plugins=plugins)
+    schema = pipe_schema() if pipe else mission_schema(plugins=plugins, skipped=skipped)
     return json.dumps(schema, indent=2, sort_keys=True, ensure_ascii=False) + "\n"
