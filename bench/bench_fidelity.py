@@ -15,7 +15,12 @@ the baselines:
   log-likelihood, said in the output).
 
 Usage: ``python bench/bench_fidelity.py [--trials 200] [--seeds 0 1 2] [--jobs 1]
-[--band pm|range|none] [--band-courses BCDEH] [--only NAME ...]``
+[--band pm|range|none] [--band-courses BCDEH] [--only NAME ...] [--png FILE] [--from-json FILE]``
+
+``--png`` plots, per course, Table III's rate with its Wilson interval, the
+centre's first-attempt rate with its interval and the band (lowest to highest
+rate over the band's points); ``--from-json`` re-plots a document this bench
+printed, without running anything.
 """
 
 from __future__ import annotations
@@ -102,6 +107,45 @@ def _commit() -> str:
         return ""
 
 
+def band_of(doc: Mapping[str, Any], course: str) -> tuple[float, float] | None:
+    """Lowest and highest first-attempt rate of ``course`` over the band's points (None: not run there)."""
+    rates = [b["courses"][course]["rate"] for b in doc.get("band", []) if course in b["courses"]]
+    return (min(rates), max(rates)) if rates else None
+
+
+def plot(doc: Mapping[str, Any], path: str) -> None:
+    """Table III, the centre and the band per course, in one figure (matplotlib imported here only)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    courses = sorted(TABLE_III)
+    fig, ax = plt.subplots(figsize=(8.0, 3.6))
+    for i, c in enumerate(courses):
+        k, n = TABLE_III[c]
+        lo, hi = wilson_interval(k, n)
+        ax.errorbar(i - 0.15, k / n, yerr=[[k / n - lo], [hi - k / n]], fmt="ks", capsize=3,
+                    label="Table III (Wilson 95 %)" if i == 0 else None)
+        centre = doc["centre"]["courses"][c]
+        r, (clo, chi) = centre["rate"], centre["ci"]
+        ax.errorbar(i + 0.15, r, yerr=[[r - clo], [chi - r]], fmt="o", color="tab:blue", capsize=3,
+                    label=f"simulator, {centre['n']} first attempts" if i == 0 else None)
+        band = band_of(doc, c)
+        if band is not None:
+            ax.fill_between([i + 0.02, i + 0.28], band[0], band[1], color="tab:blue", alpha=0.25,
+                            label="band over the unknowns" if c == "B" else None)
+    ax.set_xticks(range(len(courses)), courses)
+    ax.set_ylim(0.0, 1.05)
+    ax.set_ylabel("success per attempt")
+    ax.set_title(f"Table III vs simulator ({doc.get('commit') or 'working tree'}): log L "
+                 f"{doc['centre']['log_likelihood']:.2f} (constant {doc['baselines']['constant']:.2f})", fontsize=9)
+    ax.legend(fontsize=7, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--trials", type=int, default=200)
@@ -111,7 +155,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--step", type=float, default=0.10, help="relative step of --band pm")
     p.add_argument("--band-courses", default="ABCDEFGHIJ", help="courses run at each band point")
     p.add_argument("--only", nargs="*", default=[], help="sweep only these unknowns")
+    p.add_argument("--png", help="plot Table III, the centre and the band here")
+    p.add_argument("--from-json", help="plot this bench's earlier JSON document instead of running")
     args = p.parse_args(argv)
+    if args.from_json:
+        if not args.png:
+            print("error: --from-json needs --png", file=sys.stderr)
+            return 2
+        try:
+            plot(json.loads(Path(args.from_json).read_text(encoding="utf-8")), args.png)
+        except (OSError, ValueError, KeyError) as exc:
+            print(f"error: {args.from_json}: {exc}", file=sys.stderr)
+            return 2
+        return 0
     if args.trials <= 0 or args.jobs <= 0:
         print("error: --trials and --jobs must be positive", file=sys.stderr)
         return 2
@@ -152,6 +208,8 @@ def main(argv: list[str] | None = None) -> int:
     doc["band_max_log_likelihood"] = max(lls) if lls else None
     doc["wall_time_s"] = round(time.perf_counter() - t0, 1)
     print(json.dumps(doc, indent=1, default=float))
+    if args.png:
+        plot(doc, args.png)
     return 0
 
 

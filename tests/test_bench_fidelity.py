@@ -10,10 +10,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def test_band_json_has_the_centre_and_each_point() -> None:
+def test_band_json_has_the_centre_and_each_point(tmp_path: Path) -> None:
+    png = tmp_path / "band.png"
     proc = subprocess.run(
         [sys.executable, str(ROOT / "bench" / "bench_fidelity.py"), "--trials", "1", "--seeds", "0",
-         "--band-courses", "D", "--only", "gravity_preload_fraction"],
+         "--band-courses", "D", "--only", "gravity_preload_fraction", "--png", str(png)],
         capture_output=True, text=True, timeout=600, cwd=ROOT,
     )
     assert proc.returncode == 0, proc.stderr
@@ -24,6 +25,7 @@ def test_band_json_has_the_centre_and_each_point() -> None:
     for point in doc["band"]:
         assert set(point["courses"]) == {"D"} and len(point["courses_from_centre"]) == 9
         assert isinstance(point["log_likelihood"], float)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     bad = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_fidelity.py"), "--trials", "0"],
                          capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert bad.returncode == 2 and "must be positive" in bad.stderr
