@@ -13,7 +13,13 @@ import pytest
 
 from airo_mission.backends.sim.firmware import FirmwareGains, JointFirmware
 from airo_mission.robot.params import RobotParams
-from airo_mission.robot.provenance import COURSE_INPUT_DEFAULTS, PROVENANCE, Provenance, unknowns
+from airo_mission.robot.provenance import (
+    COURSE_INPUT_DEFAULTS,
+    COURSE_INPUTS,
+    PROVENANCE,
+    Provenance,
+    unknowns,
+)
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "simulator.md"
 
@@ -51,3 +57,12 @@ def test_firmware_gains_come_from_the_profile() -> None:
     assert JointFirmware(RobotParams(), 0.0).gains == FirmwareGains()
     faster = RobotParams(firmware_angle_kp=12.0)
     assert JointFirmware(faster, 0.0).gains.angle_kp == 12.0
+
+
+def test_the_documented_table_is_the_provenance_table() -> None:
+    """docs/simulator.md's table row of each constant says what robot/provenance.py says (no stale row)."""
+    doc = DOC.read_text(encoding="utf-8")
+    for name, prov in {**PROVENANCE, **COURSE_INPUTS}.items():
+        rows = [line for line in doc.splitlines() if line.startswith(f"| `{name}` |")]
+        assert len(rows) == 1, name
+        assert rows[0].rstrip().endswith(f"| {prov.text()} |"), name
