@@ -23,6 +23,10 @@ the time, so it is no longer a target). The simulator's runs come from
 figures::
 
     python -m airo_mission.campaign.paper --trials 200 --seeds 0 1 2 [--jobs J] [--json out.json]
+        [--robot airo-5.2-table3]
+
+``--robot airo-5.2-table3`` runs the calibrated profile (one parameter fitted
+to Table III, :mod:`.paper_fit`).
 """
 
 from __future__ import annotations
@@ -34,13 +38,14 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from airo_mission.campaign.stats import wilson_interval
+from airo_mission.errors import AiroMissionError
 from airo_mission.output_files import json_text, write_text_atomic
 
 __all__ = [
     "TABLE_III", "STOP_AT_SUCCESSES", "WALL_IN_FRONT_PAPER", "PAPER_CAUSES", "table_iii_rate",
     "table_iii_failures", "spearman", "nb_log_likelihood", "nb_probability", "log_likelihood",
     "predictive_p_values", "constant_rates", "two_rate_rates", "two_rate_leave_one_out", "saturated_rates",
-    "baselines", "smoothed_rate", "compare_with_table_iii", "main",
+    "baselines", "smoothed_rate", "compare_with_table_iii", "profile_values", "main",
 ]
 
 #: Table III of the paper: (successes, attempts) per course.
@@ -271,6 +276,17 @@ def _markdown(cmp: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def profile_values(name: str) -> dict[str, float]:
+    """The fields in which built-in profile ``name`` differs from the derived ``airo-5.2`` (its fitted ones)."""
+    from airo_mission.robot.params import RobotParams, robot_profile
+
+    profile, derived = robot_profile(name), RobotParams()
+    return {
+        k: float(getattr(profile, k)) for k in RobotParams.model_fields
+        if k != "name" and getattr(profile, k) != getattr(derived, k)
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     from airo_mission.campaign.paper_runs import course_results, default_missions
 
@@ -280,12 +296,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="campaign seeds (trials add up)")
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--json", help="write the comparison here")
+    parser.add_argument("--robot", default="airo-5.2",
+                        help="built-in profile the courses run with (airo-5.2-table3: the calibrated one)")
     args = parser.parse_args(argv)
     if args.trials <= 0 or args.jobs <= 0:
         print("error: --trials and --jobs must be positive", file=sys.stderr)
         return 2
+    try:
+        values = profile_values(args.robot)
+    except AiroMissionError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     files = args.files or default_missions()
-    results = course_results(files, trials=args.trials, seeds=args.seeds, jobs=args.jobs)
+    results = course_results(files, trials=args.trials, seeds=args.seeds, jobs=args.jobs, values=values)
     cmp = compare_with_table_iii(results)
     if args.json:
         write_text_atomic(args.json, json_text(cmp) + "\n")

@@ -39,7 +39,7 @@ __all__ = [
 ]
 
 FIRST_ATTEMPT_MODES = (
-    "passed", "sub_threshold", "late", "traction", "false_trigger", "tracking", "infeasible", "other",
+    "passed", "sub_threshold", "late", "traction", "false_trigger", "tracking", "infeasible", "roll", "other",
 )
 _MISSION_INPUTS = ("approach_speed_mps",)
 

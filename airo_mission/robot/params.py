@@ -18,7 +18,9 @@ from airo_mission.errors import ConfigError
 from airo_mission.names import unknown_name
 from airo_mission.values import parse_finite, split_assignment
 
-__all__ = ["RobotParams", "PROFILES", "robot_profile", "apply_overrides", "parse_set_options"]
+__all__ = [
+    "RobotParams", "PROFILES", "TABLE3_ROLL_SIGMA_DEG", "robot_profile", "apply_overrides", "parse_set_options",
+]
 
 INCH_M = 0.0254
 
@@ -93,6 +95,13 @@ class RobotParams(BaseModel):
         1.0, gt=0, le=3.0,
         description="unknown, range [0.5, 1.33]: nominal friction of the link body on the tee's corner, per the wheels'",
     )
+    roll_misalignment_sigma_deg: float = Field(
+        0.0, ge=0, le=45,
+        description=(
+            "fitted (airo-5.2-table3 only; 0 = the derived profile): spread (sigma) of the bending plane's roll"
+            " about the tee's plane per attempt on a non-vertical entry leg with no wall in front [deg]"
+        ),
+    )
     traverse_corner_resistance_n: float = Field(
         0.0, ge=0,
         description=(
@@ -149,12 +158,23 @@ class RobotParams(BaseModel):
         return self.link1_mass_kg + self.link2_mass_kg + self.link3_mass_kg + self.link4_mass_kg
 
 
-PROFILES: dict[str, RobotParams] = {"airo-5.2": RobotParams()}
-"""Built-in robot profiles by name."""
+TABLE3_ROLL_SIGMA_DEG = 13.1
+"""Fitted to Table III (``python -m airo_mission.campaign.paper_fit``, docs/validation.md, "The calibrated
+profile"): the roll spread that makes 12.7 % of the attempts on B, C, D and E miss the branch. To be
+replaced by a measurement: the robot's roll (IMU or the camera's horizon) at the junction over repeated
+approaches in a horizontal leg."""
+
+PROFILES: dict[str, RobotParams] = {
+    "airo-5.2": RobotParams(),
+    # The derived profile plus ONE parameter fitted to Table III (issue 28 item 2), declared as such.
+    "airo-5.2-table3": RobotParams(name="airo-5.2-table3", roll_misalignment_sigma_deg=TABLE3_ROLL_SIGMA_DEG),
+}
+"""Built-in robot profiles by name: ``airo-5.2`` (derived, nothing fitted to Table III) and
+``airo-5.2-table3`` (calibrated: ``roll_misalignment_sigma_deg`` fitted, everything else derived)."""
 
 
 def robot_profile(name: str) -> RobotParams:
-    """The built-in profile called ``name`` (``airo-5.2``)."""
+    """The built-in profile called ``name`` (``airo-5.2``, ``airo-5.2-table3``)."""
     try:
         return PROFILES[name]
     except KeyError:

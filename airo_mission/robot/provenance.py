@@ -109,6 +109,10 @@ PROVENANCE: dict[str, Provenance] = {
         "unknown", "aluminium/ABS link body (section II) on the tee's corner, per the wheels' μ: 0.3-0.8 dry on "
         "steel or PVC (Engineering ToolBox); drawn independently of the wheels'", 0.5, 1.33,
     ),
+    "roll_misalignment_sigma_deg": Provenance(
+        "fitted", "0 in the derived profile (the operator aligns the posture by the camera, section V); "
+        "airo-5.2-table3 fits 13.1° to Table III (docs/validation.md, 'The calibrated profile')",
+    ),
     "traverse_corner_resistance_n": Provenance("fitted", "0 N: the derived contact forces alone (docs/simulator.md)"),
     "turn_window_diameter_fraction": Provenance(
         "unknown", "rule of thumb: the turn must start before the head's centre passes the exit leg's axis (Dp/2)",

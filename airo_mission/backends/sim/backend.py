@@ -113,6 +113,9 @@ class SimBackend(Backend):
         self.plant.friction = SurfaceFriction(
             self.robot.wheel_wall_friction_coefficient, self.options.noise.wall_friction_sigma_ln, self.rng
         )
+        if self.robot.roll_misalignment_sigma_deg > 0.0:
+            # its own child stream, spawned after the friction's: no other draw moves
+            self.plant.roll_rng = self.rng.spawn(1)[0]
         self.noise = SensorNoise(self.options.noise, self.rng, self.period_s)
         self.faults = FaultSchedule(self.options.faults)
         self._t = 0.0

@@ -33,11 +33,12 @@ from airo_mission.backends.sim.rubber import joint_angle_change_deg, rubber_defl
 from airo_mission.backends.sim.step_model import StepCurve, build_step_curve
 from airo_mission.backends.sim.traction import (
     SurfaceFriction,
+    head_presses_a_wall,
     nominal_frictions,
     pressing_normal_force_n,
     tee_normal_force_n,
 )
-from airo_mission.backends.sim.traverse import allowed_travel_m, decide_traverse
+from airo_mission.backends.sim.traverse import TraverseDecision, allowed_travel_m, decide_traverse
 from airo_mission.mission.pipe import PipeBend, PipeNetwork, PipeStraight, PipeTee
 from airo_mission.robot.geometry import straight_posture
 from airo_mission.robot.params import RobotParams
@@ -129,6 +130,8 @@ class Plant:
         """The middle-joint angle the trajectory must reach for the front pair to enter an exit leg."""
         self._last_angle_cmd_deg: float | None = None
         self._peak_angle_cmd_deg = -math.inf
+        self.roll_rng: Any = None
+        """Generator of the per-attempt roll error (set by the backend only when the profile has a spread)."""
         self.contact_losses: list[dict[str, Any]] = []
         self.traverses: list[dict[str, Any]] = []
         self._compliance()
@@ -220,6 +223,23 @@ class Plant:
         self.pending = tee
         self._pending_switch = (t_s, self.head_m - tee.start_m, odometry_m)
 
+    def _rolled_off(self, cond: TeeConditions) -> bool:
+        """The bending plane is rolled too far off the tee's plane for the head to take the branch.
+
+        Only the calibrated profile has a roll spread (``roll_misalignment_sigma_deg``;
+        0 in the derived one, and then nothing is drawn). It acts where nothing
+        guides the head — no wall in front to press on — and the entry leg is
+        not vertical: there gravity's moment about the pipe axis on the bent
+        front body rolls the robot, while in a vertical leg it has no such
+        moment. The tolerance is the bends' (BEND_ROLL_TOLERANCE_DEG).
+        """
+        sigma = self.robot.roll_misalignment_sigma_deg
+        if sigma <= 0.0 or self.roll_rng is None or head_presses_a_wall(cond):
+            return False
+        if abs(cond.entry_climb_sin) >= math.sin(math.radians(45.0)):
+            return False
+        return abs(float(self.roll_rng.normal(0.0, sigma))) > BEND_ROLL_TOLERANCE_DEG
+
     def update_pending(self, theta3_deg: float) -> None:
         """Decide a pending traverse once the joint bends or the head is past the allowed travel."""
         tee = self.pending
@@ -230,6 +250,8 @@ class Plant:
             return
         mus = self.friction.draw_materials(self.robot) if self.friction is not None else nominal_frictions(self.robot)
         decision = decide_traverse(tee.cond, past, self.robot, mus, tee.normal_force_n, self.torque_ref_nm)
+        if decision.passed and self._rolled_off(tee.cond):
+            decision = TraverseDecision(False, "roll")
         t_switch, past_switch, odo = self._pending_switch
         self._record(tee.index, t_switch, decision.passed, decision.reason, past_switch, odo, past, mus.wheel)
         self.pending = None
