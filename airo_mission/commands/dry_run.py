@@ -25,6 +25,11 @@ from airo_mission.calibration.settings import (
     settings_from_args,
 )
 from airo_mission.commands.mission_file import load_or_report
+from airo_mission.commands.resume_inputs import (
+    apply_recorded,
+    command_overrides,
+    recorded_overrides,
+)
 from airo_mission.engine.clock import WallClock
 from airo_mission.engine.operator_script import load_operator_script
 from airo_mission.engine.session import RunResult, Session
@@ -169,6 +174,7 @@ def run_mission_command(
         return EXIT_INVALID
     if prepare is not None:
         loaded = prepare(loaded)
+    loaded, detector_override, overrides = _inputs(args, loaded, resume, detector_override)
     outputs = LiveOutputs.prepare(args, loaded.mission.name)  # --console/--foxglove bound before any run file
     claim: RunDirClaim | None = None
     try:
@@ -180,7 +186,7 @@ def run_mission_command(
         session = Session(
             loaded, backend_name=backend_name, backend=backend, out_dir=args.out, seed=seed, stop=stop,
             resume=resume, detector_override=detector_override, operator_script=script, run_dir_claim=claim,
-            operator=operator, backend_label=backend_label,
+            operator=operator, backend_label=backend_label, overrides=overrides,
             clock=WallClock() if getattr(args, "realtime", False) else None,
         )
         result = _run_session(args, session, stop, outputs)
@@ -196,6 +202,22 @@ def run_mission_command(
             claim.release()
     print_result(result, args.json)
     return result.exit_code
+
+
+def _inputs(
+    args: argparse.Namespace, loaded: LoadedMission, resume: Path | None,
+    detector_override: dict[str, dict[str, Any]] | None,
+) -> tuple[LoadedMission, dict[str, dict[str, Any]] | None, dict[str, Any]]:
+    """The overrides given on the command line, or on a resume without any, the first segment's own again.
+
+    A resumed segment runs with exactly the first segment's ``--detector``/``--set``/``--robot``
+    (commands/resume_inputs.py); given ones are checked against them by the session (engine/identity.py).
+    """
+    overrides = command_overrides(args)
+    if resume is not None and not overrides:
+        overrides = recorded_overrides(resume)
+        loaded, detector_override = apply_recorded(loaded, overrides)
+    return loaded, detector_override, overrides
 
 
 #: :func:`_operator_script`'s answer for a script with errors (they are printed)

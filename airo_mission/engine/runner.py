@@ -73,6 +73,7 @@ class Runner:
         self.stop = stop or StopRequest()
         self._timeout_s = mission.safety.mission_timeout_s  # read every tick: one attribute, not three
         self.entry = entry or Entry()
+        self._stamp = self.entry.stamp()  # run_id and segment on every event record
         self.steps = plan.steps
         self.state = RunState(tick=self.entry.tick, checkpoint_seq=self.entry.checkpoint_seq)
         self._event_sinks: list[Callable[[dict[str, Any]], None]] = []
@@ -152,7 +153,8 @@ class Runner:
         """One event at this tick's time and place, JSON-safe, to every observer."""
         if self._abandoned_by is not None and threading.get_ident() != self._abandoned_by:
             return  # an abandoned tick came back: its events are not the run's any more
-        record = json_safe({"t_s": self.ctx.t_s, "distance_m": self.ctx.odometry_m, "event": name, **data})
+        record = json_safe({"t_s": self.ctx.t_s, "distance_m": self.ctx.odometry_m, "event": name, **data,
+                            **self._stamp})
         for sink in self._event_sinks:
             try:
                 sink(record)

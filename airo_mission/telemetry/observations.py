@@ -27,7 +27,7 @@ from typing import Any
 from airo_mission.engine.view import FAULT_EVENTS, STOP_EVENTS, describe
 from airo_mission.escaping import csv_cell
 from airo_mission.mission.model import Mission, TBranchParams, step_kind, step_params
-from airo_mission.mission.pipe import PipeBend, PipeNetwork
+from airo_mission.mission.pipe import PipeBend, PipeNetwork, feature_label
 from airo_mission.telemetry.causes import AT_JUNCTION, CAUSES, FeatureSpan, failure_cause, lay_out
 
 __all__ = [
@@ -218,6 +218,13 @@ class _Fold:
             for s in ([step] if step is not None else list(self.attempts)):
                 self.pending_operator[s] = cmd
 
+    def control(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
+        """A hand-over of the control lock (issue 27 item 4): who holds it now, from whom, how."""
+        holder = str(e.get("holder") or "") or "nobody"
+        previous = str(e.get("previous") or "") or "nobody"
+        self.add(e, t, d, "operator", f"control: {holder}", step=step,
+                 detail=f"{e.get('by') or 'changed'}; held before by {previous}")
+
     def failure(self, e: dict[str, Any], trigger: str, t: float, d: float, step: int) -> None:
         attempt = int(e.get("attempt") or self.attempts.get(step, 1))
         operator = self.pending_operator.pop(step, None) is not None
@@ -277,7 +284,7 @@ class _Fold:
             p = tee.params
             detail = (f"entered from the {p.entry} line, left by the {p.exit}; " + detail
                       + f"; at {_fmt_m(tee.start_m)} by the pipe file")
-        label = f"tee, exit {exit_leg} taken"
+        label = _named(f"tee, exit {exit_leg} taken", tee)
         self.rows.append(Observation(t_at, at, "tee", label, step, attempts, "", f"{attempts} attempt(s); {detail}",
                                      tee.start_m if tee is not None else None))
 
@@ -291,7 +298,7 @@ class _Fold:
         if tee is not None:
             self.tee_rows.add(tee.index)
             detail += f"; entered from the {tee.params.entry} line; at {_fmt_m(tee.start_m)} by the pipe file"
-        label = f"tee, exit {self.step_exit.get(step, '?')} not taken"
+        label = _named(f"tee, exit {self.step_exit.get(step, '?')} not taken", tee)
         self.rows.append(Observation(t, d, "tee", label, step, attempts, "", detail,
                                      tee.start_m if tee is not None else None))
 
@@ -310,7 +317,14 @@ class _Fold:
             else:
                 label = f"tee, {p.exit} line ahead"
                 detail = f"entered from the {p.entry} line; pipe segment {span.index}"
-            self.rows.append(Observation(hit[0], hit[1], span.kind, label, detail=detail, map_distance_m=span.start_m))
+            self.rows.append(Observation(hit[0], hit[1], span.kind, _named(label, span), detail=detail,
+                                         map_distance_m=span.start_m))
+
+
+def _named(label: str, span: FeatureSpan | None) -> str:
+    """The label with the pipe file's id and name of the feature, when it gives them (``tee ... (T3 ...)``)."""
+    name = feature_label(span.params) if span is not None else ""
+    return f"{label} ({name})" if name else label
 
 
 _HANDLERS = {
@@ -321,6 +335,7 @@ _HANDLERS = {
     "detection": _Fold.detected,
     "phase_ended": _Fold.phase_ended,
     "operator_command": _Fold.operator,
+    "control_changed": _Fold.control,
     "retry": _Fold.retry,
     "retries_exhausted": _Fold.exhausted,
     "transition": _Fold.transition,
