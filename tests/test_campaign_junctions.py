@@ -54,6 +54,7 @@ def test_tees_passed_straight_are_apart_from_the_headline(capsys: pytest.Capture
     assert [(r["step_index"], r["exit"], r["passed_straight"]) for r in rows] == [
         (1, "main", True), (3, "main", True), (7, "branch", False)]
     assert all(isinstance(r["chainage_m"], float) for r in rows) and rows[0]["chainage_m"] < rows[2]["chainage_m"]
+    assert [r["name"] for r in rows] == ["T1 service to No. 12", "T2 service to No. 24", "T3 branch to No. 40"]
     turn = rows[2]
     assert m["first_attempt_rate"] == turn["first_attempt_rate"] and m["branch_turns"] == turn["trials"] == 4
     assert m["passed_straight"]["n"] == rows[0]["trials"] + rows[1]["trials"] == 8

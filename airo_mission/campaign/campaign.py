@@ -69,6 +69,7 @@ def tbranch_meta(loaded: LoadedMission) -> dict[int, dict[str, Any]]:
     """
     from airo_mission.mission.chainage import tee_spans
     from airo_mission.mission.model import step_kind, step_params
+    from airo_mission.mission.pipe import feature_label
 
     tees = tee_spans(loaded.pipe) if loaded.pipe is not None else []
     meta: dict[int, dict[str, Any]] = {}
@@ -81,7 +82,7 @@ def tbranch_meta(loaded: LoadedMission) -> dict[int, dict[str, Any]]:
             "exit": str(getattr(step_params(step), "exit", "")) or None,
             "passed_straight": tee is not None and not tee.params.turns,
             "chainage_m": None if tee is None else round(tee.start_m, 3),
-            "name": None if tee is None else getattr(tee.params, "name", None),
+            "name": (feature_label(tee.params) or None) if tee is not None else None,  # the pipe file's id and name
         }
     return meta
 
