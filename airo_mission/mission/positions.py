@@ -96,11 +96,9 @@ def locate(data: Any, loc: Sequence[str | int]) -> tuple[PathT, PathT, Any]:
             cur = cur[part]
             after_index, prev = True, part
             continue
-        if isinstance(part, str) and part == "return_":
-            part = "return"
+        part = _data_key(part)
         if isinstance(cur, dict) and isinstance(part, str) and part in cur:
-            # A tagged union repeats the tag: ("straight", "straight"); the first is the tag.
-            if after_index and i < len(parts) and parts[i] == part and not _has(cur[part], part):
+            if after_index and _repeats_tag(parts, i, cur, part):
                 i += 1
             path.append(part)
             cur = cur[part]
@@ -116,6 +114,24 @@ def locate(data: Any, loc: Sequence[str | int]) -> tuple[PathT, PathT, Any]:
 
 def _has(value: Any, key: str) -> bool:
     return isinstance(value, dict) and key in value
+
+
+def _data_key(part: str | int) -> str | int:
+    """The YAML key of a loc part: pydantic names the ``return`` step's field ``return_``
+    (``return`` is a Python keyword), the file writes ``return``."""
+    if isinstance(part, str) and part == "return_":
+        return "return"
+    return part
+
+
+def _repeats_tag(parts: Sequence[str | int], next_index: int, cur: dict[str, Any], part: str) -> bool:
+    """Whether ``part`` is a tagged union's tag that the loc repeats: ("straight", "straight").
+
+    The first one is the tag (skipped), the second the key in the data; unless the
+    value under ``part`` itself has a key ``part``, in which case both are data.
+    Kept apart from ``locate`` so its walk stays readable (complexity <= 15).
+    """
+    return next_index < len(parts) and parts[next_index] == part and not _has(cur[part], part)
 
 
 # ---------------------------------------------------------------- model fields
@@ -143,30 +159,39 @@ def allowed_fields(root: type[BaseModel], path: PathT) -> list[str] | None:
     """Field names the model at data ``path`` accepts (None when it is not a model)."""
     candidates: list[Any] = [root]
     for part in path:
-        nxt: list[Any] = []
-        for cand in candidates:
-            for alt in _unwrap(cand):
-                origin = typing.get_origin(alt)
-                args = typing.get_args(alt)
-                if isinstance(part, int):
-                    if origin in (list, tuple) and args:
-                        nxt.append(args[0])
-                elif isinstance(alt, type) and issubclass(alt, BaseModel):
-                    names = _field_names(alt)
-                    if part in names:
-                        nxt.append(alt.model_fields[names[part]].annotation)
-                elif origin is dict and len(args) == 2:
-                    nxt.append(args[1])
-        candidates = nxt
+        candidates = [inner for cand in candidates for alt in _unwrap(cand) for inner in _step_into(alt, part)]
         if not candidates:
             return None
     for cand in candidates:
         for alt in _unwrap(cand):
-            if isinstance(alt, type) and issubclass(alt, BaseModel) and alt.model_config.get(
-                "extra"
-            ) == "forbid":
+            if _is_model(alt) and alt.model_config.get("extra") == "forbid":
                 return list(_field_names(alt))
     return None
+
+
+def _is_model(annotation: Any) -> bool:
+    """Whether an annotation is a pydantic model class (not a list, dict or scalar type)."""
+    return isinstance(annotation, type) and issubclass(annotation, BaseModel)
+
+
+def _step_into(alt: Any, part: str | int) -> list[Any]:
+    """The annotations one loc ``part`` below the concrete annotation ``alt`` (none, or one).
+
+    An index goes into a list or tuple, a name into a model's field (by its shown
+    name) or a dict's values. Split from ``allowed_fields`` for its complexity.
+    """
+    origin = typing.get_origin(alt)
+    args = typing.get_args(alt)
+    if isinstance(part, int):
+        if origin in (list, tuple) and args:
+            return [args[0]]
+    elif _is_model(alt):
+        names = _field_names(alt)
+        if part in names:
+            return [alt.model_fields[names[part]].annotation]
+    elif origin is dict and len(args) == 2:
+        return [args[1]]
+    return []
 
 
 # ---------------------------------------------------------------- messages
@@ -200,16 +225,38 @@ _WANTS_NUMBER = {"float_type", "int_type", "float_parsing", "int_parsing"}
 
 
 def _message(err: dict[str, Any], value: Any, root: type[BaseModel] | None, parent: PathT) -> str:
+    """The inspector's one-line message for one pydantic error (checked in this order)."""
     etype = err["type"]
     msg = str(err["msg"])
     if etype == "missing":
         return f"required field '{err['loc'][-1]}' is missing"
     if etype == "extra_forbidden":
-        name = str(err["loc"][-1])
-        allowed = allowed_fields(root, parent) if root is not None else None
-        if allowed:
-            return f"unknown field '{name}'{suggest(name, allowed)}; allowed: {', '.join(allowed)}"
-        return f"unknown field '{name}'"
+        return _unknown_field(str(err["loc"][-1]), root, parent)
+    advice = _unit_advice(err, msg, value, parent)
+    if advice is not None:
+        return advice
+    return _reworded(etype, msg, value)
+
+
+def _unknown_field(name: str, root: type[BaseModel] | None, parent: PathT) -> str:
+    """An extra key: the nearest allowed name and the whole list, when the model is known.
+
+    Split from ``_message`` for its complexity.
+    """
+    allowed = allowed_fields(root, parent) if root is not None else None
+    if allowed:
+        return f"unknown field '{name}'{suggest(name, allowed)}; allowed: {', '.join(allowed)}"
+    return f"unknown field '{name}'"
+
+
+def _unit_advice(err: dict[str, Any], msg: str, value: Any, parent: PathT) -> str | None:
+    """A message about the value's unit (mission/units.py), or None to word the error as usual.
+
+    A number written as text ("5 mm") gets the field's unit advice; a number over
+    its ``le`` bound gets the range hint (e.g. millimetres given for metres).
+    Split from ``_message`` for its complexity.
+    """
+    etype = err["type"]
     field_name = next((str(p) for p in reversed(parent) if isinstance(p, str)), "")
     if etype in _WANTS_NUMBER and isinstance(value, str):
         advice = number_advice(field_name, value)
@@ -220,6 +267,14 @@ def _message(err: dict[str, Any], value: Any, root: type[BaseModel] | None, pare
         hint = range_advice(field_name, float(value), float(limit) if isinstance(limit, int | float) else None)
         if hint is not None:
             return f"{msg}, got {_show(value)} ({hint})"
+    return None
+
+
+def _reworded(etype: str, msg: str, value: Any) -> str:
+    """Pydantic's own message in the inspector's words, with the value it got where that helps.
+
+    Split from ``_message`` for its complexity.
+    """
     if etype in ("model_type", "dict_type", "model_attributes_type"):
         msg = "expected a mapping (name: value pairs)"
     elif etype == "finite_number":
@@ -264,15 +319,25 @@ def pydantic_errors(
         else:
             line, col = positions.best(path, value)
         parent = found[:-1] if err["type"] == "extra_forbidden" else found
-        msg = _message(dict(err), value, root, parent)
-        kind, hint = (hints or {}).get(path, ("", ""))
-        if hint and (kind == "any" and err["type"] not in ("missing", "extra_forbidden")
-                     or kind == "text" and err["type"] in _WANTS_TEXT
-                     or kind == "number" and err["type"] in _WANTS_NUMBER):
-            msg = f"{msg} ({hint})"
+        msg = _with_hint(_message(dict(err), value, root, parent), err["type"], (hints or {}).get(path))
         shown = dotted((*path, *tail))
         if (shown, msg) in seen:
             continue
         seen.add((shown, msg))
         out.append(ErrorItem(file, line, col, shown, msg))
     return out
+
+
+def _with_hint(msg: str, etype: str, kind_hint: tuple[str, str] | None) -> str:
+    """``msg`` with the field's hint in parentheses when the hint's kind fits the error.
+
+    A hint of kind "any" fits every error but a missing or extra key, "text" a
+    wrong text or choice, "number" a wrong number. Split from ``pydantic_errors``
+    for its complexity.
+    """
+    kind, hint = kind_hint or ("", "")
+    if hint and (kind == "any" and etype not in ("missing", "extra_forbidden")
+                 or kind == "text" and etype in _WANTS_TEXT
+                 or kind == "number" and etype in _WANTS_NUMBER):
+        return f"{msg} ({hint})"
+    return msg
