@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Protocol
 
 from pydantic import BaseModel
@@ -63,6 +64,39 @@ def _joint_span(path: PathT, alpha_deg: float, beta_deg: float, robot: RobotPara
                f"joint's range (middle_joint_min_deg {fmt_number(robot.middle_joint_min_deg)}°)")
 
 
+def _safety_torques(safety: Safety, robot: RobotParams, rep: Reporter) -> None:
+    """The mission's own torque limits must not exceed the robot's (Table I).
+
+    Split from ``check_limits`` for its complexity.
+    """
+    if safety.max_joint_torque_nm > robot.max_continuous_torque_nm:
+        rep.at(("safety", "max_joint_torque_nm"),
+               f"{fmt_number(safety.max_joint_torque_nm)} Nm is over the robot's continuous joint "
+               f"torque of {fmt_number(robot.max_continuous_torque_nm)} Nm (Table I)")
+    if safety.peak_joint_torque_nm > robot.peak_torque_nm:
+        rep.at(("safety", "peak_joint_torque_nm"),
+               f"{fmt_number(safety.peak_joint_torque_nm)} Nm is over the robot's peak joint "
+               f"torque of {fmt_number(robot.peak_torque_nm)} Nm (Table I)")
+
+
+@dataclass(frozen=True)
+class _TorqueCheck:
+    """A written torque against the mission's ``safety.max_joint_torque_nm`` (None: no safety part).
+
+    A class, not a closure in ``check_limits``: the same check serves validated
+    steps and ``_written_limits``, and a closure's branches would count into
+    ``check_limits``'s complexity.
+    """
+
+    limit_nm: float | None
+    rep: Reporter
+
+    def __call__(self, path: PathT, value_nm: float | None) -> None:
+        if value_nm is not None and self.limit_nm is not None and abs(value_nm) > self.limit_nm:
+            self.rep.at(path, f"|{fmt_number(value_nm)}| Nm is over the joint torque limit of "
+                        f"{fmt_number(self.limit_nm)} Nm (safety.max_joint_torque_nm)")
+
+
 def check_limits(
     control: ControlDefaults | None,
     safety: Safety | None,
@@ -80,21 +114,8 @@ def check_limits(
     max_speed = robot.max_speed_mps
     _speed(("control", "speed_mps"), control.speed_mps if control else None, max_speed, rep)
     if safety is not None:
-        if safety.max_joint_torque_nm > robot.max_continuous_torque_nm:
-            rep.at(("safety", "max_joint_torque_nm"),
-                   f"{fmt_number(safety.max_joint_torque_nm)} Nm is over the robot's continuous joint "
-                   f"torque of {fmt_number(robot.max_continuous_torque_nm)} Nm (Table I)")
-        if safety.peak_joint_torque_nm > robot.peak_torque_nm:
-            rep.at(("safety", "peak_joint_torque_nm"),
-                   f"{fmt_number(safety.peak_joint_torque_nm)} Nm is over the robot's peak joint "
-                   f"torque of {fmt_number(robot.peak_torque_nm)} Nm (Table I)")
-    torque_limit = safety.max_joint_torque_nm if safety is not None else None
-
-    def torque(path: PathT, value: float | None) -> None:
-        if value is not None and torque_limit is not None and abs(value) > torque_limit:
-            rep.at(path, f"|{fmt_number(value)}| Nm is over the joint torque limit of "
-                   f"{fmt_number(torque_limit)} Nm (safety.max_joint_torque_nm)")
-
+        _safety_torques(safety, robot, rep)
+    torque = _TorqueCheck(safety.max_joint_torque_nm if safety is not None else None, rep)
     if control is not None:
         torque(("control", "torque_nm"), control.torque_nm)
     for i, step in enumerate(steps):
