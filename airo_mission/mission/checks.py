@@ -24,6 +24,7 @@ from airo_mission.mission.model import (
     BUILTIN_STEP_KINDS,
     THRESHOLD_FIELDS,
     PluginStep,
+    TBranchParams,
     TBranchStep,
     step_kind,
     step_params,
@@ -127,17 +128,24 @@ def _map_aware(parts: MissionParts, regs: Registries, rep: _Report) -> None:
         for name in ("approach_speed_mps", "false_trigger_budget"):
             if getattr(p, name) is not None and p.arm_window_m is None:
                 rep.at((*base, name), f"{name} needs arm_window_m: it applies inside the arming window")
-        if p.false_trigger_budget is None:
-            continue
-        adapted = [f for f in THRESHOLD_FIELDS if p.retry.adapt is not None and getattr(p.retry.adapt, f)]
-        if adapted:
-            rep.at((*base, "false_trigger_budget"), f"false_trigger_budget and retry.adapt.{adapted[0]} both "
-                   "set the detector's threshold; give one of them")
-        (name, _), = p.detector.items()
-        cls = regs.detectors.get(name) if name in regs.detectors else None
-        if cls is not None and not supports_budget(cls):
-            rep.at((*base, "false_trigger_budget"), f"detector '{name}' cannot set its threshold from a "
-                   "false-trigger budget; give its threshold instead")
+        if p.false_trigger_budget is not None:
+            _budget_threshold(p, base, regs, rep)
+
+
+def _budget_threshold(tbranch: TBranchParams, base: PathT, regs: Registries, rep: _Report) -> None:
+    """A false-trigger budget sets the detector's threshold: nothing else may, and the detector must support it.
+
+    Split from ``_map_aware`` for its complexity; called only when the budget is given.
+    """
+    adapted = [f for f in THRESHOLD_FIELDS if tbranch.retry.adapt is not None and getattr(tbranch.retry.adapt, f)]
+    if adapted:
+        rep.at((*base, "false_trigger_budget"), f"false_trigger_budget and retry.adapt.{adapted[0]} both "
+               "set the detector's threshold; give one of them")
+    (name, _), = tbranch.detector.items()
+    cls = regs.detectors.get(name) if name in regs.detectors else None
+    if cls is not None and not supports_budget(cls):
+        rep.at((*base, "false_trigger_budget"), f"detector '{name}' cannot set its threshold from a "
+               "false-trigger budget; give its threshold instead")
 
 
 def _lookup(reg: Registry, name: str, path: PathT, rep: _Report) -> Any:
