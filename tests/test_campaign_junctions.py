@@ -38,6 +38,9 @@ def test_course_d_names_the_cause_of_every_failed_attempt(capsys: pytest.Capture
     assert row["failed_attempts"] == attempts - round(m["per_attempt_rate"] * attempts)
     assert sum(row["attempt_causes"].values()) == row["failed_attempts"]
     assert m["attempt_causes"] == row["attempt_causes"]  # one step: the mission's total is the row's
+    # the causes are the simulator's judgement, not padding: each failed traverse is one failed attempt
+    physical = sum(row["attempt_causes"][c] for c in ("late_trigger", "false_trigger", "traction", "tracking"))
+    assert physical == m["traverse_failures"] > 0 and row["attempt_causes"]["other"] == 0
     assert row["exit"] == "branch" and row["chainage_m"] == 0.5 and row["passed_straight"] is False
     assert m["first_attempt_rate"] == row["first_attempt_rate"] and m["branch_turns"] == row["trials"]
     assert "missed" not in m  # one name per count: undetected_junctions (detector) vs missed_junction (cause)
