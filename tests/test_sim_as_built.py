@@ -74,3 +74,21 @@ def test_campaign_sweep_names() -> None:
     scaled = apply_parameter(_course_d(), "as_built_scale", 1.05)
     assert scaled.mission.backend.options.as_built.scale == 1.05
     assert dataclasses.is_dataclass(scaled)
+
+
+def test_validate_refuses_an_error_the_pipe_cannot_take() -> None:
+    """The check is at load time (validate), at the option's line, not a fault when the backend opens."""
+    from pathlib import Path
+
+    from airo_mission.errors import MissionFileError
+    from airo_mission.mission.loader import load_mission_text
+
+    text = (Path(__file__).resolve().parent.parent / "missions" / "course-D.yaml").read_text(encoding="utf-8")
+    bad = text.replace("  sim: {seed: 4}", "  sim: {seed: 4, as_built: {offset_m: -0.6}}")
+    assert bad != text
+    with pytest.raises(MissionFileError) as info:
+        load_mission_text(bad, "bad.yaml")
+    (item,) = [e for e in info.value.errors if e.path == "backend.sim.as_built"]
+    assert item.line == 10 and "straight segment 0" in item.message
+    ok = text.replace("  sim: {seed: 4}", "  sim: {seed: 4, as_built: {offset_m: -0.1}}")
+    assert load_mission_text(ok, "ok.yaml").mission.backend.options.as_built.offset_m == -0.1

@@ -140,6 +140,18 @@ def _pipe_from_parsed(parsed: ParsedYaml) -> tuple[PipeNetwork | None, list[Erro
     return (pipe if not errors else None), _sort(errors)
 
 
+def _as_built_errors(mission: Mission | None, pipe: PipeNetwork, parsed: ParsedYaml) -> list[ErrorItem]:
+    """The simulator's as-built error must fit the pipe (issue 28 item 4; h6's check, a minimal call here)."""
+    from airo_mission.backends.sim.as_built import as_built_problem
+
+    error = getattr(mission.backend.options, "as_built", None) if mission is not None else None
+    problem = as_built_problem(pipe, error) if error is not None else None
+    if problem is None:
+        return []
+    line, col = parsed.positions.of_value(("backend", "sim", "as_built"))
+    return [ErrorItem(parsed.file, line, col, "backend.sim.as_built", problem)]
+
+
 def _pipe_source(ref: str, base_dir: Path | None) -> tuple[str, str]:
     """(file name shown in errors, text) of a pipe reference; MissionFileError if unreadable."""
     if ref.startswith("courses/"):
@@ -301,6 +313,7 @@ def _check_mission(parsed: ParsedYaml, base_dir: Path | None, registries: Regist
             walk_errors, walk_warnings = feasibility_report(parts.steps, pipe, parsed.file, parsed.positions)
             errors += walk_errors
             warnings += walk_warnings
+            errors += _as_built_errors(mission, pipe, parsed)
     # Do not report a field twice (e.g. a YAML 1.1 number already explained).
     unique: list[ErrorItem] = []
     seen: set[tuple[int, int, str, str]] = set()

@@ -19,7 +19,7 @@ from airo_mission.mission.pipe import PipeNetwork, PipeStraight
 if TYPE_CHECKING:  # the options module imports the mission package, which imports it back
     from airo_mission.backends.sim.options import AsBuiltError
 
-__all__ = ["true_straight_lengths", "is_exact"]
+__all__ = ["true_straight_lengths", "is_exact", "as_built_problem"]
 
 
 def is_exact(error: AsBuiltError | None) -> bool:
@@ -68,3 +68,12 @@ def true_straight_lengths(pipe: PipeNetwork, error: AsBuiltError | None) -> dict
         if length < 0.0:
             raise BackendError(f"as-built error makes straight segment {i} {length:.3f} m long (less than nothing)")
     return lengths
+
+
+def as_built_problem(pipe: PipeNetwork, error: AsBuiltError | None) -> str | None:
+    """Why ``error`` cannot be laid on ``pipe`` (what ``validate`` reports), or None."""
+    try:
+        true_straight_lengths(pipe, error)
+    except BackendError as exc:
+        return str(exc)
+    return None
