@@ -104,15 +104,16 @@ def telemetry_rows(run_dir: Path) -> int:
     return len(lines) - 1
 
 
-def multicast_works(group: str) -> str | None:
+def multicast_works(group: str, port: int | None = None) -> str | None:
     """None if two udp_multicast buses on ``group`` hear each other, else why not (a skip reason)."""
     import time
 
     import can
 
     try:
-        tx = can.Bus(interface="udp_multicast", channel=group)
-        rx = can.Bus(interface="udp_multicast", channel=group)
+        extra = {} if port is None else {"port": port}
+        tx = can.Bus(interface="udp_multicast", channel=group, **extra)
+        rx = can.Bus(interface="udp_multicast", channel=group, **extra)
     except Exception as exc:  # noqa: BLE001 - any failure to open means: not here
         return f"udp_multicast cannot open {group}: {exc}"
     try:

@@ -28,13 +28,17 @@ pytestmark = pytest.mark.slow
 AIRO = [sys.executable, "-m", "airo_mission.cli"]
 #: A group of its own per test process, so concurrent runs on one machine do not hear each other.
 GROUP = f"239.74.163.{20 + os.getpid() % 200}"
+# Linux delivers a multicast datagram to every socket bound to its port that any process joined a group for
+# (python-can binds the port on all addresses), so concurrent test runs on one machine need their own port too:
+# a group alone let another run's emulator drive this test's host (twice the frames, a run that stalled)
+PORT = 43114 + 100 + os.getpid() % 1000
 
 MISSION = f"""\
 version: 1
 name: cross-process
 pipe: courses/A
 backend:
-  can: {{interface: udp_multicast, channel: {GROUP}}}
+  can: {{interface: udp_multicast, channel: {GROUP}, port: {PORT}}}
 control: {{torque_nm: -1.0, speed_mps: 0.08}}
 steps:
   - straight: {{distance_m: 0.16}}
@@ -44,8 +48,8 @@ steps:
 def _multicast_works() -> str | None:
     """None if two udp_multicast buses on GROUP hear each other, else why not."""
     try:
-        tx = can.Bus(interface="udp_multicast", channel=GROUP)
-        rx = can.Bus(interface="udp_multicast", channel=GROUP)
+        tx = can.Bus(interface="udp_multicast", channel=GROUP, port=PORT)
+        rx = can.Bus(interface="udp_multicast", channel=GROUP, port=PORT)
     except Exception as exc:  # noqa: BLE001 - any failure to open means: not here
         return f"udp_multicast cannot open {GROUP}: {exc}"
     try:
@@ -75,7 +79,8 @@ def test_a_mission_runs_against_the_emulator_in_another_process(tmp_path: Path) 
     mission = tmp_path / "mission.yaml"
     mission.write_text(MISSION, encoding="utf-8")
     emulator = subprocess.Popen(
-        [*AIRO, "emulate", "--interface", "udp_multicast", "--channel", GROUP, "--mission", str(mission),
+        [*AIRO, "emulate", "--interface", "udp_multicast", "--channel", GROUP, "--port", str(PORT),
+         "--mission", str(mission),
          "--seed", "1", "--duration-s", "60", "--json"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )

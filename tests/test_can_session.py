@@ -28,6 +28,10 @@ pytestmark = pytest.mark.slow
 
 AIRO = [sys.executable, "-m", "airo_mission.cli"]
 GROUP = f"239.74.164.{20 + os.getpid() % 200}"
+# Linux delivers a multicast datagram to every socket bound to its port that any process joined a group for
+# (python-can binds the port on all addresses), so concurrent test runs on one machine need their own port too:
+# a group alone let another run's emulator drive this test's host (twice the frames, a run that stalled)
+PORT = 43114 + 2100 + os.getpid() % 1000
 
 PIPE = """\
 version: 1
@@ -42,7 +46,7 @@ version: 1
 name: session-start
 pipe: pipe.yaml
 backend:
-  can: {{interface: udp_multicast, channel: {GROUP}}}
+  can: {{interface: udp_multicast, channel: {GROUP}, port: {PORT}}}
 control: {{torque_nm: -1.0, speed_mps: 0.08}}
 steps:
   - straight: {{distance_m: 0.16}}
@@ -70,14 +74,15 @@ def _start_of_motion(run_dir: Path) -> float:
 
 
 def test_second_run_and_resume_start_on_the_same_robot(tmp_path: Path) -> None:
-    why = multicast_works(GROUP)
+    why = multicast_works(GROUP, PORT)
     if why is not None:
         pytest.skip(why)
     (tmp_path / "pipe.yaml").write_text(PIPE, encoding="utf-8")
     mission = tmp_path / "mission.yaml"
     mission.write_text(MISSION, encoding="utf-8")
     emulator = subprocess.Popen(
-        [*AIRO, "emulate", "--interface", "udp_multicast", "--channel", GROUP, "--mission", str(mission),
+        [*AIRO, "emulate", "--interface", "udp_multicast", "--channel", GROUP, "--port", str(PORT),
+         "--mission", str(mission),
          "--seed", "7", "--duration-s", "240", "--json"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )

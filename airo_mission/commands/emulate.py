@@ -46,6 +46,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--interface", required=True, help="python-can interface (virtual, socketcan, udp_multicast, ...)")
     p.add_argument("--channel", required=True, help="python-can channel (vcan0, 239.74.163.2, ...)")
     p.add_argument("--bitrate", type=int, help="bit rate, for interfaces that need one")
+    p.add_argument("--port", type=int, help="UDP port of udp_multicast (python-can's default 43113; the mission's "
+                                            "backend.can.port)")
     p.add_argument("--pipe", default="courses/A", help="pipe network: built-in course or pipe file (default courses/A)")
     p.add_argument(
         "--mission",
@@ -80,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
     kwargs: dict[str, Any] = {"interface": args.interface, "channel": args.channel}
     if args.bitrate is not None:
         kwargs["bitrate"] = args.bitrate
+    if args.port is not None:
+        kwargs["port"] = args.port
     try:
         bus: can.BusABC = can.Bus(**kwargs)
     except (can.CanError, ValueError, ImportError, OSError, NotImplementedError) as exc:

@@ -67,7 +67,7 @@ def open_bus(options: CanOptions | None) -> can.BusABC:
     """A python-can bus from the mission's settings, the rest from python-can's configuration."""
     kwargs: dict[str, Any] = {}
     if options is not None:
-        for key in ("interface", "channel", "bitrate"):
+        for key in ("interface", "channel", "bitrate", "port"):
             value = getattr(options, key)
             if value is not None:
                 kwargs[key] = value

@@ -20,3 +20,9 @@ class CanOptions(StrictModel):
     interface: str | None = Field(None, min_length=1, max_length=64)
     channel: str | None = Field(None, min_length=1, max_length=256)
     bitrate: int | None = Field(None, gt=0, le=8_000_000)
+    port: int | None = Field(
+        None, ge=1, le=65535,
+        description="UDP port of the udp_multicast interface (python-can's default 43113). Linux delivers a "
+                    "multicast datagram to every socket bound to its port that any process joined a group "
+                    "for, so two emulated robots on one machine need different ports, not only groups",
+    )
