@@ -25,6 +25,7 @@ from airo_mission.report.builder import run_context
 from airo_mission.report.inputs import load_run, write_observations
 from airo_mission.telemetry.rebuild import rebuild_summary
 from airo_mission.telemetry.record import read_events, read_telemetry, run_identity
+from airo_mission.telemetry.rows import COLUMNS
 from airo_mission.telemetry.segments import driven_distance_m, segment_starts
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -154,7 +155,9 @@ def _old_resume(whole: Path, out: Path, cut_t_s: float, *, marked: bool = False)
               {**stop, "event": "transition", "from": "step1_traverse", "to": "interrupted", "trigger": "interrupt",
                "reason": "stopped by SIGINT"},
               {**stop, "event": "run_ended", "result": "interrupted", "reason": "sigint", "exit_code": 130}]
+    odo_last = float(rows[k - 1].split(",")[COLUMNS.index("odometry_m")])
     resumed = {"t_s": t[c] + offset, "distance_m": cp["distance_m"], "event": "resumed", "rows": k,
+               "stopped_distance_m": odo_last,
                "checkpoint": cp["seq"], "step": cp["resume_step"], "attempt": cp["resume_attempt"]}
     later = [{**e, "t_s": e["t_s"] + offset} for e in events if e["t_s"] > t[c] and e["event"] != "run_started"]
     records = [*first, resumed, *later]
@@ -290,3 +293,19 @@ def test_resume_reads_the_events_under_the_one_policy(tmp_path: Path, capsys: py
     with pytest.raises(ConfigError, match=r"events.jsonl:4: not an event"):  # the engine's own resume too
         execute(loaded, backend_name="sim", resume=out)
     assert path.read_bytes() == before
+
+
+def test_a_lost_telemetry_tail_is_driven_distance_not_a_jump(tmp_path: Path) -> None:
+    """Stopped at 15.55 s with the telemetry after ~5 s lost: the resumed run drove those metres too."""
+    loaded = load_mission(MISSIONS / "course-A.yaml")
+    whole = _run(tmp_path / "whole", "course-A.yaml")
+    out = tmp_path / "tail"
+    assert execute(loaded, backend_name="sim", seed=1, out_dir=out, stop=StopAfter(312)).result == "interrupted"
+    path = out / "telemetry.csv"
+    path.write_text("".join(path.read_text(encoding="utf-8").splitlines(keepends=True)[:104]), encoding="utf-8")
+    assert execute(loaded, backend_name="sim", resume=out).result == "completed"
+    odo = list(read_telemetry(out, columns=("odometry_m",)).columns["odometry_m"])
+    (start,) = segment_starts(read_events(out).events, list(read_telemetry(out, columns=("t_s",)).columns["t_s"]))
+    assert odo[start] - odo[start - 1] > 0.3  # the lost tail: the robot was farther on than the last row
+    reported = _metres(_fact(run_context(load_run(out)), "Distance driven"))
+    assert reported == pytest.approx(_metres(_fact(run_context(load_run(whole)), "Distance driven")), abs=0.02)

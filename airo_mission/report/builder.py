@@ -26,7 +26,7 @@ from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.report.inputs import JOB_FIELDS, RunData, load_run, read_json
 from airo_mission.report.plan import MARKER_COLOURS, plan_png
 from airo_mission.telemetry.observations import OBSERVATIONS_CSV, OBSERVATIONS_JSON
-from airo_mission.telemetry.segments import driven_distance_m, segment_starts
+from airo_mission.telemetry.segments import Boundary, driven_distance_m, segment_boundaries
 
 __all__ = ["FORMATS", "build_report", "render", "run_context", "campaign_context", "is_campaign_dir", "to_pdf",
            "sim_mark", "SIM_MARKS"]
@@ -51,11 +51,12 @@ def _num(v: Any, fmt: str, unit: str = "", missing: str = "not recorded") -> str
     return f"{v:{fmt}}{unit}"
 
 
-def _travel(odo: list[float], jumps_at: list[int] | None = None) -> tuple[float, float]:
+def _travel(odo: list[float], jumps_at: list[Boundary] | None = None) -> tuple[float, float]:
     """(total distance driven, farthest chainage reached) from the odometry column.
 
-    ``jumps_at``: first rows of the segments after the first (a resume may put the
-    simulated robot back: a jump, not driving; telemetry/segments.py).
+    ``jumps_at``: the boundaries of the segments after the first: what was driven
+    across each counts, a resume's jump (the simulated robot put back) does not
+    (telemetry/segments.py).
     """
     good = [v for v in odo if math.isfinite(v)]
     if not good:
@@ -121,7 +122,7 @@ def run_context(run: RunData) -> dict[str, Any]:
 
     s = run.summary
     odo = [float(v) for v in run.telemetry.get("odometry_m", [])]
-    driven, farthest = _travel(odo, segment_starts(run.events, list(run.telemetry.get("t_s", []))))
+    driven, farthest = _travel(odo, segment_boundaries(run.events, list(run.telemetry.get("t_s", []))))
     job = [(title, run.job.get(key) or "not given") for key, title in _JOB_TITLES.items() if key in JOB_FIELDS]
     robot = s.get("robot")
     if isinstance(robot, dict):

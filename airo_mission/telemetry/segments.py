@@ -21,7 +21,8 @@ from typing import Any, Protocol
 from airo_mission.errors import ConfigError
 from airo_mission.printable import printable
 
-__all__ = ["RunIdentity", "run_identity", "segment_starts", "driven_distance_m", "check_same_run"]
+__all__ = ["RunIdentity", "run_identity", "Boundary", "segment_boundaries", "segment_starts", "driven_distance_m",
+           "check_same_run"]
 
 
 class EventLog(Protocol):
@@ -96,31 +97,60 @@ def check_same_run(doc: Any, run_id: str | None, path: Path) -> None:
                           f"`airo-mission summarize {printable(path.parent)}`")
 
 
-def driven_distance_m(odometry_m: Sequence[float], jumps_at: Iterable[int] = ()) -> float:
-    """Distance driven: the sum of |Δodometry| between rows, not counting the step into each index of ``jumps_at``.
+@dataclass(frozen=True)
+class Boundary:
+    """Where a later segment begins: its first row, and the robot's place as the record has it.
 
-    A resume may start a segment where the robot was put back (the
-    simulator's checkpoint); that jump is not driving.
+    ``stopped_m``: odometry where the earlier segment stopped (its last
+    event, ``resumed.stopped_distance_m``), which may be past the last row
+    when the telemetry's tail was lost; ``resumed_m``: odometry at the
+    resume (the ``resumed`` event's ``distance_m``). Either None when the
+    record does not say (format 1).
     """
-    skip = set(jumps_at)
+
+    row: int
+    stopped_m: float | None = None
+    resumed_m: float | None = None
+
+
+def driven_distance_m(odometry_m: Sequence[float], jumps_at: Iterable[int | Boundary] = ()) -> float:
+    """Distance driven: the sum of |Δodometry| between rows, a segment's boundary counted as driven, never as a jump.
+
+    At a :class:`Boundary` the step from the earlier segment's last row to
+    the later one's first is replaced by what was driven: last row → where
+    it stopped (a lost telemetry tail was driven) and where it resumed →
+    first row; the move from where it stopped to where it resumed (a
+    simulated robot put back to its checkpoint by an earlier version) is
+    not driving. A plain index (or a boundary the record says nothing
+    about) skips the step.
+    """
+    marks = {b.row if isinstance(b, Boundary) else b: b for b in jumps_at}
     total = 0.0
     prev: float | None = None
     for i, d in enumerate(odometry_m):
-        if prev is not None and i not in skip:
-            total += abs(d - prev)
+        if prev is not None:
+            total += _step_m(prev, d, marks.get(i))
         prev = d
     return total
 
 
-def segment_starts(events: Iterable[dict[str, Any]], t_s: Sequence[float]) -> list[int]:
-    """Indices into the rows (their times ``t_s``, ascending) of the first row of every segment after the first.
+def _step_m(prev: float, d: float, mark: int | Boundary | None) -> float:
+    if mark is None:
+        return abs(d - prev)
+    if isinstance(mark, Boundary) and mark.stopped_m is not None and mark.resumed_m is not None:
+        return abs(mark.stopped_m - prev) + abs(d - mark.resumed_m)
+    return 0.0
+
+
+def segment_boundaries(events: Iterable[dict[str, Any]], t_s: Sequence[float]) -> list[Boundary]:
+    """The :class:`Boundary` of every segment after the first, at rows of ``t_s`` (ascending).
 
     A segment starts at a ``resumed`` event (whose ``rows`` is the number of
     rows the earlier segments left: the exact index), or at the first record
     of a higher ``segment`` number; without ``rows`` its first row is the
     first at or after that event's time.
     """
-    starts: list[int] = []
+    found: list[Boundary] = []
     segment = 0
     for e in events:
         raw = e.get("segment")
@@ -130,9 +160,21 @@ def segment_starts(events: Iterable[dict[str, Any]], t_s: Sequence[float]) -> li
         if not begins:
             continue
         i = _first_row(e, t_s)
-        if i is not None and 0 < i < len(t_s) and (not starts or starts[-1] != i):
-            starts.append(i)
-    return starts
+        if i is None or not 0 < i < len(t_s) or (found and found[-1].row == i):
+            continue
+        resumed = e.get("event") == "resumed"
+        found.append(Boundary(i, _finite(e.get("stopped_distance_m")) if resumed else None,
+                              _finite(e.get("distance_m")) if resumed else None))
+    return found
+
+
+def segment_starts(events: Iterable[dict[str, Any]], t_s: Sequence[float]) -> list[int]:
+    """The first row of every segment after the first (:func:`segment_boundaries`' rows)."""
+    return [b.row for b in segment_boundaries(events, t_s)]
+
+
+def _finite(v: Any) -> float | None:
+    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) else None
 
 
 def _first_row(e: dict[str, Any], t_s: Sequence[float]) -> int | None:
