@@ -215,3 +215,20 @@ def test_version_is_read_when_asked() -> None:
                           text=True, timeout=60)
     assert proc.returncode == 0
     assert proc.stdout == f"airo-mission {version('airo-mission')}\n"
+
+
+@pytest.mark.parametrize("group", ["airo_mission.backend_options", "airo_mission.backends"])
+def test_every_registered_entry_point_loads_as_a_process_first_import(group: str) -> None:
+    """A plugin host (or ``validate``'s registry) may load a backend's ``Options`` before anything else of
+    the package: each entry point must load in a fresh interpreter with nothing imported before it (a
+    circular import through the ``mission`` package once made the built-ins' ``Options`` fail there)."""
+    from importlib.metadata import entry_points
+
+    names = [ep.value for ep in entry_points(group=group) if ep.value.startswith("airo_mission.")]
+    assert names, group
+    for value in names:
+        module, _, attr = value.partition(":")
+        probe = f"import importlib; getattr(importlib.import_module({module!r}), {attr!r})"
+        done = subprocess.run([sys.executable, "-c", probe], cwd=REPO, capture_output=True, text=True,
+                              timeout=120)
+        assert done.returncode == 0, (value, done.stderr[-2000:])
