@@ -146,6 +146,7 @@ def test_a_run_stopped_anywhere_goes_on_from_where_it_stopped(place: str, whole_
     assert [e["segment"] for e in events] == sorted(e["segment"] for e in events)
     t = [e["t_s"] for e in events]
     assert all(b >= a for a, b in zip(t, t[1:], strict=False)), "event time runs back"
+    _check_record(run_dir)
 
 
 def test_a_run_stopped_twice_in_one_step_adds_both_parts(whole_route: Path, tmp_path: Path) -> None:
@@ -188,10 +189,37 @@ def test_a_stop_in_a_back_off_neither_refills_the_budget_nor_drives_it_again(tmp
     assert second["steps"][1]["attempts"] == 2 == whole.summary["steps"][1]["attempts"]
     assert second["result"] == "aborted" and _steps(second) == _steps(whole.summary)
     assert abs(_driven_m(_odometry(run_dir)) - _driven_m(_odometry(tmp_path / "whole"))) < TOLERANCE_M
+    for g, w in zip(_observations(run_dir), _observations(tmp_path / "whole"), strict=True):
+        assert g[:3] == w[:3] and abs(g[3] - w[3]) < TOLERANCE_M, (g, w)
+    _check_record(run_dir)
 
 
 # ------------------------------------------------------------------ the same over CAN, against the emulator
 
+#: One route with every kind of place, short enough for real time (~37 s): a straight, an inspection stop, a bend,
+#: and a T-branch whose first attempt cannot trigger (threshold 60°) so it backs off and takes the tee on its second
+CAN_ROUTE = """\
+version: 1
+name: can-route
+pipe: pipe.yaml
+backend:
+  sim: {seed: 21}
+control: {torque_nm: -1.0, speed_mps: 0.08}
+safety: {max_joint_torque_nm: 3.76, sensor_timeout_s: 0.2}
+steps:
+  - straight: {distance_m: 0.2}
+  - inspect: {label: "weld 1", dwell_s: 1}
+  - straight: {distance_m: 0.2}
+  - bend: {angle_deg: 90, plane_deg: 0}
+  - straight: {distance_m: 0.33}
+  - tbranch:
+      exit: branch
+      trajectory: {alpha_deg: 35, beta_deg: 15, omega_rad_s: 1.6}
+      detector: {moving_average: {threshold_deg: 1.0, min_samples: 10}}
+      search_m: 0.1
+      speed_mps: 0.05
+      retry: {attempts: 2, backoff_m: 0.1, adapt: {threshold_deg: [60.0, 1.0]}}
+"""
 COURSE_A_SHORT = (ROOT / "missions" / "course-A.yaml").read_text(encoding="utf-8").replace(
     "{distance_m: 0.3}", "{distance_m: 0.05}"
 )
@@ -219,6 +247,25 @@ def _emulated(mission: Path, run_dir: Path, *, resume: bool, stop: StopAfter | N
         stops = {"stop": stop, "observers": [stop]} if stop is not None else {}
         result = execute(loaded, backend=backend, out_dir=run_dir, seed=seed, backend_label=EMULATED_CAN, **stops)
     return result.summary
+
+
+def _check_record(run_dir: Path) -> None:
+    """Events and observations in time order, one run; the stop recorded as an interruption, not a fault."""
+    events = [json.loads(line) for line in (run_dir / "events.jsonl").read_text().splitlines()]
+    t = [e["t_s"] for e in events]
+    assert all(b >= a for a, b in zip(t, t[1:], strict=False)), "event time runs back"
+    assert len({e["run_id"] for e in events}) == 1
+    assert [e["segment"] for e in events] == sorted(e["segment"] for e in events)
+    names = [e["event"] for e in events]
+    assert names.count("interrupted") == 1 and "fault" not in names and names.count("resumed") == 1
+    with open(run_dir / "observations.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    times = [float(r["t_s"]) for r in rows]
+    assert times == sorted(times), "observations out of time order"
+    kinds = [r["kind"] for r in rows]
+    assert kinds.count("end") == 1 and kinds[-1] == "end" and kinds.count("resume") == 1
+    assert [r["label"] for r in rows if r["kind"] == "stop"] == ["interrupted: sigint"]
+    assert "fault" not in kinds
 
 
 @pytest.fixture(scope="module")
@@ -253,4 +300,5 @@ def test_over_can_a_stopped_run_goes_on_from_where_it_stopped(place: str, whole_
     assert [o[:3] for o in got] == [o[:3] for o in want]
     for g, w in zip(got, want, strict=True):
         assert abs(g[3] - w[3]) < TOLERANCE_M, (g, w)
+    _check_record(run_dir)
     assert (run_dir / "frames.part1.blf").is_file() and (run_dir / "frames.blf").is_file()
