@@ -38,6 +38,9 @@ def test_course_d_names_the_cause_of_every_failed_attempt(capsys: pytest.Capture
     assert row["failed_attempts"] == attempts - round(m["per_attempt_rate"] * attempts)
     assert sum(row["attempt_causes"].values()) == row["failed_attempts"]
     assert m["attempt_causes"] == row["attempt_causes"]  # one step: the mission's total is the row's
+    # the causes are the simulator's judgement, not padding: each failed traverse is one failed attempt
+    physical = sum(row["attempt_causes"][c] for c in ("late_trigger", "false_trigger", "traction", "tracking"))
+    assert physical == m["traverse_failures"] > 0 and row["attempt_causes"]["other"] == 0
     assert row["exit"] == "branch" and row["chainage_m"] == 0.5 and row["passed_straight"] is False
     assert m["first_attempt_rate"] == row["first_attempt_rate"] and m["branch_turns"] == row["trials"]
     assert "missed" not in m  # one name per count: undetected_junctions (detector) vs missed_junction (cause)
@@ -54,6 +57,7 @@ def test_tees_passed_straight_are_apart_from_the_headline(capsys: pytest.Capture
     assert [(r["step_index"], r["exit"], r["passed_straight"]) for r in rows] == [
         (1, "main", True), (3, "main", True), (7, "branch", False)]
     assert all(isinstance(r["chainage_m"], float) for r in rows) and rows[0]["chainage_m"] < rows[2]["chainage_m"]
+    assert [r["name"] for r in rows] == ["T1 service to No. 12", "T2 service to No. 24", "T3 branch to No. 40"]
     turn = rows[2]
     assert m["first_attempt_rate"] == turn["first_attempt_rate"] and m["branch_turns"] == turn["trials"] == 4
     assert m["passed_straight"]["n"] == rows[0]["trials"] + rows[1]["trials"] == 8
