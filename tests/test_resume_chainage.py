@@ -17,6 +17,7 @@ from typing import Any
 
 import pytest
 
+from airo_mission.engine.checkpoint import ResumeError
 from airo_mission.engine.session import execute
 from airo_mission.engine.signals import StopRequest
 from airo_mission.mission.loader import load_mission
@@ -177,6 +178,8 @@ def test_a_stop_in_a_back_off_neither_refills_the_budget_nor_drives_it_again(tmp
     mission = _write(tmp_path, NEVER_TRIGGERS)
     whole = execute(load_mission(mission), out_dir=tmp_path / "whole")
     assert whole.summary["steps"][1]["attempts"] == 2 and whole.summary["result"] == "aborted"
+    with pytest.raises(ResumeError, match=r"ended aborted .*retries exhausted.*beyond the retry budget"):
+        execute(load_mission(mission), resume=tmp_path / "whole")  # its budget is used: nothing to go on with
     stop = StopAfter(entered("phase_entered", 1, "backoff"), 10)
     run_dir = tmp_path / "run"
     first, second = _stopped_then_resumed(mission, run_dir, stop)

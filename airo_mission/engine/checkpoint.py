@@ -27,6 +27,7 @@ from typing import Any
 from airo_mission.engine.reducer import SummaryReducer
 from airo_mission.errors import ConfigError
 from airo_mission.mission.loader import LoadedMission
+from airo_mission.printable import printable
 from airo_mission.telemetry.rows import COLUMNS
 from airo_mission.telemetry.run_dir import EVENTS_FILE, SUMMARY_FILE, TELEMETRY_FILE
 
@@ -297,13 +298,29 @@ def load_checkpoint(run_dir: Path, loaded: LoadedMission) -> Checkpoint:
         raise ResumeError(f"--resume {run_dir}: nothing to resume, all {cp.n_steps} steps completed")
     summary = run_dir / SUMMARY_FILE
     if summary.is_file():
-        try:
-            result = json.loads(summary.read_text(encoding="utf-8")).get("result")
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError):
-            result = None  # a damaged summary is rewritten at the end of the resumed run
-        if result == "completed":
-            raise ResumeError(f"--resume {run_dir}: the run completed; nothing to resume")
+        _check_result(run_dir, summary)
     return cp
+
+
+def _check_result(run_dir: Path, summary: Path) -> None:
+    """A run that ended on its own (completed, or aborted by a step) has nothing to go on with.
+
+    An aborted step used its retry budget (or failed in a way that is not
+    retried): resuming it would try its last attempt again, beyond the budget.
+    Stopped (interrupted), faulted or killed runs resume.
+    """
+    try:
+        doc = json.loads(summary.read_text(encoding="utf-8"))
+        result, reason = doc.get("result"), doc.get("reason")
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError):
+        return  # a damaged summary is rewritten at the end of the resumed run
+    if result == "completed":
+        raise ResumeError(f"--resume {run_dir}: the run completed; nothing to resume")
+    if result == "aborted":
+        raise ResumeError(
+            f"--resume {run_dir}: the run ended aborted ({printable(str(reason))[:200]}): its step ended on its "
+            "own, and a resume would try its last attempt again beyond the retry budget; run the mission again"
+        )
 
 
 def _check_against_events(run_dir: Path, cp: Checkpoint, path: Path) -> None:
