@@ -120,6 +120,9 @@ def test_no_mark_on_a_run_on_the_can_backend(tmp_path: Path) -> None:
     assert result.summary["backend"] == "can" and result.summary["result"] == "completed"
     html = build_report(tmp_path / "run", "html").decode()
     assert "simulat" not in html.lower() and "emulat" not in html.lower() and 'class="sim-mark"' not in html
+    # its frames played back are not a live run: the replay's record says so, and its report
+    assert main(["replay", str(tmp_path / "run"), "--mission", str(loaded.path), "--out", str(tmp_path / "re")]) == 0
+    assert SIM_MARKS["replay"] in build_report(tmp_path / "re", "html").decode()
 
 
 def test_an_emulated_run_is_marked(tmp_path: Path) -> None:

@@ -82,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
         result = execute(
             loaded,
             backend=backend,
+            backend_label="replay",  # the record says frames were played back (the report marks it), not "can"
             out_dir=args.out,
             record=args.out is not None,
             detector_override=detector,
