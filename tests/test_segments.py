@@ -9,7 +9,6 @@ simulated robot back to its checkpoint and drove again from there).
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import shutil
@@ -26,6 +25,7 @@ from airo_mission.report.builder import run_context
 from airo_mission.report.inputs import load_run, write_observations
 from airo_mission.telemetry.rebuild import rebuild_summary
 from airo_mission.telemetry.record import read_events, read_telemetry, run_identity
+from airo_mission.telemetry.rows import COLUMNS
 from airo_mission.telemetry.segments import driven_distance_m, segment_starts
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -80,28 +80,30 @@ def _steps(summary: dict[str, Any]) -> list[tuple[Any, ...]]:
 
 
 # course A: straight 0-5.1 s, tbranch approach 5.1-10.6, traverse -14.55, settle -16.55, straight -22.6
-# inspection-route: inspect dwell 5.1-7.1 s, bend drive 10.25-15, return 37.15-70.35; a poll is a tick (0.05 s)
+# inspection-route: inspect dwell 5.1-7.1 s, bend drive 10.25-15 (its roll is one tick, never stopped in), return 37.15-70.35;
+# course D: the first attempt's back-off from 11.2 s; stopped at tick polls - 1 (0.05 s a tick)
 CUTS = [
-    pytest.param("course-A.yaml", 50, id="A-mid-straight"),
-    pytest.param("course-A.yaml", 160, id="A-approach"),
-    pytest.param("course-A.yaml", 249, id="A-traverse"),
-    pytest.param("course-A.yaml", 310, id="A-settle"),
-    pytest.param("course-A.yaml", 400, id="A-last-straight"),
-    pytest.param("inspection-route.yaml", 120, id="route-inspect"),
-    pytest.param("inspection-route.yaml", 250, id="route-bend"),
-    pytest.param("inspection-route.yaml", 1000, id="route-return"),
+    pytest.param("course-A.yaml", 50, "step0", id="A-mid-straight"),
+    pytest.param("course-A.yaml", 160, "step1_approach", id="A-approach"),
+    pytest.param("course-A.yaml", 249, "step1_traverse", id="A-traverse"),
+    pytest.param("course-A.yaml", 310, "step1_settle", id="A-settle"),
+    pytest.param("course-A.yaml", 400, "step2", id="A-last-straight"),
+    pytest.param("inspection-route.yaml", 120, "step1", id="route-inspect"),
+    pytest.param("inspection-route.yaml", 250, "step3_drive", id="route-bend"),
+    pytest.param("course-D.yaml", 234, "step1_backoff", id="D-retry-backoff"),
+    pytest.param("inspection-route.yaml", 1000, "step8", id="route-return"),
 ]
 
 
-@pytest.mark.skipif(importlib.util.find_spec("airo_mission.engine.progress") is None,
-                    reason="needs the writer's resume by chainage (issue 24 item 4, h3): until then a resume re-drives")
-@pytest.mark.parametrize(("mission", "polls"), CUTS)
+@pytest.mark.parametrize(("mission", "polls", "state"), CUTS)
 def test_a_two_segment_run_folds_to_the_uninterrupted_runs_summary_observations_and_distance(
-    tmp_path: Path, mission: str, polls: int
+    tmp_path: Path, mission: str, polls: int, state: str
 ) -> None:
     whole = _run(tmp_path / "whole", mission)
     two = _run(tmp_path / "two", mission, polls)
     log = read_events(two)
+    (stopped,) = [e for e in log.events if e["event"] == "interrupted"]
+    assert stopped["state"] == state  # stopped where the case says
     assert run_identity(log).segments == 2
     assert {e.get("run_id") for e in log.events} == {run_identity(log).run_id}  # one run, every record marked
     times = [e["t_s"] for e in log.events]
@@ -153,7 +155,9 @@ def _old_resume(whole: Path, out: Path, cut_t_s: float, *, marked: bool = False)
               {**stop, "event": "transition", "from": "step1_traverse", "to": "interrupted", "trigger": "interrupt",
                "reason": "stopped by SIGINT"},
               {**stop, "event": "run_ended", "result": "interrupted", "reason": "sigint", "exit_code": 130}]
+    odo_last = float(rows[k - 1].split(",")[COLUMNS.index("odometry_m")])
     resumed = {"t_s": t[c] + offset, "distance_m": cp["distance_m"], "event": "resumed", "rows": k,
+               "stopped_distance_m": odo_last,
                "checkpoint": cp["seq"], "step": cp["resume_step"], "attempt": cp["resume_attempt"]}
     later = [{**e, "t_s": e["t_s"] + offset} for e in events if e["t_s"] > t[c] and e["event"] != "run_started"]
     records = [*first, resumed, *later]
@@ -161,6 +165,10 @@ def _old_resume(whole: Path, out: Path, cut_t_s: float, *, marked: bool = False)
         records = [{**e, "run_id": "r1", "segment": int(i > len(first) - 1)} for i, e in enumerate(records)]
     text = "".join(json.dumps(e) + "\n" for e in records)
     (out / "events.jsonl").write_text(text, encoding="utf-8")
+    summary = {k: v for k, v in json.loads((whole / "summary.json").read_text(encoding="utf-8")).items()
+               if k not in ("run_id", "segment")}  # the summary names the run its events do
+    (out / "summary.json").write_text(json.dumps({**summary, **({"run_id": "r1"} if marked else {})}),
+                                      encoding="utf-8")
     return out, k, c
 
 
@@ -265,3 +273,39 @@ def test_telemetry_rows_whose_time_runs_back_are_refused_by_every_reader(tmp_pat
         assert main([command[0], str(run_dir), *command[1:]]) == 2, command
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and f"telemetry.csv:{len(rows) + 2}: t_s runs back from" in err[-1], (command, err)
+
+
+def test_resume_reads_the_events_under_the_one_policy(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--resume skipped a damaged middle line of events.jsonl; the readers refuse it, so the resume does too."""
+    from airo_mission.cli import main
+
+    loaded = load_mission(MISSIONS / "course-A.yaml")
+    out = tmp_path / "run"
+    assert execute(loaded, backend_name="sim", seed=1, out_dir=out, stop=StopAfter(160)).result == "interrupted"
+    path = out / "events.jsonl"
+    lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    path.write_text("".join(lines[:3]) + "{not json\n" + "".join(lines[3:]), encoding="utf-8")
+    before = path.read_bytes()
+    assert main(["run", str(MISSIONS / "course-A.yaml"), "--resume", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "events.jsonl:4: not an event" in err[0], err
+    assert path.read_bytes() == before  # nothing appended
+    with pytest.raises(ConfigError, match=r"events.jsonl:4: not an event"):  # the engine's own resume too
+        execute(loaded, backend_name="sim", resume=out)
+    assert path.read_bytes() == before
+
+
+def test_a_lost_telemetry_tail_is_driven_distance_not_a_jump(tmp_path: Path) -> None:
+    """Stopped at 15.55 s with the telemetry after ~5 s lost: the resumed run drove those metres too."""
+    loaded = load_mission(MISSIONS / "course-A.yaml")
+    whole = _run(tmp_path / "whole", "course-A.yaml")
+    out = tmp_path / "tail"
+    assert execute(loaded, backend_name="sim", seed=1, out_dir=out, stop=StopAfter(312)).result == "interrupted"
+    path = out / "telemetry.csv"
+    path.write_text("".join(path.read_text(encoding="utf-8").splitlines(keepends=True)[:104]), encoding="utf-8")
+    assert execute(loaded, backend_name="sim", resume=out).result == "completed"
+    odo = list(read_telemetry(out, columns=("odometry_m",)).columns["odometry_m"])
+    (start,) = segment_starts(read_events(out).events, list(read_telemetry(out, columns=("t_s",)).columns["t_s"]))
+    assert odo[start] - odo[start - 1] > 0.3  # the lost tail: the robot was farther on than the last row
+    reported = _metres(_fact(run_context(load_run(out)), "Distance driven"))
+    assert reported == pytest.approx(_metres(_fact(run_context(load_run(whole)), "Distance driven")), abs=0.02)

@@ -338,13 +338,22 @@ class Executor:
         """A retry's new attempt has started: the run can resume at it."""
         if step.attempt > attempt_before:
             self.checkpoint("retry", step.index, step.attempt)
+        elif self.run.phase is not None and self.run.phase == type(step).spec.retry_phase:
+            # the failed attempt is on record before the back-off moves: a stop there cannot refill the budget
+            self.checkpoint("backoff", step.index, step.attempt)
 
     def checkpoint(self, reason: str, resume_step: int, attempt: int) -> None:
         """A moment a run can be resumed from; the session's checkpointer writes the file."""
         run = self.run
         run.checkpoint_seq += 1
-        self.emit("checkpoint", {"seq": run.checkpoint_seq, "reason": reason, "resume_step": resume_step,
-                                 "resume_attempt": attempt, "tick": run.tick})
+        data: dict[str, Any] = {"seq": run.checkpoint_seq, "reason": reason, "resume_step": resume_step,
+                                "resume_attempt": attempt, "tick": run.tick}
+        step = self.active
+        if isinstance(step, StepBehaviour) and step.index == resume_step:
+            state = step.resume_state()  # what the attempt decided so far: a resume goes on with it
+            if state is not None:
+                data["step_state"] = state
+        self.emit("checkpoint", data)
 
     # ------------------------------------------------------------- ends
     def _safe_stop(self) -> None:

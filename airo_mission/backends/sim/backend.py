@@ -113,6 +113,9 @@ class SimBackend(Backend):
         self.plant.friction = SurfaceFriction(
             self.robot.wheel_wall_friction_coefficient, self.options.noise.wall_friction_sigma_ln, self.rng
         )
+        if self.robot.roll_misalignment_sigma_deg > 0.0:
+            # its own child stream, spawned after the friction's: no other draw moves
+            self.plant.roll_rng = self.rng.spawn(1)[0]
         self.noise = SensorNoise(self.options.noise, self.rng, self.period_s)
         self.faults = FaultSchedule(self.options.faults)
         self._t = 0.0
@@ -164,7 +167,9 @@ class SimBackend(Backend):
         t0 = self._t
         fw.check_watchdog(t0)
         mode = fw.mode
-        if mode != self._prev_mode:
+        if mode != self._prev_mode and not (mode == Mode.BRAKE and self._prev_mode == Mode.ANGLE):
+            # braked mid-traverse, the joint is held where it is: the traverse waits (a resumed run goes on
+            # with its trajectory) and only another mode after the brake ends it (engine/resume.py)
             if mode == Mode.ANGLE:
                 plant.on_angle_mode(t0, plant.displacement_m)
             elif self._prev_mode == Mode.ANGLE:
