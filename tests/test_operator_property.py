@@ -75,8 +75,8 @@ COMMANDS: dict[str, list[tuple[float, str, dict[str, Any]]]] = {
 #: the commands also swept on the fine grid (the others only act while held, never move the robot, or, ``skip``,
 #: are refused in a tee: ``operator.allow_skip`` is ``[inspect]`` in every example)
 MOVING = ("brake", "abort", "retry", "switch", "hold", "hold-jog")
-#: fields that differ between two runs of the same thing
-WALL_CLOCK = ("started_utc", "ended_utc")
+#: fields that differ between two runs of the same thing (the wall clock, the run's random id)
+PER_RUN = ("started_utc", "ended_utc", "run_id")
 
 
 @functools.cache
@@ -113,8 +113,8 @@ def grid(events: list[dict[str, Any]], rows: list[list[str]], fine: bool, tees: 
 
 
 def _quiet(events: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The events but the operator's decisions, without wall-clock fields."""
-    return [{k: v for k, v in e.items() if k not in WALL_CLOCK} for e in events if e["event"] != "operator_command"]
+    """The events but the operator's decisions, without the fields that differ from run to run."""
+    return [{k: v for k, v in e.items() if k not in PER_RUN} for e in events if e["event"] != "operator_command"]
 
 
 def problems(loaded: LoadedMission, base: RunResult, tick: int, name: str) -> tuple[list[str], dict[str, Any]]:
