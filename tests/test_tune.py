@@ -20,7 +20,12 @@ from airo_mission.cli import main
 from airo_mission.mission.loader import check_file, load_mission
 from airo_mission.mission.model import TBranchParams
 from airo_mission.tune.objective import Score, rank_key
-from airo_mission.tune.search import InvalidCandidate, candidate_mission, run_tuning
+from airo_mission.tune.search import (
+    InvalidCandidate,
+    baseline_setting,
+    candidate_mission,
+    run_tuning,
+)
 from airo_mission.tune.space import (
     SPACE,
     Dimension,
@@ -327,3 +332,18 @@ def test_ctrl_c_keeps_the_best_finished_candidate(tmp_path: Path) -> None:
     assert "stopped by interrupted" in tuned.read_text()
     assert (tmp_path / "course-D.tuned.report.md").exists()
     assert not list(tmp_path.glob(".*.tmp"))  # atomic writes leave no temporary file
+
+
+def test_the_baseline_is_the_first_branch_turn_not_a_tee_passed_straight(tmp_path: Path) -> None:
+    """long-main passes two tees straight before its branch: the setting as written is the branch's."""
+    text = (MISSIONS / "long-main.yaml").read_text(encoding="utf-8").replace(
+        "alpha_deg: 35, beta_deg: 15, omega_rad_s: 1.6", "alpha_deg: 40, beta_deg: 12, omega_rad_s: 1.2")
+    (tmp_path / "pipes").mkdir()
+    (tmp_path / "pipes" / "long-main.yaml").write_text(
+        (MISSIONS / "pipes" / "long-main.yaml").read_text(encoding="utf-8"), encoding="utf-8")
+    (tmp_path / "m.yaml").write_text(text, encoding="utf-8")
+    loaded = load_mission(tmp_path / "m.yaml")
+    setting = baseline_setting(loaded, active_dimensions())
+    assert (setting["alpha_deg"], setting["beta_deg"], setting["omega_rad_s"]) == (40, 12, 1.2)
+    assert setting["search_m"] == 0.5 and setting["detector"] == "moving_average"
+

@@ -82,8 +82,16 @@ class TuneResult:
 
 
 def baseline_setting(loaded: LoadedMission, dims: tuple[Dimension, ...]) -> dict[str, Any]:
-    """The first T-branch step's current values of the searched settings (its detector's threshold only)."""
-    _, params = tbranch_steps(loaded)[0]
+    """The current values of the searched settings (its detector's threshold only) of the first branch turn.
+
+    A tee passed straight (the first T-branch steps of a long main) does not use
+    them: the first step that turns is the one whose values say what the tuner starts from.
+    """
+    from airo_mission.campaign.campaign import tbranch_meta
+
+    steps = tbranch_steps(loaded)
+    meta = tbranch_meta(loaded)
+    _, params = next(((i, p) for i, p in steps if not meta.get(i, {}).get("passed_straight")), steps[0])
     detector = next(iter(params.detector))
     setting: dict[str, Any] = {}
     for dim in dims:
