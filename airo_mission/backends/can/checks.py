@@ -121,6 +121,21 @@ class FrameChecker:
         return result
 
     def _check(self, msg: can.Message) -> CheckResult:
+        """The first failing check, in the module's order: the frame's form, then its content.
+
+        Split in two so each half stays readable (and under the complexity cap):
+        the form needs no state, the content moves the per-id counter.
+        """
+        fault = self._form_fault(msg)
+        if fault is not None:
+            return fault
+        return self._check_content(msg.arbitration_id, msg.data)
+
+    def _form_fault(self, msg: can.Message) -> CheckResult | None:
+        """None when the frame is well formed for this side (kind, id, direction, length, CRC), else why not.
+
+        Stateless on purpose: a malformed frame must not touch the counter history.
+        """
         fid = msg.arbitration_id
         if msg.is_error_frame or msg.is_remote_frame:
             return CheckResult(Verdict.ERROR_FRAME, fid)
@@ -141,6 +156,14 @@ class FrameChecker:
             return CheckResult(
                 Verdict.BAD_CRC, fid, detail=f"{message.name}: crc 0x{data[7]:02X}, expected 0x{crc:02X}"
             )
+        return None
+
+    def _check_content(self, fid: int, data: bytes | bytearray) -> CheckResult:
+        """Counter continuity and signal ranges of a well-formed frame (it moves the counter on).
+
+        Only called after :meth:`_form_fault` passed: the id is known and the CRC good.
+        """
+        name = self.protocol.messages[fid].name
         signals = self.protocol.decode(fid, data)
         counter = int(signals["AliveCounter"])
         last = self._last_counter.get(fid)
@@ -149,7 +172,7 @@ class FrameChecker:
             step = (counter - last) % COUNTER_MODULO
             if step == 0:
                 return CheckResult(
-                    Verdict.COUNTER_REPEAT, fid, detail=f"{message.name}: counter {counter} again"
+                    Verdict.COUNTER_REPEAT, fid, detail=f"{name}: counter {counter} again"
                 )
             lost = step - 1
         for lim in self.protocol.range_checked[fid]:
@@ -160,7 +183,7 @@ class FrameChecker:
                 return CheckResult(
                     Verdict.OUT_OF_RANGE,
                     fid,
-                    detail=f"{message.name}.{lim.name} = {value:g} outside [{lim.minimum:g}, {lim.maximum:g}]",
+                    detail=f"{name}.{lim.name} = {value:g} outside [{lim.minimum:g}, {lim.maximum:g}]",
                 )
         self._last_counter[fid] = counter
         if lost:
