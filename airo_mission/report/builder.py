@@ -116,54 +116,92 @@ def _observation_rows(run: RunData) -> list[dict[str, Any]]:
     ]
 
 
-def run_context(run: RunData) -> dict[str, Any]:
-    """Everything the run templates show, as plain values (no Markup)."""
-    from airo_mission.telemetry.plot import plot_png
+def _robot_text(run: RunData, summary: dict[str, Any]) -> str:
+    """The header's robot row: the parameters the run recorded, else the mission file's robot.
 
-    s = run.summary
-    odo = [float(v) for v in run.telemetry.get("odometry_m", [])]
-    driven, farthest = _travel(odo, segment_boundaries(run.events, list(run.telemetry.get("t_s", []))))
-    job = [(title, run.job.get(key) or "not given") for key, title in _JOB_TITLES.items() if key in JOB_FIELDS]
-    robot = s.get("robot")
+    Apart from :func:`run_context` to keep its complexity under the project's bound (issue 24).
+    """
+    robot = summary.get("robot")
     if isinstance(robot, dict):
         robot = ", ".join(f"{k} {v}" for k, v in robot.items())
     robot = robot or (f"{run.mission.robot} (mission file)" if run.mission is not None else "not recorded")
-    header = [
+    return str(robot)
+
+
+def _run_header(run: RunData, summary: dict[str, Any]) -> list[tuple[str, str]]:
+    """The report's header rows (job, times, robot, backend, pipe), each with its 'not recorded' wording.
+
+    Apart from :func:`run_context`: every row has its own fallback, a branch each (issue 24's bound).
+    """
+    s = summary
+    job = [(title, run.job.get(key) or "not given") for key, title in _JOB_TITLES.items() if key in JOB_FIELDS]
+    return [
         ("Mission", run.mission_name),
         ("Description", run.mission.description if run.mission is not None and run.mission.description else "—"),
         *job,
         ("Started (UTC)", str(s.get("started_utc") or "unknown (not recorded in this run)")),
         ("Ended (UTC)", str(s.get("ended_utc") or "unknown (not recorded in this run)")),
-        ("Robot", str(robot)),
+        ("Robot", _robot_text(run, s)),
         ("Backend", str(s.get("backend") or "not recorded") + (f", seed {s['seed']}" if s.get("seed") is not None else "")),
         ("Software", str(s.get("software_version") or "not recorded in this run")),
         ("Mission SHA-256", str(s.get("mission_sha256") or "not recorded")),
         ("Pipe network", run.pipe.name + f" ({run.pipe_source})" if run.pipe is not None else run.pipe_source),
         *_pipe_rows(run.pipe),
     ]
-    steps = [st for st in s.get("steps") or [] if isinstance(st, dict)]
-    tees = [st for st in steps if st.get("kind") == "tbranch"]
-    summary = [
+
+
+def _run_summary(
+    run: RunData, summary: dict[str, Any], odometry_m: list[float], driven_m: float, farthest_m: float,
+    tees: list[dict[str, Any]],
+) -> list[tuple[str, str]]:
+    """The report's summary rows (result, duration, distances, attempts at tees).
+
+    Apart from :func:`run_context` to keep its complexity under the project's bound (issue 24).
+    """
+    s = summary
+    return [
         ("Result", f"{s.get('result', 'unknown')}" + (f" ({s['reason']})" if s.get("reason") else "")),
         ("Duration", _num(s.get("sim_time_s"), ".1f", " s")),
-        ("Distance driven", _num(driven, ".2f", " m")),
-        ("Farthest chainage", _num(farthest, ".2f", " m")),
-        ("Final position", _num(odo[-1] if odo else s.get("distance_m"), ".2f", " m")),
+        ("Distance driven", _num(driven_m, ".2f", " m")),
+        ("Farthest chainage", _num(farthest_m, ".2f", " m")),
+        ("Final position", _num(odometry_m[-1] if odometry_m else s.get("distance_m"), ".2f", " m")),
         ("Attempts at tees", ", ".join(f"step {st.get('index')}: {st.get('attempts')}" for st in tees) or "no tees"),
         ("Observations", str(len(run.observations))),
     ]
-    rows = _observation_rows(run)
+
+
+def _run_images(run: RunData, odometry_m: list[float]) -> tuple[list[tuple[str, str]], list[str]]:
+    """The embedded images (plan view, telemetry plots) and the note saying why the plots are missing.
+
+    Apart from :func:`run_context` to keep its complexity under the project's bound (issue 24).
+    """
+    from airo_mission.telemetry.plot import plot_png
+
     notes: list[str] = []
     with warnings.catch_warnings():
         # matplotlib names a glyph its font lacks by the character itself: a control character in a
         # label would reach the terminal in that warning (escaping.py's terminal rule); the image is unchanged
         warnings.filterwarnings("ignore", message="Glyph .* missing from font", category=UserWarning)
-        images: list[tuple[str, str]] = [("Route: plan view", _b64(plan_png(run.pipe, odo, run.observations)))]
+        images: list[tuple[str, str]] = [("Route: plan view", _b64(plan_png(run.pipe, odometry_m, run.observations)))]
         if run.telemetry.get("t_s"):
             images.append(("Telemetry against distance along the pipe", _b64(plot_png(run.run_dir, "distance"))))
             images.append(("Telemetry against time", _b64(plot_png(run.run_dir, "time"))))
         else:
             notes.append("telemetry.csv is missing or empty: no plots")
+    return images, notes
+
+
+def run_context(run: RunData) -> dict[str, Any]:
+    """Everything the run templates show, as plain values (no Markup)."""
+    s = run.summary
+    odo = [float(v) for v in run.telemetry.get("odometry_m", [])]
+    driven, farthest = _travel(odo, segment_boundaries(run.events, list(run.telemetry.get("t_s", []))))
+    header = _run_header(run, s)
+    steps = [st for st in s.get("steps") or [] if isinstance(st, dict)]
+    tees = [st for st in steps if st.get("kind") == "tbranch"]
+    summary = _run_summary(run, s, odo, driven, farthest, tees)
+    rows = _observation_rows(run)
+    images, notes = _run_images(run, odo)
     faults = [row for row in rows if row["kind"] in ("fault", "failed attempt", "step failed")]
     return {
         "kind": "run", "title": f"Inspection report: {run.mission_name}", "header": header, "summary": summary,
