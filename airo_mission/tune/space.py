@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Collection, Mapping
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -173,6 +173,21 @@ SPACE: tuple[Dimension, ...] = (
 )
 
 
+def _replaced_names(kept: Sequence[Dimension]) -> set[str]:
+    """The names of the kept dimensions that another kept one ``replaces`` for the target's detector.
+
+    Apart from :func:`active_dimensions` to keep its complexity under the project's bound (issue 24).
+    """
+    by_name = {d.name: d for d in kept}
+    replaced: set[str] = set()
+    for d in kept:
+        for name in d.replaces:
+            target = by_name.get(name)
+            if target is not None and (d.only_detectors is None or target.detector in d.only_detectors):
+                replaced.add(name)
+    return replaced
+
+
 def active_dimensions(
     fields: Collection[str] | None = None,
     space: tuple[Dimension, ...] = SPACE,
@@ -194,13 +209,7 @@ def active_dimensions(
         if d.replaces:  # the budget: only for the detectors that can set their threshold from it
             d = dataclasses.replace(d, only_detectors=pricing)
         kept.append(d)
-    by_name = {d.name: d for d in kept}
-    replaced: set[str] = set()
-    for d in kept:
-        for name in d.replaces:
-            target = by_name.get(name)
-            if target is not None and (d.only_detectors is None or target.detector in d.only_detectors):
-                replaced.add(name)
+    replaced = _replaced_names(kept)
     return tuple(d for d in kept if d.name not in replaced and d.only_detectors != ())
 
 
