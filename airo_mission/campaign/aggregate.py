@@ -7,7 +7,7 @@ same records give bit-identical numbers whichever executor produced them.
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from airo_mission.campaign.stats import median_p95, rate, wilson_interval
@@ -92,6 +92,51 @@ def _pooled(outcomes: Sequence[TBranchOutcome]) -> dict[str, Any]:
     return {"rate": rate(first_ok, len(outcomes)), "ci": _ci(first_ok, len(outcomes)), "n": len(outcomes)}
 
 
+def _mean_or_none(values: Sequence[float]) -> float | None:
+    """The mean, or None (JSON null, the tables' '—') when there is nothing to average.
+
+    Sums in the given order, as every sum here does (same records, same bits).
+    """
+    return sum(values) / len(values) if values else None
+
+
+def _sorted_counts(values: Iterable[str]) -> dict[str, int]:
+    """Counts by value, in sorted order (the document's ``results``)."""
+    counter = Counter(values)
+    return {k: counter[k] for k in sorted(counter)}
+
+
+def _event_totals(records: Sequence[TrialRecord]) -> dict[str, int]:
+    """``false_triggers``, ``undetected_junctions`` and ``traverse_failures``: totals over all trials.
+
+    Apart from :func:`aggregate_mission` to keep its complexity under the project's bound (issue 24);
+    the keys are in the document's order.
+    """
+    return {
+        "false_triggers": sum(r.false_triggers for r in records),
+        "undetected_junctions": sum(r.undetected_junctions for r in records),
+        "traverse_failures": sum(r.traverse_failures for r in records),
+    }
+
+
+def _attempt_entries(outcomes: Sequence[TBranchOutcome], turns: Sequence[TBranchOutcome]) -> dict[str, Any]:
+    """Table III's per-attempt rate (every T-branch step, retries included), the branch turns' attempts
+    histogram and the cause of every failed attempt.
+
+    Apart from :func:`aggregate_mission` to keep its complexity under the project's bound (issue 24);
+    the keys are in the document's order.
+    """
+    passed = sum(1 for o in outcomes if o.passed)
+    attempts_total = sum(o.attempts for o in outcomes)
+    histogram = Counter(o.attempts for o in turns)
+    return {
+        "per_attempt_rate": rate(passed, attempts_total),
+        "per_attempt_ci": _ci(passed, attempts_total),
+        "attempts_histogram": {str(k): histogram[k] for k in sorted(histogram)},
+        "attempt_causes": _cause_counts([c for o in outcomes for c in o.attempt_causes]),
+    }
+
+
 def aggregate_mission(
     records: Sequence[TrialRecord], steps: Mapping[int, Mapping[str, Any]] | None = None
 ) -> dict[str, Any]:
@@ -113,12 +158,8 @@ def aggregate_mission(
     turns = branch_turns(outcomes, steps)
     straight = [o for o in outcomes if steps.get(o.step_index, {}).get("passed_straight")]
     headline = _pooled(turns)
-    passed = sum(1 for o in outcomes if o.passed)
-    attempts_total = sum(o.attempts for o in outcomes)
     trials_n = len(records)
     completed = sum(1 for r in records if r.completed)
-    histogram = Counter(o.attempts for o in turns)
-    results = Counter(r.result for r in records)
     failures, failing = failure_breakdown(records)
     return {
         "first_attempt_rate": headline["rate"],
@@ -127,19 +168,14 @@ def aggregate_mission(
         "passed_straight": _pooled(straight),
         "mission_success_rate": rate(completed, trials_n),
         "mission_success_ci": _ci(completed, trials_n),
-        "mean_attempts": sum(o.attempts for o in turns) / len(turns) if turns else None,
+        "mean_attempts": _mean_or_none([o.attempts for o in turns]),
         "latency_s": median_p95([x for r in records for x in r.latencies_s]),
-        "false_triggers": sum(r.false_triggers for r in records),
-        "undetected_junctions": sum(r.undetected_junctions for r in records),
-        "traverse_failures": sum(r.traverse_failures for r in records),
-        "per_attempt_rate": rate(passed, attempts_total),
-        "per_attempt_ci": _ci(passed, attempts_total),
-        "attempts_histogram": {str(k): histogram[k] for k in sorted(histogram)},
-        "attempt_causes": _cause_counts([c for o in outcomes for c in o.attempt_causes]),
-        "results": {k: results[k] for k in sorted(results)},
+        **_event_totals(records),
+        **_attempt_entries(outcomes, turns),
+        "results": _sorted_counts(r.result for r in records),
         "trials_finished": trials_n,
         "failures": failures,
         "failing_trials": failing,
         "tbranch_steps": junction_rows(records, steps),
-        "mean_sim_time_s": sum(r.sim_time_s for r in records) / trials_n if trials_n else None,
+        "mean_sim_time_s": _mean_or_none([r.sim_time_s for r in records]),
     }
