@@ -120,11 +120,46 @@ def _add_reproduce(doc: dict[str, Any], detector: str | None, sets: list[str] | 
             f["reproduce"] = f"airo-mission dry-run {shlex.quote(str(m['mission']))} --seed {f['seed']}{extra}"
 
 
+def _prepared_missions(args: argparse.Namespace, sets: dict[str, float]) -> list[Any] | None:
+    """The mission files with ``--robot``, ``--detector`` and ``--set`` applied (None: one did not load).
+
+    Apart from :func:`run` to keep its complexity under the project's bound (issue 24).
+    """
+    from airo_mission.campaign.sweep import apply_parameter, with_detector
+
+    missions = _load(args.files)
+    if missions is None:
+        return None
+    settings = settings_from_args(args.robot, None)
+    missions = [apply_settings(m, settings) for m in missions]
+    if args.detector is not None:
+        spec = parse_detector(args.detector)
+        missions = [with_detector(m, spec) for m in missions]
+    for name, value in sets.items():
+        missions = [apply_parameter(m, name, value) for m in missions]
+    return missions
+
+
+def _print_document(doc: dict[str, Any], as_json: bool, swept: bool) -> None:
+    """The campaign on stdout: one JSON document, or the table (and the sweep's table after it).
+
+    Apart from :func:`run` to keep its complexity under the project's bound (issue 24).
+    """
+    from airo_mission.campaign.report import format_sweep_table, format_table
+
+    if as_json:
+        print(json_text(doc))
+    else:
+        print(format_table(doc))
+        if swept:
+            print(format_sweep_table(doc))
+    sys.stdout.flush()
+
+
 def run(args: argparse.Namespace) -> int:
     from airo_mission.campaign.campaign import run_campaign
     from airo_mission.campaign.executors import cap_jobs, make_executor
-    from airo_mission.campaign.report import format_sweep_table, format_table
-    from airo_mission.campaign.sweep import apply_parameter, parse_sweep, with_detector
+    from airo_mission.campaign.sweep import parse_sweep
     from airo_mission.robot.params import parse_set_options
 
     check_seed(args.seed)
@@ -135,16 +170,9 @@ def run(args: argparse.Namespace) -> int:
         check_figure_path(args.plot)
     jobs, note = cap_jobs(args.jobs, args.jobs_force)
     sets = check_parameter_ranges(parse_set_options(args.set))
-    missions = _load(args.files)
+    missions = _prepared_missions(args, sets)
     if missions is None:
         return EXIT_INVALID
-    settings = settings_from_args(args.robot, None)
-    missions = [apply_settings(m, settings) for m in missions]
-    if args.detector is not None:
-        spec = parse_detector(args.detector)
-        missions = [with_detector(m, spec) for m in missions]
-    for name, value in sets.items():
-        missions = [apply_parameter(m, name, value) for m in missions]
     if note:
         print(f"airo-mission: note: {note}", file=sys.stderr)
     claim = claim_run_dir(Path(args.out), "campaign") if args.out else None
@@ -164,13 +192,7 @@ def run(args: argparse.Namespace) -> int:
             )
         _add_reproduce(doc, args.detector, args.set)
         # Printed before the files are written: a full or read-only --out loses nothing that was computed.
-        if args.json:
-            print(json_text(doc))
-        else:
-            print(format_table(doc))
-            if sweep is not None:
-                print(format_sweep_table(doc))
-        sys.stdout.flush()
+        _print_document(doc, args.json, sweep is not None)
         _write_outputs(doc, args, claim.path if claim is not None else None)
     finally:
         if claim is not None:
