@@ -6,7 +6,7 @@ be re-plotted later without re-running a trial.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -150,6 +150,24 @@ def _err(rate: float | None, ci: list[float] | None) -> tuple[float, float, floa
     return (100 * rate, 100 * (rate - ci[0]), 100 * (ci[1] - rate))
 
 
+def _plot_reference(
+    ax: Any, missions: Sequence[Mapping[str, Any]], xs: list[int],
+    reference: Mapping[str, float | tuple[float, float, float]], label: str,
+) -> None:
+    """The reference rates beside the bars (diamonds, shifted right), in percent; a mission without one has none.
+
+    Apart from :func:`plot_campaign` to keep its complexity under the project's bound (issue 24).
+    """
+    # A reference is a rate, or (rate, low, high) with its own interval.
+    ref = [reference.get(m["name"]) for m in missions]
+    pts = [(r, r, r) if isinstance(r, float | int) else r for r in ref]
+    ys_pct = [100 * p[0] if p is not None else float("nan") for p in pts]
+    lo_pct = [100 * (p[0] - p[1]) if p is not None else 0.0 for p in pts]
+    hi_pct = [100 * (p[2] - p[0]) if p is not None else 0.0 for p in pts]
+    offset = [x + 0.25 for x in xs]
+    ax.errorbar(offset, ys_pct, yerr=[lo_pct, hi_pct], fmt="D", color="#c44e52", capsize=3, label=label)
+
+
 def plot_campaign(
     doc: Mapping[str, Any],
     path: str | Path,
@@ -172,14 +190,7 @@ def plot_campaign(
         label="simulated, first attempt (95% Wilson)",
     )
     if reference:
-        # A reference is a rate, or (rate, low, high) with its own interval.
-        ref = [reference.get(m["name"]) for m in missions]
-        pts = [(r, r, r) if isinstance(r, float | int) else r for r in ref]
-        ys = [100 * p[0] if p is not None else float("nan") for p in pts]
-        lo = [100 * (p[0] - p[1]) if p is not None else 0.0 for p in pts]
-        hi = [100 * (p[2] - p[0]) if p is not None else 0.0 for p in pts]
-        offset = [x + 0.25 for x in xs]
-        ax.errorbar(offset, ys, yerr=[lo, hi], fmt="D", color="#c44e52", capsize=3, label=reference_label)
+        _plot_reference(ax, missions, xs, reference, reference_label)
     ax.set_xticks(xs, [m["name"] for m in missions], rotation=30, ha="right")
     ax.set_ylim(0, 105)
     ax.set_ylabel("T-branch success [%]")
