@@ -147,24 +147,33 @@ async def _decision(source: Any, future: Any, command: Any) -> Response:
     return JSONResponse(body_out, status_code=202 if result.accepted else 409, headers=_HEADERS)
 
 
-def create_app(source: Any, *, token: str | None = None, allowed_hosts: Sequence[str] = LOCAL_HOSTS) -> Starlette:
-    """The console app over ``source`` (live or replay); ``token`` is the run's command token."""
-    page = _asset("index.html")
-    control = getattr(source, "control", None)
+class _ConsoleRoutes:
+    """One app's state (source, token, control lock, page) and one method per route.
 
-    async def index(request: Request) -> Response:
-        return Response(page, media_type="text/html; charset=utf-8", headers=_HEADERS)
+    A class rather than closures inside :func:`create_app` so that each handler
+    is its own small function (the complexity cap counts nested functions into
+    their parent) while the app still has no module globals.
+    """
 
-    async def favicon(request: Request) -> Response:
+    def __init__(self, source: Any, token: str | None) -> None:
+        self.source = source
+        self.token = token
+        self.page = _asset("index.html")
+        self.control = getattr(source, "control", None)
+
+    async def index(self, request: Request) -> Response:
+        return Response(self.page, media_type="text/html; charset=utf-8", headers=_HEADERS)
+
+    async def favicon(self, request: Request) -> Response:
         return Response(status_code=204, headers=_HEADERS)  # no icon; a 404 would be a console error
 
-    async def static(request: Request) -> Response:
+    async def static(self, request: Request) -> Response:
         name = request.path_params["name"]
         if name not in _STATIC:
             return _error(404, f"no such file: /static/{name}")
         return Response(_asset(name), media_type=_STATIC[name], headers=_HEADERS)
 
-    async def state(request: Request) -> Response:
+    async def state(self, request: Request) -> Response:
         t_s = None
         raw = request.query_params.get("t")
         if raw is not None:
@@ -174,22 +183,23 @@ def create_app(source: Any, *, token: str | None = None, allowed_hosts: Sequence
                 t_s = math.nan
             if not math.isfinite(t_s):
                 return _error(400, f"t must be a number of seconds, got {raw[:40]!r}")
-        return JSONResponse(source.state(t_s), headers=_HEADERS)
+        return JSONResponse(self.source.state(t_s), headers=_HEADERS)
 
-    async def graph(request: Request) -> Response:
-        return JSONResponse(source.graph(), headers=_HEADERS)
+    async def graph(self, request: Request) -> Response:
+        return JSONResponse(self.source.graph(), headers=_HEADERS)
 
-    async def history(request: Request) -> Response:
-        return JSONResponse(source.history(), headers=_HEADERS)
+    async def history(self, request: Request) -> Response:
+        return JSONResponse(self.source.history(), headers=_HEADERS)
 
-    async def events(request: Request) -> Response:
-        return StreamingResponse(_stream(source), media_type="text/event-stream",
+    async def events(self, request: Request) -> Response:
+        return StreamingResponse(_stream(self.source), media_type="text/event-stream",
                                  headers={**_HEADERS, "X-Accel-Buffering": "no"})
 
-    async def commands(request: Request) -> Response:
+    async def commands(self, request: Request) -> Response:
+        source, control = self.source, self.control
         if source.read_only:
             return _error(403, "read-only: this is a finished run (airo-mission view); nothing can be commanded")
-        refusal = _authorised(request, token)
+        refusal = _authorised(request, self.token)
         if refusal is not None:
             return refusal
         doc = await _json_body(request, {"command", "args"}, "command")
@@ -208,10 +218,11 @@ def create_app(source: Any, *, token: str | None = None, allowed_hosts: Sequence
             return _error(422, str(exc))
         return await _decision(source, future, doc["command"])
 
-    async def take_control(request: Request) -> Response:
-        if source.read_only or control is None:
+    async def take_control(self, request: Request) -> Response:
+        control = self.control
+        if self.source.read_only or control is None:
             return _error(403, "read-only: nothing to control here")
-        refusal = _authorised(request, token)
+        refusal = _authorised(request, self.token)
         if refusal is not None:
             return refusal
         doc = await _json_body(request, {"action"}, "action")
@@ -227,16 +238,20 @@ def create_app(source: Any, *, token: str | None = None, allowed_hosts: Sequence
             return _error(422, 'action must be "take" or "release"')
         return JSONResponse({"holder": control.holder, "you": who}, headers=_HEADERS)
 
+
+def create_app(source: Any, *, token: str | None = None, allowed_hosts: Sequence[str] = LOCAL_HOSTS) -> Starlette:
+    """The console app over ``source`` (live or replay); ``token`` is the run's command token."""
+    r = _ConsoleRoutes(source, token)
     routes = [
-        Route("/", index),
-        Route("/favicon.ico", favicon),
-        Route("/static/{name}", static),
-        Route("/api/state", state),
-        Route("/api/graph", graph),
-        Route("/api/history", history),
-        Route("/api/events", events),
-        Route("/api/commands", commands, methods=["POST"]),
-        Route("/api/control", take_control, methods=["POST"]),
+        Route("/", r.index),
+        Route("/favicon.ico", r.favicon),
+        Route("/static/{name}", r.static),
+        Route("/api/state", r.state),
+        Route("/api/graph", r.graph),
+        Route("/api/history", r.history),
+        Route("/api/events", r.events),
+        Route("/api/commands", r.commands, methods=["POST"]),
+        Route("/api/control", r.take_control, methods=["POST"]),
     ]
     return Starlette(routes=routes, middleware=[Middleware(TrustedHostMiddleware, allowed_hosts=list(allowed_hosts))])
 
