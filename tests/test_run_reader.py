@@ -294,3 +294,25 @@ def test_summarize_streams_the_telemetry_instead_of_a_list_of_rows(run: Path) ->
     finally:
         tracemalloc.stop()
     assert peak < 1.5 * size, (peak, size)
+
+
+def test_the_resumes_last_row_is_streamed_not_the_file_read_whole(run: Path) -> None:
+    """engine/checkpoint.last_row read telemetry.csv whole and split it (~2.5x the file at once)."""
+    import tracemalloc
+
+    from airo_mission.engine.checkpoint import last_row
+
+    path = run / "telemetry.csv"
+    header, *rows = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    last_t = float(rows[-1].split(",", 1)[0])
+    more = [f"{last_t + 0.05 * (i + 1):.3f}," + rows[-1].split(",", 1)[1] for i in range(40_000)]
+    path.write_text(header + "".join(rows) + "".join(more) + "9.9,torn", encoding="utf-8")
+    t = read_telemetry(run, columns=("t_s", "odometry_m"))
+    tracemalloc.start()
+    try:
+        got = last_row(run)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert got == (len(t), t.columns["t_s"][-1], t.columns["odometry_m"][-1])  # the torn line is not a row
+    assert peak < 0.1 * path.stat().st_size, peak

@@ -368,13 +368,22 @@ def last_row(run_dir: Path) -> tuple[int, float, float] | None:
     path = Path(run_dir) / TELEMETRY_FILE
     if not path.is_file():
         return None
-    lines = path.read_bytes().split(b"\n")
-    complete = lines[:-1]  # the piece after the last newline is partial (or empty)
-    rows = max(0, len(complete) - 1)
+    from collections import deque
+
+    tail: deque[bytes] = deque(maxlen=64)  # streamed: a day's telemetry is ~130 MB (it was read whole, then split)
+    lines = -1  # the header is not a row
+    with open(path, "rb") as f:
+        for raw in f:
+            if not raw.endswith(b"\n"):
+                break  # the piece after the last newline is partial
+            lines += 1
+            if lines > 0:
+                tail.append(raw)
+    rows = max(0, lines)
     if rows == 0:
         return None
-    for line in reversed(complete[1:]):
-        cells = line.decode("utf-8", "replace").split(",")
+    for line in reversed(tail):
+        cells = line.decode("utf-8", "replace").rstrip("\r\n").split(",")
         try:
             return rows, float(cells[_T_COL]), float(cells[_ODO_COL])
         except (IndexError, ValueError):
