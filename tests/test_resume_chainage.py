@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import json
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -229,7 +230,6 @@ COURSE_A_SHORT = (ROOT / "missions" / "course-A.yaml").read_text(encoding="utf-8
 CAN_PLACES = {
     "mid-straight": (entered("step_entered", 0), 50),
     "approach": (entered("phase_entered", 1, "approach"), 30),
-    "traverse": (entered("phase_entered", 1, "traverse"), 15),
     "settle": (entered("phase_entered", 1, "settle"), 3),
 }
 
@@ -305,3 +305,36 @@ def test_over_can_a_stopped_run_goes_on_from_where_it_stopped(place: str, whole_
         assert abs(g[3] - w[3]) < TOLERANCE_M, (g, w)
     _check_record(run_dir)
     assert (run_dir / "frames.part1.blf").is_file() and (run_dir / "frames.blf").is_file()
+
+
+def _route_traverse(base: Path) -> tuple[dict[str, Any], dict[str, Any], int]:
+    stop = StopAfter(entered("phase_entered", 5, "traverse"), 20)  # 1 s into attempt 2's trajectory
+    first = _emulated(base / "route.yaml", base / "run", resume=False, stop=stop)
+    return first, _emulated(base / "route.yaml", base / "run", resume=True), stop.rows
+
+
+def test_over_can_a_traverse_after_a_retry_resumes_on_its_trajectory(tmp_path: Path) -> None:
+    """The emulator's simulator is re-driven to the stop in its node (engine/catch_up.py, by_progress).
+
+    After a missed window, a back-off and a detection, the lockstep re-drive's decisions are ticks off the
+    real-time run's; re-driven by tick count the joint was 12° ahead of the trajectory and the resumed
+    traverse faulted (over_torque 10.7 Nm). ~75 s of real time: the whole route beside the stopped one.
+    """
+    (tmp_path / "route.yaml").write_text(CAN_ROUTE, encoding="utf-8")
+    (tmp_path / "pipe.yaml").write_bytes((ROOT / "missions" / "pipes" / "inspection-route.yaml").read_bytes())
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        whole_f = pool.submit(_emulated, tmp_path / "route.yaml", tmp_path / "whole", resume=False)
+        first, second, stopped_rows = _route_traverse(tmp_path)
+        whole = whole_f.result()
+    assert whole["result"] == "completed" and _steps(whole)[5][1:3] == ("completed", 2), whole["reason"]
+    assert first["result"] == "interrupted", first["reason"]
+    assert second["result"] == "completed", second["reason"]
+    assert [s[:3] for s in _steps(second)] == [s[:3] for s in _steps(whole)]
+    run_dir = tmp_path / "run"
+    odo = _odometry(run_dir)
+    assert abs(odo[stopped_rows] - odo[stopped_rows - 1]) < 0.01
+    assert abs(second["distance_m"] - whole["distance_m"]) < TOLERANCE_M
+    assert abs(_driven_m(odo) - _driven_m(_odometry(tmp_path / "whole"))) < TOLERANCE_M
+    for g, w in zip(_observations(run_dir), _observations(tmp_path / "whole"), strict=True):
+        assert g[:3] == w[:3] and abs(g[3] - w[3]) < TOLERANCE_M, (g, w)
+    _check_record(run_dir)

@@ -85,7 +85,7 @@ def emulated_can_backend(loaded: LoadedMission, run_dir: Path, resume: Path | No
     point = prepare_resume(resume, loaded)
     options = backend_options(loaded, "sim")
     sim = SimBackend.from_context(BackendContext(loaded.mission, loaded.pipe, loaded.robot, options))
-    catch_up(loaded, sim, point)
+    catch_up(loaded, sim, point, by_progress=True)  # the record was made in real time (engine/catch_up.py)
     return SilCanBackend(
         loaded.robot, sim, sensor_timeout_s=loaded.mission.safety.sensor_timeout_s, run_dir=run_dir
     )

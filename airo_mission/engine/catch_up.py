@@ -15,6 +15,7 @@ simulated robot is thus where the stopped run left it: its odometry goes on
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,6 +25,7 @@ from airo_mission.engine.clock import SimClock
 from airo_mission.engine.entry import Entry
 from airo_mission.engine.operator import OperatorCommand, parse_command
 from airo_mission.engine.plan import make_plan
+from airo_mission.engine.progress import Progress
 from airo_mission.engine.resume import (
     RESUME,
     FrameShift,
@@ -62,6 +64,47 @@ class _Segment:
     resumed: dict[str, Any] | None
     end_ticks: int
     commands: list[tuple[float, OperatorCommand]] = field(default_factory=list)
+    #: where it stopped: the step and the progress the next segment was given (None: between steps)
+    stop_step: int | None = None
+    stop_progress: Progress | None = None
+
+
+class _NodeClock:
+    """When the silent run entered its current node (step, phase, attempt), from its own events."""
+
+    def __init__(self, resumed: Progress | None) -> None:
+        self.node: tuple[int | None, str | None, int] = (None, None, 0)
+        self.since_s = 0.0
+        self.base_s = 0.0
+        #: the node a resumed segment enters already ``done_s`` into (its first entry only)
+        self._resumed = resumed
+        #: when the latest traverse began (a settle's time counts from it)
+        self._trigger_s: float | None = None
+
+    def event(self, e: dict[str, Any]) -> None:
+        name, t = e.get("event"), float(e.get("t_s") or 0.0)
+        step, phase, attempt = self.node
+        if name == "step_entered":
+            self._enter((e.get("step"), None, int(e.get("attempt") or 1)), t)
+        elif name == "phase_entered":
+            self._enter((step, e.get("phase"), attempt), t)
+        elif name == "attempt_started":
+            self.node = (step, phase, int(e.get("attempt") or attempt))
+
+    def _enter(self, node: tuple[Any, Any, int], t: float) -> None:
+        self.node, self.since_s, self.base_s = node, t, 0.0
+        r = self._resumed
+        if r is not None and node[1] == r.phase:
+            self.base_s, self._resumed = r.done_s, None
+        elif node[1] == "traverse":
+            self._trigger_s = t
+        elif node[1] == "settle" and self._trigger_s is not None:
+            self.base_s = t - self._trigger_s  # a settle's time counts from the trigger (as resume.py's tracker)
+
+    def reached(self, step: int, progress: Progress, t_s: float, period_s: float) -> bool:
+        """In the stopped node, as long as the stopped run had been there."""
+        return (self.node[0], self.node[1], self.node[2]) == (step, progress.phase, progress.attempt) and (
+            self.base_s + t_s - self.since_s >= progress.done_s - period_s / 2)
 
 
 def _command(e: dict[str, Any], t0_s: float) -> tuple[float, OperatorCommand] | None:
@@ -82,12 +125,15 @@ def _segments(point: ResumePoint) -> list[_Segment]:
         name = e.get("event")
         if name == "resumed":
             stopped = e.get("stopped_ticks", e.get("rows"))
-            segments[-1].end_ticks = int(stopped) if isinstance(stopped, int) else segments[-1].end_ticks
+            last = segments[-1]
+            last.end_ticks = int(stopped) if isinstance(stopped, int) else last.end_ticks
+            last.stop_step, last.stop_progress = e.get("step"), progress_from_record(e.get("progress"))
             segments.append(_Segment(e, point.plan.stopped_ticks))
         elif name == "operator_command":
             command = _command(e, t0)
             if command is not None:
                 segments[-1].commands.append(command)
+    segments[-1].stop_step, segments[-1].stop_progress = point.plan.step, point.plan.progress
     return segments
 
 
@@ -121,12 +167,29 @@ def _silent_runner(
                   script=script)  # type: ignore[arg-type]
 
 
+#: how far past its recorded tick a real-time segment's re-drive may go to reach its stop's node (2 s)
+_LATE_TICKS = 40
+
+
+def _until(silent: Runner, segment: _Segment, period_s: float, by_progress: bool) -> Callable[[], bool]:
+    """When the re-drive of ``segment`` has reached its stop (the recorded tick, or with ``by_progress`` its node)."""
+    end = segment.end_ticks
+    step, progress = segment.stop_step, segment.stop_progress
+    if not by_progress or step is None or progress is None:
+        return lambda: silent.state.tick >= end
+    clock = _NodeClock(progress_from_record((segment.resumed or {}).get("progress")))
+    silent.subscribe(clock)
+    return lambda: (silent.state.tick >= end + _LATE_TICKS
+                    or clock.reached(step, progress, silent.ctx.t_s, period_s))
+
+
 def catch_up(
     loaded: LoadedMission,
     backend: Backend,
     point: ResumePoint,
     *,
     detector_override: dict[str, dict[str, Any]] | None = None,
+    by_progress: bool = False,
 ) -> float | None:
     """Re-drive a fresh simulation silently to where the run stopped; its τ3 filter output (None: not simulated).
 
@@ -134,15 +197,25 @@ def catch_up(
     there (BRAKE, then the backend's safe stop, as the stopped run did). A
     ResumeError when a re-driven segment ends on its own before its recorded
     stop (the record is not this mission's, seed's or settings' run).
+
+    ``by_progress`` (a record made in real time, ``--emulate``): each segment
+    is re-driven to where its stop was *in its node* instead, as long in the
+    stopped step, phase and attempt as the record was (at most
+    :data:`_LATE_TICKS` past the recorded tick). A real-time run's decisions
+    (a window's end, a detection) fall a tick or two off the lockstep
+    re-drive's, and after a few of them the tick count alone puts a traverse
+    ticks ahead of its trajectory (the joint 12° off: an over-torque).
     """
     if not backend.simulated_time:
         return None
     tau3f: float | None = None
+    period_s = float(getattr(backend, "period_s", 0.05))
     for i, segment in enumerate(_segments(point)):
         silent = _silent_runner(loaded, backend, segment, tau3f, detector_override)
+        until = _until(silent, segment, period_s, by_progress)
         silent.start()
         end = segment.end_ticks
-        silent.run(until=lambda s=silent, n=end: s.state.tick >= n)  # type: ignore[misc]
+        silent.run(until=until)
         st = silent.state
         if st.result is None:
             backend.send(BRAKE)  # as the stopped run did (a killed one: as the robot's watchdog would)
