@@ -123,27 +123,39 @@ def test_a_bom_mission_resumes_from_its_own_copy(tmp_path: Path, capsys) -> None
     assert json.loads(capsys.readouterr().out)["result"] == "completed"
 
 
-def test_a_run_resumes_past_an_operator_retry(tmp_path: Path) -> None:
+#: operator scripts on course D whose commands are all accepted: a retry in the approach, a hold and its resume
+#: in the first straight (course D allows no skip of its steps)
+OPERATOR_SCRIPTS = {
+    "retry": "- {at_s: 8.0, command: retry}\n",
+    "hold": "- {at_s: 2.0, command: hold}\n- {at_s: 4.0, command: resume}\n",
+}
+
+
+@pytest.mark.parametrize("name", sorted(OPERATOR_SCRIPTS))
+def test_a_run_resumes_past_an_operator_command(name: str, tmp_path: Path) -> None:
+    """Stopped after the command, resumed without the script: the record's commands are re-driven, not re-sent."""
     mission = ROOT / "missions" / "course-D.yaml"
     script = tmp_path / "ops.yaml"
-    script.write_text("- {at_s: 8.0, command: retry}\n", encoding="utf-8")
+    script.write_text(OPERATOR_SCRIPTS[name], encoding="utf-8")
     from airo_mission.engine.operator_script import load_operator_script
 
     whole = execute(load_mission(mission), out_dir=tmp_path / "whole", operator_script=load_operator_script(script))
-    retried = [e for e in whole.events if e["event"] == "operator_command" and e["accepted"]]
-    assert retried, "the retry must be accepted in the whole run for this test to mean anything"
+    decided = [e for e in whole.events if e["event"] == "operator_command"]
+    assert decided and all(e["accepted"] for e in decided), decided  # else the test would mean nothing
     run_dir = tmp_path / "run"
     stop = StopAtRow(int(whole.summary["ticks"] * 0.7))
     first = execute(load_mission(mission), out_dir=run_dir, stop=stop, observers=[stop],
                     operator_script=load_operator_script(script))
     assert first.summary["result"] == "interrupted"
+    cp = json.loads((run_dir / "checkpoint.json").read_text())
+    assert [c["command"] for c in cp["commands"]] == [e["command"] for e in decided]
     second = execute(load_mission(mission), resume=run_dir).summary
-    assert second["result"] == whole.summary["result"]
+    assert second["result"] == whole.summary["result"], second["reason"]
     assert [(s["result"], s["attempts"]) for s in second["steps"]] == [
         (s["result"], s["attempts"]) for s in whole.summary["steps"]]
     assert abs(second["distance_m"] - whole.summary["distance_m"]) < TOLERANCE_M
-    cp = json.loads((run_dir / "checkpoint.json").read_text())
-    assert [c["command"] for c in cp["commands"]] == ["retry"]
+    events = _events(run_dir)
+    assert len([e for e in events if e["event"] == "operator_command"]) == len(decided)  # none sent again
 
 
 def test_event_time_goes_on_after_the_telemetry_tail_was_lost(tmp_path: Path) -> None:
