@@ -27,7 +27,8 @@ is ~40 000 runs, too slow for CI on two cores): every 5th tick of the
 T-branch steps of course D (a branch exit, the over-torque case) and the
 inspection route (``on_abort: return``, a bend and inspections), and of the
 first tee of the gas main (passed straight: ``switch`` refused in all of
-it), for the commands that move the robot; and for every command, 3 to 24
+it) and course H's back-offs (its first attempts fail), for the commands
+that move the robot; and for every command, 3 to 24
 ticks spread evenly over the whole of every example mission (about 60 000
 simulated ticks each; long-main, 17 000 ticks a run, gets 3). The fine grid
 is what finds a hazard: with ``retry`` and ``abort`` taking effect at once
@@ -52,8 +53,10 @@ from airo_mission.telemetry.rows import COLUMNS
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSIONS = sorted((ROOT / "missions").glob("*.yaml"))
-#: the missions whose T-branch steps are swept at every 5th tick: how many of their tees (None: all)
-FINE: dict[str, int | None] = {"course-D": None, "inspection-route": None, "gas-main": 1}
+#: the missions whose T-branch steps are swept at every 5th tick: how many of their tees (None: all), or one
+#: phase (course H's back-offs: its first attempts fail)
+FINE: dict[str, int | str | None] = {"course-D": None, "inspection-route": None, "gas-main": 1,
+                                     "course-H": "backoff"}
 FINE_STRIDE = 5
 #: the coarse grid: about this many simulated ticks per mission (every command at each point), 3 to 24 points
 COARSE_TICKS = 60_000
@@ -94,21 +97,31 @@ def _script(at_s: float, entries: list[tuple[float, str, dict[str, Any]]]) -> Op
                            for dt, name, args in entries])
 
 
-def grid(events: list[dict[str, Any]], rows: list[list[str]], fine: bool, tees: int | None = None) -> list[tuple[int, str]]:
-    """(tick, command name) pairs: the coarse grid's ticks for every command; every 5th tick of a tee for MOVING."""
+def grid(events: list[dict[str, Any]], rows: list[list[str]], fine: bool, tees: int | str | None = None,
+         ) -> list[tuple[int, str]]:
+    """(tick, command name) pairs: the coarse grid's ticks for every command; every 5th tick of a tee for MOVING.
+
+    ``tees``: how many of the mission's tees the fine grid covers (None: all), or one phase's name (its every
+    occurrence).
+    """
     n = len(rows)
     points = min(24, max(3, COARSE_TICKS // (n * len(COMMANDS))))
     coarse = sorted({round(i * (n - 1) / (points - 1)) for i in range(points)})
     pairs = [(k, name) for k in coarse for name in COMMANDS]
     if fine:
         t_of = {float(r[I_T]): k for k, r in enumerate(rows)}
+        by_phase = isinstance(tees, str)
+        opens, closes = ("phase_entered", "phase_ended") if by_phase else ("step_entered", "step_ended")
         spans = []
         for e in events:
-            if e["event"] == "step_entered" and e["kind"] == "tbranch":
+            if e["event"] not in (opens, closes) or (e.get("phase") != tees if by_phase else e["kind"] != "tbranch"):
+                continue
+            if e["event"] == opens:
                 start = t_of[e["t_s"]]
-            elif e["event"] == "step_ended" and e["kind"] == "tbranch":
+            else:
                 spans.append(range(start, t_of[e["t_s"]] + 1, FINE_STRIDE))
-        pairs += [(k, name) for span in spans[:tees] for k in span if k not in coarse for name in MOVING]
+        chosen = spans[: tees if isinstance(tees, int) else None]
+        pairs += [(k, name) for span in chosen for k in span if k not in coarse for name in MOVING]
     return pairs
 
 
@@ -154,7 +167,7 @@ def test_a_command_anywhere_never_faults_never_over_torques_and_a_refused_one_ch
         found += wrong
     assert found == [], "\n".join(found[:40])
     accepted = {name for (_tick, name), d in decisions.items() if d.get("accepted")}
-    expected = {"brake", "abort", "hold", "hold-jog", "note"} | ({"retry"} if path.stem in FINE else set())
+    expected = {"brake", "abort", "hold", "hold-jog", "note"} | ({"retry"} if path.stem in ("course-D", "inspection-route", "gas-main") else set())
     assert expected - accepted == set(), f"never accepted: {sorted(expected - accepted)}"
     if path.stem in ("course-D", "inspection-route"):  # a turn: switch is taken in its approach
         assert "switch" in accepted
