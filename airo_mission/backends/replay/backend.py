@@ -34,6 +34,8 @@ a single valid one is a :class:`BackendError`.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -65,6 +67,14 @@ GAP_PERIODS = 2.5
 One late tick (a live overrun: the command 1.6 periods after the last, the
 next on the grid again) is not a gap, so a replay of such a run still has
 the live run's ticks; a gap is a hole of at least two ticks."""
+
+
+MAX_STALE_TICKS = 100
+"""Stale ticks closed one by one in a gap (5 s at 20 Hz, 25 sensor timeouts); past them the grid jumps.
+
+The engine faults at a gap's first stale tick, so the rest only has to be
+counted: a log whose clock jumps by days (a fuzz input did) would otherwise
+close millions of ticks and exhaust memory."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,6 +116,8 @@ class _TickCloser:
         self._provisional: list[tuple[float, ReplayTick, int]] = []  # (time, tick, robot frames before it)
         self._gap: list[float] | None = None  # [start, missing ticks, robot frames, fault] while in a gap
         self._pending_rx = 0  # robot frames since the last closed or provisional tick
+        self._stale = 0  # consecutive stale ticks closed in the current hole
+        self._skipped = 0  # grid points of the current hole counted but not closed (MAX_STALE_TICKS)
 
     def _snapshot(self, now_s: float) -> ReplayTick:
         try:
@@ -121,12 +133,19 @@ class _TickCloser:
         grid_s = self._provisional[-1][0] if self._provisional else self._last_s
         while grid_s + self.period_s < limit_s:
             grid_s += self.period_s
-            self._provisional.append((grid_s, self._snapshot(grid_s), self._pending_rx))
+            if self._stale >= MAX_STALE_TICKS:  # counted, not closed: to the last grid point due
+                jump = math.floor((limit_s - grid_s) / self.period_s)
+                grid_s += jump * self.period_s
+                self._skipped += jump
+            tick = self._snapshot(grid_s)
+            self._stale = self._stale + 1 if isinstance(tick, SensorFault) else 0
+            self._provisional.append((grid_s, tick, self._pending_rx))
             self._pending_rx = 0
         if self._gap is not None or now_s - self._last_s > GAP_PERIODS * self.period_s:
             self._commit()
         elif command:
             self._provisional.clear()  # a late tick, not a gap
+            self._stale = self._skipped = 0
 
     def _commit(self) -> None:
         if not self._provisional:
@@ -144,6 +163,8 @@ class _TickCloser:
             gap[2] += frames_before
             self.ticks.append(tick)
             self._last_s = grid_s
+        gap[1] += self._skipped
+        self._skipped = 0
         self._provisional.clear()
 
     def robot_frame(self) -> None:
@@ -157,6 +178,7 @@ class _TickCloser:
         self._end_gap(now_s)
         self.ticks.append(self._snapshot(now_s))
         self._last_s = now_s
+        self._stale = 0
         self._logged_ticks = len(self.ticks)
         self._pending_rx = 0
 
