@@ -38,7 +38,7 @@ import math
 import os
 import sys
 from array import array
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -266,12 +266,11 @@ def _header(text: str, path: Path) -> tuple[str, ...]:
                       "written by another airo-mission, or not a telemetry file")
 
 
-def read_telemetry(run_dir: Path, columns: Sequence[str] | None = None) -> Telemetry:
-    """``run_dir/telemetry.csv`` streamed into columns (all, or only ``columns``); the one policy.
+def _open_telemetry(run_dir: Path) -> tuple[Path, Iterator[tuple[int, str, bool]], tuple[str, ...]]:
+    """``telemetry.csv`` located, size-capped and its header parsed; the rows left unread.
 
-    ConfigError when the file is missing, over the cap, not today's (or an
-    earlier) header, or has a line that is not a row; ``t_s`` and
-    ``odometry_m`` must be finite.
+    Split out of :func:`read_telemetry` (issue 24, McCabe <= 15): the refusals
+    that come before any row, in the same order, with the same messages.
     """
     path = Path(run_dir) / TELEMETRY_FILE
     if not path.is_file():
@@ -281,16 +280,20 @@ def read_telemetry(run_dir: Path, columns: Sequence[str] | None = None) -> Telem
     first = next(lines, None)
     if first is None or not first[2]:
         raise ConfigError(f"{_where(path)}: empty telemetry file (no header)")
-    header = _header(first[1], path)
-    wanted = [(i, h) for i, h in enumerate(header) if columns is None or h in columns or h in ("t_s", "odometry_m")]
-    cols: dict[str, Any] = {h: ([] if h in TEXT_COLUMNS else array("d")) for _, h in wanted}
-    sinks = [(i, h in TEXT_COLUMNS, cols[h].append) for i, h in wanted]
-    width, dropped = len(header), 0
+    return path, lines, _header(first[1], path)
+
+
+def _read_rows(path: Path, lines: Iterator[tuple[int, str, bool]], width: int,
+               sinks: list[tuple[int, bool, Callable[[Any], None]]]) -> int:
+    """The row loop of :func:`read_telemetry`: each row's fields appended to their sinks; 1 if a torn last line was dropped.
+
+    Split out (issue 24, McCabe <= 15) so the hot loop stays one tight
+    function; blank lines are skipped, a short/long or unparsable row refused.
+    """
     intern = sys.intern
     for n, text, complete in lines:
         if not complete:
-            dropped = 1
-            break
+            return 1
         parts = text.rstrip("\r\n").split(",")
         if len(parts) != width:
             if parts == [""]:
@@ -301,6 +304,21 @@ def read_telemetry(run_dir: Path, columns: Sequence[str] | None = None) -> Telem
                 append(intern(parts[i]) if is_text else float(parts[i]))
         except ValueError as exc:
             raise ConfigError(f"{_where(path, n)}: not a telemetry row ({exc})") from None
+    return 0
+
+
+def read_telemetry(run_dir: Path, columns: Sequence[str] | None = None) -> Telemetry:
+    """``run_dir/telemetry.csv`` streamed into columns (all, or only ``columns``); the one policy.
+
+    ConfigError when the file is missing, over the cap, not today's (or an
+    earlier) header, or has a line that is not a row; ``t_s`` and
+    ``odometry_m`` must be finite.
+    """
+    path, lines, header = _open_telemetry(run_dir)
+    wanted = [(i, h) for i, h in enumerate(header) if columns is None or h in columns or h in ("t_s", "odometry_m")]
+    cols: dict[str, Any] = {h: ([] if h in TEXT_COLUMNS else array("d")) for _, h in wanted}
+    sinks = [(i, h in TEXT_COLUMNS, cols[h].append) for i, h in wanted]
+    dropped = _read_rows(path, lines, len(header), sinks)
     telemetry = Telemetry(path, tuple(h for _, h in wanted), cols, dropped)
     telemetry.require_finite([c for c in ("t_s", "odometry_m") if c in cols])
     telemetry.require_time_order()
