@@ -46,6 +46,55 @@ class RunIdentity:
     key: str
 
 
+def _same_run_id(log: EventLog, n: int, rid: Any, run_id: str | None) -> str | None:
+    """The run's id after this event's ``rid``: the first one seen, every later one the same. ConfigError otherwise.
+
+    Split out of :func:`run_identity` (issue 24, McCabe <= 15); same checks, same messages.
+    """
+    if rid is None:
+        return run_id
+    if not isinstance(rid, str):
+        raise ConfigError(f"{_where(log, n)}: run_id {rid!r} is not a string")
+    if run_id is None:
+        return rid
+    if rid != run_id:
+        raise ConfigError(f"{_where(log, n)}: a record of run {printable(rid)} in run {printable(run_id)}: "
+                          "two runs' events in one file; keep each run in its own directory")
+    return run_id
+
+
+def _segment_after(log: EventLog, n: int, e: dict[str, Any], seg: Any, segment: int, segment_end_t: float,
+                   last_t: float) -> tuple[int, float]:
+    """(segment, time the previous segment ended) after event ``e``, whose ``segment`` field is ``seg``.
+
+    Split out of :func:`run_identity` (issue 24, McCabe <= 15): a segment
+    never goes back; a new one starts at its ``segment`` field or, in a legacy
+    file without one, at a ``resumed`` event.
+    """
+    if seg is not None:
+        if not isinstance(seg, int) or isinstance(seg, bool) or seg < segment:
+            raise ConfigError(f"{_where(log, n)}: segment {seg!r} after segment {segment}: "
+                              "the segments of this run are out of order")
+        if seg > segment:
+            return seg, last_t
+    elif e["event"] == "resumed":  # a legacy file: the resume is the segment boundary
+        return segment + 1, last_t
+    return segment, segment_end_t
+
+
+def _last_t_after(log: EventLog, n: int, t: Any, segment: int, segment_end_t: float, last_t: float) -> float:
+    """The latest time seen after an event at ``t`` (ignored unless a finite number); time never runs back across a segment.
+
+    Split out of :func:`run_identity` (issue 24, McCabe <= 15); same check, same message.
+    """
+    if isinstance(t, int | float) and not isinstance(t, bool) and math.isfinite(t):
+        if t < segment_end_t - 1e-9:
+            raise ConfigError(f"{_where(log, n)}: time runs back to {t:.3f} s in segment {segment} "
+                              f"(the previous segment ended at {segment_end_t:.3f} s)")
+        return max(last_t, t)
+    return last_t
+
+
 def run_identity(log: EventLog) -> RunIdentity:
     """Check that ``log`` is one run in order (module docstring); its identity. ConfigError otherwise."""
     run_id: str | None = None
@@ -58,28 +107,9 @@ def run_identity(log: EventLog) -> RunIdentity:
                 raise ConfigError(f"{_where(log, n)}: a second run_started: two runs' events in one file; "
                                   "keep each run in its own directory")
             first_started = json.dumps(e, sort_keys=True)
-        if rid is not None:
-            if not isinstance(rid, str):
-                raise ConfigError(f"{_where(log, n)}: run_id {rid!r} is not a string")
-            if run_id is None:
-                run_id = rid
-            elif rid != run_id:
-                raise ConfigError(f"{_where(log, n)}: a record of run {printable(rid)} in run {printable(run_id)}: "
-                                  "two runs' events in one file; keep each run in its own directory")
-        if seg is not None:
-            if not isinstance(seg, int) or isinstance(seg, bool) or seg < segment:
-                raise ConfigError(f"{_where(log, n)}: segment {seg!r} after segment {segment}: "
-                                  "the segments of this run are out of order")
-            if seg > segment:
-                segment, segment_end_t = seg, last_t
-        elif e["event"] == "resumed":  # a legacy file: the resume is the segment boundary
-            segment, segment_end_t = segment + 1, last_t
-        t = e.get("t_s")
-        if isinstance(t, int | float) and not isinstance(t, bool) and math.isfinite(t):
-            if t < segment_end_t - 1e-9:
-                raise ConfigError(f"{_where(log, n)}: time runs back to {t:.3f} s in segment {segment} "
-                                  f"(the previous segment ended at {segment_end_t:.3f} s)")
-            last_t = max(last_t, t)
+        run_id = _same_run_id(log, n, rid, run_id)
+        segment, segment_end_t = _segment_after(log, n, e, seg, segment, segment_end_t, last_t)
+        last_t = _last_t_after(log, n, e.get("t_s"), segment, segment_end_t, last_t)
     key = run_id or ("sha256:" + hashlib.sha256(first_started.encode()).hexdigest() if first_started else "")
     return RunIdentity(run_id, segment + 1, key)
 
