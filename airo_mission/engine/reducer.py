@@ -147,26 +147,45 @@ class SummaryReducer:
         # the earlier ending no longer holds; the checkpoint's records replace what came after it
         self.result, self.reason, self.exit_code, self.ticks = None, "", None, None
         self.ended_utc = None
-        k, attempt = e.get("step"), e.get("attempt")
-        if isinstance(k, int) and not isinstance(k, bool) and 0 <= k < len(self.steps):
-            for i in range(k + 1, len(self.steps)):  # steps after the checkpoint's start again
-                self.steps[i] = StepRecord(self.steps[i].kind)
-            rec = self.steps[k]
-            if e.get("continues") is True:  # the step goes on where it stopped (engine/resume.py): its record stays
-                self.steps[k] = StepRecord(rec.kind, started_s=rec.started_s, detections=list(rec.detections))
-                k = -1
-        if isinstance(k, int) and not isinstance(k, bool) and 0 <= k < len(self.steps):
-            rec = self.steps[k]
-            kept = rec.detections if e.get("reason") == "retry" and isinstance(attempt, int) else []
-            fresh = StepRecord(rec.kind, started_s=rec.started_s if kept or e.get("reason") == "retry" else None)
-            fresh.detections = [d for d in kept if isinstance(d.get("attempt"), int) and d["attempt"] < attempt]
-            self.steps[k] = fresh
+        k = self._clear_after_checkpoint(e)
+        if k is not None:
+            self._restart_step(k, e)
         self.t0_s = _num(e.get("t0_s"))
         self.entry_odometry_m = _num(e.get("entry_odometry_m")) or 0.0
         if isinstance(e.get("seed"), int):
             self.seed = e["seed"]
         record = {k: e[k] for k in _RESUME_KEYS if k in e}
         self.resumes.append(record)
+
+    def _clear_after_checkpoint(self, e: dict[str, Any]) -> int | None:
+        """The steps after the checkpoint's step reset; that step's index when it starts again, else None.
+
+        Split out of :meth:`_resumed` (issue 24, McCabe <= 15). None also when
+        ``step`` is not a step of this mission, or when the step goes on where
+        it stopped (``continues``, engine/resume.py): its record stays.
+        """
+        k = e.get("step")
+        if not (isinstance(k, int) and not isinstance(k, bool) and 0 <= k < len(self.steps)):
+            return None
+        for i in range(k + 1, len(self.steps)):  # steps after the checkpoint's start again
+            self.steps[i] = StepRecord(self.steps[i].kind)
+        rec = self.steps[k]
+        if e.get("continues") is True:  # the step goes on where it stopped (engine/resume.py): its record stays
+            self.steps[k] = StepRecord(rec.kind, started_s=rec.started_s, detections=list(rec.detections))
+            return None
+        return k
+
+    def _restart_step(self, k: int, e: dict[str, Any]) -> None:
+        """Step ``k`` starts again: a retry keeps its start and the detections of its earlier attempts.
+
+        Split out of :meth:`_resumed` (issue 24, McCabe <= 15).
+        """
+        attempt = e.get("attempt")
+        rec = self.steps[k]
+        kept = rec.detections if e.get("reason") == "retry" and isinstance(attempt, int) else []
+        fresh = StepRecord(rec.kind, started_s=rec.started_s if kept or e.get("reason") == "retry" else None)
+        fresh.detections = [d for d in kept if isinstance(d.get("attempt"), int) and d["attempt"] < attempt]
+        self.steps[k] = fresh
 
     def _step_entered(self, e: dict[str, Any], t: float | None) -> None:
         rec = self._step(e)
