@@ -2,7 +2,9 @@
 
 A module's length is no measure of its tangle, a function's McCabe complexity
 is: the limit is :data:`MAX_COMPLEXITY` per function (the project's charter),
-checked for now in :data:`COMPLEXITY_SCOPE` (the coordinator widens it).
+checked over the whole package (:data:`COMPLEXITY_SCOPE`); ruff's ``C901`` at the same
+limit runs in CI too (it counts a nested function apart, this measure counts it in, as
+the before-stop hook does).
 
 A cycle hidden behind an import inside a function (or a re-export) is still a
 cycle: the runner must not know the session that builds it, the reducer must
@@ -18,15 +20,8 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "airo_mission"
 MAX_COMPLEXITY = 15
-#: the packages whose functions are held to MAX_COMPLEXITY (relative to airo_mission/)
-COMPLEXITY_SCOPE = ("engine",)
-#: functions of the scope over the limit today, in files other helpers own (issue 24 item 5: their owners
-#: bring them down and delete the entry); no new entry may be added
-OVER_THE_LIMIT_TODAY = {
-    ("engine/checkpoint.py", "from_json"),
-    ("engine/reducer.py", "_resumed"),
-    ("engine/reducer.py", "summary"),
-}
+#: the packages whose functions are held to MAX_COMPLEXITY (relative to airo_mission/): all of it
+COMPLEXITY_SCOPE = ("",)
 
 
 def _modules() -> dict[str, Path]:
@@ -156,6 +151,5 @@ def test_no_function_over_the_complexity_limit(path: Path) -> None:
         f"{node.name} (line {node.lineno}): {complexity(node)}"
         for node in ast.walk(tree)
         if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and complexity(node) > MAX_COMPLEXITY
-        and (str(path.relative_to(PACKAGE)), node.name) not in OVER_THE_LIMIT_TODAY
     ]
     assert not tangled, f"{path.relative_to(PACKAGE)}: over McCabe {MAX_COMPLEXITY}: {', '.join(tangled)}"

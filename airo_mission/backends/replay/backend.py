@@ -35,7 +35,6 @@ a single valid one is a :class:`BackendError`.
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 from pathlib import Path
 
