@@ -1,8 +1,8 @@
 """The typed telemetry row: one per tick, its field names are the CSV columns of ``telemetry.csv``.
 
-The runner builds a row positionally in the fields' order, straight through
-``tuple.__new__`` (the NamedTuple's generated ``__new__`` costs 0.5 µs a
-tick), with each value's column named beside it; the golden run
+The runner builds a row positionally in the fields' order through the
+NamedTuple's own constructor (a ``tuple.__new__`` shortcut saved 0.0007 % of a
+tick and went, issue 24), with each value's column named beside it; the golden run
 (tests/test_telemetry_golden.py) checks every column, so two swapped values
 fail. The CSV header is :data:`COLUMNS`, the line format
 :data:`ROW_FORMAT` (fixed float formats, so the same mission and seed give a
