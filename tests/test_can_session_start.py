@@ -9,6 +9,7 @@ that passes on a railed sensor.
 
 from __future__ import annotations
 
+import threading
 import time
 
 import can
@@ -28,17 +29,17 @@ from airo_mission.robot.params import RobotParams
 ROBOT = RobotParams()
 
 
-def _emulator(channel: str, **sim_options: object) -> Emulator:
+def _emulator(channel: str, watchdog_s: float = 0.2, **sim_options: object) -> Emulator:
     pipe = load_pipe("courses/A")
     sim = build_sim(pipe, ROBOT, options=SimOptions(**sim_options))  # type: ignore[arg-type]
-    return Emulator(can.Bus(interface="virtual", channel=channel), sim, ROBOT).start()
+    return Emulator(can.Bus(interface="virtual", channel=channel), sim, ROBOT, watchdog_s=watchdog_s).start()
 
 
 def _host(channel: str, **kwargs: object) -> CanBackend:
     return CanBackend(ROBOT, bus=can.Bus(interface="virtual", channel=channel), **kwargs)  # type: ignore[arg-type]
 
 
-def _drive_then_go_quiet(channel: str) -> None:
+def _drive(channel: str) -> None:
     host = _host(channel)
     host.open()
     for _ in range(10):
@@ -46,6 +47,10 @@ def _drive_then_go_quiet(channel: str) -> None:
         host.send(Command(Mode.TORQUE, torque_nm=-1.0, wheel_speed_mps=0.08))
         time.sleep(0.05)
     host.close()
+
+
+def _drive_then_go_quiet(channel: str) -> None:
+    _drive(channel)
     time.sleep(0.5)  # longer than the robot's 0.2 s watchdog
 
 
@@ -78,6 +83,57 @@ def test_a_latched_watchdog_is_refused_in_words_then_cleared_by_a_reset() -> Non
     finally:
         emulator.stop()
     assert emulator.stats.fault_resets == 1 and emulator.stats.faults_cleared == int(FaultFlag.WATCHDOG)
+
+
+def test_a_session_start_right_after_a_run_waits_for_the_watchdog_and_clears_it() -> None:
+    """The robot still RUNNING when the next session looks (its watchdog not tripped yet, here 1 s).
+
+    A session start that took that as "no fault" left the robot armed by the
+    previous host: its watchdog tripped after the check, and the run's own
+    backend was refused (the resume against a robot that stayed up).
+    """
+    channel = unique_channel("test-session-armed")
+    emulator = _emulator(channel, watchdog_s=1.0)
+    try:
+        _drive(channel)
+        asked: list[tuple[FaultFlag, FaultFlag]] = []
+        found = probe_robot(_host(channel), lambda latched, clearable: asked.append((latched, clearable)) or True)
+        assert asked == [(FaultFlag.WATCHDOG, FaultFlag.WATCHDOG)]
+        assert found.ok and found.cleared == FaultFlag.WATCHDOG and not found.still_running
+        time.sleep(1.5)  # longer than the robot's watchdog: a robot left armed would latch it now
+        host = _host(channel)
+        host.open()  # a run's backend refuses a latched fault
+        assert not host.read().faults
+        host.close()
+    finally:
+        emulator.stop()
+
+
+def test_a_robot_another_host_drives_is_not_touched() -> None:
+    channel = unique_channel("test-session-busy")
+    emulator = _emulator(channel)
+    driver = _host(channel)
+    driver.open()
+    stop = threading.Event()
+
+    def drive() -> None:
+        while not stop.is_set():
+            driver.read()
+            driver.send(Command(Mode.TORQUE, torque_nm=0.0, wheel_speed_mps=0.0))
+            time.sleep(0.05)
+
+    thread = threading.Thread(target=drive, daemon=True)
+    thread.start()
+    try:
+        time.sleep(0.3)
+        found = probe_robot(_host(channel), lambda latched, clearable: True, brake_wait_s=1.0)
+    finally:
+        stop.set()
+        thread.join(2.0)
+        driver.close()
+        emulator.stop()
+    assert found.still_running and not found.ok and emulator.stats.fault_resets == 0
+    assert "the robot is RUNNING: it still follows another host's commands" in "\n".join(found.problems())
 
 
 def test_a_reset_leaves_a_fault_whose_cause_is_still_there() -> None:

@@ -90,9 +90,10 @@ PLACES: dict[str, tuple[Callable[[dict[str, Any]], bool], float]] = {
 }
 
 
-#: ``airo-mission emulate --mission FILE --seed 21`` with a 2 s watchdog instead of 0.2 s: the pre-run check clears
-#: the WATCHDOG the robot latched when the first segment's host went silent, and the run's own backend opens
-#: after it in a separate step; on a loaded test machine that gap can exceed 0.2 s (the robot latches again)
+#: ``airo-mission emulate --mission FILE --seed 21`` with a 2 s watchdog instead of 0.2 s, so that a host stalled
+#: by a loaded test machine does not trip it mid-run. The resumed run's pre-run check may then find the robot still
+#: RUNNING (the first segment's host went quiet less than 2 s before): it waits for the watchdog to brake it and
+#: clears the WATCHDOG (--clear-faults), which disarms it until the run's first command
 ROBOT = """\
 import sys
 import can

@@ -61,6 +61,10 @@ log = logging.getLogger("airo_mission.can")
 
 _MAX_SEND_FAILURES = 3
 LINK_STATS_NAME = "can_link.json"
+#: how long reset_faults waits for a RobotStatus that shows the reset's bits cleared (30 status periods: generous
+#: for a loaded host), and how often it re-sends the reset meanwhile (docs/can-protocol.md, "Session start")
+RESET_CONFIRM_S = 3.0
+RESET_RESEND_S = 1.0
 
 
 def open_bus(options: CanOptions | None) -> can.BusABC:
@@ -307,11 +311,18 @@ class CanBackend(Backend):
             time.sleep(0.01)
         self._take_in()
 
-    def reset_faults(self, mask: FaultFlag, timeout_s: float = 1.0) -> FaultFlag:
-        """Send one FaultReset for ``mask``; the faults still latched once a status after it came (or timeout).
+    def reset_faults(self, mask: FaultFlag, timeout_s: float = RESET_CONFIRM_S) -> FaultFlag:
+        """Send a FaultReset for ``mask``; the faults still latched once the robot decided (or ``timeout_s``).
 
         Only at the session start, before any motion command (never while
-        driving): the robot clears a bit only when its cause is gone.
+        driving): the robot clears a bit only when its cause is gone. Decided
+        means a RobotStatus with the ``mask`` bits clear, or, two status
+        periods after the reset, one whose remaining ``mask`` bits all have
+        their cause present (``Active*``: a reset cannot clear them). A bit
+        that is neither (WATCHDOG has no cause bit) is waited for up to
+        ``timeout_s``, the reset re-sent every RESET_RESEND_S: on a loaded
+        host the statuses taken in just after the reset may have left the
+        robot before it, and udp_multicast may drop a frame.
         """
         if not self._opened or self._closed or self.bus is None:
             raise BackendError("CAN backend is not open")
@@ -321,6 +332,27 @@ class CanBackend(Backend):
             "ClearWatchdog": float(bool(mask & FaultFlag.WATCHDOG)),
             "ClearSupply": float(bool(mask & FaultFlag.SUPPLY)),
         }
+        first_sent = sent_at = self._send_reset(signals)
+        deadline = first_sent + timeout_s
+        settle_s = 2.0 * self.protocol.cycle_time_s(STATUS_ID)  # two status periods: the robot has decided
+        while True:
+            self._take_in()
+            rx = self.state.last_rx_time(STATUS_ID)
+            status = self.state.status
+            if status is not None and rx is not None and rx > first_sent:
+                left = status.faults & mask
+                if not left or (rx > first_sent + settle_s and not left & ~status.active):
+                    return status.faults
+            now = time.monotonic()
+            if now > deadline:
+                return status.faults if status is not None else mask
+            if now > sent_at + RESET_RESEND_S:
+                sent_at = self._send_reset(signals)
+            time.sleep(0.01)
+
+    def _send_reset(self, signals: dict[str, float]) -> float:
+        """One FaultReset frame on the bus (and in the frame log); when it went."""
+        assert self.bus is not None
         data = self.protocol.encode(FAULT_RESET_ID, signals, self._reset_counter.next())
         msg = can.Message(arbitration_id=FAULT_RESET_ID, data=data, is_extended_id=False, is_rx=False)
         with self._send_lock:
@@ -330,19 +362,7 @@ class CanBackend(Backend):
                 raise BackendError(f"cannot send the fault reset: {exc}") from None
             if self.framelog is not None:
                 self.framelog.write(msg)
-        sent_at = time.monotonic()
-        deadline = sent_at + timeout_s
-        # two status periods after the reset: the robot has decided
-        settle_s = 2.0 * self.protocol.cycle_time_s(STATUS_ID)
-        while True:
-            self._take_in()
-            rx = self.state.last_rx_time(STATUS_ID)
-            status = self.state.status
-            if status is not None and rx is not None and rx > sent_at and not status.faults & mask:
-                return status.faults
-            if time.monotonic() > deadline or (rx is not None and rx > sent_at + settle_s):
-                return status.faults if status is not None else mask
-            time.sleep(0.01)
+        return time.monotonic()
 
     def identity(self) -> dict[str, Any]:
         """The protocol version of the DBC (the protocol carries no firmware version or serial number)."""

@@ -1,11 +1,13 @@
 """The session start with the robot: status, latched faults, fault reset, sensor streams, before any motion.
 
 A run on the robot (or on a cross-process emulator) begins here, on a bus of
-its own that sends nothing but (at most) one FaultReset: :func:`probe_robot`
-opens the link, reads RobotStatus, lets ``decide`` say whether to clear the
-clearable latched faults (the operator's answer, or ``--clear-faults``),
-sends the reset, then listens for half a second and checks that every
-robot→host stream is alive at its DBC rate and in range. The run's own
+its own that sends nothing but FaultReset frames (one, re-sent until confirmed): :func:`probe_robot`
+opens the link, reads RobotStatus — a robot still RUNNING follows a host
+session that just ended (its watchdog has not braked it yet) or another
+host, so it waits for the robot to brake first — lets ``decide`` say whether
+to clear the clearable latched faults (the operator's answer, or
+``--clear-faults``), sends the reset, then listens for half a second and
+checks that every robot→host stream is alive at its DBC rate and in range. The run's own
 backend then opens and refuses a robot that still has latched faults
 (:meth:`CanBackend.open`). Why a probe of its own and not the run's backend:
 a refused start leaves no run directory and no frame log behind.
@@ -14,6 +16,7 @@ docs/can-protocol.md, "Session start", is the contract.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -24,7 +27,7 @@ from airo_mission.backends.can.state import STREAM_NAMES, RobotStatus
 from airo_mission.backends.fault_text import advise_faults, describe_faults, fault_names
 from airo_mission.errors import BackendError
 
-__all__ = ["StreamCheck", "RobotCheck", "probe_robot", "FIRMWARE_STATES", "LISTEN_S"]
+__all__ = ["StreamCheck", "RobotCheck", "probe_robot", "FIRMWARE_STATES", "LISTEN_S", "BRAKE_WAIT_S"]
 
 #: RobotStatus.FirmwareState's values (the DBC's VAL_ table)
 FIRMWARE_STATES = {0: "BOOT", 1: "READY", 2: "RUNNING", 3: "BRAKED", 4: "FAULT"}
@@ -32,6 +35,11 @@ FIRMWARE_STATES = {0: "BOOT", 1: "READY", 2: "RUNNING", 3: "BRAKED", 4: "FAULT"}
 LISTEN_S = 0.5
 #: a stream is alive when at least this share of its DBC rate arrived while listening
 MIN_RATE_SHARE = 0.5
+#: RobotStatus.FirmwareState of a robot that follows host commands
+RUNNING = 2
+#: how long the session start waits for a RUNNING robot to brake: its watchdog brakes it 0.2 s after the last
+#: host's last command; generous for a loaded host and for a robot (emulator) with a longer watchdog
+BRAKE_WAIT_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -59,15 +67,21 @@ class RobotCheck:
     still_latched: FaultFlag = FaultFlag.NONE
     streams: list[StreamCheck] = field(default_factory=list)
     protocol: str = ""
+    #: the robot was still RUNNING (following some host's commands) after BRAKE_WAIT_S
+    still_running: bool = False
 
     @property
     def ok(self) -> bool:
-        """No latched fault left and every stream alive and in range: motion may start."""
-        return not self.still_latched and all(s.problem is None for s in self.streams)
+        """Not following another host, no latched fault left, every stream alive and in range: motion may start."""
+        return not self.still_running and not self.still_latched and all(s.problem is None for s in self.streams)
 
     def problems(self) -> list[str]:
         """Why motion may not start, one line each, with the advice."""
-        out = [f"latched fault {line}" for line in advise_faults(self.still_latched)]
+        out = []
+        if self.still_running:
+            out.append(f"the robot is RUNNING: it still follows another host's commands (its watchdog did not brake "
+                       f"it within {BRAKE_WAIT_S:g} s); stop that host first")
+        out += [f"latched fault {line}" for line in advise_faults(self.still_latched)]
         out += [f"stream {s.line()}" for s in self.streams if s.problem is not None]
         return out
 
@@ -93,26 +107,48 @@ def _streams(backend: CanBackend, before: dict[int, int], listen_s: float) -> li
     return out
 
 
+def _braked(backend: CanBackend, wait_s: float) -> RobotStatus | None:
+    """The newest RobotStatus once the robot no longer follows a host (or after ``wait_s``), sending nothing.
+
+    Every session ends with the host going quiet and the robot's watchdog
+    braking it (WATCHDOG latched); a session start that looked before that
+    would see no fault, then the watchdog would trip while it listens or just
+    before the run's first command, and the run would be refused.
+    """
+    deadline = time.monotonic() + wait_s
+    status = backend.status
+    while status is not None and status.firmware_state == RUNNING and time.monotonic() < deadline:
+        backend.listen(0.02)
+        status = backend.status
+    return status
+
+
 def probe_robot(
     backend: CanBackend,
     decide: Callable[[FaultFlag, FaultFlag], bool],
     *,
     listen_s: float = LISTEN_S,
+    brake_wait_s: float = BRAKE_WAIT_S,
 ) -> RobotCheck:
     """Open ``backend`` (a probe: ``refuse_latched=False``, no run directory), check the robot, close it.
 
+    A robot still RUNNING is waited for (``brake_wait_s``) until its
+    watchdog brakes it, and reported if it does not (``still_running``).
     ``decide(latched, clearable)`` is asked only when faults are latched;
-    True sends one FaultReset for the clearable ones (a cause still present
+    True sends a FaultReset for the clearable ones (a cause still present
     is left latched and reported). BackendError when nobody answers.
     """
     backend.refuse_latched = False
     backend.open()
     try:
-        status = backend.status
+        status = _braked(backend, brake_wait_s)
         if status is None:
             raise BackendError("the robot sent no RobotStatus")
         check = RobotCheck(status, status.faults, protocol=str(backend.protocol.database.version or ""))
         check.still_latched = status.faults
+        if status.firmware_state == RUNNING:
+            check.still_running = True
+            return check  # nothing sent to a robot another host drives
         if status.faults:
             clearable = status.faults & ~status.active
             if clearable and decide(status.faults, clearable):
