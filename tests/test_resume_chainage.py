@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import json
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -318,14 +317,14 @@ def test_over_can_a_traverse_after_a_retry_resumes_on_its_trajectory(tmp_path: P
 
     After a missed window, a back-off and a detection, the lockstep re-drive's decisions are ticks off the
     real-time run's; re-driven by tick count the joint was 12° ahead of the trajectory and the resumed
-    traverse faulted (over_torque 10.7 Nm). ~75 s of real time: the whole route beside the stopped one.
+    traverse faulted (over_torque 10.7 Nm). ~110 s of real time: the whole route, then the stopped one.
+    One after the other: two real-time robots and hosts in one process (threads sharing the GIL) once
+    starved a JointState frame past the 0.2 s sensor timeout on a 2-core machine (a correct fault).
     """
     (tmp_path / "route.yaml").write_text(CAN_ROUTE, encoding="utf-8")
     (tmp_path / "pipe.yaml").write_bytes((ROOT / "missions" / "pipes" / "inspection-route.yaml").read_bytes())
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        whole_f = pool.submit(_emulated, tmp_path / "route.yaml", tmp_path / "whole", resume=False)
-        first, second, stopped_rows = _route_traverse(tmp_path)
-        whole = whole_f.result()
+    whole = _emulated(tmp_path / "route.yaml", tmp_path / "whole", resume=False)
+    first, second, stopped_rows = _route_traverse(tmp_path)
     assert whole["result"] == "completed" and _steps(whole)[5][1:3] == ("completed", 2), whole["reason"]
     assert first["result"] == "interrupted", first["reason"]
     assert second["result"] == "completed", second["reason"]
