@@ -13,15 +13,14 @@ from __future__ import annotations
 
 import json
 import os
-import select
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-import can
 import pytest
+from can_helpers import first_line, multicast_works
 
 pytestmark = pytest.mark.slow
 
@@ -45,35 +44,8 @@ steps:
 """
 
 
-def _multicast_works() -> str | None:
-    """None if two udp_multicast buses on GROUP hear each other, else why not."""
-    try:
-        tx = can.Bus(interface="udp_multicast", channel=GROUP, port=PORT)
-        rx = can.Bus(interface="udp_multicast", channel=GROUP, port=PORT)
-    except Exception as exc:  # noqa: BLE001 - any failure to open means: not here
-        return f"udp_multicast cannot open {GROUP}: {exc}"
-    try:
-        tx.send(can.Message(arbitration_id=0x7F0, data=b"probe", is_extended_id=False))
-        deadline = time.monotonic() + 2.0
-        while time.monotonic() < deadline:
-            msg = rx.recv(0.2)
-            if msg is not None and msg.arbitration_id == 0x7F0:
-                return None
-        return f"no multicast route: a frame sent to {GROUP} did not come back within 2 s"
-    finally:
-        tx.shutdown()
-        rx.shutdown()
-
-
-def _first_line(proc: subprocess.Popen[str], timeout_s: float) -> str:
-    """The first line ``proc`` writes on stderr, waiting at most ``timeout_s`` (slow machines start slowly)."""
-    assert proc.stderr is not None
-    ready, _, _ = select.select([proc.stderr], [], [], timeout_s)
-    return proc.stderr.readline() if ready else f"(nothing on stderr within {timeout_s} s) "
-
-
 def test_a_mission_runs_against_the_emulator_in_another_process(tmp_path: Path) -> None:
-    why = _multicast_works()
+    why = multicast_works(GROUP, PORT)
     if why is not None:
         pytest.skip(why)
     mission = tmp_path / "mission.yaml"
@@ -85,7 +57,7 @@ def test_a_mission_runs_against_the_emulator_in_another_process(tmp_path: Path) 
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     try:
-        banner = _first_line(emulator, timeout_s=60.0)  # printed once its bus is open
+        banner = first_line(emulator, timeout_s=60.0)  # printed once its bus is open
         assert banner.startswith("emulating"), banner + emulator.communicate()[1]
         time.sleep(0.3)  # a few of its 20 Hz frames are on the wire
         run_dir = tmp_path / "run"

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from test_can_cross_process import _first_line, _multicast_works
+from can_helpers import first_line, multicast_works
 from test_resume_chainage import (
     CAN_ROUTE,
     ROOT,
@@ -130,7 +130,7 @@ def _against_robot(mission: Path, run_dir: Path, place: str | None, port: int) -
     emulator = subprocess.Popen([sys.executable, "-c", ROBOT, str(mission), GROUP], env=env,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        banner = _first_line(emulator, timeout_s=60.0)
+        banner = first_line(emulator, timeout_s=60.0)
         if not banner.startswith("emulating"):
             return ({"result": "no emulator", "reason": banner},)
         time.sleep(0.3)
@@ -157,7 +157,7 @@ def _against_robot(mission: Path, run_dir: Path, place: str | None, port: int) -
 
 @pytest.fixture(scope="module")
 def robot_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    why = _multicast_works()
+    why = multicast_works(GROUP, PORT)
     if why is not None:
         pytest.skip(why)
     base = tmp_path_factory.mktemp("robot")

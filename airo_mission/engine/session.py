@@ -64,7 +64,6 @@ from airo_mission.registry import BACKENDS, Registry
 from airo_mission.telemetry.mcap_log import McapLog
 from airo_mission.telemetry.observations import observation_rows, save_observations
 from airo_mission.telemetry.recorder import Recorder
-from airo_mission.telemetry.run_dir import MISSION_FILE
 from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
 
 __all__ = ["execute", "backend_options", "Session", "RunResult", "RESUME"]
@@ -306,7 +305,7 @@ class Session:
         if self.run_dir is None or raw is None or hashlib.sha256(raw).hexdigest() != self.loaded.sha256:
             self.recorder.write_mission(self.loaded.text)  # a mission given as text, or a file changed since
             return
-        (self.run_dir / MISSION_FILE).write_bytes(raw)
+        self.recorder.write_mission(raw)
 
     # ------------------------------------------------------------- running
     def summary(self) -> dict[str, Any]:

@@ -26,14 +26,12 @@ from __future__ import annotations
 import asyncio
 import collections
 import contextlib
-import ipaddress
 import secrets
-import socket
 import sys
 import threading
 from collections.abc import Iterable
 
-from airo_mission.errors import ConfigError
+from airo_mission.operator.listen import bind_listener, is_any
 from airo_mission.printable import printable
 
 __all__ = ["OriginGuard", "FOXGLOVE_APP_ORIGIN", "check_handshake", "private_loopback_address"]
@@ -94,31 +92,16 @@ def check_handshake(head: bytes, *, allowed_hosts: Iterable[str],
     return None
 
 
-def _is_any(host: str) -> bool:
-    try:
-        return ipaddress.ip_address(host).is_unspecified
-    except ValueError:
-        return False
-
-
 class OriginGuard:
     """A listening socket (bound now) that relays checked handshakes to ``upstream`` (after ``start``)."""
 
     def __init__(self, host: str, port: int, *, allowed_origins: Iterable[str] = (FOXGLOVE_APP_ORIGIN,)) -> None:
         self.host = host
-        family = socket.AF_INET6 if ":" in host else socket.AF_INET
-        self.sock = socket.socket(family, socket.SOCK_STREAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            self.sock.bind((host, port))
-        except OSError as exc:
-            self.sock.close()
-            raise ConfigError(f"--foxglove {host}:{port}: cannot listen there ({exc.strerror or exc})") from None
-        self.sock.listen(64)
+        self.sock = bind_listener(host, port, "--foxglove")
         self.sock.setblocking(False)
         self.port = int(self.sock.getsockname()[1])
         self.allowed_origins = tuple(allowed_origins)
-        self.allowed_hosts = ("*",) if _is_any(host) else tuple(sorted(_LOOPBACK_NAMES | {host.lower()}))
+        self.allowed_hosts = ("*",) if is_any(host) else tuple(sorted(_LOOPBACK_NAMES | {host.lower()}))
         #: what was refused, newest last (at most the last 100: a page may retry for ever)
         self.refused: collections.deque[tuple[int, str]] = collections.deque(maxlen=100)
         self._said: set[str] = set()  # reasons already said on stderr (each once, at most 20)

@@ -94,9 +94,16 @@ class Recorder:
         else:
             self.lines.append(header)
 
-    def write_mission(self, text: str) -> None:
-        if self.run_dir is not None:
-            (self.run_dir / MISSION_FILE).write_text(text, encoding="utf-8")
+    def write_mission(self, data: str | bytes) -> None:
+        """``mission.yaml``: the file's own bytes (or a mission given as text), by a temporary file and a
+        rename, so a resume never finds half a copy (its hash would refuse the run)."""
+        if self.run_dir is None:
+            return
+        raw = data.encode("utf-8") if isinstance(data, str) else data
+        path = self.run_dir / MISSION_FILE
+        tmp = path.with_name(f".{MISSION_FILE}.tmp")
+        tmp.write_bytes(raw)
+        os.replace(tmp, path)
 
     def row(self, row: TelemetryRow) -> None:
         """One tick (an observer of the run: rows arrive in tick order)."""

@@ -10,14 +10,13 @@ thread-safe queue.
 from __future__ import annotations
 
 import asyncio
-import ipaddress
 import secrets
-import socket
 import sys
 import threading
 from typing import Any, TextIO
 
 from airo_mission.errors import ConfigError
+from airo_mission.operator.listen import bind_listener, is_any
 
 __all__ = ["ConsoleServer", "parse_bind", "DEFAULT_HOST", "DEFAULT_PORT"]
 
@@ -40,27 +39,12 @@ def parse_bind(text: str) -> tuple[str, int]:
     return host, port
 
 
-def _is_any(host: str) -> bool:
-    try:
-        return ipaddress.ip_address(host).is_unspecified
-    except ValueError:
-        return False
-
-
 class ConsoleServer:
     """One console: a bound socket, a token, and (after ``start(app)``) uvicorn serving in a thread."""
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT) -> None:
         self.host = host
-        family = socket.AF_INET6 if ":" in host else socket.AF_INET
-        self.sock = socket.socket(family, socket.SOCK_STREAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            self.sock.bind((host, port))
-        except OSError as exc:
-            self.sock.close()
-            raise ConfigError(f"--console {host}:{port}: cannot listen there ({exc.strerror or exc})") from None
-        self.sock.listen(64)
+        self.sock = bind_listener(host, port, "--console")
         self.port = int(self.sock.getsockname()[1])
         self.token = secrets.token_urlsafe(24)
         self._server: Any = None
@@ -69,13 +53,13 @@ class ConsoleServer:
     @property
     def allowed_hosts(self) -> list[str]:
         """Host headers the app accepts: the bound address and the loopback names (any, bound to all)."""
-        if _is_any(self.host):
+        if is_any(self.host):
             return ["*"]
         return sorted({self.host, "127.0.0.1", "localhost"})
 
     @property
     def url(self) -> str:
-        host = "127.0.0.1" if _is_any(self.host) else self.host
+        host = "127.0.0.1" if is_any(self.host) else self.host
         host = f"[{host}]" if ":" in host else host
         return f"http://{host}:{self.port}/?token={self.token}"
 
