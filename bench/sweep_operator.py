@@ -36,18 +36,20 @@ accepted/refused counts, problems, cpu_s, wall_s, workers, load.
 from __future__ import annotations
 
 import argparse
+import functools
 import gc
 import json
 import multiprocessing
 import os
 import pickle
 import resource
+import select
+import signal
 import sys
 import time
 import traceback
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +82,8 @@ NO_EFFECT = frozenset({"note"})
 PER_RUN = ("started_utc", "ended_utc", "run_id")
 #: grid ticks per unit (a unit's line runs the whole mission once; its children the remainders)
 UNIT_POINTS = 120
+#: a forked run that says nothing for this long is stuck (a lock another thread held at the fork): killed [s]
+CHILD_TIMEOUT_S = 300.0
 
 
 def script_for(at_s: float, name: str) -> OperatorScript:
@@ -117,12 +121,12 @@ class Baseline:
     def ticks(self) -> int:
         return len(self.result.telemetry_lines) - 1
 
-    @property
-    def fault_kinds(self) -> set[str]:
-        return {i.kind for i in fold(self.result.events).faults}
+    @functools.cached_property
+    def fault_kinds(self) -> frozenset[str]:
+        return frozenset(i.kind for i in fold(self.result.events).faults)
 
 
-@cache
+@functools.cache
 def baseline(path: str) -> Baseline:
     loaded = load_mission(path)
     peak = Peak()
@@ -222,15 +226,12 @@ class LineScript:
             self.child, self._pipe, self._events_at_fork = p, w, len(self.session.recorder.events)
             return True
         os.close(w)
-        chunks = []
-        with os.fdopen(r, "rb") as pipe:
-            chunks.append(pipe.read())
+        data = _read_child(r, pid)
         _pid, status = os.waitpid(pid, 0)
         self.forks += 1
         p.forked = True
-        data = b"".join(chunks)
         if status != 0 or not data:
-            p.problems.append(f"{p.where}: the forked run died (status {status})")
+            p.problems.append(f"{p.where}: the forked run died or hung (status {status})")
             return False
         got = pickle.loads(data)
         p.decisions, p.problems, p.kept = got["decisions"], got["problems"], got["kept"]
@@ -254,6 +255,21 @@ class LineScript:
         with os.fdopen(self._pipe, "wb") as pipe:
             pipe.write(out)
         os._exit(0)
+
+
+def _read_child(fd: int, pid: int) -> bytes:
+    """Everything the child writes to ``fd`` (b"" if it is silent for :data:`CHILD_TIMEOUT_S`: then it is killed)."""
+    chunks: list[bytes] = []
+    with os.fdopen(fd, "rb", buffering=0) as pipe:
+        while True:
+            ready, _w, _x = select.select([pipe], [], [], CHILD_TIMEOUT_S)
+            chunk = pipe.read(1 << 16) if ready else None
+            if chunk is None:
+                os.kill(pid, signal.SIGKILL)
+                return b""
+            if not chunk:
+                return b"".join(chunks)
+            chunks.append(chunk)
 
 
 def point_problems(base: Baseline, p: Point, result: RunResult, peak_nm: float) -> list[str]:
@@ -294,14 +310,9 @@ def run_line(path: str, name: str, ticks: Iterable[int], keep: frozenset[int] = 
 def line_problems(script: LineScript, result: RunResult, peak_nm: float) -> list[str]:
     """The line's own checks: it equals the baseline, and its decisions are the predicted ones."""
     base, found = script.base, []
-    first = [p for p, _c, _r in script.handed]
-    carried = f"{script.name} (refused/no-effect points at ticks {sorted({p.tick for p in first})[:8]}...)"
-    if result.telemetry_lines != base.result.telemetry_lines:
-        row = next((i for i, (a, b) in enumerate(zip(result.telemetry_lines, base.result.telemetry_lines,
-                                                     strict=False)) if a != b), None)
-        found.append(f"{carried}: the telemetry changed (first at line {row})")
-    if quiet(result.events) != quiet(base.result.events):
-        found.append(f"{carried}: the events changed")
+    row = _first_change(result, base)
+    if row is not None:
+        found += attribute(script, row)
     decided = [e for e in result.events if e["event"] == "operator_command"]
     for (p, c, r), e in zip(script.handed, decided, strict=False):
         if (e["command"], bool(e["accepted"])) != (c.name, r is None) or (r is not None and e["reason"] != r):
@@ -312,6 +323,38 @@ def line_problems(script: LineScript, result: RunResult, peak_nm: float) -> list
     if peak_nm > limit:
         found.append(f"{script.name}: the line's joint torque {peak_nm:.2f} Nm over the {limit} Nm limit")
     return found
+
+
+def _first_change(result: RunResult, base: Baseline) -> int | None:
+    """The first tick at which the line's telemetry or events leave the baseline's (None: they never do)."""
+    lines, events = result.telemetry_lines, quiet(result.events)
+    base_events = quiet(base.result.events)
+    if lines == base.result.telemetry_lines and events == base_events:
+        return None
+    row = next((i - 1 for i, (a, b) in enumerate(zip(lines, base.result.telemetry_lines, strict=False)) if a != b),
+               min(len(lines), len(base.result.telemetry_lines)) - 1)
+    event = next((e for e, b in zip(events, base_events, strict=False) if e != b), None)
+    if event is not None:  # the tick of the first event that differs: the first row at or after its time
+        t_rows = [float(line.split(",", 1)[0]) for line in base.result.telemetry_lines[1:]]
+        row = min(row, next((k for k, t in enumerate(t_rows) if t >= float(event["t_s"])), row))
+    return max(row, 0)
+
+
+def attribute(script: LineScript, tick: int, tries: int = 5) -> list[str]:
+    """The line left the baseline at ``tick``: which carried point did it (each of the last ``tries`` before it
+    run alone, fresh); a problem per culprit, or one for the line if none changes the run alone."""
+    base = script.base
+    carried = {id(p): p for p, _c, _r in script.handed if p.tick <= tick}
+    candidates = sorted(carried.values(), key=lambda p: p.tick)[-tries:]
+    found = []
+    for p in reversed(candidates):
+        fresh = execute(base.loaded, record=False, operator_script=script_for(p.at_s, p.name))
+        if fresh.telemetry_lines != base.result.telemetry_lines or quiet(fresh.events) != quiet(base.result.events):
+            what = f"refused ({p.decisions[0][1]})" if not p.decisions[0][0] else "accepted (no effect)"
+            found.append(f"{p.where}: {what} but the run changed")
+    ticks = [p.tick for p in candidates]
+    return found or [f"{script.name}: the run carrying the refused/no-effect points changed at tick {tick} "
+                     f"(none of ticks {ticks} changes it alone)"]
 
 
 @dataclass(frozen=True)
@@ -352,23 +395,28 @@ def _cpu_s() -> float:
 
 
 def units(paths: Iterable[Path], commands: Iterable[str] = tuple(COMMANDS), stride: int = STRIDE,
-          per_unit: int = UNIT_POINTS) -> list[Unit]:
-    """The sweep's units, the costliest first (a run's remainder is what a forked point costs)."""
+          per_unit: int = UNIT_POINTS, ranges: list[tuple[int, int]] | None = None) -> list[Unit]:
+    """The sweep's units, the costliest first (a run's remainder is what a forked point costs).
+
+    ``ranges``: only the ticks ``lo`` ≤ k < ``hi`` of these (k a multiple of ``stride`` from ``lo``); default
+    the whole run.
+    """
     out = []
+    span = per_unit * stride
     for path in paths:
         n = baseline(str(path)).ticks
-        span = per_unit * stride
-        for name in commands:
-            out += [Unit(str(path), name, lo, min(lo + span, n), stride) for lo in range(0, n, span)]
+        for a, b in ranges or [(0, n)]:
+            out += [Unit(str(path), name, lo, min(lo + span, b, n), stride)
+                    for name in commands for lo in range(a, min(b, n), span)]
     return sorted(out, key=lambda u: -(sum(baseline(u.mission).ticks - k for k in u.ticks)))
 
 
 def sweep(paths: Iterable[Path], workers: int = 2, commands: Iterable[str] = tuple(COMMANDS),
-          stride: int = STRIDE) -> dict[str, Any]:
-    """Every command at every ``stride``-th tick of every mission; the JSON document (see the module)."""
+          stride: int = STRIDE, ranges: list[tuple[int, int]] | None = None) -> dict[str, Any]:
+    """Every command at every ``stride``-th tick of every mission (or of ``ranges``); the JSON document."""
     wall0, cpu0 = time.perf_counter(), _cpu_s()
     paths = list(paths)
-    work = units(paths, commands, stride)
+    work = units(paths, commands, stride, ranges=ranges)
     if workers > 1:
         with multiprocessing.get_context("fork").Pool(workers) as pool:
             done = list(pool.imap_unordered(sweep_unit, work))
@@ -394,6 +442,7 @@ def summarize(done: list[dict[str, Any]], paths: list[Path], workers: int, wall_
         "runs": {"lines": sum(d["lines"] for d in done), "forked": sum(d["forks"] for d in done),
                  "baselines": len(paths)},
         "ticks_simulated": sum(d["ticks"] for d in done),
+        "cpu_s_by_mission": {m: round(sum(d["cpu_s"] for d in done if d["mission"] == m), 1) for m in points},
         "per_command": per,
         "problems": problems,
         "cpu_s": round(cpu_s, 1),
