@@ -14,6 +14,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from airo_mission.engine.view import fold
+from airo_mission.engine.view_records import Attempt
 from airo_mission.mission.loader import LoadedMission
 
 __all__ = [
@@ -38,8 +40,6 @@ FAILURE_CAUSES = (
 ATTEMPT_CAUSES = (
     "missed_junction", "false_trigger", "late_trigger", "traction", "tracking", "timeout", "stall", "operator", "other",
 )
-#: Transitions inside a T-branch step that are not a failed attempt.
-_NOT_FAILURES = frozenset({"junction_detected", "traversed", "backed_off", "settled", "done", "begin"})
 _OPERATOR = frozenset({"retry", "skip", "abort"})
 _TRAVERSE_CAUSE = {"late": "late_trigger", "false_trigger": "false_trigger", "traction": "traction", "tracking": "tracking"}
 _LAST_EVENT = re.compile(r"(?:last: |\): )([a-z_]+):")
@@ -122,13 +122,9 @@ def _losses_by_tee(ground_truth: Mapping[str, Any], tees: Sequence[int], key: st
     return out
 
 
-def _attempt_windows(events: Sequence[Mapping[str, Any]], step_index: int) -> list[tuple[int, float, float]]:
-    """``(attempt, start_s, end_s)`` of each attempt of a step, from its ``detector_armed`` events."""
-    armed = sorted(
-        (int(e.get("attempt", 0)), float(e["t_s"]))
-        for e in events
-        if e.get("event") == "detector_armed" and e.get("step") == step_index
-    )
+def _attempt_windows(attempts: Sequence[Attempt]) -> list[tuple[int, float, float]]:
+    """``(attempt, start_s, end_s)`` of each armed attempt of a step: from its arming to the next arming."""
+    armed = sorted((a.attempt, a.armed_t_s) for a in attempts if a.armed_t_s is not None)
     armed.sort(key=lambda a: a[1])
     return [
         (attempt, t0, armed[i + 1][1] if i + 1 < len(armed) else float("inf"))
@@ -192,27 +188,22 @@ def _cause_of_attempt(trigger: str, traverses: list[dict]) -> str:
     return "stall" if "stalled" in trigger else "other"
 
 
-def attempt_causes(
-    step_index: int, events: Sequence[Mapping[str, Any]], tee_traverses: Sequence[Mapping[str, Any]]
-) -> tuple[str, ...]:
-    """The cause of every failed attempt of one T-branch step, in order (one per failure transition).
+def attempt_causes(attempts: Sequence[Attempt], tee_traverses: Sequence[Mapping[str, Any]]) -> tuple[str, ...]:
+    """The cause of every failed attempt of one T-branch step, in order (one per failed attempt).
 
-    An attempt runs from the previous failure (or the step's start) to its own
-    failure, a transition out of one of the step's phases by anything but the
-    step's own progress; the simulator's traverses in that span say why it failed
-    physically (late, false trigger, traction, tracking), else the event names it.
+    ``attempts``: the step's attempts as the run's one fold has them
+    (``RunView.step_attempts``, engine/view_records.py). An attempt runs from
+    the previous failure (or the step's start) to its own end; the simulator's
+    traverses in that span say why it failed physically (late, false trigger,
+    traction, tracking), else the trigger that ended it names it.
     """
-    prefix = f"step{step_index}_"
-    failures = [
-        (float(e["t_s"]), str(e.get("trigger") or ""))
-        for e in events
-        if e.get("event") == "transition" and str(e.get("from") or "").startswith(prefix)
-        and str(e.get("trigger") or "") not in _NOT_FAILURES
-    ]
     causes, since = [], -1.0
-    for t_fail, trigger in failures:
+    for a in attempts:
+        if not a.failed or a.ended_t_s is None:
+            continue
+        t_fail = a.ended_t_s
         spanned = [dict(t) for t in tee_traverses if since < float(t["t_s"]) <= t_fail]
-        causes.append(_cause_of_attempt(trigger, spanned))
+        causes.append(_cause_of_attempt(a.end_trigger, spanned))
         since = t_fail
     return tuple(causes)
 
@@ -253,7 +244,7 @@ def failure_cause(summary: Mapping[str, Any], ground_truth: Mapping[str, Any]) -
 def record_from_run(
     summary: Mapping[str, Any],
     ground_truth: Mapping[str, Any],
-    events: Sequence[Mapping[str, Any]] = (),
+    events: Sequence[dict[str, Any]] = (),
     *,
     tees: Sequence[int] = (),
     mission_index: int = 0,
@@ -263,8 +254,11 @@ def record_from_run(
     """Boil a run's summary, events and the sim's ground truth down to a :class:`TrialRecord`.
 
     The k-th T-branch step of the mission meets the k-th tee of the pipe
-    (``tees`` lists the tees' segment indices in travel order).
+    (``tees`` lists the tees' segment indices in travel order). The attempts
+    come from the run's one fold of ``events`` (RunView, engine/view.py), as
+    the observations and the report have them.
     """
+    view = fold(events)
     losses = _losses_by_tee(ground_truth, tees)
     traverses = _losses_by_tee(ground_truth, tees, "traverses")
     outcomes: list[TBranchOutcome] = []
@@ -276,13 +270,14 @@ def record_from_run(
         if attempts <= 0 or step.get("result") == "not_reached":
             continue
         passed = step.get("result") == "completed"
-        causes = attempt_causes(int(step["index"]), events, traverses.get(ordinal, []))
+        attempts_of = view.step_attempts(int(step["index"]))
+        causes = attempt_causes(attempts_of, traverses.get(ordinal, []))
         failed_n = attempts - (1 if passed else 0)  # every failed attempt has exactly one cause
         causes = (causes + ("other",) * failed_n)[:failed_n]
         outcomes.append(
             TBranchOutcome(int(step["index"]), attempts, passed, float(step.get("duration_s") or 0.0), causes)
         )
-        windows = _attempt_windows(events, int(step["index"]))
+        windows = _attempt_windows(attempts_of)
         lat, false_n, missed_n = _classify_attempts(step, windows, losses.get(ordinal, []))
         latencies += lat
         false_triggers += false_n

@@ -20,6 +20,11 @@ Usage::
     view = RunView(); view.event(e)   # live: an observer of the session
     view.summary()                    # the summary.json document
     view.faults, view.stops, view.notes, view.inspections, view.detections, view.current
+    view.attempts, view.timeline      # a finished run's: every attempt, every record in event order
+
+The attempts and the timeline (engine/view_records.py) are what the
+observations table, the report and the campaign render; a live view
+(``live=True``) keeps neither (it runs for hours and shows the current state).
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from airo_mission.engine.reducer import SummaryReducer
+from airo_mission.engine.view_records import Attempt, Record, TimelineFold, num
 
 __all__ = ["RunView", "fold", "Incident", "Note", "Inspection", "FAULT_EVENTS", "STOP_EVENTS", "describe",
            "split_state"]
@@ -129,6 +135,8 @@ class RunView(SummaryReducer):
         self.end_reason = ""
         self.current: dict[str, Any] = {"t_s": None, "distance_m": None, "state": "idle", "step": None,
                                         "kind": None, "phase": None, "attempt": 0, "held": False, "result": None}
+        #: the attempts and the timeline (engine/view_records.py); None in a live view
+        self.records: TimelineFold | None = None if live else TimelineFold()
 
     # ------------------------------------------------------------- derived lists
     @property
@@ -139,6 +147,20 @@ class RunView(SummaryReducer):
     def stops(self) -> list[Incident]:
         return [i for i in self.incidents if not i.is_fault]
 
+    @property
+    def attempts(self) -> list[Attempt]:
+        """Every attempt of every step, in the order they started (empty in a live view)."""
+        return self.records.attempts if self.records is not None else []
+
+    @property
+    def timeline(self) -> list[Record]:
+        """Every record the observations show, in event order (empty in a live view)."""
+        return self.records.timeline if self.records is not None else []
+
+    def step_attempts(self, step: int) -> list[Attempt]:
+        """The attempts of one step, in order."""
+        return [a for a in self.attempts if a.step == step]
+
     # ------------------------------------------------------------- the fold
     def event(self, e: dict[str, Any]) -> None:
         super().event(e)
@@ -148,6 +170,21 @@ class RunView(SummaryReducer):
             handler(self, e)
         elif name in FAULT_EVENTS or name in STOP_EVENTS:
             self._incident(e)
+        if self.records is not None and isinstance(name, str):
+            self._record(self.records, e, name, handler is not None)
+
+    def _record(self, records: TimelineFold, e: dict[str, Any], name: str, viewed: bool) -> None:
+        """The attempts and the timeline; an event of no known name with a step, a state and a reason fails it."""
+        t, d = num(e.get("t_s")), num(e.get("distance_m"))
+        handler = _RECORD_HANDLERS.get(name)
+        if handler is not None:
+            handler(records, e, t, d)
+        elif name == "transition":
+            records.transition(e, t, d, split_state(str(e.get("from", "")))[0])
+        elif viewed or name in FAULT_EVENTS or name in STOP_EVENTS:
+            return
+        elif isinstance(e.get("step"), int) and not isinstance(e["step"], bool) and "reason" in e and "state" in e:
+            records.failure(e, name, t, d, e["step"])
 
     def _incident(self, e: dict[str, Any]) -> None:
         step = e.get("step") if isinstance(e.get("step"), int) else None
@@ -156,6 +193,8 @@ class RunView(SummaryReducer):
                                        step, describe(e)))
         if self.live:
             del self.incidents[:-_LIVE_KEEP]
+        if self.records is not None:
+            self.records.timeline.append(self.incidents[-1])
 
     def _v_run_started(self, e: dict[str, Any]) -> None:
         kinds = e.get("steps")
@@ -210,6 +249,8 @@ class RunView(SummaryReducer):
         self.inspections.append(Inspection(_num(e.get("t_s")), _num(e.get("distance_m")), str(e.get("label", "")),
                                            _num(e.get("dwell_s")), str(e.get("code") or ""),
                                            str(e.get("note") or "")))
+        if self.records is not None:
+            self.records.timeline.append(self.inspections[-1])
 
     def _v_run_ended(self, e: dict[str, Any]) -> None:
         self.end_reason = str(e.get("reason", ""))
@@ -237,6 +278,22 @@ _VIEW_HANDLERS = {
     "run_ended": RunView._v_run_ended,
 }
 assert not (set(_VIEW_HANDLERS) & (FAULT_EVENTS | STOP_EVENTS))  # every fault and stop is an incident
+
+#: the events of the attempts and the timeline (a transition: by its source state's step, in RunView._record)
+_RECORD_HANDLERS = {
+    "run_started": TimelineFold.started,
+    "resumed": TimelineFold.resumed,
+    "attempt_started": TimelineFold.attempt_started,
+    "attempt_ended": TimelineFold.attempt_ended,
+    "detector_armed": TimelineFold.armed_for,
+    "detection": TimelineFold.detected,
+    "phase_ended": TimelineFold.phase_ended,
+    "operator_command": TimelineFold.command,
+    "control_changed": TimelineFold.control,
+    "retry": TimelineFold.retry,
+    "retries_exhausted": TimelineFold.exhausted,
+    "capture": TimelineFold.capture,
+}
 
 
 def fold(events: Iterable[dict[str, Any]], last_row: Any = None, *, rows: int | None = None) -> RunView:

@@ -1,7 +1,8 @@
 """The observations table of a run: everything that happened, at its distance along the pipe.
 
-In-pipe inspection is reported against chainage, so this module folds a
-run's events and the mission's pipe network into rows: each pipe feature
+In-pipe inspection is reported against chainage, so this module renders a
+run's one fold (RunView's timeline, engine/view_records.py: it folds no
+event itself) and the mission's pipe network into rows: each pipe feature
 passed (a bend; a tee where its trigger fired, beside the pipe file's
 position, with the exit taken and the attempts), each inspection stop with
 its code and note, each failed attempt with its cause in words, each fault
@@ -24,7 +25,18 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from airo_mission.engine.view import FAULT_EVENTS, STOP_EVENTS, describe
+from airo_mission.engine.view import Incident, Inspection, RunView, fold
+from airo_mission.engine.view_records import (
+    Captured,
+    Command,
+    ControlChange,
+    End,
+    Exhausted,
+    Failure,
+    Passage,
+    Resume,
+    Started,
+)
 from airo_mission.escaping import csv_cell
 from airo_mission.mission.model import Mission, TBranchParams, step_kind, step_params
 from airo_mission.mission.pipe import PipeBend, PipeNetwork, feature_label
@@ -45,9 +57,6 @@ OBSERVATIONS_JSON = "observations.json"
 #: note, or an operator's note.
 COLUMNS = ("t_s", "distance_m", "kind", "label", "step", "attempt", "cause", "detail", "map_distance_m", "code",
            "note")
-
-_OPERATOR_COMMANDS_THAT_FAIL = {"retry", "skip", "abort"}
-
 
 @dataclass(frozen=True, slots=True)
 class Observation:
@@ -77,10 +86,6 @@ def _num(v: Any) -> float:
     return f
 
 
-def _int(v: Any) -> int | None:
-    return v if isinstance(v, int) and not isinstance(v, bool) else None
-
-
 def _crossing(track: Sequence[tuple[float, float]], at_m: float) -> tuple[float, float] | None:
     """(t, distance) where the track first reaches ``at_m`` going forward, interpolated; None if never."""
     for (t0, d0), (t1, d1) in zip(track, track[1:], strict=False):
@@ -100,11 +105,10 @@ def _m(v: float | None) -> str:
     return "" if v is None or not math.isfinite(v) else f"{v:.3f}"
 
 
-class _Fold:
-    """The state of the fold over the events; rows are appended as events arrive."""
+class _Route:
+    """What the mission and its pipe say about each step: its kind, its tee, the exit it takes, inspect labels."""
 
     def __init__(self, mission: Mission | None, pipe: PipeNetwork | None) -> None:
-        self.rows: list[Observation] = []
         self.spans = lay_out(pipe) if pipe is not None else []
         self.diameter_m = pipe.inner_diameter_m if pipe is not None else 0.104
         tees = [s for s in self.spans if s.kind == "tee"]
@@ -123,188 +127,125 @@ class _Fold:
                 if k < len(tees):
                     self.step_tee[i] = tees[k]
                 k += 1
-        self.detection: dict[int, float] = {}  # step -> distance of the current attempt's trigger
-        self.detection_t: dict[int, float] = {}
         self.inspect_steps = [i for i, k in self.step_kinds.items() if k == "inspect"]
-        self.attempts: dict[int, int] = {}
-        self.failed: dict[tuple[int, int], Observation] = {}  # (step, attempt) -> failure row
-        self.pending_operator: dict[int, str] = {}  # step -> accepted command that fails an attempt
-        self.tee_rows: set[int] = set()
 
-    def add(self, e: dict[str, Any], t: float, d: float, kind: str, label: str, **kw: Any) -> None:
-        self.rows.append(Observation(t, d, kind, label, **kw))
-
-    def event(self, e: dict[str, Any]) -> None:
-        name = str(e.get("event", ""))
-        t, d = _num(e.get("t_s")), _num(e.get("distance_m"))
-        handler = _HANDLERS.get(name)
-        if handler is not None:
-            handler(self, e, t, d, _int(e.get("step")))
-        elif name in FAULT_EVENTS or name in STOP_EVENTS:
-            self.incident(e, name, t, d)
-        elif _int(e.get("step")) is not None and "reason" in e and "state" in e:
-            self.failure(e, name, t, d, e["step"])
-
-    # ------------------------------------------------------------- one handler per event name
-    def run_started(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
-        self.add(e, t, d, "start", "run started", detail=f"mission {e.get('mission', '?')}, seed {e.get('seed')}")
-
-    def resumed(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
-        """A new segment: the earlier segment's end is not the run's end; the resume is in time order."""
-        for i, row in enumerate(self.rows):
-            if row.kind == "end":
-                self.rows[i] = Observation(**{**row.as_dict(), "kind": "segment end"})
-        self.add(e, t, d, "resume", "run resumed", step=step, attempt=_int(e.get("attempt")),
-                 detail=f"from checkpoint {e.get('checkpoint')}; the robot at {_fmt_m(d)}")
-
-    def inspection(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
-        label = str(e.get("label", ""))
-        at = next((i for i in self.inspect_steps if self._inspect_label(i) == label), None)
+    def inspect_step(self, label: str) -> int | None:
+        """The first inspect step not yet met whose label this is (each is met once)."""
+        at = next((i for i in self.inspect_steps if str(getattr(self.step_params.get(i), "label", "")) == label), None)
         if at is not None:
             self.inspect_steps.remove(at)
-        self.add(e, t, d, "inspection", label, step=at, detail=f"stop of {_num(e.get('dwell_s')):g} s",
-                 code=str(e.get("code") or ""), note=str(e.get("note") or ""))
+        return at
 
-    def armed(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
-        if step is not None:
-            self.detection.pop(step, None)
-            self.detection_t.pop(step, None)
-            self.attempts[step] = int(e.get("attempt") or 1)
+    def is_tbranch(self, step: int) -> bool:
+        return self.step_kinds.get(step, "tbranch") == "tbranch"
 
-    def detected(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
-        if step is not None:
-            self.detection[step], self.detection_t[step] = d, t
 
-    def phase_ended(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
-        """A tee passed straight has no detection event: its trigger is the approach's end (past the edge)."""
-        if step is not None and e.get("phase") == "approach" and e.get("trigger") == "junction_detected":
-            self.detection.setdefault(step, d)
-            self.detection_t.setdefault(step, t)
+class _Renderer:
+    """The rows of the run's records (RunView's timeline, engine/view_records.py), one method per record type."""
 
-    def exhausted(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
-        if step is None:
-            return
-        row = self.failed.get((step, int(e.get("attempts") or 0)))
-        if row is not None:
-            self.replace(row, detail=f"{row.detail}; retries exhausted, step aborted")
-        self.tee_not_passed(e, step, t, d)
+    def __init__(self, route: _Route) -> None:
+        self.route = route
+        self.rows: list[Observation] = []
+        self.tee_rows: set[int] = set()
 
-    def incident(self, e: dict[str, Any], name: str, t: float, d: float) -> None:
+    def record(self, rec: Any) -> None:
+        render = _RENDER.get(type(rec))
+        if render is not None:
+            self.rows.append(render(self, rec))
+
+    def started(self, r: Started) -> Observation:
+        return Observation(r.t_s, r.distance_m, "start", "run started", detail=f"mission {r.mission}, seed {r.seed}")
+
+    def resume(self, r: Resume) -> Observation:
+        """A new segment, in time order (the earlier segment's end is a ``segment end``: :meth:`end`)."""
+        return Observation(r.t_s, r.distance_m, "resume", "run resumed", step=r.step, attempt=r.attempt,
+                           detail=f"from checkpoint {r.checkpoint}; the robot at {_fmt_m(r.distance_m)}")
+
+    def end(self, r: End) -> Observation:
+        return Observation(r.t_s, r.distance_m, "segment end" if r.segment_end else "end", f"run {r.state}",
+                           detail=r.reason)
+
+    def inspection(self, r: Inspection) -> Observation:
+        return Observation(r.t_s, r.distance_m, "inspection", r.label, step=self.route.inspect_step(r.label),
+                           detail=f"stop of {r.dwell_s:g} s", code=r.code, note=r.note)
+
+    def incident(self, r: Incident) -> Observation:
         """A fault (kind ``fault``) or a stop that is not a normal end (kind ``stop``), in the words of RunView."""
-        kind = "fault" if name in FAULT_EVENTS else "stop"
-        what = e.get("kind") or e.get("error") or ""
-        self.add(e, t, d, kind, f"{name}: {what}" if what else name, step=_int(e.get("step")),
-                 detail=describe(e))
+        return Observation(r.t_s, r.distance_m, "fault" if r.is_fault else "stop",
+                           f"{r.event}: {r.kind}" if r.kind else r.event, step=r.step, detail=r.text)
 
-    def capture(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
-        files = ", ".join(str(f) for f in e.get("files") or [])
-        if e.get("ok") is False:  # a failed capture is recorded with its reason (the mission went on)
-            files = f"{e.get('capture', 'capture')} failed: {e.get('message', '')}" + (f"; {files}" if files else "")
-        self.add(e, t, d, "capture", str(e.get("label", "capture")), step=step, detail=files)
+    def capture(self, r: Captured) -> Observation:
+        files = ", ".join(r.files)
+        if not r.ok:  # a failed capture is recorded with its reason (the mission went on)
+            files = f"{r.capture} failed: {r.message}" + (f"; {files}" if files else "")
+        return Observation(r.t_s, r.distance_m, "capture", r.label, step=r.step, detail=files)
 
-    def _inspect_label(self, index: int) -> str:
-        return str(getattr(self.step_params.get(index), "label", ""))
+    def command(self, r: Command) -> Observation:
+        detail = f"from {r.source}, " + ("accepted" if r.accepted else f"refused: {r.reason or 'no reason given'}")
+        detail = f"{r.text} ({detail})" if r.text else detail
+        return Observation(r.t_s, r.distance_m, "operator", r.command, step=r.step, detail=detail, note=r.text)
 
-    def operator(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
-        cmd = str(e.get("command", "?"))
-        accepted = bool(e.get("accepted"))
-        source = e.get("source") or "operator"
-        detail = f"from {source}, " + ("accepted" if accepted else f"refused: {e.get('reason') or 'no reason given'}")
-        args = e.get("args")
-        note = str(args["text"]) if cmd == "note" and isinstance(args, dict) and args.get("text") else ""
-        detail = f"{note} ({detail})" if note else detail
-        self.add(e, t, d, "operator", cmd, step=step, detail=detail, note=note)
-        if accepted and cmd in _OPERATOR_COMMANDS_THAT_FAIL:
-            for s in ([step] if step is not None else list(self.attempts)):
-                self.pending_operator[s] = cmd
-
-    def control(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
+    def control(self, r: ControlChange) -> Observation:
         """A hand-over of the control lock (issue 27 item 4): who holds it now, from whom, how."""
-        holder = str(e.get("holder") or "") or "nobody"
-        previous = str(e.get("previous") or "") or "nobody"
-        self.add(e, t, d, "operator", f"control: {holder}", step=step,
-                 detail=f"{e.get('by') or 'changed'}; held before by {previous}")
+        return Observation(r.t_s, r.distance_m, "operator", f"control: {r.holder or 'nobody'}", step=r.step,
+                           detail=f"{r.by or 'changed'}; held before by {r.previous or 'nobody'}")
 
-    def failure(self, e: dict[str, Any], trigger: str, t: float, d: float, step: int) -> None:
-        attempt = int(e.get("attempt") or self.attempts.get(step, 1))
-        operator = self.pending_operator.pop(step, None) is not None
-        cause = "operator" if operator else failure_cause(trigger, self.detection.get(step), self.step_tee.get(step),
-                                                          self.diameter_m, d)
-        det = self.detection.get(step)
-        where = f"triggered at {_fmt_m(det)}" if det is not None else "no trigger"
-        tee = self.step_tee.get(step)
-        if tee is not None:
-            where += f", tee edge at {_fmt_m(tee.start_m)} by the pipe file"
-        if self.step_kinds.get(step, "tbranch") == "tbranch":
-            kind, label = "failed attempt", f"attempt {attempt} failed: {cause}"
+    def failure(self, r: Failure) -> Observation:
+        """A failed attempt (a T-branch) or step, with its cause in words and what followed (retry, exhaustion)."""
+        route = self.route
+        if not r.recorded:  # a retry without its failure event (an operator's retry, say)
+            cause = "operator" if r.operator else "unknown"
+            kind, label, detail = "failed attempt", f"attempt {r.attempt} failed: {cause}", r.reason
         else:
-            kind, label, where = "step failed", f"step {step} failed: {cause}", f"step {step}"
-        row = Observation(t, d, kind, label, step, attempt, cause, f"{trigger}: {e.get('reason', '')} ({where})")
-        self.rows.append(row)
-        self.failed[(step, attempt)] = row
+            tee = route.step_tee.get(r.step)
+            cause = "operator" if r.operator else failure_cause(r.name, r.trigger_m, tee, route.diameter_m,
+                                                                r.distance_m)
+            where = f"triggered at {_fmt_m(r.trigger_m)}" if r.trigger_m is not None else "no trigger"
+            if tee is not None:
+                where += f", tee edge at {_fmt_m(tee.start_m)} by the pipe file"
+            if route.is_tbranch(r.step):
+                kind, label = "failed attempt", f"attempt {r.attempt} failed: {cause}"
+            else:
+                kind, label, where = "step failed", f"step {r.step} failed: {cause}", f"step {r.step}"
+            detail = f"{r.name}: {r.reason} ({where})"
+        if r.retry is not None:
+            detail += f"; retry {r.retry.next_attempt} after backing off {r.retry.backoff_m:g} m"
+        if r.exhausted:
+            detail += "; retries exhausted, step aborted"
+        return Observation(r.t_s, r.distance_m, kind, label, r.step, r.attempt, cause, detail)
 
-    def retry(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
-        if step is None:
-            return
-        failed = int(e.get("failed_attempt") or 0)
-        row = self.failed.get((step, failed))
-        if row is None:  # a retry without its failure event (an operator's retry, say)
-            cause = "operator" if self.pending_operator.pop(step, None) else "unknown"
-            row = Observation(t, d, "failed attempt", f"attempt {failed} failed: {cause}", step, failed, cause,
-                              str(e.get("reason", "")))
-            self.rows.append(row)
-            self.failed[(step, failed)] = row
-        self.replace(row, detail=f"{row.detail}; retry {e.get('next_attempt')} after backing off "
-                                 f"{_num(e.get('backoff_m')):g} m")
-
-    def replace(self, row: Observation, **kw: Any) -> None:
-        i = self.rows.index(row)
-        new = Observation(**{**row.as_dict(), **kw})
-        self.rows[i] = new
-        for key, r in self.failed.items():
-            if r is row:
-                self.failed[key] = new
-
-    def transition(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
-        src, dest, trig = str(e.get("from", "")), str(e.get("to", "")), str(e.get("trigger", ""))
-        if dest in ("completed", "aborted", "faulted", "interrupted"):
-            self.add(e, t, d, "end", f"run {dest}", detail=str(e.get("reason", "")))
-            return
-        if trig != "settled" or not src.startswith("step"):
-            return
-        step = int(src[4:].split("_", 1)[0])
-        tee = self.step_tee.get(step)
-        det = self.detection.get(step)
-        at, t_at = (det, self.detection_t.get(step, t)) if det is not None else (d, t)
-        attempts = self.attempts.get(step, 1)
-        exit_leg = self.step_exit.get(step, "?")
-        detail = (f"detected at {_fmt_m(at)}" if det is not None else "no trigger recorded") + f", settled at {_fmt_m(d)}"
+    def passage(self, r: Passage) -> Observation:
+        """A tee a T-branch step settled past: where it was triggered (the trigger's chainage), the exit taken."""
+        tee = self.route.step_tee.get(r.step)
+        at, t_at = (r.trigger_m, r.trigger_t_s) if r.trigger_m is not None and r.trigger_t_s is not None else (
+            r.distance_m, r.t_s)
+        detail = (f"detected at {_fmt_m(at)}" if r.trigger_m is not None else "no trigger recorded") + \
+            f", settled at {_fmt_m(r.distance_m)}"
         if tee is not None:
             self.tee_rows.add(tee.index)
             p = tee.params
             detail = (f"entered from the {p.entry} line, left by the {p.exit}; " + detail
                       + f"; at {_fmt_m(tee.start_m)} by the pipe file")
-        label = _named(f"tee, exit {exit_leg} taken", tee)
-        self.rows.append(Observation(t_at, at, "tee", label, step, attempts, "", f"{attempts} attempt(s); {detail}",
-                                     tee.start_m if tee is not None else None))
+        label = _named(f"tee, exit {self.route.step_exit.get(r.step, '?')} taken", tee)
+        return Observation(t_at, at, "tee", label, r.step, r.attempts, "", f"{r.attempts} attempt(s); {detail}",
+                           tee.start_m if tee is not None else None)
 
-    def tee_not_passed(self, e: dict[str, Any], step: int, t: float, d: float) -> None:
+    def exhausted(self, r: Exhausted) -> Observation | None:
         """A T-branch step that ran out of attempts: its tee is in the table too, as not passed."""
-        if self.step_kinds.get(step, "tbranch") != "tbranch":
-            return
-        tee = self.step_tee.get(step)
-        attempts = int(e.get("attempts") or self.attempts.get(step, 1))
-        detail = f"{attempts} attempt(s), retries exhausted"
+        if not self.route.is_tbranch(r.step):
+            return None
+        tee = self.route.step_tee.get(r.step)
+        detail = f"{r.attempts} attempt(s), retries exhausted"
         if tee is not None:
             self.tee_rows.add(tee.index)
             detail += f"; entered from the {tee.params.entry} line; at {_fmt_m(tee.start_m)} by the pipe file"
-        label = _named(f"tee, exit {self.step_exit.get(step, '?')} not taken", tee)
-        self.rows.append(Observation(t, d, "tee", label, step, attempts, "", detail,
-                                     tee.start_m if tee is not None else None))
+        label = _named(f"tee, exit {self.route.step_exit.get(r.step, '?')} not taken", tee)
+        return Observation(r.t_s, r.distance_m, "tee", label, r.step, r.attempts, "", detail,
+                           tee.start_m if tee is not None else None)
 
     def features(self, track: Sequence[tuple[float, float]]) -> None:
         """Bends (and tees no T-branch step went through) where odometry first reaches them."""
-        for span in self.spans:
+        for span in self.route.spans:
             if span.kind == "straight" or span.index in self.tee_rows:
                 continue
             hit = _crossing(track, span.start_m)
@@ -327,19 +268,18 @@ def _named(label: str, span: FeatureSpan | None) -> str:
     return f"{label} ({name})" if name else label
 
 
-_HANDLERS = {
-    "run_started": _Fold.run_started,
-    "resumed": _Fold.resumed,
-    "inspection_started": _Fold.inspection,
-    "detector_armed": _Fold.armed,
-    "detection": _Fold.detected,
-    "phase_ended": _Fold.phase_ended,
-    "operator_command": _Fold.operator,
-    "control_changed": _Fold.control,
-    "retry": _Fold.retry,
-    "retries_exhausted": _Fold.exhausted,
-    "transition": _Fold.transition,
-    "capture": _Fold.capture,
+_RENDER: dict[type, Any] = {
+    Started: _Renderer.started,
+    Resume: _Renderer.resume,
+    End: _Renderer.end,
+    Inspection: _Renderer.inspection,
+    Incident: _Renderer.incident,
+    Captured: _Renderer.capture,
+    Command: _Renderer.command,
+    ControlChange: _Renderer.control,
+    Failure: _Renderer.failure,
+    Passage: _Renderer.passage,
+    Exhausted: _Renderer.exhausted,
 }
 
 
@@ -348,28 +288,33 @@ def observation_rows(
     events: Iterable[dict[str, Any]],
     pipe: PipeNetwork | None = None,
     track: Sequence[tuple[float, float]] | None = None,
+    *,
+    view: RunView | None = None,
 ) -> list[Observation]:
     """The observations of a run, in time order (a pure function of its arguments).
 
     ``mission`` is a :class:`Mission` or a ``LoadedMission`` (whose pipe is used
     when ``pipe`` is None); ``track`` the (t_s, odometry_m) of every telemetry
     row, which places the bends exactly (without it, the events' own positions).
+    The rows render the run's one fold (``view``: RunView, engine/view.py;
+    folded here from ``events`` when not given).
     """
     if pipe is None:
         pipe = getattr(mission, "pipe", None)
     model = getattr(mission, "mission", mission)
-    fold = _Fold(model if isinstance(model, Mission) else None, pipe if isinstance(pipe, PipeNetwork) else None)
-    points: list[tuple[float, float]] = []
-    for e in events:
-        if not isinstance(e, dict):
-            continue
-        fold.event(e)
-        t, d = _num(e.get("t_s")), _num(e.get("distance_m"))
-        if math.isfinite(t) and math.isfinite(d):
-            points.append((t, d))
-    fold.features(track if track else points)
+    events = [e for e in events if isinstance(e, dict)]
+    if view is None:
+        view = fold(events)
+    render = _Renderer(_Route(model if isinstance(model, Mission) else None,
+                              pipe if isinstance(pipe, PipeNetwork) else None))
+    for rec in view.timeline:
+        render.record(rec)
+    if not track:
+        track = [(t, d) for t, d in ((_num(e.get("t_s")), _num(e.get("distance_m"))) for e in events)
+                 if math.isfinite(t) and math.isfinite(d)]
+    render.features(track)
     order = {"start": 0, "end": 2}
-    return sorted(fold.rows, key=lambda r: (order.get(r.kind, 1), r.t_s if math.isfinite(r.t_s) else 0.0))
+    return sorted(render.rows, key=lambda r: (order.get(r.kind, 1), r.t_s if math.isfinite(r.t_s) else 0.0))
 
 
 def rows_to_csv(rows: Sequence[Observation]) -> str:
