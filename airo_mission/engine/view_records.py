@@ -66,6 +66,9 @@ class Attempt:
     #: the trigger that ended it (``settled``, ``joint_overload``, ``retry`` ...) and its reason
     end_trigger: str = ""
     end_reason: str = ""
+    #: the step's failure event that ended this attempt (its first), None if none did (a fault, a stop);
+    #: a later one of the same attempt (an operator's abort in its back-off) is in the timeline
+    failure: Failure | None = None
 
     @property
     def failed(self) -> bool:
@@ -280,6 +283,8 @@ class TimelineFold:
                       operator=self._pending.pop(step, ""))
         self.timeline.append(rec)
         self._failure_at[(step, attempt)] = rec
+        owner = self.attempt(step, attempt, t, d)
+        owner.failure = owner.failure or rec
 
     def retry(self, e: dict[str, Any], t: float, d: float) -> None:
         step = integer(e.get("step"))
@@ -294,6 +299,8 @@ class TimelineFold:
                           recorded=False)
             self.timeline.append(rec)
             self._failure_at[(step, failed)] = rec
+            owner = self.attempt(step, failed, t, d)
+            owner.failure = owner.failure or rec
         rec.retry = retry
 
     def exhausted(self, e: dict[str, Any], t: float, d: float) -> None:
