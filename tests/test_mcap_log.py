@@ -171,25 +171,38 @@ def test_a_resumed_run_sets_the_first_part_aside_and_export_joins_them(tmp_path:
     assert [m for t, _, m in whole if t == "/events"] == _events(run_dir)
 
 
-def test_the_fast_row_encoding_is_the_json_one_byte_for_byte() -> None:
-    """row_json (a format string, once per tick) writes exactly what encode(row_message(row)) writes."""
+def test_a_row_message_carries_the_numbers_telemetry_csv_holds() -> None:
+    """row_json (a format string, once per tick) is valid JSON of the row as telemetry.csv writes it: the
+    same value in every column (NaN/inf as null), so run.mcap and telemetry.csv never disagree."""
+    import json
     import math
 
     from hypothesis import given, settings
     from hypothesis import strategies as st
 
-    from airo_mission.telemetry.channels import encode, row_json, row_message
-    from airo_mission.telemetry.rows import TelemetryRow
+    from airo_mission.telemetry.channels import row_json
+    from airo_mission.telemetry.rows import TelemetryRow, format_row
 
     floats = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from([math.nan, math.inf, -math.inf, 0.0])
-    names = st.sampled_from(["step1_approach", "step0", "step12_maintenance", "aborting", "idle"])
+    names = st.sampled_from(["step1_approach", "step0", "step12_maintenance", "aborting", "idle", 'a "quoted" \\ one'])
     modes = st.sampled_from(["TORQUE", "ANGLE", "BRAKE", "IDLE"])
 
+    def cell(text: str) -> object:
+        try:
+            value = float(text)
+        except ValueError:
+            return text
+        return value if math.isfinite(value) else None
+
     @settings(max_examples=300, deadline=None)
-    @given(st.tuples(floats, names, modes, *[floats] * 12))
+    @given(st.tuples(floats, names, modes, *[floats] * (len(COLUMNS) - 3)))
     def check(values: tuple) -> None:  # type: ignore[type-arg]
         row = TelemetryRow(*values)
-        assert row_json(row) == encode(row_message(row))
+        message = json.loads(row_json(row))
+        assert list(message) == list(COLUMNS)
+        csv_cells = format_row(row).rstrip("\n").split(",")
+        expected = [values[i] if isinstance(values[i], str) else cell(c) for i, c in enumerate(csv_cells)]
+        assert list(message.values()) == expected
 
     check()
 
@@ -230,7 +243,7 @@ def test_rows_and_events_keep_their_order_through_the_writer_thread(tmp_path: Pa
     got = [(topic, m) for topic, _t, m in _messages(tmp_path / "run.mcap") if topic != "/state"]
     expected: list = []
     for i in range(50):
-        expected.append(("/telemetry", i * 0.05))
+        expected.append(("/telemetry", round(i * 0.05, 3)))  # telemetry.csv's t_s: milliseconds
         if i % 7 == 0:
             expected.append(("/events", str(i)))
     expected.append(("/events", None))

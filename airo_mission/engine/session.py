@@ -280,7 +280,7 @@ class Session:
             self._write_mission_copy()
         observers.append(self.recorder)
         if self.run_dir is not None:  # run.mcap beside the CSV, in crash-safe chunks (telemetry/mcap_log.py)
-            self.mcap_log = McapLog(self.run_dir, threaded=realtime)  # a deadline to protect: off the tick thread
+            self.mcap_log = McapLog(self.run_dir, threaded=realtime, flush_every=20 if realtime else 400)  # a deadline to protect: off the tick thread
             observers.append(self.mcap_log)
         ctx = self.plan.mission_ctx
         ctx.run_dir = self.run_dir

@@ -17,7 +17,7 @@ import math
 from typing import Any
 
 from airo_mission.engine.view import RunView, split_state
-from airo_mission.telemetry.rows import COLUMNS, TelemetryRow
+from airo_mission.telemetry.rows import COLUMNS, ROW_FORMAT, TelemetryRow
 
 __all__ = [
     "TELEMETRY_TOPIC",
@@ -97,12 +97,17 @@ def row_message(row: TelemetryRow) -> dict[str, Any]:
     return {k: _finite(v) for k, v in zip(COLUMNS, row, strict=True)}
 
 
-#: The ``/telemetry`` JSON of a row as one format string: ``encode(row_message(row))`` at a quarter of the
-#: cost (a float's ``%r`` is what ``json`` writes; NaN/inf become null after formatting).
-_ROW_JSON = "{" + ",".join(f'"{c}":%s' if c in ("state", "mode") else f'"{c}":%r' for c in COLUMNS) + "}"
+#: The ``/telemetry`` JSON of a row as one format string, with telemetry.csv's own number formats
+#: (:data:`~airo_mission.telemetry.rows.ROW_FORMAT`): run.mcap and the live Foxglove channel carry the
+#: numbers the CSV holds, value for value (``export-log --format mcap`` rebuilds the same file from the
+#: CSV), at a sixth of the cost of the shortest ``repr`` of every float that ``json`` writes. String
+#: columns (``%s`` in the CSV) become JSON strings; NaN/inf become null after formatting.
+_SPECS = ROW_FORMAT.rstrip("\n").split(",")
+_STRING_COLUMNS = tuple(i for i, spec in enumerate(_SPECS) if spec == "%s")
+_ROW_JSON = "{" + ",".join(f'"{c}":{spec}' for c, spec in zip(COLUMNS, _SPECS, strict=True)) + "}"
 
 
-#: JSON of the state and mode strings seen so far: a run has a few dozen, and ``json.dumps`` of each
+#: JSON of the strings seen so far: a run has a few dozen states and modes, and ``json.dumps`` of each
 #: costs ~1.5 µs a tick (bounded: cleared past _MAX_STRINGS, so arbitrary strings cannot grow it)
 _STRING_JSON: dict[str, str] = {}
 _MAX_STRINGS = 4096
@@ -118,8 +123,11 @@ def _json_string(value: str) -> str:
 
 
 def row_json(row: TelemetryRow) -> bytes:
-    """``encode(row_message(row))``, byte for byte, without building the dict (once per tick)."""
-    text = _ROW_JSON % (row[0], _json_string(row[1]), _json_string(row[2]), *row[3:])
+    """The ``/telemetry`` message of a row as telemetry.csv writes it (once per tick, no dict built)."""
+    values = list(row)
+    for i in _STRING_COLUMNS:
+        values[i] = _json_string(str(values[i]))
+    text = _ROW_JSON % tuple(values)
     if "nan" in text or "inf" in text:
         text = text.replace(":nan", ":null").replace(":inf", ":null").replace(":-inf", ":null")
     return text.encode("utf-8")
