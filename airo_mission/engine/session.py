@@ -61,7 +61,7 @@ from airo_mission.errors import AiroMissionError
 from airo_mission.mission.backend_options import options_for
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.registry import BACKENDS, Registry
-from airo_mission.telemetry.mcap_log import McapLog
+from airo_mission.telemetry.mcap_log import DRY_RUN_FLUSH_EVERY_ROWS, FLUSH_EVERY_ROWS, McapLog
 from airo_mission.telemetry.observations import observation_rows, save_observations
 from airo_mission.telemetry.recorder import Recorder
 from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
@@ -280,7 +280,9 @@ class Session:
             self._write_mission_copy()
         observers.append(self.recorder)
         if self.run_dir is not None:  # run.mcap beside the CSV, in crash-safe chunks (telemetry/mcap_log.py)
-            self.mcap_log = McapLog(self.run_dir, threaded=realtime, flush_every=20 if realtime else 400)  # a deadline to protect: off the tick thread
+            # real time: a deadline to protect, so a writer thread and a chunk a second; a dry-run: blocks
+            self.mcap_log = McapLog(self.run_dir, threaded=realtime,
+                                    flush_every=FLUSH_EVERY_ROWS if realtime else DRY_RUN_FLUSH_EVERY_ROWS)
             observers.append(self.mcap_log)
         ctx = self.plan.mission_ctx
         ctx.run_dir = self.run_dir

@@ -2,8 +2,10 @@
 
 MCAP is what ROS 2 records and Foxglove opens. The file is written with the
 pure-Python ``mcap`` writer in small chunks: a chunk is closed and flushed
-to the OS every :data:`FLUSH_EVERY_ROWS` rows (1 s at 50 ms ticks) and at
-the end, so a SIGKILL loses at most about a second, like ``telemetry.csv``;
+to the OS every :data:`FLUSH_EVERY_ROWS` rows (1 s at 50 ms ticks) in real
+time, every :data:`DRY_RUN_FLUSH_EVERY_ROWS` in a dry-run (~20 ms of wall time
+at its speed), and at the end, so a SIGKILL loses at most about a second of
+wall time, like ``telemetry.csv``;
 what is on disk reads with ``NonSeekingReader`` up to the last whole chunk
 (LIBRARY-NOTES.md, "MCAP after a crash": the writers' default 1 MiB chunk
 would lose the whole run). The summary section is written when the run ends
@@ -45,11 +47,14 @@ from airo_mission.telemetry.channels import (
 )
 from airo_mission.telemetry.rows import TelemetryRow
 
-__all__ = ["McapLog", "MCAP_FILE", "FLUSH_EVERY_ROWS", "write_mcap"]
+__all__ = ["McapLog", "MCAP_FILE", "FLUSH_EVERY_ROWS", "DRY_RUN_FLUSH_EVERY_ROWS", "write_mcap"]
 
 MCAP_FILE = "run.mcap"
 #: rows per chunk: 20 ticks = 1 s of telemetry at risk after a SIGKILL
 FLUSH_EVERY_ROWS = 20
+#: a dry-run's rows per chunk: at ~1000 simulated seconds a wall second, 400 rows are ~20 ms of wall time
+#: at risk; a chunk per simulated second would close ~1000 small chunks a second (a tenth of the run's CPU)
+DRY_RUN_FLUSH_EVERY_ROWS = 400
 #: never reached by a second of rows (~8 kB): chunks are closed by the row count
 _CHUNK_BYTES = 1 << 20
 
@@ -86,7 +91,7 @@ class McapLog:
     """An observer writing ``run.mcap`` in a run directory, never message by message on the tick.
 
     The tick only hands the row (or event) over: encoding a row as JSON
-    (~10 µs: the shortest repr of 13 floats), adding it to the chunk through
+    (~1 µs with telemetry.csv's formats), adding it to the chunk through
     the public ``Writer.add_message`` (~6 µs) and compressing the chunk cost
     more than the engine's own tick (bench/bench_engine.py). In real time
     (``threaded=True``) a writer thread does that work: the tick has a 50 ms
