@@ -76,7 +76,8 @@ def test_dry_run_imports_the_simulator_but_no_can_stack_plotting_or_scipy(tmp_pa
                            str(tmp_path / "run"), cwd=tmp_path)
     assert code == 0
     assert "mcap" in tops  # it did run and record: the probe sees what a command imports
-    assert not tops & {"can", "cantools", "matplotlib", "scipy", "starlette", "optuna", "dask", "jinja2"}
+    # nor rich: without a terminal (--quiet) there is no live view to draw
+    assert not tops & {"can", "cantools", "matplotlib", "scipy", "starlette", "optuna", "dask", "jinja2", "rich"}
 
 
 def test_help_lines_match_each_command_module() -> None:

@@ -20,8 +20,9 @@ from rich.console import Console
 
 from airo_mission.engine.session import Session
 from airo_mission.mission.loader import load_mission
-from airo_mission.operator.live_view import KEYS, LiveView, StatusLines
+from airo_mission.operator.live_view import KEYS, LiveView
 from airo_mission.operator.snapshot import Snapshot, status_line
+from airo_mission.operator.status_lines import StatusLines
 from airo_mission.telemetry.rows import COLUMNS
 
 ROOT = Path(__file__).resolve().parent.parent

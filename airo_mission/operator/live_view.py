@@ -17,7 +17,7 @@ import os
 import select
 import sys
 import time
-from typing import Any, TextIO
+from typing import Any
 
 from rich.console import Console, Group
 from rich.live import Live
@@ -29,9 +29,9 @@ from airo_mission.engine.clock import WallClock
 from airo_mission.errors import AiroMissionError
 from airo_mission.operator.control import KEYBOARD, ControlLock
 from airo_mission.operator.run_map import EventLog, RunMap
-from airo_mission.operator.snapshot import Snapshot, status_line
+from airo_mission.operator.snapshot import Snapshot
 
-__all__ = ["KEYS", "LiveView", "StatusLines", "REFRESH_S", "MIN_IDLE_S", "JOG_STEP_M"]
+__all__ = ["KEYS", "LiveView", "REFRESH_S", "MIN_IDLE_S", "JOG_STEP_M"]
 
 REFRESH_S = 0.25
 MIN_IDLE_S = 0.010
@@ -70,24 +70,6 @@ class _Paced:
             return False
         self.last = now
         return True
-
-
-class StatusLines:
-    """Without a terminal (or with ``--quiet``/``--json``): one status line per second on stderr."""
-
-    def __init__(self, session: Any, snapshot: Snapshot, out: TextIO | None = None, every_s: float = 1.0) -> None:
-        self.session, self.snapshot = session, snapshot
-        self.out = out or sys.stderr
-        self.every_s = every_s
-        self.last = 0.0
-
-    def idle(self, next_tick_s: float) -> None:
-        now = time.monotonic()
-        if now - self.last < self.every_s:
-            return
-        self.last = now
-        runner = self.session.runner
-        print(status_line(self.snapshot, runner.state, runner.clock.overruns), file=self.out, flush=True)
 
 
 class LiveView:

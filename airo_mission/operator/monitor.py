@@ -9,9 +9,9 @@ from contextlib import contextmanager
 from typing import Any
 
 from airo_mission.operator.control import control_for
-from airo_mission.operator.live_view import LiveView, StatusLines
 from airo_mission.operator.run_map import EventLog, RunMap, session_mark
 from airo_mission.operator.snapshot import Snapshot
+from airo_mission.operator.status_lines import StatusLines
 
 __all__ = ["monitor_for"]
 
@@ -31,6 +31,10 @@ def monitor_for(session: Any, *, live: bool) -> Iterator[Any]:
         run_map, event_log = RunMap(session.loaded, session_mark(session)), EventLog()
         session.subscribe(run_map)
         session.subscribe(event_log)
+        from airo_mission.operator.live_view import (
+            LiveView,  # rich: only with a terminal to draw on
+        )
+
         with LiveView(session, snapshot, run_map=run_map, event_log=event_log, control=control_for(session)) as view:
             yield view
     else:
