@@ -55,6 +55,8 @@ FLUSH_EVERY_ROWS = 20
 #: a dry-run's rows per chunk: at ~1000 simulated seconds a wall second, 400 rows are ~20 ms of wall time
 #: at risk; a chunk per simulated second would close ~1000 small chunks a second (a tenth of the run's CPU)
 DRY_RUN_FLUSH_EVERY_ROWS = 400
+#: a dry-run hands its rows to the writer this many at a time (~0.1 ms on one tick, never a chunk's worth)
+BLOCK_ROWS = 20
 #: never reached by a second of rows (~8 kB): chunks are closed by the row count
 _CHUNK_BYTES = 1 << 20
 
@@ -99,9 +101,9 @@ class McapLog:
     (``threaded=False``: dry-runs) has no deadline and no idle time for a
     thread to use, where a thread would only add hand-offs and hold the GIL
     in bursts: there the rows and events wait in a list and are written as
-    one block when a chunk's worth of rows has come (:data:`FLUSH_EVERY_ROWS`),
-    which leaves on disk exactly what writing each at once would have left
-    (a chunk reaches the OS only when it is closed). Order is kept (one
+    one block of :data:`BLOCK_ROWS` rows (a tick's cost stays ~0.1 ms), which
+    leaves on disk exactly what writing each at once would have left (a chunk
+    reaches the OS only when it is closed, every ``flush_every`` rows). Order is kept (one
     queue, one writer). The thread's queue is bounded, so a writer that
     falls behind slows the run rather than losing rows or growing without
     limit. A write error (disk full) is kept and raised on the tick thread at
@@ -144,7 +146,7 @@ class McapLog:
             return
         self._block.append((_ROW, row))
         self._block_rows += 1
-        if self._block_rows >= self.flush_every:
+        if self._block_rows >= BLOCK_ROWS:
             self._write_block()
 
     def event(self, record: dict[str, Any]) -> None:
