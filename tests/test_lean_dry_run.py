@@ -51,8 +51,23 @@ def test_a_dry_run_writes_checkpoints_and_summary_without_fsync(tmp_path: Path,
     run = tmp_path / "run"
     assert json.loads((run / CHECKPOINT_FILE).read_text(encoding="utf-8"))["reason"] == "step_completed"
     assert json.loads((run / SUMMARY_FILE).read_text(encoding="utf-8"))["result"] == "completed"
-    assert not [n for n in names if n.startswith((CHECKPOINT_FILE, SUMMARY_FILE))], names
-    assert not list(run.glob("*.tmp"))
+    assert names == []  # nor its observations (observations.csv/.json), atomic by rename alone
+    assert (run / "observations.csv").is_file() and (run / "observations.json").is_file()
+    assert not list(run.glob("*.tmp")) and not list(run.glob(".*.tmp"))
+
+
+def test_the_dry_run_command_fsyncs_nothing_and_still_writes_the_report_files(tmp_path: Path,
+                                                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """The command adds pipe.yaml and job.json to the run directory: atomically, without an fsync."""
+    from airo_mission import cli
+
+    names = _fsynced_names(monkeypatch)
+    code = cli.main(["dry-run", str(REPO / "missions" / "course-D.yaml"), "--quiet", "--operator", "ann",
+                     "--out", str(tmp_path / "run")])
+    assert code == 0
+    assert (tmp_path / "run" / "pipe.yaml").is_file()
+    assert json.loads((tmp_path / "run" / "job.json").read_text(encoding="utf-8")) == {"operator": "ann"}
+    assert names == []
 
 
 def test_a_real_time_session_fsyncs_checkpoints_and_summary(tmp_path: Path,
@@ -73,3 +88,5 @@ def test_a_real_time_session_fsyncs_checkpoints_and_summary(tmp_path: Path,
     names.clear()
     session._close(runner)
     assert SUMMARY_FILE + ".tmp" in names
+    assert {n.split(".tmp")[0].lstrip(".").rsplit(".", 1)[0] for n in names if n.startswith(".observations")} \
+        == {"observations.csv", "observations.json"}  # write_atomic's temporary names: .NAME.XXXX.tmp

@@ -191,7 +191,9 @@ def run_mission_command(
         )
         result = _run_session(args, session, stop, outputs)
         if result.run_dir is not None:
-            record_job(result.run_dir, loaded.pipe, operator)
+            # as the run's own records: a simulated run's are atomic by rename, a real-time one's also fsynced
+            durable = session.recorder.durable if session.recorder is not None else True
+            record_job(result.run_dir, loaded.pipe, operator, durable=durable)
     except OSError as exc:
         if exc.filename is None and not isinstance(exc, BrokenPipeError) and claim is not None:
             raise ConfigError(f"cannot write the run directory {claim.path}: {exc.strerror or exc}") from None

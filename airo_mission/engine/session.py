@@ -329,7 +329,7 @@ class Session:
             return None
         try:
             rows = observation_rows(self.loaded, [*self.earlier_events, *self.recorder.events])
-            save_observations(self.run_dir, self.loaded.mission.name, rows)
+            save_observations(self.run_dir, self.loaded.mission.name, rows, durable=self.recorder.durable)
         except (AiroMissionError, OSError) as exc:
             return f"observations not written: {exc}"
         return None

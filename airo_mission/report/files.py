@@ -52,8 +52,13 @@ def _file_mode() -> int:
     return 0o666 & ~mask
 
 
-def write_atomic(path: Path, data: bytes | str) -> Path:
-    """Write ``data`` to ``path`` via a temporary file and a rename; ConfigError on any OS error."""
+def write_atomic(path: Path, data: bytes | str, *, durable: bool = True) -> Path:
+    """Write ``data`` to ``path`` via a temporary file and a rename; ConfigError on any OS error.
+
+    The rename makes the write atomic (a reader sees the old file or the new, never half); ``durable``
+    adds an fsync before it, so the new file also survives a power cut. A simulated run's records pass
+    ``durable=False``, as its recorder and checkpoints do (~6 ms an fsync here, three at a dry-run's end).
+    """
     path = Path(path)
     raw = data.encode("utf-8") if isinstance(data, str) else data
     try:
@@ -69,7 +74,8 @@ def write_atomic(path: Path, data: bytes | str) -> Path:
         with os.fdopen(fd, "wb") as f:
             f.write(raw)
             f.flush()
-            os.fsync(f.fileno())
+            if durable:
+                os.fsync(f.fileno())
         os.chmod(tmp, _file_mode())  # mkstemp makes 0600; an output file is as readable as any other
         os.replace(tmp, path)
     except OSError as exc:

@@ -53,23 +53,25 @@ def _carried_job(run_dir: Path) -> str | None:
     return parts[-1].read_text(encoding="utf-8") if parts else None
 
 
-def record_job(run_dir: Path, pipe: PipeNetwork | None, operator: str | None) -> None:
+def record_job(run_dir: Path, pipe: PipeNetwork | None, operator: str | None, *, durable: bool = True) -> None:
     """Write ``pipe.yaml`` (when the mission has a pipe) and ``job.json`` (operator given or carried over).
+
+    ``durable=False`` (a simulated run): atomic by rename, without an fsync (see ``write_atomic``).
 
     Never fails the run that was just recorded: an OS error is printed as a warning.
     """
     try:
-        _record(Path(run_dir), pipe, operator)
+        _record(Path(run_dir), pipe, operator, durable)
     except (ConfigError, OSError) as exc:
         print(f"airo-mission: warning: {run_dir}: report files not written ({exc})", file=sys.stderr)
 
 
-def _record(run_dir: Path, pipe: PipeNetwork | None, operator: str | None) -> None:
+def _record(run_dir: Path, pipe: PipeNetwork | None, operator: str | None, durable: bool) -> None:
     if pipe is not None:
-        write_atomic(run_dir / PIPE_FILE, pipe_yaml(pipe))
+        write_atomic(run_dir / PIPE_FILE, pipe_yaml(pipe), durable=durable)
     if operator:
-        write_atomic(run_dir / JOB_FILE, json.dumps({"operator": operator}, ensure_ascii=False) + "\n")
+        write_atomic(run_dir / JOB_FILE, json.dumps({"operator": operator}, ensure_ascii=False) + "\n", durable=durable)
     elif not (run_dir / JOB_FILE).exists():
         carried = _carried_job(run_dir)
         if carried is not None:
-            write_atomic(run_dir / JOB_FILE, carried)
+            write_atomic(run_dir / JOB_FILE, carried, durable=durable)

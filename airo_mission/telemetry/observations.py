@@ -400,7 +400,7 @@ def rows_to_json(mission_name: str, rows: Sequence[Observation]) -> str:
     return json.dumps(data, indent=1, allow_nan=False) + "\n"
 
 
-def save_observations(run_dir: Path, mission_name: str, rows: Sequence[Observation]) -> None:
+def save_observations(run_dir: Path, mission_name: str, rows: Sequence[Observation], *, durable: bool = True) -> None:
     """Write ``rows`` as ``observations.csv`` and ``observations.json`` into ``run_dir`` (each atomically).
 
     For the engine at the end of a run: ``save_observations(run_dir, name,
@@ -408,5 +408,5 @@ def save_observations(run_dir: Path, mission_name: str, rows: Sequence[Observati
     """
     from airo_mission.report.files import write_atomic  # the one atomic writer (lazily: no cycle)
 
-    write_atomic(Path(run_dir) / OBSERVATIONS_CSV, rows_to_csv(rows))
-    write_atomic(Path(run_dir) / OBSERVATIONS_JSON, rows_to_json(mission_name, rows))
+    write_atomic(Path(run_dir) / OBSERVATIONS_CSV, rows_to_csv(rows), durable=durable)
+    write_atomic(Path(run_dir) / OBSERVATIONS_JSON, rows_to_json(mission_name, rows), durable=durable)
