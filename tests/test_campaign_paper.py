@@ -113,7 +113,8 @@ def test_comparison_from_real_first_attempts() -> None:
 
 def test_first_attempt_mode_reads_the_ground_truth() -> None:
     summary = {"steps": [{"kind": "tbranch", "attempts": 2, "result": "completed"}]}
-    events = [{"event": "detector_armed", "t_s": 1.0}, {"event": "detector_armed", "t_s": 9.0}]
+    events = [{"event": "detector_armed", "t_s": 1.0, "step": 1, "attempt": 1},
+              {"event": "detector_armed", "t_s": 9.0, "step": 1, "attempt": 2}]
     late = {"traverses": [{"t_s": 3.0, "passed": False, "reason": "late"}, {"t_s": 10.0, "passed": True}]}
     assert first_attempt_mode(summary, events, late) == "late"
     missed = {"traverses": [{"t_s": 10.0, "passed": True}], "contact_losses": [{"t_s": 2.5}]}

@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from airo_mission.engine.view import fold
+from airo_mission.engine.view_records import Attempt
 from airo_mission.mission.loader import LoadedMission, load_mission
 
 __all__ = [
@@ -59,16 +61,19 @@ def default_missions() -> list[str]:
     return [str(repo / "missions" / f"course-{c}.yaml") for c in COURSES]
 
 
-def _first_window(events: Sequence[Mapping[str, Any]]) -> tuple[float, float]:
-    """(start, end) of the first attempt of the first T-branch step: its arming to the next arming."""
-    armed = sorted(float(e["t_s"]) for e in events if e.get("event") == "detector_armed")
+def _first_window(attempts: Sequence[Attempt]) -> tuple[float, float]:
+    """(start, end) of the first attempt of the first T-branch step: its arming to the next arming.
+
+    ``attempts``: the run's one fold's (RunView, engine/view.py), as the campaign's other records read them.
+    """
+    armed = sorted(a.armed_t_s for a in attempts if a.armed_t_s is not None)
     if not armed:
         return (0.0, float("inf"))
     return (armed[0], armed[1] if len(armed) > 1 else float("inf"))
 
 
 def first_attempt_mode(
-    summary: Mapping[str, Any], events: Sequence[Mapping[str, Any]], ground_truth: Mapping[str, Any]
+    summary: Mapping[str, Any], events: Sequence[dict[str, Any]], ground_truth: Mapping[str, Any]
 ) -> str:
     """One of :data:`FIRST_ATTEMPT_MODES` for the run's first T-branch attempt."""
     step = next((s for s in summary.get("steps", []) if s.get("kind") == "tbranch"), None)
@@ -76,7 +81,7 @@ def first_attempt_mode(
         return "other"
     if step.get("result") == "completed" and int(step.get("attempts") or 0) == 1:
         return "passed"
-    t0, t1 = _first_window(events)
+    t0, t1 = _first_window(fold(events).attempts)
     traverses = _within(ground_truth.get("traverses"), t0, t1)
     if traverses:
         reason = str(traverses[0].get("reason"))

@@ -34,6 +34,7 @@ from airo_mission.engine.clock import WallClock
 from airo_mission.engine.operator_script import load_operator_script
 from airo_mission.engine.session import RunResult, Session
 from airo_mission.engine.signals import StopRequest, stop_on_signals
+from airo_mission.engine.view import fold
 from airo_mission.errors import ConfigError, MissionFileError
 from airo_mission.exit_codes import ExitCode
 from airo_mission.mission.loader import LoadedMission
@@ -119,10 +120,7 @@ def print_result(result: RunResult, as_json: bool) -> None:
     else:
         out = sys.stdout
     print(f"{printable(s['mission'])}: {s['result']} ({printable(s['reason'])})", file=out)
-    failed: dict[int, list[dict[str, Any]]] = {}
-    for event in result.events or ():
-        if event.get("event") == "retry" and isinstance(event.get("step"), int):
-            failed.setdefault(event["step"], []).append(event)
+    retries = fold(result.events or ()).retries  # the run's one fold (engine/view.py)
     for step in s["steps"]:
         extra = f", {len(step['detections'])} detection(s)" if step["detections"] else ""
         print(
@@ -131,8 +129,8 @@ def print_result(result: RunResult, as_json: bool) -> None:
             + (f" - {printable(step['reason'])}" if step["result"] != "completed" else ""),
             file=out,
         )
-        for retry in failed.get(step["index"], []):
-            print(f"    attempt {retry.get('failed_attempt')} failed: {printable(retry.get('reason'))}", file=out)
+        for retry in (r for r in retries if r.step == step["index"]):
+            print(f"    attempt {retry.failed_attempt} failed: {printable(retry.reason)}", file=out)
     for resume in s.get("resumes") or ():
         print(
             f"  resumed from checkpoint {resume.get('checkpoint')} at step {resume.get('step')}, "

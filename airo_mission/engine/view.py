@@ -35,7 +35,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from airo_mission.engine.reducer import SummaryReducer
-from airo_mission.engine.view_records import Attempt, Record, TimelineFold, num
+from airo_mission.engine.view_records import Attempt, Record, Retry, TimelineFold, num
 
 __all__ = ["RunView", "fold", "Incident", "Note", "Inspection", "FAULT_EVENTS", "STOP_EVENTS", "describe",
            "split_state"]
@@ -156,6 +156,11 @@ class RunView(SummaryReducer):
     def timeline(self) -> list[Record]:
         """Every record the observations show, in event order (empty in a live view)."""
         return self.records.timeline if self.records is not None else []
+
+    @property
+    def retries(self) -> list[Retry]:
+        """Every retry of an attempt, in order (empty in a live view)."""
+        return self.records.retries if self.records is not None else []
 
     def step_attempts(self, step: int) -> list[Attempt]:
         """The attempts of one step, in order."""

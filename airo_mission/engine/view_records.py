@@ -57,8 +57,14 @@ class Attempt:
     attempt: int
     t_s: float
     distance_m: float
-    #: when the step's detector was armed for this attempt [s] (a T-branch's approach), None if never
+    #: when and where the step's detector was armed for this attempt [s], [m] (a T-branch's approach),
+    #: None if never; the detector's name and its parameters for the attempt, in their own units
     armed_t_s: float | None = None
+    armed_m: float | None = None
+    detector: str = ""
+    params: dict[str, Any] = field(default_factory=dict)
+    #: (t_s, distance_m) of each ``detection`` event of the attempt
+    detections: list[tuple[float, float]] = field(default_factory=list)
     ended_t_s: float | None = None
     ended_m: float | None = None
     #: True: the attempt did what it was for; False: it failed; None: it has not ended (a killed run)
@@ -218,6 +224,8 @@ class TimelineFold:
 
     attempts: list[Attempt] = field(default_factory=list)
     timeline: list[Record] = field(default_factory=list)
+    #: every ``retry`` event, in order (also on the failure it retries)
+    retries: list[Retry] = field(default_factory=list)
     #: step -> the attempt its detector was armed for last (the attempt a failure without one belongs to)
     armed: dict[int, int] = field(default_factory=dict)
     #: step -> (t_s, distance_m) of its current attempt's trigger
@@ -259,12 +267,17 @@ class TimelineFold:
         self.armed[step] = int(e.get("attempt") or 1)
         rec = self.attempt(step, self.armed[step], t, d)
         if rec.armed_t_s is None:
-            rec.armed_t_s = t
+            params = e.get("params")
+            rec.armed_t_s, rec.armed_m = t, d
+            rec.detector, rec.params = str(e.get("detector", "detector")), params if isinstance(params, dict) else {}
 
     def detected(self, e: dict[str, Any], t: float, d: float) -> None:
         step = integer(e.get("step"))
         if step is not None:
             self.trigger[step] = (t, d)
+            attempt = integer(e.get("attempt"))
+            self.attempt(step, attempt if attempt is not None else self.armed.get(step, 1), t, d).detections.append(
+                (t, d))
 
     def phase_ended(self, e: dict[str, Any], t: float, d: float) -> None:
         """A tee passed straight has no detection event: its trigger is the approach's end (past the edge)."""
@@ -293,6 +306,7 @@ class TimelineFold:
         failed = int(e.get("failed_attempt") or 0)
         retry = Retry(t, d, step, failed, integer(e.get("next_attempt")), num(e.get("backoff_m")),
                       str(e.get("reason", "")))
+        self.retries.append(retry)
         rec = self._failure_at.get((step, failed))
         if rec is None:  # a retry without its failure event (an operator's retry, say)
             rec = Failure(t, d, "", step, failed, retry.reason, None, operator=self._pending.pop(step, ""),

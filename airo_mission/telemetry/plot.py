@@ -16,6 +16,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from airo_mission.engine.view import RunView, fold
+from airo_mission.engine.view_records import Attempt
 from airo_mission.errors import ConfigError
 from airo_mission.telemetry.record import read_run_events
 from airo_mission.telemetry.record import read_telemetry as read_record_telemetry
@@ -64,42 +66,46 @@ def _short(state: str) -> str:
     return state
 
 
-def _threshold_lines(ax: Any, armed: list[dict[str, Any]], key: str, x_end: float, color: str, label: str,
+def _armed_x(a: Attempt, xkey: str) -> float | None:
+    """Where (``t_s``) or when (``distance_m``) an attempt's detector was armed; None if it was not."""
+    x = a.armed_t_s if xkey == "t_s" else a.armed_m
+    return x if x is not None and math.isfinite(x) else None
+
+
+def _threshold_lines(ax: Any, armed: list[Attempt], key: str, x_end: float, color: str, label: str,
                      xkey: str) -> bool:
     """Each armed attempt's threshold ``key`` from its arming to the next one; False if none has it."""
-    with_key = [e for e in armed if (e.get("params") or {}).get(key) is not None]
-    for i, e in enumerate(with_key):
-        end = with_key[i + 1][xkey] if i + 1 < len(with_key) else x_end
-        ax.hlines(e["params"][key], e[xkey], end, colors=color, linestyles=":", label=label if i == 0 else None)
+    with_key = [a for a in armed if a.params.get(key) is not None]
+    for i, a in enumerate(with_key):
+        end = _armed_x(with_key[i + 1], xkey) if i + 1 < len(with_key) else x_end
+        ax.hlines(a.params[key], _armed_x(a, xkey), end, colors=color, linestyles=":", label=label if i == 0 else None)
     return bool(with_key)
 
 
-def _sigma_statistic(ax: Any, x: list[float], cols: dict[str, list[Any]], armed: list[dict[str, Any]],
-                     xkey: str) -> None:
+def _sigma_statistic(ax: Any, x: list[float], cols: dict[str, list[Any]], armed: list[Attempt], xkey: str) -> None:
     """A σ-scaled detector's statistic and threshold on a second axis (its units are not degrees)."""
-    if "detector_statistic" not in cols or not any("threshold_sigma" in (e.get("params") or {}) for e in armed):
+    if "detector_statistic" not in cols or not any("threshold_sigma" in a.params for a in armed):
         return
     twin = ax.twinx()
     twin.plot(x, cols["detector_statistic"], color="tab:green", lw=0.9, label="statistic")
     _threshold_lines(twin, armed, "threshold_sigma", max(x), "tab:green", "threshold [σ]", xkey)
-    detector = next(e.get("detector", "detector") for e in armed if "threshold_sigma" in (e.get("params") or {}))
+    detector = next(a.detector for a in armed if "threshold_sigma" in a.params)
     twin.set_ylabel(f"{detector} statistic [σ]")
     twin.legend(loc="upper right", fontsize=8)
 
 
-def _failed_attempts(events: list[dict[str, Any]], xkey: str) -> list[tuple[float, float, str]]:
-    """(x of arming, x of failure, label) of every failed attempt, from the events."""
+def _failed_attempts(view: RunView, events: list[dict[str, Any]], xkey: str) -> list[tuple[float, float, str]]:
+    """(x of arming, x of failure, label) of every failed attempt: the observations' rows of the run's fold."""
     from airo_mission.telemetry.observations import observation_rows
 
-    armed = {(e.get("step"), e.get("attempt")): e for e in events if e.get("event") == "detector_armed"}
+    armed: dict[tuple[int | None, int | None], float] = {
+        (a.step, a.attempt): x for a in view.attempts if (x := _armed_x(a, xkey)) is not None}
     out = []
-    for row in observation_rows(None, events):
+    for row in observation_rows(None, events, view=view):
         if row.kind != "failed attempt":
             continue
-        start = armed.get((row.step, row.attempt))
         x_fail = row.t_s if xkey == "t_s" else row.distance_m
-        x0 = float(start[xkey]) if start is not None else x_fail
-        out.append((x0, x_fail, f"attempt {row.attempt}: {row.cause}"))
+        out.append((armed.get((row.step, row.attempt), x_fail), x_fail, f"attempt {row.attempt}: {row.cause}"))
     return out
 
 
@@ -196,23 +202,21 @@ def _torques_panel(ax: Any, x: list[float], cols: dict[str, Any]) -> None:
     ax.legend(loc="upper right", fontsize=8)
 
 
-def _delta_psi2_panel(ax: Any, x: list[float], cols: dict[str, Any], events: list[dict[str, Any]],
-                      evkey: str) -> None:
+def _delta_psi2_panel(ax: Any, x: list[float], cols: dict[str, Any], view: RunView, evkey: str) -> None:
     """Third panel (as Fig. 13): Δψ2 against each attempt's threshold, detections as vertical lines."""
     ax.plot(x, cols["delta_psi2_deg"], label="Δψ2", lw=1)
-    armed = [e for e in events if e.get("event") == "detector_armed"]
+    armed = [a for a in view.attempts if _armed_x(a, evkey) is not None]
     _threshold_lines(ax, armed, "threshold_deg", max(x), "r", "threshold", evkey)
-    for e in events:
-        if e.get("event") == "detection":
-            ax.axvline(e[evkey], color="k", lw=0.8, alpha=0.6)
+    for t_s, distance_m in (hit for a in view.attempts for hit in a.detections):
+        ax.axvline(t_s if evkey == "t_s" else distance_m, color="k", lw=0.8, alpha=0.6)
     ax.set_ylabel("Δψ2 [deg]")
     ax.legend(loc="upper left", fontsize=8)
     _sigma_statistic(ax, x, cols, armed, evkey)
 
 
-def _shade_failed_attempts(axes: Any, events: list[dict[str, Any]], evkey: str) -> None:
+def _shade_failed_attempts(axes: Any, view: RunView, events: list[dict[str, Any]], evkey: str) -> None:
     """Shade each failed attempt from its arming to its failure on the three curve panels and name its cause."""
-    for i, (x0, x1, label) in enumerate(_failed_attempts(events, evkey)):
+    for i, (x0, x1, label) in enumerate(_failed_attempts(view, events, evkey)):
         for a in axes[:3]:
             a.axvspan(min(x0, x1), max(x0, x1) or x1, color="tab:red", alpha=0.10, lw=0)
             a.axvline(x1, color="tab:red", lw=1.0, ls="--")
@@ -242,8 +246,9 @@ def plot_figure(run_dir: Path, x_axis: str = "time") -> Any:
     fig, axes = plt.subplots(4, 1, figsize=(10, 9.5), sharex=True, height_ratios=[3, 3, 3, 1.8])
     _angles_panel(axes[0], x, cols, title)
     _torques_panel(axes[1], x, cols)
-    _delta_psi2_panel(axes[2], x, cols, events, evkey)
-    _shade_failed_attempts(axes, events, evkey)
+    view = fold(events)  # the run's one fold (engine/view.py): thresholds, detections, failed attempts
+    _delta_psi2_panel(axes[2], x, cols, view, evkey)
+    _shade_failed_attempts(axes, view, events, evkey)
     _states_panel(axes[3], x, t, cols["state"])
     axes[3].set_xlabel(xlabel)
     axes[3].set_ylabel("state")
