@@ -39,8 +39,8 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from airo_mission.mission.loader import load_pipe
+    from airo_mission.output_files import check_output, write_atomic
     from airo_mission.report.builder import build_report
-    from airo_mission.report.files import check_output, write_atomic
     from airo_mission.telemetry.record import open_run
 
     open_run(args.run_dir, what="report")  # a run still writing it: exit 2, nothing written

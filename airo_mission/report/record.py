@@ -21,7 +21,7 @@ import yaml
 from airo_mission.errors import ConfigError
 from airo_mission.escaping import terminal
 from airo_mission.mission.pipe import PipeNetwork
-from airo_mission.report.files import write_atomic
+from airo_mission.output_files import write_atomic
 from airo_mission.report.inputs import JOB_FILE, PIPE_FILE
 
 __all__ = ["record_job", "pipe_yaml", "check_operator", "MAX_OPERATOR_CHARS"]

@@ -103,7 +103,7 @@ def row_message(row: TelemetryRow) -> dict[str, Any]:
 #: CSV), at a sixth of the cost of the shortest ``repr`` of every float that ``json`` writes. String
 #: columns (``%s`` in the CSV) become JSON strings; NaN/inf become null after formatting.
 _SPECS = ROW_FORMAT.rstrip("\n").split(",")
-_STRING_COLUMNS = tuple(i for i, spec in enumerate(_SPECS) if spec == "%s")
+_STRING_INDEXES = tuple(i for i, spec in enumerate(_SPECS) if spec == "%s")
 _ROW_JSON = "{" + ",".join(f'"{c}":{spec}' for c, spec in zip(COLUMNS, _SPECS, strict=True)) + "}"
 
 
@@ -125,7 +125,7 @@ def _json_string(value: str) -> str:
 def row_json(row: TelemetryRow) -> bytes:
     """The ``/telemetry`` message of a row as telemetry.csv writes it (once per tick, no dict built)."""
     values = list(row)
-    for i in _STRING_COLUMNS:
+    for i in _STRING_INDEXES:
         values[i] = _json_string(str(values[i]))
     text = _ROW_JSON % tuple(values)
     if "nan" in text or "inf" in text:

@@ -351,7 +351,7 @@ def save_observations(run_dir: Path, mission_name: str, rows: Sequence[Observati
     For the engine at the end of a run: ``save_observations(run_dir, name,
     observation_rows(loaded, events))``. ConfigError (one line) on an OS error.
     """
-    from airo_mission.report.files import write_atomic  # the one atomic writer (lazily: no cycle)
+    from airo_mission.output_files import write_atomic  # the one atomic writer
 
     write_atomic(Path(run_dir) / OBSERVATIONS_CSV, rows_to_csv(rows), durable=durable)
     write_atomic(Path(run_dir) / OBSERVATIONS_JSON, rows_to_json(mission_name, rows), durable=durable)

@@ -270,7 +270,7 @@ def plot_run(run_dir: Path, output: Path | None = None, x_axis: str = "time") ->
     ``output`` must be a ``.png`` file name (or a device such as ``/dev/null``);
     a directory or another extension is refused before plotting.
     """
-    from airo_mission.report.files import check_output, write_atomic
+    from airo_mission.output_files import check_output, write_atomic
 
     out = check_output(Path(output), (".png",)) if output is not None else Path(run_dir) / "plot.png"
     return write_atomic(out, plot_png(run_dir, x_axis))
