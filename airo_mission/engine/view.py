@@ -53,6 +53,10 @@ def _num(v: Any) -> float:
     return float(v) if isinstance(v, int | float) and not isinstance(v, bool) else math.nan
 
 
+def _number(v: Any) -> float | None:
+    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) else None
+
+
 def describe(e: dict[str, Any]) -> str:
     """The one text of a fault or a stop: ``fault: over_torque 5.36 Nm``, ``interrupted: sigint: ...``."""
     name = str(e.get("event", ""))
@@ -135,6 +139,15 @@ class RunView(SummaryReducer):
         self.end_reason = ""
         self.current: dict[str, Any] = {"t_s": None, "distance_m": None, "state": "idle", "step": None,
                                         "kind": None, "phase": None, "attempt": 0, "held": False, "result": None}
+        #: where the run is on its pipe (operator/run_map.py renders it): the entry odometry the run
+        #: recorded (None until ``mission_started``/``resumed`` says it), the step entered last and the
+        #: odometry there, the inspect stop under way (with the hold time inside it) and the hold's start
+        self.entry_m: float | None = None
+        self.entered_step: int | None = None
+        self.step_start_m: float | None = None
+        self.inspecting: Inspection | None = None
+        self.inspect_held_s = 0.0
+        self.held_since_s: float | None = None
         #: the attempts and the timeline (engine/view_records.py); None in a live view
         self.records: TimelineFold | None = None if live else TimelineFold()
 
@@ -217,12 +230,30 @@ class RunView(SummaryReducer):
         if isinstance(e.get("attempt"), int):
             self._state(e, attempt=e["attempt"])
 
+    def _v_step_entered(self, e: dict[str, Any]) -> None:
+        self.entered_step = e.get("step") if isinstance(e.get("step"), int) else None
+        self.step_start_m = _number(e.get("distance_m"))  # (an inspect stop's event comes just before)
+        self._v_attempt(e)
+
+    def _v_step_ended(self, e: dict[str, Any]) -> None:
+        self.inspecting = None
+
+    def _v_entry(self, e: dict[str, Any]) -> None:
+        """``mission_started`` / ``resumed``: the entry odometry, chainage 0 of the pipe."""
+        value = e.get("entry_odometry_m")
+        if isinstance(value, int | float):
+            self.entry_m = float(value)
+
     def _v_hold_started(self, e: dict[str, Any]) -> None:
         self.hold_reason = str(e.get("reason", ""))
+        self.held_since_s = _number(e.get("t_s"))
         self._state(e, held=True)
 
     def _v_hold_ended(self, e: dict[str, Any]) -> None:
         self.hold_reason = ""
+        if self.inspecting is not None:
+            self.inspect_held_s += _number(e.get("held_s")) or 0.0
+        self.held_since_s = None
         self._state(e, held=False)
 
     def _v_detector_armed(self, e: dict[str, Any]) -> None:
@@ -254,6 +285,7 @@ class RunView(SummaryReducer):
         self.inspections.append(Inspection(_num(e.get("t_s")), _num(e.get("distance_m")), str(e.get("label", "")),
                                            _num(e.get("dwell_s")), str(e.get("code") or ""),
                                            str(e.get("note") or "")))
+        self.inspecting, self.inspect_held_s = self.inspections[-1], 0.0
         if self.records is not None:
             self.records.timeline.append(self.inspections[-1])
 
@@ -272,7 +304,10 @@ class RunView(SummaryReducer):
 _VIEW_HANDLERS = {
     "run_started": RunView._v_run_started,
     "transition": RunView._v_transition,
-    "step_entered": RunView._v_attempt,
+    "mission_started": RunView._v_entry,
+    "resumed": RunView._v_entry,
+    "step_entered": RunView._v_step_entered,
+    "step_ended": RunView._v_step_ended,
     "attempt_started": RunView._v_attempt,
     "hold_started": RunView._v_hold_started,
     "hold_ended": RunView._v_hold_ended,

@@ -28,8 +28,8 @@ def monitor_for(session: Any, *, live: bool) -> Iterator[Any]:
     snapshot = Snapshot(session.loaded.mission.name, list(session.plan.kinds))
     session.subscribe(snapshot)
     if live and sys.stdin.isatty() and sys.stderr.isatty():
-        run_map, event_log = RunMap(session.loaded, session_mark(session)), EventLog()
-        session.subscribe(run_map)
+        run_map = RunMap(session.loaded, session_mark(session), view=snapshot.view)  # the snapshot's fold
+        event_log = EventLog()
         session.subscribe(event_log)
         from airo_mission.operator.live_view import (
             LiveView,  # rich: only with a terminal to draw on

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from airo_mission.engine.view import RunView
 from airo_mission.mission.feasibility import Feature, pipe_features
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.mission.model import step_kind, step_params
@@ -92,41 +93,44 @@ def _feature_name(f: Feature) -> str:
 
 
 class RunMap:
-    """Events in; :meth:`view` of the newest row out (chainage, next feature, end of step, inspect stop)."""
+    """The run's fold in; :meth:`view` of the newest row out (chainage, next feature, end of step, inspect stop).
 
-    def __init__(self, loaded: LoadedMission, backend_mark: str = "") -> None:
+    What it knows of the run (the entry odometry, the step and where it began,
+    the inspect stop and its holds) is the run's one fold (RunView,
+    engine/view.py): ``view`` shares a view another observer feeds (the
+    console's, the terminal snapshot's); without one, :meth:`event` feeds its own.
+    """
+
+    def __init__(self, loaded: LoadedMission, backend_mark: str = "", view: RunView | None = None) -> None:
         self.backend_mark = backend_mark
         self.features = pipe_features(loaded.pipe) if loaded.pipe is not None else []
         self.datum_m, self.datum_text = datum_offset_m(loaded.pipe)
         self.steps = [(step_kind(s), step_params(s)) for s in loaded.mission.steps]
-        self.entry_odometry_m: float | None = None
-        self.step: int | None = None
-        self.step_start_m: float | None = None  # odometry where the current step began
-        self.inspect: dict[str, Any] | None = None
-        self.held_since_s: float | None = None
+        self._feeds = view is None
+        self.run = view if view is not None else RunView([k for k, _ in self.steps], live=True)
 
     # ------------------------------------------------------------- events
     def event(self, e: dict[str, Any]) -> None:
-        name = e.get("event")
-        if name in ("mission_started", "resumed"):
-            value = e.get("entry_odometry_m")
-            if isinstance(value, int | float):
-                self.entry_odometry_m = float(value)
-        elif name == "step_entered":
-            self.step = e.get("step") if isinstance(e.get("step"), int) else None
-            self.step_start_m = _num(e.get("distance_m"))  # (an inspect stop's event comes just before)
-        elif name == "inspection_started":
-            self.inspect = {"label": printable(str(e.get("label", ""))), "code": printable(str(e.get("code") or "")),
-                            "note": printable(str(e.get("note") or "")), "dwell_s": _num(e.get("dwell_s")) or 0.0,
-                            "start_s": _num(e.get("t_s")) or 0.0, "held_s": 0.0}
-        elif name == "hold_started":
-            self.held_since_s = _num(e.get("t_s"))
-        elif name == "hold_ended":
-            if self.inspect is not None:
-                self.inspect["held_s"] += _num(e.get("held_s")) or 0.0
-            self.held_since_s = None
-        elif name == "step_ended":
-            self.inspect = None
+        """Feed the fold (a no-op when it is shared: its owner feeds it)."""
+        if self._feeds:
+            self.run.event(e)
+
+    @property
+    def entry_odometry_m(self) -> float | None:
+        return self.run.entry_m
+
+    @property
+    def step(self) -> int | None:
+        return self.run.entered_step
+
+    @property
+    def step_start_m(self) -> float | None:
+        """The odometry where the current step began."""
+        return self.run.step_start_m
+
+    @property
+    def held_since_s(self) -> float | None:
+        return self.run.held_since_s
 
     # ------------------------------------------------------------- the view
     def chainage_m(self, odometry_m: float) -> float | None:
@@ -178,12 +182,15 @@ class RunMap:
         return {"distance_m": None, "chainage_m": None, "text": f"{kind}: ends when the engine says so"}
 
     def _inspect(self, row: Any) -> dict[str, Any] | None:
-        if self.inspect is None or row is None:
+        """The inspect stop under way: label, code, note and the dwell left (holds do not count)."""
+        i = self.run.inspecting
+        if i is None or row is None:
             return None
-        i = self.inspect
+        dwell_s = i.dwell_s if math.isfinite(i.dwell_s) else 0.0
+        start_s = i.t_s if math.isfinite(i.t_s) else 0.0
         now = self.held_since_s if self.held_since_s is not None else float(row.t_s)
-        left = max(0.0, i["dwell_s"] - (now - i["start_s"] - i["held_s"]))
-        return {"label": i["label"], "code": i["code"], "note": i["note"], "dwell_s": i["dwell_s"],
+        left = max(0.0, dwell_s - (now - start_s - self.run.inspect_held_s))
+        return {"label": printable(i.label), "code": printable(i.code), "note": printable(i.note), "dwell_s": dwell_s,
                 "remaining_s": left, "held": self.held_since_s is not None}
 
 

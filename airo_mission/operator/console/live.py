@@ -51,7 +51,7 @@ class LiveSource:
         self.session = session
         self.fold = ConsoleFold(session.loaded.mission.name, list(session.plan.kinds))
         #: the pipe map (chainage, next feature, end of step, inspect stop) and the backend mark
-        self.run_map = RunMap(session.loaded, session_mark(session))
+        self.run_map = RunMap(session.loaded, session_mark(session), view=self.fold.view)  # one fold, shared
         #: one commander at a time, shared with the terminal (operator/control.py)
         self.control: ControlLock = control_for(session)
         self._graph = graph_doc(session.plan.spec, list(session.plan.kinds), session.loaded.mission.name)
@@ -88,8 +88,7 @@ class LiveSource:
         row = self.fold.row
         if record.get("event") == "transition" and row is not None and row is not self._published:
             self._publish_row(row)  # the last row of a state (a detection's peak) is never thinned away
-        self.fold.event(record)
-        self.run_map.event(record)
+        self.fold.event(record)  # the run map reads the same view
         if record.get("event") == "run_ended":
             self.ended = True
             self._availability = dict.fromkeys(COMMAND_NAMES, "the run has ended")
