@@ -175,6 +175,11 @@ class RunView(SummaryReducer):
         """Every retry of an attempt, in order (empty in a live view)."""
         return self.records.retries if self.records is not None else []
 
+    @property
+    def transitions(self) -> list[tuple[str, str, str]]:
+        """(from, trigger, to) of every transition, in order (empty in a live view)."""
+        return self.records.transitions if self.records is not None else []
+
     def step_attempts(self, step: int) -> list[Attempt]:
         """The attempts of one step, in order."""
         return [a for a in self.attempts if a.step == step]

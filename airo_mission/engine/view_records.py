@@ -226,6 +226,8 @@ class TimelineFold:
     timeline: list[Record] = field(default_factory=list)
     #: every ``retry`` event, in order (also on the failure it retries)
     retries: list[Retry] = field(default_factory=list)
+    #: (from, trigger, to) of every transition, in order (the state graph of a recorded run)
+    transitions: list[tuple[str, str, str]] = field(default_factory=list)
     #: step -> the attempt its detector was armed for last (the attempt a failure without one belongs to)
     armed: dict[int, int] = field(default_factory=dict)
     #: step -> (t_s, distance_m) of its current attempt's trigger
@@ -341,6 +343,7 @@ class TimelineFold:
     # ------------------------------------------------------------- the rest of the timeline
     def transition(self, e: dict[str, Any], t: float, d: float, step: int | None) -> None:
         """A terminal state ends the run (or its segment); ``settled`` out of a step passes its tee."""
+        self.transitions.append((str(e.get("from")), str(e.get("trigger")), str(e.get("to"))))
         dest = str(e.get("to", ""))
         if dest in TERMINAL_STATES:
             self.timeline.append(End(t, d, dest, str(e.get("reason", ""))))

@@ -35,10 +35,14 @@ def graph_doc(spec: Any, kinds: list[str], title: str) -> dict[str, Any]:
     return {"states": states, "transitions": transitions, "mermaid": mermaid(spec, title=title, labels=labels)}
 
 
-def graph_from_record(rows_states: list[str], events: list[dict[str, Any]], kinds: list[str]) -> dict[str, Any]:
-    """A graph of the states a recorded run went through (when its mission no longer compiles here)."""
+def graph_from_record(rows_states: list[str], transitions: list[tuple[str, str, str]], kinds: list[str]
+                      ) -> dict[str, Any]:
+    """A graph of the states a recorded run went through (when its mission no longer compiles here).
+
+    ``transitions``: the run's (from, trigger, to), as its one fold has them (``RunView.transitions``).
+    """
     order: list[str] = []
-    for name in ["idle", *rows_states, *(str(e.get("to")) for e in events if e.get("event") == "transition")]:
+    for name in ["idle", *rows_states, *(to for _f, _t, to in transitions)]:
         if name not in order:
             order.append(name)
     tops: dict[str, list[str]] = {}
@@ -48,14 +52,7 @@ def graph_from_record(rows_states: list[str], events: list[dict[str, Any]], kind
         if top != name:
             tops[top].append(name)
     labels = {f"step{i}": f"step{i} {kind}" for i, kind in enumerate(kinds)}
-    transitions = []
-    seen = set()
-    for e in events:
-        if e.get("event") == "transition":
-            key = (str(e.get("from")), str(e.get("trigger")), str(e.get("to")))
-            if key not in seen:
-                seen.add(key)
-                transitions.append({"from": key[0], "trigger": key[1], "to": key[2]})
-    text = "stateDiagram-v2\n" + "".join(f"  {t['from']} --> {t['to']}: {t['trigger']}\n" for t in transitions)
+    transitions_doc = [{"from": k[0], "trigger": k[1], "to": k[2]} for k in dict.fromkeys(transitions)]
+    text = "stateDiagram-v2\n" + "".join(f"  {t['from']} --> {t['to']}: {t['trigger']}\n" for t in transitions_doc)
     return {"states": [{"name": n, "label": labels.get(n, n), "children": c} for n, c in tops.items()],
-            "transitions": transitions, "mermaid": text}
+            "transitions": transitions_doc, "mermaid": text}

@@ -12,6 +12,7 @@ import bisect
 from pathlib import Path
 from typing import Any
 
+from airo_mission.engine.view import fold
 from airo_mission.errors import AiroMissionError
 from airo_mission.operator.console.fold import COMMAND_NAMES, ConsoleFold
 from airo_mission.operator.console.graph import graph_doc, graph_from_record
@@ -36,8 +37,8 @@ class ReplaySource:
     def __init__(self, run_dir: Path) -> None:
         self.run_dir = Path(run_dir)
         self.mission, self.rows, self.events = read_run(self.run_dir)
-        started = next((e for e in self.events if e.get("event") == "run_started"), {})
-        self.kinds = [str(k) for k in started.get("steps") or []]
+        self.view = fold(self.events)  # the run's one fold: its step kinds, its transitions
+        self.kinds = list(self.view.kinds)
         self.mission = self.mission or self.run_dir.name
         self._times = [r.t_s for r in self.rows]
         self._event_times = [_t(e) for e in self.events]
@@ -52,7 +53,7 @@ class ReplaySource:
             return graph_doc(plan.spec, list(plan.kinds), self.mission)
         except (AiroMissionError, OSError):
             # the copy's pipe file or plugins are not here: the states the run went through
-            return graph_from_record([r.state for r in self.rows], self.events, self.kinds)
+            return graph_from_record([r.state for r in self.rows], self.view.transitions, self.kinds)
 
     def state(self, t_s: float | None = None) -> dict[str, Any]:
         fold = ConsoleFold(self.mission, list(self.kinds))
