@@ -46,6 +46,7 @@ from airo_mission.backends.sim.course_geometry import tee_conditions
 from airo_mission.backends.sim.traction import tee_normal_force_n, traction_budget
 from airo_mission.backends.sim.traverse import allowed_travel_m
 from airo_mission.calibration.runs import RunRecord, tee_chainages_m
+from airo_mission.engine.view import fold
 from airo_mission.robot.geometry import straight_posture
 from airo_mission.robot.params import RobotParams
 
@@ -146,29 +147,25 @@ def traverse_observations(run: RunRecord, robot: RobotParams) -> tuple[list[Trav
     theta3_straight_deg = straight_posture(robot, torque_nm, dp).theta3_deg
     out: list[TraverseObservation] = []
     dropped = 0
-    start: dict[str, Any] | None = None
-    for ev in run.events:
-        if ev.get("event") == "phase_entered" and ev.get("phase") == "traverse":
-            start = ev
-        elif ev.get("event") == "phase_ended" and ev.get("phase") == "traverse" and start is not None:
-            odo = float(start.get("distance_m", math.nan))
-            _, chain, tee = min(tees, key=lambda x: abs(x[1] - odo))
-            cond = tee_conditions(tee, robot, dp)
-            past = odo - chain
-            passed = ev.get("trigger") == "traversed"
-            # the simulator decides when the joint starts to bend, some travel after the switch: that travel
-            # must be inside the allowed travel too (else a jam may be late, not a traction failure)
-            turn = _turn_odometry_m(run, float(start.get("t_s", math.nan)), float(ev.get("t_s", math.nan)),
-                                    theta3_straight_deg) - chain
-            # the same band for passes and jams: selecting on the travel alone keeps the sample unbiased in μ
-            inside = (-TRAVEL_MARGIN_M <= past and math.isfinite(turn)
-                      and turn <= allowed_travel_m(cond) - TRAVEL_MARGIN_M)
-            if inside:
-                out.append(TraverseObservation(str(run.path), float(start.get("t_s", math.nan)), past, passed,
-                                               _critical_mu(cond, robot, torque_nm, dp)))
-            else:
-                dropped += 1
-            start = None
+    for ph in fold(run.events).phases:  # the run's one fold (engine/view.py): its traverses, entered to ended
+        if ph.phase != "traverse" or ph.ended_t_s is None:
+            continue
+        odo = ph.distance_m
+        _, chain, tee = min(tees, key=lambda x: abs(x[1] - odo))
+        cond = tee_conditions(tee, robot, dp)
+        past = odo - chain
+        passed = ph.trigger == "traversed"
+        # the simulator decides when the joint starts to bend, some travel after the switch: that travel
+        # must be inside the allowed travel too (else a jam may be late, not a traction failure)
+        turn = _turn_odometry_m(run, ph.t_s, ph.ended_t_s, theta3_straight_deg) - chain
+        # the same band for passes and jams: selecting on the travel alone keeps the sample unbiased in μ
+        inside = (-TRAVEL_MARGIN_M <= past and math.isfinite(turn)
+                  and turn <= allowed_travel_m(cond) - TRAVEL_MARGIN_M)
+        if inside:
+            out.append(TraverseObservation(str(run.path), ph.t_s, past, passed,
+                                           _critical_mu(cond, robot, torque_nm, dp)))
+        else:
+            dropped += 1
     return out, dropped
 
 

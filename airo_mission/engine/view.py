@@ -35,7 +35,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from airo_mission.engine.reducer import SummaryReducer
-from airo_mission.engine.view_records import Attempt, Record, Retry, TimelineFold, num
+from airo_mission.engine.view_records import Attempt, Phase, Record, Retry, TimelineFold, num
 
 __all__ = ["RunView", "fold", "Incident", "Note", "Inspection", "FAULT_EVENTS", "STOP_EVENTS", "describe",
            "split_state"]
@@ -174,6 +174,11 @@ class RunView(SummaryReducer):
     def retries(self) -> list[Retry]:
         """Every retry of an attempt, in order (empty in a live view)."""
         return self.records.retries if self.records is not None else []
+
+    @property
+    def phases(self) -> list[Phase]:
+        """Every phase of every step, in the order entered (empty in a live view)."""
+        return self.records.phases if self.records is not None else []
 
     @property
     def transitions(self) -> list[tuple[str, str, str]]:
@@ -332,6 +337,7 @@ _RECORD_HANDLERS = {
     "attempt_ended": TimelineFold.attempt_ended,
     "detector_armed": TimelineFold.armed_for,
     "detection": TimelineFold.detected,
+    "phase_entered": TimelineFold.phase_entered,
     "phase_ended": TimelineFold.phase_ended,
     "operator_command": TimelineFold.command,
     "control_changed": TimelineFold.control,

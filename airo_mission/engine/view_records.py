@@ -28,7 +28,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["Attempt", "Failure", "Retry", "Exhausted", "Passage", "Started", "Resume", "Command", "ControlChange",
+__all__ = ["Attempt", "Phase", "Failure", "Retry", "Exhausted", "Passage", "Started", "Resume", "Command", "ControlChange",
            "Captured", "End", "Record", "TimelineFold", "TERMINAL_STATES", "OPERATOR_FAILS"]
 
 #: the states a run ends in (a transition to one of them ends the run, or a segment of it)
@@ -79,6 +79,21 @@ class Attempt:
     @property
     def failed(self) -> bool:
         return self.succeeded is False
+
+
+@dataclass(slots=True)
+class Phase:
+    """One phase of a step (``phase_entered`` ... ``phase_ended``: a T-branch's approach, traverse ...)."""
+
+    step: int | None
+    phase: str
+    t_s: float
+    distance_m: float
+    #: when and where it ended and the trigger that ended it (None / "" while it runs)
+    ended_t_s: float | None = None
+    ended_m: float | None = None
+    trigger: str = ""
+    reason: str = ""
 
 
 @dataclass(frozen=True, slots=True)
@@ -226,6 +241,8 @@ class TimelineFold:
     timeline: list[Record] = field(default_factory=list)
     #: every ``retry`` event, in order (also on the failure it retries)
     retries: list[Retry] = field(default_factory=list)
+    #: every phase of every step, in the order they were entered
+    phases: list[Phase] = field(default_factory=list)
     #: (from, trigger, to) of every transition, in order (the state graph of a recorded run)
     transitions: list[tuple[str, str, str]] = field(default_factory=list)
     #: step -> the attempt its detector was armed for last (the attempt a failure without one belongs to)
@@ -281,9 +298,17 @@ class TimelineFold:
             self.attempt(step, attempt if attempt is not None else self.armed.get(step, 1), t, d).detections.append(
                 (t, d))
 
+    def phase_entered(self, e: dict[str, Any], t: float, d: float) -> None:
+        self.phases.append(Phase(integer(e.get("step")), str(e.get("phase", "")), t, d))
+
     def phase_ended(self, e: dict[str, Any], t: float, d: float) -> None:
-        """A tee passed straight has no detection event: its trigger is the approach's end (past the edge)."""
+        """The phase ends; a tee passed straight has no detection event: its trigger is the approach's end."""
         step = integer(e.get("step"))
+        name = str(e.get("phase", ""))
+        ph = next((ph for ph in reversed(self.phases) if ph.ended_t_s is None and ph.phase == name), None)
+        if ph is not None:
+            ph.ended_t_s, ph.ended_m = t, d
+            ph.trigger, ph.reason = str(e.get("trigger") or ""), str(e.get("reason") or "")
         if step is not None and e.get("phase") == "approach" and e.get("trigger") == "junction_detected":
             self.trigger.setdefault(step, (t, d))
 
