@@ -35,16 +35,22 @@ from dataclasses import dataclass
 from typing import Any
 
 from airo_mission.engine.reducer import SummaryReducer
-from airo_mission.engine.view_records import Attempt, Phase, Record, Retry, TimelineFold, num
+from airo_mission.engine.view_records import (
+    FAULT_EVENTS,
+    STOP_EVENTS,
+    Attempt,
+    Incident,
+    Inspection,
+    Phase,
+    Record,
+    Retry,
+    TimelineFold,
+    num,
+)
 
 __all__ = ["RunView", "fold", "Incident", "Note", "Inspection", "FAULT_EVENTS", "STOP_EVENTS", "describe",
            "split_state"]
 
-#: faults of the robot, its sensors, its link or the record
-FAULT_EVENTS = frozenset({"fault", "frames_lost", "brake_send_failed", "safe_stop_failed", "command_resend_failed",
-                          "recording_failed"})
-#: stops that are not a normal end
-STOP_EVENTS = frozenset({"interrupted", "operator_brake", "hold_timeout"})
 #: how many faults and stops a live view keeps (a finished run's fold keeps every one)
 _LIVE_KEEP = 20
 
@@ -67,23 +73,6 @@ def describe(e: dict[str, Any]) -> str:
 
 
 @dataclass(frozen=True, slots=True)
-class Incident:
-    """A fault or a stop, where and when it happened."""
-
-    t_s: float
-    distance_m: float
-    event: str
-    kind: str
-    reason: str
-    step: int | None
-    text: str
-
-    @property
-    def is_fault(self) -> bool:
-        return self.event in FAULT_EVENTS
-
-
-@dataclass(frozen=True, slots=True)
 class Note:
     """An operator's note (``note`` command), at its chainage."""
 
@@ -92,18 +81,6 @@ class Note:
     text: str
     source: str
     step: int | None
-
-
-@dataclass(frozen=True, slots=True)
-class Inspection:
-    """An inspection stop with its observation code and note (either may be empty)."""
-
-    t_s: float
-    distance_m: float
-    label: str
-    dwell_s: float
-    code: str
-    note: str
 
 
 def split_state(state: str) -> tuple[int | None, str | None]:

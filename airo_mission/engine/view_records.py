@@ -28,9 +28,14 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["Attempt", "Phase", "Failure", "Retry", "Exhausted", "Passage", "Started", "Resume", "Command", "ControlChange",
+__all__ = ["FAULT_EVENTS", "STOP_EVENTS", "Incident", "Inspection", "Attempt", "Phase", "Failure", "Retry", "Exhausted", "Passage", "Started", "Resume", "Command", "ControlChange",
            "Captured", "End", "Record", "TimelineFold", "TERMINAL_STATES", "OPERATOR_FAILS"]
 
+#: faults of the robot, its sensors, its link or the record
+FAULT_EVENTS = frozenset({"fault", "frames_lost", "brake_send_failed", "safe_stop_failed", "command_resend_failed",
+                          "recording_failed"})
+#: stops that are not a normal end
+STOP_EVENTS = frozenset({"interrupted", "operator_brake", "hold_timeout"})
 #: the states a run ends in (a transition to one of them ends the run, or a segment of it)
 TERMINAL_STATES = frozenset({"completed", "aborted", "faulted", "interrupted"})
 #: accepted operator commands that end the running attempt of their step as a failure
@@ -47,6 +52,35 @@ def num(v: Any) -> float:
 
 def integer(v: Any) -> int | None:
     return v if isinstance(v, int) and not isinstance(v, bool) else None
+
+
+@dataclass(frozen=True, slots=True)
+class Incident:
+    """A fault or a stop, where and when it happened."""
+
+    t_s: float
+    distance_m: float
+    event: str
+    kind: str
+    reason: str
+    step: int | None
+    text: str
+
+    @property
+    def is_fault(self) -> bool:
+        return self.event in FAULT_EVENTS
+
+
+@dataclass(frozen=True, slots=True)
+class Inspection:
+    """An inspection stop with its observation code and note (either may be empty)."""
+
+    t_s: float
+    distance_m: float
+    label: str
+    dwell_s: float
+    code: str
+    note: str
 
 
 @dataclass(slots=True)
@@ -229,8 +263,9 @@ class End:
     segment_end: bool = False
 
 
-#: what the timeline holds (with view.py's Incident and Inspection)
-Record = Any
+#: what the timeline holds
+Record = (Started | Resume | Inspection | Incident | Command | ControlChange | Captured | Failure | Exhausted
+          | Passage | End)
 
 
 @dataclass
