@@ -17,7 +17,11 @@ In every run:
 * the summary the run wrote equals the fold of its events (``RunView``,
   engine/view.py) in every field a fold can know;
 * the console, the observations table and the fold name the same faults and
-  stops, in the same words.
+  stops, in the same words;
+* the campaign's record has the fold's attempts and one cause per failed
+  attempt, the observations' failed attempts are the fold's failures, and
+  every failed attempt ended by its own failure event or a fault or stop
+  (RunView's attempts, engine/view_records.py).
 
 Why a corpus: on main 9709898 a fault, a signal, the brake or a hold timeout
 set the state around the machine, so the leaving step, attempt and phase were
@@ -53,12 +57,14 @@ from typing import Any
 import pytest
 from lifecycle_helpers import balance_problems
 
+from airo_mission.campaign.trial import record_from_run, tee_order
 from airo_mission.cli import main
 from airo_mission.engine.operator import parse_command
 from airo_mission.engine.operator_script import OperatorScript, ScriptEntry
 from airo_mission.engine.session import RunResult, execute
 from airo_mission.engine.signals import StopRequest
 from airo_mission.engine.view import fold
+from airo_mission.engine.view_records import Failure
 from airo_mission.mission.backend_options import FaultInjection
 from airo_mission.mission.loader import LoadedMission, load_mission
 from airo_mission.operator.console.fold import ConsoleFold
@@ -79,6 +85,8 @@ COMMANDS = ("brake", "abort", "skip", "retry", "hold-resume", "hold-timeout")
 LIVE_ONLY = {"wall_time_s", "backend", "overruns", "rebuilt", "rebuilt_after_crash", "dropped_lines",
              "mission_copy_matches", "observations_error"}
 I_T, I_ODO = COLUMNS.index("t_s"), COLUMNS.index("odometry_m")
+#: ends of an attempt that are a fault or a stop of the run (the fold's incidents), not a step's failure event
+_INCIDENT_ENDS = frozenset({"fault", "interrupt", "hold_timeout", "operator_brake"})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -232,6 +240,28 @@ def _named_faults(loaded: LoadedMission, events: list[dict[str, Any]]) -> tuple[
     return [i.text for i in view.incidents], list(shown), rows
 
 
+def _attempt_problems(loaded: LoadedMission, result: RunResult) -> list[str]:
+    """The campaign's record and the observations' failed attempts against the fold's attempts (RunView)."""
+    view = fold(result.events)
+    out = []
+    record = record_from_run(result.summary, result.ground_truth or {}, result.events, tees=tee_order(loaded))
+    for o in record.tbranches:
+        attempts = view.step_attempts(o.step_index)
+        failed = [a for a in attempts if a.failed]
+        if o.attempts != len(attempts) or len(o.attempt_causes) != len(failed):
+            out.append(f"campaign: step {o.step_index} {o.attempts} attempts, causes {o.attempt_causes}; "
+                       f"the fold {len(attempts)} attempts, {len(failed)} failed")
+    rows = [(r.step, r.attempt) for r in observation_rows(loaded, result.events)
+            if r.kind in ("failed attempt", "step failed")]
+    fails = [(f.step, f.attempt) for f in view.timeline if isinstance(f, Failure)]
+    if rows != fails:
+        out.append(f"observations' failed attempts {rows}, the fold's {fails}")
+    for a in view.attempts:  # each failed attempt ended by its own failure event or by a fault or stop
+        if a.failed and a.end_trigger not in _INCIDENT_ENDS and (a.failure is None or a.failure.name != a.end_trigger):
+            out.append(f"step {a.step} attempt {a.attempt} ended by {a.end_trigger}, its failure {a.failure}")
+    return out
+
+
 def problems_of(loaded: LoadedMission, result: RunResult) -> list[str]:
     """What breaks the invariant in one run (empty: it holds); the summary checked here for an in-memory run."""
     events = result.events
@@ -242,6 +272,7 @@ def problems_of(loaded: LoadedMission, result: RunResult) -> list[str]:
     folded, console, rows = _named_faults(loaded, events)
     if not (folded == console == rows):
         problems.append(f"faults named differently: fold {folded}, console {console}, observations {rows}")
+    problems += _attempt_problems(loaded, result)
     if any(math.isnan(e["t_s"]) for e in events if isinstance(e.get("t_s"), float)):
         problems.append("an event without a time")
     return problems

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from test_balance_corpus import _INCIDENT_ENDS as INCIDENT_ENDS
 from test_balance_corpus import LIVE_ONLY, Scenario, node_times, run
 
 from airo_mission.campaign.trial import ATTEMPT_CAUSES, record_from_run, tee_order
@@ -41,8 +42,6 @@ ROOT = Path(__file__).resolve().parent.parent
 MISSIONS = ROOT / "missions"
 #: course D with this seed fails attempts 1 and 2 at the tee and passes on 3 (tests/report_helpers.py)
 COURSE_D_RETRIED_SEED = 5
-#: ends of an attempt that are a fault or a stop of the run (engine/view.py's incidents), not a failure event
-INCIDENT_ENDS = frozenset({"fault", "interrupt", "hold_timeout", "operator_brake"})
 FAILED_KINDS = ("failed attempt", "step failed")
 
 
