@@ -23,7 +23,7 @@ from airo_mission.errors import ConfigError, MissionFileError
 from airo_mission.mission.chainage import tee_spans
 from airo_mission.mission.loader import LoadedMission, load_mission, load_mission_text
 from airo_mission.mission.pipe import PipeNetwork, PipeTee
-from airo_mission.telemetry.record import read_run_events, read_telemetry
+from airo_mission.telemetry.record import EventLog, read_run_events, read_telemetry
 from airo_mission.telemetry.run_dir import MISSION_FILE
 
 __all__ = ["RunRecord", "read_run", "read_runs", "tee_chainages_m", "telemetry_arrays", "NUMERIC_COLUMNS"]
@@ -58,9 +58,11 @@ class RunRecord:
         return int(self.t_s.shape[0])
 
 
-def _read_telemetry(path: Path) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.str_], NDArray[np.str_]]:
-    """The run's telemetry by the one run reader: capped, a torn last line dropped, NaN/inf refused by column."""
-    t = read_telemetry(path, columns=(*NUMERIC_COLUMNS, "mode", "state"))
+def _read_telemetry(path: Path, log: EventLog | None = None,
+                    ) -> tuple[dict[str, NDArray[np.float64]], NDArray[np.str_], NDArray[np.str_], str | None]:
+    """The run's telemetry by the one run reader: capped, a torn last line dropped, NaN/inf refused by column,
+    rows of another run than the events' (``log``) refused; and the rows' run id (None: the previous format)."""
+    t = read_telemetry(path, columns=(*NUMERIC_COLUMNS, "mode", "state"), log=log)
     missing = [c for c in (*NUMERIC_COLUMNS, "mode", "state") if c not in t.columns]
     if missing:
         raise ConfigError(f"{t.path}: not the recorder's telemetry (missing columns: {', '.join(missing)})")
@@ -70,7 +72,7 @@ def _read_telemetry(path: Path) -> tuple[dict[str, NDArray[np.float64]], NDArray
         raise ConfigError(f"{t.path}: {len(t)} telemetry rows, too short a run to calibrate from or compare")
     t.require_finite(NUMERIC_COLUMNS)
     cols = {c: np.frombuffer(t.columns[c], dtype=np.float64).copy() for c in NUMERIC_COLUMNS}
-    return cols, np.asarray(t.columns["mode"]), np.asarray(t.columns["state"])
+    return cols, np.asarray(t.columns["mode"]), np.asarray(t.columns["state"]), t.run_id
 
 
 def _float(text: str) -> float:
@@ -138,10 +140,12 @@ def read_run(path: str | Path) -> RunRecord:
     run_dir = Path(path)
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir}: not a run directory (no such directory)")
-    cols, modes, states = _read_telemetry(run_dir)
     log, identity = read_run_events(run_dir)
+    cols, modes, states, rows_run_id = _read_telemetry(run_dir, log)
     loaded, why = _load_mission(run_dir)
-    return RunRecord(run_dir, cols, modes, states, log.events, loaded, why, identity.key, identity.run_id)
+    # a run is known by its id: the events' (the rows are checked to be the same), else the rows' own
+    key = identity.key or (rows_run_id or "")
+    return RunRecord(run_dir, cols, modes, states, log.events, loaded, why, key, identity.run_id or rows_run_id)
 
 
 def read_runs(paths: Iterable[str | Path]) -> tuple[list[RunRecord], list[str]]:

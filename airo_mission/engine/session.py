@@ -275,7 +275,8 @@ class Session:
                     commands=[command_record(e) for e in self.earlier_events if e.get("event") == "operator_command"],
                 )
             )
-        self.recorder = Recorder(self.run_dir, append=point is not None, durable=realtime)
+        self.recorder = Recorder(self.run_dir, append=point is not None, durable=realtime, run_id=self.run_id,
+                                 segment=self.segment)
         if point is None:
             self._write_mission_copy()
         observers.append(self.recorder)

@@ -195,7 +195,8 @@ def run_context(run: RunData) -> dict[str, Any]:
     """Everything the run templates show, as plain values (no Markup)."""
     s = run.summary
     odo = [float(v) for v in run.telemetry.get("odometry_m", [])]
-    driven, farthest = _travel(odo, segment_boundaries(run.events, list(run.telemetry.get("t_s", []))))
+    driven, farthest = _travel(odo, segment_boundaries(run.events, list(run.telemetry.get("t_s", [])),
+                                                       run.telemetry.get("segment")))  # the rows' own segments
     header = _run_header(run, s)
     steps = [st for st in s.get("steps") or [] if isinstance(st, dict)]
     tees = [st for st in steps if st.get("kind") == "tbranch"]

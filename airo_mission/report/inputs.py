@@ -19,7 +19,7 @@ from airo_mission.errors import AiroMissionError, ConfigError
 from airo_mission.mission.model import Mission
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.telemetry.observations import Observation, observation_rows, save_observations
-from airo_mission.telemetry.record import read_run_events
+from airo_mission.telemetry.record import EventLog, read_run_events
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
 from airo_mission.telemetry.run_files import read_events, read_json, read_summary
 
@@ -90,12 +90,13 @@ def _job(run_dir: Path, mission: Mission | None, summary: dict[str, Any]) -> dic
     return job
 
 
-def _telemetry(run_dir: Path) -> dict[str, list[Any]]:
+def _telemetry(run_dir: Path, log: EventLog) -> dict[str, list[Any]]:
+    """The telemetry columns, checked against the run's events (``log``: its run id and segments)."""
     from airo_mission.telemetry.plot import read_telemetry
 
     if not (run_dir / TELEMETRY_FILE).exists():
         return {}
-    return read_telemetry(run_dir)
+    return read_telemetry(run_dir, log)
 
 
 def _track(cols: dict[str, list[Any]]) -> list[tuple[float, float]]:
@@ -115,7 +116,7 @@ def load_run(run_dir: Path, pipe: PipeNetwork | None = None) -> RunData:
     summary = read_summary(run_dir, identity.run_id) or {}  # another run's summary: refused
     mission = _mission(run_dir)
     net, source = _pipe(run_dir, mission, pipe)
-    cols = _telemetry(run_dir)
+    cols = _telemetry(run_dir, log)
     name = str(summary.get("mission") or (mission.name if mission is not None else run_dir.name))
     run = RunData(run_dir, name, mission, net, source, summary, _job(run_dir, mission, summary), events, cols)
     run.observations = observation_rows(mission, events, net, _track(cols))

@@ -17,7 +17,7 @@ import math
 from typing import Any
 
 from airo_mission.engine.view import RunView, split_state
-from airo_mission.telemetry.rows import COLUMNS, TelemetryRow
+from airo_mission.telemetry.rows import ROW_FIELDS, TelemetryRow
 
 __all__ = [
     "TELEMETRY_TOPIC",
@@ -43,10 +43,10 @@ _STRING_COLUMNS = frozenset({"state", "mode"})
 
 def _telemetry_schema() -> dict[str, Any]:
     props: dict[str, Any] = {}
-    for name in COLUMNS:
+    for name in ROW_FIELDS:
         props[name] = {"type": "string"} if name in _STRING_COLUMNS else {"type": ["number", "null"]}
     return {"title": "airo_mission.TelemetryRow", "type": "object", "properties": props,
-            "required": list(COLUMNS)}
+            "required": list(ROW_FIELDS)}
 
 
 _EVENT_SCHEMA: dict[str, Any] = {
@@ -94,12 +94,12 @@ def _finite(v: Any) -> Any:
 
 def row_message(row: TelemetryRow) -> dict[str, Any]:
     """The ``/telemetry`` message of one row (NaN/inf as null)."""
-    return {k: _finite(v) for k, v in zip(COLUMNS, row, strict=True)}
+    return {k: _finite(v) for k, v in zip(ROW_FIELDS, row, strict=True)}
 
 
 #: The ``/telemetry`` JSON of a row as one format string: ``encode(row_message(row))`` at a quarter of the
 #: cost (a float's ``%r`` is what ``json`` writes; NaN/inf become null after formatting).
-_ROW_JSON = "{" + ",".join(f'"{c}":%s' if c in ("state", "mode") else f'"{c}":%r' for c in COLUMNS) + "}"
+_ROW_JSON = "{" + ",".join(f'"{c}":%s' if c in ("state", "mode") else f'"{c}":%r' for c in ROW_FIELDS) + "}"
 
 
 #: JSON of the state and mode strings seen so far: a run has a few dozen, and ``json.dumps`` of each

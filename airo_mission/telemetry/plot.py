@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.errors import ConfigError
-from airo_mission.telemetry.record import read_run_events
+from airo_mission.telemetry.record import EventLog, read_run_events
 from airo_mission.telemetry.record import read_telemetry as read_record_telemetry
 from airo_mission.telemetry.run_dir import SUMMARY_FILE
 from airo_mission.telemetry.run_files import read_events as read
@@ -30,13 +30,14 @@ __all__ = ["plot_run", "plot_png", "read_telemetry", "read_events", "X_AXES", "s
 X_AXES = {"time": ("t_s", "time [s]"), "distance": ("odometry_m", "distance along the pipe (odometry) [m]")}
 
 
-def read_telemetry(run_dir: Path) -> dict[str, Any]:
+def read_telemetry(run_dir: Path, log: EventLog | None = None) -> dict[str, Any]:
     """Columns of ``telemetry.csv`` (``array('d')`` of floats, lists for ``state`` and ``mode``).
 
     Read by the one run reader (:func:`airo_mission.telemetry.record.read_telemetry`):
-    streaming, capped to memory, a torn last line dropped, any other bad line refused.
+    streaming, capped to memory, a torn last line dropped, any other bad line refused,
+    and rows that are not the run or segments of its events (``log``: read here when not given).
     """
-    return read_record_telemetry(Path(run_dir)).columns
+    return read_record_telemetry(Path(run_dir), log=log).columns
 
 
 def read_events(run_dir: Path) -> list[dict[str, Any]]:
@@ -147,11 +148,9 @@ def _states_panel(ax: Any, x: list[float], t: list[float], states: list[str]) ->
     ax.set_yticks([])
 
 
-def _plot_columns(run_dir: Path, xkey: str) -> dict[str, Any]:
+def _plot_columns(run_dir: Path, xkey: str, log: EventLog) -> dict[str, Any]:
     """The telemetry columns of ``run_dir``, refused with a one-line ConfigError when there is nothing to plot."""
-    if not run_dir.is_dir():
-        raise ConfigError(f"{run_dir}: not a run directory")
-    cols = read_telemetry(run_dir)
+    cols = read_telemetry(run_dir, log)
     if not cols.get("t_s"):
         raise ConfigError(f"{run_dir}: telemetry has no rows to plot")
     if xkey not in cols:
@@ -231,8 +230,10 @@ def plot_figure(run_dir: Path, x_axis: str = "time") -> Any:
         raise ConfigError(f"--x {x_axis}: not one of {', '.join(X_AXES)}")
     xkey, xlabel = X_AXES[x_axis]
     run_dir = Path(run_dir)
-    cols = _plot_columns(run_dir, xkey)
+    if not run_dir.is_dir():
+        raise ConfigError(f"{run_dir}: not a run directory")
     log, identity = read_run_events(run_dir)
+    cols = _plot_columns(run_dir, xkey, log)
     events = log.events
     evkey = "t_s" if xkey == "t_s" else "distance_m"
     events = [e for e in events if isinstance(e.get(evkey), int | float)]

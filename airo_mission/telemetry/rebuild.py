@@ -106,8 +106,8 @@ def read_run_files(run_dir: Path) -> RunFiles:
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise ConfigError(f"{run_dir}: not a directory")
-    telemetry = read_telemetry(run_dir, columns=("t_s", "odometry_m"))
     log, identity = read_run_events(run_dir)
+    telemetry = read_telemetry(run_dir, columns=("t_s", "odometry_m"), log=log)  # the events' run, its segments
     events = log.events
     name, kinds, digest = _mission_facts(run_dir / MISSION_FILE)
     previous = None

@@ -19,16 +19,20 @@ it here, so they share one policy (docs/records.md):
   is a row whose time runs back (:meth:`Telemetry.require_time_order`).
 * **A live run is refused** (:func:`open_run`, ``run_lock``): exit 2, nothing written.
 * **One run, once.** Every record of a run carries ``run_id`` and
-  ``segment`` (0 for the first, +1 per resume); records without them are a
+  ``segment`` (0 for the first, +1 per resume): each event, and each row of
+  ``telemetry.csv`` (its last two columns); records without them are a
   legacy single run. :func:`run_identity` refuses a file whose records
   name two runs, whose segments go back, or whose time runs back across a
   segment, and gives a key that identifies the run (``run_id``, else the
   first ``run_started`` line) so that ``calibrate RUN RUN`` or a copy of a
-  run counts it once.
+  run counts it once. :func:`read_telemetry` refuses rows of two runs or
+  segments that go back (at their line), and rows that are not the events'
+  run or segments (:func:`~airo_mission.telemetry.segments.check_rows`).
 * **Outputs never land on the run's own files** (:func:`output_path`) unless asked by a flag.
 * **The previous format** (no ``run_id``, a telemetry header that is a
-  prefix of today's) is read; a newer events format or another telemetry
-  header is refused saying which.
+  prefix of today's: without ``run_id,segment``, whose segments begin at the
+  ``resumed`` events' rows) is read; a newer events format or another
+  telemetry header is refused saying which.
 """
 
 from __future__ import annotations
@@ -46,10 +50,11 @@ from typing import Any
 from airo_mission.engine.events import EVENTS_FORMAT
 from airo_mission.errors import ConfigError
 from airo_mission.printable import printable
-from airo_mission.telemetry.rows import COLUMNS
+from airo_mission.telemetry.rows import COLUMNS, ROW_FIELDS, is_run_id
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
 from airo_mission.telemetry.segments import (
     RunIdentity,
+    check_rows,
     driven_distance_m,
     run_identity,
     segment_starts,
@@ -223,6 +228,8 @@ class Telemetry:
     header: tuple[str, ...]
     columns: dict[str, Any]
     dropped_lines: int = 0
+    #: the rows' one ``run_id`` (None: a file of the previous format, or no rows); the column itself is not kept
+    run_id: str | None = None
 
     def __len__(self) -> int:
         return len(self.columns[self.header[0]]) if self.header else 0
@@ -258,8 +265,9 @@ class Telemetry:
 
 def _header(text: str, path: Path) -> tuple[str, ...]:
     header = tuple(text.rstrip("\r\n").split(","))
-    if header == COLUMNS or (len(header) > COLUMNS.index("odometry_m") and header == COLUMNS[: len(header)]):
-        return header  # today's, or an earlier version's (fewer columns at the end)
+    if header == COLUMNS or (COLUMNS.index("odometry_m") < len(header) <= len(ROW_FIELDS)
+                             and header == COLUMNS[: len(header)]):
+        return header  # today's, or an earlier version's (fewer columns at the end, no run columns)
     missing = [c for c in COLUMNS if c not in header]
     raise ConfigError(f"{_where(path, 1)}: header is not the telemetry columns of this version "
                       f"(missing columns: {', '.join(missing)[:80] or 'none, but in another order'}); "
@@ -283,12 +291,55 @@ def _open_telemetry(run_dir: Path) -> tuple[Path, Iterator[tuple[int, str, bool]
     return path, lines, _header(first[1], path)
 
 
+class _RowRefused(Exception):
+    """A row that parses but is not this run's (raised by a run column's sink; its line is added by the loop)."""
+
+
+class _OneRun:
+    """The ``run_id`` column's sink: the first row's id, every later row the same; nothing kept per row."""
+
+    __slots__ = ("run_id",)
+
+    def __init__(self) -> None:
+        self.run_id: str | None = None
+
+    def __call__(self, value: str) -> None:
+        if value == self.run_id:
+            return
+        if self.run_id is None and is_run_id(value):
+            self.run_id = value
+            return
+        if self.run_id is None:
+            raise _RowRefused(f"run_id {printable(value)!r} is not a run id")
+        raise _RowRefused(f"a row of run {printable(value)} in the rows of run {printable(self.run_id)}: "
+                          "two runs' telemetry in one file; keep each run in its own directory")
+
+
+class _Segments:
+    """The ``segment`` column's sink: whole numbers that never go back (a resume appends the next one)."""
+
+    __slots__ = ("values", "last")
+
+    def __init__(self) -> None:
+        self.values = array("d")
+        self.last = 0.0
+
+    def __call__(self, value: float) -> None:
+        if value != self.last:
+            if not (value > self.last and value.is_integer()):
+                raise _RowRefused(f"segment {value:g} after segment {self.last:g}: "
+                                  "the segments of this run are out of order")
+            self.last = value
+        self.values.append(value)
+
+
 def _read_rows(path: Path, lines: Iterator[tuple[int, str, bool]], width: int,
                sinks: list[tuple[int, bool, Callable[[Any], None]]]) -> int:
     """The row loop of :func:`read_telemetry`: each row's fields appended to their sinks; 1 if a torn last line was dropped.
 
     Split out (issue 24, McCabe <= 15) so the hot loop stays one tight
-    function; blank lines are skipped, a short/long or unparsable row refused.
+    function; blank lines are skipped, a short/long or unparsable row refused,
+    and so is a row a run column's sink refuses (:class:`_OneRun`, :class:`_Segments`).
     """
     intern = sys.intern
     for n, text, complete in lines:
@@ -302,26 +353,42 @@ def _read_rows(path: Path, lines: Iterator[tuple[int, str, bool]], width: int,
         try:
             for i, is_text, append in sinks:
                 append(intern(parts[i]) if is_text else float(parts[i]))
+        except _RowRefused as exc:
+            raise ConfigError(f"{_where(path, n)}: {exc}") from None
         except ValueError as exc:
             raise ConfigError(f"{_where(path, n)}: not a telemetry row ({exc})") from None
     return 0
 
 
-def read_telemetry(run_dir: Path, columns: Sequence[str] | None = None) -> Telemetry:
+#: the columns every read keeps, whatever it asked for (the checks need them)
+_ALWAYS = ("t_s", "odometry_m", "segment")
+
+
+def read_telemetry(run_dir: Path, columns: Sequence[str] | None = None, *, log: EventLog | None = None) -> Telemetry:
     """``run_dir/telemetry.csv`` streamed into columns (all, or only ``columns``); the one policy.
 
     ConfigError when the file is missing, over the cap, not today's (or an
     earlier) header, or has a line that is not a row; ``t_s`` and
-    ``odometry_m`` must be finite.
+    ``odometry_m`` must be finite; the rows must be one run's, their
+    segments in order, and the run and segments of the events (``log``, the
+    run's events when the caller has read them; else read here).
     """
     path, lines, header = _open_telemetry(run_dir)
-    wanted = [(i, h) for i, h in enumerate(header) if columns is None or h in columns or h in ("t_s", "odometry_m")]
+    wanted = [(i, h) for i, h in enumerate(header) if h != "run_id" and (columns is None or h in columns or h in _ALWAYS)]
     cols: dict[str, Any] = {h: ([] if h in TEXT_COLUMNS else array("d")) for _, h in wanted}
-    sinks = [(i, h in TEXT_COLUMNS, cols[h].append) for i, h in wanted]
+    one_run, segments = _OneRun(), _Segments()
+    if "segment" in cols:
+        cols["segment"] = segments.values
+    sinks = [(i, h in TEXT_COLUMNS, segments if h == "segment" else cols[h].append) for i, h in wanted]
+    if "run_id" in header:
+        sinks.append((header.index("run_id"), True, one_run))
     dropped = _read_rows(path, lines, len(header), sinks)
-    telemetry = Telemetry(path, tuple(h for _, h in wanted), cols, dropped)
+    telemetry = Telemetry(path, tuple(h for _, h in wanted), cols, dropped, one_run.run_id)
     telemetry.require_finite([c for c in ("t_s", "odometry_m") if c in cols])
     telemetry.require_time_order()
+    if log is None:
+        log = read_events(run_dir)
+    check_rows(telemetry.path, telemetry.run_id, cols.get("segment"), log, run_identity(log))
     return telemetry
 
 

@@ -11,28 +11,31 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.errors import ConfigError
-from airo_mission.telemetry.record import read_telemetry
-from airo_mission.telemetry.rows import COLUMNS, TelemetryRow
+from airo_mission.telemetry.record import EventLog, read_run_events, read_telemetry
+from airo_mission.telemetry.rows import ROW_FIELDS, TelemetryRow
 from airo_mission.telemetry.run_dir import MISSION_FILE
-from airo_mission.telemetry.run_files import read_events
 
 __all__ = ["read_rows", "read_run", "export_mcap"]
 
 
-def read_rows(run_dir: Path) -> list[TelemetryRow]:
-    """The rows of ``telemetry.csv`` (ConfigError when it is missing, too big, malformed or of another version)."""
-    t = read_telemetry(Path(run_dir))
-    if t.header != COLUMNS:
+def read_rows(run_dir: Path, log: EventLog | None = None) -> list[TelemetryRow]:
+    """The rows of ``telemetry.csv`` (ConfigError when it is missing, too big, malformed or of another version).
+
+    ``log``: the run's events, already read (the rows are checked against them: one run, its segments).
+    """
+    t = read_telemetry(Path(run_dir), log=log)
+    if any(c not in t.columns for c in ROW_FIELDS):
         raise ConfigError(f"{t.path}: written by an earlier airo-mission (columns {', '.join(t.header)}); "
-                          f"this command needs all of {', '.join(COLUMNS)}")
-    return [TelemetryRow(*values) for values in zip(*(t.columns[c] for c in COLUMNS), strict=True)]
+                          f"this command needs all of {', '.join(ROW_FIELDS)}")
+    return [TelemetryRow(*values) for values in zip(*(t.columns[c] for c in ROW_FIELDS), strict=True)]
 
 
 def read_run(run_dir: Path) -> tuple[str, list[TelemetryRow], list[dict[str, Any]]]:
     """(mission name, rows, events) of a run directory."""
     run_dir = Path(run_dir)
-    rows = read_rows(run_dir)
-    events = read_events(run_dir)
+    log, _ = read_run_events(run_dir)
+    rows = read_rows(run_dir, log)
+    events = log.events
     mission = next((str(e.get("mission")) for e in events if e.get("event") == "run_started"), "")
     if not mission and (run_dir / MISSION_FILE).is_file():
         mission = run_dir.name

@@ -11,7 +11,11 @@ the end of a run) are flushed as they come. Rows wait as lines in a list
 until then and go to the file in one ``write`` (20 text-layer writes cost
 more than one).
 Floats have fixed formats and no wall-clock value goes into
-``telemetry.csv``, so the same mission and seed give a byte-identical file.
+``telemetry.csv``, so the same mission and seed give a byte-identical file
+but for its ``run_id`` column. Every row ends with the run's ``run_id`` and
+this segment's number (the events' own: issue 29 item 2), put into the
+segment's line format once (:func:`~airo_mission.telemetry.rows.row_format`),
+so a row costs one ``%`` as before.
 Without a run directory everything stays in memory (campaigns).
 """
 
@@ -20,10 +24,11 @@ from __future__ import annotations
 import json
 import math
 import os
+import uuid
 from pathlib import Path
 from typing import IO, Any
 
-from airo_mission.telemetry.rows import COLUMNS, ROW_FORMAT, TelemetryRow
+from airo_mission.telemetry.rows import COLUMNS, ROW_FORMAT, TelemetryRow, row_format
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
 
 __all__ = ["Recorder", "COLUMNS", "ROW_FORMAT", "json_safe", "FLUSH_AT_ONCE"]
@@ -62,11 +67,17 @@ class Recorder:
 
     ``append=True`` (a resumed run) appends to the run directory's existing
     files: no second CSV header, a partial last line left by a crash trimmed.
+    ``run_id`` and ``segment`` end every row (the session's, as in its events;
+    a recorder without a run id makes up a fresh one: a record always names its run).
     """
 
     def __init__(self, run_dir: Path | None, *, flush_every: int = 20, append: bool = False,
-                 durable: bool = True) -> None:
+                 durable: bool = True, run_id: str | None = None, segment: int = 0) -> None:
         self.run_dir = run_dir
+        self.run_id = run_id or uuid.uuid4().hex
+        self.segment = segment
+        #: this segment's line format: the values' and the constant ``,run_id,segment`` (one ``%`` a row)
+        self._row_format = row_format(self.run_id, segment)
         self.flush_every = flush_every
         #: fsync the summary (a real-time run); a simulated one is atomic by its rename alone
         self.durable = durable
@@ -108,7 +119,7 @@ class Recorder:
     def row(self, row: TelemetryRow) -> None:
         """One tick (an observer of the run: rows arrive in tick order)."""
         pending = self.lines if self._csv is None else self._pending
-        pending.append(ROW_FORMAT % row)
+        pending.append(self._row_format % row)
         self.rows += 1
         if self._events_waiting:
             self._flush_both()  # the tick's events, with the rows up to its own

@@ -4,18 +4,25 @@ The runner builds a row positionally in the fields' order through the
 NamedTuple's own constructor (a ``tuple.__new__`` shortcut saved 0.0007 % of a
 tick and went, issue 24), with each value's column named beside it; the golden run
 (tests/test_telemetry_golden.py) checks every column, so two swapped values
-fail. The CSV header is :data:`COLUMNS`, the line format
-:data:`ROW_FORMAT` (fixed float formats, so the same mission and seed give a
-byte-identical file). :func:`recorded` rounds a row's numbers the way the
-CSV does, so anything folded from live rows (the summary) equals what a
-reader of the file gets.
+fail. The CSV header is :data:`COLUMNS`: the row's fields (:data:`ROW_FIELDS`)
+and then the record's own :data:`RUN_COLUMNS`, ``run_id`` and ``segment``
+(which run, which segment of it: the events' ``run_id`` and ``segment``;
+issue 29 item 2, docs/records.md). Those two are constant within a segment,
+so they are no field of the row: :func:`row_format` puts them into the
+segment's line format once, and a tick pays nothing for them. The values'
+format is :data:`ROW_FORMAT` (fixed float formats, so the same mission and
+seed give a byte-identical file but for the ``run_id`` column).
 """
 
 from __future__ import annotations
 
+import re
 from typing import NamedTuple
 
-__all__ = ["TelemetryRow", "COLUMNS", "ROW_FORMAT", "format_row", "T_DIGITS", "ODOMETRY_DIGITS"]
+from airo_mission.errors import ConfigError
+
+__all__ = ["TelemetryRow", "COLUMNS", "ROW_FIELDS", "RUN_COLUMNS", "ROW_FORMAT", "row_format", "format_row",
+           "is_run_id", "T_DIGITS", "ODOMETRY_DIGITS"]
 
 
 class TelemetryRow(NamedTuple):
@@ -53,13 +60,40 @@ class TelemetryRow(NamedTuple):
     detector_statistic: float
 
 
-COLUMNS: tuple[str, ...] = TelemetryRow._fields
+#: the columns a tick fills: the fields of :class:`TelemetryRow` (also the ``/telemetry`` channel's keys)
+ROW_FIELDS: tuple[str, ...] = TelemetryRow._fields
+#: the record's columns after them: the run's id (as in events.jsonl, summary.json) and the segment (0, +1 per resume)
+RUN_COLUMNS: tuple[str, ...] = ("run_id", "segment")
+#: the header of telemetry.csv (a file of the previous format has only ROW_FIELDS: docs/records.md)
+COLUMNS: tuple[str, ...] = ROW_FIELDS + RUN_COLUMNS
+#: the line format of a row's values (ROW_FIELDS), without the newline's run columns (:func:`row_format`)
 ROW_FORMAT = "%.3f,%s,%s,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.5f,%.4f,%.4f\n"
 #: decimals of ``t_s`` and ``odometry_m`` in ROW_FORMAT
 T_DIGITS = 3
 ODOMETRY_DIGITS = 5
+#: what a run id may be: a uuid4's hex today; no comma, quote, ``%`` or newline (it goes into a CSV line format)
+_RUN_ID = re.compile(r"[A-Za-z0-9._:-]{1,64}")
 
 
-def format_row(row: TelemetryRow) -> str:
-    """The CSV line of one row."""
-    return ROW_FORMAT % row
+def is_run_id(value: object) -> bool:
+    """``value`` can be a run id (the ``run_id`` column's text, :data:`_RUN_ID`)."""
+    return isinstance(value, str) and _RUN_ID.fullmatch(value) is not None
+
+
+def row_format(run_id: str, segment: int) -> str:
+    """The line format of one segment's rows: :data:`ROW_FORMAT` with ``,run_id,segment`` before the newline.
+
+    Built once per segment (the two values never change within one), so a
+    row costs one ``%`` as before. ConfigError for a run id that could break
+    the line (a checkpoint edited by hand).
+    """
+    if not is_run_id(run_id):
+        raise ConfigError(f"run id {run_id!r} is not a run id (1 to 64 letters, digits, '.', '_', ':' or '-')")
+    if isinstance(segment, bool) or not isinstance(segment, int) or segment < 0:
+        raise ConfigError(f"segment {segment!r} is not a segment number (0, then +1 per resume)")
+    return f"{ROW_FORMAT[:-1]},{run_id},{segment}\n"
+
+
+def format_row(row: TelemetryRow, run_id: str, segment: int = 0) -> str:
+    """The CSV line of one row of run ``run_id``'s segment ``segment`` (tests; the recorder keeps the format)."""
+    return row_format(run_id, segment) % row

@@ -1,10 +1,12 @@
 """A run's identity and its segments: one run per record, in order, counted once; distance as driven.
 
 Every record of a run carries ``run_id`` and ``segment`` (0 for the first,
-+1 per resume; events format 2); a record without them is a legacy single
-run, whose segments begin at each ``resumed`` event. Used by the one run
-reader (:mod:`airo_mission.telemetry.record`) and by whoever sums a run's
-travel (the report's "distance driven").
++1 per resume; events format 2, and the last two columns of
+``telemetry.csv``); a record without them is a legacy single run, whose
+segments begin at each ``resumed`` event (in ``telemetry.csv``: at the row
+that event's ``rows`` names). Used by the one run reader
+(:mod:`airo_mission.telemetry.record`) and by whoever sums a run's travel
+(the report's "distance driven").
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from airo_mission.errors import ConfigError
 from airo_mission.printable import printable
 
 __all__ = ["RunIdentity", "run_identity", "Boundary", "segment_boundaries", "segment_starts", "driven_distance_m",
-           "check_same_run"]
+           "check_same_run", "check_rows", "column_starts"]
 
 
 class EventLog(Protocol):
@@ -127,6 +129,61 @@ def check_same_run(doc: Any, run_id: str | None, path: Path) -> None:
                           f"`airo-mission summarize {printable(path.parent)}`")
 
 
+def _resumes(log: EventLog) -> dict[int, tuple[int | None, int]]:
+    """segment -> (its ``resumed`` event's ``rows``, that event's line): where each later segment's rows begin.
+
+    A legacy file (no ``segment`` fields) numbers its segments by the ``resumed`` events.
+    """
+    out: dict[int, tuple[int | None, int]] = {}
+    segment = 0
+    for e, n in zip(log.events, log.lines, strict=True):
+        raw = e.get("segment")
+        if e["event"] == "resumed":
+            segment = raw if isinstance(raw, int) and not isinstance(raw, bool) else segment + 1
+            rows = e.get("rows")
+            out.setdefault(segment, (rows if isinstance(rows, int) and not isinstance(rows, bool) else None, n))
+    return out
+
+
+def column_starts(segments: Sequence[float]) -> list[tuple[int, int]]:
+    """(segment, first row) of every segment in a ``segment`` column, in order (the first row's included)."""
+    out: list[tuple[int, int]] = []
+    prev = None
+    for i, v in enumerate(segments):
+        if v != prev:
+            out.append((int(v), i))
+            prev = v
+    return out
+
+
+def check_rows(path: Path, rows_run_id: str | None, segments: Sequence[float] | None, log: EventLog,
+               identity: RunIdentity) -> None:
+    """ConfigError when telemetry rows (of ``path``) are not the run or the segments of its events (``log``).
+
+    ``rows_run_id``: the rows' one run id (None: the previous format, nothing
+    to check); ``segments``: their ``segment`` column. Each segment's rows
+    begin where its ``resumed`` event says (its ``rows``: the rows the earlier
+    segments left) and no row is of a segment the events do not have. With
+    no events there is nothing to check against.
+    """
+    if rows_run_id is None or not log.events:
+        return
+    if identity.run_id != rows_run_id:
+        events_run = f"run {printable(identity.run_id)}" if identity.run_id else "a run without an id (an older version)"
+        raise ConfigError(f"{printable(path)}:2: rows of run {printable(rows_run_id)} beside the events of "
+                          f"{events_run} ({printable(log.path)}): not this run's telemetry; "
+                          "keep each run in its own directory")
+    resumes = _resumes(log)
+    for seg, row in column_starts(segments or ()):
+        if seg >= identity.segments:
+            raise ConfigError(f"{printable(path)}:{row + 2}: rows of segment {seg}, but {printable(log.path)} has "
+                              f"segments 0 to {identity.segments - 1}: not this run's telemetry")
+        rows, line = resumes.get(seg, (None, 0))
+        if rows is not None and rows != row:
+            raise ConfigError(f"{printable(path)}:{row + 2}: segment {seg} begins after {row} rows, but its resume "
+                              f"({_where(log, line)}) came after {rows}: rows lost or added at the boundary")
+
+
 @dataclass(frozen=True)
 class Boundary:
     """Where a later segment begins: its first row, and the robot's place as the record has it.
@@ -172,14 +229,21 @@ def _step_m(prev: float, d: float, mark: int | Boundary | None) -> float:
     return 0.0
 
 
-def segment_boundaries(events: Iterable[dict[str, Any]], t_s: Sequence[float]) -> list[Boundary]:
+def segment_boundaries(events: Iterable[dict[str, Any]], t_s: Sequence[float],
+                       segments: Sequence[float] | None = None) -> list[Boundary]:
     """The :class:`Boundary` of every segment after the first, at rows of ``t_s`` (ascending).
 
-    A segment starts at a ``resumed`` event (whose ``rows`` is the number of
-    rows the earlier segments left: the exact index), or at the first record
-    of a higher ``segment`` number; without ``rows`` its first row is the
-    first at or after that event's time.
+    ``segments``: the telemetry's ``segment`` column, when it has one: each
+    boundary is where its number changes (the row says which segment it is),
+    and the ``resumed`` event of that segment says where the robot stopped and
+    resumed. Without it (the previous format) a segment starts at a
+    ``resumed`` event (whose ``rows`` is the number of rows the earlier
+    segments left: the exact index), or at the first record of a higher
+    ``segment`` number; without ``rows`` its first row is the first at or
+    after that event's time.
     """
+    if segments:
+        return _column_boundaries(events, segments)
     found: list[Boundary] = []
     segment = 0
     for e in events:
@@ -198,9 +262,26 @@ def segment_boundaries(events: Iterable[dict[str, Any]], t_s: Sequence[float]) -
     return found
 
 
-def segment_starts(events: Iterable[dict[str, Any]], t_s: Sequence[float]) -> list[int]:
+def _column_boundaries(events: Iterable[dict[str, Any]], segments: Sequence[float]) -> list[Boundary]:
+    """:func:`segment_boundaries` from a ``segment`` column: its changes, with the matching ``resumed`` events' places."""
+    resumed: dict[int, dict[str, Any]] = {}
+    segment = 0
+    for e in events:
+        if e.get("event") == "resumed":
+            raw = e.get("segment")
+            segment = raw if isinstance(raw, int) and not isinstance(raw, bool) else segment + 1
+            resumed.setdefault(segment, e)
+    found = []
+    for seg, row in column_starts(segments)[1:]:
+        e = resumed.get(seg, {})
+        found.append(Boundary(row, _finite(e.get("stopped_distance_m")), _finite(e.get("distance_m"))))
+    return found
+
+
+def segment_starts(events: Iterable[dict[str, Any]], t_s: Sequence[float],
+                   segments: Sequence[float] | None = None) -> list[int]:
     """The first row of every segment after the first (:func:`segment_boundaries`' rows)."""
-    return [b.row for b in segment_boundaries(events, t_s)]
+    return [b.row for b in segment_boundaries(events, t_s, segments)]
 
 
 def _finite(v: Any) -> float | None:
