@@ -27,6 +27,7 @@ from airo_mission.backends.can.protocol import dbc_path
 from airo_mission.backends.replay.backend import ReplayBackend
 from airo_mission.cli import main
 from airo_mission.engine.session import RunResult, execute
+from airo_mission.telemetry.rows import without_run_columns
 
 pytestmark = pytest.mark.slow
 
@@ -110,7 +111,8 @@ def test_replay_reproduces_detections_exactly(runs: dict[str, object], tmp_path:
     assert _detections(replay) == _detections(live)
     assert transitions(replay) == transitions(live)
     # Tick for tick the same frames, states and commands.
-    assert (out / "telemetry.csv").read_text() == (live.run_dir / "telemetry.csv").read_text()
+    assert without_run_columns((out / "telemetry.csv").read_text().splitlines()) == without_run_columns(
+        (live.run_dir / "telemetry.csv").read_text().splitlines())  # each run has its own run_id
 
 
 def test_replay_command_tries_another_detector(runs: dict[str, object], capsys: pytest.CaptureFixture[str]) -> None:

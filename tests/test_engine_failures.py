@@ -12,6 +12,7 @@ from airo_mission.backends.base import BRAKE, BackendContext, Mode
 from airo_mission.engine.session import Session, backend_options, execute
 from airo_mission.mission.loader import load_mission
 from airo_mission.registry import BACKENDS, Registry
+from airo_mission.telemetry.rows import without_run_columns
 
 
 def _mission(tmp_path: Path, *, name: str = "d", sim: str = "{seed: 4}", threshold: float = 1.0,
@@ -90,9 +91,11 @@ def test_same_mission_and_seed_give_identical_telemetry(tmp_path: Path) -> None:
     a = execute(loaded, seed=7, out_dir=tmp_path / "a")
     b = execute(loaded, seed=7, out_dir=tmp_path / "b")
     c = execute(loaded, seed=8, out_dir=tmp_path / "c")
-    ta = (tmp_path / "a" / "telemetry.csv").read_bytes()
-    assert ta == (tmp_path / "b" / "telemetry.csv").read_bytes()
-    assert ta != (tmp_path / "c" / "telemetry.csv").read_bytes()
+    ta, tb, tc = (without_run_columns((tmp_path / n / "telemetry.csv").read_text().splitlines(keepends=True))
+                  for n in ("a", "b", "c"))
+    assert ta == tb  # byte for byte, but for each run's own run_id column
+    assert ta != tc
+    assert a.summary["run_id"] != b.summary["run_id"]
     assert a.summary["seed"] == 7 and c.summary["seed"] == 8
     assert a.summary["steps"] == b.summary["steps"]
 

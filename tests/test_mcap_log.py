@@ -18,7 +18,7 @@ from airo_mission.cli import main
 from airo_mission.engine.session import execute
 from airo_mission.mission.loader import load_mission
 from airo_mission.telemetry.channels import SCHEMAS, TOPICS
-from airo_mission.telemetry.rows import COLUMNS, TelemetryRow, format_row
+from airo_mission.telemetry.rows import COLUMNS, ROW_FIELDS, TelemetryRow, format_row
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -114,7 +114,7 @@ def test_export_log_writes_run_mcap_for_a_run_recorded_without_one(tmp_path: Pat
         assert [m for t, _, m in exported if t == topic] == [m for t, _, m in live if t == topic], topic
 
     def as_csv(messages: list) -> list[str]:  # the live file has full precision, the CSV its fixed formats
-        return [format_row(TelemetryRow(**{k: float("nan") if v is None else v for k, v in m.items()}))
+        return [format_row(TelemetryRow(**{k: float("nan") if v is None else v for k, v in m.items()}), "r")
                 for t, _, m in messages if t == "/telemetry"]
 
     assert as_csv(exported) == as_csv(live) and len(as_csv(live)) > 400
@@ -195,7 +195,7 @@ def test_the_fast_row_encoding_is_the_json_one_byte_for_byte() -> None:
 
 
 def _row(t_s: float) -> TelemetryRow:
-    values: list = [t_s, "straight", "torque"] + [0.5] * (len(COLUMNS) - 3)
+    values: list = [t_s, "straight", "torque"] + [0.5] * (len(ROW_FIELDS) - 3)
     return TelemetryRow(*values)
 
 

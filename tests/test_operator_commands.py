@@ -19,7 +19,7 @@ from airo_mission.engine.operator_script import load_operator_script
 from airo_mission.engine.session import RunResult, Session, execute
 from airo_mission.errors import ConfigError, MissionFileError
 from airo_mission.mission.loader import load_mission
-from airo_mission.telemetry.rows import COLUMNS
+from airo_mission.telemetry.rows import COLUMNS, without_run_columns
 from tests.mission_templates import COURSE_D
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -104,7 +104,7 @@ def test_a_refused_command_is_recorded_and_changes_nothing(tmp_path: Path) -> No
     assert ops[0]["reason"] == "jog only while held (hold first)"
     assert ops[1]["reason"] == "not held"
     assert "does not allow skipping a tbranch step" in ops[2]["reason"]
-    assert result.telemetry_lines == plain.telemetry_lines  # byte-identical telemetry
+    assert without_run_columns(result.telemetry_lines) == without_run_columns(plain.telemetry_lines)  # byte-identical telemetry
 
 
 def test_hold_in_a_traverse_is_refused(tmp_path: Path) -> None:

@@ -49,7 +49,7 @@ from airo_mission.engine.operator_script import OperatorScript, ScriptEntry
 from airo_mission.engine.session import RunResult, execute
 from airo_mission.engine.view import fold
 from airo_mission.mission.loader import LoadedMission, load_mission
-from airo_mission.telemetry.rows import COLUMNS
+from airo_mission.telemetry.rows import COLUMNS, without_run_columns
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSIONS = sorted((ROOT / "missions").glob("*.yaml"))
@@ -149,7 +149,8 @@ def problems(loaded: LoadedMission, base: RunResult, tick: int, name: str) -> tu
     if len(decided) < len([d for d in COMMANDS[name] if d[0] == 0.0]):
         return [*found, f"{where}: never decided"], {}
     if not any(e["accepted"] for e in decided):
-        same = result.telemetry_lines == base.telemetry_lines and _quiet(result.events) == _quiet(base.events)
+        same = (without_run_columns(result.telemetry_lines) == without_run_columns(base.telemetry_lines)
+                and _quiet(result.events) == _quiet(base.events))
         if not same:
             found.append(f"{where}: refused ({decided[0]['reason']}) but the run changed")
     return found, decided[0]

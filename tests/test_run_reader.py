@@ -229,6 +229,7 @@ def test_a_torn_last_line_is_dropped_any_other_bad_line_refused(run: Path) -> No
     (run / "events.jsonl").write_text("".join(lines))
     with pytest.raises(ConfigError, match=r"events.jsonl:5: not an event"):
         read_events(run)
+    (run / "events.jsonl").write_text(text)  # the rows are read against the run's events: a readable log
     rows = (run / "telemetry.csv").read_text()
     (run / "telemetry.csv").write_text(rows + "12.3,step2,TOR")
     t = read_telemetry(run)

@@ -25,7 +25,7 @@ from airo_mission.report.builder import run_context
 from airo_mission.report.inputs import load_run, write_observations
 from airo_mission.telemetry.rebuild import rebuild_summary
 from airo_mission.telemetry.record import read_events, read_telemetry, run_identity
-from airo_mission.telemetry.rows import COLUMNS
+from airo_mission.telemetry.rows import COLUMNS, ROW_FIELDS
 from airo_mission.telemetry.segments import driven_distance_m, segment_starts
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -139,6 +139,7 @@ def _old_resume(whole: Path, out: Path, cut_t_s: float, *, marked: bool = False)
     """
     shutil.copytree(whole, out)
     lines = (whole / "telemetry.csv").read_text(encoding="utf-8").splitlines(keepends=True)
+    lines = [",".join(x.split(",")[: len(ROW_FIELDS)]) + "\n" for x in lines]  # the values, no run columns
     header, rows = lines[0], lines[1:]
     t = [float(r.split(",", 1)[0]) for r in rows]
     events = [{k: v for k, v in json.loads(x).items() if k not in ("run_id", "segment")}
@@ -148,6 +149,10 @@ def _old_resume(whole: Path, out: Path, cut_t_s: float, *, marked: bool = False)
     c = next(i for i, v in enumerate(t) if v >= cp["t_s"])
     offset = t[k - 1] + PERIOD_S - t[c]
     again = [f"{t[i] + offset:.3f}," + rows[i].split(",", 1)[1] for i in range(c, len(rows))]
+    if marked:  # format 2 (today's): every row names its run and segment too
+        header = header.rstrip("\n") + ",run_id,segment\n"
+        rows = [r.rstrip("\n") + ",r1,0\n" for r in rows]
+        again = [r.rstrip("\n") + ",r1,1\n" for r in again]
     (out / "telemetry.csv").write_text(header + "".join(rows[:k]) + "".join(again), encoding="utf-8")
     first = [e for e in events if e["t_s"] <= t[k - 1] and e["event"] != "run_ended"]
     stop = {"t_s": t[k - 1], "distance_m": first[-1]["distance_m"]}
@@ -217,7 +222,21 @@ def test_a_segment_whose_time_runs_back_is_refused_naming_line_and_times(tmp_pat
 # ------------------------------------------------------------------ summary.json of another run
 
 
+def _rows_of_run(run_dir: Path, run_id: str, from_row: int = 0) -> Path:
+    """``run_dir``'s telemetry with ``run_id`` in the run_id column of its rows from ``from_row`` on."""
+    path = run_dir / "telemetry.csv"
+    header, *rows = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    i = COLUMNS.index("run_id")
+    for k in range(from_row, len(rows)):
+        cells = rows[k].rstrip("\n").split(",")
+        cells[i] = run_id
+        rows[k] = ",".join(cells) + "\n"
+    path.write_text(header + "".join(rows), encoding="utf-8")
+    return path
+
+
 def _mark(run_dir: Path, events_run: str, summary_run: str) -> None:
+    _rows_of_run(run_dir, events_run)
     path = run_dir / "events.jsonl"
     events = [json.loads(x) for x in path.read_text(encoding="utf-8").splitlines()]
     path.write_text("".join(json.dumps({**e, "run_id": events_run, "segment": 0}) + "\n" for e in events),

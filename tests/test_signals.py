@@ -32,6 +32,7 @@ from airo_mission.engine.session import Session, execute
 from airo_mission.engine.signals import StopRequest, stop_on_signals
 from airo_mission.mission.loader import load_mission, load_mission_text
 from airo_mission.telemetry.recorder import COLUMNS
+from airo_mission.telemetry.rows import without_run_columns
 
 ROOT = Path(__file__).resolve().parent.parent
 COURSE_A = ROOT / "missions" / "course-A.yaml"
@@ -187,8 +188,8 @@ def test_sigkill_on_the_sim_keeps_every_tick_up_to_the_last_flush(tmp_path: Path
     complete = text[: text.rfind("\n") + 1].splitlines()
     # the same mission and seed in memory: the file on disk is an exact prefix of it
     full = execute(load_mission_text(LONG_SIM, str(mission)), record=False, seed=None)
-    reference = "".join(full.telemetry_lines).splitlines()
-    assert complete == reference[: len(complete)]
+    reference = without_run_columns("".join(full.telemetry_lines).splitlines())
+    assert without_run_columns(complete) == reference[: len(complete)]  # but for each run's own run_id
     assert len(complete) - 1 >= seen - FLUSH_ROWS  # nothing seen on disk was lost, ≤ 1 s behind
     doc = _summarize(out)
     assert doc["result"] == "interrupted" and doc["exit_code"] == 137 and doc["rebuilt_after_crash"]

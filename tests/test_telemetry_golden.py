@@ -4,8 +4,11 @@ The row is typed (``TelemetryRow``, built by keyword), and this test pins
 what each column holds: swapping the values of two columns (τ3d and θ3d,
 ψ1 and ψ2, ...) makes it fail and names the columns. The golden file was
 recorded with the engine before the engine-core refactor and is
-byte-identical to what the refactored engine writes. Regenerate it only for
-a deliberate change of the simulator or the engine, and say so in the commit.
+byte-identical to what the refactored engine writes (issue 29 added the
+``run_id`` and ``segment`` columns: the values' columns stayed byte-identical).
+``run_id`` is each run's own: it is checked against the run's summary, not
+the golden file's. Regenerate it only for a deliberate change of the
+simulator or the engine, and say so in the commit.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import pytest
 from airo_mission.engine.session import execute
 from airo_mission.mission.loader import load_mission
 from airo_mission.robot.params import RobotParams
-from airo_mission.telemetry.rows import COLUMNS, TelemetryRow
+from airo_mission.telemetry.rows import COLUMNS, ROW_FIELDS, RUN_COLUMNS, TelemetryRow
 
 ROOT = Path(__file__).resolve().parent.parent
 GOLDEN = Path(__file__).resolve().parent / "golden" / "course-D-seed1-telemetry.csv"
@@ -31,18 +34,30 @@ def _table(text: str) -> list[dict[str, str]]:
 
 
 @pytest.fixture(scope="module")
-def run_rows() -> list[dict[str, str]]:
+def run() -> tuple[list[dict[str, str]], str]:
     result = execute(load_mission(ROOT / "missions" / "course-D.yaml"), backend_name="sim", seed=1, record=False)
     assert result.summary["result"] == "completed"
-    return _table("".join(result.telemetry_lines))
+    return _table("".join(result.telemetry_lines)), result.summary["run_id"]
 
 
-def test_columns_are_the_row_type_fields() -> None:
-    assert COLUMNS == TelemetryRow._fields
+@pytest.fixture(scope="module")
+def run_rows(run: tuple[list[dict[str, str]], str]) -> list[dict[str, str]]:
+    return run[0]
+
+
+def test_columns_are_the_row_type_fields_then_the_run_columns() -> None:
+    assert ROW_FIELDS == TelemetryRow._fields
+    assert COLUMNS == (*TelemetryRow._fields, "run_id", "segment") and RUN_COLUMNS == ("run_id", "segment")
     assert GOLDEN.read_text().splitlines()[0] == ",".join(COLUMNS)
 
 
-@pytest.mark.parametrize("column", COLUMNS)
+def test_every_row_names_the_runs_id_and_segment_0(run: tuple[list[dict[str, str]], str]) -> None:
+    rows, run_id = run
+    assert len(run_id) == 32 and {r["run_id"] for r in rows} == {run_id}
+    assert {r["segment"] for r in rows} == {"0"}
+
+
+@pytest.mark.parametrize("column", [*ROW_FIELDS, "segment"])
 def test_each_column_matches_the_golden_run(run_rows: list[dict[str, str]], column: str) -> None:
     golden = _table(GOLDEN.read_text())
     assert len(run_rows) == len(golden) > 300
@@ -56,7 +71,7 @@ def test_columns_hold_what_their_names_say(run_rows: list[dict[str, str]]) -> No
     modes = set()
     armed = 0
     for r in run_rows:
-        f = {k: float(v) for k, v in r.items() if k not in ("state", "mode")}
+        f = {k: float(v) for k, v in r.items() if k not in ("state", "mode", "run_id")}
         assert f["theta3in_deg"] == pytest.approx(f["psi1_deg"] / robot.pot1_gear_ratio, abs=1e-3)  # eq. 1
         assert f["theta3_deg"] == pytest.approx(f["psi2_deg"] / robot.pot2_gear_ratio, abs=1e-3)  # eq. 2
         tau = robot.sea_stiffness_nm_per_deg * (f["theta3in_deg"] - f["theta3_deg"])  # eqs 3-4

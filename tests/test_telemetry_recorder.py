@@ -22,12 +22,27 @@ def _row(i: int) -> tuple[object, ...]:
 
 
 def test_rows_have_fixed_formats(tmp_path: Path) -> None:
-    rec = Recorder(tmp_path)
+    rec = Recorder(tmp_path, run_id="c0ffee", segment=2)
     rec.row(_row(3))
     rec.close()
     lines = (tmp_path / "telemetry.csv").read_text().splitlines()
     assert lines[0] == ",".join(COLUMNS)
-    assert lines[1] == "0.150,step0,TORQUE,-34.4600,-46.0300,-21.5000,-18.4000,-1.0000,-1.0000,nan,-1.0000,0.0000,0.00750,0.0500,nan"
+    assert lines[1] == ("0.150,step0,TORQUE,-34.4600,-46.0300,-21.5000,-18.4000,-1.0000,-1.0000,nan,-1.0000,0.0000,"
+                        "0.00750,0.0500,nan,c0ffee,2")
+
+
+def test_a_recorder_without_a_run_id_names_a_fresh_one_and_refuses_one_that_would_break_the_line(
+        tmp_path: Path) -> None:
+    rec = Recorder(None)
+    rec.row(_row(1))
+    rec.row(_row(2))
+    ids = {line.rstrip("\n").split(",")[COLUMNS.index("run_id")] for line in rec.lines[1:]}
+    assert ids == {rec.run_id} and len(rec.run_id) == 32
+    for bad in ("a,b", "50%", "x\ny", "", "é"):
+        with pytest.raises(ConfigError, match="is not a run id"):
+            Recorder(None, run_id=bad or "\t")
+    with pytest.raises(ConfigError, match="not a segment number"):
+        Recorder(None, run_id="r1", segment=-1)
 
 
 def test_flushed_every_20_rows_and_with_the_row_of_a_tick_that_had_events(tmp_path: Path) -> None:

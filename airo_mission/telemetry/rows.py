@@ -17,12 +17,13 @@ seed give a byte-identical file but for the ``run_id`` column).
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 from typing import NamedTuple
 
 from airo_mission.errors import ConfigError
 
 __all__ = ["TelemetryRow", "COLUMNS", "ROW_FIELDS", "RUN_COLUMNS", "ROW_FORMAT", "row_format", "format_row",
-           "is_run_id", "T_DIGITS", "ODOMETRY_DIGITS"]
+           "is_run_id", "without_run_columns", "T_DIGITS", "ODOMETRY_DIGITS"]
 
 
 class TelemetryRow(NamedTuple):
@@ -92,6 +93,14 @@ def row_format(run_id: str, segment: int) -> str:
     if isinstance(segment, bool) or not isinstance(segment, int) or segment < 0:
         raise ConfigError(f"segment {segment!r} is not a segment number (0, then +1 per resume)")
     return f"{ROW_FORMAT[:-1]},{run_id},{segment}\n"
+
+
+def without_run_columns(lines: Iterable[str]) -> list[str]:
+    """Telemetry lines (header included) with ``run_id`` and ``segment`` cut: what two runs of one mission and
+    seed have byte for byte (each run has its own id). A line of the previous format is left as it is."""
+    commas = len(COLUMNS) - 1
+    return [line.rsplit(",", 2)[0] + ("\n" if line.endswith("\n") else "") if line.count(",") == commas else line
+            for line in lines]
 
 
 def format_row(row: TelemetryRow, run_id: str, segment: int = 0) -> str:
