@@ -207,13 +207,13 @@ def test_non_finite_sensor_values_reach_the_page_as_null_and_never_break_the_tic
     import asyncio
     import math
 
-    from airo_mission.telemetry.rows import COLUMNS, TelemetryRow
+    from airo_mission.telemetry.rows import ROW_FIELDS, TelemetryRow
 
     run = PacedRun()
 
     async def one_message() -> str | None:
         q = run.source.subscribe()
-        values = {c: math.nan for c in COLUMNS} | {"t_s": 1.0, "state": "step0", "mode": "BRAKE"}
+        values = {c: math.nan for c in ROW_FIELDS} | {"t_s": 1.0, "state": "step0", "mode": "BRAKE"}
         run.source.row(TelemetryRow(**values))  # as a faulting sensor gives them, from the tick thread
         return await asyncio.wait_for(q.get(), 5)
 

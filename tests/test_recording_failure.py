@@ -47,6 +47,9 @@ def test_a_disk_that_fills_mid_run_brakes_the_robot_and_ends_faulted(small_fs: P
     assert result.summary["result"] == "faulted" and result.summary["reason"].startswith("recording_failed")
     assert "No space left on device" in result.summary["reason"]
     assert backend.firmware.mode is Mode.BRAKE  # type: ignore[attr-defined]  # braked before anything else
-    rows = (small_fs / "run" / "telemetry.csv").read_text().splitlines()
-    assert 10 < len(rows) < result.summary["ticks"] + 2  # it recorded for a while, then the disk was full
+    text = (small_fs / "run" / "telemetry.csv").read_text()
+    rows = text[: text.rfind("\n") + 1].splitlines()  # whole lines: the write the full disk cut is torn
+    # it recorded for a while, then the disk was full: the header, the ticks', and the failing tick's own row
+    # (recorded before the write that failed; the summary counts only completed ticks) at most
+    assert 10 < len(rows) <= result.summary["ticks"] + 2
     assert not list(small_fs.glob("**/*.tmp"))  # no stray temporary file beside the record
