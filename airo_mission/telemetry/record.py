@@ -37,8 +37,10 @@ it here, so they share one policy (docs/records.md):
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
+import operator
 import os
 import sys
 from array import array
@@ -291,46 +293,48 @@ def _open_telemetry(run_dir: Path) -> tuple[Path, Iterator[tuple[int, str, bool]
     return path, lines, _header(first[1], path)
 
 
-class _RowRefused(Exception):
-    """A row that parses but is not this run's (raised by a run column's sink; its line is added by the loop)."""
+def _one_run(path: Path, lines: Iterable[tuple[int, str, bool]], index: int, ids: set[str]) -> str | None:
+    """The rows' one ``run_id`` (None: no rows); ConfigError at the first row of another run, or not a run id.
+
+    The row loop only collects the ids into a set (a builtin ``add``: a run
+    column costs the reader no Python call per row); only when the set holds
+    two is the file read again, to name the line.
+    """
+    if len(ids) == 1:
+        (run_id,) = ids
+        if is_run_id(run_id):
+            return run_id
+        raise ConfigError(f"{_where(path, 2)}: run_id {printable(run_id)!r} is not a run id")
+    first: str | None = None
+    for n, text, complete in lines:
+        parts = text.rstrip("\r\n").split(",")
+        if n == 1 or not complete or len(parts) <= index:
+            continue
+        value = parts[index]
+        if first is None:
+            first = value
+            if not is_run_id(value):
+                raise ConfigError(f"{_where(path, n)}: run_id {printable(value)!r} is not a run id")
+        elif value != first:
+            raise ConfigError(f"{_where(path, n)}: a row of run {printable(value)} in the rows of run "
+                              f"{printable(first)}: two runs' telemetry in one file; keep each run in its own directory")
+    return first
 
 
-class _OneRun:
-    """The ``run_id`` column's sink: the first row's id, every later row the same; nothing kept per row."""
+def _check_segments(path: Path, segments: Sequence[float]) -> None:
+    """ConfigError at the first row whose ``segment`` is not a whole number or goes back (a resume appends the next one).
 
-    __slots__ = ("run_id",)
-
-    def __init__(self) -> None:
-        self.run_id: str | None = None
-
-    def __call__(self, value: str) -> None:
-        if value == self.run_id:
-            return
-        if self.run_id is None and is_run_id(value):
-            self.run_id = value
-            return
-        if self.run_id is None:
-            raise _RowRefused(f"run_id {printable(value)!r} is not a run id")
-        raise _RowRefused(f"a row of run {printable(value)} in the rows of run {printable(self.run_id)}: "
-                          "two runs' telemetry in one file; keep each run in its own directory")
-
-
-class _Segments:
-    """The ``segment`` column's sink: whole numbers that never go back (a resume appends the next one)."""
-
-    __slots__ = ("values", "last")
-
-    def __init__(self) -> None:
-        self.values = array("d")
-        self.last = 0.0
-
-    def __call__(self, value: float) -> None:
-        if value != self.last:
-            if not (value > self.last and value.is_integer()):
-                raise _RowRefused(f"segment {value:g} after segment {self.last:g}: "
-                                  "the segments of this run are out of order")
-            self.last = value
-        self.values.append(value)
+    One pass of builtins in the usual case; the loop that names the line runs only when something is wrong.
+    """
+    if all(map(operator.le, segments, itertools.islice(segments, 1, None))) and all(
+            v >= 0 and v.is_integer() for v in set(segments)):
+        return
+    last = 0.0
+    for i, v in enumerate(segments):
+        if v != last and not (v > last and v.is_integer()):
+            raise ConfigError(f"{_where(path, i + 2)}: segment {v:g} after segment {last:g}: "
+                              "the segments of this run are out of order")
+        last = v
 
 
 def _read_rows(path: Path, lines: Iterator[tuple[int, str, bool]], width: int,
@@ -338,8 +342,7 @@ def _read_rows(path: Path, lines: Iterator[tuple[int, str, bool]], width: int,
     """The row loop of :func:`read_telemetry`: each row's fields appended to their sinks; 1 if a torn last line was dropped.
 
     Split out (issue 24, McCabe <= 15) so the hot loop stays one tight
-    function; blank lines are skipped, a short/long or unparsable row refused,
-    and so is a row a run column's sink refuses (:class:`_OneRun`, :class:`_Segments`).
+    function; blank lines are skipped, a short/long or unparsable row refused.
     """
     intern = sys.intern
     for n, text, complete in lines:
@@ -353,8 +356,6 @@ def _read_rows(path: Path, lines: Iterator[tuple[int, str, bool]], width: int,
         try:
             for i, is_text, append in sinks:
                 append(intern(parts[i]) if is_text else float(parts[i]))
-        except _RowRefused as exc:
-            raise ConfigError(f"{_where(path, n)}: {exc}") from None
         except ValueError as exc:
             raise ConfigError(f"{_where(path, n)}: not a telemetry row ({exc})") from None
     return 0
@@ -376,20 +377,30 @@ def read_telemetry(run_dir: Path, columns: Sequence[str] | None = None, *, log: 
     path, lines, header = _open_telemetry(run_dir)
     wanted = [(i, h) for i, h in enumerate(header) if h != "run_id" and (columns is None or h in columns or h in _ALWAYS)]
     cols: dict[str, Any] = {h: ([] if h in TEXT_COLUMNS else array("d")) for _, h in wanted}
-    one_run, segments = _OneRun(), _Segments()
-    if "segment" in cols:
-        cols["segment"] = segments.values
-    sinks = [(i, h in TEXT_COLUMNS, segments if h == "segment" else cols[h].append) for i, h in wanted]
+    sinks = [(i, h in TEXT_COLUMNS, cols[h].append) for i, h in wanted]
+    ids: set[str] = set()
     if "run_id" in header:
-        sinks.append((header.index("run_id"), True, one_run))
+        sinks.append((header.index("run_id"), True, ids.add))
     dropped = _read_rows(path, lines, len(header), sinks)
-    telemetry = Telemetry(path, tuple(h for _, h in wanted), cols, dropped, one_run.run_id)
+    run_id = _one_run(path, _lines(path, MAX_TELEMETRY_LINE), header.index("run_id"), ids) if ids else None
+    telemetry = Telemetry(path, tuple(h for _, h in wanted), cols, dropped, run_id)
     telemetry.require_finite([c for c in ("t_s", "odometry_m") if c in cols])
+    _check_run(telemetry, run_dir, log)
+    return telemetry
+
+
+def _check_run(telemetry: Telemetry, run_dir: Path, log: EventLog | None) -> None:
+    """The rows' segments in order, their time too, and both the events' (``log``, else read here).
+
+    Split out of :func:`read_telemetry` (McCabe <= 15).
+    """
+    segments = telemetry.columns.get("segment")
+    if segments is not None:
+        _check_segments(telemetry.path, segments)
     telemetry.require_time_order()
     if log is None:
         log = read_events(run_dir)
-    check_rows(telemetry.path, telemetry.run_id, cols.get("segment"), log, run_identity(log))
-    return telemetry
+    check_rows(telemetry.path, telemetry.run_id, segments, log, run_identity(log))
 
 
 # ----------------------------------------------------------------------------- the directory
