@@ -190,8 +190,7 @@ def run_mission_command(
         result = _run_session(args, session, stop, outputs)
         if result.run_dir is not None:
             # as the run's own records: a simulated run's are atomic by rename, a real-time one's also fsynced
-            durable = session.recorder.durable if session.recorder is not None else True
-            record_job(result.run_dir, loaded.pipe, operator, durable=durable)
+            record_job(result.run_dir, loaded.pipe, operator, durable=session.durable)
     except OSError as exc:
         if exc.filename is None and not isinstance(exc, BrokenPipeError) and claim is not None:
             raise ConfigError(f"cannot write the run directory {claim.path}: {exc.strerror or exc}") from None
