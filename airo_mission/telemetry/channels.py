@@ -17,7 +17,7 @@ import math
 from typing import Any
 
 from airo_mission.engine.view import RunView, split_state
-from airo_mission.telemetry.rows import COLUMNS, ROW_FORMAT, TelemetryRow
+from airo_mission.telemetry.rows import ROW_FIELDS, ROW_FORMAT, TelemetryRow
 
 __all__ = [
     "TELEMETRY_TOPIC",
@@ -43,10 +43,10 @@ _STRING_COLUMNS = frozenset({"state", "mode"})
 
 def _telemetry_schema() -> dict[str, Any]:
     props: dict[str, Any] = {}
-    for name in COLUMNS:
+    for name in ROW_FIELDS:
         props[name] = {"type": "string"} if name in _STRING_COLUMNS else {"type": ["number", "null"]}
     return {"title": "airo_mission.TelemetryRow", "type": "object", "properties": props,
-            "required": list(COLUMNS)}
+            "required": list(ROW_FIELDS)}
 
 
 _EVENT_SCHEMA: dict[str, Any] = {
@@ -94,7 +94,7 @@ def _finite(v: Any) -> Any:
 
 def row_message(row: TelemetryRow) -> dict[str, Any]:
     """The ``/telemetry`` message of one row (NaN/inf as null)."""
-    return {k: _finite(v) for k, v in zip(COLUMNS, row, strict=True)}
+    return {k: _finite(v) for k, v in zip(ROW_FIELDS, row, strict=True)}
 
 
 #: The ``/telemetry`` JSON of a row as one format string, with telemetry.csv's own number formats
@@ -104,7 +104,7 @@ def row_message(row: TelemetryRow) -> dict[str, Any]:
 #: columns (``%s`` in the CSV) become JSON strings; NaN/inf become null after formatting.
 _SPECS = ROW_FORMAT.rstrip("\n").split(",")
 _STRING_INDEXES = tuple(i for i, spec in enumerate(_SPECS) if spec == "%s")
-_ROW_JSON = "{" + ",".join(f'"{c}":{spec}' for c, spec in zip(COLUMNS, _SPECS, strict=True)) + "}"
+_ROW_JSON = "{" + ",".join(f'"{c}":{spec}' for c, spec in zip(ROW_FIELDS, _SPECS, strict=True)) + "}"
 
 
 #: JSON of the strings seen so far: a run has a few dozen states and modes, and ``json.dumps`` of each
