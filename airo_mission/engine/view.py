@@ -2,10 +2,12 @@
 
 The summary (``summary.json``, :class:`~airo_mission.engine.reducer.SummaryReducer`
 is the summary part of this fold), the console's state document
-(``operator/console/fold.py``), the terminal view (``operator/snapshot.py``),
-the observations (``telemetry/observations.py``), the report and the
-campaign read what a run did from here, so they name the same faults, the
-same stops, the same notes and the same detections.
+(``operator/console/fold.py``), the terminal view (``operator/snapshot.py``)
+and their pipe map (``operator/run_map.py``), the ``/state`` channel of
+run.mcap and Foxglove, the observations (``telemetry/observations.py``), the
+report and its plots, the campaign and the calibration's traverses read what a
+run did from here, so they name the same faults, the same stops, the same
+attempts, the same notes and the same detections (docs/records.md, "One fold").
 
 One set of fault kinds: :data:`FAULT_EVENTS` are faults of the robot, its
 sensors, its link or the record (a run that has one did not go as planned
@@ -16,15 +18,17 @@ of either, used everywhere.
 
 Usage::
 
-    view = fold(events, last_row)     # a finished run (the run directory's records)
-    view = RunView(); view.event(e)   # live: an observer of the session
-    view.summary()                    # the summary.json document
+    view = fold(events, last_row)          # a finished run (the run directory's records)
+    view = RunView(kinds, live=True)       # live: an observer of the session, view.event(e) per event
+    view.summary()                         # the summary.json document
     view.faults, view.stops, view.notes, view.inspections, view.detections, view.current
-    view.attempts, view.timeline      # a finished run's: every attempt, every record in event order
+    view.entry_m, view.entered_step, view.step_start_m, view.inspecting   # where the run is on its pipe
+    view.attempts, view.timeline, view.retries, view.phases, view.transitions   # a finished run's
 
-The attempts and the timeline (engine/view_records.py) are what the
-observations table, the report and the campaign render; a live view
-(``live=True``) keeps neither (it runs for hours and shows the current state).
+The attempts and the timeline (engine/view_records.py, typed records) are
+what the observations table, the report and the campaign render; a live view
+(``live=True``) keeps neither (it runs for hours and shows the current
+state). The fold is fed events only, never a row per tick.
 """
 
 from __future__ import annotations

@@ -2,15 +2,16 @@
 
 Part of the run's one fold (:class:`~airo_mission.engine.view.RunView`,
 issue 24 item 3): the observations table (``telemetry/observations.py``), the
-report (which shows that table and its faults) and the campaign's causes of
-each failed attempt (``campaign/trial.py``) are renderers over these records,
-so none of them folds events on its own and they cannot disagree.
+report (which shows that table, its faults and plots) and the campaign's
+attempts and causes (``campaign/trial.py``) are renderers over these
+records, so none of them folds events on its own and they cannot disagree.
 
 - :class:`Attempt`: one attempt of a step (``attempt_started`` ...
-  ``attempt_ended``), with where its detector fired and how it ended;
+  ``attempt_ended``), with its arming, its detections, how it ended and the
+  failure event that ended it; :class:`Phase`: one phase of a step;
 - the timeline: one typed record per event a record shows (:data:`Record`),
   in event order: starts, resumes, inspections, faults and stops
-  (:class:`~airo_mission.engine.view.Incident`), operator commands, control
+  (:class:`Incident`), operator commands, control
   hand-overs, captures, the failures of steps (:class:`Failure`, with the
   retry or the exhaustion that followed), tees passed (:class:`Passage`) and
   the ends of the run's segments (:class:`End`).
@@ -28,8 +29,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["FAULT_EVENTS", "STOP_EVENTS", "Incident", "Inspection", "Attempt", "Phase", "Failure", "Retry", "Exhausted", "Passage", "Started", "Resume", "Command", "ControlChange",
-           "Captured", "End", "Record", "TimelineFold", "TERMINAL_STATES", "OPERATOR_FAILS"]
+__all__ = [
+    "FAULT_EVENTS", "STOP_EVENTS", "TERMINAL_STATES", "OPERATOR_FAILS", "Incident", "Inspection", "Attempt", "Phase",
+    "Failure", "Retry", "Exhausted", "Passage", "Started", "Resume", "Command", "ControlChange", "Captured", "End",
+    "Record", "TimelineFold",
+]
 
 #: faults of the robot, its sensors, its link or the record
 FAULT_EVENTS = frozenset({"fault", "frames_lost", "brake_send_failed", "safe_stop_failed", "command_resend_failed",
