@@ -59,6 +59,7 @@ from airo_mission.engine.runner import Runner
 from airo_mission.engine.session import RunResult, Session, execute
 from airo_mission.engine.view import fold
 from airo_mission.mission.loader import LoadedMission, load_mission
+from airo_mission.telemetry.rows import without_run_columns
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSIONS = sorted((ROOT / "missions").glob("*.yaml"))
@@ -120,6 +121,19 @@ class Baseline:
     @property
     def ticks(self) -> int:
         return len(self.result.telemetry_lines) - 1
+
+    @functools.cached_property
+    def lines(self) -> list[str]:
+        """The telemetry lines without the run's own columns (what another run of it has byte for byte)."""
+        return without_run_columns(self.result.telemetry_lines)
+
+    @functools.cached_property
+    def quiet_events(self) -> list[dict[str, Any]]:
+        return quiet(self.result.events)
+
+    def same(self, result: RunResult) -> bool:
+        """``result`` is this run: the same telemetry (but the run id) and events (but the decisions)."""
+        return without_run_columns(result.telemetry_lines) == self.lines and quiet(result.events) == self.quiet_events
 
     @functools.cached_property
     def fault_kinds(self) -> frozenset[str]:
@@ -284,7 +298,7 @@ def point_problems(base: Baseline, p: Point, result: RunResult, peak_nm: float) 
     if len(p.decisions) < sum(1 for dt, _c, _a in COMMANDS[p.name] if dt == 0.0):
         found.append(f"{p.where}: never decided")
     elif not any(a for a, _r in p.decisions):
-        if result.telemetry_lines != base.result.telemetry_lines or quiet(result.events) != quiet(base.result.events):
+        if not base.same(result):
             found.append(f"{p.where}: refused ({p.decisions[0][1]}) but the run changed")
     return found
 
@@ -327,12 +341,12 @@ def line_problems(script: LineScript, result: RunResult, peak_nm: float) -> list
 
 def _first_change(result: RunResult, base: Baseline) -> int | None:
     """The first tick at which the line's telemetry or events leave the baseline's (None: they never do)."""
-    lines, events = result.telemetry_lines, quiet(result.events)
-    base_events = quiet(base.result.events)
-    if lines == base.result.telemetry_lines and events == base_events:
+    lines, events = without_run_columns(result.telemetry_lines), quiet(result.events)
+    base_events = base.quiet_events
+    if lines == base.lines and events == base_events:
         return None
-    row = next((i - 1 for i, (a, b) in enumerate(zip(lines, base.result.telemetry_lines, strict=False)) if a != b),
-               min(len(lines), len(base.result.telemetry_lines)) - 1)
+    row = next((i - 1 for i, (a, b) in enumerate(zip(lines, base.lines, strict=False)) if a != b),
+               min(len(lines), len(base.lines)) - 1)
     event = next((e for e, b in zip(events, base_events, strict=False) if e != b), None)
     if event is not None:  # the tick of the first event that differs: the first row at or after its time
         t_rows = [float(line.split(",", 1)[0]) for line in base.result.telemetry_lines[1:]]
@@ -349,7 +363,7 @@ def attribute(script: LineScript, tick: int, tries: int = 5) -> list[str]:
     found = []
     for p in reversed(candidates):
         fresh = execute(base.loaded, record=False, operator_script=script_for(p.at_s, p.name))
-        if fresh.telemetry_lines != base.result.telemetry_lines or quiet(fresh.events) != quiet(base.result.events):
+        if not base.same(fresh):
             what = f"refused ({p.decisions[0][1]})" if not p.decisions[0][0] else "accepted (no effect)"
             found.append(f"{p.where}: {what} but the run changed")
     ticks = [p.tick for p in candidates]
@@ -467,7 +481,7 @@ def fresh_equivalent(path: str, name: str, tick: int) -> list[str]:
     found = []
     if decided[: len(p.decisions)] != p.decisions:
         found.append(f"{p.where}: decided {p.decisions} in the sweep, {decided} in a fresh run")
-    if lines != fresh.telemetry_lines:
+    if without_run_columns(lines) != without_run_columns(fresh.telemetry_lines):
         found.append(f"{p.where}: the sweep's telemetry is not the fresh run's")
     if quiet(events) != quiet(fresh.events):
         found.append(f"{p.where}: the sweep's events are not the fresh run's")

@@ -2,10 +2,12 @@
 
 The summary (``summary.json``, :class:`~airo_mission.engine.reducer.SummaryReducer`
 is the summary part of this fold), the console's state document
-(``operator/console/fold.py``), the terminal view (``operator/snapshot.py``),
-the observations (``telemetry/observations.py``), the report and the
-campaign read what a run did from here, so they name the same faults, the
-same stops, the same notes and the same detections.
+(``operator/console/fold.py``), the terminal view (``operator/snapshot.py``)
+and their pipe map (``operator/run_map.py``), the ``/state`` channel of
+run.mcap and Foxglove, the observations (``telemetry/observations.py``), the
+report and its plots, the campaign and the calibration's traverses read what a
+run did from here, so they name the same faults, the same stops, the same
+attempts, the same notes and the same detections (docs/records.md, "One fold").
 
 One set of fault kinds: :data:`FAULT_EVENTS` are faults of the robot, its
 sensors, its link or the record (a run that has one did not go as planned
@@ -16,15 +18,17 @@ of either, used everywhere.
 
 Usage::
 
-    view = fold(events, last_row)     # a finished run (the run directory's records)
-    view = RunView(); view.event(e)   # live: an observer of the session
-    view.summary()                    # the summary.json document
+    view = fold(events, last_row)          # a finished run (the run directory's records)
+    view = RunView(kinds, live=True)       # live: an observer of the session, view.event(e) per event
+    view.summary()                         # the summary.json document
     view.faults, view.stops, view.notes, view.inspections, view.detections, view.current
-    view.attempts, view.timeline      # a finished run's: every attempt, every record in event order
+    view.entry_m, view.entered_step, view.step_start_m, view.inspecting   # where the run is on its pipe
+    view.attempts, view.timeline, view.retries, view.phases, view.transitions   # a finished run's
 
-The attempts and the timeline (engine/view_records.py) are what the
-observations table, the report and the campaign render; a live view
-(``live=True``) keeps neither (it runs for hours and shows the current state).
+The attempts and the timeline (engine/view_records.py, typed records) are
+what the observations table, the report and the campaign render; a live view
+(``live=True``) keeps neither (it runs for hours and shows the current
+state). The fold is fed events only, never a row per tick.
 """
 
 from __future__ import annotations
@@ -35,16 +39,22 @@ from dataclasses import dataclass
 from typing import Any
 
 from airo_mission.engine.reducer import SummaryReducer
-from airo_mission.engine.view_records import Attempt, Phase, Record, Retry, TimelineFold, num
+from airo_mission.engine.view_records import (
+    FAULT_EVENTS,
+    STOP_EVENTS,
+    Attempt,
+    Incident,
+    Inspection,
+    Phase,
+    Record,
+    Retry,
+    TimelineFold,
+    num,
+)
 
 __all__ = ["RunView", "fold", "Incident", "Note", "Inspection", "FAULT_EVENTS", "STOP_EVENTS", "describe",
            "split_state"]
 
-#: faults of the robot, its sensors, its link or the record
-FAULT_EVENTS = frozenset({"fault", "frames_lost", "brake_send_failed", "safe_stop_failed", "command_resend_failed",
-                          "recording_failed"})
-#: stops that are not a normal end
-STOP_EVENTS = frozenset({"interrupted", "operator_brake", "hold_timeout"})
 #: how many faults and stops a live view keeps (a finished run's fold keeps every one)
 _LIVE_KEEP = 20
 
@@ -67,23 +77,6 @@ def describe(e: dict[str, Any]) -> str:
 
 
 @dataclass(frozen=True, slots=True)
-class Incident:
-    """A fault or a stop, where and when it happened."""
-
-    t_s: float
-    distance_m: float
-    event: str
-    kind: str
-    reason: str
-    step: int | None
-    text: str
-
-    @property
-    def is_fault(self) -> bool:
-        return self.event in FAULT_EVENTS
-
-
-@dataclass(frozen=True, slots=True)
 class Note:
     """An operator's note (``note`` command), at its chainage."""
 
@@ -92,18 +85,6 @@ class Note:
     text: str
     source: str
     step: int | None
-
-
-@dataclass(frozen=True, slots=True)
-class Inspection:
-    """An inspection stop with its observation code and note (either may be empty)."""
-
-    t_s: float
-    distance_m: float
-    label: str
-    dwell_s: float
-    code: str
-    note: str
 
 
 def split_state(state: str) -> tuple[int | None, str | None]:

@@ -19,22 +19,28 @@ it here, so they share one policy (docs/records.md):
   is a row whose time runs back (:meth:`Telemetry.require_time_order`).
 * **A live run is refused** (:func:`open_run`, ``run_lock``): exit 2, nothing written.
 * **One run, once.** Every record of a run carries ``run_id`` and
-  ``segment`` (0 for the first, +1 per resume); records without them are a
+  ``segment`` (0 for the first, +1 per resume): each event, and each row of
+  ``telemetry.csv`` (its last two columns); records without them are a
   legacy single run. :func:`run_identity` refuses a file whose records
   name two runs, whose segments go back, or whose time runs back across a
   segment, and gives a key that identifies the run (``run_id``, else the
   first ``run_started`` line) so that ``calibrate RUN RUN`` or a copy of a
-  run counts it once.
+  run counts it once. :func:`read_telemetry` refuses rows of two runs or
+  segments that go back (at their line), and rows that are not the events'
+  run or segments (:func:`~airo_mission.telemetry.segments.check_rows`).
 * **Outputs never land on the run's own files** (:func:`output_path`) unless asked by a flag.
 * **The previous format** (no ``run_id``, a telemetry header that is a
-  prefix of today's) is read; a newer events format or another telemetry
-  header is refused saying which.
+  prefix of today's: without ``run_id,segment``, whose segments begin at the
+  ``resumed`` events' rows) is read; a newer events format or another
+  telemetry header is refused saying which.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
+import operator
 import os
 import sys
 from array import array
@@ -46,10 +52,11 @@ from typing import Any
 from airo_mission.engine.events import EVENTS_FORMAT
 from airo_mission.errors import ConfigError
 from airo_mission.printable import printable
-from airo_mission.telemetry.rows import COLUMNS
+from airo_mission.telemetry.rows import COLUMNS, ROW_FIELDS, is_run_id
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
 from airo_mission.telemetry.segments import (
     RunIdentity,
+    check_rows,
     driven_distance_m,
     run_identity,
     segment_starts,
@@ -223,6 +230,8 @@ class Telemetry:
     header: tuple[str, ...]
     columns: dict[str, Any]
     dropped_lines: int = 0
+    #: the rows' one ``run_id`` (None: a file of the previous format, or no rows); the column itself is not kept
+    run_id: str | None = None
 
     def __len__(self) -> int:
         return len(self.columns[self.header[0]]) if self.header else 0
@@ -258,8 +267,9 @@ class Telemetry:
 
 def _header(text: str, path: Path) -> tuple[str, ...]:
     header = tuple(text.rstrip("\r\n").split(","))
-    if header == COLUMNS or (len(header) > COLUMNS.index("odometry_m") and header == COLUMNS[: len(header)]):
-        return header  # today's, or an earlier version's (fewer columns at the end)
+    if header == COLUMNS or (COLUMNS.index("odometry_m") < len(header) <= len(ROW_FIELDS)
+                             and header == COLUMNS[: len(header)]):
+        return header  # today's, or an earlier version's (fewer columns at the end, no run columns)
     missing = [c for c in COLUMNS if c not in header]
     raise ConfigError(f"{_where(path, 1)}: header is not the telemetry columns of this version "
                       f"(missing columns: {', '.join(missing)[:80] or 'none, but in another order'}); "
@@ -281,6 +291,50 @@ def _open_telemetry(run_dir: Path) -> tuple[Path, Iterator[tuple[int, str, bool]
     if first is None or not first[2]:
         raise ConfigError(f"{_where(path)}: empty telemetry file (no header)")
     return path, lines, _header(first[1], path)
+
+
+def _one_run(path: Path, lines: Iterable[tuple[int, str, bool]], index: int, ids: set[str]) -> str | None:
+    """The rows' one ``run_id`` (None: no rows); ConfigError at the first row of another run, or not a run id.
+
+    The row loop only collects the ids into a set (a builtin ``add``: a run
+    column costs the reader no Python call per row); only when the set holds
+    two is the file read again, to name the line.
+    """
+    if len(ids) == 1:
+        (run_id,) = ids
+        if is_run_id(run_id):
+            return run_id
+        raise ConfigError(f"{_where(path, 2)}: run_id {printable(run_id)!r} is not a run id")
+    first: str | None = None
+    for n, text, complete in lines:
+        parts = text.rstrip("\r\n").split(",")
+        if n == 1 or not complete or len(parts) <= index:
+            continue
+        value = parts[index]
+        if first is None:
+            first = value
+            if not is_run_id(value):
+                raise ConfigError(f"{_where(path, n)}: run_id {printable(value)!r} is not a run id")
+        elif value != first:
+            raise ConfigError(f"{_where(path, n)}: a row of run {printable(value)} in the rows of run "
+                              f"{printable(first)}: two runs' telemetry in one file; keep each run in its own directory")
+    return first
+
+
+def _check_segments(path: Path, segments: Sequence[float]) -> None:
+    """ConfigError at the first row whose ``segment`` is not a whole number or goes back (a resume appends the next one).
+
+    One pass of builtins in the usual case; the loop that names the line runs only when something is wrong.
+    """
+    if all(map(operator.le, segments, itertools.islice(segments, 1, None))) and all(
+            v >= 0 and v.is_integer() for v in set(segments)):
+        return
+    last = 0.0
+    for i, v in enumerate(segments):
+        if v != last and not (v > last and v.is_integer()):
+            raise ConfigError(f"{_where(path, i + 2)}: segment {v:g} after segment {last:g}: "
+                              "the segments of this run are out of order")
+        last = v
 
 
 def _read_rows(path: Path, lines: Iterator[tuple[int, str, bool]], width: int,
@@ -307,22 +361,46 @@ def _read_rows(path: Path, lines: Iterator[tuple[int, str, bool]], width: int,
     return 0
 
 
-def read_telemetry(run_dir: Path, columns: Sequence[str] | None = None) -> Telemetry:
+#: the columns every read keeps, whatever it asked for (the checks need them)
+_ALWAYS = ("t_s", "odometry_m", "segment")
+
+
+def read_telemetry(run_dir: Path, columns: Sequence[str] | None = None, *, log: EventLog | None = None) -> Telemetry:
     """``run_dir/telemetry.csv`` streamed into columns (all, or only ``columns``); the one policy.
 
     ConfigError when the file is missing, over the cap, not today's (or an
     earlier) header, or has a line that is not a row; ``t_s`` and
-    ``odometry_m`` must be finite.
+    ``odometry_m`` must be finite; the rows must be one run's, their
+    segments in order, and the run and segments of the events (``log``, the
+    run's events when the caller has read them; else read here).
     """
     path, lines, header = _open_telemetry(run_dir)
-    wanted = [(i, h) for i, h in enumerate(header) if columns is None or h in columns or h in ("t_s", "odometry_m")]
+    wanted = [(i, h) for i, h in enumerate(header) if h != "run_id" and (columns is None or h in columns or h in _ALWAYS)]
     cols: dict[str, Any] = {h: ([] if h in TEXT_COLUMNS else array("d")) for _, h in wanted}
     sinks = [(i, h in TEXT_COLUMNS, cols[h].append) for i, h in wanted]
+    ids: set[str] = set()
+    if "run_id" in header:
+        sinks.append((header.index("run_id"), True, ids.add))
     dropped = _read_rows(path, lines, len(header), sinks)
-    telemetry = Telemetry(path, tuple(h for _, h in wanted), cols, dropped)
+    run_id = _one_run(path, _lines(path, MAX_TELEMETRY_LINE), header.index("run_id"), ids) if ids else None
+    telemetry = Telemetry(path, tuple(h for _, h in wanted), cols, dropped, run_id)
     telemetry.require_finite([c for c in ("t_s", "odometry_m") if c in cols])
-    telemetry.require_time_order()
+    _check_run(telemetry, run_dir, log)
     return telemetry
+
+
+def _check_run(telemetry: Telemetry, run_dir: Path, log: EventLog | None) -> None:
+    """The rows' segments in order, their time too, and both the events' (``log``, else read here).
+
+    Split out of :func:`read_telemetry` (McCabe <= 15).
+    """
+    segments = telemetry.columns.get("segment")
+    if segments is not None:
+        _check_segments(telemetry.path, segments)
+    telemetry.require_time_order()
+    if log is None:
+        log = read_events(run_dir)
+    check_rows(telemetry.path, telemetry.run_id, segments, log, run_identity(log))
 
 
 # ----------------------------------------------------------------------------- the directory
