@@ -208,3 +208,22 @@ def test_a_run_directory_of_the_previous_format_is_not_resumed(tmp_path: Path,
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "telemetry.csv has the columns of another airo-mission version" in err[0], err
     assert (out / "telemetry.csv").read_bytes() == before
+
+
+def test_a_resume_after_another_runs_telemetry_is_refused_before_anything_is_appended(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    assert execute(load_mission(MISSION), backend_name="sim", seed=1, out_dir=out,
+                   stop=StopAfter(160)).result == "interrupted"
+    header, rows = _rows(out)
+    for r in rows:
+        r[I_RUN] = "other-run"  # telemetry.csv copied in from another run
+    _write(out, header, rows)
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    assert main(["run", str(MISSION), "--resume", str(out)]) == 2  # the command's pre-check: the one reader
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "telemetry.csv:2: rows of run other-run beside the events of run " in err[0], err
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    with pytest.raises(ConfigError, match="its telemetry.csv ends with rows of run other-run, not of run "):
+        execute(load_mission(MISSION), backend_name="sim", resume=out)  # the engine's own resume too
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before

@@ -25,6 +25,7 @@ segment name (``frames.blf`` → ``frames.part1.blf``). docs/engine.md,
 from __future__ import annotations
 
 import copy
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,6 +43,7 @@ from airo_mission.engine.plan import Plan
 from airo_mission.engine.progress import Progress
 from airo_mission.engine.reducer import SummaryReducer
 from airo_mission.mission.loader import LoadedMission
+from airo_mission.printable import printable
 from airo_mission.telemetry.rows import COLUMNS
 from airo_mission.telemetry.run_dir import EVENTS_FILE, MISSION_FILE, SUMMARY_FILE, TELEMETRY_FILE
 
@@ -320,26 +322,38 @@ def resume_plan(
     return ResumePlan(k, progress.attempt, progress, tracker.started_s, t_s, d_m, ticks)
 
 
-def _check_columns(run_dir: Path) -> None:
-    """Appending rows of another layout under the file's header would make it unreadable."""
+def _check_columns(run_dir: Path, cp: Checkpoint) -> None:
+    """Appending rows of another layout under the file's header would make it unreadable; appending this run's
+    rows after another run's (a telemetry.csv copied in), or after a later segment's, would make it refused."""
     path = run_dir / TELEMETRY_FILE
     if not path.is_file():
         return
-    with open(path, encoding="utf-8", errors="replace") as f:
-        header = f.readline().rstrip("\n")
+    with open(path, "rb") as f:
+        header = f.readline().decode("utf-8", "replace").rstrip("\n")
+        f.seek(0, os.SEEK_END)
+        f.seek(max(0, f.tell() - 8192))
+        tail = f.read().decode("utf-8", "replace")
     if header and tuple(header.split(",")) != COLUMNS:
         raise ResumeError(
             f"--resume {run_dir}: its telemetry.csv has the columns of another airo-mission version "
             f"({len(header.split(','))} columns, this one writes {len(COLUMNS)}); resume it with the version "
             "that made it"
         )
+    lines = tail[: tail.rfind("\n") + 1].splitlines()  # whole lines (a torn last one is trimmed before appending)
+    cells = lines[-1].split(",") if lines and lines[-1] != header else []
+    if len(cells) != len(COLUMNS):
+        return  # no row yet (or a row the readers will refuse at its line)
+    run_id = cells[COLUMNS.index("run_id")]
+    if cp.run_id and run_id != cp.run_id:
+        raise ResumeError(f"--resume {run_dir}: its telemetry.csv ends with rows of run {printable(run_id)}, not "
+                          f"of run {printable(cp.run_id)} (checkpoint.json's): not this run's telemetry")
 
 
 def prepare_resume(run_dir: Path, loaded: LoadedMission, period_s: float = 0.05) -> ResumePoint:
     """Load and check the checkpoint, plan the resume (ResumeError on any problem); nothing is changed on disk yet."""
     run_dir = Path(run_dir)
     cp = load_checkpoint(run_dir, loaded)
-    _check_columns(run_dir)
+    _check_columns(run_dir, cp)
     tail = last_row(run_dir)
     rows = 0 if tail is None else tail[0]
     events = earlier_events(run_dir)
