@@ -1,6 +1,6 @@
 """The full operator-command sweep: every command at every 5th tick of every example mission (issue 24).
 
-For each point (mission, tick ``k`` = 0, 5, 10, ... of the mission's run, command of :data:`COMMANDS`)
+For each point (mission, tick ``k`` = 0, 5, 10, ... and the last of the mission's run, command of :data:`COMMANDS`)
 the sweep checks what ``tests/test_operator_property.py`` states: sent at that tick (an operator
 script, at the run time of tick ``k``), the command never causes a fault the run without it does
 not have, never lets ``|tau3|`` exceed ``safety.max_joint_torque_nm``, is decided (its first
@@ -373,17 +373,20 @@ def attribute(script: LineScript, tick: int, tries: int = 5) -> list[str]:
 
 @dataclass(frozen=True)
 class Unit:
-    """Work for one worker: ``command`` at grid ticks ``lo`` ≤ k < ``hi`` (every ``stride``) of one mission."""
+    """Work for one worker: ``command`` at grid ticks ``lo`` ≤ k < ``hi`` (every ``stride``) of one mission, and
+    at the run's last tick when ``last`` (the grid may step over it)."""
 
     mission: str
     command: str
     lo: int
     hi: int
     stride: int = STRIDE
+    last: bool = False
 
     @property
-    def ticks(self) -> range:
-        return range(self.lo, self.hi, self.stride)
+    def ticks(self) -> list[int]:
+        grid = list(range(self.lo, self.hi, self.stride))
+        return grid + [self.hi - 1] if self.last and grid[-1] != self.hi - 1 else grid
 
 
 def sweep_unit(unit: Unit) -> dict[str, Any]:
@@ -413,14 +416,14 @@ def units(paths: Iterable[Path], commands: Iterable[str] = tuple(COMMANDS), stri
     """The sweep's units, the costliest first (a run's remainder is what a forked point costs).
 
     ``ranges``: only the ticks ``lo`` ≤ k < ``hi`` of these (k a multiple of ``stride`` from ``lo``); default
-    the whole run.
+    the whole run, its last tick included.
     """
     out = []
     span = per_unit * stride
     for path in paths:
         n = baseline(str(path)).ticks
         for a, b in ranges or [(0, n)]:
-            out += [Unit(str(path), name, lo, min(lo + span, b, n), stride)
+            out += [Unit(str(path), name, lo, min(lo + span, b, n), stride, last=ranges is None and lo + span >= n)
                     for name in commands for lo in range(a, min(b, n), span)]
     return sorted(out, key=lambda u: -(sum(baseline(u.mission).ticks - k for k in u.ticks)))
 

@@ -52,8 +52,8 @@ sweeper = load_bench("sweep_operator")
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSIONS = sorted((ROOT / "missions").glob("*.yaml"))
-#: swept here on a coarser grid (see the docstring); the bench script sweeps it fully
-LARGEST = "long-main"
+#: swept here on a coarser grid (see the docstring; None: every mission in full), the bench script sweeps it fully
+LARGEST: str | None = "long-main"
 WORKERS = min(2, os.cpu_count() or 1)
 
 
@@ -93,13 +93,14 @@ def test_a_command_anywhere_never_faults_never_over_torques_and_a_refused_one_ch
     assert out["problems"] == [], "\n".join(out["problems"][:40])
     decisions = _decisions(path.stem)
     n = sweeper.baseline(str(path)).ticks
-    if path.stem != LARGEST:  # every 5th tick, the last one's included, for every command
-        assert {k for k, _name in decisions} == set(range(0, n, sweeper.STRIDE))
-        assert len(decisions) == len(range(0, n, sweeper.STRIDE)) * len(sweeper.COMMANDS)
+    if path.stem != LARGEST:  # every 5th tick and the last one, for every command
+        grid = set(range(0, n, sweeper.STRIDE)) | {n - 1}
+        assert {k for k, _name in decisions} == grid
+        assert len(decisions) == len(grid) * len(sweeper.COMMANDS)
     assert all(d["accepted"] is not None for d in decisions.values())
     accepted = {name for (_tick, name), d in decisions.items() if d["accepted"]}
     expected = {"brake", "abort", "hold", "hold-jog", "note"}
-    if path.stem in ("course-D", "inspection-route", "gas-main", LARGEST):
+    if path.stem in ("course-D", "inspection-route", "gas-main", "long-main"):
         expected.add("retry")
     assert expected - accepted == set(), f"never accepted: {sorted(expected - accepted)}"
     if path.stem in ("course-D", "inspection-route"):  # a turn: switch is taken in its approach
