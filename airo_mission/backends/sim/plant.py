@@ -382,7 +382,10 @@ class Plant:
     ) -> None:
         """Contact lost/restored at the tees the head crossed (``v`` true speed, ``scale`` = true/encoder)."""
         for sp in self.spans:
-            if sp.kind != "tee" or sp.cond is None or sp.done or not sp.cond.turns:
+            if sp.kind != "tee" or sp.cond is None or not sp.cond.turns:
+                continue
+            if sp.done:
+                self._backed_out(sp, new)
                 continue
             edge = sp.start_m
             if old < edge <= new and sp.lost_at_t_s is None:
@@ -393,6 +396,18 @@ class Plant:
                 sp.through = True  # missed the branch: on along the main line, head on the far wall
                 if self.active is sp:
                     self.active = None
+
+    def _backed_out(self, sp: Span, new: float) -> None:
+        """Reversing out of a tee's exit leg: with the head back before the opening, the tee is ahead again.
+
+        The articulated body retraces its path when it reverses, so a robot that
+        took the branch and backs off (an operator's ``retry`` after the traverse,
+        a ``return`` step) is in the entry leg again once the head is behind the
+        opening's near edge, and a new approach meets the same contact loss.
+        """
+        if new < sp.start_m:
+            sp.done = False
+            self._contact_restored(sp)
 
     def _contact_lost(self, sp: Span, t_loss_s: float, speed_mps: float, distance_m: float) -> None:
         """The head's centre reached the opening's edge: the step curve for this speed starts."""
