@@ -26,12 +26,12 @@ equal the baseline; an accepted point is a fork of that run at its tick, which t
 its end. ``test_a_forked_point_is_a_fresh_run`` checks the shortcut against fresh runs, and the
 two mutation tests that the sweep finds the hazards it is for.
 
-Every mission is swept here at every 5th tick but the largest, long-main (17 000 ticks a run:
-its hold and hold-jog points alone are ~6 800 forked remainders of ~8 500 ticks, most of the
-full sweep's 607 s of CPU, 750 s wall on two cores at load 5-6); long-main gets every 5th tick of
-its first tee (a branch exit) and every 250th tick elsewhere, for every command. ``python
-bench/sweep_operator.py`` runs all of it, long-main at every 5th tick included (figures in
-docs/engine.md, "Pre-emption").
+All of it runs here: every mission at every 5th tick and its last, long-main (17 000 ticks a
+run) included. At e283fb1 the whole sweep took 630 s of CPU (long-main 490 s: its hold and
+hold-jog points are ~6 800 forked remainders of ~8 500 ticks) and 426 s wall with 2 workers on
+this 2-core machine at load 3.4-5, niced (``python bench/sweep_operator.py`` prints those
+figures). On a slower machine set ``LARGEST = "long-main"``: that mission then gets every 5th
+tick of its first tee (a branch exit) and every 250th tick, and the script runs the rest.
 """
 
 from __future__ import annotations
@@ -52,8 +52,8 @@ sweeper = load_bench("sweep_operator")
 
 ROOT = Path(__file__).resolve().parent.parent
 MISSIONS = sorted((ROOT / "missions").glob("*.yaml"))
-#: swept here on a coarser grid (see the docstring; None: every mission in full), the bench script sweeps it fully
-LARGEST: str | None = "long-main"
+#: a mission swept here on a coarser grid (see the docstring); None: every mission in full
+LARGEST: str | None = None
 WORKERS = min(2, os.cpu_count() or 1)
 
 
