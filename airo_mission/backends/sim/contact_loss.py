@@ -6,12 +6,17 @@ moment balance (eq. 10) with the traction force of eq. (11).
 
 Reading of the equations (PHYSICS.md offers two):
 
-* ``"held"`` (default): φ4 is held at its initial value in the gravity and
-  traction terms and τ4 in eq. (10) is the spring torque K·(Θnat − θ4) alone.
-  Eq. (9) is then a linear damped second-order system with a constant input,
-  solved here *exactly* in closed form (two exponentials), so any time can be
-  evaluated at the cost of a few array operations. It reproduces the paper's
-  printed numbers within about 5% (≈36.5 → 23.4 N at 0.2 s → 21.75 N).
+* ``"held"`` (default): link 4's direction is held at the contact-loss
+  posture in every trigonometric factor — φ4 in the gravity and traction
+  terms, and θ4 = φ4 − φ3 (φ3 fixed) in eq. (10)'s coupling term — and τ4 in
+  eq. (10) is the spring torque K·(Θnat − θ4) alone: θ4 moves only in the
+  spring's linear torque. Eq. (9) is then a linear damped second-order system
+  with a constant input, solved here *exactly* in closed form (two
+  exponentials), so any time can be evaluated at the cost of a few array
+  operations. It reproduces the paper's printed numbers within 5%
+  (36.39 → 23.12 N at 0.2 s → 21.75 N, 90.7% of the drop by 0.2 s against
+  35.5 → 22.2 → ≈ 21 N and 91%). Holding φ4 but letting θ4 move in the
+  coupling term, as this module did before, gave 23.39 N (+5.4%) and 88.8%.
 * ``"swinging"``: φ4 = φ3 + θ4 is updated as link 4 swings and τ4 includes
   the joint damper −D6·θ̇4. The gravity sine makes it nonlinear; it is
   integrated once with classical RK4 at 0.5 ms and interpolated.
@@ -154,12 +159,16 @@ class ContactLossModel:
         """Eq. (10) with eq. (11) for a given link-4 state and middle-joint torque τ3."""
         r = self.robot
         held = self.inputs.reading == "held"
+        # "held": link 4's direction is the contact-loss posture's in every trigonometric factor — φ4 in the
+        # gravity and traction terms and θ4 = φ4 − φ3 (φ3 fixed) in eq. (10)'s coupling term alike; θ4 moves
+        # only in the spring's linear torque. "swinging": the actual angles everywhere.
         phi4 = self.phi4_0_rad if held else self.phi3_rad + th
+        trig_th = self.theta4_0_rad if held else th
         tau4 = self.k_nm_per_rad * (self.theta_nat_rad - th)
         if not held:
             tau4 = tau4 - self.d6 * om
         m4, lg4, l3 = r.link4_mass_kg, r.link4_cog_m, r.link3_length_m
-        inertial = m4 * l3 * lg4 * (acc * np.cos(th) - om * om * np.sin(th))
+        inertial = m4 * l3 * lg4 * (acc * np.cos(trig_th) - om * om * np.sin(trig_th))
         gravity = (r.link3_mass_kg * r.link3_cog_m + m4 * l3) * self.g_mps2 * math.sin(self.phi3_rad + self.gamma_rad)
         traction = (m4 * lg4 * (acc * np.cos(phi4) - om * om * np.sin(phi4)) + r.links_mass_kg * self.g_mps2 * math.sin(self.gamma_rad)) / 3.0
         total = tau4 - torque_nm + inertial + gravity + self.inputs.traction_sign * traction * l3 * math.cos(self.phi3_rad)
