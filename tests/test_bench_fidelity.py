@@ -29,3 +29,22 @@ def test_band_json_has_the_centre_and_each_point(tmp_path: Path) -> None:
     bad = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_fidelity.py"), "--trials", "0"],
                          capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert bad.returncode == 2 and "must be positive" in bad.stderr
+
+
+def test_late_detail_reports_each_mode_in_the_papers_observables() -> None:
+    """bench/bench_late_detail.py: modes add up to the trials; each mode says where the switch and turn came."""
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "bench_late_detail.py"), "--course", "D", "--trials", "4", "--seeds", "0"],
+        capture_output=True, text=True, timeout=600, cwd=ROOT,
+    )
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["window_mm"] == 52.0 and doc["release_travel_mm"] == 32.5
+    assert sum(doc["modes"].values()) == doc["n"] == 4
+    for mode, count in doc["modes"].items():
+        assert doc[mode]["max_delta_psi2_by_horizon_deg"]["n"] == count
+        if mode == "late":  # the turn started past the window, by definition
+            assert doc[mode]["turn_past_window_mm"]["min"] >= 0.0
+    bad = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_late_detail.py"), "--course", "Z"],
+                         capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert bad.returncode == 2 and "--course" in bad.stderr
