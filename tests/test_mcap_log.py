@@ -169,6 +169,24 @@ def test_a_resumed_run_sets_the_first_part_aside_and_export_joins_them(tmp_path:
     assert main(["export-log", str(run_dir), "--format", "mcap", "-o", str(tmp_path / "whole.mcap")]) == 0
     whole = _messages(tmp_path / "whole.mcap")
     assert [m for t, _, m in whole if t == "/events"] == _events(run_dir)
+    # every channel names the run and the segment its file holds, as telemetry.csv's rows and the events do
+    run_id = _events(run_dir)[0]["run_id"]
+    assert {topic: _channel_metadata(run_dir / "run.part1.mcap")[topic] for topic in ("/telemetry", "/events")} \
+        == {t: {"mission": "course-A", "run_id": run_id, "segment": "0"} for t in ("/telemetry", "/events")}
+    assert _channel_metadata(run_dir / "run.mcap")["/telemetry"] == {"mission": "course-A", "run_id": run_id,
+                                                                    "segment": "1"}
+    assert _channel_metadata(tmp_path / "whole.mcap")["/telemetry"] == {"mission": "course-A", "run_id": run_id,
+                                                                       "segments": "0,1"}
+    header = (run_dir / "telemetry.csv").read_text().splitlines()[0].split(",")
+    assert {(r[header.index("run_id")], r[header.index("segment")]) for r in _csv_rows(run_dir)} \
+        == {(run_id, "0"), (run_id, "1")}
+
+
+def _channel_metadata(path: Path) -> dict[str, dict[str, str]]:
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    return {ch.topic: dict(ch.metadata) for ch in summary.channels.values()}
 
 
 def test_a_row_message_carries_the_numbers_telemetry_csv_holds() -> None:

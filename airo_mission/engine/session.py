@@ -286,7 +286,8 @@ class Session:
         if self.run_dir is not None:  # run.mcap beside the CSV, in crash-safe chunks (telemetry/mcap_log.py)
             # real time: a deadline to protect, so a writer thread and a chunk a second; a dry-run: blocks
             self.mcap_log = McapLog(self.run_dir, threaded=realtime,
-                                    flush_every=FLUSH_EVERY_ROWS if realtime else DRY_RUN_FLUSH_EVERY_ROWS)
+                                    flush_every=FLUSH_EVERY_ROWS if realtime else DRY_RUN_FLUSH_EVERY_ROWS,
+                                    mission=self.loaded.mission.name, run_id=self.run_id, segment=self.segment)
             observers.append(self.mcap_log)
         ctx = self.plan.mission_ctx
         ctx.run_dir = self.run_dir

@@ -62,9 +62,15 @@ _CHUNK_BYTES = 1 << 20
 
 
 class _Channels:
-    """A started MCAP writer with the three channels registered."""
+    """A started MCAP writer with the three channels registered.
 
-    def __init__(self, stream: IO[bytes], mission: str = "") -> None:
+    Each channel's metadata names the mission and the run (``run_id``) and the
+    segment the file holds (a live file: ``segment``, one; a file rebuilt by
+    ``export-log``: ``segments``, all of the run's), so every message of the
+    file, as every row of telemetry.csv and every event, says which run it is.
+    """
+
+    def __init__(self, stream: IO[bytes], mission: str = "", run: dict[str, str] | None = None) -> None:
         self.writer = Writer(stream, chunk_size=_CHUNK_BYTES, compression=CompressionType.ZSTD)
         self.writer.start(profile="", library="airo_mission")
         self.ids: dict[str, int] = {}
@@ -72,7 +78,7 @@ class _Channels:
             name, schema = SCHEMAS[topic]
             sid = self.writer.register_schema(name=name, encoding="jsonschema", data=encode(schema))
             self.ids[topic] = self.writer.register_channel(
-                topic=topic, message_encoding="json", schema_id=sid, metadata={"mission": mission})
+                topic=topic, message_encoding="json", schema_id=sid, metadata={"mission": mission, **(run or {})})
         self.seq = dict.fromkeys(TOPICS, 0)
         self._row_channel = self.ids[TELEMETRY_TOPIC]
 
@@ -115,11 +121,12 @@ class McapLog:
     #: how often the writer looks at the queue: 2 ticks' rows per look, a SIGKILL loses ≤ 0.1 s more
     POLL_S = 0.1
 
-    def __init__(self, run_dir: Path, *, flush_every: int = FLUSH_EVERY_ROWS, threaded: bool = True) -> None:
+    def __init__(self, run_dir: Path, *, flush_every: int = FLUSH_EVERY_ROWS, threaded: bool = True,
+                 mission: str = "", run_id: str = "", segment: int = 0) -> None:
         self.path = run_dir / MCAP_FILE
         self.flush_every = flush_every
         self._file: IO[bytes] | None = open(self.path, "wb")  # noqa: SIM115 - closed at run_ended / close()
-        self._out = _Channels(self._file)
+        self._out = _Channels(self._file, mission, {"run_id": run_id, "segment": str(segment)})
         self._state = StateTracker()
         self._since_flush = 0
         self._last_ns = 0
@@ -270,13 +277,16 @@ _ROW, _EVENT = 0, 1
 
 def write_mcap(path: Path, rows: Iterable[TelemetryRow], events: Iterable[dict[str, Any]],
                mission: str = "") -> int:
-    """An MCAP file of recorded rows and events, merged in time order; claimed atomically. Messages written."""
+    """An MCAP file of recorded rows and events, merged in time order; claimed atomically. Messages written.
+
+    The channels name the run and its segments as the events do (the first ``run_id`` among them).
+    """
     tmp = path.with_name(path.name + ".tmp")
     state = StateTracker()
     try:
         with open(tmp, "wb") as f:
-            out = _Channels(f, mission)
             pending = list(events)
+            out = _Channels(f, mission, _run_of(pending))
             i = 0
             for row in rows:
                 while i < len(pending) and _t(pending[i]) <= row.t_s:
@@ -294,6 +304,13 @@ def write_mcap(path: Path, rows: Iterable[TelemetryRow], events: Iterable[dict[s
         tmp.unlink(missing_ok=True)
         raise
     return n
+
+
+def _run_of(events: list[dict[str, Any]]) -> dict[str, str]:
+    """``run_id`` and ``segments`` ("0,1": every segment in the events) for a rebuilt file's channels."""
+    run_id = next((str(e["run_id"]) for e in events if e.get("run_id")), "")
+    segments = sorted({e["segment"] for e in events if isinstance(e.get("segment"), int)})
+    return {"run_id": run_id, "segments": ",".join(str(s) for s in segments)}
 
 
 def _t(e: dict[str, Any]) -> float:
