@@ -18,7 +18,7 @@ from airo_mission.cli import main
 from airo_mission.engine.session import execute
 from airo_mission.mission.loader import load_mission
 from airo_mission.telemetry.channels import SCHEMAS, TOPICS
-from airo_mission.telemetry.rows import COLUMNS, TelemetryRow, format_row
+from airo_mission.telemetry.rows import COLUMNS, ROW_FIELDS, TelemetryRow, format_row
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -114,7 +114,7 @@ def test_export_log_writes_run_mcap_for_a_run_recorded_without_one(tmp_path: Pat
         assert [m for t, _, m in exported if t == topic] == [m for t, _, m in live if t == topic], topic
 
     def as_csv(messages: list) -> list[str]:  # the live file has full precision, the CSV its fixed formats
-        return [format_row(TelemetryRow(**{k: float("nan") if v is None else v for k, v in m.items()}))
+        return [format_row(TelemetryRow(**{k: float("nan") if v is None else v for k, v in m.items()}), "r")
                 for t, _, m in messages if t == "/telemetry"]
 
     assert as_csv(exported) == as_csv(live) and len(as_csv(live)) > 400
@@ -169,33 +169,64 @@ def test_a_resumed_run_sets_the_first_part_aside_and_export_joins_them(tmp_path:
     assert main(["export-log", str(run_dir), "--format", "mcap", "-o", str(tmp_path / "whole.mcap")]) == 0
     whole = _messages(tmp_path / "whole.mcap")
     assert [m for t, _, m in whole if t == "/events"] == _events(run_dir)
+    # every channel names the run and the segment its file holds, as telemetry.csv's rows and the events do
+    run_id = _events(run_dir)[0]["run_id"]
+    assert {topic: _channel_metadata(run_dir / "run.part1.mcap")[topic] for topic in ("/telemetry", "/events")} \
+        == {t: {"mission": "course-A", "run_id": run_id, "segment": "0"} for t in ("/telemetry", "/events")}
+    assert _channel_metadata(run_dir / "run.mcap")["/telemetry"] == {"mission": "course-A", "run_id": run_id,
+                                                                    "segment": "1"}
+    assert _channel_metadata(tmp_path / "whole.mcap")["/telemetry"] == {"mission": "course-A", "run_id": run_id,
+                                                                       "segments": "0,1"}
+    header = (run_dir / "telemetry.csv").read_text().splitlines()[0].split(",")
+    assert {(r[header.index("run_id")], r[header.index("segment")]) for r in _csv_rows(run_dir)} \
+        == {(run_id, "0"), (run_id, "1")}
 
 
-def test_the_fast_row_encoding_is_the_json_one_byte_for_byte() -> None:
-    """row_json (a format string, once per tick) writes exactly what encode(row_message(row)) writes."""
+def _channel_metadata(path: Path) -> dict[str, dict[str, str]]:
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    return {ch.topic: dict(ch.metadata) for ch in summary.channels.values()}
+
+
+def test_a_row_message_carries_the_numbers_telemetry_csv_holds() -> None:
+    """row_json (a format string, once per tick) is valid JSON of the row as telemetry.csv writes it: the
+    same value in every column (NaN/inf as null), so run.mcap and telemetry.csv never disagree."""
+    import json
     import math
 
     from hypothesis import given, settings
     from hypothesis import strategies as st
 
-    from airo_mission.telemetry.channels import encode, row_json, row_message
-    from airo_mission.telemetry.rows import TelemetryRow
+    from airo_mission.telemetry.channels import row_json
+    from airo_mission.telemetry.rows import TelemetryRow, format_row
 
     floats = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from([math.nan, math.inf, -math.inf, 0.0])
-    names = st.sampled_from(["step1_approach", "step0", "step12_maintenance", "aborting", "idle"])
+    names = st.sampled_from(["step1_approach", "step0", "step12_maintenance", "aborting", "idle", 'a "quoted" \\ one'])
     modes = st.sampled_from(["TORQUE", "ANGLE", "BRAKE", "IDLE"])
 
+    def cell(text: str) -> object:
+        try:
+            value = float(text)
+        except ValueError:
+            return text
+        return value if math.isfinite(value) else None
+
     @settings(max_examples=300, deadline=None)
-    @given(st.tuples(floats, names, modes, *[floats] * 12))
+    @given(st.tuples(floats, names, modes, *[floats] * (len(ROW_FIELDS) - 3)))
     def check(values: tuple) -> None:  # type: ignore[type-arg]
         row = TelemetryRow(*values)
-        assert row_json(row) == encode(row_message(row))
+        message = json.loads(row_json(row))
+        assert list(message) == list(ROW_FIELDS)  # the row's values (run_id and segment are the events')
+        csv_cells = format_row(row, "r").rstrip("\n").split(",")[: len(ROW_FIELDS)]
+        expected = [values[i] if isinstance(values[i], str) else cell(c) for i, c in enumerate(csv_cells)]
+        assert list(message.values()) == expected
 
     check()
 
 
 def _row(t_s: float) -> TelemetryRow:
-    values: list = [t_s, "straight", "torque"] + [0.5] * (len(COLUMNS) - 3)
+    values: list = [t_s, "straight", "torque"] + [0.5] * (len(ROW_FIELDS) - 3)
     return TelemetryRow(*values)
 
 
@@ -230,7 +261,7 @@ def test_rows_and_events_keep_their_order_through_the_writer_thread(tmp_path: Pa
     got = [(topic, m) for topic, _t, m in _messages(tmp_path / "run.mcap") if topic != "/state"]
     expected: list = []
     for i in range(50):
-        expected.append(("/telemetry", i * 0.05))
+        expected.append(("/telemetry", round(i * 0.05, 3)))  # telemetry.csv's t_s: milliseconds
         if i % 7 == 0:
             expected.append(("/events", str(i)))
     expected.append(("/events", None))

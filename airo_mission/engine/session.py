@@ -61,7 +61,7 @@ from airo_mission.errors import AiroMissionError
 from airo_mission.mission.backend_options import options_for
 from airo_mission.mission.loader import LoadedMission
 from airo_mission.registry import BACKENDS, Registry
-from airo_mission.telemetry.mcap_log import McapLog
+from airo_mission.telemetry.mcap_log import DRY_RUN_FLUSH_EVERY_ROWS, FLUSH_EVERY_ROWS, McapLog
 from airo_mission.telemetry.observations import observation_rows, save_observations
 from airo_mission.telemetry.recorder import Recorder
 from airo_mission.telemetry.run_lock import RunDirClaim, claim_existing, claim_run_dir
@@ -130,6 +130,8 @@ class Session:
         self.reducer = SummaryReducer()
         self.subscribers: list[Any] = list(observers or [])
         self.recorder: Recorder | None = None
+        #: the run's files are fsynced (a real-time run); a simulated run's are atomic by rename alone
+        self.durable = True
         self.mcap_log: McapLog | None = None
         self.runner: Runner | None = None
         self.commands = CommandQueue()
@@ -275,12 +277,17 @@ class Session:
                     commands=[command_record(e) for e in self.earlier_events if e.get("event") == "operator_command"],
                 )
             )
-        self.recorder = Recorder(self.run_dir, append=point is not None, durable=realtime)
+        self.durable = realtime
+        self.recorder = Recorder(self.run_dir, append=point is not None, durable=realtime, run_id=self.run_id,
+                                 segment=self.segment)
         if point is None:
             self._write_mission_copy()
         observers.append(self.recorder)
         if self.run_dir is not None:  # run.mcap beside the CSV, in crash-safe chunks (telemetry/mcap_log.py)
-            self.mcap_log = McapLog(self.run_dir, threaded=realtime)  # a deadline to protect: off the tick thread
+            # real time: a deadline to protect, so a writer thread and a chunk a second; a dry-run: blocks
+            self.mcap_log = McapLog(self.run_dir, threaded=realtime,
+                                    flush_every=FLUSH_EVERY_ROWS if realtime else DRY_RUN_FLUSH_EVERY_ROWS,
+                                    mission=self.loaded.mission.name, run_id=self.run_id, segment=self.segment)
             observers.append(self.mcap_log)
         ctx = self.plan.mission_ctx
         ctx.run_dir = self.run_dir
@@ -327,7 +334,7 @@ class Session:
             return None
         try:
             rows = observation_rows(self.loaded, [*self.earlier_events, *self.recorder.events])
-            save_observations(self.run_dir, self.loaded.mission.name, rows)
+            save_observations(self.run_dir, self.loaded.mission.name, rows, durable=self.durable)
         except (AiroMissionError, OSError) as exc:
             return f"observations not written: {exc}"
         return None

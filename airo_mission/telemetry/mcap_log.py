@@ -2,8 +2,10 @@
 
 MCAP is what ROS 2 records and Foxglove opens. The file is written with the
 pure-Python ``mcap`` writer in small chunks: a chunk is closed and flushed
-to the OS every :data:`FLUSH_EVERY_ROWS` rows (1 s at 50 ms ticks) and at
-the end, so a SIGKILL loses at most about a second, like ``telemetry.csv``;
+to the OS every :data:`FLUSH_EVERY_ROWS` rows (1 s at 50 ms ticks) in real
+time, every :data:`DRY_RUN_FLUSH_EVERY_ROWS` in a dry-run (~20 ms of wall time
+at its speed), and at the end, so a SIGKILL loses at most about a second of
+wall time, like ``telemetry.csv``;
 what is on disk reads with ``NonSeekingReader`` up to the last whole chunk
 (LIBRARY-NOTES.md, "MCAP after a crash": the writers' default 1 MiB chunk
 would lose the whole run). The summary section is written when the run ends
@@ -45,19 +47,30 @@ from airo_mission.telemetry.channels import (
 )
 from airo_mission.telemetry.rows import TelemetryRow
 
-__all__ = ["McapLog", "MCAP_FILE", "FLUSH_EVERY_ROWS", "write_mcap"]
+__all__ = ["McapLog", "MCAP_FILE", "FLUSH_EVERY_ROWS", "DRY_RUN_FLUSH_EVERY_ROWS", "write_mcap"]
 
 MCAP_FILE = "run.mcap"
 #: rows per chunk: 20 ticks = 1 s of telemetry at risk after a SIGKILL
 FLUSH_EVERY_ROWS = 20
+#: a dry-run's rows per chunk: at ~1000 simulated seconds a wall second, 400 rows are ~20 ms of wall time
+#: at risk; a chunk per simulated second would close ~1000 small chunks a second (a tenth of the run's CPU)
+DRY_RUN_FLUSH_EVERY_ROWS = 400
+#: a dry-run hands its rows to the writer this many at a time (~0.1 ms on one tick, never a chunk's worth)
+BLOCK_ROWS = 20
 #: never reached by a second of rows (~8 kB): chunks are closed by the row count
 _CHUNK_BYTES = 1 << 20
 
 
 class _Channels:
-    """A started MCAP writer with the three channels registered."""
+    """A started MCAP writer with the three channels registered.
 
-    def __init__(self, stream: IO[bytes], mission: str = "") -> None:
+    Each channel's metadata names the mission and the run (``run_id``) and the
+    segment the file holds (a live file: ``segment``, one; a file rebuilt by
+    ``export-log``: ``segments``, all of the run's), so every message of the
+    file, as every row of telemetry.csv and every event, says which run it is.
+    """
+
+    def __init__(self, stream: IO[bytes], mission: str = "", run: dict[str, str] | None = None) -> None:
         self.writer = Writer(stream, chunk_size=_CHUNK_BYTES, compression=CompressionType.ZSTD)
         self.writer.start(profile="", library="airo_mission")
         self.ids: dict[str, int] = {}
@@ -65,7 +78,7 @@ class _Channels:
             name, schema = SCHEMAS[topic]
             sid = self.writer.register_schema(name=name, encoding="jsonschema", data=encode(schema))
             self.ids[topic] = self.writer.register_channel(
-                topic=topic, message_encoding="json", schema_id=sid, metadata={"mission": mission})
+                topic=topic, message_encoding="json", schema_id=sid, metadata={"mission": mission, **(run or {})})
         self.seq = dict.fromkeys(TOPICS, 0)
         self._row_channel = self.ids[TELEMETRY_TOPIC]
 
@@ -86,7 +99,7 @@ class McapLog:
     """An observer writing ``run.mcap`` in a run directory, never message by message on the tick.
 
     The tick only hands the row (or event) over: encoding a row as JSON
-    (~10 µs: the shortest repr of 13 floats), adding it to the chunk through
+    (~1 µs with telemetry.csv's formats), adding it to the chunk through
     the public ``Writer.add_message`` (~6 µs) and compressing the chunk cost
     more than the engine's own tick (bench/bench_engine.py). In real time
     (``threaded=True``) a writer thread does that work: the tick has a 50 ms
@@ -94,9 +107,9 @@ class McapLog:
     (``threaded=False``: dry-runs) has no deadline and no idle time for a
     thread to use, where a thread would only add hand-offs and hold the GIL
     in bursts: there the rows and events wait in a list and are written as
-    one block when a chunk's worth of rows has come (:data:`FLUSH_EVERY_ROWS`),
-    which leaves on disk exactly what writing each at once would have left
-    (a chunk reaches the OS only when it is closed). Order is kept (one
+    one block of :data:`BLOCK_ROWS` rows (a tick's cost stays ~0.1 ms), which
+    leaves on disk exactly what writing each at once would have left (a chunk
+    reaches the OS only when it is closed, every ``flush_every`` rows). Order is kept (one
     queue, one writer). The thread's queue is bounded, so a writer that
     falls behind slows the run rather than losing rows or growing without
     limit. A write error (disk full) is kept and raised on the tick thread at
@@ -108,11 +121,12 @@ class McapLog:
     #: how often the writer looks at the queue: 2 ticks' rows per look, a SIGKILL loses ≤ 0.1 s more
     POLL_S = 0.1
 
-    def __init__(self, run_dir: Path, *, flush_every: int = FLUSH_EVERY_ROWS, threaded: bool = True) -> None:
+    def __init__(self, run_dir: Path, *, flush_every: int = FLUSH_EVERY_ROWS, threaded: bool = True,
+                 mission: str = "", run_id: str = "", segment: int = 0) -> None:
         self.path = run_dir / MCAP_FILE
         self.flush_every = flush_every
         self._file: IO[bytes] | None = open(self.path, "wb")  # noqa: SIM115 - closed at run_ended / close()
-        self._out = _Channels(self._file)
+        self._out = _Channels(self._file, mission, {"run_id": run_id, "segment": str(segment)})
         self._state = StateTracker()
         self._since_flush = 0
         self._last_ns = 0
@@ -139,7 +153,7 @@ class McapLog:
             return
         self._block.append((_ROW, row))
         self._block_rows += 1
-        if self._block_rows >= self.flush_every:
+        if self._block_rows >= BLOCK_ROWS:
             self._write_block()
 
     def event(self, record: dict[str, Any]) -> None:
@@ -263,13 +277,16 @@ _ROW, _EVENT = 0, 1
 
 def write_mcap(path: Path, rows: Iterable[TelemetryRow], events: Iterable[dict[str, Any]],
                mission: str = "") -> int:
-    """An MCAP file of recorded rows and events, merged in time order; claimed atomically. Messages written."""
+    """An MCAP file of recorded rows and events, merged in time order; claimed atomically. Messages written.
+
+    The channels name the run and its segments as the events do (the first ``run_id`` among them).
+    """
     tmp = path.with_name(path.name + ".tmp")
     state = StateTracker()
     try:
         with open(tmp, "wb") as f:
-            out = _Channels(f, mission)
             pending = list(events)
+            out = _Channels(f, mission, _run_of(pending))
             i = 0
             for row in rows:
                 while i < len(pending) and _t(pending[i]) <= row.t_s:
@@ -287,6 +304,13 @@ def write_mcap(path: Path, rows: Iterable[TelemetryRow], events: Iterable[dict[s
         tmp.unlink(missing_ok=True)
         raise
     return n
+
+
+def _run_of(events: list[dict[str, Any]]) -> dict[str, str]:
+    """``run_id`` and ``segments`` ("0,1": every segment in the events) for a rebuilt file's channels."""
+    run_id = next((str(e["run_id"]) for e in events if e.get("run_id")), "")
+    segments = sorted({e["segment"] for e in events if isinstance(e.get("segment"), int)})
+    return {"run_id": run_id, "segments": ",".join(str(s) for s in segments)}
 
 
 def _t(e: dict[str, Any]) -> float:
