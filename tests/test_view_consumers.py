@@ -2,8 +2,9 @@
 
 Over a small corpus of recorded runs (course D with a retried tee, with a
 torque-spike fault in the approach, interrupted by SIGINT in the traverse and
-resumed; the inspection route with an operator's retry in the traverse, whose
-later attempts miss the junction): the summary.json the run wrote, the observations.json
+resumed; the inspection route with an operator's retry in the traverse; course
+D with its tee 0.6 m further along than its map, whose first attempts miss the
+junction): the summary.json the run wrote, the observations.json
 it wrote (faults and stops, failed attempts, tees), the report's fault list
 and the campaign's record (attempts and one cause per failed attempt) all
 equal what ``fold(events.jsonl)`` gives. The observations and the campaign
@@ -27,6 +28,7 @@ import pytest
 from test_balance_corpus import _INCIDENT_ENDS as INCIDENT_ENDS
 from test_balance_corpus import LIVE_ONLY, Scenario, node_times, run
 
+from airo_mission.campaign.sweep import apply_parameter
 from airo_mission.campaign.trial import ATTEMPT_CAUSES, record_from_run, tee_order
 from airo_mission.engine.session import RunResult, execute
 from airo_mission.engine.view import RunView, fold
@@ -70,6 +72,10 @@ def _runs(tmp: Path) -> Iterator[tuple[str, LoadedMission, Path, RunResult | Non
     out = tmp / "operator-retry"
     yield "route operator retry", route, out, run(route, Scenario("command", "retry", route_times["tbranch/traverse"]),
                                                   0.05, out_dir=out)
+    # the tee 0.6 m further along than the map says: the first attempts miss it, the widened window finds it
+    out = tmp / "as-built"
+    late = apply_parameter(d, "as_built_offset_m", 0.6)
+    yield "course-D tee 0.6 m past its map", late, out, execute(late, out_dir=out)
 
 
 def _records(run_dir: Path) -> tuple[list[dict[str, Any]], dict[str, Any], list[dict[str, Any]]]:
