@@ -118,6 +118,8 @@ class TBranchBehaviour(StepBehaviour):
         super().__init__(params, step_index, mission_ctx)
         self.policy = params.retry
         self.attempt_limit = params.retry.attempts
+        #: the sequence number of the sensor frame the detector last took (a repeated frame is not a sample)
+        self._sampled_seq: int | None = None
         self.torque = self.torque_nm(params.torque_nm)
         self.speed = self.speed_mps(params.speed_mps)
         #: the matching tee of the pipe map (the k-th tbranch step meets the k-th tee), None without a map
@@ -321,6 +323,7 @@ class TBranchBehaviour(StepBehaviour):
         assert self.detector is not None
         self.detector.reset()
         self.armed = True
+        self._sampled_seq = None  # a new arming: the next frame is the detector's first sample
         extra = {} if self.window is None else self.window.as_event()
         ctx.event("detector_armed", step=self.index, attempt=self.attempt, detector=self.detector_name,
                   params=params.model_dump(), **extra)
@@ -395,7 +398,11 @@ class TBranchBehaviour(StepBehaviour):
         """The armed detector's sample of this tick: a detection, a missed junction, a stall, or on."""
         assert self.detector is not None
         odo, window = frame.odometry_m, self.window
-        detection = self.detector.update(detector_sample(ctx.t_s, frame.psi1_deg, frame.psi2_deg, ctx.tau3_nm, odo))
+        # only a new measurement: a host that missed a JointState reads the last one again (same seq), and a
+        # moving average fed it twice triggers a tick off (docs/can-protocol.md, "Timing, resolution ...")
+        fresh, self._sampled_seq = frame.seq != self._sampled_seq, frame.seq
+        sample = detector_sample(ctx.t_s, frame.psi1_deg, frame.psi2_deg, ctx.tau3_nm, odo)
+        detection = self.detector.update(sample) if fresh else None
         ctx.delta_psi2_deg = getattr(self.detector, "delta_psi2_deg", math.nan)
         ctx.detector_statistic = getattr(self.detector, "statistic", math.nan)
         if detection is not None:
