@@ -55,9 +55,8 @@ from types import SimpleNamespace
 from typing import Any
 
 import pytest
-from lifecycle_helpers import balance_problems
+from lifecycle_helpers import balance_problems, campaign_problems, coherence_problems
 
-from airo_mission.campaign.trial import record_from_run, tee_order
 from airo_mission.cli import main
 from airo_mission.engine.operator import parse_command
 from airo_mission.engine.operator_script import OperatorScript, ScriptEntry
@@ -86,7 +85,6 @@ LIVE_ONLY = {"wall_time_s", "backend", "overruns", "rebuilt", "rebuilt_after_cra
              "mission_copy_matches", "observations_error"}
 I_T, I_ODO = COLUMNS.index("t_s"), COLUMNS.index("odometry_m")
 #: ends of an attempt that are a fault or a stop of the run (the fold's incidents), not a step's failure event
-_INCIDENT_ENDS = frozenset({"fault", "interrupt", "hold_timeout", "operator_brake"})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -243,22 +241,12 @@ def _named_faults(loaded: LoadedMission, events: list[dict[str, Any]]) -> tuple[
 def _attempt_problems(loaded: LoadedMission, result: RunResult) -> list[str]:
     """The campaign's record and the observations' failed attempts against the fold's attempts (RunView)."""
     view = fold(result.events)
-    out = []
-    record = record_from_run(result.summary, result.ground_truth or {}, result.events, tees=tee_order(loaded))
-    for o in record.tbranches:
-        attempts = view.step_attempts(o.step_index)
-        failed = [a for a in attempts if a.failed]
-        if o.attempts != len(attempts) or len(o.attempt_causes) != len(failed):
-            out.append(f"campaign: step {o.step_index} {o.attempts} attempts, causes {o.attempt_causes}; "
-                       f"the fold {len(attempts)} attempts, {len(failed)} failed")
+    out = campaign_problems(loaded, result, view) + coherence_problems(view)
     rows = [(r.step, r.attempt) for r in observation_rows(loaded, result.events)
             if r.kind in ("failed attempt", "step failed")]
     fails = [(f.step, f.attempt) for f in view.timeline if isinstance(f, Failure)]
     if rows != fails:
         out.append(f"observations' failed attempts {rows}, the fold's {fails}")
-    for a in view.attempts:  # each failed attempt ended by its own failure event or by a fault or stop
-        if a.failed and a.end_trigger not in _INCIDENT_ENDS and (a.failure is None or a.failure.name != a.end_trigger):
-            out.append(f"step {a.step} attempt {a.attempt} ended by {a.end_trigger}, its failure {a.failure}")
     return out
 
 

@@ -25,11 +25,10 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from test_balance_corpus import _INCIDENT_ENDS as INCIDENT_ENDS
+from lifecycle_helpers import campaign_problems, coherence_problems
 from test_balance_corpus import LIVE_ONLY, Scenario, node_times, run
 
 from airo_mission.campaign.sweep import apply_parameter
-from airo_mission.campaign.trial import ATTEMPT_CAUSES, record_from_run, tee_order
 from airo_mission.engine.session import RunResult, execute
 from airo_mission.engine.view import RunView, fold
 from airo_mission.engine.view_records import Exhausted, Failure, Passage
@@ -127,37 +126,6 @@ def _report_problems(run_dir: Path, observed: list[dict[str, Any]], view: RunVie
     return out
 
 
-def _campaign_problems(loaded: LoadedMission, result: RunResult, view: RunView) -> list[str]:
-    rec = record_from_run(result.summary, result.ground_truth or {}, result.events, tees=tee_order(loaded))
-    out = []
-    for o in rec.tbranches:
-        attempts = view.step_attempts(o.step_index)
-        failed = [a for a in attempts if a.failed]
-        if o.attempts != len(attempts) or len(o.attempt_causes) != len(failed):
-            out.append(f"campaign step {o.step_index}: {o.attempts} attempts, causes {o.attempt_causes}; "
-                       f"the fold: {len(attempts)} attempts, {len(failed)} failed")
-        for a, cause in zip(failed, o.attempt_causes, strict=False):
-            if cause not in ATTEMPT_CAUSES or (a.end_trigger == "missed_junction") != (cause == "missed_junction"):
-                out.append(f"campaign: attempt {a.attempt} of step {a.step} ended by {a.end_trigger}, cause {cause}")
-        if o.passed != (bool(attempts) and attempts[-1].succeeded is True):
-            out.append(f"campaign step {o.step_index} passed={o.passed}, the fold's last attempt {attempts[-1:]}")
-    return out
-
-
-def _coherence_problems(view: RunView) -> list[str]:
-    """Every failed attempt ended by its own failure event or by a fault or stop of the run."""
-    out = []
-    for a in view.attempts:
-        if not a.failed:
-            continue
-        if a.end_trigger in INCIDENT_ENDS:
-            if not view.incidents:
-                out.append(f"step {a.step} attempt {a.attempt} ended by {a.end_trigger}, no fault or stop listed")
-        elif a.failure is None or a.failure.name != a.end_trigger:
-            out.append(f"step {a.step} attempt {a.attempt} ended by {a.end_trigger}, its failure {a.failure}")
-    return out
-
-
 def test_summary_observations_report_and_campaign_all_say_what_the_fold_says(tmp_path: Path) -> None:
     problems: list[str] = []
     seen: set[str] = set()
@@ -165,10 +133,10 @@ def test_summary_observations_report_and_campaign_all_say_what_the_fold_says(tmp
         events, summary, observed = _records(run_dir)
         view = fold(events)
         checks = _summary_problems(summary, run_dir, view) + _observation_problems(observed, view)
-        checks += _report_problems(run_dir, observed, view) + _coherence_problems(view)
+        checks += _report_problems(run_dir, observed, view) + coherence_problems(view)
         if result is not None:
             assert result.events == events
-            checks += _campaign_problems(loaded, result, view)
+            checks += campaign_problems(loaded, result, view)
         problems += [f"{label}: {p}" for p in checks]
         seen |= {a.end_trigger for a in view.attempts if a.failed}
         seen |= {"resumed"} if any(e["event"] == "resumed" for e in events) else set()
