@@ -130,8 +130,6 @@ class Session:
         self.reducer = SummaryReducer()
         self.subscribers: list[Any] = list(observers or [])
         self.recorder: Recorder | None = None
-        #: the run's files are fsynced (a real-time run); a simulated run's are atomic by rename alone
-        self.durable = True
         self.mcap_log: McapLog | None = None
         self.runner: Runner | None = None
         self.commands = CommandQueue()
@@ -277,7 +275,6 @@ class Session:
                     commands=[command_record(e) for e in self.earlier_events if e.get("event") == "operator_command"],
                 )
             )
-        self.durable = realtime
         self.recorder = Recorder(self.run_dir, append=point is not None, durable=realtime, run_id=self.run_id,
                                  segment=self.segment)
         if point is None:
@@ -300,6 +297,11 @@ class Session:
                              commands=self.commands, script=self.operator_script)
         ctx.realtime = isinstance(self.runner.clock, WallClock)
         return self.runner
+
+    @property
+    def durable(self) -> bool:
+        """The run's files are fsynced (a real-time run); a simulated run's are atomic by rename alone."""
+        return self.recorder.durable if self.recorder is not None else True
 
     def _write_mission_copy(self) -> None:
         """``mission.yaml``: the file's own bytes (a BOM or CRLF kept, so its hash is the recorded one)."""
@@ -334,7 +336,7 @@ class Session:
             return None
         try:
             rows = observation_rows(self.loaded, [*self.earlier_events, *self.recorder.events])
-            save_observations(self.run_dir, self.loaded.mission.name, rows, durable=self.durable)
+            save_observations(self.run_dir, self.loaded.mission.name, rows, durable=self.recorder.durable)
         except (AiroMissionError, OSError) as exc:
             return f"observations not written: {exc}"
         return None

@@ -38,7 +38,15 @@ EVENTS_TOPIC = "/events"
 STATE_TOPIC = "/state"
 TOPICS = (TELEMETRY_TOPIC, EVENTS_TOPIC, STATE_TOPIC)
 
-_STRING_COLUMNS = frozenset({"state", "mode"})
+#: The ``/telemetry`` JSON of a row as one format string, with telemetry.csv's own number formats
+#: (:data:`~airo_mission.telemetry.rows.ROW_FORMAT`): run.mcap and the live Foxglove channel carry the
+#: numbers the CSV holds, value for value (``export-log --format mcap`` rebuilds the same file from the
+#: CSV), at a sixth of the cost of the shortest ``repr`` of every float that ``json`` writes. String
+#: columns (``%s`` in the CSV) become JSON strings; NaN/inf become null after formatting.
+_SPECS = ROW_FORMAT.rstrip("\n").split(",")
+_STRING_INDEXES = tuple(i for i, spec in enumerate(_SPECS) if spec == "%s")
+#: the string columns (state, mode): strings in the JSON schema as in the CSV
+_STRING_COLUMNS = frozenset(ROW_FIELDS[i] for i in _STRING_INDEXES)
 
 
 def _telemetry_schema() -> dict[str, Any]:
@@ -97,13 +105,6 @@ def row_message(row: TelemetryRow) -> dict[str, Any]:
     return {k: _finite(v) for k, v in zip(ROW_FIELDS, row, strict=True)}
 
 
-#: The ``/telemetry`` JSON of a row as one format string, with telemetry.csv's own number formats
-#: (:data:`~airo_mission.telemetry.rows.ROW_FORMAT`): run.mcap and the live Foxglove channel carry the
-#: numbers the CSV holds, value for value (``export-log --format mcap`` rebuilds the same file from the
-#: CSV), at a sixth of the cost of the shortest ``repr`` of every float that ``json`` writes. String
-#: columns (``%s`` in the CSV) become JSON strings; NaN/inf become null after formatting.
-_SPECS = ROW_FORMAT.rstrip("\n").split(",")
-_STRING_INDEXES = tuple(i for i, spec in enumerate(_SPECS) if spec == "%s")
 _ROW_JSON = "{" + ",".join(f'"{c}":{spec}' for c, spec in zip(ROW_FIELDS, _SPECS, strict=True)) + "}"
 
 

@@ -42,7 +42,6 @@ from airo_mission.telemetry.channels import (
     StateTracker,
     encode,
     row_json,
-    row_message,
     time_ns,
 )
 from airo_mission.telemetry.rows import TelemetryRow
@@ -292,7 +291,7 @@ def write_mcap(path: Path, rows: Iterable[TelemetryRow], events: Iterable[dict[s
                 while i < len(pending) and _t(pending[i]) <= row.t_s:
                     _add_event(out, state, pending[i])
                     i += 1
-                out.add(TELEMETRY_TOPIC, time_ns(row.t_s), row_message(row))
+                out.add_row(time_ns(row.t_s), row_json(row))  # the live file's encoding, byte for byte
             for e in pending[i:]:
                 _add_event(out, state, e)
             out.writer.finish()

@@ -400,9 +400,11 @@ class TBranchBehaviour(StepBehaviour):
         odo, window = frame.odometry_m, self.window
         # only a new measurement: a host that missed a JointState reads the last one again (same seq), and a
         # moving average fed it twice triggers a tick off (docs/can-protocol.md, "Timing, resolution ...")
-        fresh, self._sampled_seq = frame.seq != self._sampled_seq, frame.seq
-        sample = detector_sample(ctx.t_s, frame.psi1_deg, frame.psi2_deg, ctx.tau3_nm, odo)
-        detection = self.detector.update(sample) if fresh else None
+        detection = None
+        if frame.seq != self._sampled_seq:
+            self._sampled_seq = frame.seq
+            detection = self.detector.update(detector_sample(ctx.t_s, frame.psi1_deg, frame.psi2_deg, ctx.tau3_nm,
+                                                             odo))
         ctx.delta_psi2_deg = getattr(self.detector, "delta_psi2_deg", math.nan)
         ctx.detector_statistic = getattr(self.detector, "statistic", math.nan)
         if detection is not None:
