@@ -15,7 +15,7 @@ the baselines:
   log-likelihood, said in the output).
 
 Usage: ``python bench/bench_fidelity.py [--trials 200] [--seeds 0 1 2] [--jobs 1]
-[--band pm|range|none] [--band-courses BCDEH] [--only NAME ...] [--png FILE] [--from-json FILE]``
+[--band pm|range|none] [--band-courses BCDEH] [--only NAME ...] [--robot airo-5.2-swept] [--png FILE] [--from-json FILE]``
 
 ``--png`` plots, per course, Table III's rate with its Wilson interval, the
 centre's first-attempt rate with its interval and the band (lowest to highest
@@ -38,16 +38,23 @@ from airo_mission.campaign.paper import (
     TABLE_III,
     baselines,
     compare_with_table_iii,
+    profile_values,
 )
 from airo_mission.campaign.paper_runs import course_results, default_missions
 from airo_mission.campaign.stats import wilson_interval
-from airo_mission.robot.params import RobotParams
+from airo_mission.errors import AiroMissionError
+from airo_mission.robot.params import RobotParams, robot_profile
 from airo_mission.robot.provenance import COURSE_INPUT_DEFAULTS, unknowns
 
 SWEPT_COURSE_INPUTS = ("approach_speed_mps",)
 """Course inputs the band sweeps (``j_wall_in_front`` is a property of the route; docs/simulator.md)."""
 NOT_SWEPT = ("middle_joint_min_deg", "middle_joint_max_deg")
 """Unknowns no course reaches (the joint's mechanical stops, beyond the trajectory's −20°…50°)."""
+INERT_IN_MODEL = {
+    False: ("sphere_edge_indentation_m",),
+    True: ("turn_window_diameter_fraction", "release_travel_sphere_fraction"),
+}
+"""Unknowns the profile's turn model does not read (``swept_turn_model`` false / true; docs/simulator.md)."""
 
 
 def _default(name: str) -> float:
@@ -56,9 +63,12 @@ def _default(name: str) -> float:
     return float(RobotParams.model_fields[name].default)
 
 
-def band_points(kind: str, step: float, only: Sequence[str] = ()) -> list[tuple[str, dict[str, float]]]:
+def band_points(
+    kind: str, step: float, only: Sequence[str] = (), swept: bool = False
+) -> list[tuple[str, dict[str, float]]]:
+    """One unknown at a time at its two ends (``swept``: the profile's turn model, whose inert unknowns are left out)."""
     names = [n for n in unknowns() if (n in RobotParams.model_fields or n in SWEPT_COURSE_INPUTS)
-             and n not in NOT_SWEPT]
+             and n not in NOT_SWEPT and n not in INERT_IN_MODEL[swept]]
     names = [n for n in names if not only or n in only]
     points = []
     for name in names:
@@ -155,6 +165,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--step", type=float, default=0.10, help="relative step of --band pm")
     p.add_argument("--band-courses", default="ABCDEFGHIJ", help="courses run at each band point")
     p.add_argument("--only", nargs="*", default=[], help="sweep only these unknowns")
+    p.add_argument("--robot", default="airo-5.2", help="built-in profile (airo-5.2-swept: the swept turn model)")
     p.add_argument("--png", help="plot Table III, the centre and the band here")
     p.add_argument("--from-json", help="plot this bench's earlier JSON document instead of running")
     args = p.parse_args(argv)
@@ -171,13 +182,20 @@ def main(argv: list[str] | None = None) -> int:
     if args.trials <= 0 or args.jobs <= 0:
         print("error: --trials and --jobs must be positive", file=sys.stderr)
         return 2
+    try:
+        base = profile_values(args.robot)
+    except AiroMissionError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     files = default_missions()
     t0 = time.perf_counter()
-    per_seed = [course_results(files, trials=args.trials, seeds=[s], jobs=args.jobs) for s in args.seeds]
+    per_seed = [course_results(files, trials=args.trials, seeds=[s], jobs=args.jobs, values=base or None)
+                for s in args.seeds]
     centre = _pool(per_seed)
     centre_cmp = compare_with_table_iii(centre)
     doc: dict[str, Any] = {
         "commit": _commit(),
+        "robot": args.robot,
         "trials_per_course_and_seed": args.trials,
         "seeds": args.seeds,
         "baselines": baselines(),
@@ -191,8 +209,10 @@ def main(argv: list[str] | None = None) -> int:
     }
     band_files = [f for f in files if Path(f).stem[-1].upper() in args.band_courses.upper()]
     if args.band != "none":
-        for label, values in band_points(args.band, args.step, args.only):
-            res = course_results(band_files, trials=args.trials, seeds=args.seeds[:1], jobs=args.jobs, values=values)
+        swept = robot_profile(args.robot).swept_turn_model
+        for label, values in band_points(args.band, args.step, args.only, swept):
+            res = course_results(band_files, trials=args.trials, seeds=args.seeds[:1], jobs=args.jobs,
+                                 values={**base, **values})
             merged = {**centre, **res}
             cmp = compare_with_table_iii(merged)
             doc["band"].append({

@@ -102,6 +102,13 @@ class RobotParams(BaseModel):
             " about the tee's plane per attempt on a non-vertical entry leg with no wall in front [deg]"
         ),
     )
+    rubber_unloading_share: float = Field(
+        1.0, gt=0, le=1.0,
+        description=(
+            "fitted (airo-5.2-swept-table3 only; 1 = the derived profile): share of the Fig. 10 loading curve's"
+            " spring-back the wheel rubber gives back when its load drops (hysteresis)"
+        ),
+    )
     traverse_corner_resistance_n: float = Field(
         0.0, ge=0,
         description=(
@@ -123,6 +130,22 @@ class RobotParams(BaseModel):
         description=(
             "unknown, range [0.8, 1.2]: travel over which the head sphere's support is released, as a share of Rr"
             " (rule of thumb: the rigid sphere rolling over the edge, Rr = 32.5 mm; the silicone's compliance moves it)"
+        ),
+    )
+    swept_turn_model: bool = Field(
+        False,
+        description=(
+            "how the simulator decides a late turn: false (0) the two rules of thumb above; true (1) the swept"
+            " turn model: the head sphere rolling over the edge while link 4 turns, then the front pair's swept"
+            " path under eq. (17) and the advance against the mouth's far edge (backends/sim/edge_release.py,"
+            " robot/turn_path.py)"
+        ),
+    )
+    sphere_edge_indentation_m: float = Field(
+        0.001, ge=0, le=0.01,
+        description=(
+            "unknown, range [0, 0.0025]: how far the hand-cast silicone sphere is pressed in at the edge, which"
+            " shortens its radius there ('swept' turn model only) [m]"
         ),
     )
     gravity_preload_fraction: float = Field(
@@ -168,6 +191,8 @@ PROFILES: dict[str, RobotParams] = {
     "airo-5.2": RobotParams(),
     # The derived profile plus ONE parameter fitted to Table III (issue 28 item 2), declared as such.
     "airo-5.2-table3": RobotParams(name="airo-5.2-table3", roll_misalignment_sigma_deg=TABLE3_ROLL_SIGMA_DEG),
+    # The derived profile with the swept turn model instead of the two rules of thumb (issue 28 item 1).
+    "airo-5.2-swept": RobotParams(name="airo-5.2-swept", swept_turn_model=True),
 }
 """Built-in robot profiles by name: ``airo-5.2`` (derived, nothing fitted to Table III) and
 ``airo-5.2-table3`` (calibrated: ``roll_misalignment_sigma_deg`` fitted, everything else derived)."""

@@ -113,6 +113,11 @@ PROVENANCE: dict[str, Provenance] = {
         "fitted", "0 in the derived profile (the operator aligns the posture by the camera, section V); "
         "airo-5.2-table3 fits 13.1° to Table III (docs/validation.md, 'The calibrated profile')",
     ),
+    "rubber_unloading_share": Provenance(
+        "fitted", "1 in the derived profiles (Fig. 10 is a loading curve; its spring-back is used as measured); "
+        "airo-5.2-swept-table3 fits it to Table III (docs/validation.md, 'The swept turn model'). To be replaced "
+        "by unloading the wheel on Fig. 10's rig from 35.5 N to 22.2 N and measuring the spring-back within 0.2 s",
+    ),
     "traverse_corner_resistance_n": Provenance("fitted", "0 N: the derived contact forces alone (docs/simulator.md)"),
     "turn_window_diameter_fraction": Provenance(
         "unknown", "rule of thumb: the turn must start before the head's centre passes the exit leg's axis (Dp/2)",
@@ -121,6 +126,15 @@ PROVENANCE: dict[str, Provenance] = {
     "release_travel_sphere_fraction": Provenance(
         "unknown", "rule of thumb: the rigid sphere rolls over the edge for Rr; the hand-cast silicone's compliance "
         "(section II) is not stated", 0.8, 1.2,
+    ),
+    "swept_turn_model": Provenance(
+        "derived", "model choice: false keeps the two rules of thumb above; true derives the release from link "
+        "4 turning about the head joint while the sphere rolls over the edge and the late turn from the front "
+        "pair's swept path under eq. (17) (docs/simulator.md, 'The swept turn model')",
+    ),
+    "sphere_edge_indentation_m": Provenance(
+        "unknown", "the hand-cast silicone's hardness (section II) is not stated; 0 is the rigid sphere, 2.5 mm "
+        "a soft silicone on a sharp edge at the head's 20-36 N ('swept' model only)", 0.0, 0.0025,
     ),
     "gravity_preload_fraction": Provenance(
         "unknown", "rule of thumb: half the weight of links 1-2 across the pipe on the p3 wheel", 0.25, 0.75,

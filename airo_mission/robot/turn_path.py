@@ -37,7 +37,10 @@ import math
 from airo_mission.robot.geometry import DEFAULT_PIPE_DIAMETER_M, shaft_space_m
 from airo_mission.robot.params import RobotParams
 
-__all__ = ["link2_direction_deg", "front_pair_clearance_m", "required_bend_deg", "trajectory_problem"]
+__all__ = [
+    "link2_direction_deg", "front_pair_clearance_m", "required_bend_deg", "trajectory_problem",
+    "FrontPairPath", "front_pair_path",
+]
 
 
 def link2_direction_deg(robot: RobotParams) -> float:
@@ -77,3 +80,56 @@ def trajectory_problem(
     return (f"the trajectory's largest bend alpha_deg + beta_deg = {peak:g}° is below the {need:.1f}° "
             f"the front wheel pair needs to enter the exit leg of a {pipe_diameter_m * 1000:.0f} mm tee "
             f"(robot/turn_path.py; the paper uses 50°): raise alpha_deg or beta_deg")
+
+
+class FrontPairPath:
+    """Where the front pair is along the travel while the joint bends: the swept path of the ``swept`` turn model.
+
+    Why (issue 28 item 1, docs/simulator.md "The swept turn model"): a turn
+    is late when the front pair — the head joint J, whose wheels must follow
+    the head into the exit leg — reaches the mouth's far edge before the bend
+    has lifted it into the exit leg. With link 2 held (as above) and the
+    middle joint M advancing with the robot along the entry leg, J is at
+
+        u_J = y − b0 − L3·cos a3,0 + L3·cos(a2 + θ3)
+
+    past the near edge, y the head's travel past the edge (the straight
+    posture's sphere centre, which the plant advances) and b0 the straight
+    posture's J → sphere centre along the travel. The front pair's rim is in
+    the mouth while u_J + Rw ≤ Dp; the bend takes it into the exit leg at
+    θ3 ≥ θ3,req (:func:`required_bend_deg`). The head sphere does not bound
+    it first: after it rolls off the edge (backends/sim/edge_release.py) it
+    is in the exit leg, and it can stay there, at L4 from J, until J is
+    (Dp − Rr) + sqrt(L4² − (Dp/2 + Hs/2)²) ≈ 181 mm past the edge, far beyond
+    the front pair's Dp − Rw = 74 mm.
+    """
+
+    def __init__(self, robot: RobotParams, pipe_diameter_m: float = DEFAULT_PIPE_DIAMETER_M) -> None:
+        hs = shaft_space_m(robot)
+        self.a2_deg = link2_direction_deg(robot)
+        self.link3_m = robot.link3_length_m
+        straight_a3 = math.radians(-self.a2_deg)  # θ3 = −2·asin(Hs/L): a3 = a2 + θ3 = −a2
+        reach = pipe_diameter_m / 2.0 - robot.sphere_wheel_radius_m + hs / 2.0
+        b0 = math.sqrt(max(robot.link4_length_m**2 - reach * reach, 0.0))
+        self.offset_m = -b0 - self.link3_m * math.cos(straight_a3)
+        self.far_edge_m = pipe_diameter_m - robot.wheel_radius_m
+        """The largest u_J at which the front pair's rim is still inside the mouth (Dp − Rw)."""
+        self.required_bend_deg = required_bend_deg(robot, pipe_diameter_m)
+
+    def front_pair_u_m(self, head_past_edge_m: float, theta3_deg: float) -> float:
+        """u_J: the head joint's position past the near edge at head travel ``head_past_edge_m`` and bend ``theta3_deg``."""
+        return head_past_edge_m + self.offset_m + self.link3_m * math.cos(math.radians(self.a2_deg + theta3_deg))
+
+    def straight_limit_m(self) -> float:
+        """Head travel past the edge at which a straight front pair reaches the far edge (no bend can save it then)."""
+        return self.far_edge_m - self.offset_m - self.link3_m * math.cos(math.radians(-self.a2_deg))
+
+    def passed_mouth(self, head_past_edge_m: float, theta3_deg: float) -> bool:
+        """The front pair's rim is past the mouth's far edge while it is not yet in the exit leg (a late turn)."""
+        if theta3_deg >= self.required_bend_deg:
+            return False
+        return self.front_pair_u_m(head_past_edge_m, theta3_deg) > self.far_edge_m
+
+
+def front_pair_path(robot: RobotParams, pipe_diameter_m: float = DEFAULT_PIPE_DIAMETER_M) -> FrontPairPath:
+    return FrontPairPath(robot, pipe_diameter_m)

@@ -21,9 +21,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from airo_mission.backends.sim.edge_release import RollingEdge
 from airo_mission.mission.pipe import PipeTee
 from airo_mission.robot.geometry import DEFAULT_PIPE_DIAMETER_M
 from airo_mission.robot.params import RobotParams
+from airo_mission.robot.turn_path import FrontPairPath
 
 __all__ = ["TeeConditions", "tee_conditions"]
 
@@ -103,8 +105,16 @@ def tee_conditions(tee: PipeTee, robot: RobotParams, pipe_diameter_m: float = DE
     # the main line instead of into the exit. With a wall in front that far
     # side is a wall: the head pushes on it and the robot stalls with the
     # sphere at the wall (stall_m = Dp − Rr), so a later turn still passes.
-    window = dp * robot.turn_window_diameter_fraction  # ½: a rule of thumb, a declared unknown
-    release = rr * robot.release_travel_sphere_fraction  # 1: the rigid sphere, a declared unknown
+    if robot.swept_turn_model:
+        # derived instead (issue 28 item 1): the sphere leaves the edge when link 4, turning about the head
+        # joint, has let it roll round it (edge_release.RollingEdge); a turn is late when the front pair
+        # reaches the mouth's far edge before the bend lifts it in (robot/turn_path.FrontPairPath, checked by
+        # the plant while the joint bends): the window is where even a straight front pair is past it
+        release = RollingEdge(robot, dp).release_travel_m
+        window = FrontPairPath(robot, dp).straight_limit_m()
+    else:
+        window = dp * robot.turn_window_diameter_fraction  # ½: a rule of thumb, a declared unknown
+        release = rr * robot.release_travel_sphere_fraction  # 1: the rigid sphere, a declared unknown
     climb = max(0.0, d_out[2]) if tee.turns else max(0.0, d_in[2])
     return TeeConditions(
         gamma_deg=gamma,

@@ -54,7 +54,9 @@ from numpy.typing import ArrayLike, NDArray
 from airo_mission.robot.geometry import DEFAULT_PIPE_DIAMETER_M, shaft_space_m
 from airo_mission.robot.params import RobotParams
 
-__all__ = ["EdgeGeometry", "edge_geometry", "released_share", "release_travel_m"]
+__all__ = [
+    "EdgeGeometry", "edge_geometry", "released_share", "release_travel_m", "RollingEdge", "rolling_released_share",
+]
 
 
 class EdgeGeometry:
@@ -102,3 +104,67 @@ def released_share(
     g90 = float(geo.moment_ratio(math.pi / 2.0))
     share = (g0 - geo.moment_ratio(beta)) / (g0 - g90)
     return np.asarray(np.where(y >= rr, 1.0, np.clip(share, 0.0, 1.0)), dtype=float)
+
+
+ROLL_GRID_N = 2001
+"""Points of the sphere's angle around the edge (0 … 90°) on which :class:`RollingEdge` tabulates the roll."""
+
+
+class RollingEdge:
+    """The sphere rolling over the edge while link 4 turns about the head joint (issue 28: link 4's rotation).
+
+    Why: :class:`EdgeGeometry` moves the sphere's centre along the travel
+    with the robot (sin β = y/Rr) and keeps the lever arm J → centre of the
+    straight posture. The centre is on link 4, though: it stays L4 from the
+    head joint J, which advances with the robot on the far wall, while the
+    sphere keeps touching the edge. Both constraints together fix the roll:
+    with A = Dp/2 + Hs/2 (J → edge across the pipe) and r the sphere's radius
+    at the edge (Rr less the silicone's indentation, a declared unknown),
+
+        centre − J = (A − r·cos β, sqrt(L4² − (A − r·cos β)²))   (w across, u along)
+        y(β) = b0 + r·sin β − sqrt(L4² − (A − r·cos β)²),         b0 = sqrt(L4² − (A − r)²)
+
+    y(0) = 0 (the centre over the edge), and the sphere leaves the edge at
+    β = 90° after y(90°) = r + b0 − sqrt(L4² − A²) = 44.7 mm for AIRo-5.2 in
+    a 4 in tee (the rigid sphere), not Rr = 32.5 mm: as the sphere rises
+    round the edge, link 4 turns towards the exit leg and pulls the centre
+    back towards J. The released share ρ is :class:`EdgeGeometry`'s moment
+    ratio with this lever arm, G(β) = (r_MC × ê)/(r_JC × ê).
+    """
+
+    def __init__(self, robot: RobotParams, pipe_diameter_m: float = DEFAULT_PIPE_DIAMETER_M) -> None:
+        hs = shaft_space_m(robot)
+        l4 = robot.link4_length_m
+        self.radius_m = robot.sphere_wheel_radius_m - robot.sphere_edge_indentation_m
+        r = self.radius_m
+        across = pipe_diameter_m / 2.0 + hs / 2.0
+        self.beta_rad = np.linspace(0.0, math.pi / 2.0, ROLL_GRID_N)
+        s, c = np.sin(self.beta_rad), np.cos(self.beta_rad)
+        jc_w = across - r * c
+        jc_u = np.sqrt(np.maximum(l4 * l4 - jc_w * jc_w, 0.0))
+        b0 = math.sqrt(max(l4 * l4 - (across - r) ** 2, 0.0))
+        self.travel_m = b0 + r * s - jc_u
+        """y(β): the head's travel past the edge (the straight posture's centre) at each β of the grid."""
+        mj_u = math.sqrt(max(robot.link3_length_m**2 - hs * hs, 0.0))
+        about_j = jc_w * s + jc_u * c
+        about_m = (jc_w - hs) * s + (jc_u + mj_u) * c
+        g = about_m / about_j
+        self.share = np.clip((g[0] - g) / (g[0] - g[-1]), 0.0, 1.0)
+        """ρ(β): the share of the head's support released at each β of the grid."""
+
+    @property
+    def release_travel_m(self) -> float:
+        """y(90°): the head's travel past the edge when the sphere leaves it."""
+        return float(self.travel_m[-1])
+
+    def released_share(self, travel_m: ArrayLike) -> NDArray[np.float64]:
+        """ρ(y) for the head ``travel_m`` past the edge (0 before it, 1 once the sphere has left the edge)."""
+        y = np.asarray(travel_m, dtype=float)
+        return np.asarray(np.interp(y, self.travel_m, self.share, left=0.0, right=1.0), dtype=float)
+
+
+def rolling_released_share(
+    travel_m: ArrayLike, robot: RobotParams, pipe_diameter_m: float = DEFAULT_PIPE_DIAMETER_M
+) -> NDArray[np.float64]:
+    """ρ(y) of :class:`RollingEdge` (the ``swept`` turn model)."""
+    return RollingEdge(robot, pipe_diameter_m).released_share(travel_m)

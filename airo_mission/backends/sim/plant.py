@@ -42,7 +42,7 @@ from airo_mission.backends.sim.traverse import TraverseDecision, allowed_travel_
 from airo_mission.mission.pipe import PipeBend, PipeNetwork, PipeStraight, PipeTee
 from airo_mission.robot.geometry import straight_posture
 from airo_mission.robot.params import RobotParams
-from airo_mission.robot.turn_path import required_bend_deg
+from airo_mission.robot.turn_path import FrontPairPath, required_bend_deg
 
 __all__ = ["Plant", "Span", "BEND_ROLL_TOLERANCE_DEG", "ROLL_RATE_MAX_DEG_S", "ENDLESS_PIPE_M"]
 
@@ -127,6 +127,9 @@ class Plant:
         self.active: Span | None = None  # tee whose opening the head is over
         self.clearance_lag_deg = clearance_lag_deg(robot, self.diameter_m)
         self.required_bend_deg = required_bend_deg(robot, self.diameter_m)
+        self._peak_theta3_deg = 0.0
+        self.front_path = FrontPairPath(robot, self.diameter_m) if robot.swept_turn_model else None
+        """The front pair's swept path, checked while the joint bends (the ``swept`` turn model only)."""
         """The middle-joint angle the trajectory must reach for the front pair to enter an exit leg."""
         self._last_angle_cmd_deg: float | None = None
         self._peak_angle_cmd_deg = -math.inf
@@ -274,10 +277,13 @@ class Plant:
         tee = self.traversing
         last, self._last_angle_cmd_deg = self._last_angle_cmd_deg, theta3d_deg
         if tee is None or last is None:
-            self._peak_angle_cmd_deg = theta3d_deg
+            self._peak_angle_cmd_deg, self._peak_theta3_deg = theta3d_deg, theta3_deg
             return
         self._peak_angle_cmd_deg = max(self._peak_angle_cmd_deg, theta3d_deg)
-        if theta3d_deg < last and self._peak_angle_cmd_deg < self.required_bend_deg:
+        self._peak_theta3_deg = max(self._peak_theta3_deg, theta3_deg)  # the front pair, once in, stays in
+        if self.front_path is not None and self.front_path.passed_mouth(self.head_m - tee.start_m, self._peak_theta3_deg):
+            self._fail_traverse(tee, "late")  # the front pair reached the far edge before the bend lifted it in
+        elif theta3d_deg < last and self._peak_angle_cmd_deg < self.required_bend_deg:
             # past the trajectory's peak without the bend the front pair needs (robot/turn_path.py)
             self._fail_traverse(tee, "infeasible")
         elif theta3d_deg > last and theta3d_deg - theta3_deg > self.clearance_lag_deg:

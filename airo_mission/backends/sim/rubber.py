@@ -54,10 +54,13 @@ def restoration_m(force_before_n: float, force_after_n: float, robot: RobotParam
     """How far the rubber springs back when its load drops, on top of a preload [m].
 
     The preload (gravity pressing the wheel on its wall) moves the operating
-    point up the stiffening curve, so the same drop restores less.
+    point up the stiffening curve, so the same drop restores less. The
+    loading curve's spring-back is scaled by ``rubber_unloading_share``
+    (1 in the derived profile: Fig. 10 measured loading only; a hysteretic
+    rubber gives back less on unloading).
     """
-    return rubber_deflection_m(force_before_n + preload_n, robot) - rubber_deflection_m(
-        force_after_n + preload_n, robot
+    return robot.rubber_unloading_share * (
+        rubber_deflection_m(force_before_n + preload_n, robot) - rubber_deflection_m(force_after_n + preload_n, robot)
     )
 
 

@@ -35,7 +35,7 @@ from airo_mission.backends.sim.contact_loss import (
     Reading,
 )
 from airo_mission.backends.sim.course_geometry import TeeConditions
-from airo_mission.backends.sim.edge_release import released_share
+from airo_mission.backends.sim.edge_release import RollingEdge, released_share
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.robot.geometry import shaft_space_m
 from airo_mission.robot.params import RobotParams
@@ -116,9 +116,12 @@ def build_step_curve(
     n3_sudden = np.maximum(model.n3(ts), 0.0)
     n0 = float(n3_sudden[0])
     if v > 0.0:
-        # the rigid sphere's release spans Rr; a declared compliance stretches or shrinks it (course_geometry)
-        stretch = robot.sphere_wheel_radius_m / cond.release_travel_m
-        share = released_share(v * ts * stretch, robot, pipe_diameter_m)
+        if robot.swept_turn_model:  # link 4 turning while the sphere rolls round the edge (edge_release)
+            share = RollingEdge(robot, pipe_diameter_m).released_share(v * ts)
+        else:
+            # the rigid sphere's release spans Rr; a declared compliance stretches or shrinks it (course_geometry)
+            stretch = robot.sphere_wheel_radius_m / cond.release_travel_m
+            share = released_share(v * ts * stretch, robot, pipe_diameter_m)
         d_share = np.diff(share, prepend=0.0)
         drop = causal_convolution(d_share, n0 - n3_sudden)
         n3 = n0 - drop
@@ -162,7 +165,7 @@ def _eq12_adding_deg(n0: float, n3: NDArray[np.float64], robot: RobotParams, pre
     a = robot.rubber_ref_force_n / robot.rubber_ref_deflection_m**p
     d = np.power(np.maximum(n3 + preload_n, 0.0) / a, 1.0 / p)
     d0 = (max(n0 + preload_n, 0.0) / a) ** (1.0 / p)
-    rest = d0 - d
+    rest = robot.rubber_unloading_share * (d0 - d)  # as rubber.restoration_m
     hs = shaft_space_m(robot)
     l2, l3 = robot.link2_length_m, robot.link3_length_m
     ch3 = np.arccos(np.clip((hs - 2.0 * rest) / l3, -1.0, 1.0)) - math.acos(hs / l3)
