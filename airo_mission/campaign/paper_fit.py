@@ -34,7 +34,10 @@ from airo_mission.campaign.paper import (
     table_iii_failures,
 )
 
-__all__ = ["ROLL_COURSES", "ROLL_TOLERANCE_DEG", "sigma_for_miss", "miss_for_sigma", "fit_miss", "fit_report", "results_from", "main"]
+__all__ = [
+    "ROLL_COURSES", "ROLL_TOLERANCE_DEG", "sigma_for_miss", "miss_for_sigma", "fit_miss", "fit_report",
+    "fit_grid_report", "results_from", "main",
+]
 
 ROLL_COURSES = frozenset("BCDE")
 """No wall for the head to press on (C: the head swings into the opposite leg) and a non-vertical entry leg."""
@@ -96,6 +99,54 @@ def fit_report(results: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
         "log_likelihood_leave_one_out": sum(v["log_likelihood"] for v in loo.values()),
         "leave_one_out": loo,
         "derived_log_likelihood": _log_likelihood(0.0, base, TABLE_III),
+    }
+
+
+def _best_on_grid(
+    bases: Mapping[float, Mapping[str, float]], courses: list[str]
+) -> tuple[float, float, float]:
+    """(value, q, log L) maximising ``courses``' log-likelihood over the grid; a tie keeps the largest value."""
+    best: tuple[float, float, float] | None = None
+    for value in sorted(bases, reverse=True):
+        q = fit_miss(bases[value], courses)
+        ll = _log_likelihood(q, bases[value], courses)
+        if best is None or ll > best[2] + 1e-9:
+            best = (value, q, ll)
+    assert best is not None
+    return best
+
+
+def fit_grid_report(name: str, results_by_value: Mapping[float, Mapping[str, Mapping[str, Any]]]) -> dict[str, Any]:
+    """Two fitted parameters: ``name`` on a grid (a campaign per value) and the roll's q, exact at each value.
+
+    Why a grid: unlike the roll, a parameter that acts inside the run (the
+    rubber's unloading share moves the Δψ2 step) needs a campaign per value;
+    q is fitted exactly on top of each (as :func:`fit_report`). Leave one
+    course out refits both on the other nine; a course that no other course
+    informs (the nine flat in the value) keeps the largest value of the
+    grid, the one nearest the derived profile.
+    """
+    bases = {
+        float(v): {c: smoothed_rate(int(r["passed"]), int(r["n"])) for c, r in res.items()}
+        for v, res in results_by_value.items()
+    }
+    for v, base in bases.items():
+        missing = sorted(set(TABLE_III) - set(base))
+        if missing:
+            raise ValueError(f"no results for course(s) {', '.join(missing)} at {name}={v:g}")
+    value, q, ll = _best_on_grid(bases, list(TABLE_III))
+    loo: dict[str, dict[str, float]] = {}
+    for course in TABLE_III:
+        v_c, q_c, _ = _best_on_grid(bases, [c for c in TABLE_III if c != course])
+        loo[course] = {name: v_c, "q": q_c, "log_likelihood": _log_likelihood(q_c, bases[v_c], [course])}
+    return {
+        "fitted": {name: value, "roll_misalignment_sigma_deg": sigma_for_miss(q), "miss_probability": q},
+        "log_likelihood_in_sample": ll,
+        "log_likelihood_leave_one_out": sum(v["log_likelihood"] for v in loo.values()),
+        "leave_one_out": loo,
+        "grid": {f"{v:g}": {"log_likelihood_q0": _log_likelihood(0.0, b, TABLE_III),
+                            "log_likelihood_fitted_q": _log_likelihood(fit_miss(b, TABLE_III), b, TABLE_III)}
+                 for v, b in sorted(bases.items())},
     }
 
 

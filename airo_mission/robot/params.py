@@ -19,7 +19,8 @@ from airo_mission.names import unknown_name
 from airo_mission.values import parse_finite, split_assignment
 
 __all__ = [
-    "RobotParams", "PROFILES", "TABLE3_ROLL_SIGMA_DEG", "robot_profile", "apply_overrides", "parse_set_options",
+    "RobotParams", "PROFILES", "TABLE3_ROLL_SIGMA_DEG", "SWEPT_TABLE3_UNLOADING_SHARE", "SWEPT_TABLE3_ROLL_SIGMA_DEG",
+    "robot_profile", "apply_overrides", "parse_set_options",
 ]
 
 INCH_M = 0.0254
@@ -187,15 +188,28 @@ profile"): the roll spread that makes 12.7 % of the attempts on B, C, D and E mi
 replaced by a measurement: the robot's roll (IMU or the camera's horizon) at the junction over repeated
 approaches in a horizontal leg."""
 
+SWEPT_TABLE3_UNLOADING_SHARE = 0.425
+SWEPT_TABLE3_ROLL_SIGMA_DEG = 13.4
+"""Fitted to Table III for the swept turn model (``python bench/fit_swept_table3.py``, docs/validation.md, "The
+swept turn model"): the rubber's unloading share on a grid of campaigns, the roll's miss probability exactly on
+top (q = 0.136). To be replaced by measurements: the wheel's spring-back when unloaded on Fig. 10's rig from
+35.5 N to 22.2 N, and the roll at the junction as for ``TABLE3_ROLL_SIGMA_DEG``."""
+
 PROFILES: dict[str, RobotParams] = {
     "airo-5.2": RobotParams(),
     # The derived profile plus ONE parameter fitted to Table III (issue 28 item 2), declared as such.
     "airo-5.2-table3": RobotParams(name="airo-5.2-table3", roll_misalignment_sigma_deg=TABLE3_ROLL_SIGMA_DEG),
     # The derived profile with the swept turn model instead of the two rules of thumb (issue 28 item 1).
     "airo-5.2-swept": RobotParams(name="airo-5.2-swept", swept_turn_model=True),
+    # The swept model plus TWO parameters fitted to Table III (issue 28 item 2), declared as such.
+    "airo-5.2-swept-table3": RobotParams(
+        name="airo-5.2-swept-table3", swept_turn_model=True, rubber_unloading_share=SWEPT_TABLE3_UNLOADING_SHARE,
+        roll_misalignment_sigma_deg=SWEPT_TABLE3_ROLL_SIGMA_DEG,
+    ),
 }
-"""Built-in robot profiles by name: ``airo-5.2`` (derived, nothing fitted to Table III) and
-``airo-5.2-table3`` (calibrated: ``roll_misalignment_sigma_deg`` fitted, everything else derived)."""
+"""Built-in robot profiles by name: ``airo-5.2`` (derived, nothing fitted to Table III), ``airo-5.2-table3``
+(calibrated: ``roll_misalignment_sigma_deg`` fitted, everything else derived), ``airo-5.2-swept`` (derived, the
+swept turn model) and ``airo-5.2-swept-table3`` (the swept model, two parameters fitted)."""
 
 
 def robot_profile(name: str) -> RobotParams:

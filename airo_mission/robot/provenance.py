@@ -115,7 +115,7 @@ PROVENANCE: dict[str, Provenance] = {
     ),
     "rubber_unloading_share": Provenance(
         "fitted", "1 in the derived profiles (Fig. 10 is a loading curve; its spring-back is used as measured); "
-        "airo-5.2-swept-table3 fits it to Table III (docs/validation.md, 'The swept turn model'). To be replaced "
+        "airo-5.2-swept-table3 fits 0.425 to Table III (docs/validation.md, 'The swept turn model'). To be replaced "
         "by unloading the wheel on Fig. 10's rig from 35.5 N to 22.2 N and measuring the spring-back within 0.2 s",
     ),
     "traverse_corner_resistance_n": Provenance("fitted", "0 N: the derived contact forces alone (docs/simulator.md)"),
@@ -134,7 +134,8 @@ PROVENANCE: dict[str, Provenance] = {
     ),
     "sphere_edge_indentation_m": Provenance(
         "unknown", "the hand-cast silicone's hardness (section II) is not stated; 0 is the rigid sphere, 2.5 mm "
-        "a soft silicone on a sharp edge at the head's 20-36 N ('swept' model only)", 0.0, 0.0025,
+        "this project's estimate for a soft silicone on a sharp edge at the head's 20-36 N (swept model only)",
+        0.0, 0.0025,
     ),
     "gravity_preload_fraction": Provenance(
         "unknown", "rule of thumb: half the weight of links 1-2 across the pipe on the p3 wheel", 0.25, 0.75,

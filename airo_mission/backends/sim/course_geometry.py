@@ -58,6 +58,9 @@ class TeeConditions:
     """Length of the opening along the path (the other leg's diameter)."""
     stall_m: float
     """Head travel past the opening's edge at which the head meets the far wall."""
+    missed_m: float
+    """Head travel past the edge at which, with no traverse under way and nothing in front, the robot has passed the
+    branch: the opening (the window model) or the straight front pair at the mouth's far edge (the swept model)."""
     window_m: float
     """Head travel past the edge by which the head must start turning to take the exit leg."""
     release_travel_m: float
@@ -112,7 +115,9 @@ def tee_conditions(tee: PipeTee, robot: RobotParams, pipe_diameter_m: float = DE
         # the plant while the joint bends): the window is where even a straight front pair is past it
         release = RollingEdge(robot, dp).release_travel_m
         window = FrontPairPath(robot, dp).straight_limit_m()
+        missed = window  # the head is in the exit leg by then; the front pair decides
     else:
+        missed = dp
         window = dp * robot.turn_window_diameter_fraction  # ½: a rule of thumb, a declared unknown
         release = rr * robot.release_travel_sphere_fraction  # 1: the rigid sphere, a declared unknown
     climb = max(0.0, d_out[2]) if tee.turns else max(0.0, d_in[2])
@@ -124,6 +129,7 @@ def tee_conditions(tee: PipeTee, robot: RobotParams, pipe_diameter_m: float = DE
         turns=tee.turns,
         opening_m=dp,
         stall_m=dp - rr,
+        missed_m=missed,
         window_m=window,
         release_travel_m=release,
         climb_fraction=climb,

@@ -438,7 +438,7 @@ class Plant:
         assert sp.cond is not None
         if sp.cond.wall_in_front or sp.through or sp.lost_at_t_s is None:
             return False
-        return self.traversing is not sp and self.pending is not sp and new >= sp.start_m + sp.cond.opening_m
+        return self.traversing is not sp and self.pending is not sp and new >= sp.start_m + sp.cond.missed_m
 
     def segment_index(self) -> int:
         for sp in self.spans:
