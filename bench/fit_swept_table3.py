@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 from airo_mission.campaign.paper_fit import fit_grid_report
@@ -41,8 +43,11 @@ def main(argv: list[str] | None = None) -> int:
         results[value] = course_results(default_missions(), trials=args.trials, seeds=args.seeds, jobs=args.jobs,
                                         values=values)
     report = fit_grid_report("rubber_unloading_share", results)
-    report["rates"] = {f"{v:g}": {c: r["passed"] / r["n"] for c, r in res.items()} for v, res in results.items()}
+    report["results"] = {f"{v:g}": {c: {"passed": r["passed"], "n": r["n"]} for c, r in res.items()}
+                         for v, res in results.items()}
     report["trials_per_course_and_seed"], report["seeds"] = args.trials, args.seeds
+    report["commit"] = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                                      cwd=Path(__file__).resolve().parent, check=False).stdout.strip()
     report["wall_time_s"] = round(time.perf_counter() - t0, 1)
     print(json.dumps(report, indent=1))
     return 0
