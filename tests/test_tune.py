@@ -17,6 +17,7 @@ import yaml
 from airo_mission.campaign.executors import InlineExecutor, ProcessExecutor
 from airo_mission.campaign.seeds import trial_seeds
 from airo_mission.cli import main
+from airo_mission.errors import ConfigError
 from airo_mission.mission.loader import check_file, load_mission
 from airo_mission.mission.model import TBranchParams
 from airo_mission.tune.objective import Score, rank_key
@@ -172,6 +173,62 @@ def test_a_key_only_some_detectors_take_is_removed_when_the_tuner_picks_another_
     assert any("search_m removed" in n for n in notes)
     kept, _, _ = tuned_text(loaded, {"detector": "moving_average"}, dims)
     assert yaml.safe_load(kept)["steps"][1]["tbranch"]["search_m"] == 0.6
+
+
+GAS_MAIN = MISSIONS / "gas-main.yaml"
+GAS_MAIN_STRAIGHT = "  - tbranch: {exit: main}\n"  # its two tees passed straight along the main line (steps 1, 3)
+
+
+def _steps_before_the_turn(text: str) -> str:
+    """The ``steps:`` text up to the turning tee's step (and the tuner's comment block above it)."""
+    steps = text.split("\nsteps:\n", 1)[1]
+    return re.split(r"\n  # airo-mission tune|\n  - tbranch:\n      exit: branch", steps, maxsplit=1)[0]
+
+
+def test_a_tee_passed_straight_keeps_its_text_and_only_the_turn_is_tuned(tmp_path: Path) -> None:
+    """gas-main passes two tees straight, then turns: the searched settings go into the turn's step only."""
+    loaded = load_mission(GAS_MAIN)
+    original = GAS_MAIN.read_text(encoding="utf-8")
+    assert original.count(GAS_MAIN_STRAIGHT) == 2
+    setting = {"detector": "cusum", "cusum.threshold_sigma": 4.2, "torque_nm": -1.25, "alpha_deg": 40.0,
+               "beta_deg": 12.0, "omega_rad_s": 1.9, "speed_mps": 0.035, "backoff_m": 0.3, "search_m": 0.6}
+    for header in ((), ("airo-mission tune: a test header",)):
+        text, changes, _ = tuned_text(loaded, setting, active_dimensions(), header=header)
+        assert {c.step_index for c in changes} == {None, 5}  # the mission's τ3d and the turning step
+        assert _steps_before_the_turn(text) == _steps_before_the_turn(original)  # byte for byte
+        assert text.count(GAS_MAIN_STRAIGHT) == 2
+        steps = yaml.safe_load(text)["steps"]
+        assert steps[1] == steps[3] == {"tbranch": {"exit": "main"}}
+        turn = steps[5]["tbranch"]
+        assert turn["trajectory"] == {"alpha_deg": 40.0, "beta_deg": 12.0, "omega_rad_s": 1.9}
+        assert turn["detector"] == {"cusum": {"threshold_sigma": 4.2}} and turn["search_m"] == 0.6
+        if header:  # the comment block stands above the first step the tuner wrote into
+            assert "  # airo-mission tune: a test header\n  - tbranch:\n      exit: branch\n" in text
+    # the command, end to end (one candidate, two trials): the file it writes keeps the tees passed straight
+    (tmp_path / "pipes").mkdir()
+    (tmp_path / "pipes" / "gas-main.yaml").write_text(
+        (MISSIONS / "pipes" / "gas-main.yaml").read_text(encoding="utf-8"), encoding="utf-8")
+    mission, out = tmp_path / "gas-main.yaml", tmp_path / "gas-main.tuned.yaml"
+    mission.write_text(original, encoding="utf-8")
+    assert main(["tune", str(mission), "--trials", "2", "--n-candidates", "1", "--no-confirm", "--seed", "1",
+                 "--jobs", "1", "-o", str(out), "--json"]) == 0
+    written = out.read_text(encoding="utf-8")
+    assert check_file(out) == []
+    assert _steps_before_the_turn(written) == _steps_before_the_turn(original)
+
+
+def test_a_mission_whose_tees_are_all_passed_straight_is_refused(tmp_path: Path, capsys) -> None:
+    (tmp_path / "pipes").mkdir()
+    (tmp_path / "pipes" / "gas-main.yaml").write_text(
+        (MISSIONS / "pipes" / "gas-main.yaml").read_text(encoding="utf-8").replace(
+            "tee: {entry: main, exit: branch", "tee: {entry: main, exit: main"), encoding="utf-8")
+    mission = tmp_path / "gas-main.yaml"
+    mission.write_text(GAS_MAIN.read_text(encoding="utf-8").replace("exit: branch", "exit: main"), encoding="utf-8")
+    assert check_file(mission) == []
+    err = _one_line_error(capsys, ["tune", str(mission), "-o", str(tmp_path / "x.yaml")])
+    assert "passes its tee straight" in err and len(err.splitlines()) == 1
+    with pytest.raises(ConfigError, match="passes its tee straight"):
+        _tiny(load_mission(mission))
 
 
 @pytest.mark.parametrize("path", sorted(MISSIONS.glob("*.yaml")), ids=lambda p: p.name)

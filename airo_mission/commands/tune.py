@@ -157,15 +157,13 @@ def run(args: argparse.Namespace) -> int:
     from airo_mission.mission.loader import load_mission
     from airo_mission.output_files import json_text
     from airo_mission.tune.report import result_document
-    from airo_mission.tune.search import run_tuning
-    from airo_mission.tune.writer import tbranch_steps
+    from airo_mission.tune.search import check_tunable, run_tuning
 
     min_success = _check_numbers(args)
     out, report = _paths(args)
     jobs, note = cap_jobs(args.jobs)
     loaded = load_mission(args.file)
-    if not tbranch_steps(loaded):
-        raise ConfigError(f"{args.file}: the mission has no tbranch step; tune searches T-branch settings")
+    check_tunable(loaded, args.file)
     if note:
         print(f"airo-mission: note: {note}", file=sys.stderr)
     stop = StopRequest()

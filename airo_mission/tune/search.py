@@ -36,9 +36,18 @@ from airo_mission.tune.space import (
     limits_of,
     suggest_setting,
 )
-from airo_mission.tune.writer import Change, effective_value, tbranch_steps, tuned_text
+from airo_mission.tune.writer import (
+    Change,
+    effective_value,
+    tbranch_steps,
+    tuned_text,
+    turning_steps,
+)
 
-__all__ = ["Candidate", "TuneResult", "run_tuning", "baseline_setting", "candidate_mission", "InvalidCandidate"]
+__all__ = [
+    "Candidate", "TuneResult", "run_tuning", "baseline_setting", "candidate_mission", "InvalidCandidate",
+    "check_tunable",
+]
 
 
 @dataclass(frozen=True)
@@ -87,11 +96,7 @@ def baseline_setting(loaded: LoadedMission, dims: tuple[Dimension, ...]) -> dict
     A tee passed straight (the first T-branch steps of a long main) does not use
     them: the first step that turns is the one whose values say what the tuner starts from.
     """
-    from airo_mission.campaign.campaign import tbranch_meta
-
-    steps = tbranch_steps(loaded)
-    meta = tbranch_meta(loaded)
-    _, params = next(((i, p) for i, p in steps if not meta.get(i, {}).get("passed_straight")), steps[0])
+    _, params = (turning_steps(loaded) or tbranch_steps(loaded))[0]
     detector = next(iter(params.detector))
     setting: dict[str, Any] = {}
     for dim in dims:
@@ -103,6 +108,15 @@ def baseline_setting(loaded: LoadedMission, dims: tuple[Dimension, ...]) -> dict
         if value is not None:
             setting[dim.name] = value
     return setting
+
+
+def check_tunable(loaded: LoadedMission, name: str) -> None:
+    """A one-line error unless the mission has a T-branch step that turns: the settings tune searches are a turn's."""
+    if not tbranch_steps(loaded):
+        raise ConfigError(f"{name}: the mission has no tbranch step; tune searches T-branch settings")
+    if not turning_steps(loaded):
+        raise ConfigError(f"{name}: every tbranch step of the mission passes its tee straight along the main line; "
+                          "tune searches the settings of a turn into or out of a branch")
 
 
 def candidate_mission(
@@ -168,8 +182,7 @@ def run_tuning(
     evaluated is dropped, the finished ones are kept, ``stopped_by`` is
     ``"interrupted"``. ``clock`` is injected for the budget's tests.
     """
-    if not tbranch_steps(loaded):
-        raise ConfigError(f"{loaded.path}: the mission has no tbranch step; tune searches T-branch settings")
+    check_tunable(loaded, loaded.path)
     optuna = _import_optuna()
     dims = dims if dims is not None else active_dimensions()
     limits = limits_of(loaded)

@@ -21,7 +21,7 @@ from airo_mission.mission.loader import LoadedMission
 from airo_mission.mission.model import THRESHOLD_FIELDS, TBranchParams, TBranchStep
 from airo_mission.tune.space import Dimension
 
-__all__ = ["Change", "apply_setting", "tuned_text", "effective_value", "tbranch_steps"]
+__all__ = ["Change", "apply_setting", "tuned_text", "effective_value", "tbranch_steps", "turning_steps"]
 
 _COMMENT_GAP = re.compile(r"(\S) # tune:")
 
@@ -70,6 +70,21 @@ def _show(value: Any) -> str:
 def tbranch_steps(loaded: LoadedMission) -> list[tuple[int, TBranchParams]]:
     """``(step index, params)`` of every T-branch step of the mission."""
     return [(i, step.tbranch) for i, step in enumerate(loaded.mission.steps) if isinstance(step, TBranchStep)]
+
+
+def turning_steps(loaded: LoadedMission) -> list[tuple[int, TBranchParams]]:
+    """``(step index, params)`` of the T-branch steps that turn at their tee: the only ones tune writes into.
+
+    A tee passed straight along the main line (``passed_straight`` of
+    campaign.tbranch_meta: entered and left by the main line by the pipe map)
+    neither bends nor feeds a detector, and the objective leaves it out
+    (campaign.aggregate.branch_turns): a searched setting written there
+    would change nothing the tuner scored, yet make the step look tuned.
+    """
+    from airo_mission.campaign.campaign import tbranch_meta
+
+    meta = tbranch_meta(loaded)
+    return [(i, p) for i, p in tbranch_steps(loaded) if not meta.get(i, {}).get("passed_straight")]
 
 
 def _detector_default(detector: str, field: str) -> Any:
@@ -159,7 +174,10 @@ def apply_setting(
     *,
     comments: bool = False,
 ) -> tuple[list[Change], list[str]]:
-    """Write ``setting`` into every T-branch step of the round-trip ``doc``; the changes and notes.
+    """Write ``setting`` into every T-branch step that turns (``turning_steps``) of the round-trip ``doc``.
+
+    Returns the changes and notes. A step that passes its tee straight keeps
+    its text (the mission-wide keys, ``control.torque_nm``, still apply to it).
 
     A key whose value the step already uses is left alone, so the file
     changes only where the setting differs. A new detector replaces the
@@ -171,7 +189,7 @@ def apply_setting(
     changes = _apply_mission_scope(doc, loaded, setting, by_name, comments)
     notes: list[str] = []
     steps = doc["steps"]
-    for index, params in tbranch_steps(loaded):
+    for index, params in turning_steps(loaded):
         tb = steps[index]["tbranch"]
         detector = str(setting.get("detector", next(iter(params.detector))))
         adapted: list[str] = []
@@ -283,14 +301,15 @@ def tuned_text(
 ) -> tuple[str, list[Change], list[str]]:
     """The mission's text with ``setting`` applied; with ``header`` lines, commented for a reader.
 
-    The header goes in a comment block just before the first T-branch step;
-    each changed key gets ``# tune: was OLD``.
+    The header goes in a comment block just before the first T-branch step
+    that turns (the first the tuner writes into); each changed key gets
+    ``# tune: was OLD``.
     """
     y = _yaml()
     doc = y.load(loaded.text)
     changes, notes = apply_setting(doc, loaded, setting, dims, comments=bool(header))
     if header:
-        first = tbranch_steps(loaded)[0][0]
+        first = (turning_steps(loaded) or tbranch_steps(loaded))[0][0]
         lines = [*header, *notes]
         doc["steps"].yaml_set_comment_before_after_key(first, before="\n".join(lines), indent=2)
     buf = io.StringIO()
