@@ -54,9 +54,7 @@ from numpy.typing import ArrayLike, NDArray
 from airo_mission.robot.geometry import DEFAULT_PIPE_DIAMETER_M, shaft_space_m
 from airo_mission.robot.params import RobotParams
 
-__all__ = [
-    "EdgeGeometry", "edge_geometry", "released_share", "release_travel_m", "RollingEdge", "rolling_released_share",
-]
+__all__ = ["EdgeGeometry", "edge_geometry", "released_share", "release_travel_m", "RollingEdge"]
 
 
 class EdgeGeometry:
@@ -125,11 +123,13 @@ class RollingEdge:
         y(β) = b0 + r·sin β − sqrt(L4² − (A − r·cos β)²),         b0 = sqrt(L4² − (A − r)²)
 
     y(0) = 0 (the centre over the edge), and the sphere leaves the edge at
-    β = 90° after y(90°) = r + b0 − sqrt(L4² − A²) = 44.7 mm for AIRo-5.2 in
-    a 4 in tee (the rigid sphere), not Rr = 32.5 mm: as the sphere rises
-    round the edge, link 4 turns towards the exit leg and pulls the centre
-    back towards J. The released share ρ is :class:`EdgeGeometry`'s moment
-    ratio with this lever arm, G(β) = (r_MC × ê)/(r_JC × ê).
+    β = 90° after y(90°) = r + b0 − sqrt(L4² − A²) = 44.8 mm for AIRo-5.2 in
+    a 4 in tee (the rigid sphere; 43.5 mm at the default 1 mm indentation),
+    not Rr = 32.5 mm: as the sphere rises round the edge, link 4 turns
+    towards the exit leg and pulls the centre back towards J. The released
+    share ρ is :class:`EdgeGeometry`'s moment ratio with this lever arm,
+    G(β) = (r_MC × ê)/(r_JC × ê). The indentation is taken over the whole
+    roll (β = 0 included: it moves the start by ~0.2 mm, below what matters).
     """
 
     def __init__(self, robot: RobotParams, pipe_diameter_m: float = DEFAULT_PIPE_DIAMETER_M) -> None:
@@ -162,9 +162,3 @@ class RollingEdge:
         y = np.asarray(travel_m, dtype=float)
         return np.asarray(np.interp(y, self.travel_m, self.share, left=0.0, right=1.0), dtype=float)
 
-
-def rolling_released_share(
-    travel_m: ArrayLike, robot: RobotParams, pipe_diameter_m: float = DEFAULT_PIPE_DIAMETER_M
-) -> NDArray[np.float64]:
-    """ρ(y) of :class:`RollingEdge` (the ``swept`` turn model)."""
-    return RollingEdge(robot, pipe_diameter_m).released_share(travel_m)

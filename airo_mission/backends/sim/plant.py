@@ -273,6 +273,9 @@ class Plant:
         the command turns down below :attr:`required_bend_deg` (its peak
         α + β too small), the front pair never entered the exit leg: the
         traverse fails as ``infeasible`` (:mod:`airo_mission.robot.turn_path`).
+        In the swept turn model it fails ``late`` when the front pair reaches
+        the mouth's far edge before the bend (its largest true angle so far)
+        has lifted it into the exit leg (:class:`~airo_mission.robot.turn_path.FrontPairPath`).
         """
         tee = self.traversing
         last, self._last_angle_cmd_deg = self._last_angle_cmd_deg, theta3d_deg
