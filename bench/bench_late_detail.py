@@ -12,7 +12,7 @@ records, from the simulator's ground truth and the run's telemetry:
 * the largest eq. (18) Δψ2 the detector saw within 0.2 s of the release (the
   paper's detection horizon) and before the switch.
 
-Usage: ``python bench/bench_late_detail.py [--course D] [--trials 200] [--seeds 0 1 2]``
+Usage: ``python bench/bench_late_detail.py [--course D] [--trials 200] [--seeds 0 1 2] [--robot airo-5.2-swept-table3]``
 """
 
 from __future__ import annotations
@@ -30,7 +30,9 @@ from pathlib import Path
 from typing import Any
 
 from airo_mission.backends.sim.course_geometry import tee_conditions
-from airo_mission.campaign.paper_runs import first_attempt_mode, trial_seed
+from airo_mission.campaign.paper import profile_values
+from airo_mission.campaign.paper_runs import apply_unknowns, first_attempt_mode, trial_seed
+from airo_mission.errors import AiroMissionError
 from airo_mission.mission.loader import load_mission
 from airo_mission.mission.pipe import PipeTee
 
@@ -94,17 +96,23 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--course", default="D")
     p.add_argument("--trials", type=int, default=200)
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    p.add_argument("--robot", default="airo-5.2", help="built-in profile (e.g. airo-5.2-swept-table3)")
     args = p.parse_args(argv)
     if args.trials <= 0 or len(args.course) != 1 or args.course.upper() not in "ABCDEFGHIJ":
         print("error: --trials must be positive and --course one of A-J", file=sys.stderr)
         return 2
     course = args.course.upper()
-    loaded = load_mission(ROOT / "missions" / f"course-{course}.yaml")
+    try:
+        values = profile_values(args.robot)
+    except AiroMissionError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    loaded = apply_unknowns(load_mission(ROOT / "missions" / f"course-{course}.yaml"), values)
     tee = next(f for _, f in loaded.pipe.features if isinstance(f, PipeTee))
     cond = tee_conditions(tee, loaded.robot, loaded.pipe.inner_diameter_m)
     recs = [one_trial(loaded, trial_seed(s, course, t), cond.release_travel_m, cond.window_m)
             for s in args.seeds for t in range(args.trials)]
-    doc = {"course": course, "trials_per_seed": args.trials, "seeds": args.seeds,
+    doc = {"course": course, "robot": args.robot, "trials_per_seed": args.trials, "seeds": args.seeds,
            "release_travel_mm": cond.release_travel_m * 1e3, "window_mm": cond.window_m * 1e3,
            "horizon_s": HORIZON_S, **summarize(recs, 1.0)}
     print(json.dumps(doc, indent=1))
