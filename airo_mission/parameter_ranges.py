@@ -50,6 +50,8 @@ def parameter_range(name: str) -> tuple[float, float] | None:
     field = RobotParams.model_fields.get(name)
     if field is None or name == "name":
         return None
+    if field.annotation is bool:  # a model switch (swept_turn_model): 0 = false, 1 = true
+        return (0.0, 1.0)
     if name.endswith("_deg") and "_per_" not in name:  # an angle, not a stiffness per degree
         return (-180.0, 180.0)
     default = float(field.default)
@@ -60,6 +62,9 @@ def parameter_range(name: str) -> tuple[float, float] | None:
 def check_parameter_range(name: str, value: float, option: str = "--set") -> float:
     """``value`` if it is inside the physical range of ``name`` (see :func:`parameter_range`)."""
     bounds = parameter_range(name)
+    field = RobotParams.model_fields.get(name)
+    if field is not None and field.annotation is bool and value not in (0.0, 1.0):
+        raise ConfigError(f"{option} {name}={value:g}: a switch, 0 (false) or 1 (true)")
     if bounds is not None and not bounds[0] <= value <= bounds[1]:
         raise ConfigError(
             f"{option} {name}={value:g}: outside the physical range [{bounds[0]:g}, {bounds[1]:g}] of this parameter"

@@ -201,3 +201,16 @@ def test_campaign_plot_path_is_checked_before_any_trial(tmp_path: Path, capsys: 
     target = tmp_path / "rates.svg"
     assert main(["campaign", str(SURVEY), "--trials", "1", "--jobs", "1", "--plot", str(target)]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rates.svg"]
+
+
+def test_a_model_switch_takes_zero_or_one(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # a bool robot field (the swept turn model): [0, 0] from its default would refuse the switch itself
+    assert parameter_range("swept_turn_model") == (0.0, 1.0)
+    assert check_parameter_range("swept_turn_model", 1.0) == 1.0
+    with pytest.raises(ConfigError, match=r"a switch, 0 \(false\) or 1 \(true\)"):
+        check_parameter_range("swept_turn_model", 0.5)
+    mission = str(ROOT / "missions" / "course-D.yaml")
+    assert main(["dry-run", mission, "--quiet", "--out", str(tmp_path / "a"), "--set", "swept_turn_model=1"]) == 0
+    capsys.readouterr()
+    assert main(["dry-run", mission, "--quiet", "--out", str(tmp_path / "b"), "--set", "swept_turn_model=2"]) == 2
+    assert "a switch" in _one_line(capsys.readouterr().err)
