@@ -148,7 +148,7 @@ def plot(doc: Mapping[str, Any], path: str) -> None:
     ax.set_xticks(range(len(courses)), courses)
     ax.set_ylim(0.0, 1.05)
     ax.set_ylabel("success per attempt")
-    ax.set_title(f"Table III vs simulator ({doc.get('commit') or 'working tree'}): log L "
+    ax.set_title(f"Table III vs {doc.get('robot', 'airo-5.2')} ({doc.get('commit') or 'working tree'}): log L "
                  f"{doc['centre']['log_likelihood']:.2f} (constant {doc['baselines']['constant']:.2f})", fontsize=9)
     ax.legend(fontsize=7, loc="lower left")
     fig.tight_layout()
