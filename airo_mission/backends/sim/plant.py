@@ -127,10 +127,10 @@ class Plant:
         self.active: Span | None = None  # tee whose opening the head is over
         self.clearance_lag_deg = clearance_lag_deg(robot, self.diameter_m)
         self.required_bend_deg = required_bend_deg(robot, self.diameter_m)
-        self._peak_theta3_deg = 0.0
-        self.front_path = FrontPairPath(robot, self.diameter_m) if robot.swept_turn_model else None
-        """The front pair's swept path, checked while the joint bends (the ``swept`` turn model only)."""
         """The middle-joint angle the trajectory must reach for the front pair to enter an exit leg."""
+        self.front_path = FrontPairPath(robot, self.diameter_m) if robot.swept_turn_model else None
+        """The front pair's swept path, checked while the joint bends (the swept turn model only)."""
+        self._peak_theta3_deg = 0.0
         self._last_angle_cmd_deg: float | None = None
         self._peak_angle_cmd_deg = -math.inf
         self.roll_rng: Any = None
