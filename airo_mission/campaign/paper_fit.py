@@ -122,9 +122,9 @@ def fit_grid_report(name: str, results_by_value: Mapping[float, Mapping[str, Map
     Why a grid: unlike the roll, a parameter that acts inside the run (the
     rubber's unloading share moves the Δψ2 step) needs a campaign per value;
     q is fitted exactly on top of each (as :func:`fit_report`). Leave one
-    course out refits both on the other nine; a course that no other course
-    informs (the nine flat in the value) keeps the largest value of the
-    grid, the one nearest the derived profile.
+    course out refits both on the other nine; where the nine are exactly
+    flat in the value (no other course informs it), the tie keeps the largest
+    value of the grid, the one nearest the derived profile.
     """
     bases = {
         float(v): {c: smoothed_rate(int(r["passed"]), int(r["n"])) for c, r in res.items()}
