@@ -21,6 +21,7 @@ from pathlib import Path
 
 import pytest
 from can_helpers import first_line, multicast_works
+from child_signals import default_sigint
 
 pytestmark = pytest.mark.slow
 
@@ -54,7 +55,7 @@ def test_a_mission_runs_against_the_emulator_in_another_process(tmp_path: Path) 
         [*AIRO, "emulate", "--interface", "udp_multicast", "--channel", GROUP, "--port", str(PORT),
          "--mission", str(mission),
          "--seed", "1", "--duration-s", "60", "--json"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint,
     )
     try:
         banner = first_line(emulator, timeout_s=60.0)  # printed once its bus is open

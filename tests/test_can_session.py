@@ -23,6 +23,7 @@ from pathlib import Path
 
 import pytest
 from can_helpers import first_line, multicast_works
+from child_signals import default_sigint
 
 pytestmark = pytest.mark.slow
 
@@ -84,7 +85,7 @@ def test_second_run_and_resume_start_on_the_same_robot(tmp_path: Path) -> None:
         [*AIRO, "emulate", "--interface", "udp_multicast", "--channel", GROUP, "--port", str(PORT),
          "--mission", str(mission),
          "--seed", "7", "--duration-s", "240", "--json"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint,
     )
     try:
         banner = first_line(emulator, timeout_s=60.0)
@@ -110,7 +111,7 @@ def test_second_run_and_resume_start_on_the_same_robot(tmp_path: Path) -> None:
         proc = subprocess.Popen(
             [*AIRO, "run", str(mission), "--out", str(second), "--yes", "--clear-faults", "--json"],
             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+            preexec_fn=default_sigint,
         )
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:  # into the second step, then SIGTERM

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
 
 import pytest
+from child_signals import default_sigint
 
 from airo_mission.cli import COMMANDS, build_parser
 
@@ -166,9 +166,6 @@ def test_a_plugin_calling_sys_exit_says_so(tmp_path: Path) -> None:
 
 # ------------------------------------------------------------------ Ctrl-C during start-up
 
-def _default_sigint() -> None:
-    """The child's SIGINT disposition, set here: a test runner may start us with SIGINT ignored."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 _INTERRUPTED_IMPORT = textwrap.dedent("""
@@ -188,7 +185,7 @@ _INTERRUPTED_IMPORT = textwrap.dedent("""
                                      ["dry-run", "missions/course-D.yaml", "--quiet"]])
 def test_ctrl_c_while_the_command_loads_is_a_stop_not_a_traceback(command: list[str], tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, "-c", _INTERRUPTED_IMPORT, *command], cwd=REPO,
-                          capture_output=True, text=True, timeout=120, preexec_fn=_default_sigint)
+                          capture_output=True, text=True, timeout=120, preexec_fn=default_sigint)
     assert proc.returncode == 130, proc.stderr
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip() == "airo-mission: error: interrupted while starting"

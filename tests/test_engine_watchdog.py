@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 from blocking_plugin import BlockingDetector
+from child_signals import default_sigint
 from lifecycle_helpers import balance_problems
 
 from airo_mission.backends.sim.backend import SimBackend
@@ -36,9 +37,6 @@ ROOT = Path(__file__).resolve().parent.parent
 COURSE_A = ROOT / "missions" / "course-A.yaml"
 
 
-def _default_sigint() -> None:
-    """The child's SIGINT disposition, set here: a test runner may start us with SIGINT ignored."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _events(run_dir: Path) -> list[dict]:
@@ -49,7 +47,7 @@ def test_sigterm_brakes_and_writes_the_summary_while_a_plugin_blocks(tmp_path: P
     out = tmp_path / "run"
     child = subprocess.Popen([sys.executable, str(ROOT / "tests" / "blocking_plugin.py"), str(out)],
                              cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                             preexec_fn=_default_sigint)
+                             preexec_fn=default_sigint)
     try:
         deadline = time.monotonic() + 120.0  # a loaded machine: wait generously for the child to get there
         while not (tmp_path / "blocked").exists():

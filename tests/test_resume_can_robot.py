@@ -30,6 +30,7 @@ from typing import Any
 
 import pytest
 from can_helpers import first_line, multicast_works
+from child_signals import default_sigint
 from test_resume_chainage import (
     CAN_ROUTE,
     ROOT,
@@ -113,7 +114,7 @@ finally:
 def _host(mission: Path, run_dir: Path, *, resume: bool, env: dict[str, str]) -> subprocess.Popen[str]:
     where = ["--resume", str(run_dir)] if resume else ["--out", str(run_dir)]
     return subprocess.Popen([*AIRO, "run", str(mission), *where, "--json", "--yes", "--clear-faults"], stdin=subprocess.DEVNULL, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
 
 
 def _finish(proc: subprocess.Popen[str], timeout_s: float = 120.0) -> dict[str, Any]:
@@ -128,7 +129,8 @@ def _against_robot(mission: Path, run_dir: Path, place: str | None, port: int) -
     """One robot (emulator process) for the whole case: run, [SIGINT at ``place``, resume]; the summaries."""
     env = {**os.environ, "CAN_CONFIG": json.dumps({"port": port})}
     emulator = subprocess.Popen([sys.executable, "-c", ROBOT, str(mission), GROUP], env=env,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                preexec_fn=default_sigint)
     try:
         banner = first_line(emulator, timeout_s=60.0)
         if not banner.startswith("emulating"):

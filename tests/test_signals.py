@@ -99,6 +99,7 @@ def test_a_signal_in_any_state_brakes_flushes_and_exits(
     while runner.model.state != state:
         assert runner.tick(), f"mission ended before reaching {state}"
     ticks_before = runner.state.tick
+    sigint_before = signal.getsignal(signal.SIGINT)
     with stop_on_signals(stop):
         signal.raise_signal(sig)  # delivered to this process; the handler only sets the flag
         assert stop.requested
@@ -114,7 +115,7 @@ def test_a_signal_in_any_state_brakes_flushes_and_exits(
     # BRAKE goes out right after the last tick's command, then the backend's own safe stop
     assert [c.mode for _, c in backend.sent[ticks_before:]] == [Mode.BRAKE, Mode.BRAKE]
     assert backend.inner.firmware.mode is Mode.BRAKE  # type: ignore[attr-defined]
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handlers restored
+    assert signal.getsignal(signal.SIGINT) is sigint_before  # handlers restored (SIG_IGN in a background job)
 
 
 # ------------------------------------------------------------------ subprocesses over CAN

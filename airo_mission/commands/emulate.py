@@ -2,15 +2,20 @@
 
 The robot side of the CAN protocol in real time on any python-can bus: the
 simulator's plant and firmware behind the DBC frames (see
-:mod:`airo_mission.backends.can.emulator`). Runs until Ctrl-C or the
-duration; exit 0. ``--inject`` spoils the robot's side of the link for a fault
+:mod:`airo_mission.backends.can.emulator`). Runs until Ctrl-C, SIGTERM or the
+duration (its report says which: ``stopped_by``); exit 0. ``--inject`` spoils the robot's side of the link for a fault
 drill (:mod:`airo_mission.backends.can.faults`).
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import FrameType
 from typing import Any
 
 import can
@@ -63,6 +68,34 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
+@contextmanager
+def _stop_on_signals(emulator: Emulator) -> Iterator[list[int]]:
+    """Ctrl-C and SIGTERM end the loop at its next period, with its report and the bus shut.
+
+    Whatever disposition the process was started with: a shell's background
+    job starts with SIGINT ignored (Python's KeyboardInterrupt would never
+    come), and SIGTERM would otherwise end it without either. The handler only
+    sets the loop's flag, so a signal at any moment (even before the loop)
+    stops it cleanly; the signals received are yielded. Previous handlers
+    come back afterwards.
+    """
+    received: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield received
+        return
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        received.append(signum)
+        emulator.request_stop()
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield received
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
 def run(args: argparse.Namespace) -> int:
     if args.duration_s is not None and args.duration_s <= 0:
         raise ConfigError("--duration-s must be positive")
@@ -90,12 +123,17 @@ def run(args: argparse.Namespace) -> int:
         raise BackendError(f"cannot open CAN bus {args.interface}:{args.channel}: {exc}") from None
     if plan is not None:
         bus = FaultyBus(bus, plan)
-    print(f"emulating {robot.name} on {args.interface}:{args.channel} ({where}, seed {args.seed}); Ctrl-C stops",
-          file=sys.stderr)
     try:
-        stats = Emulator(bus, sim, robot).run(args.duration_s)
+        emulator = Emulator(bus, sim, robot)
+        with _stop_on_signals(emulator) as received:
+            # the banner (tests and scripts wait for it) only once a signal would stop the loop cleanly
+            print(f"emulating {robot.name} on {args.interface}:{args.channel} ({where}, seed {args.seed}); "
+                  "Ctrl-C stops", file=sys.stderr, flush=True)
+            stats = emulator.run(args.duration_s)
     finally:
         bus.shutdown()
+    if received:
+        stats.stopped_by = "sigterm" if received[0] == signal.SIGTERM else "interrupt"
     report = {
         "stopped_by": stats.stopped_by,
         "steps": stats.steps,

@@ -172,6 +172,10 @@ class Emulator:
             self._error = exc
             self.ready.set()
 
+    def request_stop(self) -> None:
+        """End the loop at its next period; only sets a flag, so a signal handler may call it."""
+        self._stop.set()
+
     def stop(self, timeout_s: float = 2.0) -> EmulatorStats:
         """End the loop (idempotent) and wait for the thread; re-raises its error."""
         self._stop.set()
