@@ -26,7 +26,9 @@ figures::
         [--robot airo-5.2-table3]
 
 ``--robot airo-5.2-table3`` runs the calibrated profile (one parameter fitted
-to Table III, :mod:`.paper_fit`).
+to Table III, :mod:`.paper_fit`); ``airo-5.2-swept`` the swept turn model and
+``airo-5.2-swept-table3`` its calibrated profile (two parameters,
+``bench/fit_swept_table3.py``).
 """
 
 from __future__ import annotations
@@ -297,7 +299,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--json", help="write the comparison here")
     parser.add_argument("--robot", default="airo-5.2",
-                        help="built-in profile the courses run with (airo-5.2-table3: the calibrated one)")
+                        help="built-in profile the courses run with (airo-5.2-table3, airo-5.2-swept-table3: "
+                             "the calibrated ones; airo-5.2-swept: the swept turn model)")
     args = parser.parse_args(argv)
     if args.trials <= 0 or args.jobs <= 0:
         print("error: --trials and --jobs must be positive", file=sys.stderr)
