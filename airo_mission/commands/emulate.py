@@ -3,8 +3,8 @@
 The robot side of the CAN protocol in real time on any python-can bus: the
 simulator's plant and firmware behind the DBC frames (see
 :mod:`airo_mission.backends.can.emulator`). Runs until Ctrl-C, SIGTERM or the
-duration (its report says which: ``stopped_by``); exit 0. ``--inject`` spoils the robot's side of the link for a fault
-drill (:mod:`airo_mission.backends.can.faults`).
+duration (its report says which: ``stopped_by``); exit 0. ``--inject`` spoils
+the robot's side of the link for a fault drill (:mod:`airo_mission.backends.can.faults`).
 """
 
 from __future__ import annotations

@@ -39,7 +39,7 @@ from airo_mission.robot.params import RobotParams
 
 __all__ = [
     "link2_direction_deg", "front_pair_clearance_m", "required_bend_deg", "trajectory_problem",
-    "FrontPairPath", "front_pair_path",
+    "FrontPairPath",
 ]
 
 
@@ -130,6 +130,3 @@ class FrontPairPath:
             return False
         return self.front_pair_u_m(head_past_edge_m, theta3_deg) > self.far_edge_m
 
-
-def front_pair_path(robot: RobotParams, pipe_diameter_m: float = DEFAULT_PIPE_DIAMETER_M) -> FrontPairPath:
-    return FrontPairPath(robot, pipe_diameter_m)
