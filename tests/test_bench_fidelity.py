@@ -48,3 +48,21 @@ def test_late_detail_reports_each_mode_in_the_papers_observables() -> None:
     bad = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_late_detail.py"), "--course", "Z"],
                          capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert bad.returncode == 2 and "--course" in bad.stderr
+
+
+def test_swept_deadline_is_the_front_pairs_not_the_window() -> None:
+    """bench/bench_swept_deadline.py: the last switch that takes the branch, the swept model against the window."""
+    def run(*args: str) -> dict:
+        proc = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_swept_deadline.py"), "--courses", "D", *args],
+                              capture_output=True, text=True, timeout=300, cwd=ROOT)
+        assert proc.returncode == 0, proc.stderr
+        return dict(json.loads(proc.stdout)["courses"]["D"])
+
+    swept, window = run(), run("--robot", "airo-5.2")
+    assert swept["first_failed"]["reason"] == window["first_failed"]["reason"] == "late"
+    # the front pair's limit (~150 mm past the edge) against the window's 52 mm turn start
+    assert swept["last_passed"]["switch_past_edge_mm"] > 120.0 > 52.0 > window["last_passed"]["switch_past_edge_mm"]
+    assert swept["last_passed"]["s_after_release"] > 1.5
+    bad = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_swept_deadline.py"), "--robot", "airo-9"],
+                         capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert bad.returncode == 2 and bad.stderr.startswith("error: ") and len(bad.stderr.strip().splitlines()) == 1
