@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -103,6 +103,35 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
+TIGHT_TURN_TICKS = 3.0
+"""A simulated turn that started fewer host periods of travel than this inside its late limit is called tight: over
+CAN the odometry's 0.1 mm rounding moves the switch a tick and a CPU-starved host another (docs/can-protocol.md,
+"Timing, resolution and the traverse torque": a 2.6-tick margin in the dry-run jammed over CAN under load)."""
+
+
+def tight_turns(ground_truth: Mapping[str, Any] | None, period_s: float = 0.05) -> list[str]:
+    """Why an operator should not trust a dry-run's passed turn: those that started within :data:`TIGHT_TURN_TICKS`.
+
+    From the simulator's ground truth (a dry-run's, never a robot's): each
+    passed traverse judged by where its turn started (the window model's
+    ``late_limit_m``; the swept model judges while bending and has none).
+    """
+    notes = []
+    for t in (ground_truth or {}).get("traverses") or ():
+        limit, turn, speed = t.get("late_limit_m"), t.get("turn_distance_past_loss_m"), t.get("speed_mps")
+        if not t.get("passed") or limit is None or turn is None or not speed:
+            continue
+        margin_m = float(limit) - float(turn)
+        ticks = margin_m / (float(speed) * period_s)
+        if ticks < TIGHT_TURN_TICKS:
+            notes.append(
+                f"the turn at segment {t['tee_index']} started {margin_m * 1000:.1f} mm ({ticks:.1f} ticks at "
+                f"{float(speed):.3f} m/s) inside its late limit ({float(limit) * 1000:.1f} mm past the edge): on the "
+                "robot a tick of timing or odometry rounding can make it late; a slower approach widens the margin"
+            )
+    return notes
+
+
 def print_result(result: RunResult, as_json: bool) -> None:
     """The summary (``--json``: the document on stdout, the text on stderr); names and reasons escaped.
 
@@ -131,6 +160,8 @@ def print_result(result: RunResult, as_json: bool) -> None:
         )
         for retry in (r for r in retries if r.step == step["index"]):
             print(f"    attempt {retry.failed_attempt} failed: {printable(retry.reason)}", file=out)
+    for note in tight_turns(result.ground_truth):
+        print(f"  note: {note}", file=out)
     for resume in s.get("resumes") or ():
         print(
             f"  resumed from checkpoint {resume.get('checkpoint')} at step {resume.get('step')}, "

@@ -119,6 +119,8 @@ class Plant:
         self.head_m = 0.0
         self.roll_deg = 0.0
         self.displacement_m = 0.0
+        self.speed_mps = 0.0
+        """The commanded speed times the drive's slip over the last move that drove (a jam does not lower it)."""
         self.jammed = False
         self.jam_reason = ""
         self.traversing: Span | None = None
@@ -256,7 +258,8 @@ class Plant:
         if decision.passed and self._rolled_off(tee.cond):
             decision = TraverseDecision(False, "roll")
         t_switch, past_switch, odo = self._pending_switch
-        self._record(tee.index, t_switch, decision.passed, decision.reason, past_switch, odo, past, mus.wheel)
+        limit = allowed_travel_m(tee.cond) if self.front_path is None else None  # swept: judged while bending
+        self._record(tee.index, t_switch, decision.passed, decision.reason, past_switch, odo, past, mus.wheel, limit)
         self.pending = None
         if decision.passed:
             self.traversing = tee
@@ -318,11 +321,14 @@ class Plant:
     def _record(
         self, tee_index: int, t_s: float, passed: bool, reason: str, past_m: float | None,
         odometry_m: float, turn_past_m: float | None = None, friction: float | None = None,
+        late_limit_m: float | None = None,
     ) -> None:
+        """One traverse's ground truth; ``late_limit_m``: the allowed travel its turn start was judged by (window model)."""
         self.traverses.append({
             "tee_index": tee_index, "t_s": t_s, "passed": passed, "reason": reason,
             "switch_distance_past_loss_m": past_m, "turn_distance_past_loss_m": turn_past_m,
             "odometry_m": odometry_m, "friction": friction,
+            "late_limit_m": late_limit_m, "speed_mps": self.speed_mps,
         })
 
     def _jam(self, reason: str) -> None:
@@ -350,6 +356,7 @@ class Plant:
             return 0.0
         scale = 1.0 + slip_fraction
         true_speed_mps = speed_mps * scale
+        self.speed_mps = true_speed_mps
         old = self.head_m
         new = old + true_speed_mps * dt_s
         if speed_mps > 0.0:
