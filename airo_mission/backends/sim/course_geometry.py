@@ -71,6 +71,8 @@ class TeeConditions:
     """sin of the entry leg's inclination along the travel (+ climbing, − descending)."""
     exit_climb_sin: float = 0.0
     """sin of the exit leg's inclination along the travel (+ climbing, − descending)."""
+    rolling_edge: RollingEdge | None = None
+    """The swept model's roll over the edge (its release share ρ(y)); None in the window model."""
 
 
 def tee_conditions(tee: PipeTee, robot: RobotParams, pipe_diameter_m: float = DEFAULT_PIPE_DIAMETER_M) -> TeeConditions:
@@ -108,15 +110,18 @@ def tee_conditions(tee: PipeTee, robot: RobotParams, pipe_diameter_m: float = DE
     # the main line instead of into the exit. With a wall in front that far
     # side is a wall: the head pushes on it and the robot stalls with the
     # sphere at the wall (stall_m = Dp − Rr), so a later turn still passes.
+    rolling: RollingEdge | None
     if robot.swept_turn_model:
         # derived instead (issue 28 item 1): the sphere leaves the edge when link 4, turning about the head
         # joint, has let it roll round it (edge_release.RollingEdge); a turn is late when the front pair
         # reaches the mouth's far edge before the bend lifts it in (robot/turn_path.FrontPairPath, checked by
         # the plant while the joint bends): the window is where even a straight front pair is past it
-        release = RollingEdge(robot, dp).release_travel_m
+        rolling = RollingEdge(robot, dp)
+        release = rolling.release_travel_m
         window = FrontPairPath(robot, dp).straight_limit_m()
         missed = window  # the head is in the exit leg by then; the front pair decides
     else:
+        rolling = None
         missed = dp
         window = dp * robot.turn_window_diameter_fraction  # ½: a rule of thumb, a declared unknown
         release = rr * robot.release_travel_sphere_fraction  # 1: the rigid sphere, a declared unknown
@@ -135,4 +140,5 @@ def tee_conditions(tee: PipeTee, robot: RobotParams, pipe_diameter_m: float = DE
         climb_fraction=climb,
         entry_climb_sin=d_in[2],
         exit_climb_sin=d_out[2],
+        rolling_edge=rolling,
     )

@@ -35,7 +35,7 @@ from airo_mission.backends.sim.contact_loss import (
     Reading,
 )
 from airo_mission.backends.sim.course_geometry import TeeConditions
-from airo_mission.backends.sim.edge_release import RollingEdge, released_share
+from airo_mission.backends.sim.edge_release import released_share
 from airo_mission.mission.pipe import PipeNetwork
 from airo_mission.robot.geometry import shaft_space_m
 from airo_mission.robot.params import RobotParams
@@ -116,8 +116,8 @@ def build_step_curve(
     n3_sudden = np.maximum(model.n3(ts), 0.0)
     n0 = float(n3_sudden[0])
     if v > 0.0:
-        if robot.swept_turn_model:  # link 4 turning while the sphere rolls round the edge (edge_release)
-            share = RollingEdge(robot, pipe_diameter_m).released_share(v * ts)
+        if cond.rolling_edge is not None:  # the swept model: link 4 turning while the sphere rolls round the edge
+            share = cond.rolling_edge.released_share(v * ts)
         else:
             # the rigid sphere's release spans Rr; a declared compliance stretches or shrinks it (course_geometry)
             stretch = robot.sphere_wheel_radius_m / cond.release_travel_m
